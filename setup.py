@@ -1,0 +1,49 @@
+"""ament_python build of the nip_twin package (ROS 2 Jazzy).
+
+Executables go to <prefix>/lib/nip_twin/ (see setup.cfg), which is where `ros2 run nip_twin EXE`
+looks. Only entry points whose module exists are registered, so a partial checkout still
+builds without broken executables.
+"""
+import glob
+import os
+
+from setuptools import find_packages, setup
+
+package_name = "nip_twin"
+here = os.path.dirname(os.path.abspath(__file__))
+
+_ENTRY_POINTS = [
+    # (console script, module, function)
+    ("simulator", "nip_twin.nodes.simulator", "main"),
+    ("monitor", "nip_twin.nodes.monitor", "main"),
+    ("recorder", "nip_twin.nodes.recorder", "main"),
+    ("replay", "nip_twin.nodes.replay", "main"),
+    ("nip-twin", "nip_twin.cli", "main"),
+]
+
+
+def _module_exists(module: str) -> bool:
+    return os.path.isfile(os.path.join(here, *module.split(".")) + ".py")
+
+
+console_scripts = [
+    f"{name} = {module}:{func}" for name, module, func in _ENTRY_POINTS if _module_exists(module)
+]
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["tests", "tests.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", sorted(glob.glob("config/*.yaml"))),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="nip_twin maintainers",
+    maintainer_email="maintainers@nip-twin.invalid",
+    description="Digital twin and vibration monitor of a calender soft nip (ROS 2 nodes + core).",
+    license="Apache-2.0",
+    entry_points={"console_scripts": console_scripts},
+)
