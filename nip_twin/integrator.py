@@ -1,0 +1,375 @@
+"""Fixed-step integrator of the delayed nip model (MODEL.md "Equations of motion").
+
+Classical RK4 in time; the delayed value y(t − τ), y = x1 − x2, at each stage is taken from
+the stored history by cubic Hermite interpolation between grid points, using the stored y
+and its exact derivative y' = v1 − v2. Interpolation error is O(dt⁴), so the scheme is
+fourth order overall for smooth solutions (tests/test_integrator.py measures the order).
+
+Two APIs share the same kernels (:mod:`nip_twin.model`):
+
+* :class:`NipIntegrator` — streaming, one nip: ``advance(duration)`` returns the new samples
+  and keeps only one revolution of history (constant memory). Parameters may change between
+  calls (:meth:`NipIntegrator.set_parameters`).
+* :func:`simulate_ensemble` — many parameter points at once, vectorised over the ensemble.
+
+**Delay as one revolution of the cover.** The regenerative term reads the indentation that
+the cover point now in the nip received one revolution earlier. The history stores, with each
+grid point, the travelled arc length s(t) = ∫v dt; the delayed time t_d satisfies
+s(t_d) = s(t) − C. At constant speed this is t − C/v; after a speed change the delay moves
+continuously from C/v_old to C/v_new over one revolution (the cover keeps its imprint).
+
+**Parameter changes between calls.** The state and the history are deviations from the
+static equilibrium; on a change of thickness or load the nominal state (δ0, N0) is
+recomputed and the deviations are kept (a quasi-static switch to the new equilibrium).
+The cover circumference cannot change during a run.
+
+**Kicks.** :meth:`NipIntegrator.kick` adds a displacement and/or velocity jump to the
+current state. The history keeps left and right values at every grid point, so the jump is
+represented exactly (the delayed term sees the jump one revolution later).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._jit import jit
+from .model import contact_force, pack, rk4_step
+from .params import NipParameters
+
+__all__ = ["DEFAULT_DT_S", "Samples", "NipIntegrator", "simulate", "simulate_ensemble"]
+
+#: Default step [s]: 1/10 000 s gives ≈ 120 steps per period at the ≈ 82 Hz nip mode
+#: (ω dt ≈ 0.05); see docs/parameters.md for the measured error against jitcdde.
+DEFAULT_DT_S = 1.0e-4
+
+# Columns recorded by the kernel: state after the step and y(t − τ) at that time.
+_X1, _V1, _X2, _V2, _YD = range(5)
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Samples of a run (arrays of equal length, SI): time t [s], displacements x1, x2 [m],
+    velocities v1, v2 [m/s], penetration δ [m], contact half-width a [m], contact force N
+    [N], and ``contact_lost`` (N == 0: the rolls are apart or the contact carries no load)."""
+
+    t: np.ndarray
+    x1: np.ndarray
+    v1: np.ndarray
+    x2: np.ndarray
+    v2: np.ndarray
+    delta: np.ndarray
+    half_width: np.ndarray
+    force: np.ndarray
+    contact_lost: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {f: getattr(self, f) for f in self.__dataclass_fields__}
+
+
+def _samples(t, rec, params: NipParameters) -> Samples:
+    pv = pack(params)
+    x1, v1, x2, v2, yd = (rec[..., i] for i in range(5))
+    d0 = params.penetration_m
+    delta = d0 + x1 - x2
+    force = contact_force(delta, d0 + yd, v1 - v2, pv)
+    half_width = np.sqrt(2.0 * params.equivalent_radius_m * np.maximum(delta, 0.0))
+    return Samples(t, x1, v1, x2, v2, delta, half_width, force, ~(force > 0.0))
+
+
+@jit
+def _hermite(y0, p0, y1, p1, theta, dt):
+    """Cubic Hermite interpolant on [t0, t0 + dt] at t0 + θ dt from values and derivatives."""
+    t2 = theta * theta
+    t3 = t2 * theta
+    return ((2.0 * t3 - 3.0 * t2 + 1.0) * y0 + (t3 - 2.0 * t2 + theta) * dt * p0
+            + (3.0 * t2 - 2.0 * t3) * y1 + (t3 - t2) * dt * p1)
+
+
+@jit
+def _delayed(target, j, hs, hyl, hyr, hpl, hpr, cap, dt):
+    """y at arc length ``target``; advances the interval pointer j (absolute index)."""
+    while hs[(j + 1) % cap] <= target:
+        j += 1
+    i0 = j % cap
+    i1 = (j + 1) % cap
+    theta = (target - hs[i0]) / (hs[i1] - hs[i0])
+    return _hermite(hyr[i0], hpr[i0], hyl[i1], hpl[i1], theta, dt), j
+
+
+@jit
+def _advance_kernel(state, hs, hyl, hyr, hpl, hpr, k, j, speed, circ, dt, n_steps,
+                    record_every, pv, out):
+    """n_steps RK4 steps of one nip; history ring buffers of capacity len(hs).
+
+    state: (x1, v1, x2, v2), updated in place. k: absolute index of the current grid point;
+    j: interval pointer for the delayed lookup. Writes every ``record_every``-th new state and
+    its delayed y into ``out``. Returns (k, j, number of rows written).
+    """
+    cap = hs.shape[0]
+    x1, v1, x2, v2 = state[0], state[1], state[2], state[3]
+    s_now = hs[k % cap]
+    n_out = 0
+    for step in range(n_steps):
+        base = s_now - circ
+        yd0, j = _delayed(base, j, hs, hyl, hyr, hpl, hpr, cap, dt)
+        ydh, j = _delayed(base + 0.5 * speed * dt, j, hs, hyl, hyr, hpl, hpr, cap, dt)
+        yd1, jj = _delayed(base + speed * dt, j, hs, hyl, hyr, hpl, hpr, cap, dt)
+        x1, v1, x2, v2 = rk4_step(x1, v1, x2, v2, yd0, ydh, yd1, dt, pv)
+        k += 1
+        s_now = s_now + speed * dt
+        i = k % cap
+        hs[i] = s_now
+        y = x1 - x2
+        yp = v1 - v2
+        hyl[i] = y
+        hyr[i] = y
+        hpl[i] = yp
+        hpr[i] = yp
+        if (step + 1) % record_every == 0:
+            out[n_out, 0] = x1
+            out[n_out, 1] = v1
+            out[n_out, 2] = x2
+            out[n_out, 3] = v2
+            out[n_out, 4] = yd1
+            n_out += 1
+    state[0], state[1], state[2], state[3] = x1, v1, x2, v2
+    return k, j, n_out
+
+
+class NipIntegrator:
+    """Streaming integrator of one nip (constant memory: one revolution of history).
+
+    Parameters
+    ----------
+    params : NipParameters
+    dt_s : float
+        Fixed step [s] (default :data:`DEFAULT_DT_S`); must be below τ/4.
+    initial : sequence of 4 floats
+        State (x1 [m], v1 [m/s], x2 [m], v2 [m/s]) at t = 0, relative to equilibrium.
+    past : {"constant", "equilibrium"}
+        History for t < 0: the initial state held constant (smooth start, the default), or
+        the equilibrium (the initial state is then a jump at t = 0).
+    record_every : int
+        Keep every n-th step in the returned samples (e.g. steps of 0.1 ms, samples at 1 kHz).
+    """
+
+    def __init__(self, params: NipParameters, dt_s: float = DEFAULT_DT_S,
+                 initial=(0.0, 0.0, 0.0, 0.0), past: str = "constant", record_every: int = 1):
+        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0):
+            raise ValueError(f"dt_s = {dt_s!r} must be a positive finite step in seconds")
+        if dt_s > params.delay_s / 4:
+            raise ValueError(f"dt_s = {dt_s:g} s is too coarse: must be <= τ/4 = {params.delay_s / 4:g} s")
+        if not (isinstance(record_every, int) and record_every >= 1):
+            raise ValueError(f"record_every = {record_every!r} must be an integer >= 1")
+        if past not in ("constant", "equilibrium"):
+            raise ValueError(f"past = {past!r} must be 'constant' or 'equilibrium'")
+        state = np.array(initial, dtype=float)
+        if state.shape != (4,) or not np.all(np.isfinite(state)):
+            raise ValueError(f"initial = {initial!r} must be 4 finite numbers (x1, v1, x2, v2)")
+        self.dt = float(dt_s)
+        self.record_every = record_every
+        self._params = params
+        self._pv = pack(params)
+        self._state = state
+        cap = self._capacity_for(params.speed_mps)
+        self._hs = params.speed_mps * self.dt * (np.arange(cap, dtype=float) - (cap - 1))
+        y, yp = state[0] - state[2], state[1] - state[3]
+        hy = np.full(cap, y if past == "constant" else 0.0)
+        hp = np.full(cap, yp if past == "constant" else 0.0)
+        self._hyl, self._hpl = hy, hp
+        self._hyr, self._hpr = hy.copy(), hp.copy()
+        self._hyr[-1], self._hpr[-1] = y, yp
+        self._hyl[-1], self._hpl[-1] = (y, yp) if past == "constant" else (0.0, 0.0)
+        self._k = cap - 1          # absolute index of the current grid point (ring index k % cap)
+        self._j = 0                # interval pointer of the delayed lookup
+        self._steps = 0            # steps taken since t = 0
+
+    # -------------------------------------------------------------- properties
+    @property
+    def params(self) -> NipParameters:
+        return self._params
+
+    @property
+    def time_s(self) -> float:
+        """Current time [s] (steps × dt, exact multiple of the step)."""
+        return self._steps * self.dt
+
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of the current state (x1, v1, x2, v2) relative to equilibrium."""
+        return self._state.copy()
+
+    @property
+    def history_capacity(self) -> int:
+        """Number of stored grid points (memory is O(this), independent of run length)."""
+        return len(self._hs)
+
+    def _capacity_for(self, speed: float) -> int:
+        return int(math.ceil(self._params.cover_circumference_m / (speed * self.dt))) + 8
+
+    # -------------------------------------------------------------- stepping
+    def advance(self, duration_s: float) -> Samples:
+        """Integrate ``duration_s`` further (rounded to whole steps) and return the new samples."""
+        if not (math.isfinite(duration_s) and duration_s >= 0):
+            raise ValueError(f"duration_s = {duration_s!r} must be finite and >= 0")
+        n = int(math.floor(duration_s / self.dt + 1e-9))
+        return self.advance_steps(n)
+
+    def advance_steps(self, n_steps: int) -> Samples:
+        """Take ``n_steps`` steps and return the recorded samples among them."""
+        p = self._params
+        self._rebase()
+        first = self._steps
+        n_rec = (first + n_steps) // self.record_every - first // self.record_every
+        out = np.empty((n_rec, 5))
+        # Record rows whose absolute step number is a multiple of record_every: first run the
+        # steps up to the next multiple without recording, then the rest aligned to that grid.
+        written = 0
+        lead = (-first) % self.record_every
+        lead = min(lead, n_steps)
+        scratch = np.empty((1, 5))
+        if lead:
+            self._k, self._j, _ = _advance_kernel(
+                self._state, self._hs, self._hyl, self._hyr, self._hpl, self._hpr, self._k, self._j,
+                p.speed_mps, p.cover_circumference_m, self.dt, lead, lead + 1, self._pv, scratch)
+        rest = n_steps - lead
+        if rest:
+            self._k, self._j, written = _advance_kernel(
+                self._state, self._hs, self._hyl, self._hyr, self._hpl, self._hpr, self._k, self._j,
+                p.speed_mps, p.cover_circumference_m, self.dt, rest, self.record_every, self._pv, out)
+        self._steps += n_steps
+        # Row r is absolute step first + lead + (r + 1) * record_every.
+        t = (first + lead + (np.arange(written) + 1) * self.record_every) * self.dt
+        return _samples(t, out[:written], p)
+
+    def _rebase(self) -> None:
+        """Keep the stored arc lengths small so their rounding error stays negligible."""
+        s_now = self._hs[self._k % len(self._hs)]
+        if s_now > 1.0e4:
+            shift = math.floor(s_now)
+            self._hs -= shift
+
+    # -------------------------------------------------------------- changes between calls
+    def set_parameters(self, params: NipParameters) -> None:
+        """Switch to new parameters from the current time on (speed, thickness, load, ...).
+
+        See the module docstring for what the history does. Raises ValueError if the cover
+        circumference changes or the step is too coarse for the new delay.
+        """
+        if params.cover_circumference_m != self._params.cover_circumference_m:
+            raise ValueError("cover_circumference_m cannot change during a run "
+                             f"({self._params.cover_circumference_m:g} -> {params.cover_circumference_m:g} m)")
+        if self.dt > params.delay_s / 4:
+            raise ValueError(f"dt_s = {self.dt:g} s is too coarse for τ = {params.delay_s:g} s")
+        need = self._capacity_for(params.speed_mps)
+        if need > len(self._hs):
+            self._grow(need)
+        self._params = params
+        self._pv = pack(params)
+
+    def _grow(self, new_cap: int) -> None:
+        """Re-lay the ring buffers into a larger capacity, preserving absolute indices."""
+        cap = len(self._hs)
+        old = np.arange(self._k - cap + 1, self._k + 1)
+        for name in ("_hs", "_hyl", "_hyr", "_hpl", "_hpr"):
+            arr = getattr(self, name)
+            new = np.empty(new_cap)
+            vals = arr[old % cap]
+            new[old % new_cap] = vals
+            # Slots older than the old window are never read (the pointer j is inside it);
+            # fill them with the oldest value for tidiness.
+            missing = np.arange(self._k - new_cap + 1, self._k - cap + 1)
+            new[missing % new_cap] = vals[0] if name != "_hs" else vals[0] - 1e300
+            setattr(self, name, new)
+
+    def kick(self, dx1_m: float = 0.0, dx2_m: float = 0.0, dv1_mps: float = 0.0, dv2_mps: float = 0.0) -> None:
+        """Add a displacement [m] and/or velocity [m/s] jump to the current state."""
+        d = np.array([dx1_m, dv1_mps, dx2_m, dv2_mps], dtype=float)
+        if not np.all(np.isfinite(d)):
+            raise ValueError(f"kick values must be finite, got dx1={dx1_m!r}, dx2={dx2_m!r}, "
+                             f"dv1={dv1_mps!r}, dv2={dv2_mps!r}")
+        self._state += d
+        i = self._k % len(self._hs)
+        self._hyr[i] = self._state[0] - self._state[2]
+        self._hpr[i] = self._state[1] - self._state[3]
+
+    def current_sample(self) -> Samples:
+        """The current state as a one-row Samples (force from the current delayed value)."""
+        p = self._params
+        hs = self._hs
+        cap = len(hs)
+        target = hs[self._k % cap] - p.cover_circumference_m
+        yd, _ = _delayed(target, self._j, hs, self._hyl, self._hyr, self._hpl, self._hpr, cap, self.dt)
+        rec = np.array([[*self._state, yd]])
+        return _samples(np.array([self.time_s]), rec, p)
+
+
+def simulate(params: NipParameters, duration_s: float, kick_m: float = 1e-6,
+             dt_s: float = DEFAULT_DT_S, record_every: int = 1, include_initial: bool = True) -> Samples:
+    """Integrate from roll 1 displaced by ``kick_m`` [m] (constant past), for ``duration_s`` [s]."""
+    integ = NipIntegrator(params, dt_s, initial=(kick_m, 0.0, 0.0, 0.0), record_every=record_every)
+    first = integ.current_sample() if include_initial else None
+    run = integ.advance(duration_s)
+    if first is None:
+        return run
+    return Samples(*(np.concatenate([getattr(first, f), getattr(run, f)]) for f in Samples.__dataclass_fields__))
+
+
+def simulate_ensemble(params_list, duration_s: float, kick_m=1e-6, dt_s: float = DEFAULT_DT_S,
+                      record_every: int = 1) -> Samples:
+    """Integrate many parameter points at once, vectorised over the ensemble.
+
+    Each member starts from roll 1 displaced by ``kick_m`` (scalar or one per member) with a
+    constant past and runs at constant parameters. Returns Samples whose arrays have shape
+    (n_members, n_samples), including t = 0. Uses the same RK4 and contact kernels as
+    :class:`NipIntegrator`; the delayed lookup uses each member's fixed offset τ = (m + φ) dt.
+    """
+    plist = list(params_list)
+    n = len(plist)
+    if n == 0:
+        raise ValueError("params_list is empty")
+    pv = np.stack([pack(p) for p in plist], axis=1)            # (NPARAM, n)
+    tau = np.array([p.delay_s for p in plist])
+    if np.any(dt_s > tau / 4):
+        raise ValueError(f"dt_s = {dt_s:g} s is too coarse: must be <= min τ/4 = {tau.min() / 4:g} s")
+    m = np.floor(tau / dt_s).astype(np.int64)
+    phi = tau / dt_s - m
+    n_steps = int(math.floor(duration_s / dt_s + 1e-9))
+    cap = int(m.max()) + 3
+    kick = np.broadcast_to(np.asarray(kick_m, dtype=float), (n,))
+    x1, v1, x2, v2 = kick.copy(), np.zeros(n), np.zeros(n), np.zeros(n)
+    hy = np.repeat((x1 - x2)[:, None], cap, axis=1)            # ring buffer, row per member
+    hp = np.zeros((n, cap))
+    rows = np.arange(n)
+    n_rec = n_steps // record_every + 1
+    rec = np.empty((n, n_rec, 5))
+
+    def lookup(k, c):
+        # y at t_k + c dt − τ = t_{k−m} + (c − φ) dt
+        off = c - phi
+        left = k - m + np.floor(off).astype(np.int64)
+        theta = off - np.floor(off)
+        i0, i1 = left % cap, (left + 1) % cap
+        return _hermite(hy[rows, i0], hp[rows, i0], hy[rows, i1], hp[rows, i1], theta, dt_s)
+
+    rec[:, 0] = np.stack([x1, v1, x2, v2, lookup(0, 0.0)], axis=1)
+    r = 1
+    for k in range(n_steps):
+        yd0, ydh, yd1 = lookup(k, 0.0), lookup(k, 0.5), lookup(k, 1.0)
+        x1, v1, x2, v2 = rk4_step(x1, v1, x2, v2, yd0, ydh, yd1, dt_s, pv)
+        i = (k + 1) % cap
+        hy[:, i] = x1 - x2
+        hp[:, i] = v1 - v2
+        if (k + 1) % record_every == 0:
+            rec[:, r] = np.stack([x1, v1, x2, v2, yd1], axis=1)
+            r += 1
+    t = np.arange(n_rec) * record_every * dt_s
+    # Per-member force etc. with each member's own parameters.
+    parts = [_samples(t, rec[i], plist[i]) for i in range(n)]
+    return Samples(*(np.stack([getattr(s, f) for s in parts]) for f in Samples.__dataclass_fields__))
