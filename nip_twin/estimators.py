@@ -663,3 +663,80 @@ class OnlineVibrationEstimator:
             last_time=self.t_last if self._started else math.nan,
             time_since_start_s=el,
         )
+
+
+# ---------------------------------------------------------------------- accuracy table
+def synthetic_signal(fs_Hz, f_Hz, sigma_per_s, amplitude, duration_s=3.0, dc=0.0,
+                     snr_dB=None, seed=0, t_start=100.0, phase=0.3):
+    """Test signal ``x = A e^(sigma t') sin(2 pi f t' + phase) + dc + noise``, ``t' = t - t_start``.
+
+    Returns ``(t, x, true_amplitude)``. ``snr_dB``: white Gaussian noise (full Nyquist band)
+    with ``10 log10((A_min^2/2) / var_noise) = snr_dB``, ``A_min`` the smallest true amplitude
+    in the record, so the SNR is at least ``snr_dB`` everywhere.
+    """
+    n = int(round(duration_s * fs_Hz))
+    tp = np.arange(n) / fs_Hz
+    env = amplitude * np.exp(sigma_per_s * tp)
+    x = env * np.sin(2 * np.pi * f_Hz * tp + phase) + dc
+    if snr_dB is not None:
+        rng = np.random.default_rng(seed)
+        std = float(np.min(env)) * math.sqrt(0.5 / 10 ** (snr_dB / 10))
+        x = x + std * rng.standard_normal(n)
+    return tp + t_start, x, env
+
+
+def measure_accuracy(fs_Hz, f_Hz, sigma_per_s, amplitude=1.0, snr_dB=None, seed=0,
+                     duration_s=3.0, dc_factor=50.0, config=None):
+    """Run the estimator over a synthetic record; return the worst errors over all samples at
+    which each estimate is flagged valid: ``(amp_rel, freq_abs_Hz, growth_abs_per_s)``.
+
+    Raises if an estimate never becomes valid (a silent pass would hide it)."""
+    cfg = config or EstimatorConfig(sample_rate_Hz=fs_Hz)
+    t, x, env = synthetic_signal(fs_Hz, f_Hz, sigma_per_s, amplitude, duration_s,
+                                 dc=dc_factor * amplitude, snr_dB=snr_dB, seed=seed)
+    tr = OnlineVibrationEstimator(cfg).update_block(t, x, trace=True)
+    out = []
+    for err, ok in ((np.abs(tr.amplitude / env - 1), tr.amplitude_valid),
+                    (np.abs(tr.frequency_Hz - f_Hz), tr.frequency_valid),
+                    (np.abs(tr.growth_rate_per_s - sigma_per_s), tr.growth_rate_valid)):
+        if not ok.any():
+            raise RuntimeError("estimate never became valid")
+        out.append(float(np.max(err[ok])))
+    return tuple(out)
+
+
+def accuracy_table(seeds=(0, 1, 2)) -> str:
+    """Markdown table of worst-case errors (see :func:`measure_accuracy`) on the test grid:
+    fs in {1, 10} kHz, f in {40, 80, 200} Hz, sigma in {-1, 0, +1} 1/s, noise-free and SNR
+    20 dB (worst over ``seeds``); 3 s records, DC offset 50 x amplitude, default config."""
+    lines = ["| fs (kHz) | f (Hz) | sigma (1/s) | noise | amplitude err (%) | "
+             "frequency err (Hz) | growth err (1/s) |",
+             "|---:|---:|---:|---|---:|---:|---:|"]
+    for fs in (1000.0, 10000.0):
+        for f in (40.0, 80.0, 200.0):
+            for sg in (-1.0, 0.0, 1.0):
+                for snr in (None, 20.0):
+                    runs = [measure_accuracy(fs, f, sg, snr_dB=snr, seed=s)
+                            for s in (seeds if snr is not None else (0,))]
+                    a, fr, g = (max(r[i] for r in runs) for i in range(3))
+                    lines.append(f"| {fs / 1000:g} | {f:g} | {sg:+g} | "
+                                 f"{'none' if snr is None else f'{snr:g} dB'} | "
+                                 f"{100 * a:.3f} | {fr:.4f} | {g:.4f} |")
+    return "\n".join(lines)
+
+
+def _main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m nip_twin.estimators",
+                                 description="Online vibration estimators: accuracy table.")
+    ap.add_argument("--accuracy-table", action="store_true",
+                    help="print the measured accuracy table (markdown) used in docs/monitor.md")
+    args = ap.parse_args(argv)
+    if args.accuracy_table:
+        print(accuracy_table())
+        return 0
+    ap.print_help()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())

@@ -1,0 +1,356 @@
+"""Tests of nip_twin.estimators on synthetic signals with known amplitude, frequency, growth
+rate and noise. Every accuracy assertion is a worst case over *all* samples at which the
+estimate is flagged valid (not just the final value), and every test first checks that the
+estimate did become valid (so it cannot pass vacuously).
+
+Stated accuracy (default EstimatorConfig, 3 s records, DC offset 50 x amplitude):
+  noise-free, fs 1 and 10 kHz, f 40/80/200 Hz, sigma -1/0/+1 1/s, amplitude 1e-9 and 1e4:
+      amplitude within 1 %, frequency within 0.1 Hz, growth rate within 0.05 1/s;
+  white noise, SNR >= 20 dB throughout the record:
+      amplitude within 4 %, frequency within 0.4 Hz, growth rate within 0.05 1/s.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from nip_twin.estimators import (
+    EstimatorConfig,
+    EstimateTrace,
+    OnlineVibrationEstimator,
+    VibrationEstimate,
+)
+
+
+def make_signal(fs, f, sigma, amp, duration=3.0, dc=0.0, snr_db=None, seed=0, t0=100.0,
+                phase=0.3):
+    """x = amp e^(sigma t') sin(2 pi f t' + phase) + dc (+ white noise with SNR >= snr_db
+    relative to the smallest true amplitude of the record). Independent of the module's own
+    generator on purpose."""
+    n = int(round(duration * fs))
+    tp = np.arange(n) / fs
+    env = amp * np.exp(sigma * tp)
+    x = env * np.sin(2 * np.pi * f * tp + phase) + dc
+    if snr_db is not None:
+        std = env.min() * math.sqrt(0.5 / 10 ** (snr_db / 10))
+        x = x + std * np.random.default_rng(seed).standard_normal(n)
+    return t0 + tp, x, env
+
+
+def run(fs, t, x, **cfg):
+    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs, **cfg))
+    return est, est.update_block(t, x, trace=True)
+
+
+def worst_errors(tr, env, f, sigma):
+    for ok in (tr.amplitude_valid, tr.frequency_valid, tr.growth_rate_valid):
+        assert ok.any(), "estimate never became valid"
+        # once valid, stays valid on a clean continuous record
+        first = np.argmax(ok)
+        assert ok[first:].all()
+    ea = np.max(np.abs(tr.amplitude / env - 1)[tr.amplitude_valid])
+    ef = np.max(np.abs(tr.frequency_Hz - f)[tr.frequency_valid])
+    eg = np.max(np.abs(tr.growth_rate_per_s - sigma)[tr.growth_rate_valid])
+    return ea, ef, eg
+
+
+# ------------------------------------------------------------------------ accuracy
+def test_pure_sinusoid_80Hz_1kHz():
+    """80 Hz, 1 kHz, constant amplitude 2.5: amplitude 1 %, frequency 0.1 Hz, sigma 0.05."""
+    t, x, env = make_signal(1000.0, 80.0, 0.0, 2.5)
+    est, tr = run(1000.0, t, x)
+    ea, ef, eg = worst_errors(tr, env, 80.0, 0.0)
+    assert ea < 0.01
+    assert ef < 0.1
+    assert eg < 0.05
+    e = est.estimate()
+    assert isinstance(e, VibrationEstimate) and e.valid
+    assert abs(e.amplitude / 2.5 - 1) < 0.01
+    # validity times as documented: amplitude from T_bp + 10 tau_A, growth T_bp+6tau_A+2tau_s
+    el = tr.t - t[0]
+    assert el[tr.amplitude_valid][0] == pytest.approx(est.t_bp + 10 * 0.05, abs=1.5e-3)
+    assert el[tr.growth_rate_valid][0] == pytest.approx(est.t_bp + 6 * 0.05 + 2 * 0.5,
+                                                        abs=1.5e-3)
+    assert el[tr.frequency_valid][0] < 0.7
+
+
+@pytest.mark.parametrize("amp", [1e-9, 1e4])
+@pytest.mark.parametrize("sigma", [-1.0, 0.0, 1.0])
+@pytest.mark.parametrize("f", [40.0, 80.0, 200.0])
+@pytest.mark.parametrize("fs", [1000.0, 10000.0])
+def test_accuracy_noise_free(fs, f, sigma, amp):
+    """Noise-free grid with DC offset 50 x amp: amplitude 1 %, frequency 0.1 Hz, sigma 0.05."""
+    t, x, env = make_signal(fs, f, sigma, amp, dc=50 * amp)
+    _, tr = run(fs, t, x)
+    ea, ef, eg = worst_errors(tr, env, f, sigma)
+    assert ea < 0.01, ea
+    assert ef < 0.1, ef
+    assert eg < 0.05, eg
+
+
+@pytest.mark.parametrize("sigma", [-1.0, 0.0, 1.0])
+@pytest.mark.parametrize("f", [40.0, 80.0, 200.0])
+@pytest.mark.parametrize("fs", [1000.0, 10000.0])
+def test_accuracy_snr_20dB(fs, f, sigma):
+    """White noise, SNR >= 20 dB: amplitude 4 %, frequency 0.4 Hz, sigma 0.05 1/s."""
+    t, x, env = make_signal(fs, f, sigma, 3.0e-6, dc=1e-4, snr_db=20.0, seed=int(f + fs))
+    _, tr = run(fs, t, x)
+    ea, ef, eg = worst_errors(tr, env, f, sigma)
+    assert ea < 0.04, ea
+    assert ef < 0.4, ef
+    assert eg < 0.05, eg
+
+
+def test_large_static_force_offset():
+    """Contact force: 60 kN static + 150 N at 80 Hz growing at 0.5 1/s: amplitude 1 %."""
+    t, x, env = make_signal(1000.0, 80.0, 0.5, 150.0, dc=60e3)
+    _, tr = run(1000.0, t, x)
+    ea, ef, eg = worst_errors(tr, env, 80.0, 0.5)
+    assert ea < 0.01 and ef < 0.1 and eg < 0.05
+
+
+def test_growth_correction_matters():
+    """Without the exponential-growth correction the RMS envelope of sigma = +1 lags by a
+    factor ~1/(1 + 2 sigma tau_A) = 0.91; the corrected amplitude is within 1 %. Checks the
+    correction is what makes the 1 % (the raw value is recomputed from the filter state)."""
+    t, x, env = make_signal(1000.0, 80.0, 1.0, 1.0)
+    est, _ = run(1000.0, t, x)
+    raw = math.sqrt(2 * est.m / est.g)
+    assert abs(raw / env[-1] - 1) > 0.05
+    assert abs(est.estimate().amplitude / env[-1] - 1) < 0.01
+
+
+def test_scale_free():
+    """Amplitudes 1e-9 and 1e4 (DC scaled alike): amplitude scales exactly, frequency and
+    growth rate identical, to 1e-9 relative."""
+    res = []
+    for amp in (1e-9, 1e4):
+        t, x, env = make_signal(10000.0, 80.0, 1.0, amp, dc=20 * amp, snr_db=30, seed=3)
+        est, _ = run(10000.0, t, x)
+        res.append(est.estimate())
+    a, b = res
+    assert a.valid and b.valid
+    assert b.amplitude / a.amplitude == pytest.approx(1e13, rel=1e-9)
+    assert b.frequency_Hz == pytest.approx(a.frequency_Hz, rel=1e-9)
+    assert b.growth_rate_per_s == pytest.approx(a.growth_rate_per_s, rel=1e-9)
+
+
+def test_frequency_step_is_tracked():
+    """A jump 80 -> 100 Hz (continuous phase) at t = 2 s: the period average relaxes with
+    tau_f = 0.2 s, so 2 tau_f after the step f = 100 - 20 e^-2 = 97.3 Hz (+-0.7 Hz, the
+    update is per crossing) and after 6 tau_f it is within 0.1 Hz (20 e^-6 = 0.05 Hz)."""
+    fs = 1000.0
+    tp = np.arange(int(4 * fs)) / fs
+    freq = np.where(tp < 2.0, 80.0, 100.0)
+    phase = 2 * np.pi * np.cumsum(freq) / fs
+    est, tr = run(fs, tp, np.sin(phase))
+    before = tr.frequency_valid & (tp > 1.0) & (tp < 2.0)
+    after = tr.frequency_valid & (tp > 2.0 + 6 * 0.2)
+    assert before.any() and after.any()
+    assert np.max(np.abs(tr.frequency_Hz[before] - 80.0)) < 0.1
+    assert tr.frequency_Hz[int(2.4 * fs)] == pytest.approx(100 - 20 * math.exp(-2), abs=0.7)
+    assert np.max(np.abs(tr.frequency_Hz[after] - 100.0)) < 0.1
+
+
+def test_jittered_timestamps():
+    """Timestamps with +-5 % uniform jitter of the 1 kHz period (signal evaluated at the true
+    times): frequency within 0.1 Hz, amplitude within 2 %, growth within 0.05 1/s."""
+    fs = 1000.0
+    rng = np.random.default_rng(7)
+    tp = np.arange(3000) / fs + rng.uniform(-0.05, 0.05, 3000) / fs
+    env = 1e-6 * np.exp(0.5 * tp)
+    x = env * np.sin(2 * np.pi * 80.0 * tp)
+    _, tr = run(fs, tp + 5.0, x)
+    ea, ef, eg = worst_errors(tr, env, 80.0, 0.5)
+    assert ea < 0.02 and ef < 0.1 and eg < 0.05
+
+
+# ---------------------------------------------------------------- block vs sample path
+def _assert_trace_matches_estimates(tr, rows):
+    assert len(rows) == tr.t.size
+    for name, field in (("amplitude", "amplitude"), ("frequency_Hz", "frequency_Hz"),
+                        ("growth_rate_per_s", "growth_rate_per_s")):
+        got = np.array([getattr(r, field) for r in rows])
+        ref = getattr(tr, name)
+        assert np.array_equal(np.isnan(got), np.isnan(ref)), name
+        m = ~np.isnan(ref)
+        scale = {"amplitude": np.abs(ref[m]), "frequency_Hz": np.abs(ref[m]),
+                 "growth_rate_per_s": np.maximum(np.abs(ref[m]), 1.0)}[name]
+        assert np.all(np.abs(got[m] - ref[m]) <= 1e-12 * scale), name
+    for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid"):
+        assert np.array_equal([getattr(r, name) for r in rows], getattr(tr, name)), name
+
+
+def _dirty_record():
+    """80 Hz growing signal with noise, NaN/inf values and times, duplicates, out-of-order
+    samples and one long gap (restart)."""
+    t, x, _ = make_signal(1000.0, 80.0, 1.0, 1e4, duration=2.5, dc=6e4, snr_db=25, seed=1)
+    t, x = t.copy(), x.copy()
+    x[[100, 700, 1500]] = [np.nan, np.inf, -np.inf]
+    t[[300, 1200]] = np.nan
+    t[[900, 901]] = t[899]  # duplicates
+    t[1300] = t[1290]  # out of order
+    t[1800:] += 0.5  # gap -> restart
+    return t, x
+
+
+def test_block_equals_sample_by_sample():
+    """Sample path vs one block vs random blocks: estimates and traces agree to 1e-12
+    relative (growth rate: 1e-12 x max(|sigma|, 1 1/s)); flags and counters identical."""
+    t, x = _dirty_record()
+    fs = 1000.0
+    cfg = EstimatorConfig(sample_rate_Hz=fs)
+    ref = OnlineVibrationEstimator(cfg)
+    tr = ref.update_block(t, x, trace=True)
+    one = OnlineVibrationEstimator(cfg)
+    rows = []
+    for ti, xi in zip(t, x):
+        n_before = one.samples_seen
+        one.update(ti, xi)
+        if one.samples_seen > n_before:
+            rows.append(one.estimate())
+    _assert_trace_matches_estimates(tr, rows)
+    rng = np.random.default_rng(5)
+    cuts = np.sort(rng.choice(np.arange(1, t.size), size=40, replace=False))
+    chunked = OnlineVibrationEstimator(cfg)
+    parts = [chunked.update_block(a, b, trace=True)
+             for a, b in zip(np.split(t, cuts), np.split(x, cuts))]
+    tr2 = EstimateTrace.concatenate(parts)
+    for name in ("amplitude", "frequency_Hz", "growth_rate_per_s"):
+        np.testing.assert_allclose(getattr(tr2, name), getattr(tr, name), rtol=1e-12,
+                                   atol=1e-12 if name == "growth_rate_per_s" else 0)
+    for e in (one.estimate(), chunked.estimate()):
+        r = ref.estimate()
+        assert e.amplitude == pytest.approx(r.amplitude, rel=1e-12)
+        assert e.frequency_Hz == pytest.approx(r.frequency_Hz, rel=1e-12)
+        assert e.growth_rate_per_s == pytest.approx(r.growth_rate_per_s, abs=1e-12)
+        assert (e.samples_seen, e.samples_nonfinite, e.samples_out_of_order, e.resets,
+                e.last_time) == (r.samples_seen, r.samples_nonfinite, r.samples_out_of_order,
+                                 r.resets, r.last_time)
+        assert (e.amplitude_valid, e.frequency_valid, e.growth_rate_valid) == (
+            r.amplitude_valid, r.frequency_valid, r.growth_rate_valid)
+
+
+def test_long_record_block_equals_samples_10kHz():
+    """10 kHz, 3 s (several regression re-centrings): sample path and block path agree to
+    1e-12 at the end."""
+    t, x, _ = make_signal(10000.0, 200.0, -0.5, 1e-9, duration=3.0, dc=3e-9, snr_db=30)
+    cfg = EstimatorConfig(sample_rate_Hz=10000.0)
+    a, b = OnlineVibrationEstimator(cfg), OnlineVibrationEstimator(cfg)
+    a.update_block(t, x)
+    for ti, xi in zip(t.tolist(), x.tolist()):
+        b.update(ti, xi)
+    ea, eb = a.estimate(), b.estimate()
+    assert ea.valid and eb.valid
+    assert eb.amplitude == pytest.approx(ea.amplitude, rel=1e-12)
+    assert eb.frequency_Hz == pytest.approx(ea.frequency_Hz, rel=1e-12)
+    assert eb.growth_rate_per_s == pytest.approx(ea.growth_rate_per_s, abs=1e-12)
+
+
+# ------------------------------------------------------------------------ bad input
+def test_nonfinite_samples_skipped_and_counted():
+    """NaN/inf values or timestamps are skipped: the result equals that of the clean record
+    with those samples removed, and they are counted."""
+    t, x, env = make_signal(1000.0, 80.0, 0.0, 1.0, duration=2.0)
+    bad_x = np.array([50, 51, 400, 1999])
+    bad_t = np.array([10, 800])
+    x2, t2 = x.copy(), t.copy()
+    x2[bad_x] = [np.nan, np.inf, -np.inf, np.nan]
+    t2[bad_t] = [np.inf, np.nan]
+    keep = np.ones(t.size, bool)
+    keep[bad_x] = keep[bad_t] = False
+    est_clean, _ = run(1000.0, t[keep], x[keep])
+    est, _ = run(1000.0, t2, x2)
+    e, c = est.estimate(), est_clean.estimate()
+    assert e.samples_nonfinite == 6
+    assert e.samples_seen == keep.sum() == c.samples_seen
+    assert e.amplitude == c.amplitude and e.frequency_Hz == c.frequency_Hz
+    assert e.growth_rate_per_s == c.growth_rate_per_s
+    assert e.valid and abs(e.amplitude - 1.0) < 0.01
+
+
+def test_out_of_order_and_duplicates_skipped_and_counted():
+    """Duplicate and backward timestamps are skipped and counted, in both paths."""
+    fs = 1000.0
+    t, x, _ = make_signal(fs, 80.0, 0.0, 1.0, duration=1.0)
+    t_ins = np.concatenate([t[:500], [t[499], t[200], t[499] - 1e-9], t[500:]])
+    x_ins = np.concatenate([x[:500], [5.0, -5.0, 7.0], x[500:]])
+    est, _ = run(fs, t_ins, x_ins)
+    one = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
+    for ti, xi in zip(t_ins, x_ins):
+        one.update(ti, xi)
+    clean, _ = run(fs, t, x)
+    for e in (est.estimate(), one.estimate()):
+        assert e.samples_out_of_order == 3
+        assert e.samples_seen == t.size
+        assert e.amplitude == pytest.approx(clean.estimate().amplitude, rel=1e-12)
+
+
+def test_gap_restarts_and_revalidates():
+    """A step longer than max_gap_s restarts: all flags false right after, a reset is
+    counted, and estimates are valid and accurate again after the warm-up."""
+    fs = 1000.0
+    t, x, env = make_signal(fs, 80.0, 0.0, 1.0, duration=5.0)
+    t = t.copy()
+    t[2500:] += 0.2  # 0.2 s gap > default 10 ms
+    est, tr = run(fs, t, x)
+    assert est.estimate().resets == 1
+    assert tr.amplitude_valid[2499] and tr.frequency_valid[2499] and tr.growth_rate_valid[2499]
+    assert not (tr.amplitude_valid[2500] or tr.frequency_valid[2500]
+                or tr.growth_rate_valid[2500])
+    assert not np.isfinite(tr.amplitude[2500])  # envelope not started yet
+    e = est.estimate()
+    assert e.valid and abs(e.amplitude - 1) < 0.01 and abs(e.frequency_Hz - 80) < 0.1
+    assert e.time_since_start_s == pytest.approx(2.499, abs=1e-9)
+    # a short gap (5 ms < max_gap_s) is bridged: no reset
+    t2 = make_signal(fs, 80.0, 0.0, 1.0, duration=2.0)[0].copy()
+    t2[1000:] += 0.005
+    est2, _ = run(fs, t2, x[:2000])
+    assert est2.estimate().resets == 0
+    # configurable
+    est3, _ = run(fs, t2, x[:2000], max_gap_s=0.004)
+    assert est3.estimate().resets == 1
+
+
+def test_frequency_goes_stale_when_signal_vanishes():
+    """If crossings stop (signal becomes exactly zero), the frequency flag drops after
+    3/f_hp = 0.3 s; the amplitude decays towards 0."""
+    fs = 1000.0
+    t, x, _ = make_signal(fs, 80.0, 0.0, 1.0, duration=3.0)
+    x = x.copy()
+    x[1500:] = 0.0
+    _, tr = run(fs, t, x)
+    assert tr.frequency_valid[1490]
+    assert not tr.frequency_valid[-1]
+    assert tr.amplitude[-1] < 1e-3
+
+
+def test_empty_and_zero_input():
+    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1000.0))
+    e = est.estimate()
+    assert not (e.amplitude_valid or e.frequency_valid or e.growth_rate_valid)
+    assert math.isnan(e.amplitude) and math.isnan(e.last_time) and e.samples_seen == 0
+    assert est.update_block([], [], trace=True).t.size == 0
+    t = 1.0 + np.arange(3000) / 1000.0
+    est.update_block(t, np.full(t.size, 42.0))
+    e = est.estimate()
+    # a constant is removed to the rounding level of the DC value (eps x 42 ~ 1e-14)
+    assert e.amplitude_valid and e.amplitude < 1e-12 * 42.0
+    assert not e.frequency_valid
+    # an exactly zero signal: the log-envelope is clamped at the floor, slope exactly 0
+    z = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1000.0))
+    z.update_block(t, np.zeros(t.size))
+    e = z.estimate()
+    assert e.amplitude == 0.0 and e.growth_rate_valid and e.growth_rate_per_s == 0.0
+
+
+def test_config_validation_names_field():
+    with pytest.raises(ValueError, match="sample_rate_Hz"):
+        EstimatorConfig(sample_rate_Hz=-1.0)
+    with pytest.raises(ValueError, match="freq_min_Hz"):
+        EstimatorConfig(sample_rate_Hz=500.0, freq_max_Hz=300.0)
+    with pytest.raises(ValueError, match="envelope_tau_s"):
+        EstimatorConfig(sample_rate_Hz=1000.0, envelope_tau_s=0.0)
+    with pytest.raises(ValueError, match="length"):
+        OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1e3)).update_block([0.0], [])
