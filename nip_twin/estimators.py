@@ -103,6 +103,9 @@ __all__ = [
     "VibrationEstimate",
     "EstimateTrace",
     "OnlineVibrationEstimator",
+    "synthetic_signal",
+    "measure_accuracy",
+    "accuracy_table",
 ]
 
 
@@ -249,6 +252,9 @@ class OnlineVibrationEstimator:
     >>> est.update_block(t, x)           # many samples, same result as a loop of update()
     >>> est.estimate().amplitude
     """
+
+    #: update_block without trace runs blocks up to this size through the sample path
+    SMALL_BLOCK = 200
 
     def __init__(self, config: EstimatorConfig):
         self.config = c = config
@@ -443,6 +449,12 @@ class OnlineVibrationEstimator:
         x = np.asarray(values, dtype=float).ravel()
         if t.shape != x.shape:
             raise ValueError(f"t and values differ in length: {t.size} vs {x.size}")
+        if not trace and t.size <= self.SMALL_BLOCK:
+            # per-call overhead of the vectorised path exceeds the scalar loop here
+            up = self.update
+            for ti, xi in zip(t.tolist(), x.tolist()):
+                up(ti, xi)
+            return None
         finite = np.isfinite(t) & np.isfinite(x)
         self.samples_nonfinite += int(np.count_nonzero(~finite))
         tf = np.where(finite, t, -np.inf)

@@ -102,6 +102,18 @@ def test_accuracy_snr_20dB(fs, f, sigma):
     assert eg < 0.05, eg
 
 
+def test_hysteresis_rejects_noise_crossings_10dB():
+    """SNR 10 dB at 1 kHz, 80 Hz: with the default hysteresis (0.3 x envelope) the frequency
+    stays within 1 Hz; without hysteresis noise-induced crossings bias it by more than 1 Hz
+    (the control shows the test can fail)."""
+    t, x, env = make_signal(1000.0, 80.0, 0.0, 1.0, snr_db=10.0, seed=11)
+    _, tr = run(1000.0, t, x)
+    _, tr0 = run(1000.0, t, x, hysteresis=0.0)
+    assert tr.frequency_valid.any() and tr0.frequency_valid.any()
+    assert np.max(np.abs(tr.frequency_Hz - 80.0)[tr.frequency_valid]) < 1.0
+    assert np.max(np.abs(tr0.frequency_Hz - 80.0)[tr0.frequency_valid]) > 1.0
+
+
 def test_large_static_force_offset():
     """Contact force: 60 kN static + 150 N at 80 Hz growing at 0.5 1/s: amplitude 1 %."""
     t, x, env = make_signal(1000.0, 80.0, 0.5, 150.0, dc=60e3)
@@ -220,7 +232,11 @@ def test_block_equals_sample_by_sample():
     for name in ("amplitude", "frequency_Hz", "growth_rate_per_s"):
         np.testing.assert_allclose(getattr(tr2, name), getattr(tr, name), rtol=1e-12,
                                    atol=1e-12 if name == "growth_rate_per_s" else 0)
-    for e in (one.estimate(), chunked.estimate()):
+    # without trace: small blocks take the sample path, large ones the vectorised path
+    mixed = OnlineVibrationEstimator(cfg)
+    for a, b in zip(np.split(t, cuts[::4]), np.split(x, cuts[::4])):
+        mixed.update_block(a, b)
+    for e in (one.estimate(), chunked.estimate(), mixed.estimate()):
         r = ref.estimate()
         assert e.amplitude == pytest.approx(r.amplitude, rel=1e-12)
         assert e.frequency_Hz == pytest.approx(r.frequency_Hz, rel=1e-12)
