@@ -226,27 +226,32 @@ class NipIntegrator:
         p = self._params
         self._rebase()
         first = self._steps
-        n_rec = (first + n_steps) // self.record_every - first // self.record_every
-        out = np.empty((n_rec, 5))
+        out = np.empty((n_steps // self.record_every + 1, 5))
         # Record rows whose absolute step number is a multiple of record_every: first run the
-        # steps up to the next multiple without recording, then the rest aligned to that grid.
-        written = 0
-        lead = (-first) % self.record_every
-        lead = min(lead, n_steps)
-        scratch = np.empty((1, 5))
+        # steps up to the next multiple (recording it if reached), then the rest on that grid.
+        re = self.record_every
+        lead = (-first) % re
+        rows = []
         if lead:
-            self._k, self._j, _ = _advance_kernel(
+            take = min(lead, n_steps)
+            head = np.empty((1, 5))
+            self._k, self._j, got = _advance_kernel(
                 self._state, self._hs, self._hyl, self._hyr, self._hpl, self._hpr, self._k, self._j,
-                p.speed_mps, p.cover_circumference_m, self.dt, lead, lead + 1, self._pv, scratch)
-        rest = n_steps - lead
+                p.speed_mps, p.cover_circumference_m, self.dt, take, lead, self._pv, head)
+            rows.append(head[:got])
+        else:
+            take = 0
+        rest = n_steps - take
+        written = 0
         if rest:
             self._k, self._j, written = _advance_kernel(
                 self._state, self._hs, self._hyl, self._hyr, self._hpl, self._hpr, self._k, self._j,
-                p.speed_mps, p.cover_circumference_m, self.dt, rest, self.record_every, self._pv, out)
+                p.speed_mps, p.cover_circumference_m, self.dt, rest, re, self._pv, out)
+        rows.append(out[:written])
         self._steps += n_steps
-        # Row r is absolute step first + lead + (r + 1) * record_every.
-        t = (first + lead + (np.arange(written) + 1) * self.record_every) * self.dt
-        return _samples(t, out[:written], p)
+        rec = np.concatenate(rows)
+        t = ((first // re) + 1 + np.arange(len(rec))) * re * self.dt
+        return _samples(t, rec, p)
 
     def _rebase(self) -> None:
         """Keep the stored arc lengths small so their rounding error stays negligible."""

@@ -1,0 +1,240 @@
+"""The RK4/Hermite DDE integrator against independent references.
+
+References: jitcdde (an independent adaptive DDE solver, compiled) at tight tolerance; the
+rightmost root of the closed-form characteristic equation of the antisymmetric mode
+(MODEL.md "Linear stability"), found by Newton here and independently by spectral collocation.
+"""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from nip_twin.integrator import NipIntegrator, simulate, simulate_ensemble
+from nip_twin.model import pack
+from nip_twin.params import NipParameters
+
+P0 = NipParameters.default()
+KICK = 1e-6
+
+
+def jitcdde_reference(p, duration, dt_out, kick=KICK):
+    """x1 from jitcdde at atol 1e-15, rtol 1e-11 on the same model (smooth regime: no clipping)."""
+    jitcdde = pytest.importorskip("jitcdde")
+    y, t = jitcdde.y, jitcdde.t
+    m1, m2, k1, k2, c1, c2, d0, tr, fs, ce, damp, n0 = (float(v) for v in pack(p))
+    tau = p.delay_s
+    delta = d0 + y(0) - y(2)
+    delta_d = d0 + y(0, t - tau) - y(2, t - tau)
+    force = fs * ((tr * delta) ** 1.5 - ce * (tr * delta_d) ** 1.5) + damp * (y(1) - y(3))
+    f = [y(1), (-c1 * y(1) - k1 * y(0) - (force - n0)) / m1,
+         y(3), (-c2 * y(3) - k2 * y(2) + (force - n0)) / m2]
+    dde = jitcdde.jitcdde(f, verbose=False, max_delay=tau)
+    dde.constant_past([kick, 0.0, 0.0, 0.0], time=0.0)
+    dde.compile_C(simplify=False, verbose=False)
+    dde.set_integration_parameters(atol=1e-15, rtol=1e-11, max_step=1e-3)
+    dde.adjust_diff()
+    times = np.arange(1, int(round(duration / dt_out)) + 1) * dt_out
+    return times, np.array([dde.integrate(T)[0] for T in times])
+
+
+@pytest.mark.parametrize("speed_mpm", [480.0, 490.0])
+def test_against_jitcdde(speed_mpm):
+    # Default step 1e-4 s: max error over 2 s below 1e-4 of the kick (measured: 3.6e-11 m at
+    # 480 m/min for a 1e-6 m kick); the step halving must cut it by about 2^4.
+    p = P0.with_values(speed_mpm=speed_mpm)
+    t_ref, x_ref = jitcdde_reference(p, 2.0, 1e-3)
+    errors = []
+    for dt in (2e-4, 1e-4):
+        s = simulate(p, 2.0, kick_m=KICK, dt_s=dt, record_every=int(round(1e-3 / dt)), include_initial=False)
+        assert np.allclose(s.t, t_ref, atol=1e-12)
+        assert np.all(s.force > 0)  # smooth regime, where the reference's unclipped law is the same
+        errors.append(np.max(np.abs(s.x1 - x_ref)))
+    assert errors[1] < 1e-4 * KICK
+    assert 12 < errors[0] / errors[1] < 20   # fourth order: ratio 16
+
+
+def test_observed_order_is_four():
+    # Self-convergence at 510 m/min over 1 s (includes the delayed values from t = τ on).
+    p = P0.with_values(speed_mpm=510.0)
+    dts = [4e-4, 2e-4, 1e-4, 5e-5]
+    finals = [simulate(p, 1.0, dt_s=dt, include_initial=False).x1[-1] for dt in dts]
+    ref = simulate(p, 1.0, dt_s=1.25e-5, include_initial=False).x1[-1]
+    err = np.abs(np.array(finals) - ref)
+    orders = np.log2(err[:-1] / err[1:])
+    assert np.all(np.abs(orders - 4.0) < 0.3), orders
+
+
+def test_equilibrium_stays_at_rest_and_force_is_static_force():
+    for hold in ("load", "penetration"):
+        p = P0.with_values(hold=hold, thickness_mm=0.9)
+        s = simulate(p, 1.0, kick_m=0.0)
+        assert np.max(np.abs(s.x1)) == 0.0 and np.max(np.abs(s.x2)) == 0.0
+        assert np.allclose(s.force, p.static_force_N, rtol=1e-14)
+
+
+def _rightmost_newton(p):
+    """Rightmost root of m λ² + c'λ + k' − K e^{−λτ} (identical rolls), Newton from a grid."""
+    m = p.mass1_kg
+    cp = p.damping1_Ns_per_m + 2 * p.nip_damping_total_Ns_per_m
+    kp = p.stiffness1_N_per_m + 2 * p.nip_stiffness_N_per_m
+    K = 2 * p.relaxation_fraction * p.nip_stiffness_N_per_m
+    tau = p.delay_s
+    wn = np.sqrt(kp / m)
+    best = None
+    for w0 in np.arange(0.7 * wn, 1.3 * wn, 2.0):
+        lam = 1j * w0
+        for _ in range(100):
+            if lam.real * tau < -300:   # diverged to a far-left region: not the rightmost root
+                break
+            e = np.exp(-lam * tau)
+            step = (m * lam**2 + cp * lam + kp - K * e) / (2 * m * lam + cp + K * tau * e)
+            lam -= step
+            if abs(step) < 1e-14 * abs(lam):
+                break
+        if abs(step) < 1e-10 * abs(lam) and lam.imag > 0 and (best is None or lam.real > best.real):
+            best = lam
+    return best
+
+
+@pytest.mark.parametrize("speed_mpm", [480.0, 490.0])
+def test_linear_growth_rate_matches_rightmost_root(speed_mpm):
+    # Tiny kick (1e-10 m, 4e-7 of δ0): the solution is linear; after the other roots have
+    # decayed, the log of the oscillation peaks of y = x1 − x2 grows at Re λ and the
+    # oscillation has frequency Im λ.
+    p = P0.with_values(speed_mpm=speed_mpm)
+    lam = _rightmost_newton(p)
+    from nip_twin.analysis.roots import rightmost_roots
+    from nip_twin.model import first_order_system
+
+    A0, A1 = first_order_system(p)
+    spectral = rightmost_roots(A0, A1, p.delay_s, count=2)[0].value
+    assert abs(spectral - lam) < 1e-8 * abs(lam)
+
+    s = simulate(p, 12.0, kick_m=1e-10, include_initial=False)
+    y = s.x1 - s.x2
+    keep = s.t > 6.0
+    t, y = s.t[keep], y[keep]
+    peaks = np.flatnonzero((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:])) + 1
+    slope = np.polyfit(t[peaks], np.log(y[peaks]), 1)[0]
+    freq = 2 * np.pi * (len(peaks) - 1) / (t[peaks[-1]] - t[peaks[0]])
+    assert slope == pytest.approx(lam.real, abs=0.02)
+    assert freq == pytest.approx(lam.imag, rel=1e-3)
+
+
+def test_streaming_in_chunks_equals_one_run():
+    p = P0.with_values(speed_mpm=510.0)
+    one = NipIntegrator(p, initial=(KICK, 0, 0, 0), record_every=10).advance(1.0)
+    integ = NipIntegrator(p, initial=(KICK, 0, 0, 0), record_every=10)
+    parts = [integ.advance(d) for d in (0.0123, 0.3, 0.0007, 0.687)]
+    t = np.concatenate([q.t for q in parts])
+    x = np.concatenate([q.x1 for q in parts])
+    assert integ.time_s == pytest.approx(1.0, abs=1e-12)
+    assert np.array_equal(t, one.t[: len(t)]) and np.array_equal(x, one.x1[: len(x)])
+    assert len(t) == len(one.t) == 1000
+
+
+def test_constant_memory():
+    integ = NipIntegrator(P0, initial=(KICK, 0, 0, 0))
+    cap = integ.history_capacity
+    for _ in range(5):
+        integ.advance(1.0)
+    assert integ.history_capacity == cap
+    assert cap <= P0.delay_s / integ.dt + 10
+
+
+def test_ensemble_matches_streaming():
+    pts = [P0.with_values(speed_mpm=v, thickness_mm=s) for v in (480.0, 515.0) for s in (0.9, 1.1)]
+    ens = simulate_ensemble(pts, 0.5, kick_m=KICK, record_every=5)
+    for i, p in enumerate(pts):
+        one = simulate(p, 0.5, kick_m=KICK, record_every=5)
+        # Same kernels; only the interpolation weight is computed differently (fixed offset vs
+        # arc length), so they agree to rounding: 1e-11 of the kick over 5000 steps.
+        assert np.allclose(ens.x1[i], one.x1, rtol=0, atol=1e-11 * KICK)
+        assert np.allclose(ens.force[i], one.force, rtol=1e-13)
+
+
+def test_speed_change_delay_moves_over_one_revolution():
+    # After a speed change at t_s the delayed time t_d solves s(t_d) = s(t) − C: for t within
+    # one revolution the cover point in the nip was imprinted at the old speed.
+    v0, v1 = 480.0 / 60, 540.0 / 60
+    p0 = P0.with_values(speed_mpm=480.0)
+    integ = NipIntegrator(p0, initial=(KICK, 0, 0, 0))
+    integ.advance(0.5)
+    integ.set_parameters(p0.with_values(speed_mpm=540.0))
+    integ.advance(0.05)
+    # Compare with an explicit evaluation of the interpolated history at the analytical t_d.
+    t_now = integ.time_s
+    ts = 0.5
+    s_now = v0 * ts + v1 * (t_now - ts)
+    t_d = (s_now - 1.728) / v0    # still inside the part written at the old speed
+    ref = NipIntegrator(p0, initial=(KICK, 0, 0, 0), record_every=1)
+    hist = ref.advance(t_d + 0.001)
+    y_ref = np.interp(t_d, hist.t, hist.x1 - hist.x2)
+    yd = integ.current_sample()
+    # current_sample's force uses y(t_d); invert the force law for y(t_d).
+    p1 = integ.params
+    d = yd.delta[0]
+    a3 = (2 * p1.equivalent_radius_m * d) ** 1.5
+    el = (yd.force[0] - p1.nip_damping_total_Ns_per_m * (yd.v1[0] - yd.v2[0])) / p1.force_scale_N_per_m3
+    y_delayed = ((a3 - el) / p1.relaxation_fraction) ** (2 / 3) / (2 * p1.equivalent_radius_m) - p1.penetration_m
+    assert y_delayed == pytest.approx(y_ref, abs=1e-3 * KICK)
+    # After one new revolution the delay is C / v_new.
+    integ.advance(1.728 / v1)
+    assert integ.history_capacity >= int(1.728 / v0 / integ.dt)
+
+
+def test_speed_decrease_grows_history_and_runs():
+    integ = NipIntegrator(P0.with_values(speed_mpm=540.0), initial=(KICK, 0, 0, 0))
+    integ.advance(0.3)
+    cap = integ.history_capacity
+    integ.set_parameters(P0.with_values(speed_mpm=100.0))
+    s = integ.advance(2.0)
+    assert integ.history_capacity > cap and np.all(np.isfinite(s.x1))
+
+
+def test_kick_is_exact_jump_and_separation_runs_without_nan():
+    # A kick far larger than δ0 separates the rolls: force clipped to 0, flagged, no NaN,
+    # contact returns.
+    integ = NipIntegrator(P0)
+    integ.advance(0.01)
+    integ.kick(dx1_m=-5 * P0.penetration_m, dx2_m=0.0)
+    assert integ.state[0] == pytest.approx(-5 * P0.penetration_m)
+    s = integ.advance(1.0)
+    for f in ("x1", "v1", "x2", "v2", "force", "delta", "half_width"):
+        assert np.all(np.isfinite(getattr(s, f))), f
+    assert s.contact_lost.any() and (~s.contact_lost).any()
+    assert np.all(s.force[s.contact_lost] == 0.0) and np.all(s.force >= 0)
+    assert np.all(s.delta[s.force > 0] > 0)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="dt_s"):
+        NipIntegrator(P0, dt_s=float("nan"))
+    with pytest.raises(ValueError, match="too coarse"):
+        NipIntegrator(P0, dt_s=0.1)
+    with pytest.raises(ValueError, match="finite"):
+        NipIntegrator(P0).kick(dx1_m=float("inf"))
+    with pytest.raises(ValueError, match="cover_circumference"):
+        NipIntegrator(P0).set_parameters(P0.with_values(cover_circumference_m=2.0))
+
+
+def test_pure_python_path_matches_compiled():
+    # NUMBA_DISABLE_JIT=1 runs the same kernels as plain Python/numpy (the fallback path).
+    code = ("import numpy as np; from nip_twin.params import NipParameters as P;"
+            "from nip_twin.integrator import simulate;"
+            "s = simulate(P.default().with_values(speed_mpm=510.0), 0.25, kick_m=1e-6);"
+            "import sys; sys.stdout.buffer.write(s.x1.tobytes())")
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, check=True).stdout
+    pure = np.frombuffer(out, dtype=float)
+    from nip_twin._jit import HAVE_NUMBA
+
+    compiled = simulate(P0.with_values(speed_mpm=510.0), 0.25, kick_m=1e-6).x1
+    if not HAVE_NUMBA:
+        pytest.skip("numba not installed: only the pure path exists")
+    # Same operations in the same order; LLVM may fuse or reorder floating point slightly.
+    assert len(pure) == len(compiled)
+    assert np.allclose(pure, compiled, rtol=0, atol=1e-12 * 1e-6)
