@@ -169,11 +169,28 @@ def _cheb(N):
     return x, D
 
 
-def collocation_matrix(A0, A1, tau, n_nodes):
-    """Real matrix A_N of size n (N+1) discretising the infinitesimal generator.
+def _low_rank(A1):
+    """A1 = B P with B (n, r), P (r, n), r = numerical rank (SVD, matrix_rank tolerance)."""
+    U, sv, Vt = np.linalg.svd(A1)
+    tol = sv.max(initial=0.0) * max(A1.shape) * np.finfo(float).eps
+    r = int(np.sum(sv > tol))
+    return U[:, :r] * sv[:r], Vt[:r, :]
 
-    State ordering: block j (rows j n .. j n + n - 1) is the value at theta_j =
-    tau (cos(j pi / N) - 1) / 2, so block 0 is theta = 0 and block N is theta = -tau.
+
+def collocation_matrix(A0, A1, tau, n_nodes, *, reduced=False):
+    """Real matrix discretising the infinitesimal generator on N+1 Chebyshev nodes.
+
+    reduced=False: the standard A_N of size n (N+1). Block j (rows j n .. j n + n - 1) is
+    the value at theta_j = tau (cos(j pi / N) - 1) / 2 (block 0: theta = 0, block N:
+    theta = -tau); block row 0 = [A0, 0, ..., 0, A1], block rows j >= 1 = (2/tau) D_j kron I_n.
+
+    reduced=True: the same discretisation restricted to what the delay sees. With
+    A1 = B P (rank r), unknowns [u_0 (n); q_1 .. q_N (r each)], q_j = P u_j:
+        lambda u_0 = A0 u_0 + B q_N,
+        lambda q_j = (2/tau) (D_j0 P u_0 + sum_{k>=1} D_jk q_k),  j = 1..N.
+    Size n + r N. Its eigenvalues are those of A_N except the n - r copies of the
+    eigenvalues of (2/tau) D[1:, 1:] (derivative with a zero condition at theta = 0),
+    which approximate no characteristic root.
     """
     A0, A1, tau = _check(A0, A1, tau)
     N = int(n_nodes)
@@ -181,31 +198,42 @@ def collocation_matrix(A0, A1, tau, n_nodes):
         raise ValueError(f"n_nodes must be >= 2, got {n_nodes}")
     n = A0.shape[0]
     _, D = _cheb(N)
-    A = np.kron(D * (2.0 / tau), np.eye(n))
-    A[:n, :] = 0.0
+    D = D * (2.0 / tau)
+    if not reduced:
+        A = np.kron(D, np.eye(n))
+        A[:n, :] = 0.0
+        A[:n, :n] = A0
+        A[:n, N * n:] += A1
+        return A
+    B, P = _low_rank(A1)
+    r = B.shape[1]
+    A = np.zeros((n + r * N, n + r * N))
     A[:n, :n] = A0
-    A[:n, N * n:] += A1
+    if r:
+        A[:n, n + (N - 1) * r:] = B
+        A[n:, :n] = np.kron(D[1:, :1], P)
+        A[n:, n:] = np.kron(D[1:, 1:], np.eye(r))
     return A
 
 
-def collocation_eigenvalues(A0, A1, tau, n_nodes):
-    """All eigenvalues of :func:`collocation_matrix` (unpolished), complex array."""
-    A = collocation_matrix(A0, A1, tau, n_nodes)
+def collocation_eigenvalues(A0, A1, tau, n_nodes, *, reduced=True):
+    """Eigenvalues (unpolished, complex array) of :func:`collocation_matrix`."""
+    A = collocation_matrix(A0, A1, tau, n_nodes, reduced=reduced)
     return scipy.linalg.eigvals(A, overwrite_a=True, check_finite=False)
 
 
-def spectral_bound(A0, A1, tau, sigma, samples=256):
+def spectral_bound(A0, A1, tau, sigma, samples=96):
     """rho(sigma) [1/s]: every root with Re lambda >= sigma has |lambda| <= rho(sigma).
 
     rho = max over |z| = exp(-sigma tau) of the spectral radius of A0 + z A1, sampled at
-    ``samples`` points of the circle and enlarged by 3 % for the sampling.
+    ``samples`` points of the circle and enlarged by 5 % for the sampling.
     """
     A0, A1, tau = _check(A0, A1, tau)
     r = np.exp(-float(sigma) * tau)
     z = r * np.exp(2j * np.pi * np.arange(samples) / samples)
     mats = A0[None, :, :] + z[:, None, None] * A1[None, :, :]
     ev = np.linalg.eigvals(mats)
-    return 1.03 * float(np.max(np.abs(ev)))
+    return 1.05 * float(np.max(np.abs(ev)))
 
 
 def nodes_required(rho, tau):
@@ -391,13 +419,49 @@ def _attempt(A0, A1, tau, N, count, tol):
     return lam, raw
 
 
+def _winding_check(A0, A1, tau, lam, count):
+    """Cut between root ``count`` and a later one (widest of the next gaps; below all
+    roots if fewer were found) and compare the argument-principle count with the roots
+    found right of the cut. Returns (ok, n_inside, sigma_cut, rho, winding, expected)."""
+    re = lam.real
+    if lam.size > count:
+        hi = min(lam.size - 1, count + 3)
+        gaps = re[count - 1:hi] - re[count:hi + 1]
+        i = count - 1 + int(np.argmax(gaps))
+        sigma_cut = 0.5 * (re[i] + re[i + 1])
+        gap = re[i] - re[i + 1]
+    else:  # fewer roots than asked for: cut below all of them
+        i = lam.size - 1
+        gap = 2.0 / tau
+        sigma_cut = (re[-1] if lam.size else 0.0) - 0.5 * gap
+    inside = lam[: i + 1]
+    rho = spectral_bound(A0, A1, tau, sigma_cut)
+    if inside.size:
+        rho = max(rho, float(np.max(np.abs(inside))))
+    expected = int(np.sum(np.where(inside.imag == 0.0, 1, 2)))
+    try:
+        w = winding_count(A0, A1, tau, sigma_cut, rho, min_distance=0.5 * gap)
+    except NotConvergedError:
+        w = -1
+    return w == expected, i + 1, float(sigma_cut), float(rho), w, expected
+
+
+def _agree(a, b, count, tol):
+    if a.size < min(count, b.size) or b.size < min(count, a.size):
+        return False
+    m = min(count, a.size)
+    return bool(np.all(np.abs(a[:m] - b[:m]) <= tol * (1 + np.abs(b[:m]))))
+
+
 def rightmost_roots_result(A0, A1, tau, count=6, *, n_nodes=None, max_nodes=None,
-                           tol=1e-10):
+                           tol=1e-10, verify="winding"):
     """Rightmost characteristic roots with diagnostics (see :func:`rightmost_roots`)."""
     A0, A1, tau = _check(A0, A1, tau)
     count = int(count)
     if count < 1:
         raise ValueError("count must be >= 1")
+    if verify not in ("winding", "refine", "both"):
+        raise ValueError(f"verify must be 'winding', 'refine' or 'both', got {verify!r}")
     if n_nodes is None:
         N = nodes_required(spectral_bound(A0, A1, tau, 0.0), tau)
         max_nodes = 1200 if max_nodes is None else int(max_nodes)
@@ -405,45 +469,43 @@ def rightmost_roots_result(A0, A1, tau, count=6, *, n_nodes=None, max_nodes=None
         N = int(n_nodes)
         max_nodes = N if max_nodes is None else int(max_nodes)
     history = []
+    sigma_cut, rho, w = float("nan"), float("nan"), -1
     while True:
         lam, raw = _attempt(A0, A1, tau, N, count, tol)
-        ok = False
-        if lam.size > count:
-            # cut between root `count` and a later one, at the widest of the next gaps
-            re = lam.real
-            hi = min(lam.size - 1, count + 3)
-            gaps = re[count - 1:hi] - re[count:hi + 1]
-            i = count - 1 + int(np.argmax(gaps))
-            sigma_cut = 0.5 * (re[i] + re[i + 1])
-            gap = re[i] - re[i + 1]
-            rho = max(spectral_bound(A0, A1, tau, sigma_cut), float(np.max(np.abs(lam[: i + 1]))))
-            inside = lam[: i + 1]
-            expected = int(np.sum(np.where(inside.imag == 0.0, 1, 2)))
-            need = nodes_required(rho, tau)
-            try:
-                w = winding_count(A0, A1, tau, sigma_cut, rho, min_distance=0.5 * gap)
-            except NotConvergedError:
-                w = -1
+        ok, n_in = True, min(count, lam.size)
+        need = N + 1
+        if verify in ("winding", "both"):
+            okw, n_in, sigma_cut, rho, w, expected = _winding_check(A0, A1, tau, lam, count)
             history.append((N, w, expected))
-            ok = (w == expected)
-        else:
-            history.append((N, None, lam.size))
-            need = N + 1
-        if ok:
-            roots = _make_roots(lam[: max(count, i + 1)], raw[: max(count, i + 1)], A0, A1, tau)
-            return RootsResult(roots[:count] if len(roots) >= count else roots, N,
-                               float(sigma_cut), float(rho), w, history)
+            ok &= okw
+            need = nodes_required(rho, tau)
+        if verify in ("refine", "both") and ok:
+            # agreement with a finer discretisation, and N resolving |lambda| tau / 2
+            N2 = int(np.ceil(1.25 * N)) + 4
+            lam2, _ = _attempt(A0, A1, tau, N2, count, tol)
+            top = lam[:count]
+            okr = (_agree(lam, lam2, count, 1e3 * tol)
+                   and (top.size == 0 or N >= nodes_required(float(np.max(np.abs(top))), tau)))
+            history.append((N, "agree" if okr else "differ", N2))
+            if not okr:
+                need = max(need, N2)
+            ok &= okr
+        if ok and lam.size:
+            keep = max(min(count, lam.size), n_in)
+            roots = _make_roots(lam[:keep], raw[:keep], A0, A1, tau)
+            return RootsResult(roots[:count], N, sigma_cut, rho, w, history)
         newN = max(need, int(np.ceil(1.25 * N)))
         if newN > max_nodes:
             if N >= max_nodes:
                 raise NotConvergedError(
                     f"rightmost roots not verified with N <= {max_nodes} Chebyshev nodes "
-                    f"(attempts (N, winding, found): {history}); pass a larger max_nodes")
+                    f"(attempts: {history}); pass a larger max_nodes")
             newN = max_nodes
         N = newN
 
 
-def rightmost_roots(A0, A1, tau, count=6, *, n_nodes=None, max_nodes=None, tol=1e-10):
+def rightmost_roots(A0, A1, tau, count=6, *, n_nodes=None, max_nodes=None, tol=1e-10,
+                    verify="winding"):
     """The ``count`` rightmost characteristic roots of x' = A0 x + A1 x(t - tau).
 
     A0, A1: real (n, n) [1/s]; tau: delay [s].
@@ -456,9 +518,16 @@ def rightmost_roots(A0, A1, tau, count=6, *, n_nodes=None, max_nodes=None, tol=1
     (x1.25) until verified, at most max_nodes (default 1200).
     n_nodes=N: start at N; with max_nodes=None the discretisation is fixed at N and
     NotConvergedError is raised if the verification fails.
+
+    verify="winding" (default): argument principle around all roots right of a cut
+    below the reported ones (module docstring). verify="refine": the ``count`` polished
+    roots at N and at ceil(1.25 N) + 4 agree to 1e3 tol (relative) and
+    N >= nodes_required(max |lambda|). verify="both": both.
+    Fewer than ``count`` roots are returned only if the winding check proves there are
+    no more right of the cut (e.g. A1 = 0: the n eigenvalues of A0).
     """
     return rightmost_roots_result(A0, A1, tau, count, n_nodes=n_nodes,
-                                  max_nodes=max_nodes, tol=tol).roots
+                                  max_nodes=max_nodes, tol=tol, verify=verify).roots
 
 
 # ----------------------------------------------------------------------------

@@ -212,3 +212,63 @@ def test_four_dim_consistency_and_timing():
         assert abs(x.value - y.value) < ROOT_RTOL * abs(y.value)
     # generous bound: the shared CI machine is noisy (typically ~0.06 s single-threaded)
     assert elapsed < 2.0
+
+
+@pytest.mark.parametrize("verify", ["refine", "both"])
+def test_refine_verification(verify):
+    a, w0, b, tau = -1.0, 550.0, -8.0, 0.2
+    A0, A1 = rotated_system(a, w0, b)
+    ref = rotated_reference(a, w0, b, tau)
+    res = R.rightmost_roots_result(A0, A1, tau, 6, verify=verify)
+    assert_roots_match(res.roots, ref, 6)
+    assert any(h[1] == "agree" for h in res.history)
+    # too few nodes, fixed: the refined discretisation disagrees -> raise
+    with pytest.raises(R.NotConvergedError):
+        R.rightmost_roots(A0, A1, tau, 6, n_nodes=20, verify="refine")
+    res = R.rightmost_roots_result(A0, A1, tau, 6, n_nodes=20, max_nodes=400, verify=verify)
+    assert res.n_nodes > 20
+    assert_roots_match(res.roots, ref, 6)
+
+
+def test_no_delay_coupling_finite_spectrum():
+    # A1 = 0: the roots are the n eigenvalues of A0 only; asking for more returns those,
+    # verified by the winding count (no other roots right of the cut).
+    A0 = np.array([[-1.0, 5.0], [-5.0, -1.0]])
+    rts = R.rightmost_roots(A0, np.zeros((2, 2)), 0.3, 4)
+    assert len(rts) == 1
+    assert abs(rts[0].value - (-1 + 5j)) < 1e-12 * 5
+
+
+def test_reduced_collocation_same_spectrum():
+    # reduced (n + r N, rank A1 = 1 here) vs standard n (N+1) discretisation: every
+    # reduced eigenvalue is an eigenvalue of the standard one (dense eig of a
+    # non-normal matrix: agreement to ~1e-9 relative is what rounding allows here).
+    (A0, A1), tau = _four_dim_nip_like()
+    full = R.collocation_eigenvalues(A0, A1, tau, 60, reduced=False)
+    red = R.collocation_eigenvalues(A0, A1, tau, 60, reduced=True)
+    assert red.size == 4 + 60 and full.size == 4 * 61
+    top = red[np.argsort(-red.real)][:20]
+    for x in top:
+        assert np.min(np.abs(full - x)) < 1e-9 * abs(x)
+
+
+def test_four_dim_dense_against_lambert():
+    # two rotated blocks (omega0 tau = 110 and 90) mixed by a dense similarity T, so A0 and
+    # A1 are full, non-normal 4x4 matrices with Lambert-W roots.
+    tau = 0.2
+    blocks = [(-1.0, 550.0, -8.0), (-0.5, 450.0, -3.0)]
+    T = np.array([[1.0, 0.3, -0.2, 0.5], [0.1, 1.0, 0.4, -0.3],
+                  [0.2, -0.6, 1.0, 0.1], [-0.4, 0.2, 0.3, 1.0]])
+    Ti = np.linalg.inv(T)
+    B0 = np.zeros((4, 4)); B1 = np.zeros((4, 4))
+    ref = []
+    for i, (a, w0, b) in enumerate(blocks):
+        X0, X1 = rotated_system(a, w0, b)
+        B0[2 * i:2 * i + 2, 2 * i:2 * i + 2] = X0
+        B1[2 * i:2 * i + 2, 2 * i:2 * i + 2] = X1
+        ref.append(rotated_reference(a, w0, b, tau))
+    ref = np.concatenate(ref)
+    ref = ref[np.argsort(-ref.real)]
+    A0, A1 = T @ B0 @ Ti, T @ B1 @ Ti
+    res = R.rightmost_roots_result(A0, A1, tau, 8, verify="both")
+    assert_roots_match(res.roots, ref, 8)
