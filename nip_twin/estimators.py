@@ -247,10 +247,19 @@ class OnlineVibrationEstimator:
     """Online amplitude / frequency / growth-rate estimator (see the module docstring for the
     recursions, time constants and warm-up). Constant memory, constant cost per sample.
 
-    >>> est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1000.0))
-    >>> est.update(0.0, 60e3)            # one sample (t in s, value in signal units)
-    >>> est.update_block(t, x)           # many samples, same result as a loop of update()
-    >>> est.estimate().amplitude
+    Usage::
+
+        est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1000.0))
+        est.update(t_s, force_N)                  # one sample
+        est.update_block(t_array, force_array)    # many; same result as a loop of update()
+        e = est.estimate()                        # VibrationEstimate (frozen dataclass)
+        if e.amplitude_valid: ...
+
+    The sample path is plain Python arithmetic that mirrors, operation by operation,
+    ``scipy.signal.sosfilt``'s transposed direct form II (a call of sosfilt costs ~50 us, too
+    much per sample); the block path calls sosfilt with the carried ``zi``. The two agree to
+    rounding (tested to 1e-12 relative). Blocks of at most ``SMALL_BLOCK`` samples without a
+    trace are run through the sample path (less call overhead).
     """
 
     #: update_block without trace runs blocks up to this size through the sample path
@@ -275,6 +284,8 @@ class OnlineVibrationEstimator:
         self.b_s = 1.0 - self.lam_s
         self.sos_s = _ema_sos(self.lam_s)
         self.recentre_every = max(1, int(round(c.growth_tau_s * fs)))
+        self._max_gap = c.max_gap_s_eff
+        self._kappa = float(c.hysteresis)
         # elapsed-time thresholds after a (re)start
         self.t_env = self.t_bp
         self.t_reg = self.t_bp + 6 * c.envelope_tau_s
@@ -378,7 +389,7 @@ class OnlineVibrationEstimator:
             return
         if not self._started:
             self._start(t, x)
-        elif t - self.t_last > self.config.max_gap_s_eff:
+        elif t - self.t_last > self._max_gap:
             self.resets += 1
             self._start(t, x)
         self.t_last = t
@@ -413,7 +424,7 @@ class OnlineVibrationEstimator:
         yp, tp = self.zc_yprev, self.zc_tprev
         if yp <= 0.0 and y > 0.0:
             self.pending = tp + (t - tp) * (-yp) / (y - yp)
-        thr = self.config.hysteresis * a_raw
+        thr = self._kappa * a_raw
         if y < -thr:
             self.armed = True
         elif y > thr and self.armed:
@@ -465,7 +476,7 @@ class OnlineVibrationEstimator:
         parts = []
         if ta.size:
             steps = np.diff(np.concatenate([[self.t_last], ta]))
-            gap = steps > self.config.max_gap_s_eff
+            gap = steps > self._max_gap
             if not self._started:
                 gap[0] = False
             starts = np.flatnonzero(gap)
@@ -556,7 +567,7 @@ class OnlineVibrationEstimator:
         with np.errstate(invalid="ignore", divide="ignore"):
             zc = (yp <= 0.0) & (y > 0.0)
             tcand = tp + (t - tp) * (-yp) / (y - yp)
-        thr = self.config.hysteresis * a_raw
+        thr = self._kappa * a_raw
         ev = np.where(y < -thr, -1, np.where(y > thr, 1, 0))
         idx = np.arange(n)
         last_nz = np.maximum.accumulate(np.where(ev != 0, idx, -1))
@@ -720,20 +731,21 @@ def measure_accuracy(fs_Hz, f_Hz, sigma_per_s, amplitude=1.0, snr_dB=None, seed=
 def accuracy_table(seeds=(0, 1, 2)) -> str:
     """Markdown table of worst-case errors (see :func:`measure_accuracy`) on the test grid:
     fs in {1, 10} kHz, f in {40, 80, 200} Hz, sigma in {-1, 0, +1} 1/s, noise-free and SNR
-    20 dB (worst over ``seeds``); 3 s records, DC offset 50 x amplitude, default config."""
+    20 dB (worst over ``seeds``), plus 80 Hz at SNR 10 dB; 3 s records, DC offset
+    50 x amplitude, default config."""
     lines = ["| fs (kHz) | f (Hz) | sigma (1/s) | noise | amplitude err (%) | "
              "frequency err (Hz) | growth err (1/s) |",
              "|---:|---:|---:|---|---:|---:|---:|"]
-    for fs in (1000.0, 10000.0):
-        for f in (40.0, 80.0, 200.0):
-            for sg in (-1.0, 0.0, 1.0):
-                for snr in (None, 20.0):
-                    runs = [measure_accuracy(fs, f, sg, snr_dB=snr, seed=s)
-                            for s in (seeds if snr is not None else (0,))]
-                    a, fr, g = (max(r[i] for r in runs) for i in range(3))
-                    lines.append(f"| {fs / 1000:g} | {f:g} | {sg:+g} | "
-                                 f"{'none' if snr is None else f'{snr:g} dB'} | "
-                                 f"{100 * a:.3f} | {fr:.4f} | {g:.4f} |")
+    cases = [(fs, f, sg, snr) for fs in (1000.0, 10000.0) for f in (40.0, 80.0, 200.0)
+             for sg in (-1.0, 0.0, 1.0) for snr in (None, 20.0)]
+    cases += [(fs, 80.0, 0.0, 10.0) for fs in (1000.0, 10000.0)]  # beyond the test grid
+    for fs, f, sg, snr in cases:
+        runs = [measure_accuracy(fs, f, sg, snr_dB=snr, seed=s)
+                for s in (seeds if snr is not None else (0,))]
+        a, fr, g = (max(r[i] for r in runs) for i in range(3))
+        lines.append(f"| {fs / 1000:g} | {f:g} | {sg:+g} | "
+                     f"{'none' if snr is None else f'{snr:g} dB'} | "
+                     f"{100 * a:.3f} | {fr:.4f} | {g:.4f} |")
     return "\n".join(lines)
 
 
