@@ -291,7 +291,12 @@ class NipParameters:
         out = {}
         for spec in SPECS:
             v = getattr(self, spec.attr)
-            out[spec.name] = v if spec.choices else v / spec.scale
+            if spec.choices:
+                out[spec.name] = v
+                continue
+            x = v / spec.scale
+            short = float(f"{x:.12g}")  # 490.0 rather than 489.99999999999994 when it maps back exactly
+            out[spec.name] = short if short * spec.scale == v else x
         return out
 
     def to_yaml(self, path: str | Path, node_name: str = "/**") -> None:

@@ -1,0 +1,177 @@
+"""``nip-twin``: command line of the numerical core (no ROS needed).
+
+Sub-commands::
+
+    nip-twin params [--config F] [--json]
+    nip-twin simulate --speed-mpm V --thickness-mm S --duration-s T [--kick-m X] --out run.npz|run.csv
+    nip-twin calibration [--config F] [--json]     # rightmost roots at the paper's speeds
+
+Errors in parameters print one line naming the parameter, its value and the allowed range,
+and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .params import NipParameters, ParameterError
+
+PAPER_SPEEDS_MPM = (480.0, 490.0, 510.0, 520.0, 540.0)
+CALIBRATION_THICKNESSES_MM = (0.9, 1.0, 1.1)
+
+
+def _load(args) -> NipParameters:
+    p = NipParameters.from_yaml(args.config) if args.config else NipParameters.default()
+    changes = {}
+    for name in ("speed_mpm", "thickness_mm", "hold"):
+        value = getattr(args, name, None)
+        if value is not None:
+            changes[name] = value
+    for item in getattr(args, "set", None) or []:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise ParameterError(f"--set {item!r}: expected NAME=VALUE")
+        changes[key] = raw if key in ("hold", "contact_law") else _number(key, raw)
+    return p.with_values(**changes) if changes else p
+
+
+def _number(key: str, raw: str) -> float:
+    try:
+        return float(raw)
+    except ValueError:
+        raise ParameterError(f"parameter '{key}' = {raw!r} is not a number") from None
+
+
+def _common(sub: argparse.ArgumentParser, operating_point: bool = True) -> None:
+    sub.add_argument("--config", type=Path, help="ROS 2 parameter file (default: packaged config/nip.yaml)")
+    if operating_point:
+        sub.add_argument("--speed-mpm", dest="speed_mpm", type=float, help="surface speed [m/min]")
+        sub.add_argument("--thickness-mm", dest="thickness_mm", type=float, help="cover thickness [mm]")
+        sub.add_argument("--hold", choices=("load", "penetration"), help="what a thickness change holds")
+    sub.add_argument("--set", action="append", metavar="NAME=VALUE",
+                     help="override any parameter by its file name (repeatable)")
+
+
+def cmd_params(args) -> int:
+    p = _load(args)
+    out = {"parameters": p.to_mapping(), "derived": p.derived()}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for section, values in out.items():
+            print(f"[{section}]")
+            for k, v in values.items():
+                print(f"  {k:32s} {v:.6g}" if isinstance(v, float) else f"  {k:32s} {v}")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from .integrator import DEFAULT_DT_S, simulate
+
+    p = _load(args)
+    if not (math.isfinite(args.duration_s) and 0 < args.duration_s <= 3600):
+        raise ParameterError(f"--duration-s = {args.duration_s!r} is out of range: allowed (0, 3600] s")
+    if not math.isfinite(args.kick_m) or abs(args.kick_m) >= p.thickness_m:
+        raise ParameterError(f"--kick-m = {args.kick_m!r} is out of range: allowed |kick| < thickness "
+                             f"{p.thickness_m:g} m")
+    dt = args.dt_s or DEFAULT_DT_S
+    every = max(1, int(round(1.0 / (args.sample_rate_hz * dt))))
+    s = simulate(p, args.duration_s, kick_m=args.kick_m, dt_s=dt, record_every=every)
+    cols = {"t": s.t, "x1": s.x1, "x2": s.x2, "v1": s.v1, "v2": s.v2, "delta": s.delta, "N": s.force,
+            "contact_lost": s.contact_lost.astype(np.int8)}
+    out = Path(args.out)
+    if out.suffix == ".npz":
+        np.savez(out, **cols, parameters=json.dumps(p.to_mapping()))
+    elif out.suffix == ".csv":
+        header = "t_s,x1_m,x2_m,v1_mps,v2_mps,delta_m,N_N,contact_lost"
+        np.savetxt(out, np.column_stack(list(cols.values())), delimiter=",", header=header, comments="",
+                   fmt=["%.6f"] + ["%.10e"] * 6 + ["%d"])
+    else:
+        raise ParameterError(f"--out {out}: the file name must end in .npz or .csv")
+    amp = float(np.max(np.abs(s.x1[s.t >= s.t[-1] - min(1.0, s.t[-1] / 2)])))
+    print(f"wrote {out}: {len(s.t)} samples over {s.t[-1]:g} s at {p.speed_mps * 60:g} m/min, "
+          f"s = {p.thickness_m * 1e3:g} mm; max |x1| over the last second {amp:.4g} m; "
+          f"contact lost in {int(s.contact_lost.sum())} samples")
+    return 0
+
+
+def calibration_table(p: NipParameters) -> list[dict]:
+    """Rightmost characteristic root at the paper's speeds and s = 0.9, 1.0, 1.1 mm."""
+    from .analysis.roots import rightmost_roots
+    from .model import first_order_system
+
+    rows = []
+    for s_mm in CALIBRATION_THICKNESSES_MM:
+        for v in PAPER_SPEEDS_MPM:
+            q = p.with_values(speed_mpm=v, thickness_mm=s_mm)
+            a0, a1 = first_order_system(q)
+            root = rightmost_roots(a0, a1, q.delay_s, count=2)[0]
+            rows.append({"thickness_mm": s_mm, "speed_mpm": v, "delay_s": q.delay_s,
+                         "static_force_N": q.static_force_N,
+                         "growth_rate_per_s": root.value.real,
+                         "frequency_Hz": abs(root.value.imag) / (2 * math.pi),
+                         "residual": root.residual, "stable": root.value.real < 0})
+    return rows
+
+
+def cmd_calibration(args) -> int:
+    p = _load(args)
+    rows = calibration_table(p)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(f"Rightmost characteristic root Re λ [1/s] / frequency [Hz]; hold = {p.hold}, "
+          f"N0 = {p.static_force_N / 1e3:.1f} kN at {p.thickness_m * 1e3:g} mm")
+    print("| s [mm] | " + " | ".join(f"{v:g} m/min" for v in PAPER_SPEEDS_MPM) + " |")
+    print("|---|" + "---|" * len(PAPER_SPEEDS_MPM))
+    for s_mm in CALIBRATION_THICKNESSES_MM:
+        cells = [f"{r['growth_rate_per_s']:+.3f} / {r['frequency_Hz']:.2f}"
+                 + ("" if r["stable"] else " **U**") for r in rows if r["thickness_mm"] == s_mm]
+        print(f"| {s_mm:g} | " + " | ".join(cells) + " |")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="nip-twin", description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    sp = sub.add_parser("params", help="print all parameters and derived quantities")
+    _common(sp)
+    sp.add_argument("--json", action="store_true", help="JSON output")
+    sp.set_defaults(func=cmd_params)
+
+    sp = sub.add_parser("simulate", help="integrate the nonlinear model from a small perturbation")
+    _common(sp)
+    sp.add_argument("--duration-s", dest="duration_s", type=float, required=True, help="simulated time [s]")
+    sp.add_argument("--kick-m", dest="kick_m", type=float, default=1e-6,
+                    help="initial displacement of roll 1 (constant past) [m], default 1e-6")
+    sp.add_argument("--dt-s", dest="dt_s", type=float, help="integration step [s] (default 1e-4)")
+    sp.add_argument("--sample-rate-hz", dest="sample_rate_hz", type=float, default=1000.0,
+                    help="output sample rate [Hz], default 1000")
+    sp.add_argument("--out", required=True, help="output file, .npz or .csv")
+    sp.set_defaults(func=cmd_simulate)
+
+    sp = sub.add_parser("calibration", help="rightmost roots at the paper's speeds, s = 0.9/1.0/1.1 mm")
+    _common(sp, operating_point=False)
+    sp.add_argument("--json", action="store_true", help="JSON output")
+    sp.set_defaults(func=cmd_calibration)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ParameterError, ValueError) as exc:
+        print(f"nip-twin {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,62 @@
+"""The nip-twin command line, run as a user runs it (a subprocess of `python -m nip_twin.cli`)."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+
+def run(*args, check=True):
+    r = subprocess.run([sys.executable, "-m", "nip_twin.cli", *args], capture_output=True, text=True)
+    if check and r.returncode != 0:
+        raise AssertionError(r.stderr)
+    return r
+
+
+def test_params_json_has_si_and_derived_keys():
+    out = json.loads(run("params", "--json", "--speed-mpm", "510").stdout)
+    d = out["derived"]
+    assert out["parameters"]["speed_mpm"] == 510.0
+    assert d["delay_s"] == pytest.approx(1.728 / 8.5)
+    assert d["static_force_N"] == pytest.approx(60_000.0)
+    for key in ("nip_mode_frequency_Hz", "nip_stiffness_N_per_m", "nominal_penetration_m",
+                "roll1_frequency_Hz", "contact_half_width_m"):
+        assert key in d
+
+
+@pytest.mark.parametrize("fmt", ["npz", "csv"])
+def test_simulate_writes_columns(tmp_path, fmt):
+    out = tmp_path / f"run.{fmt}"
+    r = run("simulate", "--speed-mpm", "480", "--thickness-mm", "1.0", "--duration-s", "0.5", "--out", str(out))
+    assert "wrote" in r.stdout
+    if fmt == "npz":
+        z = np.load(out)
+        assert len(z["t"]) == 501 and z["x1"][0] == 1e-6
+        assert np.all(z["N"] > 0) and json.loads(str(z["parameters"]))["speed_mpm"] == 480.0
+    else:
+        rows = list(csv.DictReader(out.open()))
+        assert len(rows) == 501 and set(rows[0]) >= {"t_s", "x1_m", "x2_m", "v1_mps", "v2_mps", "delta_m", "N_N"}
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["params", "--thickness-mm", "-1"], "'thickness_mm' = -1.0 is out of range: allowed [0.05, 50]"),
+    (["params", "--speed-mpm", "0"], "'speed_mpm' = 0.0 is out of range"),
+    (["params", "--speed-mpm", "nan"], "'speed_mpm' = nan"),
+    (["params", "--set", "bogus=1"], "unknown parameter(s) 'bogus'"),
+    (["simulate", "--duration-s", "-1", "--out", "x.npz"], "--duration-s = -1.0 is out of range"),
+    (["simulate", "--duration-s", "1", "--out", "x.txt"], "must end in .npz or .csv"),
+])
+def test_bad_input_exits_2_with_a_clear_message(tmp_path, args, needle):
+    r = run(*args, check=False)
+    assert r.returncode == 2 and needle in r.stderr, r.stderr
+
+
+def test_calibration_reproduces_paper_alternation_at_1mm():
+    rows = json.loads(run("calibration", "--json").stdout)
+    at1 = {r["speed_mpm"]: r for r in rows if r["thickness_mm"] == 1.0}
+    assert [at1[v]["stable"] for v in (480, 490, 510, 520, 540)] == [False, True, False, True, False]
+    assert all(r["residual"] < 1e-10 for r in rows)
+    assert all(abs(at1[v]["frequency_Hz"] - 82.5) < 1.0 for v in at1)
