@@ -14,6 +14,8 @@ Method (see docs/analysis.md, "Methods"):
    the (n (N+1))-square matrix A_N has block row 0 = [A0, 0, ..., 0, A1] and block
    rows j >= 1 = (2/tau) (D_N kron I_n)_j (Chebyshev differentiation). Its eigenvalues
    approximate the characteristic roots with |lambda| tau / 2 well below N.
+   Used in the exactly reduced form of size n + rank(A1) N (collocation_matrix,
+   reduced=True): only P u_j (A1 = B P) enters the delayed term.
 2. Newton polishing on det Delta(lambda) = 0:
    lambda <- lambda - 1 / trace(Delta(lambda)^{-1} Delta'(lambda)).
    Right/left null vectors from the SVD of Delta at the polished root.
@@ -21,11 +23,16 @@ Method (see docs/analysis.md, "Methods"):
    |lambda| <= rho(sigma) = max_{|z| = exp(-sigma tau)} spectral radius(A0 + z A1)
    (lambda is an eigenvalue of A0 + z A1 with z = exp(-lambda tau); the spectral
    radius is subharmonic in z, so its maximum over the disc is on the circle).
-   N is chosen >= ceil(NODES_PER_HALF_RADIAN * rho tau / 2 + NODES_MARGIN), and the
+   N starts at ceil(NODES_PER_HALF_RADIAN * rho(0) tau / 2 + NODES_MARGIN), and the
    roots reported are verified by the argument principle: the winding number of
-   det Delta around the rectangle [sigma_cut, rho] x [-rho, rho] must equal the
+   det Delta around the rectangle (sigma_cut, rho] x [-rho, rho] must equal the
    number of polished roots (with conjugates) inside it. If not, N is increased
-   (up to ``max_nodes``) and, failing that, :class:`NotConvergedError` is raised.
+   to max(1.25 N, N required by rho(sigma_cut)), up to ``max_nodes``; failing that,
+   :class:`NotConvergedError` is raised. Optional second check (verify="refine"):
+   agreement of the polished roots at N and 1.25 N + 4.
+
+Performance: the eigenproblem dominates; for the nip (n = 4, rank A1 = 1, omega tau
+~ 110) N ~ 70, a 75 x 75 dense eig, ~15 ms per call.
 
 Only numpy/scipy; no ROS.
 """
