@@ -178,6 +178,38 @@ def test_jittered_timestamps():
     assert ea < 0.02 and ef < 0.1 and eg < 0.05
 
 
+@pytest.mark.parametrize("record_every", [1, 10])  # 10 kHz and 1 kHz
+@pytest.mark.parametrize("speed_mpm", [480.0, 490.0])  # unstable / stable (default params)
+def test_on_simulator_output(speed_mpm, record_every):
+    """The twin's own output, y = x1 - x2 after a 1e-10 m kick (linear regime), 6 s: from
+    t = 3 s the growth rate is within 0.01 1/s of Re(lambda) of the rightmost root and the
+    frequency within 0.05 Hz of Im(lambda)/2pi; at t = 5 s the amplitude is within 1 % of the
+    Hilbert envelope of the record (scipy.signal.hilbert, offline, away from the edges)."""
+    from scipy.signal import hilbert
+
+    params = pytest.importorskip("nip_twin.params")
+    integrator = pytest.importorskip("nip_twin.integrator")
+    model = pytest.importorskip("nip_twin.model")
+    roots = pytest.importorskip("nip_twin.analysis.roots")
+    p = params.NipParameters.default().with_values(speed_mpm=speed_mpm)
+    A0, A1 = model.first_order_system(p)
+    lam = roots.rightmost_roots(A0, A1, p.delay_s, count=1)[0].value
+    s = integrator.simulate(p, 6.0, kick_m=1e-10, record_every=record_every,
+                            include_initial=False)
+    y = s.x1 - s.x2
+    fs = round(1.0 / float(np.median(np.diff(s.t))))
+    _, tr = run(float(fs), s.t, y)
+    late = s.t > 3.0
+    assert tr.growth_rate_valid[late].all() and tr.frequency_valid[late].all()
+    assert np.max(np.abs(tr.growth_rate_per_s[late] - lam.real)) < 0.01
+    assert np.max(np.abs(tr.frequency_Hz[late] - lam.imag / (2 * np.pi))) < 0.05
+    seg = s.t >= 4.0
+    env = np.abs(hilbert(y[seg]))
+    i, j = np.searchsorted(s.t[seg], 5.0), np.searchsorted(s.t, 5.0)
+    assert tr.amplitude_valid[j]
+    assert abs(tr.amplitude[j] / env[i] - 1) < 0.01
+
+
 # ---------------------------------------------------------------- block vs sample path
 def _assert_trace_matches_estimates(tr, rows):
     assert len(rows) == tr.t.size
