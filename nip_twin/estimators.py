@@ -105,7 +105,9 @@ __all__ = [
     "OnlineVibrationEstimator",
     "synthetic_signal",
     "measure_accuracy",
+    "accuracy_row",
     "accuracy_table",
+    "simulator_table",
 ]
 
 
@@ -728,24 +730,70 @@ def measure_accuracy(fs_Hz, f_Hz, sigma_per_s, amplitude=1.0, snr_dB=None, seed=
     return tuple(out)
 
 
+ACCURACY_HEADER = ("| fs (kHz) | f (Hz) | sigma (1/s) | noise | amplitude err (%) | "
+                   "frequency err (Hz) | growth err (1/s) |\n|---:|---:|---:|---|---:|---:|---:|")
+
+
+def accuracy_row(fs_Hz, f_Hz, sigma_per_s, snr_dB=None, seeds=(0, 1, 2)) -> str:
+    """One markdown row of :func:`accuracy_table` (worst over ``seeds`` when noisy)."""
+    runs = [measure_accuracy(fs_Hz, f_Hz, sigma_per_s, snr_dB=snr_dB, seed=s)
+            for s in (seeds if snr_dB is not None else (0,))]
+    a, fr, g = (max(r[i] for r in runs) for i in range(3))
+    noise = "none" if snr_dB is None else f"{snr_dB:g} dB"
+    return (f"| {fs_Hz / 1000:g} | {f_Hz:g} | {sigma_per_s:+g} | {noise} | "
+            f"{100 * a:.3f} | {fr:.4f} | {g:.4f} |")
+
+
 def accuracy_table(seeds=(0, 1, 2)) -> str:
     """Markdown table of worst-case errors (see :func:`measure_accuracy`) on the test grid:
     fs in {1, 10} kHz, f in {40, 80, 200} Hz, sigma in {-1, 0, +1} 1/s, noise-free and SNR
     20 dB (worst over ``seeds``), plus 80 Hz at SNR 10 dB; 3 s records, DC offset
     50 x amplitude, default config."""
-    lines = ["| fs (kHz) | f (Hz) | sigma (1/s) | noise | amplitude err (%) | "
-             "frequency err (Hz) | growth err (1/s) |",
-             "|---:|---:|---:|---|---:|---:|---:|"]
     cases = [(fs, f, sg, snr) for fs in (1000.0, 10000.0) for f in (40.0, 80.0, 200.0)
              for sg in (-1.0, 0.0, 1.0) for snr in (None, 20.0)]
     cases += [(fs, 80.0, 0.0, 10.0) for fs in (1000.0, 10000.0)]  # beyond the test grid
-    for fs, f, sg, snr in cases:
-        runs = [measure_accuracy(fs, f, sg, snr_dB=snr, seed=s)
-                for s in (seeds if snr is not None else (0,))]
-        a, fr, g = (max(r[i] for r in runs) for i in range(3))
-        lines.append(f"| {fs / 1000:g} | {f:g} | {sg:+g} | "
-                     f"{'none' if snr is None else f'{snr:g} dB'} | "
-                     f"{100 * a:.3f} | {fr:.4f} | {g:.4f} |")
+    return "\n".join([ACCURACY_HEADER] + [accuracy_row(*c, seeds=seeds) for c in cases])
+
+
+def simulator_table(speeds_mpm=(480.0, 490.0, 510.0, 520.0, 540.0), duration_s=6.0,
+                    kick_m=1e-10) -> str:
+    """Markdown table: the estimators on the twin's own output (``y = x1 - x2`` after a
+    ``kick_m`` kick, default parameters, recorded at 10 kHz and, decimated, 1 kHz) against the
+    rightmost characteristic root lambda: worst |sigma - Re lambda| and |f - Im lambda/2pi|
+    over t > 3 s, and the amplitude at t = duration - 1 s against the offline Hilbert envelope
+    (``scipy.signal.hilbert`` over t >= duration - 2 s). Imports the twin's core lazily."""
+    from scipy.signal import hilbert
+
+    from nip_twin.analysis.roots import rightmost_roots
+    from nip_twin.integrator import simulate
+    from nip_twin.model import first_order_system
+    from nip_twin.params import NipParameters
+
+    lines = ["| speed (m/min) | fs (kHz) | Re λ (1/s) | max abs(σ̂ − Re λ) (1/s) | "
+             "Im λ/2π (Hz) | max abs(f̂ − Im λ/2π) (Hz) | amplitude vs Hilbert (%) |",
+             "|---:|---:|---:|---:|---:|---:|---:|"]
+    base = NipParameters.default()
+    for v in speeds_mpm:
+        p = base.with_values(speed_mpm=v)
+        a0, a1 = first_order_system(p)
+        lam = rightmost_roots(a0, a1, p.delay_s, count=1)[0].value
+        for every in (1, 10):
+            s = simulate(p, duration_s, kick_m=kick_m, record_every=every,
+                         include_initial=False)
+            y = s.x1 - s.x2
+            fs = float(round(1.0 / float(np.median(np.diff(s.t)))))
+            tr = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs)).update_block(
+                s.t, y, trace=True)
+            late = s.t > 3.0
+            es = np.max(np.abs(tr.growth_rate_per_s[late] - lam.real))
+            ef = np.max(np.abs(tr.frequency_Hz[late] - lam.imag / (2 * np.pi)))
+            seg = s.t >= duration_s - 2.0
+            env = np.abs(hilbert(y[seg]))
+            i = np.searchsorted(s.t[seg], duration_s - 1.0)
+            j = np.searchsorted(s.t, duration_s - 1.0)
+            ea = tr.amplitude[j] / env[i] - 1
+            lines.append(f"| {v:g} | {fs / 1000:g} | {lam.real:+.4f} | {es:.2e} | "
+                         f"{lam.imag / (2 * np.pi):.4f} | {ef:.2e} | {100 * ea:+.3f} |")
     return "\n".join(lines)
 
 
@@ -754,11 +802,15 @@ def _main(argv=None) -> int:
                                  description="Online vibration estimators: accuracy table.")
     ap.add_argument("--accuracy-table", action="store_true",
                     help="print the measured accuracy table (markdown) used in docs/monitor.md")
+    ap.add_argument("--simulator-table", action="store_true",
+                    help="print the estimators vs the twin's rightmost root on simulated output")
     args = ap.parse_args(argv)
     if args.accuracy_table:
         print(accuracy_table())
-        return 0
-    ap.print_help()
+    if args.simulator_table:
+        print(simulator_table())
+    if not (args.accuracy_table or args.simulator_table):
+        ap.print_help()
     return 0
 
 

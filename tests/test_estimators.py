@@ -402,3 +402,20 @@ def test_config_validation_names_field():
         EstimatorConfig(sample_rate_Hz=1000.0, envelope_tau_s=0.0)
     with pytest.raises(ValueError, match="length"):
         OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1e3)).update_block([0.0], [])
+
+
+def test_docs_accuracy_table_is_measured():
+    """Rows of the accuracy table in docs/monitor.md are what
+    `python -m nip_twin.estimators --accuracy-table` produces now (not typed by hand)."""
+    import os
+
+    from nip_twin.estimators import accuracy_row
+
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs",
+                        "monitor.md")
+    with open(path, encoding="utf-8") as fh:
+        doc = fh.read()
+    for case in ((1000.0, 80.0, 1.0, None), (10000.0, 200.0, -1.0, None),
+                 (1000.0, 80.0, 0.0, 20.0)):
+        row = accuracy_row(*case)
+        assert row in doc, row
