@@ -380,7 +380,18 @@ class OnlineVibrationEstimator:
 
     # ------------------------------------------------------------------ sample path
     def update(self, t: float, value: float) -> None:
-        """Process one sample (t in s, value in signal units). See the module docstring."""
+        """Process one sample: ``t`` timestamp (s), ``value`` in signal units (|value| below
+        ~1e150 so that its square is finite). Constant cost, no allocation that grows.
+
+        * ``t`` or ``value`` NaN/inf: sample skipped, ``samples_nonfinite += 1``;
+        * ``t <= last accepted t`` (duplicate or out of order): skipped,
+          ``samples_out_of_order += 1``;
+        * ``t - last accepted t > max_gap_s``: the estimator restarts at this sample
+          (``resets += 1``; every ``*_valid`` flag false until the warm-up has passed again);
+        * otherwise the sample is accepted (``samples_seen += 1``, ``last_time = t``).
+
+        The recursions are listed in the module docstring.
+        """
         t = float(t)
         x = float(value)
         if not (math.isfinite(t) and math.isfinite(x)):
@@ -454,9 +465,14 @@ class OnlineVibrationEstimator:
 
     # ------------------------------------------------------------------ block path
     def update_block(self, t, values, trace: bool = False) -> Optional[EstimateTrace]:
-        """Process arrays of timestamps (s) and values; same result as ``update`` in a loop.
+        """Process arrays of timestamps (s) and values (1-D, equal length): the same result
+        as ``update`` called on each pair in order (same skipping, counting and restarts;
+        agreement to rounding, tested to 1e-12 relative), for any split into blocks. Linear
+        parts run in ``scipy.signal.sosfilt`` with carried ``zi``; the crossing detector is
+        vectorised; the few period updates per block are a short Python loop.
 
-        With ``trace=True`` returns an :class:`EstimateTrace` over the accepted samples.
+        With ``trace=True`` returns an :class:`EstimateTrace` over the accepted samples
+        (element i equals ``estimate()`` right after accepted sample i); otherwise None.
         """
         t = np.asarray(t, dtype=float).ravel()
         x = np.asarray(values, dtype=float).ravel()
