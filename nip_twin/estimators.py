@@ -92,7 +92,7 @@ from __future__ import annotations
 import argparse
 import cmath
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
