@@ -5,6 +5,7 @@ Sub-commands::
     nip-twin params [--config F] [--json]
     nip-twin simulate --speed-mpm V --thickness-mm S --duration-s T [--kick-m X] --out run.npz|run.csv
     nip-twin calibration [--config F] [--json]     # rightmost roots at the paper's speeds
+    nip-twin normal-form --speed-mpm V [--near-mm S] [--json]
 
 Errors in parameters print one line naming the parameter, its value and the allowed range,
 and exit with status 2.
@@ -137,6 +138,24 @@ def cmd_calibration(args) -> int:
     return 0
 
 
+def cmd_normal_form(args) -> int:
+    from .analysis.normal_form import normal_form
+
+    p = _load(args)
+    near = (args.near_mm if args.near_mm is not None else p.thickness_m * 1e3) * 1e-3
+    hp = normal_form(p, near)
+    out = hp.as_dict()
+    out = {k: (float(v) if isinstance(v, (np.floating, float)) else v) for k, v in out.items()}
+    out["critical_thickness_mm"] = hp.critical_thickness_m * 1e3
+    out["amplitude_x1_coefficient_m"] = math.sqrt(abs(hp.g1 / hp.g2))  # r = coeff * sqrt(|h − h_c|)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            print(f"{k:32s} {v:.6g}" if isinstance(v, float) else f"{k:32s} {v}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="nip-twin", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -161,6 +180,13 @@ def build_parser() -> argparse.ArgumentParser:
     _common(sp, operating_point=False)
     sp.add_argument("--json", action="store_true", help="JSON output")
     sp.set_defaults(func=cmd_calibration)
+
+    sp = sub.add_parser("normal-form", help="Hopf point nearest a thickness and its normal form")
+    _common(sp)
+    sp.add_argument("--near-mm", dest="near_mm", type=float,
+                    help="look for the crossing nearest this thickness [mm] (default: --thickness-mm)")
+    sp.add_argument("--json", action="store_true", help="JSON output")
+    sp.set_defaults(func=cmd_normal_form)
     return ap
 
 

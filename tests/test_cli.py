@@ -60,3 +60,10 @@ def test_calibration_reproduces_paper_alternation_at_1mm():
     assert [at1[v]["stable"] for v in (480, 490, 510, 520, 540)] == [False, True, False, True, False]
     assert all(r["residual"] < 1e-10 for r in rows)
     assert all(abs(at1[v]["frequency_Hz"] - 82.5) < 1.0 for v in at1)
+
+
+def test_normal_form_json():
+    out = json.loads(run("normal-form", "--speed-mpm", "480", "--near-mm", "1.05", "--json").stdout)
+    assert out["kind"] in ("subcritical", "supercritical")
+    assert 1.0 < out["critical_thickness_mm"] < 1.1 and 80 < out["chatter_frequency_Hz"] < 85
+    assert out["residual"] < 1e-12

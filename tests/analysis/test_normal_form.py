@@ -1,0 +1,59 @@
+"""Hopf normal form of the nip against direct simulation with the core integrator."""
+
+import numpy as np
+import pytest
+
+from nip_twin.analysis.normal_form import hopf_point, normal_form
+from nip_twin.analysis.roots import rightmost_roots
+from nip_twin.integrator import simulate
+from nip_twin.model import first_order_system
+from nip_twin.params import NipParameters
+
+P480 = NipParameters.default().with_values(speed_mpm=480.0)
+
+
+def test_hopf_point_is_on_the_imaginary_axis():
+    h_c, omega, res = hopf_point(P480, 1.05e-3)
+    assert res < 1e-12
+    q = P480.replace(thickness_m=1 / h_c)
+    a0, a1 = first_order_system(q)
+    lam = rightmost_roots(a0, a1, q.delay_s, count=2)[0].value
+    assert abs(lam.real) < 1e-9 and lam.imag == pytest.approx(omega, rel=1e-10)
+
+
+def test_g1_matches_finite_difference_of_rightmost_root():
+    hp = normal_form(P480, 1.05e-3)
+    h_c = hp.critical_inverse_thickness_per_m
+    re = []
+    for h in (h_c * (1 - 1e-4), h_c * (1 + 1e-4)):
+        q = P480.replace(thickness_m=1 / h)
+        a0, a1 = first_order_system(q)
+        re.append(rightmost_roots(a0, a1, q.delay_s, count=2)[0].value.real)
+    assert hp.g1 == pytest.approx((re[1] - re[0]) / (2e-4 * h_c), rel=1e-5)
+
+
+def test_supercritical_cycle_amplitude_matches_simulation():
+    # Thick edge of the 480 m/min stripe (s_c ≈ 1.05 mm): supercritical, a stable cycle
+    # grows on the thinner side. Simulated from the predicted amplitude for 80 s (settled:
+    # the cycle attracts at ≈ 2 g1 (h − h_c) ≥ 0.4 1/s). The normal form is the leading term
+    # of an expansion in μ = (h − h_c)/h_c, so its relative error is O(μ): measured −2.0 %,
+    # −3.9 %, −9.5 % at μ = 1, 2, 5 %. Asserted: |error| < 3 μ and shrinking with μ.
+    hp = normal_form(P480, 1.05e-3)
+    assert hp.kind == "supercritical" and hp.unstable_side == "thinner"
+    errors = []
+    for mu in (0.01, 0.02, 0.05):
+        s = 1 / (hp.critical_inverse_thickness_per_m * (1 + mu))
+        pred = float(hp.amplitude_x1_m(s))
+        sim = simulate(P480.replace(thickness_m=s), 80.0, kick_m=pred, record_every=10)
+        x = sim.x1[sim.t > 70.0]
+        errors.append((x.max() - x.min()) / 2 / pred - 1)
+        assert abs(errors[-1]) < 3 * mu, (mu, errors)
+    assert abs(errors[0]) < abs(errors[1]) < abs(errors[2])
+    # x2 moves in antiphase with x1 (paper): |x1 − x2| = 2 |x1|
+    assert hp.ratio_y_to_x1 == pytest.approx(2.0, rel=1e-9)
+
+
+def test_no_cycle_on_the_wrong_side():
+    hp = normal_form(P480, 1.05e-3)
+    s_stable = 1 / (hp.critical_inverse_thickness_per_m * 0.99)
+    assert np.isnan(hp.amplitude_x1_m(s_stable))
