@@ -195,7 +195,9 @@ class VibrationEstimate:
     growth_rate_per_s: slope sigma of log-amplitude (1/s), NaN before the regression starts.
     samples_seen: accepted samples (all time); samples_nonfinite, samples_out_of_order:
         skipped samples; resets: restarts caused by gaps; last_time: timestamp (s) of the last
-        accepted sample (NaN if none); time_since_start_s: elapsed since the last (re)start.
+        accepted sample (NaN if none); time_since_start_s: elapsed since the last (re)start;
+        mean_sample_rate_Hz: (samples - 1)/elapsed since the last (re)start (NaN below two
+        samples) -- compare with the configured rate to detect a misconfiguration.
     """
 
     amplitude: float
@@ -210,6 +212,7 @@ class VibrationEstimate:
     resets: int
     last_time: float
     time_since_start_s: float
+    mean_sample_rate_Hz: float
 
     @property
     def valid(self) -> bool:
@@ -317,6 +320,7 @@ class OnlineVibrationEstimator:
     def _init_run_state(self) -> None:
         ns = self.sos_bp.shape[0]
         self.t0 = math.nan
+        self.n_run = 0
         self.zi_bp = [[0.0, 0.0] for _ in range(ns)]
         self.env_started = False
         self.zA = [0.0, 0.0, 0.0, 0.0]  # states: q1, m (for y^2), g1, g (for ones): lam*output
@@ -407,6 +411,7 @@ class OnlineVibrationEstimator:
             self._start(t, x)
         self.t_last = t
         self.samples_seen += 1
+        self.n_run += 1
         # band-pass, same operation order as scipy's sosfilt
         for s, (b0, b1, b2, _, a1, a2) in enumerate(self._sos_bp_tuple):
             z = self.zi_bp[s]
@@ -518,6 +523,7 @@ class OnlineVibrationEstimator:
         n = t.size
         self.t_last = float(t[-1])
         self.samples_seen += n
+        self.n_run += n
         zi = np.array(self.zi_bp)
         y, zi = signal.sosfilt(self.sos_bp, x, zi=zi)
         self.zi_bp = zi.tolist()
@@ -703,6 +709,7 @@ class OnlineVibrationEstimator:
             resets=self.resets,
             last_time=self.t_last if self._started else math.nan,
             time_since_start_s=el,
+            mean_sample_rate_Hz=(self.n_run - 1) / el if self.n_run >= 2 else math.nan,
         )
 
 

@@ -274,8 +274,9 @@ def test_block_equals_sample_by_sample():
         assert e.frequency_Hz == pytest.approx(r.frequency_Hz, rel=1e-12)
         assert e.growth_rate_per_s == pytest.approx(r.growth_rate_per_s, abs=1e-12)
         assert (e.samples_seen, e.samples_nonfinite, e.samples_out_of_order, e.resets,
-                e.last_time) == (r.samples_seen, r.samples_nonfinite, r.samples_out_of_order,
-                                 r.resets, r.last_time)
+                e.last_time, e.time_since_start_s, e.mean_sample_rate_Hz) == (
+            r.samples_seen, r.samples_nonfinite, r.samples_out_of_order, r.resets,
+            r.last_time, r.time_since_start_s, r.mean_sample_rate_Hz)
         assert (e.amplitude_valid, e.frequency_valid, e.growth_rate_valid) == (
             r.amplitude_valid, r.frequency_valid, r.growth_rate_valid)
 
@@ -391,6 +392,18 @@ def test_empty_and_zero_input():
     z.update_block(t, np.zeros(t.size))
     e = z.estimate()
     assert e.amplitude == 0.0 and e.growth_rate_valid and e.growth_rate_per_s == 0.0
+
+
+def test_mean_sample_rate_reveals_misconfiguration():
+    """Data at 10 kHz given to an estimator configured for 1 kHz: the reported mean sample
+    rate is 10 kHz (1e-9 relative), so the node can flag the mismatch; resets restart it."""
+    t, x, _ = make_signal(10000.0, 80.0, 0.0, 1.0, duration=0.5)
+    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1000.0))
+    assert math.isnan(est.estimate().mean_sample_rate_Hz)
+    est.update_block(t, x)
+    assert est.estimate().mean_sample_rate_Hz == pytest.approx(10000.0, rel=1e-9)
+    est.update(t[-1] + 1.0, 0.0)  # gap -> restart: one sample, rate unknown
+    assert math.isnan(est.estimate().mean_sample_rate_Hz)
 
 
 def test_config_validation_names_field():
