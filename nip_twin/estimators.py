@@ -62,13 +62,18 @@ Pipeline (all recursions have a fixed number of state variables; cost per sample
    give ``sigma = (S_1 S_uL - S_u S_L) / (S_1 S_uu - S_u^2)``.
 
 Warm-up (elapsed time since the first sample after a (re)start, ``T_bp`` = time for the slowest
-band-pass pole to decay by 1e-3):
+band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
 
-* envelope and crossing detection start at ``T_bp``;
-* the regression starts at ``T_bp + 6 tau_A`` (after the envelope's start-up drift);
-* amplitude valid from ``T_bp + 10 tau_A``, from when the regression's ``sigma`` (after
-  ``4 tau_A`` of data) is used in the growth correction (before: ``sigma_c = 0``);
-* growth rate valid from ``T_bp + 6 tau_A + 2 tau_s``;
+* envelope and crossing detection start at ``T_bp``; the envelope is warmed up at
+  ``T_bp + 4 tau_A``;
+* the regression starts ``6 tau_A`` after the envelope is (again) above the floor, i.e. at
+  ``T_bp + 6 tau_A`` on a live signal (after the envelope's start-up drift); an envelope at or
+  below the floor (see ``EstimatorConfig.relative_floor``) clears it;
+* the growth rate is valid ``2 tau_s`` after the regression (re)started:
+  ``T_bp + 6 tau_A + 2 tau_s``;
+* the regression's ``sigma`` corrects the amplitude ``4 tau_A`` after the regression
+  started; the amplitude is valid when the envelope is warmed up and either that correction
+  is available (``T_bp + 10 tau_A``) or the envelope is at/below the floor (no vibration);
 * frequency valid once at least 3 periods and ``2 tau_f`` of period time have been averaged,
   and while the last committed crossing is not older than ``3/f_hp`` (stale otherwise).
 
@@ -125,8 +130,12 @@ class EstimatorConfig:
     growth_tau_s: tau_s, forgetting time of the log-envelope regression (default 0.5 s).
     hysteresis: kappa, crossing hysteresis as a fraction of the envelope (default 0.3).
     max_gap_s: a timestamp step above this restarts the estimator (default 10/fs).
-    amplitude_floor: envelope values below this (signal units) are clamped before the log in
-        the growth regression (default 0: clamp at 1e-150 only to keep the log finite).
+    amplitude_floor, relative_floor: an envelope A_raw at or below
+        ``floor = max(amplitude_floor, relative_floor * |x0|, 1e-150)`` (``x0`` the first sample
+        of the run, i.e. about the DC level) counts as *no vibration*: the growth regression is
+        cleared and restarts ``6 tau_A`` after the envelope rises above the floor again (so an
+        exactly-still signal, or the rounding residue ~1e-14 |DC| of removing a constant,
+        followed by a kick does not poison the log-envelope fit). Defaults 0 and 1e-12.
     """
 
     sample_rate_Hz: float
@@ -141,6 +150,7 @@ class EstimatorConfig:
     hysteresis: float = 0.3
     max_gap_s: Optional[float] = None
     amplitude_floor: float = 0.0
+    relative_floor: float = 1e-12
 
     def __post_init__(self) -> None:
         def bad(name, value, rng):
@@ -169,6 +179,8 @@ class EstimatorConfig:
             bad("max_gap_s", self.max_gap_s, f"> one sample period ({1.0 / fs} s)")
         if not (math.isfinite(self.amplitude_floor) and self.amplitude_floor >= 0):
             bad("amplitude_floor", self.amplitude_floor, ">= 0")
+        if not (0 <= self.relative_floor < 1e-3):
+            bad("relative_floor", self.relative_floor, "in [0, 1e-3)")
 
     @property
     def highpass_hz_eff(self) -> float:
@@ -293,14 +305,14 @@ class OnlineVibrationEstimator:
         self._kappa = float(c.hysteresis)
         # elapsed-time thresholds after a (re)start
         self.t_env = self.t_bp
-        self.t_reg = self.t_bp + 6 * c.envelope_tau_s
-        self.t_amp_valid = self.t_reg + 4 * c.envelope_tau_s  # growth correction available
-        self.t_growth_valid = self.t_reg + 2 * c.growth_tau_s
+        self.t_env_warm = self.t_bp + 4 * c.envelope_tau_s  # envelope warmed up
+        self.reg_delay = 6 * c.envelope_tau_s  # above the floor this long -> regression runs
+        self.corr_delay = 4 * c.envelope_tau_s  # regression this long -> sigma corrects A
+        self.growth_delay = 2 * c.growth_tau_s  # regression this long -> sigma valid
         self.p_min = 0.5 / c.freq_max_Hz
         self.p_max = 2.0 / c.freq_min_Hz
         self.f_stale_s = 3.0 / c.highpass_hz_eff
         self.f_acc_min = 2 * c.frequency_tau_s
-        self.log_floor2 = max(c.amplitude_floor, 1e-150) ** 2
         self.sigma_clip = 0.4 / c.envelope_tau_s
         self.samples_seen = 0
         self.samples_nonfinite = 0
@@ -321,6 +333,8 @@ class OnlineVibrationEstimator:
         ns = self.sos_bp.shape[0]
         self.t0 = math.nan
         self.n_run = 0
+        self.floor2 = 1e-300
+        self.above_since = math.nan
         self.zi_bp = [[0.0, 0.0] for _ in range(ns)]
         self.env_started = False
         self.zA = [0.0, 0.0, 0.0, 0.0]  # states: q1, m (for y^2), g1, g (for ones): lam*output
@@ -337,8 +351,11 @@ class OnlineVibrationEstimator:
         self.f_acc = 0.0
         self.f_nper = 0
         self.last_tc = math.nan
-        # regression
+        self._clear_regression()
+
+    def _clear_regression(self) -> None:
         self.reg_started = False
+        self.t_reg_start = math.nan
         self.n_reg = 0
         self.t_ref = 0.0
         self.L_ref = 0.0
@@ -348,6 +365,8 @@ class OnlineVibrationEstimator:
         self._init_run_state()
         self._started = True
         self.t0 = t
+        c = self.config
+        self.floor2 = max(c.amplitude_floor, c.relative_floor * abs(x), 1e-150) ** 2
         self.zi_bp = [[float(self._zi_unit[s, 0] * x), float(self._zi_unit[s, 1] * x)]
                       for s in range(self.sos_bp.shape[0])]
 
@@ -449,11 +468,20 @@ class OnlineVibrationEstimator:
             self.armed = False
             self._commit(self.pending)
         self.zc_yprev, self.zc_tprev = y, t
-        if el < self.t_reg:
+        if a2x > self.floor2:
+            if self.above_since != self.above_since:  # NaN: just rose above the floor
+                self.above_since = t
+            if t - self.above_since < self.reg_delay:
+                return
+        else:
+            self.above_since = math.nan
+            if self.reg_started:
+                self._clear_regression()
             return
-        L = 0.5 * math.log(max(a2x, self.log_floor2))
+        L = 0.5 * math.log(a2x)
         if not self.reg_started:
             self.reg_started = True
+            self.t_reg_start = t
             self.t_ref, self.L_ref = t, L
         u = t - self.t_ref
         Lc = L - self.L_ref
@@ -533,6 +561,7 @@ class OnlineVibrationEstimator:
         f_tr = nan.copy()
         f_val = np.zeros(n, dtype=bool)
         sig_tr = nan.copy()
+        treg_tr = nan.copy()
         i_env = int(np.argmax(el >= self.t_env)) if el[-1] >= self.t_env else n
         if i_env < n:
             self.env_started = True
@@ -570,17 +599,30 @@ class OnlineVibrationEstimator:
                 j = np.searchsorted(commits_idx, np.arange(ne), side="right")
                 f_tr[i_env:] = f_after[j]
                 f_val[i_env:] = ok_after[j] & ((te - tc_after[j]) <= self.f_stale_s)
-            # regression
-            i_reg = int(np.argmax(el >= self.t_reg)) if el[-1] >= self.t_reg else n
-            if i_reg < n:
-                L = 0.5 * np.log(np.maximum(a2x[i_reg - i_env:], self.log_floor2))
-                tr_ = t[i_reg:]
-                sig_reg = self._regress_block(tr_, L, trace)
+            # regression over the stretches above the floor (usually one per block)
+            above = a2x > self.floor2
+            edges = np.flatnonzero(above[1:] != above[:-1]) + 1
+            bounds = np.concatenate([[0], edges, [ne]])
+            for k in range(bounds.size - 1):
+                i, j = int(bounds[k]), int(bounds[k + 1])
+                if not above[i]:
+                    self.above_since = math.nan
+                    if self.reg_started:
+                        self._clear_regression()
+                    continue
+                if self.above_since != self.above_since:
+                    self.above_since = float(te[i])
+                ok = (te[i:j] - self.above_since) >= self.reg_delay
+                if not ok[-1]:
+                    continue
+                k0 = i + int(np.argmax(ok))
+                sig_reg = self._regress_block(te[k0:j], 0.5 * np.log(a2x[k0:j]), trace)
                 if trace:
-                    sig_tr[i_reg:] = sig_reg
+                    sig_tr[i_env + k0:i_env + j] = sig_reg
+                    treg_tr[i_env + k0:i_env + j] = self.t_reg_start
         if not trace:
             return None
-        return self._make_trace(t, el, amp_raw2, f_tr, f_val, sig_tr)
+        return self._make_trace(t, el, amp_raw2, f_tr, f_val, sig_tr, treg_tr)
 
     def _crossings_block(self, y, t, a_raw):
         """Vectorised hysteresis crossing detector; returns (sample indices, times) of the
@@ -619,6 +661,7 @@ class OnlineVibrationEstimator:
         i = 0
         if not self.reg_started:
             self.reg_started = True
+            self.t_reg_start = float(t[0])
             self.t_ref, self.L_ref = float(t[0]), float(L[0])
         lam = self.lam_s
         while i < n:
@@ -675,10 +718,15 @@ class OnlineVibrationEstimator:
         gbp = np.where(f_ok, np.abs(hbp), 1.0)
         return np.sqrt(a2x / hA) / gbp
 
-    def _make_trace(self, t, el, amp_raw2, f, f_ok, sig):
-        sig_ok = (el >= self.t_growth_valid) & np.isfinite(sig)
-        amp_ok = (el >= self.t_amp_valid) & np.isfinite(amp_raw2)
-        amp = self._correct(amp_raw2, sig, amp_ok & np.isfinite(sig), f, f_ok)
+    def _make_trace(self, t, el, amp_raw2, f, f_ok, sig, treg):
+        with np.errstate(invalid="ignore"):
+            dreg = t - treg  # NaN where the regression is not running
+            fin = np.isfinite(sig)
+            sig_ok = (dreg >= self.growth_delay) & fin
+            use_sig = (dreg >= self.corr_delay) & fin
+            amp_ok = ((el >= self.t_env_warm) & np.isfinite(amp_raw2)
+                      & (use_sig | (amp_raw2 <= self.floor2)))
+        amp = self._correct(amp_raw2, sig, use_sig, f, f_ok)
         return EstimateTrace(t=t.copy(), amplitude=amp, amplitude_valid=amp_ok,
                              frequency_Hz=f, frequency_valid=f_ok, growth_rate_per_s=sig,
                              growth_rate_valid=sig_ok)
@@ -689,13 +737,15 @@ class OnlineVibrationEstimator:
         started = self._started and self.env_started
         a2x = 2.0 * self.m / self.g if started else math.nan
         sigma = self._sigma() if self.reg_started else math.nan
-        sig_ok = bool(self.reg_started and el >= self.t_growth_valid and math.isfinite(sigma))
+        dreg = self.t_last - self.t_reg_start if self.reg_started else math.nan
+        fin = math.isfinite(sigma)
+        sig_ok = bool(fin and dreg >= self.growth_delay)
+        use_sig = bool(fin and dreg >= self.corr_delay)
         f = self.f_den / self.f_num if self.f_nper else math.nan
         f_ok = bool(self.f_nper >= 3 and self.f_acc >= self.f_acc_min
                     and (self.t_last - self.last_tc) <= self.f_stale_s)
-        amp_ok = bool(started and el >= self.t_amp_valid)
-        amp = (self._correct_scalar(a2x, sigma, amp_ok and math.isfinite(sigma), f, f_ok)
-               if started else math.nan)
+        amp_ok = bool(started and el >= self.t_env_warm and (use_sig or a2x <= self.floor2))
+        amp = self._correct_scalar(a2x, sigma, use_sig, f, f_ok) if started else math.nan
         return VibrationEstimate(
             amplitude=amp,
             amplitude_valid=amp_ok,

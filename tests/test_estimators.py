@@ -67,11 +67,12 @@ def test_pure_sinusoid_80Hz_1kHz():
     e = est.estimate()
     assert isinstance(e, VibrationEstimate) and e.valid
     assert abs(e.amplitude / 2.5 - 1) < 0.01
-    # validity times as documented: amplitude from T_bp + 10 tau_A, growth T_bp+6tau_A+2tau_s
+    # validity times as documented: amplitude from T_bp + 10 tau_A, growth T_bp+6tau_A+2tau_s;
+    # each of the (up to 3) chained thresholds rounds up to the next sample: < 3 samples late
     el = tr.t - t[0]
-    assert el[tr.amplitude_valid][0] == pytest.approx(est.t_bp + 10 * 0.05, abs=1.5e-3)
-    assert el[tr.growth_rate_valid][0] == pytest.approx(est.t_bp + 6 * 0.05 + 2 * 0.5,
-                                                        abs=1.5e-3)
+    t_amp, t_growth = est.t_bp + 10 * 0.05, est.t_bp + 6 * 0.05 + 2 * 0.5
+    assert t_amp <= el[tr.amplitude_valid][0] < t_amp + 3e-3
+    assert t_growth <= el[tr.growth_rate_valid][0] < t_growth + 3e-3
     assert el[tr.frequency_valid][0] < 0.7
 
 
@@ -384,14 +385,41 @@ def test_empty_and_zero_input():
     t = 1.0 + np.arange(3000) / 1000.0
     est.update_block(t, np.full(t.size, 42.0))
     e = est.estimate()
-    # a constant is removed to the rounding level of the DC value (eps x 42 ~ 1e-14)
+    # a constant is removed to the rounding level of the DC value (eps x 42 ~ 1e-14), below
+    # the relative floor 1e-12 x 42: "no vibration" -- amplitude valid, no frequency/growth
     assert e.amplitude_valid and e.amplitude < 1e-12 * 42.0
     assert not e.frequency_valid
-    # an exactly zero signal: the log-envelope is clamped at the floor, slope exactly 0
+    assert not e.growth_rate_valid and math.isnan(e.growth_rate_per_s)
     z = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1000.0))
     z.update_block(t, np.zeros(t.size))
     e = z.estimate()
-    assert e.amplitude == 0.0 and e.growth_rate_valid and e.growth_rate_per_s == 0.0
+    assert e.amplitude == 0.0 and e.amplitude_valid and not e.growth_rate_valid
+
+
+@pytest.mark.parametrize("dc", [0.0, 60e3])
+def test_onset_after_still_signal(dc):
+    """1 s of a perfectly still signal (exact zero, or a constant 60 kN whose removal leaves a
+    ~1e-11 N rounding residue), then 100 N at 80 Hz growing at sigma = +1 1/s (a kick of a
+    nip at equilibrium). The envelope below the floor is 'no vibration', so the regression
+    restarts after the onset: growth valid 6 tau_A + 2 tau_s = 1.3 s after it (not before)
+    and then within 0.05 1/s; amplitude within 1 % and frequency within 0.1 Hz once valid."""
+    fs = 1000.0
+    tp = np.arange(int(4 * fs)) / fs
+    on = tp >= 1.0
+    env = np.where(on, 100.0 * np.exp(tp - 1.0), 0.0)
+    x = dc + env * np.sin(2 * np.pi * 80.0 * (tp - 1.0))
+    _, tr = run(fs, tp, x)
+    on = tp > 1.0  # the sample at t = 1 s is still 0 (sin 0): "still" is right there
+    assert not tr.growth_rate_valid[tp < 1.0 + 1.3].any()
+    late = on & tr.growth_rate_valid
+    assert late[tp > 1.0 + 1.3 + 3e-3].all()
+    assert np.max(np.abs(tr.growth_rate_per_s[late] - 1.0)) < 0.05
+    amp_ok = on & tr.amplitude_valid
+    assert amp_ok[tp > 1.6].all()
+    assert np.max(np.abs(tr.amplitude[amp_ok] / env[amp_ok] - 1)) < 0.01
+    f_ok = on & tr.frequency_valid
+    assert f_ok[tp > 2.0].all()
+    assert np.max(np.abs(tr.frequency_Hz[f_ok] - 80.0)) < 0.1
 
 
 def test_mean_sample_rate_reveals_misconfiguration():
