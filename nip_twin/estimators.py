@@ -35,12 +35,13 @@ Pipeline (all recursions have a fixed number of state variables; cost per sample
 
        amplitude = A_raw / sqrt(H_A(e^(2 sigma_c h))) / |H_BP(e^((sigma_c + j 2 pi f) h))|
 
-   with ``sigma_c`` the growth estimate clipped to ``|sigma_c| <= 0.4/tau_A`` (0 while the
-   amplitude is not yet valid) and the band-pass factor 1 while the frequency is not valid.
+   with ``sigma_c`` the growth estimate clipped to ``|sigma_c| <= 0.4/tau_A`` (0 until the
+   regression has run ``4 tau_A``) and the band-pass factor 1 while the frequency is not valid.
    Why RMS and not quadrature demodulation: squaring is memoryless and the rest is linear, so
    the envelope does not depend on a frequency estimate (no lock-in, no loop), the block path
    is exact (``sosfilt``), and its response to exponential envelopes is known in closed form.
-   Noise inside the pass band adds to the mean square (bias ``sqrt(1 + P_noise/P_signal)``).
+   Noise inside the pass band adds to the mean square (bias
+   ``sqrt(1 + P_noise,in-band/P_signal) - 1``).
 3. **Dominant frequency** by zero crossings with hysteresis and sub-sample interpolation: an
    upward crossing ``y[n-1] <= 0 < y[n]`` is located by linear interpolation
    ``tc = t[n-1] + (t[n]-t[n-1]) * (-y[n-1]) / (y[n]-y[n-1])``; it is committed when ``y``
@@ -55,7 +56,7 @@ Pipeline (all recursions have a fixed number of state variables; cost per sample
    (the mean period, not the mean of 1/P: the sum of periods telescopes, so bounded
    crossing-time errors do not bias it).
 4. **Growth rate** ``sigma`` (1/s): exponentially weighted least-squares line through
-   ``L[n] = log A_raw[n]`` against time, forgetting ``lam_s = exp(-h/tau_s)`` per sample
+   ``L[n] = log A_raw[n]`` (fed only while ``A_raw`` is above the floor) against time, forgetting ``lam_s = exp(-h/tau_s)`` per sample
    (window: weight ``e^(-age/tau_s)``). With ``u = t - t_ref`` and ``Lc = L - L_ref`` (origins
    moved forward every ``tau_s`` of samples, exactly, to keep the sums well conditioned) five
    first-order sums ``S_v[n] = (1-lam_s) v[n] + lam_s S_v[n-1]`` for ``v in {1, u, u^2, Lc, u*Lc}``
@@ -88,8 +89,9 @@ estimator restarts at that sample (all estimates invalid again until warm-up; co
 recursions; ``scipy.signal.sosfilt`` with carried ``zi`` for the linear parts, the same scalar
 operations in the same order in the sample path), for any split of the data into blocks.
 
-Run ``python -m nip_twin.estimators --accuracy-table`` for the measured accuracy table
-(docs/monitor.md).
+Run ``python -m nip_twin.estimators --accuracy-table`` for the measured accuracy table on
+synthetic signals and ``--simulator-table`` for the estimates on the twin's own output
+against its rightmost characteristic root (both in docs/monitor.md).
 """
 
 from __future__ import annotations
