@@ -477,6 +477,7 @@ def rightmost_roots_result(A0, A1, tau, count=6, *, n_nodes=None, max_nodes=None
         max_nodes = N if max_nodes is None else int(max_nodes)
     history = []
     sigma_cut, rho, w = float("nan"), float("nan"), -1
+    prev = None
     while True:
         lam, raw = _attempt(A0, A1, tau, N, count, tol)
         ok, n_in = True, min(count, lam.size)
@@ -501,6 +502,19 @@ def rightmost_roots_result(A0, A1, tau, count=6, *, n_nodes=None, max_nodes=None
             keep = max(min(count, lam.size), n_in)
             roots = _make_roots(lam[:keep], raw[:keep], A0, A1, tau)
             return RootsResult(roots[:count], N, sigma_cut, rho, w, history)
+        # stall: the same roots and the same (too large) winding count at N well above
+        # the resolution requirement -> refining will not help (typically a multiple
+        # root, counted with its multiplicity by the winding number, once by Newton).
+        if verify in ("winding", "both") and len(history) >= 4 and N >= need:
+            last = history[-4:]
+            if (all(h[1] == last[0][1] and h[2] == last[0][2] for h in last)
+                    and last[0][1] > last[0][2] and prev is not None
+                    and _agree(lam, prev, n_in, 1e3 * tol)):
+                raise NotConvergedError(
+                    f"winding count {last[0][1]} exceeds the {last[0][2]} roots found at "
+                    f"every N in {[h[0] for h in last]}: a multiple root? (multiple roots "
+                    "are not supported)")
+        prev = lam
         newN = max(need, int(np.ceil(1.25 * N)))
         if newN > max_nodes:
             if N >= max_nodes:

@@ -272,3 +272,13 @@ def test_four_dim_dense_against_lambert():
     A0, A1 = T @ B0 @ Ti, T @ B1 @ Ti
     res = R.rightmost_roots_result(A0, A1, tau, 8, verify="both")
     assert_roots_match(res.roots, ref, 8)
+
+
+def test_multiple_roots_raise_quickly():
+    # two identical decoupled scalar equations: every root is double. The winding number
+    # counts 2, Newton on det converges only linearly to ~sqrt(eps): not supported, and
+    # the function must say so (raise) instead of refining to max_nodes.
+    t0 = time.perf_counter()
+    with pytest.raises(R.NotConvergedError, match="multiple root"):
+        R.rightmost_roots(np.diag([-0.5, -0.5]), np.diag([-2.0, -2.0]), 1.0, 3)
+    assert time.perf_counter() - t0 < 5.0
