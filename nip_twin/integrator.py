@@ -152,9 +152,11 @@ class NipIntegrator:
         Fixed step [s] (default :data:`DEFAULT_DT_S`); must be below τ/4.
     initial : sequence of 4 floats
         State (x1 [m], v1 [m/s], x2 [m], v2 [m/s]) at t = 0, relative to equilibrium.
-    past : {"constant", "equilibrium"}
-        History for t < 0: the initial state held constant (smooth start, the default), or
-        the equilibrium (the initial state is then a jump at t = 0).
+    past : {"constant", "equilibrium"} or callable
+        History for t < 0: the initial state held constant (smooth start, the default), the
+        equilibrium (the initial state is then a jump at t = 0), or a function
+        ``past(theta) -> (y, y')`` of θ ∈ [−τ, 0] (arrays in, arrays out) giving
+        y = x1 − x2 [m] and its rate [m/s]; ``initial`` is then the state at t = 0.
     record_every : int
         Keep every n-th step in the returned samples (e.g. steps of 0.1 ms, samples at 1 kHz).
     """
@@ -167,8 +169,8 @@ class NipIntegrator:
             raise ValueError(f"dt_s = {dt_s:g} s is too coarse: must be <= τ/4 = {params.delay_s / 4:g} s")
         if not (isinstance(record_every, int) and record_every >= 1):
             raise ValueError(f"record_every = {record_every!r} must be an integer >= 1")
-        if past not in ("constant", "equilibrium"):
-            raise ValueError(f"past = {past!r} must be 'constant' or 'equilibrium'")
+        if not callable(past) and past not in ("constant", "equilibrium"):
+            raise ValueError(f"past = {past!r} must be 'constant', 'equilibrium' or a function")
         state = np.array(initial, dtype=float)
         if state.shape != (4,) or not np.all(np.isfinite(state)):
             raise ValueError(f"initial = {initial!r} must be 4 finite numbers (x1, v1, x2, v2)")
@@ -180,12 +182,20 @@ class NipIntegrator:
         cap = self._capacity_for(params.speed_mps)
         self._hs = params.speed_mps * self.dt * (np.arange(cap, dtype=float) - (cap - 1))
         y, yp = state[0] - state[2], state[1] - state[3]
-        hy = np.full(cap, y if past == "constant" else 0.0)
-        hp = np.full(cap, yp if past == "constant" else 0.0)
+        if callable(past):
+            theta = self.dt * (np.arange(cap, dtype=float) - (cap - 1))
+            hy, hp = (np.array(np.broadcast_to(a, theta.shape), dtype=float) for a in past(theta))
+            if not (np.all(np.isfinite(hy)) and np.all(np.isfinite(hp))):
+                raise ValueError("past(theta) returned non-finite values")
+            left = (hy[-1], hp[-1])
+        else:
+            hy = np.full(cap, y if past == "constant" else 0.0)
+            hp = np.full(cap, yp if past == "constant" else 0.0)
+            left = (y, yp) if past == "constant" else (0.0, 0.0)
         self._hyl, self._hpl = hy, hp
         self._hyr, self._hpr = hy.copy(), hp.copy()
         self._hyr[-1], self._hpr[-1] = y, yp
-        self._hyl[-1], self._hpl[-1] = (y, yp) if past == "constant" else (0.0, 0.0)
+        self._hyl[-1], self._hpl[-1] = left
         self._k = cap - 1          # absolute index of the current grid point (ring index k % cap)
         self._j = 0                # interval pointer of the delayed lookup
         self._steps = 0            # steps taken since t = 0

@@ -57,3 +57,68 @@ def test_no_cycle_on_the_wrong_side():
     hp = normal_form(P480, 1.05e-3)
     s_stable = 1 / (hp.critical_inverse_thickness_per_m * 0.99)
     assert np.isnan(hp.amplitude_x1_m(s_stable))
+
+
+def _escapes(q, amplitude, omega, duration=60.0):
+    """Start on the linear critical mode (x2 = −x1, past = the mode's cosine) with x1
+    amplitude ``amplitude``; True if it has not decayed below half of it after ``duration``."""
+    from nip_twin.integrator import NipIntegrator
+
+    def past(theta):
+        return 2 * amplitude * np.cos(omega * theta), -2 * amplitude * omega * np.sin(omega * theta)
+
+    integ = NipIntegrator(q, initial=(amplitude, 0.0, -amplitude, 0.0), past=past, record_every=10)
+    s = integ.advance(duration)
+    return np.max(np.abs(s.x1[s.t > duration - 1.0])) > 0.5 * amplitude
+
+
+def test_subcritical_unstable_cycle_amplitude_by_bisection():
+    # Thin edge of the 480 m/min stripe (s_c ≈ 0.95 mm): subcritical; on the stable (thinner)
+    # side an unstable cycle separates decay from escape to a large stable cycle. Bisection
+    # on the initial amplitude locates it. Measured errors vs the normal form: −1.1 %, −1.8 %,
+    # −3.1 %, −4.3 %, −5.6 % at μ = 0.25, 0.5, 1, 1.5, 2 % (scratch run; O(μ) as expected).
+    # Asserted here at μ = 1 % and 2 %: |error| < 4 μ, growing with μ.
+    hp = normal_form(P480, 0.95e-3)
+    assert hp.kind == "subcritical" and hp.unstable_side == "thicker"
+    omega = 2 * np.pi * hp.chatter_frequency_Hz
+    errors = []
+    for mu in (0.01, 0.02):
+        s = 1 / (hp.critical_inverse_thickness_per_m * (1 + mu))
+        q = P480.replace(thickness_m=s)
+        pred = float(hp.amplitude_x1_m(s))
+        lo, hi = 0.5 * pred, 1.5 * pred
+        assert not _escapes(q, lo, omega) and _escapes(q, hi, omega)
+        for _ in range(8):       # bracket ratio 3 -> 3^(1/256): 0.4 % resolution
+            mid = np.sqrt(lo * hi)
+            if _escapes(q, mid, omega):
+                hi = mid
+            else:
+                lo = mid
+        errors.append(np.sqrt(lo * hi) / pred - 1)
+        assert abs(errors[-1]) < 4 * mu, (mu, errors)
+    assert abs(errors[0]) < abs(errors[1])
+
+
+def test_growth_rate_near_hopf_point_matches_root_and_g1():
+    # Just inside the stripe (h 2 % above the thick-edge h_c): a tiny perturbation grows at
+    # Re λ of the rightmost root. g1 (h − h_c) is its tangent: the stripe is only ≈ 10 % wide
+    # in h, so Re λ(h) bends quickly: measured Re λ / (g1 Δh) = 0.79 at 2 %; at 0.2 % the
+    # tangent holds to 3 %.
+    hp = normal_form(P480, 1.05e-3)
+    h_c = hp.critical_inverse_thickness_per_m
+
+    def re_lam(h):
+        q = P480.replace(thickness_m=1 / h)
+        a0, a1 = first_order_system(q)
+        return rightmost_roots(a0, a1, q.delay_s, count=2)[0].value.real, q
+
+    small, _ = re_lam(h_c * 1.002)
+    assert small == pytest.approx(hp.g1 * 0.002 * h_c, rel=0.03)
+    h = h_c * 1.02
+    lam_re, q = re_lam(h)
+    sim = simulate(q, 14.0, kick_m=1e-10, include_initial=False)
+    y = (sim.x1 - sim.x2)[sim.t > 6.0]
+    t = sim.t[sim.t > 6.0]
+    peaks = np.flatnonzero((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:])) + 1
+    slope = np.polyfit(t[peaks], np.log(y[peaks]), 1)[0]
+    assert slope == pytest.approx(lam_re, abs=0.02)
