@@ -268,9 +268,12 @@ class Crossing:
     p:         parameter value at the crossing.
     omega:     crossing frequency [rad/s] (0: real root through lambda = 0).
     lobe:      lobe j (0 for lambda = 0).
-    direction: +1 roots enter Re > 0 as p increases, -1 they leave.
-    dre_dp:    Re(d lambda / dp) from implicit differentiation [1/s per unit p].
-    count_before, count_after: roots in Re > 0 just below / above p.
+    direction: sign of Re(d lambda/dp) (implicit differentiation): +1 the roots i omega
+               (and its conjugate) enter Re > 0 as p increases, -1 they leave.
+    dre_dp:    Re(d lambda / dp) [1/s per unit p].
+    count_before, count_after: roots in Re > 0 just below / above p, from the margins
+               (count_after - count_before = 2 direction, 1 direction for lobe 0, for a
+               transversal crossing; the tests check this agreement).
     """
 
     p: float
@@ -353,8 +356,11 @@ def crossings(coeffs, p_lo, p_hi, *, n_grid=400, dcoeffs=None, rel_step=1e-6):
     count = count0
     for i in order:
         step = 2 if jj[i] > 0 else 1
-        d = 1 if E[ii[i] + 1, jj[i]] < 0 else -1  # margin became negative: roots entered
-        after = count + d * step
+        entered = 1 if E[ii[i] + 1, jj[i]] < 0 else -1   # margin became negative: roots entered
+        after = count + entered * step
+        # direction from implicit differentiation; the margin's sign change decides only
+        # for a non-transversal crossing (dre = 0)
+        d = int(np.sign(dre[i])) if dre[i] != 0 else entered
         out.append(Crossing(float(pc[i]), float(w[i]), int(jj[i]), d, float(dre[i]),
                             count, after))
         count = after

@@ -198,8 +198,9 @@ def test_crossings_several_with_directions():
         # on the boundary
         f = L.characteristic_function(1j * x.omega, M_, C_, K_, K, x.p)
         assert abs(f) < 1e-9 * K_
-        # implicit-differentiation direction agrees with the root count
+        # implicit-differentiation direction agrees with the change of the root count
         assert np.sign(x.dre_dp) == x.direction
+        assert x.count_after - x.count_before == 2 * x.direction
         below = L.unstable_root_count(M_, C_, K_, K, x.p - 1e-7)
         above = L.unstable_root_count(M_, C_, K_, K, x.p + 1e-7)
         assert (below, above) == (x.count_before, x.count_after)
