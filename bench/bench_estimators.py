@@ -76,7 +76,7 @@ def main(argv=None):
             ("update_block, blocks of 1000", blocks(1000)),
             (f"update_block, one block of {n}", blocks(n)),
             (f"update_block(trace=True), one block of {n}", whole_trace)]
-    print(f"fs = {fs:g} Hz, {n} samples, best of {args.repeat}")
+    print(f"fs = {fs:g} Hz, {n} samples, best of {args.repeat}:\n")
     print("| path | samples/s | x real time |")
     print("|---|---:|---:|")
     for name, fn in rows:
