@@ -78,8 +78,8 @@ band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
 * frequency valid once at least 3 periods and ``2 tau_f`` of period time have been averaged,
   and while the last committed crossing is not older than ``3/f_hp`` (stale otherwise).
 
-Input handling (both paths identical): a sample with a NaN/inf timestamp or value is skipped
-and counted (``samples_nonfinite``); a sample whose timestamp is not strictly greater than the
+Input handling (both paths identical): a sample with a NaN/inf timestamp or value (or
+``|value| > 1e150``) is skipped and counted (``samples_nonfinite``); a sample whose timestamp is not strictly greater than the
 last accepted one (duplicate or out of order) is skipped and counted
 (``samples_out_of_order``); if the step to the last accepted sample exceeds ``max_gap_s`` the
 estimator restarts at that sample (all estimates invalid again until warm-up; counted in
@@ -283,6 +283,8 @@ class OnlineVibrationEstimator:
 
     #: update_block without trace runs blocks up to this size through the sample path
     SMALL_BLOCK = 200
+    #: larger |value| counts as non-finite (its square would overflow)
+    MAX_ABS_VALUE = 1e150
 
     def __init__(self, config: EstimatorConfig):
         self.config = c = config
@@ -405,10 +407,11 @@ class OnlineVibrationEstimator:
 
     # ------------------------------------------------------------------ sample path
     def update(self, t: float, value: float) -> None:
-        """Process one sample: ``t`` timestamp (s), ``value`` in signal units (|value| below
-        ~1e150 so that its square is finite). Constant cost, no allocation that grows.
+        """Process one sample: ``t`` timestamp (s), ``value`` in signal units. Constant cost,
+        no allocation that grows.
 
-        * ``t`` or ``value`` NaN/inf: sample skipped, ``samples_nonfinite += 1``;
+        * ``t`` or ``value`` NaN/inf, or ``|value| > MAX_ABS_VALUE`` (1e150, its square would
+          overflow): sample skipped, ``samples_nonfinite += 1``;
         * ``t <= last accepted t`` (duplicate or out of order): skipped,
           ``samples_out_of_order += 1``;
         * ``t - last accepted t > max_gap_s``: the estimator restarts at this sample
@@ -419,7 +422,7 @@ class OnlineVibrationEstimator:
         """
         t = float(t)
         x = float(value)
-        if not (math.isfinite(t) and math.isfinite(x)):
+        if not (math.isfinite(t) and abs(x) <= self.MAX_ABS_VALUE):
             self.samples_nonfinite += 1
             return
         if t <= self.t_last:
@@ -519,7 +522,8 @@ class OnlineVibrationEstimator:
             for ti, xi in zip(t.tolist(), x.tolist()):
                 up(ti, xi)
             return None
-        finite = np.isfinite(t) & np.isfinite(x)
+        with np.errstate(invalid="ignore"):
+            finite = np.isfinite(t) & (np.abs(x) <= self.MAX_ABS_VALUE)
         self.samples_nonfinite += int(np.count_nonzero(~finite))
         tf = np.where(finite, t, -np.inf)
         prev_max = np.maximum.accumulate(np.concatenate([[self.t_last], tf]))[:-1]

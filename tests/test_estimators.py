@@ -306,7 +306,7 @@ def test_nonfinite_samples_skipped_and_counted():
     bad_x = np.array([50, 51, 400, 1999])
     bad_t = np.array([10, 800])
     x2, t2 = x.copy(), t.copy()
-    x2[bad_x] = [np.nan, np.inf, -np.inf, np.nan]
+    x2[bad_x] = [np.nan, np.inf, -np.inf, -1e200]  # 1e200: its square would overflow
     t2[bad_t] = [np.inf, np.nan]
     keep = np.ones(t.size, bool)
     keep[bad_x] = keep[bad_t] = False
