@@ -1,5 +1,6 @@
 # One sample of the soft-nip state (Yuan & Jarvenpaa 2009 two-roll model).
 # Sign conventions: +x1 presses roll 1 into the nip; +x2 moves roll 2 away from the nip.
+# x1, x2, v1, v2 are measured from the static equilibrium of the nominal nip load.
 # header.stamp is the simulation/measurement time of the sample; header.frame_id names the nip frame.
 std_msgs/Header header
 
