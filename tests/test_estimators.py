@@ -282,6 +282,65 @@ def test_block_equals_sample_by_sample():
             r.amplitude_valid, r.frequency_valid, r.growth_rate_valid)
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_block_equals_samples_fuzz(seed):
+    """Random records (frequency, growth, DC, scale, noise) with random bad samples,
+    duplicates, backward steps, short and long gaps, stretches of zeros and an envelope floor
+    near the amplitude (regression cleared and restarted), cut into random blocks: the block
+    path (with and without trace) equals the sample path to 1e-12, counters identical."""
+    rng = np.random.default_rng(100 + seed)
+    fs = float(rng.choice([1000.0, 2000.0, 5000.0]))
+    n = int(3.0 * fs)
+    tp = np.arange(n) / fs
+    amp = 10 ** rng.uniform(-9, 4)
+    sigma = rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 1.0)
+    x = (amp * np.exp(sigma * tp) * np.sin(2 * np.pi * rng.uniform(40, 200) * tp)
+         + rng.uniform(-50, 50) * amp + 0.01 * amp * rng.standard_normal(n))
+    t = 10.0 + tp + rng.uniform(-0.02, 0.02, n) / fs
+    for _ in range(3):  # stretches of zeros
+        i = int(rng.integers(0, n - 400))
+        x[i:i + int(rng.integers(50, 400))] = 0.0
+    bad = rng.choice(n, size=20, replace=False)
+    x[bad[:10]] = rng.choice([np.nan, np.inf, -np.inf], size=10)
+    t[bad[10:13]] = np.nan
+    for i in bad[13:17]:
+        t[i] = t[i - 1]  # duplicate (or NaN neighbour)
+    for i in bad[17:]:
+        t[i] = t[i - 1] - 1e-3  # backward
+    g1, g2 = sorted(rng.integers(100, n, size=2))
+    t[g1:] += 3.0 / fs  # short gap, bridged
+    t[g2:] += 0.5  # long gap, restart
+    # seeds 1-3: a floor at the mid-record envelope, which the envelope crosses (regression
+    # cleared or restarted there)
+    floor = 0.0 if seed == 0 else amp * math.exp(sigma * 1.5)
+    cfg = EstimatorConfig(sample_rate_Hz=fs, amplitude_floor=floor)
+    one = OnlineVibrationEstimator(cfg)
+    rows = []
+    for ti, xi in zip(t.tolist(), x.tolist()):
+        k = one.samples_seen
+        one.update(ti, xi)
+        if one.samples_seen > k:
+            rows.append(one.estimate())
+    cuts = np.sort(rng.choice(np.arange(1, n), size=25, replace=False))
+    blk, blk_nt = OnlineVibrationEstimator(cfg), OnlineVibrationEstimator(cfg)
+    tr = EstimateTrace.concatenate([blk.update_block(a, b, trace=True)
+                                    for a, b in zip(np.split(t, cuts), np.split(x, cuts))])
+    for a, b in zip(np.split(t, cuts[::3]), np.split(x, cuts[::3])):
+        blk_nt.update_block(a, b)
+    _assert_trace_matches_estimates(tr, rows)
+    r = one.estimate()
+    for e in (blk.estimate(), blk_nt.estimate()):
+        for name in ("amplitude", "frequency_Hz"):
+            a_, b_ = getattr(e, name), getattr(r, name)
+            assert (math.isnan(a_) and math.isnan(b_)) or a_ == pytest.approx(b_, rel=1e-12)
+        a_, b_ = e.growth_rate_per_s, r.growth_rate_per_s
+        assert (math.isnan(a_) and math.isnan(b_)) or abs(a_ - b_) <= 1e-12 * max(1, abs(b_))
+        for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid", "samples_seen",
+                     "samples_nonfinite", "samples_out_of_order", "resets", "last_time"):
+            assert getattr(e, name) == getattr(r, name), name
+    assert r.resets >= 1 and r.samples_nonfinite >= 10 and r.samples_out_of_order >= 1
+
+
 def test_long_record_block_equals_samples_10kHz():
     """10 kHz, 3 s (several regression re-centrings): sample path and block path agree to
     1e-12 at the end."""
