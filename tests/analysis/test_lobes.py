@@ -44,6 +44,8 @@ def test_min_unstable_stiffness_closed_form(zeta):
     res = minimize_scalar(lambda w: L.boundary_stiffness(w, m, c, k), bounds=(0, 3 * wn),
                           method="bounded", options=dict(xatol=1e-12))
     expected = min(res.fun, k)
+    # a numerical minimum value is accurate to ~eps in K but only ~sqrt(eps) in omega
+    # (K is flat there): 1e-9 in K, 1e-5 in omega
     assert abs(Kmin - expected) < 1e-9 * k
     if zeta < 1 / np.sqrt(2):
         assert abs(Kmin - 2 * zeta * k * np.sqrt(1 - zeta**2)) < 1e-12 * k
@@ -81,10 +83,11 @@ def test_spectral_on_boundary_and_sign_flip(tau):
     Kc, wc = float(cs.K), float(cs.omega)
     A0, A1 = first_order(M_, C_, K_, Kc)
     lam = R.rightmost_roots(A0, A1, tau, 2)[0].value
-    # |Re| at 1e-8 |lambda|: K_crit is accurate to ~1e-13 relative and Re lambda moves by
-    # (d Re lambda / dK) dK ~ 1e-10 |lambda| for that error; 1e-8 is a safe margin.
-    assert abs(lam.real) < 1e-8 * abs(lam)
-    assert abs(lam.imag - wc) < 1e-8 * wc
+    # K_crit comes from omega_j solved to xrtol 1e-13 and Re lambda is Lipschitz in K
+    # (|d lambda/dK| |K| / |lambda| ~ 0.1 here), so |Re| <~ 1e-14 |lambda| is expected
+    # (observed ~1e-17); 1e-10 leaves margin and is tighter than the 1e-8 asked for.
+    assert abs(lam.real) < 1e-10 * abs(lam)
+    assert abs(lam.imag - wc) < 1e-10 * wc
     assert 90 < wc * tau < 120
     for factor, sign in ((1 - 1e-3, -1), (1 + 1e-3, +1)):
         A0, A1 = first_order(M_, C_, K_, Kc * factor)
@@ -158,13 +161,15 @@ def test_turning_lobes_closed_form_minimum():
     # crossings in the width p = w at this tau: the first one is w_min at omega*
     cr, n0 = L.crossings(lambda p: (m, c, k + p, p, tl), 1e-3 * w_min, 2 * w_min, n_grid=200)
     assert n0 == 0
-    assert abs(cr[0].p - w_min) < 1e-9 * w_min
-    assert abs(cr[0].omega - w_star) < 1e-6 * w_star   # omega at a minimum: sqrt(eps)-sensitive in p
+    # the crossing p solves e(p) = 0 with a transversal sign change (bracketing, xrtol
+    # 1e-14), and omega follows from the phase equation: both to ~1e-15 (observed 1e-15)
+    assert abs(cr[0].p - w_min) < 1e-11 * w_min
+    assert abs(cr[0].omega - w_star) < 1e-11 * w_star
     assert cr[0].direction == 1
     # spectral: on the boundary and stable just below for many delays
     A0, A1 = first_order(m, c, k + w_min, w_min)
     lam = R.rightmost_roots(A0, A1, tl, 1)[0].value
-    assert abs(lam.real) < 1e-8 * abs(lam) and abs(lam.imag - w_star) < 1e-6 * w_star
+    assert abs(lam.real) < 1e-10 * abs(lam) and abs(lam.imag - w_star) < 1e-10 * w_star
     for tau in np.linspace(0.5, 12.0, 9) / wn * 10:
         A0, A1 = first_order(m, c, k + 0.99 * w_min, 0.99 * w_min)
         assert R.rightmost_roots(A0, A1, tau, 1)[0].real < 0
@@ -179,7 +184,8 @@ def test_turning_lobes_frequency_tau_relation():
         for n in (1, 5, 17):
             w, tau = turning_closed_form(omega, m, c, k, n)
             f = L.characteristic_function(1j * omega, m, c, k + w, w, tau)
-            assert abs(f) < 1e-10 * (k + w)
+            # rounding of exp(-i omega tau) (omega tau up to ~110) ~ 1e-14 relative
+            assert abs(f) < 1e-11 * (k + w)
             # the lobes module gives the same crossing, as the width varies
             cr, _ = L.crossings(lambda p: (m, c, k + p, p, tau), 0.5 * w, 1.5 * w, n_grid=300)
             hit = [x for x in cr if abs(x.p - w) < 1e-8 * w]
@@ -195,9 +201,9 @@ def test_crossings_several_with_directions():
     dirs = {x.direction for x in cr}
     assert dirs == {1, -1}
     for x in cr:
-        # on the boundary
+        # on the boundary (rounding of exp(-i omega tau), omega tau ~ 110: ~1e-14 K)
         f = L.characteristic_function(1j * x.omega, M_, C_, K_, K, x.p)
-        assert abs(f) < 1e-9 * K_
+        assert abs(f) < 1e-11 * K_
         # implicit-differentiation direction agrees with the change of the root count
         assert np.sign(x.dre_dp) == x.direction
         assert x.count_after - x.count_before == 2 * x.direction
@@ -209,10 +215,13 @@ def test_crossings_several_with_directions():
         A0, A1 = first_order(M_, C_, K_, K)
         rts = R.rightmost_roots(A0, A1, x.p, max(x.count_before, x.count_after) // 2 + 1)
         r = min(rts, key=lambda q: abs(q.value - 1j * x.omega))
-        assert abs(r.real) < 1e-8 * x.omega
-        assert abs(r.imag - x.omega) < 1e-8 * x.omega
+        assert abs(r.real) < 1e-10 * x.omega
+        assert abs(r.imag - x.omega) < 1e-10 * x.omega
+        # two analytic formulas (scalar f vs null vectors of the 2x2 Delta); rounding of
+        # exp(-i omega tau) at omega tau ~ 100 gives ~1e-13 (observed 3e-11 from the
+        # root's position error); 1e-9
         d = R.root_derivative(r, A1, x.p, dtau=1.0)
-        assert abs(d.real - x.dre_dp) < 1e-6 * abs(x.dre_dp)
+        assert abs(d.real - x.dre_dp) < 1e-9 * abs(x.dre_dp)
 
 
 def test_crossings_all_coefficients_vary():
@@ -245,7 +254,7 @@ def test_crossings_all_coefficients_vary():
         A0, A1 = first_order(m, c, k, K)
         rts = R.rightmost_roots(A0, A1, t, max(a.count_before, a.count_after) // 2 + 1)
         r = min(rts, key=lambda q: abs(q.value - 1j * a.omega))
-        assert abs(r.real) < 1e-8 * a.omega and abs(r.imag - a.omega) < 1e-8 * a.omega
+        assert abs(r.real) < 1e-10 * a.omega and abs(r.imag - a.omega) < 1e-10 * a.omega
 
 
 def test_chart_speed():
