@@ -876,6 +876,51 @@ def simulator_table(speeds_mpm=(480.0, 490.0, 510.0, 520.0, 540.0), duration_s=6
     return "\n".join(lines)
 
 
+def plot_simulator_envelopes(path, speeds_mpm=(480.0, 490.0), duration_s=6.0,
+                             kick_m=1e-10):
+    """Figure (PNG/SVG by extension): the peaks of |y| of the twin's output, the online
+    amplitude estimate (valid samples), and the prediction ``A e^(Re lambda t)`` of the
+    rightmost root anchored at the peak nearest ``t = duration/2``; log scale. Needs
+    matplotlib (imported here only)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from nip_twin.analysis.roots import rightmost_roots
+    from nip_twin.integrator import simulate
+    from nip_twin.model import first_order_system
+    from nip_twin.params import NipParameters
+
+    fig, axes = plt.subplots(1, len(speeds_mpm), figsize=(6 * len(speeds_mpm), 4),
+                             squeeze=False)
+    for ax, v in zip(axes[0], speeds_mpm):
+        p = NipParameters.default().with_values(speed_mpm=v)
+        a0, a1 = first_order_system(p)
+        lam = rightmost_roots(a0, a1, p.delay_s, count=1)[0].value
+        s = simulate(p, duration_s, kick_m=kick_m, include_initial=False)
+        y = s.x1 - s.x2
+        fs = float(round(1.0 / float(np.median(np.diff(s.t)))))
+        tr = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs)).update_block(
+            s.t, y, trace=True)
+        ay = np.abs(y)
+        pk = np.flatnonzero((ay[1:-1] > ay[:-2]) & (ay[1:-1] >= ay[2:])) + 1
+        i = pk[np.argmin(np.abs(s.t[pk] - duration_s / 2))]
+        pred = ay[i] * np.exp(lam.real * (s.t - s.t[i]))
+        ok = tr.amplitude_valid
+        ax.semilogy(s.t[pk], ay[pk], ".", color="0.6", ms=2, label="peaks of |x1 − x2| (simulated)")
+        ax.semilogy(s.t[ok], tr.amplitude[ok], "C0", lw=1.5, label="online amplitude estimate")
+        ax.semilogy(s.t, pred, "C3--", lw=1, label=f"prediction e^(Re λ t), Re λ = "
+                    f"{lam.real:+.3f} 1/s")
+        ax.set_title(f"{v:g} m/min: σ̂ = {tr.growth_rate_per_s[-1]:+.4f} 1/s, "
+                     f"f̂ = {tr.frequency_Hz[-1]:.3f} Hz")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("amplitude (m)")
+        ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def _main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m nip_twin.estimators",
                                  description="Online vibration estimators: accuracy table.")
@@ -883,12 +928,16 @@ def _main(argv=None) -> int:
                     help="print the measured accuracy table (markdown) used in docs/monitor.md")
     ap.add_argument("--simulator-table", action="store_true",
                     help="print the estimators vs the twin's rightmost root on simulated output")
+    ap.add_argument("--plot", metavar="PATH",
+                    help="write a figure of the online envelope vs the prediction (matplotlib)")
     args = ap.parse_args(argv)
+    if args.plot:
+        plot_simulator_envelopes(args.plot)
     if args.accuracy_table:
         print(accuracy_table())
     if args.simulator_table:
         print(simulator_table())
-    if not (args.accuracy_table or args.simulator_table):
+    if not (args.accuracy_table or args.simulator_table or args.plot):
         ap.print_help()
     return 0
 

@@ -493,6 +493,24 @@ def test_mean_sample_rate_reveals_misconfiguration():
     assert math.isnan(est.estimate().mean_sample_rate_Hz)
 
 
+def test_reset_forgets_signal_keeps_counters():
+    """reset(): flags false, NaN estimates, counters kept, earlier timestamps accepted again;
+    the same record afterwards gives the same estimates as a fresh estimator."""
+    t, x, _ = make_signal(1000.0, 80.0, 0.0, 1.0, duration=2.0)
+    est, _ = run(1000.0, t, x)
+    est.update(np.nan, 1.0)
+    before = est.estimate()
+    est.reset()
+    e = est.estimate()
+    assert not (e.amplitude_valid or e.frequency_valid or e.growth_rate_valid)
+    assert math.isnan(e.amplitude) and math.isnan(e.last_time)
+    assert (e.samples_seen, e.samples_nonfinite) == (before.samples_seen, 1)
+    est.update_block(t, x)
+    fresh, _ = run(1000.0, t, x)
+    assert est.estimate().amplitude == fresh.estimate().amplitude
+    assert est.estimate().samples_seen == 2 * t.size and est.estimate().samples_out_of_order == 0
+
+
 def test_config_validation_names_field():
     with pytest.raises(ValueError, match="sample_rate_Hz"):
         EstimatorConfig(sample_rate_Hz=-1.0)
