@@ -6,6 +6,7 @@ Sub-commands::
     nip-twin simulate --speed-mpm V --thickness-mm S --duration-s T [--kick-m X] --out run.npz|run.csv
     nip-twin calibration [--config F] [--json]     # rightmost roots at the paper's speeds
     nip-twin normal-form --speed-mpm V [--near-mm S] [--json]
+    nip-twin stability --speed-mpm V [--thickness-mm S] [--json]
 
 Errors in parameters print one line naming the parameter, its value and the allowed range,
 and exit with status 2.
@@ -156,6 +157,36 @@ def cmd_normal_form(args) -> int:
     return 0
 
 
+def cmd_stability(args) -> int:
+    from .analysis.stability import assess
+
+    p = _load(args)
+    lo, hi = args.range_mm if args.range_mm else (0.5 * p.thickness_m * 1e3, 1.5 * p.thickness_m * 1e3)
+    if not 0 < lo < hi:
+        raise ParameterError(f"--range-mm {lo:g} {hi:g}: need 0 < low < high")
+    a = assess(p, thickness_range_m=(lo * 1e-3, hi * 1e-3))
+    out = a.as_dict()
+    out["speed_mpm"] = p.speed_mps * 60
+    out["thickness_mm"] = p.thickness_m * 1e3
+    out["critical_thickness_mm"] = a.critical_thickness_m * 1e3
+    out["nearest_stable_speed_mpm"] = a.nearest_stable_speed_mps * 60
+    out["stable_speed_windows_mpm"] = [[x * 60 for x in w] for w in a.stable_speed_windows_mps]
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    lam = complex(a.rightmost_root_real_per_s, a.rightmost_root_imag_rad_per_s)
+    print(f"{out['speed_mpm']:g} m/min, s = {out['thickness_mm']:g} mm (hold {p.hold}): "
+          f"{'STABLE' if a.stable else 'UNSTABLE'}, rightmost root {lam.real:+.4f} {lam.imag:+.3f}i 1/s "
+          f"({lam.imag / 2 / math.pi:.2f} Hz), residual {a.rightmost_residual:.1e}")
+    print(f"crossings in thickness [{lo:g}, {hi:g}] mm:")
+    for c in a.thickness_crossings:
+        side = "thinner unstable" if c["direction"] < 0 else "thicker unstable"
+        print(f"  s_c = {c['value'] * 1e3:.5f} mm at {c['frequency_Hz']:.3f} Hz ({side} next to it)")
+    print("stable speed windows [m/min]: " + ", ".join(f"{a_:.1f}-{b_:.1f}" for a_, b_ in out["stable_speed_windows_mpm"]))
+    print(f"nearest stable speed: {out['nearest_stable_speed_mpm']:.1f} m/min")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="nip-twin", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -187,6 +218,13 @@ def build_parser() -> argparse.ArgumentParser:
                     help="look for the crossing nearest this thickness [mm] (default: --thickness-mm)")
     sp.add_argument("--json", action="store_true", help="JSON output")
     sp.set_defaults(func=cmd_normal_form)
+
+    sp = sub.add_parser("stability", help="rightmost roots, all critical thicknesses, stable speeds")
+    _common(sp)
+    sp.add_argument("--range-mm", dest="range_mm", type=float, nargs=2, metavar=("LOW", "HIGH"),
+                    help="thickness range searched for crossings [mm] (default 0.5 s .. 1.5 s)")
+    sp.add_argument("--json", action="store_true", help="JSON output")
+    sp.set_defaults(func=cmd_stability)
     return ap
 
 

@@ -67,3 +67,10 @@ def test_normal_form_json():
     assert out["kind"] in ("subcritical", "supercritical")
     assert 1.0 < out["critical_thickness_mm"] < 1.1 and 80 < out["chatter_frequency_Hz"] < 85
     assert out["residual"] < 1e-12
+
+
+def test_stability_json_lists_all_crossings():
+    out = json.loads(run("stability", "--speed-mpm", "480", "--range-mm", "0.7", "1.4", "--json").stdout)
+    assert out["stable"] is False and out["rightmost_root_real_per_s"] > 0
+    assert len(out["thickness_crossings"]) == 6
+    assert 474.0 < out["nearest_stable_speed_mpm"] < 486.0
