@@ -211,6 +211,16 @@ def test_on_simulator_output(speed_mpm, record_every):
     assert abs(tr.amplitude[j] / env[i] - 1) < 0.01
 
 
+@pytest.mark.parametrize("fs", [1000.0, 10000.0])
+def test_epoch_timestamps(fs):
+    """Wall-clock (epoch) timestamps ~1.7e9 s, quantised by float64 to 0.24 us: still
+    amplitude 1 %, frequency 0.1 Hz, growth rate 0.05 1/s (80 Hz, sigma = +1)."""
+    t, x, env = make_signal(fs, 80.0, 1.0, 1e-9, t0=1.7e9)
+    _, tr = run(fs, t, x)
+    ea, ef, eg = worst_errors(tr, env, 80.0, 1.0)
+    assert ea < 0.01 and ef < 0.1 and eg < 0.05
+
+
 # ---------------------------------------------------------------- block vs sample path
 def _assert_trace_matches_estimates(tr, rows):
     assert len(rows) == tr.t.size
