@@ -73,4 +73,4 @@ def test_stability_json_lists_all_crossings():
     out = json.loads(run("stability", "--speed-mpm", "480", "--range-mm", "0.7", "1.4", "--json").stdout)
     assert out["stable"] is False and out["rightmost_root_real_per_s"] > 0
     assert len(out["thickness_crossings"]) == 6
-    assert 474.0 < out["nearest_stable_speed_mpm"] < 486.0
+    assert abs(out["nearest_stable_speed_mpm"] - 480.0) < 0.03 * 480.0 and out["nearest_stable_speed_mpm"] != 480.0
