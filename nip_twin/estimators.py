@@ -56,8 +56,8 @@ Pipeline (all recursions have a fixed number of state variables; cost per sample
    (the mean period, not the mean of 1/P: the sum of periods telescopes, so bounded
    crossing-time errors do not bias it).
 4. **Growth rate** ``sigma`` (1/s): exponentially weighted least-squares line through
-   ``L[n] = log A_raw[n]`` (fed only while ``A_raw`` is above the floor) against time, forgetting ``lam_s = exp(-h/tau_s)`` per sample
-   (window: weight ``e^(-age/tau_s)``). With ``u = t - t_ref`` and ``Lc = L - L_ref`` (origins
+   ``L[n] = log A_raw[n]`` (fed only while ``A_raw`` is above the floor) against time,
+   forgetting ``lam_s = exp(-h/tau_s)`` per sample (window: weight ``e^(-age/tau_s)``). With ``u = t - t_ref`` and ``Lc = L - L_ref`` (origins
    moved forward every ``tau_s`` of samples, exactly, to keep the sums well conditioned) five
    first-order sums ``S_v[n] = (1-lam_s) v[n] + lam_s S_v[n-1]`` for ``v in {1, u, u^2, Lc, u*Lc}``
    give ``sigma = (S_1 S_uL - S_u S_L) / (S_1 S_uu - S_u^2)``.
@@ -79,8 +79,9 @@ band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
   and while the last committed crossing is not older than ``3/f_hp`` (stale otherwise).
 
 Input handling (both paths identical): a sample with a NaN/inf timestamp or value (or
-``|value| > 1e150``) is skipped and counted (``samples_nonfinite``); a sample whose timestamp is not strictly greater than the
-last accepted one (duplicate or out of order) is skipped and counted
+``|value| > 1e150``) is skipped and counted (``samples_nonfinite``); a sample whose timestamp
+is not strictly greater than the last accepted one (duplicate or out of order) is skipped
+and counted
 (``samples_out_of_order``); if the step to the last accepted sample exceeds ``max_gap_s`` the
 estimator restarts at that sample (all estimates invalid again until warm-up; counted in
 ``resets``). Shorter gaps are bridged (the filters treat the next sample as the next uniform one).
@@ -907,7 +908,8 @@ def plot_simulator_envelopes(path, speeds_mpm=(480.0, 490.0), duration_s=6.0,
         i = pk[np.argmin(np.abs(s.t[pk] - duration_s / 2))]
         pred = ay[i] * np.exp(lam.real * (s.t - s.t[i]))
         ok = tr.amplitude_valid
-        ax.semilogy(s.t[pk], ay[pk], ".", color="0.6", ms=2, label="peaks of |x1 − x2| (simulated)")
+        ax.semilogy(s.t[pk], ay[pk], ".", color="0.6", ms=2,
+                    label="peaks of |x1 − x2| (simulated)")
         ax.semilogy(s.t[ok], tr.amplitude[ok], "C0", lw=1.5, label="online amplitude estimate")
         ax.semilogy(s.t, pred, "C3--", lw=1, label=f"prediction e^(Re λ t), Re λ = "
                     f"{lam.real:+.3f} 1/s")
