@@ -59,8 +59,8 @@ Pipeline (all recursions have a fixed number of state variables; cost per sample
    ``L[n] = log A_raw[n]`` (fed only while ``A_raw`` is above the floor) against time,
    forgetting ``lam_s = exp(-h/tau_s)`` per sample (window: weight ``e^(-age/tau_s)``).
    With ``u = t - t_ref`` and ``Lc = L - L_ref`` (origins moved forward every ``tau_s`` of
-   samples, exactly, to keep the sums well conditioned) five first-order sums ``S_v[n] = (1-lam_s) v[n] + lam_s S_v[n-1]`` for ``v in {1, u, u^2, Lc, u*Lc}``
-   give ``sigma = (S_1 S_uL - S_u S_L) / (S_1 S_uu - S_u^2)``.
+   samples, exactly, to keep the sums well conditioned) five first-order sums
+   ``S_v[n] = (1-lam_s) v[n] + lam_s S_v[n-1]`` for ``v in {1, u, u^2, Lc, u*Lc}`` give ``sigma = (S_1 S_uL - S_u S_L) / (S_1 S_uu - S_u^2)``.
 
 Warm-up (elapsed time since the first sample after a (re)start, ``T_bp`` = time for the slowest
 band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
@@ -81,9 +81,10 @@ band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
 Input handling (both paths identical): a sample with a NaN/inf timestamp or value (or
 ``|value| > 1e150``) is skipped and counted (``samples_nonfinite``); a sample whose timestamp
 is not strictly greater than the last accepted one (duplicate or out of order) is skipped
-and counted (``samples_out_of_order``); if the step to the last accepted sample exceeds ``max_gap_s`` the
-estimator restarts at that sample (all estimates invalid again until warm-up; counted in
-``resets``). Shorter gaps are bridged (the filters treat the next sample as the next uniform one).
+and counted (``samples_out_of_order``); if the step to the last accepted sample exceeds
+``max_gap_s`` the estimator restarts at that sample (all estimates invalid again until
+warm-up; counted in ``resets``). Shorter gaps are bridged (the filters treat the next sample
+as the next uniform one).
 
 ``update_block`` gives the same result as calling ``update`` sample by sample (same
 recursions; ``scipy.signal.sosfilt`` with carried ``zi`` for the linear parts, the same scalar
