@@ -60,7 +60,8 @@ Pipeline (all recursions have a fixed number of state variables; cost per sample
    forgetting ``lam_s = exp(-h/tau_s)`` per sample (window: weight ``e^(-age/tau_s)``).
    With ``u = t - t_ref`` and ``Lc = L - L_ref`` (origins moved forward every ``tau_s`` of
    samples, exactly, to keep the sums well conditioned) five first-order sums
-   ``S_v[n] = (1-lam_s) v[n] + lam_s S_v[n-1]`` for ``v in {1, u, u^2, Lc, u*Lc}`` give ``sigma = (S_1 S_uL - S_u S_L) / (S_1 S_uu - S_u^2)``.
+   ``S_v[n] = (1-lam_s) v[n] + lam_s S_v[n-1]`` for ``v in {1, u, u^2, Lc, u*Lc}`` give
+   ``sigma = (S_1 S_uL - S_u S_L) / (S_1 S_uu - S_u^2)``.
 
 Warm-up (elapsed time since the first sample after a (re)start, ``T_bp`` = time for the slowest
 band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
