@@ -7,7 +7,11 @@ Stated accuracy (default EstimatorConfig, 3 s records, DC offset 50 x amplitude)
   noise-free, fs 1 and 10 kHz, f 40/80/200 Hz, sigma -1/0/+1 1/s, amplitude 1e-9 and 1e4:
       amplitude within 1 %, frequency within 0.1 Hz, growth rate within 0.05 1/s;
   white noise, SNR >= 20 dB throughout the record:
-      amplitude within 4 %, frequency within 0.4 Hz, growth rate within 0.05 1/s.
+      amplitude within 4 %, frequency within 0.4 Hz, growth rate within 0.05 1/s;
+  the twin's own output (480/490 m/min, 10 and 1 kHz): growth rate within 0.01 1/s of
+      Re(lambda), frequency within 0.05 Hz of Im(lambda)/2pi, amplitude within 1 % of the
+      Hilbert envelope.
+Block and sample paths agree to 1e-12 relative; bad samples, gaps, floors, resets are tested.
 """
 
 import math
