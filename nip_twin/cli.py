@@ -7,6 +7,9 @@ Sub-commands::
     nip-twin calibration [--config F] [--json]     # rightmost roots at the paper's speeds
     nip-twin normal-form --speed-mpm V [--near-mm S] [--json]
     nip-twin stability --speed-mpm V [--thickness-mm S] [--json]
+    nip-twin chart --out chart.png
+    nip-twin bifurcation --speed-mpm V --out fig.png
+    nip-twin report --out DIR
 
 Errors in parameters print one line naming the parameter, its value and the allowed range,
 and exit with status 2.
@@ -187,6 +190,58 @@ def cmd_stability(args) -> int:
     return 0
 
 
+def _bar(total: int, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="run", disable=None, file=sys.stderr)
+
+
+def cmd_chart(args) -> int:
+    from . import plots
+
+    p = _load(args)
+    with _bar(args.n, "chart rows") as bar:
+        data = plots.chart_figure(p, Path(args.out), tuple(args.speed_range_mpm), tuple(args.thickness_range_mm),
+                                  n=args.n, progress=bar.update)
+    plots.write_json(Path(args.out).with_suffix(".json"), data)
+    print(f"wrote {args.out} and {Path(args.out).with_suffix('.json')}")
+    return 0
+
+
+def cmd_bifurcation(args) -> int:
+    from . import plots
+
+    p = _load(args)
+    with _bar(args.n, "thicknesses") as bar:
+        diagrams = plots.diagrams_for(p, [p.speed_mps * 60], tuple(args.thickness_range_mm), n=args.n,
+                                      duration_s=args.duration_s, progress=bar.update)
+    data = plots.bifurcation_figure(diagrams, Path(args.out))
+    plots.write_json(Path(args.out).with_suffix(".json"), data)
+    print(f"wrote {args.out} and {Path(args.out).with_suffix('.json')}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from . import plots
+
+    p = _load(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    speeds = PAPER_SPEEDS_MPM
+    with _bar(len(speeds) * args.n + len(speeds) + args.n_chart, "report") as bar:
+        data = plots.chart_figure(p, out / "chart.png", n=args.n_chart, progress=bar.update)
+        plots.write_json(out / "chart.json", data)
+        diagrams = plots.diagrams_for(p, speeds, n=args.n, duration_s=args.duration_s, progress=bar.update)
+        for name, subset in (("fig3", (480.0, 490.0, 510.0)), ("fig4", (510.0, 520.0, 540.0))):
+            data = plots.bifurcation_figure({v: diagrams[v] for v in subset}, out / f"{name}_bifurcation.png",
+                                            title=f"{name}: amplitude of x1 vs s (hold {p.hold})")
+            plots.write_json(out / f"{name}_bifurcation.json", data)
+        data = plots.time_history_figure(p, out / "fig5_time_histories.png", speeds, progress=bar.update)
+        plots.write_json(out / "fig5_time_histories.json", data)
+    print(f"wrote {out}/chart.png, fig3_bifurcation.png, fig4_bifurcation.png, fig5_time_histories.png (+ .json)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="nip-twin", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -225,6 +280,30 @@ def build_parser() -> argparse.ArgumentParser:
                     help="thickness range searched for crossings [mm] (default 0.5 s .. 1.5 s)")
     sp.add_argument("--json", action="store_true", help="JSON output")
     sp.set_defaults(func=cmd_stability)
+
+    sp = sub.add_parser("chart", help="stability lobes over speed x thickness (PNG + JSON)")
+    _common(sp, operating_point=False)
+    sp.add_argument("--out", required=True, help="PNG file")
+    sp.add_argument("--n", type=int, default=200, help="grid points per axis (default 200)")
+    sp.add_argument("--speed-range-mpm", nargs=2, type=float, default=[450.0, 570.0])
+    sp.add_argument("--thickness-range-mm", nargs=2, type=float, default=[0.7, 1.4])
+    sp.set_defaults(func=cmd_chart)
+
+    sp = sub.add_parser("bifurcation", help="amplitude vs thickness: simulation and normal form (PNG + JSON)")
+    _common(sp)
+    sp.add_argument("--out", required=True, help="PNG file")
+    sp.add_argument("--n", type=int, default=29, help="thicknesses simulated (default 29)")
+    sp.add_argument("--thickness-range-mm", nargs=2, type=float, default=[0.7, 1.4])
+    sp.add_argument("--duration-s", dest="duration_s", type=float, default=60.0, help="simulated time per run")
+    sp.set_defaults(func=cmd_bifurcation)
+
+    sp = sub.add_parser("report", help="the paper's Figs. 3-5 and the chart (PNG + JSON) into a folder")
+    _common(sp)
+    sp.add_argument("--out", required=True, help="output folder")
+    sp.add_argument("--n", type=int, default=29, help="thicknesses per bifurcation diagram")
+    sp.add_argument("--n-chart", dest="n_chart", type=int, default=200, help="chart grid per axis")
+    sp.add_argument("--duration-s", dest="duration_s", type=float, default=60.0)
+    sp.set_defaults(func=cmd_report)
     return ap
 
 

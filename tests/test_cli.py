@@ -74,3 +74,12 @@ def test_stability_json_lists_all_crossings():
     assert out["stable"] is False and out["rightmost_root_real_per_s"] > 0
     assert len(out["thickness_crossings"]) == 6
     assert abs(out["nearest_stable_speed_mpm"] - 480.0) < 0.03 * 480.0 and out["nearest_stable_speed_mpm"] != 480.0
+
+
+def test_chart_writes_png_and_json(tmp_path):
+    out = tmp_path / "chart.png"
+    run("chart", "--out", str(out), "--n", "40")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    data = json.loads(out.with_suffix(".json").read_text())
+    counts = np.array(data["unstable_roots"])
+    assert counts.shape == (40, 40) and 0.1 < (counts > 0).mean() < 0.9

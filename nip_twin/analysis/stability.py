@@ -191,3 +191,30 @@ def assess(params: NipParameters, thickness_range_m: tuple[float, float] | None 
         critical_thickness_m=s_c, chatter_frequency_Hz=f_c,
         thickness_crossings=[c.as_dict() for c in cross],
         stable_speed_windows_mps=[list(w) for w in windows], nearest_stable_speed_mps=nearest_v)
+
+
+def stability_chart(params: NipParameters, speeds_mps, thicknesses_m, progress=None):
+    """Number of unstable roots on a speed × thickness grid: array (len(thicknesses), len(speeds)).
+
+    Identical rolls: exact closed-form counting of :func:`.lobes.unstable_root_count`
+    (vectorised; the coefficients depend on the thickness, the delay on the speed).
+    Otherwise the spectral rightmost root per point (slow; ``progress`` is advanced per row).
+    """
+    v = np.asarray(speeds_mps, dtype=float)
+    s = np.asarray(thicknesses_m, dtype=float)
+    if params.identical_rolls:
+        rows = np.array([antisymmetric_coefficients(params.replace(thickness_m=float(x)))[:4] for x in s])
+        m, c, k, K = (rows[:, i][:, None] for i in range(4))
+        tau = params.cover_circumference_m / v[None, :]
+        counts = lobes.unstable_root_count(m, c, k, K, tau)
+        if progress:
+            progress(len(s))
+        return np.asarray(counts)
+    counts = np.zeros((len(s), len(v)), dtype=int)
+    for i, x in enumerate(s):
+        for j, vv in enumerate(v):
+            r = rightmost(params.replace(thickness_m=float(x), speed_mps=float(vv)), 2)
+            counts[i, j] = sum(2 if abs(q.imag) > 0 else 1 for q in r if q.real > 0)
+        if progress:
+            progress(1)
+    return counts

@@ -1,0 +1,101 @@
+"""Bifurcation diagrams (amplitude vs cover thickness) by simulation and by the normal form.
+
+The paper's Figs. 3–4 plot the normal-form amplitude against s. Here each thickness is also
+simulated twice with the core integrator: from a small perturbation (1 µm, constant past) and
+from a large one (the critical mode at a third of δ0), so coexisting states (the hysteresis
+of a subcritical Hopf point) show as two different settled amplitudes. The settled amplitude
+is max |x1| over the last ``tail_s`` seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..integrator import NipIntegrator
+from ..params import NipParameters
+from .normal_form import normal_form
+from .stability import thickness_crossings
+
+__all__ = ["settled_amplitude", "Diagram", "bifurcation_diagram"]
+
+
+def settled_amplitude(params: NipParameters, start_amplitude_m: float, duration_s: float = 60.0,
+                      tail_s: float = 2.0, dt_s: float = 2e-4) -> tuple[float, float]:
+    """(max |x1| over the last ``tail_s`` [m], fraction of samples with contact lost), starting
+    on the antisymmetric mode x1 = −x2 with x1 amplitude ``start_amplitude_m`` at the nip-mode
+    frequency (the past is that oscillation)."""
+    omega = 2 * math.pi * params.nip_mode_frequency_Hz
+    a = start_amplitude_m
+
+    def past(theta):
+        return 2 * a * np.cos(omega * theta), -2 * a * omega * np.sin(omega * theta)
+
+    integ = NipIntegrator(params, dt_s, initial=(a, 0.0, -a, 0.0), past=past, record_every=5)
+    s = integ.advance(duration_s)
+    tail = s.t > duration_s - tail_s
+    return float(np.max(np.abs(s.x1[tail]))), float(np.mean(s.contact_lost))
+
+
+@dataclass
+class Diagram:
+    """Bifurcation diagram at one speed (SI): simulated amplitudes from a small and a large
+    start, and the normal-form branches of every Hopf point in the thickness range."""
+
+    speed_mps: float
+    delay_s: float
+    hold: str
+    thickness_m: np.ndarray
+    amplitude_small_start_m: np.ndarray
+    amplitude_large_start_m: np.ndarray
+    contact_lost_fraction: np.ndarray
+    hopf: list            # HopfPoint per crossing
+    branches: list        # (thickness array, amplitude array) per Hopf point
+
+    def as_dict(self) -> dict:
+        return {
+            "speed_mps": self.speed_mps, "speed_mpm": self.speed_mps * 60, "delay_s": self.delay_s,
+            "hold": self.hold,
+            "thickness_m": self.thickness_m.tolist(),
+            "amplitude_small_start_m": self.amplitude_small_start_m.tolist(),
+            "amplitude_large_start_m": self.amplitude_large_start_m.tolist(),
+            "contact_lost_fraction": self.contact_lost_fraction.tolist(),
+            "hopf_points": [h.as_dict() for h in self.hopf],
+            "branches": [{"thickness_m": s.tolist(), "amplitude_x1_m": a.tolist()} for s, a in self.branches],
+        }
+
+
+def bifurcation_diagram(params: NipParameters, thicknesses_m, duration_s: float = 60.0,
+                        progress=None) -> Diagram:
+    """Simulated and normal-form amplitude of x1 vs thickness at ``params``' speed.
+
+    progress: optional callable advanced once per simulated thickness (e.g. tqdm.update).
+    """
+    s_arr = np.asarray(thicknesses_m, dtype=float)
+    small = np.empty_like(s_arr)
+    large = np.empty_like(s_arr)
+    lost = np.empty_like(s_arr)
+    for i, s in enumerate(s_arr):
+        q = params.replace(thickness_m=float(s))
+        small[i], _ = settled_amplitude(q, 1e-6, duration_s)
+        large[i], lost[i] = settled_amplitude(q, q.penetration_m / 3, duration_s)
+        if progress:
+            progress(1)
+    lo, hi = float(s_arr.min()), float(s_arr.max())
+    cross = thickness_crossings(params, lo, hi)
+    hopf, branches = [], []
+    edges = [lo] + [c.value for c in cross] + [hi]
+    for k, c in enumerate(cross):
+        hp = normal_form(params, c.value)
+        hopf.append(hp)
+        # the branch lives on one side, up to the neighbouring crossing
+        if (hp.g1 / hp.g2) < 0:      # cycle where h > h_c, i.e. thinner than s_c
+            a_, b_ = edges[k], c.value
+        else:
+            a_, b_ = c.value, edges[k + 2]
+        ss = np.linspace(a_, b_, 80)
+        amp = hp.amplitude_x1_m(ss)
+        branches.append((ss, amp))
+    return Diagram(params.speed_mps, params.delay_s, params.hold, s_arr, small, large, lost, hopf, branches)

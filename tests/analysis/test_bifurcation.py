@@ -1,0 +1,36 @@
+"""Bifurcation diagram: simulation against the normal form, and the figures."""
+
+import json
+
+import numpy as np
+import pytest
+
+from nip_twin.analysis.bifurcation import bifurcation_diagram, settled_amplitude
+from nip_twin.params import NipParameters
+
+P480 = NipParameters.default().with_values(speed_mpm=480.0)
+
+
+def test_diagram_hysteresis_and_supercritical_branch():
+    # Inside the 480 m/min stripe (1.0 mm) both starts settle on the same cycle; on the thin
+    # side of the subcritical edge s_c = 0.950 mm (0.94 mm) the small start decays while the
+    # large one stays on a large cycle (hysteresis); thicker than the supercritical edge
+    # (1.06 mm) everything decays.
+    s = np.array([0.94e-3, 1.0e-3, 1.06e-3])
+    d = bifurcation_diagram(P480, s, duration_s=60.0)
+    small, large = d.amplitude_small_start_m, d.amplitude_large_start_m
+    assert small[0] < 1e-9 and large[0] > 5e-5
+    assert small[1] == pytest.approx(large[1], rel=1e-3) and small[1] > 5e-5
+    assert small[2] < 1e-9 and large[2] < 1e-9
+    kinds = sorted((round(h.critical_thickness_m * 1e3, 3), h.kind) for h in d.hopf)
+    assert kinds == [(0.95, "subcritical"), (1.051, "supercritical")]
+    # the supercritical branch predicts the settled amplitude at 1.0 mm (5 % from s_c) to 10 %
+    sup = [h for h in d.hopf if h.kind == "supercritical"][0]
+    assert float(sup.amplitude_x1_m(1.0e-3)) == pytest.approx(small[1], rel=0.10)
+    json.dumps(d.as_dict())
+
+
+def test_settled_amplitude_of_stable_point_decays():
+    q = P480.with_values(speed_mpm=490.0)
+    amp, lost = settled_amplitude(q, 1e-6, duration_s=10.0)
+    assert amp < 1e-9 and lost == 0.0
