@@ -278,7 +278,9 @@ def test_two_nips_side_by_side_and_clock_mode(launch, probe):
     col_a, col_b = Collector(probe, ns_a, forces=False), Collector(probe, ns_b, batch=True, forces=False)
     col_a.wait_connected()
     col_b.wait_connected()
+    na0, nb0 = len(col_a.states), len(col_b.states)
     probe.spin_for(2.0)
+    na, nb = len(col_a.states) - na0, len(col_b.states) - nb0
     assert sim_b.alive(), sim_b.output()
 
     # each nip keeps its own stream and operating point
@@ -297,8 +299,9 @@ def test_two_nips_side_by_side_and_clock_mode(launch, probe):
     assert {b - a for a, b in zip(b_stamps, b_stamps[1:])} == {1_000_000}
     # a: wall-clock stamps, 1x
     a_stamps = [ns_of(m.header.stamp) for m, _ in col_a.states]
-    assert abs(a_stamps[-1] * 1e-9 - time.time()) < 1.0
-    assert len(col_b.states) > 1.6 * len(col_a.states)
+    last_a, recv_a = col_a.states[-1]
+    assert abs(recv_a - ns_of(last_a.header.stamp) * 1e-9) < 0.5
+    assert nb / na == pytest.approx(2.0, rel=0.15), (na, nb)
 
     # batches: 10 samples of 1 ms, the same values as the single-sample topic
     assert col_b.batches
