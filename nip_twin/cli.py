@@ -142,16 +142,47 @@ def cmd_calibration(args) -> int:
     return 0
 
 
+def _normal_form_dict(hp) -> dict:
+    out = {k: (float(v) if isinstance(v, (np.floating, float)) else v) for k, v in hp.as_dict().items()}
+    out["critical_thickness_mm"] = hp.critical_thickness_m * 1e3
+    out["amplitude_x1_coefficient_m"] = math.sqrt(abs(hp.g1 / hp.g2))  # r = coeff * sqrt(|h − h_c|)
+    return out
+
+
+def cmd_normal_form_table(args, p) -> int:
+    from .analysis.normal_form import normal_form
+    from .analysis.stability import thickness_crossings
+
+    lo, hi = args.range_mm
+    rows = []
+    speeds = [p.speed_mps * 60] if args.speed_mpm is not None else list(PAPER_SPEEDS_MPM)
+    for v in speeds:
+        q = p.with_values(speed_mpm=v)
+        for c in thickness_crossings(q, lo * 1e-3, hi * 1e-3):
+            d = _normal_form_dict(normal_form(q, c.value))
+            d["speed_mpm"] = v
+            rows.append(d)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(f"Hopf points for s in [{lo:g}, {hi:g}] mm (hold {p.hold}); r = amplitude of x1, "
+          "r' = g1 (h − h_c) r + g2 r³")
+    print("| speed [m/min] | s_c [mm] | f_c [Hz] | g1 [(1/s) m] | g2 [1/(s m²)] | kind | unstable side |")
+    print("|---|---|---|---|---|---|---|")
+    for d in rows:
+        print(f"| {d['speed_mpm']:g} | {d['critical_thickness_mm']:.5f} | {d['chatter_frequency_Hz']:.3f} | "
+              f"{d['g1']:.5g} | {d['g2']:.5g} | {d['kind']} | {d['unstable_side']} |")
+    return 0
+
+
 def cmd_normal_form(args) -> int:
     from .analysis.normal_form import normal_form
 
     p = _load(args)
+    if args.range_mm:
+        return cmd_normal_form_table(args, p)
     near = (args.near_mm if args.near_mm is not None else p.thickness_m * 1e3) * 1e-3
-    hp = normal_form(p, near)
-    out = hp.as_dict()
-    out = {k: (float(v) if isinstance(v, (np.floating, float)) else v) for k, v in out.items()}
-    out["critical_thickness_mm"] = hp.critical_thickness_m * 1e3
-    out["amplitude_x1_coefficient_m"] = math.sqrt(abs(hp.g1 / hp.g2))  # r = coeff * sqrt(|h − h_c|)
+    out = _normal_form_dict(normal_form(p, near))
     if args.json:
         print(json.dumps(out, indent=2))
     else:
@@ -271,6 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     _common(sp)
     sp.add_argument("--near-mm", dest="near_mm", type=float,
                     help="look for the crossing nearest this thickness [mm] (default: --thickness-mm)")
+    sp.add_argument("--range-mm", dest="range_mm", type=float, nargs=2, metavar=("LOW", "HIGH"),
+                    help="instead: every crossing in this range, at --speed-mpm or at the paper's five speeds")
     sp.add_argument("--json", action="store_true", help="JSON output")
     sp.set_defaults(func=cmd_normal_form)
 

@@ -83,3 +83,9 @@ def test_chart_writes_png_and_json(tmp_path):
     data = json.loads(out.with_suffix(".json").read_text())
     counts = np.array(data["unstable_roots"])
     assert counts.shape == (40, 40) and 0.1 < (counts > 0).mean() < 0.9
+
+
+def test_normal_form_table_lists_every_crossing():
+    rows = json.loads(run("normal-form", "--speed-mpm", "480", "--range-mm", "0.9", "1.1", "--json").stdout)
+    assert [round(r["critical_thickness_mm"], 3) for r in rows] == [0.95, 1.051]
+    assert [r["kind"] for r in rows] == ["subcritical", "supercritical"]
