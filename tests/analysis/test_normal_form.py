@@ -76,7 +76,8 @@ def test_subcritical_unstable_cycle_amplitude_by_bisection():
     # Thin edge of the 480 m/min stripe (s_c ≈ 0.95 mm): subcritical; on the stable (thinner)
     # side an unstable cycle separates decay from escape to a large stable cycle. Bisection
     # on the initial amplitude locates it. Measured errors vs the normal form: −1.1 %, −1.8 %,
-    # −3.1 %, −4.3 %, −5.6 % at μ = 0.25, 0.5, 1, 1.5, 2 % (scratch run; O(μ) as expected).
+    # −3.1 %, −4.3 %, −5.6 %, −7.9 % at μ = 0.25, 0.5, 1, 1.5, 2, 3 % (scratch run; O(μ) as
+    # expected); at 5 % the unstable cycle no longer exists (fold, see docs/analysis.md).
     # Asserted here at μ = 1 % and 2 %: |error| < 4 μ, growing with μ.
     hp = normal_form(P480, 0.95e-3)
     assert hp.kind == "subcritical" and hp.unstable_side == "thicker"
