@@ -35,9 +35,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import jit
-from .model import contact_force, pack, rk4_step
+from ._jit import HAVE_NUMBA, jit
+from .model import D0, TWO_R, contact_force, pack, rk4_step
 from .params import NipParameters
+
+if HAVE_NUMBA:  # pragma: no cover - depends on the environment
+    import numba
+
+    _prange = numba.prange
+
+    def _jit_parallel(func):
+        return numba.njit(parallel=True, cache=True)(func)
+
+else:  # pragma: no cover
+    _prange = range
+    _jit_parallel = jit
 
 __all__ = ["DEFAULT_DT_S", "Samples", "NipIntegrator", "simulate", "simulate_ensemble"]
 
@@ -45,8 +57,14 @@ __all__ = ["DEFAULT_DT_S", "Samples", "NipIntegrator", "simulate", "simulate_ens
 #: (ω dt ≈ 0.05); see docs/parameters.md for the measured error against jitcdde.
 DEFAULT_DT_S = 1.0e-4
 
-# Columns recorded by the kernel: state after the step and y(t − τ) at that time.
+# Columns recorded by the ensemble kernels: state after the step and y(t − τ) at that time.
 _X1, _V1, _X2, _V2, _YD = range(5)
+# Rows written by the streaming kernel: the Samples fields it computes (contact_lost follows).
+_STREAM_ROWS = 7
+
+#: Ensemble back ends of :func:`simulate_ensemble` ("auto": "numba" where numba is installed
+#: and enabled, else "numpy").
+ENSEMBLE_BACKENDS = ("auto", "numpy", "numba", "numba-parallel")
 
 
 @dataclass(frozen=True)
@@ -72,8 +90,9 @@ class Samples:
         return {f: getattr(self, f) for f in self.__dataclass_fields__}
 
 
-def _samples(t, rec, params: NipParameters) -> Samples:
-    pv = pack(params)
+def _samples(t, rec, params: NipParameters, pv=None) -> Samples:
+    if pv is None:
+        pv = pack(params)
     x1, v1, x2, v2, yd = (rec[..., i] for i in range(5))
     d0 = params.penetration_m
     delta = d0 + x1 - x2
@@ -94,26 +113,38 @@ def _hermite(y0, p0, y1, p1, theta, dt):
 @jit
 def _delayed(target, j, hs, hyl, hyr, hpl, hpr, cap, dt):
     """y at arc length ``target``; advances the interval pointer j (absolute index)."""
-    while hs[(j + 1) % cap] <= target:
-        j += 1
+    # Ring indices are advanced by compare-and-wrap (one modulo per call, not per probe).
     i0 = j % cap
-    i1 = (j + 1) % cap
+    i1 = i0 + 1
+    if i1 == cap:
+        i1 = 0
+    while hs[i1] <= target:
+        j += 1
+        i0 = i1
+        i1 += 1
+        if i1 == cap:
+            i1 = 0
     theta = (target - hs[i0]) / (hs[i1] - hs[i0])
     return _hermite(hyr[i0], hpr[i0], hyl[i1], hpl[i1], theta, dt), j
 
 
 @jit
 def _advance_kernel(state, hs, hyl, hyr, hpl, hpr, k, j, speed, circ, dt, n_steps,
-                    record_every, pv, out):
+                    record_every, countdown, pv, out):
     """n_steps RK4 steps of one nip; history ring buffers of capacity len(hs).
 
     state: (x1, v1, x2, v2), updated in place. k: absolute index of the current grid point;
-    j: interval pointer for the delayed lookup. Writes every ``record_every``-th new state and
-    its delayed y into ``out``. Returns (k, j, number of rows written).
+    j: interval pointer for the delayed lookup. The first step recorded is step number
+    ``countdown`` (1-based), then every ``record_every``-th. A recorded step writes column n of
+    ``out`` (shape (7, rows)): x1, v1, x2, v2, δ, a, N after the step (N with y(t − τ) at
+    that time, as :func:`_samples` computes it). Returns (k, j, number of columns written).
     """
     cap = hs.shape[0]
     x1, v1, x2, v2 = state[0], state[1], state[2], state[3]
-    s_now = hs[k % cap]
+    d0 = pv[D0]
+    two_r = pv[TWO_R]
+    i = k % cap
+    s_now = hs[i]
     n_out = 0
     for step in range(n_steps):
         base = s_now - circ
@@ -123,7 +154,9 @@ def _advance_kernel(state, hs, hyl, hyr, hpl, hpr, k, j, speed, circ, dt, n_step
         x1, v1, x2, v2 = rk4_step(x1, v1, x2, v2, yd0, ydh, yd1, dt, pv)
         k += 1
         s_now = s_now + speed * dt
-        i = k % cap
+        i += 1
+        if i == cap:
+            i = 0
         hs[i] = s_now
         y = x1 - x2
         yp = v1 - v2
@@ -131,12 +164,17 @@ def _advance_kernel(state, hs, hyl, hyr, hpl, hpr, k, j, speed, circ, dt, n_step
         hyr[i] = y
         hpl[i] = yp
         hpr[i] = yp
-        if (step + 1) % record_every == 0:
-            out[n_out, 0] = x1
-            out[n_out, 1] = v1
-            out[n_out, 2] = x2
-            out[n_out, 3] = v2
-            out[n_out, 4] = yd1
+        countdown -= 1
+        if countdown == 0:
+            countdown = record_every
+            delta = d0 + x1 - x2
+            out[0, n_out] = x1
+            out[1, n_out] = v1
+            out[2, n_out] = x2
+            out[3, n_out] = v2
+            out[4, n_out] = delta
+            out[5, n_out] = math.sqrt(two_r * max(delta, 0.0))
+            out[6, n_out] = contact_force(delta, d0 + yd1, yp, pv)
             n_out += 1
     state[0], state[1], state[2], state[3] = x1, v1, x2, v2
     return k, j, n_out
@@ -236,32 +274,19 @@ class NipIntegrator:
         p = self._params
         self._rebase()
         first = self._steps
-        out = np.empty((n_steps // self.record_every + 1, 5))
-        # Record rows whose absolute step number is a multiple of record_every: first run the
-        # steps up to the next multiple (recording it if reached), then the rest on that grid.
         re = self.record_every
-        lead = (-first) % re
-        rows = []
-        if lead:
-            take = min(lead, n_steps)
-            head = np.empty((1, 5))
-            self._k, self._j, got = _advance_kernel(
-                self._state, self._hs, self._hyl, self._hyr, self._hpl, self._hpr, self._k, self._j,
-                p.speed_mps, p.cover_circumference_m, self.dt, take, lead, self._pv, head)
-            rows.append(head[:got])
-        else:
-            take = 0
-        rest = n_steps - take
-        written = 0
-        if rest:
-            self._k, self._j, written = _advance_kernel(
-                self._state, self._hs, self._hyl, self._hyr, self._hpl, self._hpr, self._k, self._j,
-                p.speed_mps, p.cover_circumference_m, self.dt, rest, re, self._pv, out)
-        rows.append(out[:written])
+        # Record the steps whose absolute number is a multiple of record_every.
+        n_rec = (first + n_steps) // re - first // re
+        out = np.empty((_STREAM_ROWS, n_rec))
+        countdown = re - first % re
+        self._k, self._j, written = _advance_kernel(
+            self._state, self._hs, self._hyl, self._hyr, self._hpl, self._hpr, self._k, self._j,
+            p.speed_mps, p.cover_circumference_m, self.dt, n_steps, re, countdown, self._pv, out)
         self._steps += n_steps
-        rec = np.concatenate(rows)
-        t = ((first // re) + 1 + np.arange(len(rec))) * re * self.dt
-        return _samples(t, rec, p)
+        lo = (first // re + 1) * re
+        t = np.arange(lo, lo + n_rec * re, re) * self.dt   # exact integers times dt
+        x1, v1, x2, v2, delta, half_width, force = out
+        return Samples(t, x1, v1, x2, v2, delta, half_width, force, ~(force > 0.0))
 
     def _rebase(self) -> None:
         """Keep the stored arc lengths small so their rounding error stays negligible."""
@@ -322,7 +347,7 @@ class NipIntegrator:
         target = hs[self._k % cap] - p.cover_circumference_m
         yd, _ = _delayed(target, self._j, hs, self._hyl, self._hyr, self._hpl, self._hpr, cap, self.dt)
         rec = np.array([[*self._state, yd]])
-        return _samples(np.array([self.time_s]), rec, p)
+        return _samples(np.array([self.time_s]), rec, p, self._pv)
 
 
 def simulate(params: NipParameters, duration_s: float, kick_m: float = 1e-6,

@@ -54,8 +54,12 @@ def contact_force(delta, delta_delayed, delta_rate, pv):
     taken (``max(δ, 0)``); without contact (δ ≤ 0) the force is 0; a contact cannot pull, so
     the total is clipped at N ≥ 0 (MODEL.md "Beyond the paper"). ``N == 0`` means contact lost.
     """
-    a3 = (pv[TWO_R] * np.maximum(delta, 0.0)) ** 1.5
-    a3_delayed = (pv[TWO_R] * np.maximum(delta_delayed, 0.0)) ** 1.5
+    # a³ = u^(3/2) as u·sqrt(u): the same value to rounding (≤ 1 ulp apart), and about twice
+    # as fast as pow() in the compiled step loop (docs/BENCHMARKS.md).
+    u = pv[TWO_R] * np.maximum(delta, 0.0)
+    u_delayed = pv[TWO_R] * np.maximum(delta_delayed, 0.0)
+    a3 = u * np.sqrt(u)
+    a3_delayed = u_delayed * np.sqrt(u_delayed)
     force = pv[FSCALE] * (a3 - pv[CE] * a3_delayed) + pv[DAMP] * delta_rate
     return np.maximum(force, 0.0) * (delta > 0.0)
 
