@@ -24,8 +24,8 @@ Service ``kick`` (``nip_twin_msgs/srv/Kick``): mode ``step`` adds a displacement
 Timing. Samples are computed ahead in blocks of ``block_duration_s`` (one integrator call
 per block) and published one by one when due: sample k (k = 0, 1, ...) is due at wall time
 t0 + k / (fs · real_time_factor), computed from t0 each time, so the schedule does not drift
-over long runs. A sample published more than one sample period after it was due counts as
-an overrun; late samples are still published (never dropped), in order. Stamps are exact:
+over long runs. A sample published more than one sample interval (1 / (fs · real_time_factor)
+of wall time; 1/fs of ROS time with use_sim_time) after it was due counts as an overrun; late samples are still published (never dropped), in order. Stamps are exact:
 stamp_k = T0 + k / fs on the node clock (T0 = node clock at start). Parameter changes and
 kicks apply to the integrator at once, i.e. from the end of the block already computed
 (at most ``block_duration_s`` later in the published samples).
@@ -324,6 +324,8 @@ class SimulatorNode(Node):
         self.get_logger().debug(f"warm-up took {time.monotonic() - t_warm:.2f} s")
         period = 1.0 / self._fs
         wall_scale = 0.0 if self._rtf == 0.0 else 1.0 / (self._fs * self._rtf)  # wall s per sample
+        # overrun: published later than one sample interval (in the pacing clock) after due
+        late_limit = period if self._sim_time else (wall_scale if wall_scale > 0 else math.inf)
         self._t0_ns = t0_ns = self._wait_clock_start()
         wall_t0 = time.monotonic()
         clock = self.get_clock()
@@ -365,11 +367,13 @@ class SimulatorNode(Node):
                     if delay > 0 and self._stop.wait(delay):
                         return
                     lateness = time.monotonic() - due
-                if lateness > period:
+                if lateness > late_limit:
                     self.overruns += 1
                     win_over += 1
                 if lateness > win_max:
                     win_max = lateness
+                    if lateness > self.max_lateness_s:
+                        self.max_lateness_s = lateness
                 stamp = _time_msg(stamp_ns)
                 if self.clock_pub is not None:
                     clock_msg.clock = stamp
@@ -388,11 +392,9 @@ class SimulatorNode(Node):
                 win_samples += 1
             now = time.monotonic()
             if now >= report_due:
-                self.max_lateness_s = max(self.max_lateness_s, win_max)
                 self._report(now - win_start, win_samples, win_over, win_max, k)
                 win_start, win_samples, win_over, win_max = now, 0, 0, 0.0
                 report_due = now + self._report_period
-        self.max_lateness_s = max(self.max_lateness_s, win_max)
 
     def _publish_block(self, block, stamp_ns: int, period: float) -> None:
         msg = NipStateBatch()
