@@ -10,6 +10,7 @@ Sub-commands::
     nip-twin chart --out chart.png
     nip-twin bifurcation --speed-mpm V --out fig.png
     nip-twin report --out DIR
+    nip-twin check-normal-form --speed-mpm V --near-mm S [--distances 0.01 0.02 0.05]
 
 Errors in parameters print one line naming the parameter, its value and the allowed range,
 and exit with status 2.
@@ -273,6 +274,25 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_check_normal_form(args) -> int:
+    from .analysis.bifurcation import check_normal_form
+
+    p = _load(args)
+    with _bar(len(args.distances), "distances") as bar:
+        out = check_normal_form(p, args.near_mm * 1e-3, tuple(args.distances), progress=bar.update)
+    if args.json:
+        print(json.dumps(out, indent=2, default=float))
+        return 0
+    hp = out["hopf_point"]
+    print(f"{p.speed_mps * 60:g} m/min, s_c = {hp['critical_thickness_m'] * 1e3:.5f} mm, {hp['kind']}")
+    print("| distance from h_c | s [mm] | normal form x1 [m] | simulation x1 [m] | error |")
+    print("|---|---|---|---|---|")
+    for r in out["rows"]:
+        print(f"| {r['distance'] * 100:g} % | {r['thickness_m'] * 1e3:.5f} | {r['predicted_x1_m']:.4e} | "
+              f"{r['simulated_x1_m']:.4e} | {r['relative_error'] * 100:+.1f} % |")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="nip-twin", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -306,6 +326,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="instead: every crossing in this range, at --speed-mpm or at the paper's five speeds")
     sp.add_argument("--json", action="store_true", help="JSON output")
     sp.set_defaults(func=cmd_normal_form)
+
+    sp = sub.add_parser("check-normal-form", help="normal-form cycle amplitude vs direct simulation")
+    _common(sp)
+    sp.add_argument("--near-mm", dest="near_mm", type=float, required=True, help="crossing nearest this [mm]")
+    sp.add_argument("--distances", type=float, nargs="+", default=[0.01, 0.02, 0.05],
+                    help="relative distances (h − h_c)/h_c on the cycle's side")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_check_normal_form)
 
     sp = sub.add_parser("stability", help="rightmost roots, all critical thicknesses, stable speeds")
     _common(sp)

@@ -4,7 +4,8 @@ The paper's Figs. 3–4 plot the normal-form amplitude against s. Here each thic
 simulated twice with the core integrator: from a small perturbation (1 µm, constant past) and
 from a large one (the critical mode at a third of δ0), so coexisting states (the hysteresis
 of a subcritical Hopf point) show as two different settled amplitudes. The settled amplitude
-is max |x1| over the last ``tail_s`` seconds.
+is half the peak-to-peak range of x1 over the last ``tail_s`` seconds (the cycle has a
+small mean shift of order r², from the quadratic term, which max |x1| would include).
 """
 
 from __future__ import annotations
@@ -19,12 +20,12 @@ from ..params import NipParameters
 from .normal_form import normal_form
 from .stability import thickness_crossings
 
-__all__ = ["settled_amplitude", "Diagram", "bifurcation_diagram"]
+__all__ = ["settled_amplitude", "Diagram", "bifurcation_diagram", "unstable_cycle_amplitude", "check_normal_form"]
 
 
 def settled_amplitude(params: NipParameters, start_amplitude_m: float, duration_s: float = 60.0,
                       tail_s: float = 2.0, dt_s: float = 2e-4) -> tuple[float, float]:
-    """(max |x1| over the last ``tail_s`` [m], fraction of samples with contact lost), starting
+    """(half peak-to-peak of x1 over the last ``tail_s`` [m], fraction of samples with contact lost), starting
     on the antisymmetric mode x1 = −x2 with x1 amplitude ``start_amplitude_m`` at the nip-mode
     frequency (the past is that oscillation)."""
     omega = 2 * math.pi * params.nip_mode_frequency_Hz
@@ -36,7 +37,11 @@ def settled_amplitude(params: NipParameters, start_amplitude_m: float, duration_
     integ = NipIntegrator(params, dt_s, initial=(a, 0.0, -a, 0.0), past=past, record_every=5)
     s = integ.advance(duration_s)
     tail = s.t > duration_s - tail_s
-    return float(np.max(np.abs(s.x1[tail]))), float(np.mean(s.contact_lost))
+    return _half_range(s.x1[tail]), float(np.mean(s.contact_lost))
+
+
+def _half_range(x: np.ndarray) -> float:
+    return float(0.5 * (np.max(x) - np.min(x)))
 
 
 @dataclass
@@ -99,3 +104,62 @@ def bifurcation_diagram(params: NipParameters, thicknesses_m, duration_s: float 
         amp = hp.amplitude_x1_m(ss)
         branches.append((ss, amp))
     return Diagram(params.speed_mps, params.delay_s, params.hold, s_arr, small, large, lost, hopf, branches)
+
+
+def _mode_start(params: NipParameters, amplitude: float, omega: float, duration_s: float,
+                dt_s: float = 1e-4) -> float:
+    """Half peak-to-peak of x1 over the last second, starting on the critical mode (x2 = −x1) of x1 amplitude
+    ``amplitude`` at frequency ω, with the past equal to that oscillation."""
+    def past(theta):
+        return 2 * amplitude * np.cos(omega * theta), -2 * amplitude * omega * np.sin(omega * theta)
+
+    integ = NipIntegrator(params, dt_s, initial=(amplitude, 0.0, -amplitude, 0.0), past=past, record_every=10)
+    s = integ.advance(duration_s)
+    return _half_range(s.x1[s.t > duration_s - 1.0])
+
+
+def unstable_cycle_amplitude(params: NipParameters, omega: float, guess_m: float, bracket=(0.5, 1.5),
+                             iterations: int = 8, duration_s: float = 60.0) -> float:
+    """Amplitude of x1 separating decay from escape (the unstable cycle of a subcritical Hopf
+    point), by bisection on the initial amplitude of the critical mode. A start "decays" if
+    after ``duration_s`` its amplitude is below a tenth of the start (below the unstable cycle
+    it leaves slowly, then decays at |Re λ|; above it, it settles on a larger cycle). NaN if
+    the bracket ``guess × bracket`` does not separate the two (e.g. no cycle)."""
+    lo, hi = guess_m * bracket[0], guess_m * bracket[1]
+
+    def escapes(a):
+        return _mode_start(params, a, omega, duration_s) > 0.1 * a
+
+    if escapes(lo) or not escapes(hi):
+        return float("nan")
+    for _ in range(iterations):
+        mid = math.sqrt(lo * hi)
+        if escapes(mid):
+            hi = mid
+        else:
+            lo = mid
+    return math.sqrt(lo * hi)
+
+
+def check_normal_form(params: NipParameters, near_thickness_m: float, distances=(0.01, 0.02, 0.05),
+                      duration_s: float = 80.0, progress=None) -> dict:
+    """Normal-form amplitude vs direct simulation at relative distances μ = (h − h_c)/h_c on the
+    side where the cycle exists: supercritical — the settled amplitude from a start at the
+    prediction; subcritical — the unstable cycle by bisection (NaN: none found)."""
+    hp = normal_form(params, near_thickness_m)
+    sign = 1.0 if hp.g1 / hp.g2 < 0 else -1.0        # side of h where the cycle lives
+    omega = 2 * math.pi * hp.chatter_frequency_Hz
+    rows = []
+    for mu in distances:
+        s = 1.0 / (hp.critical_inverse_thickness_per_m * (1 + sign * mu))
+        q = params.replace(thickness_m=s)
+        pred = float(hp.amplitude_x1_m(s))
+        if hp.kind == "supercritical":
+            sim = _mode_start(q, pred, omega, duration_s)
+        else:
+            sim = unstable_cycle_amplitude(q, omega, pred, duration_s=min(duration_s, 60.0))
+        rows.append({"distance": mu, "thickness_m": s, "predicted_x1_m": pred, "simulated_x1_m": sim,
+                     "relative_error": sim / pred - 1 if math.isfinite(sim) else float("nan")})
+        if progress:
+            progress(1)
+    return {"hopf_point": hp.as_dict(), "rows": rows}

@@ -24,9 +24,11 @@ def test_diagram_hysteresis_and_supercritical_branch():
     assert small[2] < 1e-9 and large[2] < 1e-9
     kinds = sorted((round(h.critical_thickness_m * 1e3, 3), h.kind) for h in d.hopf)
     assert kinds == [(0.95, "subcritical"), (1.051, "supercritical")]
-    # the supercritical branch predicts the settled amplitude at 1.0 mm (5 % from s_c) to 10 %
+    # the supercritical branch predicts the settled amplitude at 1.0 mm (μ = 5.1 % from h_c;
+    # measured −9.8 %) within the O(μ) bound of tests/analysis/test_normal_form.py: 3 μ
     sup = [h for h in d.hopf if h.kind == "supercritical"][0]
-    assert float(sup.amplitude_x1_m(1.0e-3)) == pytest.approx(small[1], rel=0.10)
+    mu = 1e3 / sup.critical_inverse_thickness_per_m - 1
+    assert float(sup.amplitude_x1_m(1.0e-3)) == pytest.approx(small[1], rel=3 * mu)
     json.dumps(d.as_dict())
 
 

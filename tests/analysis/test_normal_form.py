@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from nip_twin.analysis.bifurcation import check_normal_form
 from nip_twin.analysis.normal_form import hopf_point, normal_form
 from nip_twin.analysis.roots import rightmost_roots
 from nip_twin.integrator import simulate
@@ -37,20 +38,17 @@ def test_supercritical_cycle_amplitude_matches_simulation():
     # grows on the thinner side. Simulated from the predicted amplitude for 80 s (settled:
     # the cycle attracts at ≈ 2 g1 (h − h_c) ≥ 0.4 1/s). The normal form is the leading term
     # of an expansion in μ = (h − h_c)/h_c, so its relative error is O(μ): measured −2.0 %,
-    # −3.9 %, −9.5 % at μ = 1, 2, 5 %. Asserted: |error| < 3 μ and shrinking with μ.
-    hp = normal_form(P480, 1.05e-3)
-    assert hp.kind == "supercritical" and hp.unstable_side == "thinner"
-    errors = []
-    for mu in (0.01, 0.02, 0.05):
-        s = 1 / (hp.critical_inverse_thickness_per_m * (1 + mu))
-        pred = float(hp.amplitude_x1_m(s))
-        sim = simulate(P480.replace(thickness_m=s), 80.0, kick_m=pred, record_every=10)
-        x = sim.x1[sim.t > 70.0]
-        errors.append((x.max() - x.min()) / 2 / pred - 1)
-        assert abs(errors[-1]) < 3 * mu, (mu, errors)
+    # −3.9 %, −9.5 % at μ = 1, 2, 5 % (`nip-twin check-normal-form --speed-mpm 480
+    # --near-mm 1.05`). Asserted: |error| < 3 μ and growing with μ.
+    out = check_normal_form(P480, 1.05e-3, (0.01, 0.02, 0.05))
+    assert out["hopf_point"]["kind"] == "supercritical"
+    assert out["hopf_point"]["unstable_side"] == "thinner"
+    errors = [r["relative_error"] for r in out["rows"]]
+    for mu, err in zip((0.01, 0.02, 0.05), errors):
+        assert abs(err) < 3 * mu, (mu, errors)
     assert abs(errors[0]) < abs(errors[1]) < abs(errors[2])
     # x2 moves in antiphase with x1 (paper): |x1 − x2| = 2 |x1|
-    assert hp.ratio_y_to_x1 == pytest.approx(2.0, rel=1e-9)
+    assert out["hopf_point"]["ratio_y_to_x1"] == pytest.approx(2.0, rel=1e-9)
 
 
 def test_no_cycle_on_the_wrong_side():
@@ -59,45 +57,19 @@ def test_no_cycle_on_the_wrong_side():
     assert np.isnan(hp.amplitude_x1_m(s_stable))
 
 
-def _escapes(q, amplitude, omega, duration=60.0):
-    """Start on the linear critical mode (x2 = −x1, past = the mode's cosine) with x1
-    amplitude ``amplitude``; True if it has not decayed below half of it after ``duration``."""
-    from nip_twin.integrator import NipIntegrator
-
-    def past(theta):
-        return 2 * amplitude * np.cos(omega * theta), -2 * amplitude * omega * np.sin(omega * theta)
-
-    integ = NipIntegrator(q, initial=(amplitude, 0.0, -amplitude, 0.0), past=past, record_every=10)
-    s = integ.advance(duration)
-    return np.max(np.abs(s.x1[s.t > duration - 1.0])) > 0.5 * amplitude
-
-
 def test_subcritical_unstable_cycle_amplitude_by_bisection():
     # Thin edge of the 480 m/min stripe (s_c ≈ 0.95 mm): subcritical; on the stable (thinner)
     # side an unstable cycle separates decay from escape to a large stable cycle. Bisection
-    # on the initial amplitude locates it. Measured errors vs the normal form: −1.1 %, −1.8 %,
-    # −3.1 %, −4.3 %, −5.6 %, −7.9 % at μ = 0.25, 0.5, 1, 1.5, 2, 3 % (scratch run; O(μ) as
-    # expected); at 5 % the unstable cycle no longer exists (fold, see docs/analysis.md).
-    # Asserted here at μ = 1 % and 2 %: |error| < 4 μ, growing with μ.
-    hp = normal_form(P480, 0.95e-3)
-    assert hp.kind == "subcritical" and hp.unstable_side == "thicker"
-    omega = 2 * np.pi * hp.chatter_frequency_Hz
-    errors = []
-    for mu in (0.01, 0.02):
-        s = 1 / (hp.critical_inverse_thickness_per_m * (1 + mu))
-        q = P480.replace(thickness_m=s)
-        pred = float(hp.amplitude_x1_m(s))
-        lo, hi = 0.5 * pred, 1.5 * pred
-        assert not _escapes(q, lo, omega) and _escapes(q, hi, omega)
-        for _ in range(8):       # bracket ratio 3 -> 3^(1/256): 0.4 % resolution
-            mid = np.sqrt(lo * hi)
-            if _escapes(q, mid, omega):
-                hi = mid
-            else:
-                lo = mid
-        errors.append(np.sqrt(lo * hi) / pred - 1)
-        assert abs(errors[-1]) < 4 * mu, (mu, errors)
-    assert abs(errors[0]) < abs(errors[1])
+    # on the initial amplitude of the critical mode locates it. Measured errors vs the normal
+    # form: −3.0 %, −5.4 %, −12.1 % at μ = 1, 2, 5 % (`nip-twin check-normal-form
+    # --speed-mpm 480 --near-mm 0.95`; O(μ) as expected). Asserted: |error| < 3 μ, growing.
+    out = check_normal_form(P480, 0.95e-3, (0.01, 0.02, 0.05))
+    assert out["hopf_point"]["kind"] == "subcritical"
+    assert out["hopf_point"]["unstable_side"] == "thicker"
+    errors = [r["relative_error"] for r in out["rows"]]
+    for mu, err in zip((0.01, 0.02, 0.05), errors):
+        assert abs(err) < 3 * mu, (mu, errors)
+    assert abs(errors[0]) < abs(errors[1]) < abs(errors[2])
 
 
 def test_growth_rate_near_hopf_point_matches_root_and_g1():
