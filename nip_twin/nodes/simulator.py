@@ -306,6 +306,8 @@ class SimulatorNode(Node):
             return 0
         clock = self.get_clock()
         if self._sim_time:
+            if clock.now().nanoseconds == 0:
+                self.get_logger().info("use_sim_time: waiting for /clock")
             while not self._stop.is_set() and clock.now().nanoseconds == 0:
                 time.sleep(0.01)
         return clock.now().nanoseconds

@@ -324,16 +324,25 @@ def test_use_sim_time_follows_an_external_clock(launch, probe):
     probe.spin_for(1.0)
     assert not col.states, "published before /clock started"
 
-    t0 = 100_000_000_000  # 100 s
-    for step in range(0, 41):  # 0.4 s of simulation time in 10 ms steps, at 1/2 real time
-        clock_pub.publish(Clock(clock=rclpy.time.Time(nanoseconds=t0 + step * 10_000_000).to_msg()))
+    def clock(ns_):
+        clock_pub.publish(Clock(clock=rclpy.time.Time(nanoseconds=ns_).to_msg()))
+
+    t0 = 100_000_000_000  # the external clock starts at 100 s and holds until the first sample
+    deadline = time.monotonic() + 20.0
+    while not col.states:
+        assert time.monotonic() < deadline, "no sample after /clock started: " + sim.output()
+        clock(t0)
+        probe.spin_for(0.02)
+    probe.spin_for(0.3)
+    assert len(col.states) == 1, "published ahead of a clock that holds"
+    assert ns_of(col.states[0][0].header.stamp) == t0
+    for step in range(1, 41):  # then 0.4 s of simulation time in 10 ms steps, at 1/2 real time
+        clock(t0 + step * 10_000_000)
         probe.spin_for(0.02)
     probe.spin_for(0.5)
     stamps = [ns_of(m.header.stamp) for m, _ in col.states]
-    assert stamps, sim.output()
-    assert t0 <= stamps[0] <= t0 + 20_000_000
     assert stamps[-1] <= t0 + 400_000_000, "published ahead of the external clock"
-    assert len(stamps) >= 300
+    assert len(stamps) >= 390, len(stamps)
     assert {b - a for a, b in zip(stamps, stamps[1:])} == {1_000_000}
     n = len(stamps)
     probe.spin_for(0.5)  # clock stopped: the simulator waits
