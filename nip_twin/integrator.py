@@ -51,7 +51,7 @@ else:  # pragma: no cover
     _prange = range
     _jit_parallel = jit
 
-__all__ = ["DEFAULT_DT_S", "Samples", "NipIntegrator", "simulate", "simulate_ensemble"]
+__all__ = ["DEFAULT_DT_S", "Samples", "NipIntegrator", "simulate", "simulate_ensemble", "ENSEMBLE_BACKENDS"]
 
 #: Default step [s]: 1/10 000 s gives ≈ 120 steps per period at the ≈ 82 Hz nip mode
 #: (ω dt ≈ 0.05); see docs/parameters.md for the measured error against jitcdde.
@@ -361,15 +361,88 @@ def simulate(params: NipParameters, duration_s: float, kick_m: float = 1e-6,
     return Samples(*(np.concatenate([getattr(first, f), getattr(run, f)]) for f in Samples.__dataclass_fields__))
 
 
+@jit
+def _wrap(i, cap):
+    """i mod cap for 0 <= i <= cap."""
+    return 0 if i == cap else i
+
+
+@jit
+def _ensemble_member(x1_0, pv, m, phi, cap, n_steps, record_every, dt, rec):
+    """One member of :func:`simulate_ensemble` as a scalar loop (the "numba" back end).
+
+    Same arithmetic as the vectorised numpy loop, element by element: ring buffer of
+    capacity ``cap``, delayed lookup at the fixed offset τ = (m + φ) dt. Writes
+    (x1, v1, x2, v2, y(t − τ)) at t = 0 and every ``record_every``-th step into ``rec``.
+    """
+    hy = np.full(cap, x1_0)
+    hp = np.zeros(cap)
+    # Interpolation offsets at the stage times t_k + c dt, c = 0, 1/2, 1 (as in the numpy loop).
+    off0 = 0.0 - phi
+    offh = 0.5 - phi
+    off1 = 1.0 - phi
+    fl0, flh, fl1 = math.floor(off0), math.floor(offh), math.floor(off1)
+    th0, thh, th1 = off0 - fl0, offh - flh, off1 - fl1
+    sh0, shh, sh1 = int(fl0) - m, int(flh) - m, int(fl1) - m
+    x1, v1, x2, v2 = x1_0, 0.0, 0.0, 0.0
+    # Ring indices of the left interpolation points at step k: (k + sh) mod cap, advanced by
+    # compare-and-wrap; the write index is (k + 1) mod cap.
+    l0, lh, l1 = sh0 % cap, shh % cap, sh1 % cap
+    rec[0, 0], rec[0, 1], rec[0, 2], rec[0, 3] = x1, v1, x2, v2
+    rec[0, 4] = _hermite(hy[l0], hp[l0], hy[_wrap(l0 + 1, cap)], hp[_wrap(l0 + 1, cap)], th0, dt)
+    w = 0
+    r = 1
+    countdown = record_every
+    for k in range(n_steps):
+        n0, nh, n1 = _wrap(l0 + 1, cap), _wrap(lh + 1, cap), _wrap(l1 + 1, cap)
+        yd0 = _hermite(hy[l0], hp[l0], hy[n0], hp[n0], th0, dt)
+        ydh = _hermite(hy[lh], hp[lh], hy[nh], hp[nh], thh, dt)
+        yd1 = _hermite(hy[l1], hp[l1], hy[n1], hp[n1], th1, dt)
+        x1, v1, x2, v2 = rk4_step(x1, v1, x2, v2, yd0, ydh, yd1, dt, pv)
+        l0, lh, l1 = n0, nh, n1
+        w = _wrap(w + 1, cap)
+        hy[w] = x1 - x2
+        hp[w] = v1 - v2
+        countdown -= 1
+        if countdown == 0:
+            countdown = record_every
+            rec[r, 0], rec[r, 1], rec[r, 2], rec[r, 3] = x1, v1, x2, v2
+            rec[r, 4] = yd1
+            r += 1
+
+
+@jit
+def _ensemble_serial(x1_0, pvt, m, phi, cap, n_steps, record_every, dt, rec):
+    for i in range(x1_0.shape[0]):
+        _ensemble_member(x1_0[i], pvt[i], m[i], phi[i], cap, n_steps, record_every, dt, rec[i])
+
+
+@_jit_parallel
+def _ensemble_parallel(x1_0, pvt, m, phi, cap, n_steps, record_every, dt, rec):
+    for i in _prange(x1_0.shape[0]):
+        _ensemble_member(x1_0[i], pvt[i], m[i], phi[i], cap, n_steps, record_every, dt, rec[i])
+
+
 def simulate_ensemble(params_list, duration_s: float, kick_m=1e-6, dt_s: float = DEFAULT_DT_S,
-                      record_every: int = 1) -> Samples:
-    """Integrate many parameter points at once, vectorised over the ensemble.
+                      record_every: int = 1, backend: str = "auto") -> Samples:
+    """Integrate many parameter points at once.
 
     Each member starts from roll 1 displaced by ``kick_m`` (scalar or one per member) with a
     constant past and runs at constant parameters. Returns Samples whose arrays have shape
     (n_members, n_samples), including t = 0. Uses the same RK4 and contact kernels as
     :class:`NipIntegrator`; the delayed lookup uses each member's fixed offset τ = (m + φ) dt.
+
+    ``backend``: "numpy" — vectorised over the members, a Python loop over the steps (no
+    compiler needed); "numba" — a compiled loop over members and steps (the same arithmetic
+    element by element; pure Python, and slow, with ``NUMBA_DISABLE_JIT=1``);
+    "numba-parallel" — the same with the members spread over the CPU cores (``numba.prange``);
+    "auto" (default) — "numba" where numba is installed and enabled, else "numpy". The back
+    ends agree to rounding (tests/test_integrator_paths.py states the tolerance).
     """
+    if backend not in ENSEMBLE_BACKENDS:
+        raise ValueError(f"backend = {backend!r} must be one of {', '.join(ENSEMBLE_BACKENDS)}")
+    if backend == "auto":
+        backend = "numba" if HAVE_NUMBA else "numpy"
     plist = list(params_list)
     n = len(plist)
     if n == 0:
@@ -383,12 +456,27 @@ def simulate_ensemble(params_list, duration_s: float, kick_m=1e-6, dt_s: float =
     n_steps = int(math.floor(duration_s / dt_s + 1e-9))
     cap = int(m.max()) + 3
     kick = np.broadcast_to(np.asarray(kick_m, dtype=float), (n,))
+    n_rec = n_steps // record_every + 1
+    rec = np.empty((n, n_rec, 5))
+    if backend == "numpy":
+        _ensemble_numpy(pv, m, phi, cap, kick, n_steps, record_every, dt_s, rec)
+    else:
+        run = _ensemble_parallel if backend == "numba-parallel" else _ensemble_serial
+        run(np.ascontiguousarray(kick), np.ascontiguousarray(pv.T), m, phi, cap, n_steps,
+            record_every, float(dt_s), rec)
+    t = np.arange(n_rec) * record_every * dt_s
+    # Per-member force etc. with each member's own parameters.
+    parts = [_samples(t, rec[i], plist[i], pv[:, i]) for i in range(n)]
+    return Samples(*(np.stack([getattr(s, f) for s in parts]) for f in Samples.__dataclass_fields__))
+
+
+def _ensemble_numpy(pv, m, phi, cap, kick, n_steps, record_every, dt_s, rec):
+    """The "numpy" back end: vectorised over the members, a Python loop over the steps."""
+    n = pv.shape[1]
     x1, v1, x2, v2 = kick.copy(), np.zeros(n), np.zeros(n), np.zeros(n)
     hy = np.repeat((x1 - x2)[:, None], cap, axis=1)            # ring buffer, row per member
     hp = np.zeros((n, cap))
     rows = np.arange(n)
-    n_rec = n_steps // record_every + 1
-    rec = np.empty((n, n_rec, 5))
 
     def lookup(k, c):
         # y at t_k + c dt − τ = t_{k−m} + (c − φ) dt
@@ -409,7 +497,3 @@ def simulate_ensemble(params_list, duration_s: float, kick_m=1e-6, dt_s: float =
         if (k + 1) % record_every == 0:
             rec[:, r] = np.stack([x1, v1, x2, v2, yd1], axis=1)
             r += 1
-    t = np.arange(n_rec) * record_every * dt_s
-    # Per-member force etc. with each member's own parameters.
-    parts = [_samples(t, rec[i], plist[i]) for i in range(n)]
-    return Samples(*(np.stack([getattr(s, f) for s in parts]) for f in Samples.__dataclass_fields__))
