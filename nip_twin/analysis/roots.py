@@ -27,7 +27,8 @@ Method (see docs/analysis.md, "Methods"):
    roots reported are verified by the argument principle: the winding number of
    det Delta around the rectangle (sigma_cut, rho] x [-rho, rho] must equal the
    number of polished roots (with conjugates) inside it. If not, N is increased
-   to max(1.25 N, N required by rho(sigma_cut)), up to ``max_nodes``; failing that,
+   toward the N required by rho(sigma_cut), by a factor in [1.25, 2], up to
+   ``max_nodes``; failing that,
    :class:`NotConvergedError` is raised. Optional second check (verify="refine"):
    agreement of the polished roots at N and 1.25 N + 4.
 
@@ -515,7 +516,9 @@ def rightmost_roots_result(A0, A1, tau, count=6, *, n_nodes=None, max_nodes=None
                     f"every N in {[h[0] for h in last]}: a multiple root? (multiple roots "
                     "are not supported)")
         prev = lam
-        newN = max(need, int(np.ceil(1.25 * N)))
+        # grow by 1.25x..2x: toward the resolution need, but not trusting a need computed
+        # from a failed attempt (its cut may be far too deep) for more than a doubling
+        newN = int(np.clip(need, np.ceil(1.25 * N), 2 * N))
         if newN > max_nodes:
             if N >= max_nodes:
                 raise NotConvergedError(
@@ -536,7 +539,7 @@ def rightmost_roots(A0, A1, tau, count=6, *, n_nodes=None, max_nodes=None, tol=1
     reported one, up to a gap, are found).
 
     n_nodes=None: N chosen from the spectral bound (module docstring) and increased
-    (x1.25) until verified, at most max_nodes (default 1200).
+    (x1.25 to x2) until verified, at most max_nodes (default 1200).
     n_nodes=N: start at N; with max_nodes=None the discretisation is fixed at N and
     NotConvergedError is raised if the verification fails.
 
