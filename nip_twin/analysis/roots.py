@@ -343,7 +343,7 @@ def _det_delta(lam, A0, A1, tau):
 def winding_count(A0, A1, tau, sigma, rho, *, min_distance=None, max_refine=12,
                   max_points=400_000):
     """Number of zeros (with multiplicity) of det Delta inside the rectangle
-    sigma < Re lambda < rho_r, |Im lambda| < rho, rho_r = max(rho, sigma) + 1/tau,
+    sigma < Re lambda < rho_r, |Im lambda| < rho_t, rho_t = 1.1 rho + 1/tau, rho_r = max(rho_t, sigma + 1/tau),
     by the argument principle (winding number of det Delta along the boundary).
 
     The boundary is sampled with spacing <= min(0.25/(n tau), 0.25 min_distance) and
@@ -357,7 +357,7 @@ def winding_count(A0, A1, tau, sigma, rho, *, min_distance=None, max_refine=12,
     A0, A1, tau = _check(A0, A1, tau)
     r = max(1, int(np.linalg.matrix_rank(A1)))
     sigma = float(sigma)
-    top = float(rho) + 1.0 / tau
+    top = 1.1 * float(rho) + 1.0 / tau   # 10 % beyond the bound: the bound is sampled
     right = max(top, sigma + 1.0 / tau)
     h = 0.25 / (r * tau)
     if min_distance is not None:
