@@ -59,8 +59,8 @@ DEFAULT_DT_S = 1.0e-4
 
 # Columns recorded by the ensemble kernels: state after the step and y(t − τ) at that time.
 _X1, _V1, _X2, _V2, _YD = range(5)
-# Rows written by the streaming kernel: the Samples fields it computes (contact_lost follows).
-_STREAM_ROWS = 7
+# Rows written by the streaming kernel: x1, v1, x2, v2, δ, a, N, t (contact_lost apart).
+_STREAM_ROWS = 8
 
 #: Ensemble back ends of :func:`simulate_ensemble` ("auto": "numba" where numba is installed
 #: and enabled, else "numpy").
@@ -130,14 +130,16 @@ def _delayed(target, j, hs, hyl, hyr, hpl, hpr, cap, dt):
 
 @jit
 def _advance_kernel(state, hs, hyl, hyr, hpl, hpr, k, j, speed, circ, dt, n_steps,
-                    record_every, countdown, pv, out):
+                    record_every, countdown, first, pv, out, lost):
     """n_steps RK4 steps of one nip; history ring buffers of capacity len(hs).
 
     state: (x1, v1, x2, v2), updated in place. k: absolute index of the current grid point;
     j: interval pointer for the delayed lookup. The first step recorded is step number
-    ``countdown`` (1-based), then every ``record_every``-th. A recorded step writes column n of
-    ``out`` (shape (7, rows)): x1, v1, x2, v2, δ, a, N after the step (N with y(t − τ) at
-    that time, as :func:`_samples` computes it). Returns (k, j, number of columns written).
+    ``countdown`` (1-based), then every ``record_every``-th; ``first`` is the number of steps
+    taken before this call. A recorded step writes column n of ``out`` (shape (8, rows)):
+    x1, v1, x2, v2, δ, a, N after the step (N with y(t − τ) at that time, as :func:`_samples`
+    computes it) and t = step number × dt, and ``lost[n] = not N > 0``. Returns (k, j, number
+    of columns written).
     """
     cap = hs.shape[0]
     x1, v1, x2, v2 = state[0], state[1], state[2], state[3]
@@ -174,7 +176,10 @@ def _advance_kernel(state, hs, hyl, hyr, hpl, hpr, k, j, speed, circ, dt, n_step
             out[3, n_out] = v2
             out[4, n_out] = delta
             out[5, n_out] = math.sqrt(two_r * max(delta, 0.0))
-            out[6, n_out] = contact_force(delta, d0 + yd1, yp, pv)
+            force = contact_force(delta, d0 + yd1, yp, pv)
+            out[6, n_out] = force
+            out[7, n_out] = (first + step + 1) * dt   # exact step number times dt
+            lost[n_out] = not (force > 0.0)
             n_out += 1
     state[0], state[1], state[2], state[3] = x1, v1, x2, v2
     return k, j, n_out
@@ -278,15 +283,14 @@ class NipIntegrator:
         # Record the steps whose absolute number is a multiple of record_every.
         n_rec = (first + n_steps) // re - first // re
         out = np.empty((_STREAM_ROWS, n_rec))
+        lost = np.empty(n_rec, dtype=np.bool_)
         countdown = re - first % re
         self._k, self._j, written = _advance_kernel(
             self._state, self._hs, self._hyl, self._hyr, self._hpl, self._hpr, self._k, self._j,
-            p.speed_mps, p.cover_circumference_m, self.dt, n_steps, re, countdown, self._pv, out)
+            p.speed_mps, p.cover_circumference_m, self.dt, n_steps, re, countdown, first, self._pv,
+            out, lost)
         self._steps += n_steps
-        lo = (first // re + 1) * re
-        t = np.arange(lo, lo + n_rec * re, re) * self.dt   # exact integers times dt
-        x1, v1, x2, v2, delta, half_width, force = out
-        return Samples(t, x1, v1, x2, v2, delta, half_width, force, ~(force > 0.0))
+        return Samples(out[7], out[0], out[1], out[2], out[3], out[4], out[5], out[6], lost)
 
     def _rebase(self) -> None:
         """Keep the stored arc lengths small so their rounding error stays negligible."""
