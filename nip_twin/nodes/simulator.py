@@ -195,6 +195,7 @@ class SimulatorNode(Node):
         self.failed = False
         self._thread = threading.Thread(target=self._run, name="nip_twin_simulator", daemon=True)
         self._t0_ns = 0
+        self._wall_t0 = self._wall_last = 0.0
         self._publish_operating_point()
         self.get_logger().info(
             f"simulating {self._params.speed_mps * 60:g} m/min, thickness {self._params.thickness_m * 1e3:g} mm, "
@@ -329,7 +330,7 @@ class SimulatorNode(Node):
         # overrun: published later than one sample interval (in the pacing clock) after due
         late_limit = period if self._sim_time else (wall_scale if wall_scale > 0 else math.inf)
         self._t0_ns = t0_ns = self._wait_clock_start()
-        wall_t0 = time.monotonic()
+        self._wall_t0 = wall_t0 = time.monotonic()
         clock = self.get_clock()
         state = NipState()
         state.header.frame_id = self._frame_id
@@ -391,6 +392,7 @@ class SimulatorNode(Node):
                     self.force_pub.publish(wrench)
                 k += 1
                 self.samples_published = k
+                self._wall_last = time.monotonic()
                 win_samples += 1
             now = time.monotonic()
             if now >= report_due:
@@ -435,9 +437,14 @@ class SimulatorNode(Node):
         self.diag_pub.publish(arr)
 
     def final_report(self) -> str:
-        elapsed = time.monotonic() - getattr(self, "_wall_start", time.monotonic())
-        return (f"published {self.samples_published} samples in {elapsed:.2f} s; "
-                f"overruns {self.overruns}; max lateness {self.max_lateness_s * 1e3:.2f} ms")
+        """Totals since the schedule started (t0): samples, achieved rate, overruns."""
+        n = self.samples_published
+        span = self._wall_last - self._wall_t0 if n > 1 else 0.0
+        rate = (n - 1) / span if span > 0 else float("nan")
+        late = 100.0 * self.overruns / n if n else 0.0
+        return (f"published {n} samples in {span:.2f} s of schedule: {rate:.2f} Hz achieved "
+                f"(target {self._fs * self._rtf:g} Hz); overruns {self.overruns} ({late:.2f} %); "
+                f"max lateness {self.max_lateness_s * 1e3:.2f} ms")
 
 
 def main(args=None) -> int:
@@ -450,7 +457,6 @@ def main(args=None) -> int:
         return 2
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    node._wall_start = time.monotonic()
     node.start()
     try:
         executor.spin()

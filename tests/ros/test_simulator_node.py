@@ -268,10 +268,11 @@ def test_kick_service(launch, probe):
 
 def test_two_nips_side_by_side_and_clock_mode(launch, probe):
     """Two simulators on one domain in their own namespaces; the second is the time source
-    (publish_clock) at 2x real time, with batched samples."""
+    (publish_clock) at 2x real time, at 200 Hz with batched samples."""
     ns_a, ns_b = unique_namespace("a"), unique_namespace("b")
     start_simulator(launch, ns_a, "-p", "frame_id:=nip_a")
     sim_b = start_simulator(launch, ns_b, "-p", "publish_clock:=true", "-p", "real_time_factor:=2.0",
+                            "-p", "sample_rate_Hz:=200.0", "-p", "block_duration_s:=0.05",
                             "-p", "publish_batch:=true", "-p", "frame_id:=nip_b", "-p", "speed_mpm:=520.0")
     clocks = []
     probe.node.create_subscription(Clock, "/clock", lambda m: clocks.append((ns_of(m.clock), time.monotonic())), 5000)
@@ -291,26 +292,26 @@ def test_two_nips_side_by_side_and_clock_mode(launch, probe):
     # b: simulation time from 0 on /clock at 2x wall; its samples are stamped with it
     c0, w0 = clocks[len(clocks) // 4]
     c1, w1 = clocks[-1]
-    assert (c1 - c0) * 1e-9 / (w1 - w0) == pytest.approx(2.0, rel=0.1)
+    assert (c1 - c0) * 1e-9 / (w1 - w0) == pytest.approx(2.0, rel=0.1), sim_b.output()
     b_stamps = [ns_of(m.header.stamp) for m, _ in col_b.states]
     clock_times = {c for c, _ in clocks}
     assert b_stamps[-1] < 60e9
     assert {s for s in b_stamps if s >= min(clock_times)} <= clock_times
-    assert {b - a for a, b in zip(b_stamps, b_stamps[1:])} == {1_000_000}
+    assert {b - a for a, b in zip(b_stamps, b_stamps[1:])} == {5_000_000}  # 200 Hz
     # a: wall-clock stamps, 1x
     a_stamps = [ns_of(m.header.stamp) for m, _ in col_a.states]
     last_a, recv_a = col_a.states[-1]
     assert abs(recv_a - ns_of(last_a.header.stamp) * 1e-9) < 0.5
-    assert nb / na == pytest.approx(2.0, rel=0.15), (na, nb)
+    assert nb / na == pytest.approx(2.0 * 200.0 / 1000.0, rel=0.15), (na, nb)
 
-    # batches: 10 samples of 1 ms, the same values as the single-sample topic
+    # batches: one per 50 ms block = 10 samples of 5 ms, the same values as the single-sample topic
     assert col_b.batches
     by_stamp = {ns_of(m.header.stamp): m for m, _ in col_b.states}
     batch = col_b.batches[len(col_b.batches) // 2][0]
-    assert batch.sample_period == pytest.approx(1e-3) and len(batch.x1) == 10 == len(batch.contact_lost)
+    assert batch.sample_period == pytest.approx(5e-3) and len(batch.x1) == 10 == len(batch.contact_lost)
     t0 = ns_of(batch.header.stamp)
     for i in range(10):
-        s = by_stamp[t0 + i * 1_000_000]
+        s = by_stamp[t0 + i * 5_000_000]
         assert (batch.x1[i], batch.v2[i], batch.contact_force[i]) == (s.x1, s.v2, s.contact_force)
 
 
