@@ -25,3 +25,38 @@ float64 amplitude_ratio           # 1, measured amplitude / predicted limit-cycl
 bool predicted_stable             # true if all characteristic roots have Re < 0
 
 uint8 regime                      # one of the REGIME_* constants
+
+# ---- added with the monitor node (issue 5) ----
+# Units: measured_amplitude and limit_cycle_amplitude are in the units of the measured signal,
+# signal_unit: "m" for a displacement (x1 or x1 - x2), "N" for the contact force.
+# amplitude_ratio, stability_margin, growth_rate_error: NaN when a side is missing.
+uint8 CYCLE_NONE=0                # no normal-form branch at this thickness
+uint8 CYCLE_SUBCRITICAL=1         # unstable cycle: disturbance the stable nip absorbs before jumping
+uint8 CYCLE_SUPERCRITICAL=2       # stable cycle: expected settled amplitude past the boundary
+
+string signal                     # measured quantity: "x1", "x1_minus_x2" or "force"
+string signal_unit                # "m" or "N"
+float64 last_sample_time          # s, stamp (as seconds) of the last sample included in the estimates
+bool amplitude_valid              # estimator warm-up passed (see docs/monitor.md)
+bool frequency_valid
+bool growth_rate_valid
+
+string prediction_state           # "none" (no operating point), "pending", "ready", "failed: <reason>"
+float64 operating_speed           # m/s, operating point the prediction is for
+float64 operating_thickness       # m
+uint8 limit_cycle_kind            # one of the CYCLE_* constants
+float64 limit_cycle_amplitude_x1  # m, predicted cycle as an amplitude of x1 (NaN if none)
+float64 limit_cycle_thickness     # m, crossing whose normal-form branch gives the cycle
+string limit_cycle_meaning        # what the predicted cycle amplitude means at this point
+float64 growth_rate_error         # 1/s, measured_growth_rate - rightmost_root_real
+float64 nearest_stable_speed      # m/s, the current speed if stable, else the nearest stable one
+
+float64 input_age                 # s, wall time since the last accepted sample
+uint64 samples_accepted           # samples used by the estimators (since start)
+uint64 samples_nonfinite          # skipped: NaN/inf stamp or value
+uint64 samples_out_of_order       # skipped: duplicate or earlier stamp
+uint64 input_resets               # estimator restarts after input gaps
+bool contact_lost                 # contact loss seen within contact_lost_hold_s
+
+uint8 level                       # diagnostic level: 0 OK, 1 WARN, 2 ERROR, 3 STALE (diagnostic_msgs/DiagnosticStatus)
+string message                    # why: every condition that set the level

@@ -1,0 +1,710 @@
+"""Monitor logic: the twin's prediction for an operating point, its cache, and the
+classification of the measured vibration against it (issue 5). No rclpy here: the
+``monitor`` node (:mod:`nip_twin.nodes.monitor`) is a thin adapter over this module.
+
+Pieces
+------
+* :func:`predict` (slow, ~1-2 s): stability of the operating point (:func:`.analysis.stability.assess`)
+  and the predicted limit cycle at the current thickness (:func:`limit_cycle_at`) ->
+  :class:`Prediction`.
+* :class:`PredictionWorker`: computes predictions off the sample path (a worker process by
+  default, so the sample path never waits for the GIL; or a thread, or inline for tests),
+  latest request wins, results cached per operating point.
+* :class:`VibrationMonitor`: the sample path (``add_sample`` / ``add_block``: only the
+  constant-cost estimator update) and ``status(now)`` -> :class:`MonitorStatus` (regime,
+  margins, diagnostic level and message), using the thresholds of :class:`Thresholds`.
+
+Thresholds, regimes and levels are documented in docs/monitor.md ("Thresholds").
+
+``python -m nip_twin.monitor --plot docs/img/monitor_envelope.png`` draws a measured envelope
+against the prediction (simulated samples through this module's monitor).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import math
+import multiprocessing
+import threading
+import time
+from dataclasses import asdict, dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from .estimators import EstimatorConfig, OnlineVibrationEstimator, VibrationEstimate
+from .params import NipParameters
+
+__all__ = ["SIGNALS", "SIGNAL_UNITS", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
+           "PredictionWorker", "Thresholds", "MonitorStatus", "VibrationMonitor", "classify",
+           "format_summary", "plot_envelope"]
+
+#: Measured quantities the monitor understands, and their units.
+SIGNALS = ("x1", "x1_minus_x2", "force")
+SIGNAL_UNITS = {"x1": "m", "x1_minus_x2": "m", "force": "N"}
+_SIGNAL_TEXT = {"x1": "x1", "x1_minus_x2": "x1 - x2", "force": "contact force"}
+
+
+class Regime:
+    """Same values as the REGIME_* constants of nip_twin_msgs/VibrationStatus."""
+
+    UNKNOWN = 0
+    STABLE = 1
+    STABLE_NEAR_CYCLE = 2
+    GROWING = 3
+    LIMIT_CYCLE = 4
+    CONTACT_LOST = 5
+    NAMES = {0: "UNKNOWN", 1: "STABLE", 2: "STABLE_NEAR_CYCLE", 3: "GROWING", 4: "LIMIT_CYCLE",
+             5: "CONTACT_LOST"}
+
+
+class Level:
+    """Same values as diagnostic_msgs/DiagnosticStatus OK, WARN, ERROR, STALE."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+    STALE = 3
+    NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+
+
+# ---------------------------------------------------------------------- prediction
+@dataclass(frozen=True)
+class Prediction:
+    """What the twin predicts at one operating point (SI).
+
+    cycle_*: the limit cycle of the normal form at the current thickness (see
+    :func:`limit_cycle_at`); ``cycle_kind`` "subcritical", "supercritical" or "none";
+    ``cycle_amplitude_x1_m`` NaN when there is none. ``cycle_meaning`` says what the number
+    means here: for a subcritical cycle at a stable point, the disturbance amplitude the nip
+    absorbs before it jumps to large vibration; for a supercritical cycle at an unstable
+    point, the expected settled amplitude. ``cycle_relative_distance``: |s − s_c|/s_c of the
+    crossing used (the normal form's error grows with it: 7 % at 5 % from s_c, MODEL check).
+    """
+
+    speed_mps: float
+    thickness_m: float
+    hold: str
+    stable: bool
+    growth_rate_per_s: float          # Re λ of the rightmost root
+    angular_frequency_rad_per_s: float  # Im λ (≥ 0)
+    critical_thickness_m: float       # nearest crossing in thickness (NaN if none in range)
+    chatter_frequency_Hz: float       # at that crossing
+    nearest_stable_speed_mps: float
+    cycle_kind: str
+    cycle_meaning: str
+    cycle_crossing_m: float
+    cycle_relative_distance: float
+    cycle_amplitude_x1_m: float
+    ratio_y_to_x1: float
+    force_per_x1_N_per_m: float
+    compute_time_s: float = math.nan
+
+    @property
+    def frequency_Hz(self) -> float:
+        return self.angular_frequency_rad_per_s / (2.0 * math.pi)
+
+    def signal_per_x1(self, signal: str) -> float:
+        """Factor from an x1 amplitude to the amplitude of ``signal`` (first harmonic)."""
+        if signal == "x1":
+            return 1.0
+        if signal == "x1_minus_x2":
+            return self.ratio_y_to_x1
+        if signal == "force":
+            return self.force_per_x1_N_per_m
+        raise ValueError(f"signal = {signal!r} is not allowed: one of {', '.join(SIGNALS)}")
+
+    def cycle_amplitude(self, signal: str) -> float:
+        """Predicted limit-cycle amplitude in the units of ``signal`` (NaN if none)."""
+        return self.cycle_amplitude_x1_m * self.signal_per_x1(signal)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def limit_cycle_at(params: NipParameters, crossings, normal_form_fn=None):
+    """The normal-form branch that lives at the current thickness s, or None.
+
+    ``crossings``: thickness values [m] of the stability-boundary crossings at this speed
+    (e.g. ``[c["value"] for c in assess(params).thickness_crossings]``). A branch starts at
+    its crossing and lives on one side of it, up to the neighbouring crossing; so only the
+    two crossings bracketing s can carry a branch at s. Of those, the nearest one whose
+    branch exists at s (finite ``amplitude_x1_m(s)``) is returned as (HopfPoint, amplitude
+    of x1 [m]).
+    """
+    if normal_form_fn is None:
+        from .analysis.normal_form import normal_form as normal_form_fn
+    s = params.thickness_m
+    values = sorted(float(c) for c in crossings)
+    below = [c for c in values if c <= s]
+    above = [c for c in values if c > s]
+    cands = ([below[-1]] if below else []) + ([above[0]] if above else [])
+    best = None
+    for c in sorted(cands, key=lambda c: abs(c - s)):
+        hp = normal_form_fn(params, c)
+        amp = float(hp.amplitude_x1_m(s))
+        if math.isfinite(amp):
+            best = (hp, amp)
+            break
+    return best
+
+
+def predict(params: NipParameters) -> Prediction:
+    """Prediction at ``params`` (about 1-2 s: the stability assessment dominates)."""
+    from .analysis.stability import assess
+
+    t0 = time.perf_counter()
+    a = assess(params)
+    found = limit_cycle_at(params, [c["value"] for c in a.thickness_crossings])
+    nan = math.nan
+    if found is None:
+        kind, meaning, sc, amp, ry, fx = "none", "no limit-cycle branch at this thickness", nan, nan, nan, nan
+    else:
+        hp, amp = found
+        kind, sc, ry, fx = hp.kind, hp.critical_thickness_m, hp.ratio_y_to_x1, hp.force_per_x1_N_per_m
+        if kind == "subcritical" and a.stable:
+            meaning = ("unstable cycle: the disturbance amplitude the stable nip absorbs before "
+                       "jumping to large vibration")
+        elif kind == "supercritical" and not a.stable:
+            meaning = "stable cycle: the expected settled vibration amplitude"
+        else:
+            meaning = f"{kind} cycle of the crossing at {sc * 1e3:.4f} mm"
+    return Prediction(
+        speed_mps=params.speed_mps, thickness_m=params.thickness_m, hold=params.hold,
+        stable=a.stable, growth_rate_per_s=a.rightmost_root_real_per_s,
+        angular_frequency_rad_per_s=a.rightmost_root_imag_rad_per_s,
+        critical_thickness_m=a.critical_thickness_m, chatter_frequency_Hz=a.chatter_frequency_Hz,
+        nearest_stable_speed_mps=a.nearest_stable_speed_mps, cycle_kind=kind,
+        cycle_meaning=meaning, cycle_crossing_m=sc,
+        cycle_relative_distance=abs(params.thickness_m - sc) / sc if math.isfinite(sc) else nan,
+        cycle_amplitude_x1_m=amp, ratio_y_to_x1=ry, force_per_x1_N_per_m=fx,
+        compute_time_s=time.perf_counter() - t0)
+
+
+def _warm_up() -> bool:
+    """First task of a worker process: the imports (scipy, numba-compiled model) take seconds
+    on a loaded machine; doing them at start keeps the first prediction fast."""
+    from .analysis import normal_form, stability  # noqa: F401
+
+    return True
+
+
+def _predict_from_mapping(values: dict) -> Prediction:
+    """Worker-process entry point (a mapping pickles without the derived state)."""
+    return predict(NipParameters.from_mapping(values, base=None))
+
+
+class PredictionWorker:
+    """Computes :func:`predict` off the caller's thread, one at a time, latest request wins;
+    results (and errors) are cached per operating point (LRU, ``cache_size`` entries).
+
+    mode: "process" (default: a spawned worker process, so the computation never holds the
+    caller's GIL), "thread", or "inline" (``request`` computes before returning; tests).
+    ``predict_fn`` replaces :func:`predict` (thread/inline only). ``on_ready(params,
+    prediction or None, error or None)`` is called from the worker's completion thread.
+    """
+
+    def __init__(self, mode: str = "process", predict_fn: Optional[Callable] = None,
+                 on_ready: Optional[Callable] = None, cache_size: int = 32):
+        if mode not in ("process", "thread", "inline"):
+            raise ValueError(f"mode = {mode!r} is not allowed: 'process', 'thread' or 'inline'")
+        if mode == "process" and predict_fn is not None:
+            raise ValueError("predict_fn needs mode 'thread' or 'inline' (a process runs predict)")
+        self.mode = mode
+        self._fn = predict_fn or predict
+        self._on_ready = on_ready
+        self._cache_size = int(cache_size)
+        self._lock = threading.Lock()
+        self._cache: dict = {}            # params -> (Prediction | None, error | None)
+        self._wanted: Optional[NipParameters] = None
+        self._running: Optional[NipParameters] = None
+        self._closed = False
+        self.computed = 0
+        if mode == "process":
+            ctx = multiprocessing.get_context("spawn")   # never fork a process with DDS threads
+            self._pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+            self._pool.submit(_warm_up)
+        elif mode == "thread":
+            self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1,
+                                                               thread_name_prefix="nip_predict")
+        else:
+            self._pool = None
+
+    def request(self, params: NipParameters) -> None:
+        """Ask for the prediction at ``params`` (returns at once unless mode is "inline")."""
+        with self._lock:
+            self._wanted = params
+            if params in self._cache or self._running is not None or self._closed:
+                return
+            self._running = params
+        self._launch(params)
+
+    def _launch(self, params: NipParameters) -> None:
+        if self._pool is None:
+            try:
+                res = (self._fn(params), None)
+            except Exception as exc:  # noqa: BLE001 - reported in the status
+                res = (None, f"{type(exc).__name__}: {exc}")
+            self._finish(params, res)
+            return
+        if self.mode == "process":
+            fut = self._pool.submit(_predict_from_mapping, params.to_mapping())
+        else:
+            fut = self._pool.submit(self._fn, params)
+
+        def done(f, params=params):
+            try:
+                res = (f.result(), None)
+            except concurrent.futures.CancelledError:
+                res = (None, "cancelled")
+            except Exception as exc:  # noqa: BLE001
+                res = (None, f"{type(exc).__name__}: {exc}")
+            self._finish(params, res)
+        fut.add_done_callback(done)
+
+    def _finish(self, params, res) -> None:
+        with self._lock:
+            self._cache[params] = res
+            while len(self._cache) > self._cache_size:
+                self._cache.pop(next(iter(self._cache)))
+            self.computed += 1
+            self._running = None
+            nxt = self._wanted if (self._wanted is not None and self._wanted not in self._cache
+                                   and not self._closed) else None
+            if nxt is not None:
+                self._running = nxt
+        if self._on_ready is not None:
+            self._on_ready(params, *res)
+        if nxt is not None:
+            self._launch(nxt)
+
+    def lookup(self, params: Optional[NipParameters] = None):
+        """(prediction or None, state, error or None) for ``params`` (default: the last
+        requested); state is "none" (nothing requested), "pending", "ready" or "failed"."""
+        with self._lock:
+            p = self._wanted if params is None else params
+            if p is None:
+                return None, "none", None
+            if p not in self._cache:
+                return None, "pending", None
+            pred, err = self._cache[p]
+        return (pred, "ready", None) if err is None else (None, "failed", err)
+
+    def wait(self, timeout: float = 60.0) -> bool:
+        """Block until the last request is answered (True) or ``timeout`` [s] passes."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self.lookup()[1] in ("ready", "failed", "none"):
+                return True
+            time.sleep(0.01)
+        return False
+
+    def close(self) -> None:
+        with self._lock:
+            self._closed = True
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+# ---------------------------------------------------------------------- classification
+@dataclass(frozen=True)
+class Thresholds:
+    """Decision thresholds (documented in docs/monitor.md, "Thresholds").
+
+    growth_threshold_per_s: σ̂ above it is *growing*, below −it *decaying*, in between
+        *steady* [1/s] (default 0.1: ten times the estimator's growth error on the simulator,
+        five times its error at 20 dB SNR; the default nip's unstable points grow at ≈ +0.59,
+        its stable ones decay at ≤ −1.3).
+    near_cycle_fraction: a predicted-stable nip whose amplitude reaches this fraction of the
+        subcritical (unstable) cycle is STABLE_NEAR_CYCLE, WARN [1] (default 0.5).
+    growth_mismatch_per_s: |σ̂ − Re λ| above it (while the vibration is a free transient,
+        |σ̂| > growth_threshold, below the cycle, and the prediction has been current for
+        ``settle_s``) is a model mismatch, WARN [1/s] (default 0.3).
+    min_amplitude: amplitudes at or below it count as no vibration (the sensor's noise
+        level, signal units; default 0).
+    stale_timeout_s: no accepted sample for this long (wall time) -> STALE (default 1 s).
+    contact_lost_hold_s: CONTACT_LOST is held this long (signal time) after the last sample
+        that showed contact loss (default 1 s).
+    settle_s: after a new prediction, the growth comparison waits this long (signal time)
+        for the estimator's regression window to see the new operating point (default 1 s =
+        2 τ_σ).
+    rate_tolerance: |measured − configured sample rate| above this fraction -> WARN (0.1).
+    """
+
+    growth_threshold_per_s: float = 0.1
+    near_cycle_fraction: float = 0.5
+    growth_mismatch_per_s: float = 0.3
+    min_amplitude: float = 0.0
+    stale_timeout_s: float = 1.0
+    contact_lost_hold_s: float = 1.0
+    settle_s: float = 1.0
+    rate_tolerance: float = 0.1
+
+    RANGES = {
+        "growth_threshold_per_s": (0.0, 100.0, "1/s"),
+        "near_cycle_fraction": (0.0, 1.0, "1"),
+        "growth_mismatch_per_s": (0.0, 100.0, "1/s"),
+        "min_amplitude": (0.0, math.inf, "signal units"),
+        "stale_timeout_s": (0.0, 3600.0, "s"),
+        "contact_lost_hold_s": (0.0, 3600.0, "s"),
+        "settle_s": (0.0, 3600.0, "s"),
+        "rate_tolerance": (0.0, 10.0, "1"),
+    }
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi, unit) in self.RANGES.items():
+            v = getattr(self, name)
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) \
+                and lo <= v <= hi
+            if name in ("growth_threshold_per_s", "near_cycle_fraction", "stale_timeout_s") and ok:
+                ok = v > lo
+            if not ok:
+                low = "(" if name in ("growth_threshold_per_s", "near_cycle_fraction",
+                                      "stale_timeout_s") else "["
+                raise ValueError(f"threshold '{name}' = {v!r} is out of range: allowed "
+                                 f"{low}{lo:g}, {hi:g}] [{unit}]")
+
+
+def classify(est: VibrationEstimate, pred: Optional[Prediction], signal: str,
+             contact_lost: bool, th: Thresholds) -> tuple[int, str]:
+    """(regime, reason) from the estimates and the prediction (docs/monitor.md, "Thresholds").
+
+    Order: CONTACT_LOST (seen within ``contact_lost_hold_s``); UNKNOWN while the amplitude
+    is not valid; no vibration (amplitude ≤ min_amplitude) -> STABLE if predicted stable;
+    GROWING if σ̂ > growth_threshold (needs no prediction); without a prediction UNKNOWN;
+    predicted stable: amplitude ≥ the subcritical cycle and steady -> LIMIT_CYCLE (the nip
+    has jumped), ≥ near_cycle_fraction of it -> STABLE_NEAR_CYCLE, else STABLE; predicted
+    unstable and steady -> LIMIT_CYCLE, decaying -> UNKNOWN (disagrees with the prediction
+    or still settling).
+    """
+    if contact_lost:
+        return Regime.CONTACT_LOST, "contact lost (rolls separated)"
+    if not est.amplitude_valid:
+        return Regime.UNKNOWN, "estimates warming up"
+    amp = est.amplitude
+    if not amp > th.min_amplitude:
+        if pred is not None and pred.stable:
+            return Regime.STABLE, "no vibration above min_amplitude"
+        return Regime.UNKNOWN, ("no vibration above min_amplitude" +
+                                ("; predicted unstable" if pred is not None else "; no prediction"))
+    if not est.growth_rate_valid:
+        return Regime.UNKNOWN, "growth rate warming up"
+    sigma = est.growth_rate_per_s
+    thr = th.growth_threshold_per_s
+    if sigma > thr:
+        return Regime.GROWING, f"growing at {sigma:+.3f} 1/s"
+    if pred is None:
+        return Regime.UNKNOWN, "no prediction"
+    steady = sigma >= -thr
+    cyc = pred.cycle_amplitude(signal)
+    if pred.stable:
+        if math.isfinite(cyc) and pred.cycle_kind == "subcritical":
+            if amp >= cyc and steady:
+                return Regime.LIMIT_CYCLE, "amplitude above the subcritical cycle: jumped to large vibration"
+            if amp >= th.near_cycle_fraction * cyc:
+                return Regime.STABLE_NEAR_CYCLE, (f"amplitude {amp / cyc:.2f} of the subcritical cycle "
+                                                  f"(warn at {th.near_cycle_fraction:g})")
+        return Regime.STABLE, "decaying" if not steady else "steady small vibration"
+    if steady:
+        return Regime.LIMIT_CYCLE, "settled vibration at a predicted-unstable point"
+    return Regime.UNKNOWN, f"decaying at {sigma:+.3f} 1/s although predicted unstable"
+
+
+@dataclass(frozen=True)
+class MonitorStatus:
+    """One status report (SI; amplitudes in the units of the signal)."""
+
+    signal: str
+    signal_unit: str
+    estimate: VibrationEstimate
+    prediction: Optional[Prediction]
+    prediction_state: str             # "none", "pending", "ready", "failed"
+    prediction_error: Optional[str]
+    regime: int
+    regime_reason: str
+    level: int
+    message: str
+    limit_cycle_amplitude: float      # signal units (NaN if none)
+    amplitude_ratio: float            # measured / predicted cycle amplitude (NaN if none)
+    stability_margin_per_s: float     # −Re λ (NaN without a prediction)
+    growth_rate_error_per_s: float    # σ̂ − Re λ (NaN unless both exist)
+    input_age_s: float                # wall time since the last accepted sample (inf if none)
+    contact_lost: bool
+    new_nonfinite: int                # skipped samples since the previous status
+    new_out_of_order: int
+    new_resets: int
+
+    @property
+    def regime_name(self) -> str:
+        return Regime.NAMES[self.regime]
+
+    @property
+    def level_name(self) -> str:
+        return Level.NAMES[self.level]
+
+
+class VibrationMonitor:
+    """Sample path + status of one measured signal.
+
+    signal: one of :data:`SIGNALS`; sample_rate_Hz: nominal rate of the input; ``worker``:
+    a :class:`PredictionWorker` (default: a new one in ``worker_mode``). Call
+    ``set_operating_point(params)`` whenever it changes, ``add_sample``/``add_block`` per
+    sample (constant cost; ``now`` is the wall/monotonic time of arrival for staleness),
+    ``status(now)`` at the report rate. Not thread-safe: call from one thread (the node's
+    executor), except that the worker completes on its own thread (guarded by its lock).
+    """
+
+    def __init__(self, signal: str, sample_rate_Hz: float, thresholds: Thresholds = Thresholds(),
+                 estimator_config: Optional[EstimatorConfig] = None,
+                 worker: Optional[PredictionWorker] = None, worker_mode: str = "process",
+                 clock: Callable[[], float] = time.monotonic):
+        if signal not in SIGNALS:
+            raise ValueError(f"signal = {signal!r} is not allowed: one of {', '.join(SIGNALS)}")
+        self.signal = signal
+        self.config = estimator_config or EstimatorConfig(sample_rate_Hz=float(sample_rate_Hz))
+        self.estimator = OnlineVibrationEstimator(self.config)
+        self.thresholds = thresholds
+        self._own_worker = worker is None
+        self.worker = worker or PredictionWorker(worker_mode)
+        self._clock = clock
+        self.params: Optional[NipParameters] = None
+        self._created = clock()
+        self._last_arrival = -math.inf
+        self._last_lost_t = -math.inf
+        self._pred_seen: Optional[Prediction] = None
+        self._pred_since_t = math.nan     # signal time at which the current prediction was first seen
+        self._reported = (0, 0, 0)
+        self.max_amplitude = 0.0          # largest valid amplitude seen (summary)
+
+    # ---------------------------------------------------------------- inputs
+    def set_operating_point(self, params: NipParameters) -> None:
+        """New operating point: the prediction for it is requested (cached if seen before)."""
+        self.params = params
+        self.worker.request(params)
+
+    def add_sample(self, t: float, value: float, contact_lost: bool = False,
+                   now: Optional[float] = None) -> None:
+        """One sample (t [s], value in signal units): the estimator update only."""
+        est = self.estimator
+        n = est.samples_seen
+        est.update(t, value)
+        if est.samples_seen != n:
+            self._last_arrival = self._clock() if now is None else now
+            if contact_lost:
+                self._last_lost_t = est.t_last
+
+    def add_block(self, t, values, contact_lost=None, now: Optional[float] = None) -> None:
+        """Many samples (arrays); ``contact_lost`` a boolean array or None."""
+        est = self.estimator
+        n = est.samples_seen
+        est.update_block(t, values)
+        if est.samples_seen != n:
+            self._last_arrival = self._clock() if now is None else now
+            if contact_lost is not None:
+                lost = np.asarray(contact_lost, dtype=bool)
+                tt = np.asarray(t, dtype=float)
+                with np.errstate(invalid="ignore"):
+                    ok = lost & np.isfinite(tt)
+                if ok.any():
+                    self._last_lost_t = max(self._last_lost_t, float(np.max(tt[ok])))
+
+    # ---------------------------------------------------------------- output
+    def status(self, now: Optional[float] = None) -> MonitorStatus:
+        now = self._clock() if now is None else now
+        th = self.thresholds
+        est = self.estimator.estimate()
+        pred, state, err = self.worker.lookup(self.params) if self.params is not None else (None, "none", None)
+        if pred is not None and pred is not self._pred_seen:
+            self._pred_seen = pred
+            self._pred_since_t = est.last_time
+        t_last = est.last_time
+        lost = bool(math.isfinite(t_last) and t_last - self._last_lost_t <= th.contact_lost_hold_s)
+        regime, reason = classify(est, pred, self.signal, lost, th)
+        if est.amplitude_valid and math.isfinite(est.amplitude):
+            self.max_amplitude = max(self.max_amplitude, est.amplitude)
+
+        nan = math.nan
+        cyc = pred.cycle_amplitude(self.signal) if pred is not None else nan
+        ratio = est.amplitude / cyc if (est.amplitude_valid and math.isfinite(cyc) and cyc > 0) else nan
+        margin = -pred.growth_rate_per_s if pred is not None else nan
+        gerr = (est.growth_rate_per_s - pred.growth_rate_per_s
+                if pred is not None and est.growth_rate_valid else nan)
+        age = now - self._last_arrival
+        counts = (est.samples_nonfinite, est.samples_out_of_order, est.resets)
+        new = tuple(c - r for c, r in zip(counts, self._reported))
+        self._reported = counts
+
+        # diagnostic level: the worst condition wins; the message lists them all
+        level, notes = Level.OK, []
+
+        def note(lv, text):
+            nonlocal level
+            level = max(level, lv)
+            notes.append(text)
+
+        if est.samples_seen == 0 or age > th.stale_timeout_s:
+            since = now - self._created if est.samples_seen == 0 else age
+            if since > th.stale_timeout_s:
+                note(Level.STALE, ("no input yet" if est.samples_seen == 0 else "no input") +
+                     f" for {since:.1f} s (stale_timeout_s {th.stale_timeout_s:g})")
+            else:
+                note(Level.WARN, "waiting for input")
+        if regime in (Regime.GROWING, Regime.LIMIT_CYCLE, Regime.CONTACT_LOST):
+            note(Level.ERROR, f"{Regime.NAMES[regime]}: {reason}")
+        elif regime == Regime.STABLE_NEAR_CYCLE:
+            note(Level.WARN, f"{Regime.NAMES[regime]}: {reason}")
+        elif regime == Regime.UNKNOWN and est.samples_seen > 0:
+            note(Level.WARN, f"regime unknown: {reason}")
+        if self.params is None:
+            note(Level.WARN, "no operating point yet")
+        elif state == "pending":
+            note(Level.WARN, "prediction pending")
+        elif state == "failed":
+            note(Level.WARN, f"prediction failed: {err}")
+        elif pred is not None and not pred.stable:
+            note(Level.WARN, f"predicted unstable (Re λ {pred.growth_rate_per_s:+.3f} 1/s)")
+        if (pred is not None and est.growth_rate_valid and math.isfinite(gerr)
+                and abs(est.growth_rate_per_s) > th.growth_threshold_per_s
+                and regime in (Regime.STABLE, Regime.GROWING)
+                and t_last - self._pred_since_t >= th.settle_s
+                and not (math.isfinite(ratio) and ratio > th.near_cycle_fraction)
+                and abs(gerr) > th.growth_mismatch_per_s):
+            note(Level.WARN, f"growth {est.growth_rate_per_s:+.3f} 1/s differs from predicted "
+                             f"Re λ {pred.growth_rate_per_s:+.3f} 1/s")
+        if new[0] > 0:
+            note(Level.WARN, f"{new[0]} non-finite samples skipped")
+        if new[1] > 0:
+            note(Level.WARN, f"{new[1]} out-of-order or duplicate samples skipped")
+        if new[2] > 0:
+            note(Level.WARN, f"{new[2]} input gaps (estimator restarted)")
+        fs_meas = est.mean_sample_rate_Hz
+        if (est.time_since_start_s >= 1.0 and math.isfinite(fs_meas)
+                and abs(fs_meas / self.config.sample_rate_Hz - 1.0) > th.rate_tolerance):
+            note(Level.WARN, f"input rate {fs_meas:.1f} Hz, configured {self.config.sample_rate_Hz:g} Hz")
+        if not notes:
+            notes.append(f"{Regime.NAMES[regime]}: {reason}")
+        return MonitorStatus(
+            signal=self.signal, signal_unit=SIGNAL_UNITS[self.signal], estimate=est,
+            prediction=pred, prediction_state=state, prediction_error=err, regime=regime,
+            regime_reason=reason, level=level, message="; ".join(notes),
+            limit_cycle_amplitude=cyc, amplitude_ratio=ratio, stability_margin_per_s=margin,
+            growth_rate_error_per_s=gerr, input_age_s=age, contact_lost=lost,
+            new_nonfinite=new[0], new_out_of_order=new[1], new_resets=new[2])
+
+    def close(self) -> None:
+        if self._own_worker:
+            self.worker.close()
+
+
+def format_summary(st: MonitorStatus, params: Optional[NipParameters] = None, name: str = "nip") -> str:
+    """One line comparing measured with predicted (the node prints it on shutdown)."""
+    e, p, u = st.estimate, st.prediction, st.signal_unit
+    where = (f" at {params.speed_mps * 60:g} m/min, {params.thickness_m * 1e3:g} mm"
+             if params is not None else "")
+    amp = f"{e.amplitude:.3e} {u}" if e.amplitude_valid else "n/a (not valid)"
+    gr = f"{e.growth_rate_per_s:+.3f} 1/s" if e.growth_rate_valid else "n/a"
+    fr = f"{e.frequency_Hz:.2f} Hz" if e.frequency_valid else "n/a"
+    out = (f"nip '{name}'{where}: regime {st.regime_name} ({st.level_name}); measured "
+           f"{_SIGNAL_TEXT[st.signal]}: amplitude {amp}, growth {gr}, frequency {fr}")
+    if p is None:
+        return out + f"; prediction {st.prediction_state}"
+    cyc = (f"{st.limit_cycle_amplitude:.3e} {u} ({p.cycle_kind}: {p.cycle_meaning})"
+           if math.isfinite(st.limit_cycle_amplitude) else "none")
+    out += (f"; predicted {'stable' if p.stable else 'unstable'}: Re λ {p.growth_rate_per_s:+.3f} 1/s, "
+            f"{p.frequency_Hz:.2f} Hz, limit cycle {cyc}")
+    pred_amp = (f"{st.limit_cycle_amplitude:.3e} {u} (ratio {st.amplitude_ratio:.3g})"
+                if math.isfinite(st.limit_cycle_amplitude) else "none (no cycle)")
+    out += f"; measured amplitude {amp} vs predicted {pred_amp}"
+    if math.isfinite(st.growth_rate_error_per_s):
+        out += f"; growth measured − predicted {st.growth_rate_error_per_s:+.4f} 1/s"
+    return out
+
+
+# ---------------------------------------------------------------------- figure
+def plot_envelope(path, speed_mpm: float = 480.0, thickness_mm: float = 1.0, duration_s: float = 30.0,
+                  initial_x1_m: float = 1e-7, signal: str = "x1_minus_x2", fs_Hz: float = 1000.0) -> dict:
+    """Figure: the monitor's online envelope of a simulated run against the prediction
+    (e^(Re λ t) through the envelope at 2 s, and the predicted limit-cycle amplitude).
+    Returns the numbers drawn. Needs matplotlib (imported here only)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .integrator import NipIntegrator
+
+    p = NipParameters.default().with_values(speed_mpm=speed_mpm, thickness_mm=thickness_mm)
+    dt = 1e-4
+    every = int(round(1.0 / (fs_Hz * dt)))
+    integ = NipIntegrator(p, dt_s=dt, initial=(initial_x1_m, 0.0, 0.0, 0.0), record_every=every)
+    mon = VibrationMonitor(signal, fs_Hz, worker_mode="inline")
+    mon.set_operating_point(p)
+    pred = mon.worker.lookup()[0]
+    ts, amps, oks, sig = [], [], [], []
+    first = integ.current_sample()
+    blocks = [first] + [integ.advance_steps(every * int(fs_Hz * 0.1))
+                        for _ in range(int(round(duration_s / 0.1)))]
+    for b in blocks:
+        vals = {"x1": b.x1, "x1_minus_x2": b.x1 - b.x2, "force": b.force}[signal]
+        tr = mon.estimator.update_block(b.t, vals, trace=True)
+        ts.append(tr.t)
+        amps.append(tr.amplitude)
+        oks.append(tr.amplitude_valid)
+        sig.append(np.abs(vals - (np.mean(vals) if signal == "force" else 0.0)))
+    t, a, ok = np.concatenate(ts), np.concatenate(amps), np.concatenate(oks)
+    st = mon.status(now=time.monotonic())
+    cyc = pred.cycle_amplitude(signal)
+    i2 = np.flatnonzero(ok & (t >= 2.0))
+    anchor_t, anchor_a = (float(t[i2[0]]), float(a[i2[0]])) if i2.size else (0.0, float("nan"))
+    line = anchor_a * np.exp(pred.growth_rate_per_s * (t - anchor_t))
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
+    unit = SIGNAL_UNITS[signal]
+    ax.semilogy(t[ok], a[ok], "C0", lw=1.6, label=f"monitor: online amplitude of {_SIGNAL_TEXT[signal]}")
+    lim = (a[ok].min() * 0.5, max(a[ok].max(), cyc if math.isfinite(cyc) else 0) * 2)
+    ax.semilogy(t, line, "C3--", lw=1, label=f"prediction e^(Re λ t), Re λ = {pred.growth_rate_per_s:+.3f} 1/s")
+    if math.isfinite(cyc):
+        ax.axhline(cyc, color="C2", ls=":", lw=1.5,
+                   label=f"predicted {pred.cycle_kind} cycle {cyc:.3g} {unit} (normal form, "
+                         f"s_c = {pred.cycle_crossing_m * 1e3:.4f} mm)")
+    ax.set_ylim(*lim)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(f"amplitude ({unit})")
+    ax.set_title(f"{speed_mpm:g} m/min, {thickness_mm:g} mm: settled {st.estimate.amplitude:.3g} {unit}, "
+                 f"regime {st.regime_name}")
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    mon.close()
+    return {"speed_mpm": speed_mpm, "thickness_mm": thickness_mm, "signal": signal,
+            "predicted_growth_rate_per_s": pred.growth_rate_per_s,
+            "predicted_cycle_amplitude": cyc, "cycle_kind": pred.cycle_kind,
+            "final_amplitude": st.estimate.amplitude, "final_growth_rate_per_s": st.estimate.growth_rate_per_s,
+            "final_regime": st.regime_name}
+
+
+def _main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m nip_twin.monitor",
+                                 description="Monitor logic: prediction at an operating point; envelope plot.")
+    ap.add_argument("--speed-mpm", type=float, default=480.0)
+    ap.add_argument("--thickness-mm", type=float, default=1.0)
+    ap.add_argument("--predict", action="store_true", help="print the prediction at the operating point")
+    ap.add_argument("--plot", metavar="PATH", help="simulate and plot the monitor's envelope vs the prediction")
+    ap.add_argument("--duration", type=float, default=30.0, help="simulated seconds for --plot")
+    args = ap.parse_args(argv)
+    if args.predict:
+        p = NipParameters.default().with_values(speed_mpm=args.speed_mpm, thickness_mm=args.thickness_mm)
+        for k, v in predict(p).as_dict().items():
+            print(f"{k}: {v}")
+    if args.plot:
+        out = plot_envelope(args.plot, args.speed_mpm, args.thickness_mm, args.duration)
+        for k, v in out.items():
+            print(f"{k}: {v}")
+    if not (args.predict or args.plot):
+        ap.print_help()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())

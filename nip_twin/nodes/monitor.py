@@ -1,0 +1,434 @@
+"""Monitor node: online vibration estimation of a measured signal against the twin's prediction.
+
+``ros2 run nip_twin monitor [--ros-args -p input:=state -p signal:=x1_minus_x2 ...]``
+
+A thin adapter over :mod:`nip_twin.monitor` (estimators, prediction cache, regimes, levels).
+Topics are relative (use ``-r __ns:=/nip3`` beside a simulator in the same namespace):
+
+=====================  ==========================================  ===============================
+topic                  type                                        used when
+=====================  ==========================================  ===============================
+``state``              ``nip_twin_msgs/NipState``                  ``input:=state`` (x1 or x1 − x2)
+``displacement``       ``geometry_msgs/PointStamped``              ``input:=displacement``:
+                       (``point.x`` = displacement [m])            ``signal`` says which (x1, x1 − x2)
+``contact_force``      ``geometry_msgs/WrenchStamped``             ``input:=force``
+                       (``wrench.force.x`` = contact force [N])
+``operating_point``    ``nip_twin_msgs/OperatingPoint`` (latched)  ``operating_point_source:=topic``
+``vibration_status``   ``nip_twin_msgs/VibrationStatus`` (out)     at ``status_rate_Hz``
+``/diagnostics``       ``diagnostic_msgs/DiagnosticArray`` (out)   at ``status_rate_Hz``
+=====================  ==========================================  ===============================
+
+(``input_topic`` overrides the input topic name.) Sample timestamps come from the message
+headers; staleness is measured in wall time (a stopped /clock cannot hide a stopped input).
+
+The sample callback only updates the estimators (constant cost). The prediction for an
+operating point is computed in a worker process and cached (``nip_twin.monitor.PredictionWorker``);
+until it is ready the status says ``prediction_state: pending``. The status timer runs on the
+steady clock.
+
+Operating point: from the ``operating_point`` topic (speed, thickness, hold, load or
+penetration; the other nip parameters are this node's own parameters) or, with
+``operating_point_source:=parameters``, from the node's nip parameters (the names of
+``NipParameters`` SPECS; changeable at run time; a bad value is rejected with the library's
+message and the previous one is kept).
+
+On shutdown (SIGINT, or after ``duration_s`` of input) the node prints one summary line,
+``monitor: nip '...' at ... : regime ...; ... measured amplitude X m vs predicted Y m ...``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from nip_twin.estimators import EstimatorConfig
+from nip_twin.monitor import (PredictionWorker, Thresholds, VibrationMonitor,
+                              format_summary)
+from nip_twin.params import SPECS, NipParameters, ParameterError
+from nip_twin_msgs.msg import NipState, OperatingPoint, VibrationStatus
+
+__all__ = ["MonitorNode", "main", "NODE_PARAMETERS", "THRESHOLD_PARAMETERS"]
+
+_NIP_NAMES = {s.name for s in SPECS}
+INPUTS = {"state": "state", "displacement": "displacement", "force": "contact_force"}
+
+#: Read-only node parameters: name -> (default, description, (low, high) or None).
+NODE_PARAMETERS = {
+    "nip_name": ("nip", "name of the nip: diagnostics hardware_id and status nip_name", None),
+    "input": ("state", "input kind: 'state' (NipState), 'displacement' (PointStamped, point.x [m]) "
+              "or 'force' (WrenchStamped, force.x [N])", None),
+    "signal": ("x1_minus_x2", "measured quantity for input state/displacement: 'x1' or "
+               "'x1_minus_x2' (input force: always the force)", None),
+    "input_topic": ("", "input topic; empty: 'state', 'displacement' or 'contact_force' by input", None),
+    "operating_point_source": ("topic", "'topic' (operating_point messages) or 'parameters' "
+                               "(this node's nip parameters)", None),
+    "sample_rate_Hz": (1000.0, "nominal rate of the input samples [Hz]", (1.0, 100000.0)),
+    "freq_min_Hz": (20.0, "lower edge of the expected vibration band [Hz]", (0.1, 10000.0)),
+    "freq_max_Hz": (300.0, "upper edge of the expected vibration band [Hz]", (0.2, 50000.0)),
+    "status_rate_Hz": (10.0, "rate of vibration_status and /diagnostics [Hz]", (0.1, 1000.0)),
+    "queue_depth": (2000, "input subscription depth (samples buffered while the executor is busy)",
+                    (10, 1000000)),
+    "duration_s": (0.0, "stop after this much input time, print the summary, exit 0; 0 = run until "
+                   "shut down [s]", (0.0, 1.0e7)),
+    "log_period_s": (5.0, "period of the comparison log line; 0 = only the final summary [s]",
+                     (0.0, 3600.0)),
+    "prediction_worker": ("process", "where predictions are computed: 'process' or 'thread'", None),
+    "executor": ("events", "rclpy executor: 'events' (rclpy.experimental.EventsExecutor, C++: far less "
+                 "CPU per sample) or 'single_threaded'", None),
+}
+_CHOICES = {"input": tuple(INPUTS), "signal": ("x1", "x1_minus_x2"),
+            "operating_point_source": ("topic", "parameters"), "prediction_worker": ("process", "thread"),
+            "executor": ("events", "single_threaded")}
+
+#: Run-time changeable thresholds (nip_twin.monitor.Thresholds fields).
+THRESHOLD_PARAMETERS = {name: getattr(Thresholds(), name) for name in Thresholds.RANGES}
+_THRESHOLD_DOC = {
+    "growth_threshold_per_s": "growth rate above which the vibration counts as growing (below minus it: decaying) [1/s]",
+    "near_cycle_fraction": "fraction of the subcritical cycle amplitude at which a stable nip is STABLE_NEAR_CYCLE (WARN) [1]",
+    "growth_mismatch_per_s": "|measured growth - Re lambda| above which the model disagrees (WARN) [1/s]",
+    "min_amplitude": "amplitude at or below which there is no vibration (sensor noise; signal units)",
+    "stale_timeout_s": "no accepted sample for this long (wall time): STALE [s]",
+    "contact_lost_hold_s": "CONTACT_LOST held this long after the last contact-lost sample [s]",
+    "settle_s": "after a new prediction, wait this long before comparing growth rates [s]",
+    "rate_tolerance": "relative deviation of the measured sample rate that warns [1]",
+}
+
+
+def _nip_descriptor(spec) -> ParameterDescriptor:
+    d = ParameterDescriptor(name=spec.name, description=spec.description)
+    if spec.choices:
+        d.type = ParameterType.PARAMETER_STRING
+        d.additional_constraints = "one of " + ", ".join(spec.choices)
+    else:
+        d.type = ParameterType.PARAMETER_DOUBLE
+        d.additional_constraints = f"allowed {spec.range_text()} (checked by NipParameters)"
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low) if spec.low is not None else -math.inf,
+            to_value=float(spec.high) if spec.high is not None else math.inf, step=0.0)]
+    return d
+
+
+def _plain_descriptor(name, default, description, rng, read_only) -> ParameterDescriptor:
+    d = ParameterDescriptor(name=name, description=description, read_only=read_only)
+    if isinstance(default, bool):
+        d.type = ParameterType.PARAMETER_BOOL
+    elif isinstance(default, str):
+        d.type = ParameterType.PARAMETER_STRING
+        if name in _CHOICES:
+            d.additional_constraints = "one of " + ", ".join(_CHOICES[name])
+    elif isinstance(default, int):
+        d.type = ParameterType.PARAMETER_INTEGER
+    else:
+        d.type = ParameterType.PARAMETER_DOUBLE
+        if rng is not None:
+            d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]),
+                                                         step=0.0)]
+    return d
+
+
+def _stamp_s(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+_NAN = float("nan")
+
+
+class MonitorNode(Node):
+    """See the module docstring."""
+
+    def __init__(self, node_name: str = "monitor", **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        defaults = NipParameters.default().to_mapping()
+        for spec in SPECS:
+            self.declare_parameter(spec.name, defaults[spec.name], _nip_descriptor(spec))
+        for name, (default, desc, rng) in NODE_PARAMETERS.items():
+            self.declare_parameter(name, default, _plain_descriptor(name, default, desc, rng, True))
+        for name, default in THRESHOLD_PARAMETERS.items():
+            lo, hi, _ = Thresholds.RANGES[name]
+            self.declare_parameter(name, float(default), _plain_descriptor(
+                name, float(default), _THRESHOLD_DOC[name], (lo, min(hi, 1e300)), False))
+
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        for name, choices in _CHOICES.items():
+            if g(name) not in choices:
+                raise ParameterError(f"parameter '{name}' = {g(name)!r} is not allowed: one of "
+                                     f"{', '.join(repr(c) for c in choices)}")
+        for name, (_, _, rng) in NODE_PARAMETERS.items():
+            v = g(name)
+            if rng is not None and not (isinstance(v, (int, float)) and rng[0] <= v <= rng[1]):
+                raise ParameterError(f"parameter '{name}' = {v!r} is out of range: allowed "
+                                     f"[{rng[0]:g}, {rng[1]:g}] ({NODE_PARAMETERS[name][1]})")
+        self._own = NipParameters.from_mapping({s.name: g(s.name) for s in SPECS})
+        try:
+            thresholds = Thresholds(**{n: float(g(n)) for n in THRESHOLD_PARAMETERS})
+            est_cfg = EstimatorConfig(sample_rate_Hz=float(g("sample_rate_Hz")),
+                                      freq_min_Hz=float(g("freq_min_Hz")), freq_max_Hz=float(g("freq_max_Hz")))
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from exc
+
+        self._name = str(g("nip_name"))
+        self._input = str(g("input"))
+        self._signal = "force" if self._input == "force" else str(g("signal"))
+        self._op_source = str(g("operating_point_source"))
+        self._duration = float(g("duration_s"))
+        self._log_period = float(g("log_period_s"))
+        topic = str(g("input_topic")) or INPUTS[self._input]
+
+        self.worker = PredictionWorker(str(g("prediction_worker")), on_ready=self._on_prediction)
+        self.core = VibrationMonitor(self._signal, est_cfg.sample_rate_Hz, thresholds,
+                                     estimator_config=est_cfg, worker=self.worker)
+        self.done = False
+        self.failed = False
+        self.bad_operating_points = 0
+        self._first_t = _NAN
+        self._last_status = None
+
+        depth = int(g("queue_depth"))
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        if self._input == "state":
+            cb = self._on_state_x1 if self._signal == "x1" else self._on_state_y
+            self.create_subscription(NipState, topic, cb, qos)
+        elif self._input == "displacement":
+            self.create_subscription(PointStamped, topic, self._on_displacement, qos)
+        else:
+            self.create_subscription(WrenchStamped, topic, self._on_force, qos)
+        if self._op_source == "topic":
+            self.create_subscription(OperatingPoint, "operating_point", self._on_operating_point, latched)
+        else:
+            self.core.set_operating_point(self._own)
+        self.status_pub = self.create_publisher(VibrationStatus, "vibration_status", 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._log_due = time.monotonic() + self._log_period
+        self.create_timer(1.0 / float(g("status_rate_Hz")), self._on_timer, clock=self._steady)
+        self.get_logger().info(
+            f"monitoring {self._signal} from '{self.resolve_topic_name(topic)}' ({self._input}) at "
+            f"{est_cfg.sample_rate_Hz:g} Hz; operating point from "
+            f"{'topic ' + self.resolve_topic_name('operating_point') if self._op_source == 'topic' else 'parameters'}; "
+            f"status at {g('status_rate_Hz'):g} Hz; prediction worker: {self.worker.mode}")
+
+    # ------------------------------------------------------------------ sample path
+    def _on_state_y(self, msg: NipState) -> None:
+        self.core.add_sample(_stamp_s(msg.header.stamp), msg.x1 - msg.x2, msg.contact_lost)
+
+    def _on_state_x1(self, msg: NipState) -> None:
+        self.core.add_sample(_stamp_s(msg.header.stamp), msg.x1, msg.contact_lost)
+
+    def _on_displacement(self, msg: PointStamped) -> None:
+        v = msg.point.x
+        # x1 − x2 ≤ −δ0 means zero penetration (δ = δ0 + x1 − x2); x1 alone cannot tell.
+        p = self.core.params
+        lost = self._signal == "x1_minus_x2" and p is not None and v <= -p.penetration_m
+        self.core.add_sample(_stamp_s(msg.header.stamp), v, lost)
+
+    def _on_force(self, msg: WrenchStamped) -> None:
+        f = msg.wrench.force.x
+        self.core.add_sample(_stamp_s(msg.header.stamp), f, f <= 0.0)   # a contact cannot pull
+
+    # ------------------------------------------------------------------ operating point
+    def _on_operating_point(self, msg: OperatingPoint) -> None:
+        try:
+            changes = {"speed_mps": msg.speed, "thickness_m": msg.thickness, "hold": msg.held}
+            if msg.held == "load":
+                changes["nominal_force_N"] = msg.nominal_force
+            elif msg.held == "penetration":
+                changes["nominal_penetration_m"] = msg.nominal_penetration
+            params = self._own.replace(**changes)
+        except (ParameterError, ValueError, TypeError) as exc:
+            self.bad_operating_points += 1
+            self.get_logger().warning(f"ignored operating point (speed {msg.speed!r} m/s, thickness "
+                                      f"{msg.thickness!r} m, held {msg.held!r}): {exc}")
+            return
+        if params != self.core.params:
+            self.get_logger().info(f"operating point {params.speed_mps * 60:g} m/min, "
+                                   f"{params.thickness_m * 1e3:g} mm (hold {params.hold}): prediction requested")
+            self.core.set_operating_point(params)
+
+    def _on_prediction(self, params, pred, err) -> None:   # worker's thread
+        if pred is not None:
+            self.get_logger().info(
+                f"prediction at {params.speed_mps * 60:g} m/min, {params.thickness_m * 1e3:g} mm: "
+                f"{'stable' if pred.stable else 'UNSTABLE'}, Re λ {pred.growth_rate_per_s:+.4f} 1/s, "
+                f"{pred.frequency_Hz:.3f} Hz, {pred.cycle_kind} cycle x1 {pred.cycle_amplitude_x1_m:.3e} m "
+                f"({pred.compute_time_s:.2f} s)")
+        else:
+            self.get_logger().error(f"prediction failed at {params.speed_mps * 60:g} m/min: {err}")
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        nip = {p.name: p.value for p in parameters if p.name in _NIP_NAMES}
+        thr = {p.name: p.value for p in parameters if p.name in THRESHOLD_PARAMETERS}
+        try:
+            new = self._own.with_values(**nip) if nip else self._own
+            new_thr = self.core.thresholds
+            if thr:
+                vals = {k: (float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v)
+                        for k, v in thr.items()}
+                new_thr = Thresholds(**{**{n: getattr(new_thr, n) for n in THRESHOLD_PARAMETERS}, **vals})
+        except (ParameterError, ValueError, TypeError) as exc:
+            self.get_logger().warning(f"rejected parameter change {nip or thr}: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.core.thresholds = new_thr
+        if nip:
+            old_op = self.core.params
+            self._own = new
+            if self._op_source == "parameters":
+                self.core.set_operating_point(new)
+            elif old_op is not None:   # keep the topic's operating point, new structure
+                self.core.set_operating_point(new.replace(
+                    speed_mps=old_op.speed_mps, thickness_m=old_op.thickness_m, hold=old_op.hold,
+                    nominal_force_N=old_op.nominal_force_N, nominal_penetration_m=old_op.nominal_penetration_m))
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ outputs
+    def _on_timer(self) -> None:
+        st = self.core.status()
+        self._last_status = st
+        self.status_pub.publish(self._status_msg(st))
+        self.diag_pub.publish(self._diagnostics(st))
+        now = time.monotonic()
+        if self._log_period > 0 and now >= self._log_due:
+            self._log_due = now + self._log_period
+            self.get_logger().info(f"{st.level_name}: {format_summary(st, self.core.params, self._name)}")
+        e = st.estimate
+        if math.isfinite(e.last_time) and not math.isfinite(self._first_t):
+            self._first_t = e.last_time
+        if (self._duration > 0 and math.isfinite(self._first_t)
+                and e.last_time - self._first_t >= self._duration and not self.done):
+            self.done = True
+
+    def _status_msg(self, st) -> VibrationStatus:
+        e, p = st.estimate, st.prediction
+        m = VibrationStatus()
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.header.frame_id = self._name
+        m.nip_name = self._name
+        m.measured_amplitude = e.amplitude
+        m.measured_frequency = e.frequency_Hz
+        m.measured_growth_rate = e.growth_rate_per_s
+        m.amplitude_valid, m.frequency_valid, m.growth_rate_valid = (
+            e.amplitude_valid, e.frequency_valid, e.growth_rate_valid)
+        m.signal, m.signal_unit = st.signal, st.signal_unit
+        m.last_sample_time = e.last_time
+        m.prediction_state = st.prediction_state + (f": {st.prediction_error}" if st.prediction_error else "")
+        m.limit_cycle_amplitude = st.limit_cycle_amplitude
+        m.amplitude_ratio = st.amplitude_ratio
+        m.stability_margin = st.stability_margin_per_s
+        m.growth_rate_error = st.growth_rate_error_per_s
+        if p is not None:
+            m.rightmost_root_real = p.growth_rate_per_s
+            m.rightmost_root_imag = p.angular_frequency_rad_per_s
+            m.critical_thickness = p.critical_thickness_m
+            m.chatter_frequency = p.chatter_frequency_Hz
+            m.predicted_stable = p.stable
+            m.operating_speed, m.operating_thickness = p.speed_mps, p.thickness_m
+            m.limit_cycle_kind = {"subcritical": VibrationStatus.CYCLE_SUBCRITICAL,
+                                  "supercritical": VibrationStatus.CYCLE_SUPERCRITICAL}.get(
+                                      p.cycle_kind, VibrationStatus.CYCLE_NONE)
+            m.limit_cycle_amplitude_x1 = p.cycle_amplitude_x1_m
+            m.limit_cycle_thickness = p.cycle_crossing_m
+            m.limit_cycle_meaning = p.cycle_meaning
+            m.nearest_stable_speed = p.nearest_stable_speed_mps
+        else:
+            for f in ("rightmost_root_real", "rightmost_root_imag", "critical_thickness", "chatter_frequency",
+                      "operating_speed", "operating_thickness", "limit_cycle_amplitude_x1",
+                      "limit_cycle_thickness", "nearest_stable_speed"):
+                setattr(m, f, _NAN)
+        m.input_age = st.input_age_s
+        m.samples_accepted = e.samples_seen
+        m.samples_nonfinite = e.samples_nonfinite
+        m.samples_out_of_order = e.samples_out_of_order
+        m.input_resets = e.resets
+        m.contact_lost = st.contact_lost
+        m.regime = st.regime
+        m.level = st.level
+        m.message = st.message
+        return m
+
+    def _diagnostics(self, st) -> DiagnosticArray:
+        e, p = st.estimate, st.prediction
+        d = DiagnosticStatus()
+        d.level = bytes([st.level])
+        d.name = f"{self.get_fully_qualified_name()}: vibration"
+        d.hardware_id = self._name
+        d.message = st.message
+        fmt = lambda v, f=".6g": format(v, f) if isinstance(v, float) else str(v)  # noqa: E731
+        kv = [("regime", st.regime_name), ("signal", f"{st.signal} [{st.signal_unit}]"),
+              ("measured_amplitude", fmt(e.amplitude)), ("amplitude_valid", str(e.amplitude_valid)),
+              ("measured_frequency_Hz", fmt(e.frequency_Hz)),
+              ("measured_growth_rate_per_s", fmt(e.growth_rate_per_s)),
+              ("prediction", st.prediction_state + (f": {st.prediction_error}" if st.prediction_error else "")),
+              ("predicted_stable", str(p.stable) if p else "n/a"),
+              ("predicted_growth_rate_per_s", fmt(p.growth_rate_per_s) if p else "n/a"),
+              ("predicted_frequency_Hz", fmt(p.frequency_Hz) if p else "n/a"),
+              ("critical_thickness_mm", fmt(p.critical_thickness_m * 1e3) if p else "n/a"),
+              ("limit_cycle", (p.cycle_kind + ": " + p.cycle_meaning) if p else "n/a"),
+              ("limit_cycle_amplitude", fmt(st.limit_cycle_amplitude)),
+              ("amplitude_ratio", fmt(st.amplitude_ratio)),
+              ("stability_margin_per_s", fmt(st.stability_margin_per_s)),
+              ("growth_rate_error_per_s", fmt(st.growth_rate_error_per_s)),
+              ("nearest_stable_speed_mpm", fmt(p.nearest_stable_speed_mps * 60) if p else "n/a"),
+              ("input_age_s", fmt(st.input_age_s, ".3f")),
+              ("samples_accepted", str(e.samples_seen)), ("samples_nonfinite", str(e.samples_nonfinite)),
+              ("samples_out_of_order", str(e.samples_out_of_order)), ("input_resets", str(e.resets))]
+        d.values = [KeyValue(key=k, value=v) for k, v in kv]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [d]
+        return arr
+
+    def summary(self) -> str:
+        st = self.core.status()
+        return format_summary(st, self.core.params, self._name)
+
+    def close(self) -> None:
+        self.core.close()
+
+
+def _make_executor(kind: str):
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:  # pragma: no cover - older rclpy
+            pass
+    return SingleThreadedExecutor()
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = MonitorNode()
+    except ParameterError as exc:
+        print(f"monitor: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = _make_executor(node.get_parameter("executor").value)
+    executor.add_node(node)
+    try:
+        while rclpy.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        print(f"monitor: {node.summary()}", flush=True)
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
