@@ -14,7 +14,7 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
-from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
+from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -188,6 +188,18 @@ def test_runtime_parameter_change_and_rejection(launch, probe):
     base = NipParameters.from_yaml(CONFIG)
     assert statistics.fmean(m.contact_force for m, _ in col.states[-100:]) == pytest.approx(
         base.static_force_N, rel=0.02)
+
+    # descriptors carry the library's description (with units) and range
+    client = probe.node.create_client(DescribeParameters, f"{ns}/simulator/describe_parameters")
+    descs = {d.name: d for d in probe.call(client, DescribeParameters.Request(
+        names=["speed_mpm", "thickness_mm", "hold", "cover_circumference_m", "sample_rate_Hz"])).descriptors}
+    speed = descs["speed_mpm"]
+    assert speed.type == ParameterType.PARAMETER_DOUBLE and "[m/min]" in speed.description
+    assert (speed.floating_point_range[0].from_value, speed.floating_point_range[0].to_value) == (10.0, 3000.0)
+    assert "[mm]" in descs["thickness_mm"].description
+    assert "load" in descs["hold"].additional_constraints and "penetration" in descs["hold"].additional_constraints
+    assert descs["cover_circumference_m"].read_only and descs["sample_rate_Hz"].read_only
+    assert "[Hz]" in descs["sample_rate_Hz"].description
 
     # a valid change: speed (delay) and load, applied together
     results = set_params(probe, ns, speed_mpm=530.0, nominal_force_N=70000.0)
