@@ -517,7 +517,8 @@ class VibrationMonitor:
         pred, state, err = self.worker.lookup(self.params) if self.params is not None else (None, "none", None)
         if pred is not None and pred is not self._pred_seen:
             self._pred_seen = pred
-            self._pred_since_t = est.last_time
+            # signal time from which the samples belong to this prediction (all, if none yet)
+            self._pred_since_t = est.last_time if math.isfinite(est.last_time) else -math.inf
         t_last = est.last_time
         lost = bool(math.isfinite(t_last) and t_last - self._last_lost_t <= th.contact_lost_hold_s)
         regime, reason = classify(est, pred, self.signal, lost, th)

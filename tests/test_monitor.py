@@ -1,0 +1,399 @@
+"""Monitor logic (nip_twin/monitor.py): prediction at an operating point, the worker and its
+cache, regime classification, diagnostic levels, staleness and bad input. No ROS here; the
+node with real processes is tested in tests/ros/test_monitor_node.py.
+
+Accuracy claims checked here: on the twin's own output (default parameters, y = x1 − x2,
+1 kHz) the monitor's growth rate is within 0.01 1/s of the predicted Re λ (the estimator's
+tested accuracy on simulator output, docs/monitor.md); the limit-cycle prediction at
+480 m/min / 1 mm is the 1.0513 mm supercritical crossing's 8.97e-5 m for x1.
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from nip_twin.estimators import EstimatorConfig, VibrationEstimate
+from nip_twin.integrator import NipIntegrator
+from nip_twin.monitor import (Level, Prediction, PredictionWorker, Regime, Thresholds, VibrationMonitor,
+                              classify, format_summary, limit_cycle_at, predict)
+from nip_twin.params import NipParameters
+
+BASE = NipParameters.default()
+P480 = BASE.with_values(speed_mpm=480.0, thickness_mm=1.0)
+P490 = BASE.with_values(speed_mpm=490.0, thickness_mm=1.0)
+
+
+@pytest.fixture(scope="module")
+def pred480():
+    return predict(P480)
+
+
+@pytest.fixture(scope="module")
+def pred490():
+    return predict(P490)
+
+
+def fake_prediction(stable=True, re=-1.3, kind="subcritical", cycle_x1=1e-4, **kw) -> Prediction:
+    d = dict(speed_mps=8.0, thickness_m=1e-3, hold="load", stable=stable, growth_rate_per_s=re,
+             angular_frequency_rad_per_s=2 * math.pi * 82.0, critical_thickness_m=1.1e-3,
+             chatter_frequency_Hz=82.0, nearest_stable_speed_mps=8.0, cycle_kind=kind,
+             cycle_meaning="test", cycle_crossing_m=1.1e-3, cycle_relative_distance=0.1,
+             cycle_amplitude_x1_m=cycle_x1, ratio_y_to_x1=2.0, force_per_x1_N_per_m=7e8)
+    d.update(kw)
+    return Prediction(**d)
+
+
+def estimate(amp=1e-5, sigma=0.0, amp_ok=True, sig_ok=True, f=82.0, f_ok=True, **kw) -> VibrationEstimate:
+    d = dict(amplitude=amp, amplitude_valid=amp_ok, frequency_Hz=f, frequency_valid=f_ok,
+             growth_rate_per_s=sigma, growth_rate_valid=sig_ok, samples_seen=1000, samples_nonfinite=0,
+             samples_out_of_order=0, resets=0, last_time=2.0, time_since_start_s=2.0,
+             mean_sample_rate_Hz=1000.0)
+    d.update(kw)
+    return VibrationEstimate(**d)
+
+
+# ---------------------------------------------------------------------- prediction
+def test_prediction_at_the_unstable_point(pred480):
+    p = pred480
+    assert not p.stable
+    assert p.growth_rate_per_s == pytest.approx(0.5931, abs=2e-4)   # docs/parameters.md table
+    assert p.frequency_Hz == pytest.approx(82.18, abs=0.01)
+    # s = 1.0 mm lies between the 0.9500 mm (subcritical) and 1.0513 mm (supercritical)
+    # crossings; the subcritical branch lives on the thinner side, so the cycle is the
+    # supercritical one: the expected settled amplitude.
+    assert p.cycle_kind == "supercritical"
+    assert p.cycle_crossing_m == pytest.approx(1.0513e-3, rel=1e-4)
+    assert p.cycle_amplitude_x1_m == pytest.approx(8.97e-5, rel=2e-3)
+    assert "settled" in p.cycle_meaning
+    assert p.cycle_amplitude("x1_minus_x2") == pytest.approx(2 * p.cycle_amplitude_x1_m, rel=1e-6)
+    assert p.cycle_amplitude("force") == pytest.approx(p.cycle_amplitude_x1_m * p.force_per_x1_N_per_m)
+    assert p.nearest_stable_speed_mps != p.speed_mps
+
+
+def test_prediction_at_the_stable_point(pred490):
+    p = pred490
+    assert p.stable
+    assert p.growth_rate_per_s == pytest.approx(-1.3216, abs=2e-4)
+    # between the 0.9636 mm (supercritical, unstable thinner) and 1.1171 mm (subcritical)
+    # crossings: the unstable cycle of the latter is the disturbance the nip absorbs
+    assert p.cycle_kind == "subcritical"
+    assert p.cycle_crossing_m == pytest.approx(1.1171e-3, rel=1e-4)
+    assert p.cycle_amplitude_x1_m == pytest.approx(1.442e-4, rel=2e-3)
+    assert "absorbs" in p.cycle_meaning
+    assert p.nearest_stable_speed_mps == p.speed_mps
+    with pytest.raises(ValueError, match="signal = 'y' is not allowed"):
+        p.cycle_amplitude("y")
+
+
+class _HP:
+    """Stand-in HopfPoint: branch r² = k (s − s_c) on the side given by sign(k)."""
+
+    def __init__(self, sc, k):
+        self.sc, self.k = sc, k
+
+    def amplitude_x1_m(self, s):
+        r2 = self.k * (s - self.sc)
+        return math.sqrt(r2) if r2 >= 0 else math.nan
+
+
+def test_limit_cycle_only_from_the_bracketing_crossings():
+    p = BASE.with_values(thickness_mm=1.0)
+    calls = []
+    branches = {0.8e-3: 1.0, 0.95e-3: -1.0, 1.05e-3: 1.0, 1.3e-3: -1.0}
+
+    def nf(params, guess):
+        calls.append(guess)
+        return _HP(guess, branches[guess])
+
+    # nearest (0.95, branch on the thinner side) has no branch at 1.0; the other bracketing
+    # crossing (1.05, thinner... k=+1 means s > s_c) has none either; 0.8 and 1.3 would
+    # (their branches reach 1.0 on paper) but they are beyond a neighbouring crossing.
+    assert limit_cycle_at(p, list(branches), nf) is None
+    assert sorted(calls) == [0.95e-3, 1.05e-3]
+    # a branch that exists at s from the nearer bracketing crossing wins
+    branches = {0.95e-3: 1.0, 1.02e-3: -1.0}
+    hp, amp = limit_cycle_at(p, list(branches), lambda q, g: _HP(g, branches[g]))
+    assert hp.sc == 1.02e-3 and amp == pytest.approx(math.sqrt(0.02e-3))
+    # no crossings, or only on one side
+    assert limit_cycle_at(p, [], nf) is None
+    hp, _ = limit_cycle_at(p, [0.9e-3], lambda q, g: _HP(g, 1.0))
+    assert hp.sc == 0.9e-3
+
+
+# ---------------------------------------------------------------------- worker
+def test_worker_inline_caches_and_reports_failures():
+    calls = []
+
+    def fn(params):
+        calls.append(params.speed_mps)
+        if params.speed_mps > 9.0:
+            raise RuntimeError("no root")
+        return fake_prediction(speed_mps=params.speed_mps)
+
+    w = PredictionWorker("inline", predict_fn=fn)
+    assert w.lookup() == (None, "none", None)
+    w.request(P480)
+    pred, state, err = w.lookup()
+    assert state == "ready" and pred.speed_mps == P480.speed_mps and err is None
+    w.request(P490)
+    w.request(P480)          # cached: not recomputed
+    assert calls == [P480.speed_mps, P490.speed_mps]
+    bad = BASE.with_values(speed_mpm=600.0)
+    w.request(bad)
+    pred, state, err = w.lookup()
+    assert pred is None and state == "failed" and "RuntimeError: no root" in err
+    assert w.lookup(P490)[1] == "ready"
+
+
+def test_worker_thread_latest_request_wins():
+    gate = threading.Event()
+    calls = []
+
+    def fn(params):
+        calls.append(params.speed_mps)
+        gate.wait(5)
+        return fake_prediction(speed_mps=params.speed_mps)
+
+    w = PredictionWorker("thread", predict_fn=fn)
+    try:
+        speeds = [BASE.with_values(speed_mpm=v) for v in (480.0, 490.0, 500.0, 510.0)]
+        t0 = time.monotonic()
+        for p in speeds:
+            w.request(p)     # returns at once: the first is running, the rest replace each other
+        assert time.monotonic() - t0 < 0.5
+        assert w.lookup()[1] == "pending"
+        gate.set()
+        assert w.wait(10)
+        pred, state, _ = w.lookup()
+        assert state == "ready" and pred.speed_mps == speeds[-1].speed_mps
+        # only the running one and the last request were computed
+        assert calls == [speeds[0].speed_mps, speeds[-1].speed_mps]
+    finally:
+        w.close()
+
+
+def test_worker_process_runs_predict():
+    w = PredictionWorker("process")
+    try:
+        w.request(P490)
+        assert w.lookup()[1] == "pending"
+        assert w.wait(120)
+        pred, state, err = w.lookup()
+        assert state == "ready", err
+        assert pred.stable and pred.growth_rate_per_s == pytest.approx(-1.3216, abs=2e-4)
+    finally:
+        w.close()
+    with pytest.raises(ValueError, match="mode = 'fork' is not allowed"):
+        PredictionWorker("fork")
+
+
+# ---------------------------------------------------------------------- classification
+TH = Thresholds()
+
+
+@pytest.mark.parametrize("est,pred,lost,regime", [
+    (estimate(), fake_prediction(), True, Regime.CONTACT_LOST),
+    (estimate(amp_ok=False), fake_prediction(), False, Regime.UNKNOWN),
+    (estimate(sig_ok=False), fake_prediction(), False, Regime.UNKNOWN),
+    (estimate(sigma=0.5), None, False, Regime.GROWING),                  # needs no prediction
+    (estimate(sigma=0.0), None, False, Regime.UNKNOWN),
+    (estimate(sigma=0.5), fake_prediction(), False, Regime.GROWING),     # growing at a stable point
+    (estimate(amp=1e-5, sigma=-1.3), fake_prediction(), False, Regime.STABLE),
+    (estimate(amp=1e-5, sigma=0.0), fake_prediction(), False, Regime.STABLE),
+    # subcritical cycle 1e-4 m of x1 = 2e-4 m of y
+    (estimate(amp=1.2e-4, sigma=0.0), fake_prediction(), False, Regime.STABLE_NEAR_CYCLE),
+    (estimate(amp=0.9e-4, sigma=0.0), fake_prediction(), False, Regime.STABLE),
+    (estimate(amp=1.9e-4, sigma=-1.0), fake_prediction(), False, Regime.STABLE_NEAR_CYCLE),
+    (estimate(amp=2.1e-4, sigma=0.0), fake_prediction(), False, Regime.LIMIT_CYCLE),   # jumped
+    (estimate(amp=1.6e-4, sigma=0.01), fake_prediction(False, 0.59, "supercritical"), False,
+     Regime.LIMIT_CYCLE),
+    (estimate(amp=1e-6, sigma=-1.0), fake_prediction(False, 0.59, "supercritical"), False, Regime.UNKNOWN),
+    (estimate(amp=0.0, sig_ok=False), fake_prediction(), False, Regime.STABLE),       # still nip
+    (estimate(amp=0.0, sig_ok=False), fake_prediction(False, 0.59), False, Regime.UNKNOWN),
+])
+def test_classify(est, pred, lost, regime):
+    got, reason = classify(est, pred, "x1_minus_x2", lost, TH)
+    assert got == regime, reason
+    assert reason
+
+
+def test_classify_uses_the_signal_units_and_min_amplitude():
+    pred = fake_prediction()      # cycle: 1e-4 m of x1, 7e4 N of force
+    assert classify(estimate(amp=6e4, sigma=0.0), pred, "force", False, TH)[0] == Regime.STABLE_NEAR_CYCLE
+    assert classify(estimate(amp=6e4, sigma=0.0), pred, "x1", False, TH)[0] == Regime.LIMIT_CYCLE
+    th = Thresholds(min_amplitude=1e-6)
+    assert classify(estimate(amp=5e-7, sigma=0.5), pred, "x1", False, th)[0] == Regime.STABLE
+
+
+@pytest.mark.parametrize("name,value", [("growth_threshold_per_s", 0.0), ("growth_threshold_per_s", -1.0),
+                                        ("near_cycle_fraction", 1.5), ("stale_timeout_s", math.nan),
+                                        ("min_amplitude", -1.0), ("rate_tolerance", math.inf),
+                                        ("settle_s", "1")])
+def test_thresholds_refuse_bad_values(name, value):
+    with pytest.raises(ValueError, match=f"threshold '{name}' = .* is out of range: allowed"):
+        Thresholds(**{name: value})
+
+
+# ---------------------------------------------------------------------- monitor on the twin's output
+class FakeClock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def run_twin(params, seconds, mon, clock, signal="x1_minus_x2", x1_0=1e-8, block_s=0.1):
+    """Feed ``seconds`` of the twin's 1 kHz output into ``mon`` in blocks (the wall clock
+    advances with the signal); returns the last samples for checks."""
+    integ = NipIntegrator(params, dt_s=1e-4, initial=(x1_0, 0.0, 0.0, 0.0), record_every=10)
+    for _ in range(int(round(seconds / block_s))):
+        b = integ.advance_steps(int(round(block_s * 1e4)))
+        vals = {"x1": b.x1, "x1_minus_x2": b.x1 - b.x2, "force": b.force}[signal]
+        clock.t += block_s
+        mon.add_block(b.t, vals, b.contact_lost)
+    return integ
+
+
+@pytest.mark.parametrize("params,regime,level", [(P480, Regime.GROWING, Level.ERROR),
+                                                 (P490, Regime.STABLE, Level.OK)])
+def test_monitor_on_the_twin(params, regime, level, pred480, pred490):
+    pred = pred480 if params is P480 else pred490
+    clock = FakeClock()
+    w = PredictionWorker("inline", predict_fn=lambda p: pred)
+    mon = VibrationMonitor("x1_minus_x2", 1000.0, worker=w, clock=clock)
+    st = mon.status()
+    assert st.level == Level.WARN and "waiting for input" in st.message and "no operating point" in st.message
+    mon.set_operating_point(params)
+    run_twin(params, 3.0, mon, clock)
+    st = mon.status()
+    assert st.regime == regime, st.message
+    assert st.level == level, st.message
+    assert abs(st.estimate.growth_rate_per_s - pred.growth_rate_per_s) < 0.01
+    assert st.growth_rate_error_per_s == pytest.approx(st.estimate.growth_rate_per_s - pred.growth_rate_per_s)
+    assert st.stability_margin_per_s == -pred.growth_rate_per_s
+    assert st.amplitude_ratio == pytest.approx(st.estimate.amplitude / pred.cycle_amplitude("x1_minus_x2"))
+    assert st.prediction_state == "ready"
+    if params is P480:
+        assert "predicted unstable" in st.message
+    summary = format_summary(st, params)
+    assert "measured amplitude" in summary and " vs predicted " in summary and "480" in summary or \
+        "490" in summary
+
+
+def test_monitor_force_input_at_the_unstable_point(pred480):
+    clock = FakeClock()
+    mon = VibrationMonitor("force", 1000.0, worker=PredictionWorker("inline", predict_fn=lambda p: pred480),
+                           clock=clock)
+    mon.set_operating_point(P480)
+    run_twin(P480, 3.0, mon, clock, signal="force", x1_0=1e-7)
+    st = mon.status()
+    assert st.signal_unit == "N"
+    assert st.regime == Regime.GROWING
+    assert abs(st.estimate.growth_rate_per_s - pred480.growth_rate_per_s) < 0.01
+
+
+def test_limit_cycle_reached_is_error_and_near_the_prediction(pred480):
+    """From 1e-5 m the 480 m/min nip settles on its supercritical cycle within ~10 s; the
+    monitor reports LIMIT_CYCLE with the amplitude within 12 % of the normal form (which
+    is 7 % off at this 5 % distance from s_c, MODEL check, and the estimator's RMS-based
+    amplitude reads a distorted cycle by its crest factor, a few % low)."""
+    clock = FakeClock()
+    mon = VibrationMonitor("x1_minus_x2", 1000.0, worker=PredictionWorker("inline", predict_fn=lambda p: pred480),
+                           clock=clock)
+    mon.set_operating_point(P480)
+    run_twin(P480, 14.0, mon, clock, x1_0=1e-5)
+    st = mon.status()
+    assert st.regime == Regime.LIMIT_CYCLE, st.message
+    assert st.level == Level.ERROR
+    assert st.amplitude_ratio == pytest.approx(1.0, abs=0.12)
+
+
+def test_stale_and_bad_samples():
+    clock = FakeClock()
+    th = Thresholds(stale_timeout_s=1.0)
+    mon = VibrationMonitor("x1", 1000.0, th, worker=PredictionWorker("inline", predict_fn=lambda p: fake_prediction()),
+                           clock=clock)
+    clock.t += 1.5
+    st = mon.status()
+    assert st.level == Level.STALE and "no input yet" in st.message
+    mon.set_operating_point(P490)
+    t = np.arange(3000) / 1000.0
+    x = 1e-5 * np.sin(2 * np.pi * 80.0 * t)
+    x[::20] = np.nan                       # 5 % NaN: gaps of 2 ms, bridged
+    x[5] = np.inf
+    for i in range(0, 3000, 100):
+        clock.t += 0.1
+        mon.add_block(t[i:i + 100], x[i:i + 100])
+    mon.add_sample(1.0, 1e-5)             # out of order
+    mon.add_sample(float("nan"), 1e-5)
+    st = mon.status()
+    assert st.estimate.samples_nonfinite == 150 + 1 + 1     # NaN values, the inf, the NaN stamp
+    assert st.new_nonfinite == 152 and st.new_out_of_order == 1
+    assert st.level == Level.WARN and "non-finite samples skipped" in st.message
+    assert st.estimate.amplitude_valid and st.estimate.amplitude == pytest.approx(1e-5, rel=0.02)
+    st = mon.status()          # counters are per report: the next report is clean again
+    assert st.new_nonfinite == 0 and "non-finite" not in st.message
+    assert st.level == Level.OK, st.message
+    # NaN only: not an input; the monitor goes STALE after the timeout
+    for k in range(12):
+        clock.t += 0.1
+        mon.add_sample(3.0 + k, float("nan"))
+    st = mon.status()
+    assert st.level == Level.STALE and st.input_age_s == pytest.approx(1.2)
+    # input returns after a gap: estimator restarts (WARN: gap), then OK once warmed up
+    t2 = 10.0 + np.arange(2000) / 1000.0
+    clock.t += 0.1
+    mon.add_block(t2, 1e-5 * np.sin(2 * np.pi * 80.0 * t2))
+    st = mon.status()
+    assert st.level == Level.WARN and "input gaps" in st.message
+    assert st.estimate.amplitude == pytest.approx(1e-5, rel=0.02)
+
+
+def test_growth_mismatch_warns_after_settling():
+    pred = fake_prediction(re=-1.3)
+    clock = FakeClock()
+    mon = VibrationMonitor("x1", 1000.0, worker=PredictionWorker("inline", predict_fn=lambda p: pred), clock=clock)
+    mon.set_operating_point(P490)
+    t = np.arange(3000) / 1000.0
+    x = 1e-6 * np.exp(-0.5 * t) * np.sin(2 * np.pi * 82.0 * t)      # decays at 0.5, not 1.3
+    mon.status()                                                    # prediction seen at t = NaN
+    for i in range(0, 3000, 100):
+        clock.t += 0.1
+        mon.add_block(t[i:i + 100], x[i:i + 100])
+    st = mon.status()
+    assert st.regime == Regime.STABLE
+    assert st.growth_rate_error_per_s == pytest.approx(0.8, abs=0.02)
+    assert st.level == Level.WARN and "differs from predicted" in st.message
+
+
+def test_contact_lost_is_held(pred480):
+    clock = FakeClock()
+    mon = VibrationMonitor("x1_minus_x2", 1000.0, worker=PredictionWorker("inline", predict_fn=lambda p: pred480),
+                           clock=clock)
+    mon.set_operating_point(P480)
+    t = np.arange(2000) / 1000.0
+    lost = np.zeros(2000, bool)
+    lost[1500] = True
+    mon.add_block(t, 1e-4 * np.sin(2 * np.pi * 82 * t), lost)
+    st = mon.status(now=clock.t)
+    assert st.regime == Regime.CONTACT_LOST and st.level == Level.ERROR and st.contact_lost
+    t2 = 2.0 + np.arange(1, 1000) / 1000.0
+    mon.add_block(t2, 1e-4 * np.sin(2 * np.pi * 82 * t2))          # 1.5 s after the loss
+    assert mon.status(now=clock.t).regime != Regime.CONTACT_LOST
+
+
+def test_config_errors_name_the_value():
+    with pytest.raises(ValueError, match="signal = 'y' is not allowed"):
+        VibrationMonitor("y", 1000.0, worker_mode="inline")
+    with pytest.raises(ValueError, match="sample_rate_Hz"):
+        VibrationMonitor("x1", -1.0, worker_mode="inline")
+    # a dataclass replace keeps validation
+    with pytest.raises(ValueError, match="near_cycle_fraction"):
+        replace(Thresholds(), near_cycle_fraction=0.0)
+    assert EstimatorConfig(sample_rate_Hz=1000.0)
