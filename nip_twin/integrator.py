@@ -10,7 +10,9 @@ Two APIs share the same kernels (:mod:`nip_twin.model`):
 * :class:`NipIntegrator` — streaming, one nip: ``advance(duration)`` returns the new samples
   and keeps only one revolution of history (constant memory). Parameters may change between
   calls (:meth:`NipIntegrator.set_parameters`).
-* :func:`simulate_ensemble` — many parameter points at once, vectorised over the ensemble.
+* :func:`simulate_ensemble` — many parameter points at once: a compiled loop over members
+  and steps ("numba", the default with numba), the same over the cores ("numba-parallel"),
+  or vectorised over the members in numpy ("numpy"); they agree to rounding.
 
 **Delay as one revolution of the cover.** The regenerative term reads the indentation that
 the cover point now in the nip received one revolution earlier. The history stores, with each
