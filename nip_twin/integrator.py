@@ -345,6 +345,25 @@ class NipIntegrator:
         self._hyr[i] = self._state[0] - self._state[2]
         self._hpr[i] = self._state[1] - self._state[3]
 
+    def _delayed_lookup(self) -> tuple[float, int, float]:
+        """(y(t_d), interval index j, θ) at the current time: t_d solves s(t_d) = s(t) − C."""
+        hs = self._hs
+        cap = len(hs)
+        target = hs[self._k % cap] - self._params.cover_circumference_m
+        yd, j = _delayed(target, self._j, hs, self._hyl, self._hyr, self._hpl, self._hpr, cap, self.dt)
+        i0, i1 = j % cap, (j + 1) % cap
+        return float(yd), int(j), float((target - hs[i0]) / (hs[i1] - hs[i0]))
+
+    def current_delay_s(self) -> float:
+        """The delay now, t − t_d [s]: C/v at constant speed; in transition for one revolution
+        after a speed change (see the module docstring)."""
+        _, j, theta = self._delayed_lookup()
+        return (self._k - j - theta) * self.dt
+
+    def delayed_displacement_m(self) -> float:
+        """y(t_d) = x1 − x2 one revolution ago [m] (the imprint now in the nip)."""
+        return self._delayed_lookup()[0]
+
     def current_sample(self) -> Samples:
         """The current state as a one-row Samples (force from the current delayed value)."""
         p = self._params

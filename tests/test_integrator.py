@@ -157,33 +157,32 @@ def test_ensemble_matches_streaming():
 
 
 def test_speed_change_delay_moves_over_one_revolution():
-    # After a speed change at t_s the delayed time t_d solves s(t_d) = s(t) − C: for t within
-    # one revolution the cover point in the nip was imprinted at the old speed.
+    # After a speed change at t_s the delayed time t_d solves s(t_d) = s(t) − C: for one
+    # revolution at the new speed the cover point in the nip was imprinted at the old speed,
+    # so the delay is (t − t_s)(1 − v1/v0) + C/v0 until that reaches C/v1 (after C/v1 s), then
+    # C/v1 (exact up to rounding).
+    C = 1.728
     v0, v1 = 480.0 / 60, 540.0 / 60
     p0 = P0.with_values(speed_mpm=480.0)
     integ = NipIntegrator(p0, initial=(KICK, 0, 0, 0))
     integ.advance(0.5)
+    assert integ.current_delay_s() == pytest.approx(C / v0, abs=1e-12)
+    t_s = integ.time_s
     integ.set_parameters(p0.with_values(speed_mpm=540.0))
-    integ.advance(0.05)
-    # Compare with an explicit evaluation of the interpolated history at the analytical t_d.
-    t_now = integ.time_s
-    ts = 0.5
-    s_now = v0 * ts + v1 * (t_now - ts)
-    t_d = (s_now - 1.728) / v0    # still inside the part written at the old speed
-    ref = NipIntegrator(p0, initial=(KICK, 0, 0, 0), record_every=1)
-    hist = ref.advance(t_d + 0.001)
-    y_ref = np.interp(t_d, hist.t, hist.x1 - hist.x2)
-    yd = integ.current_sample()
-    # current_sample's force uses y(t_d); invert the force law for y(t_d).
-    p1 = integ.params
-    d = yd.delta[0]
-    a3 = (2 * p1.equivalent_radius_m * d) ** 1.5
-    el = (yd.force[0] - p1.nip_damping_total_Ns_per_m * (yd.v1[0] - yd.v2[0])) / p1.force_scale_N_per_m3
-    y_delayed = ((a3 - el) / p1.relaxation_fraction) ** (2 / 3) / (2 * p1.equivalent_radius_m) - p1.penetration_m
-    assert y_delayed == pytest.approx(y_ref, abs=1e-3 * KICK)
-    # After one new revolution the delay is C / v_new.
-    integ.advance(1.728 / v1)
-    assert integ.history_capacity >= int(1.728 / v0 / integ.dt)
+    for _ in range(6):
+        integ.advance(0.037)
+        dt = integ.time_s - t_s
+        expected = max(dt * (1 - v1 / v0) + C / v0, C / v1)
+        assert integ.current_delay_s() == pytest.approx(expected, abs=1e-12)
+        # while t_d is before the change, the value is the imprint the old-speed run wrote
+        t_d = integ.time_s - integ.current_delay_s()
+        if t_d >= t_s:
+            continue
+        ref = NipIntegrator(p0, initial=(KICK, 0, 0, 0), record_every=1).advance(0.5)
+        assert integ.delayed_displacement_m() == pytest.approx(
+            np.interp(t_d, ref.t, ref.x1 - ref.x2), abs=2e-3 * KICK)   # linear interp. of a 10 kHz record
+    integ.advance(C / v1)
+    assert integ.current_delay_s() == pytest.approx(C / v1, abs=1e-12)
 
 
 def test_speed_decrease_grows_history_and_runs():
