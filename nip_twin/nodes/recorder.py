@@ -1,0 +1,240 @@
+"""Recorder node: nip topics to a rosbag2 (MCAP) bag, from raw subscriptions.
+
+``ros2 run nip_twin recorder --ros-args -r __ns:=/nip1 -p bag:=runs/today``
+
+Parameters (read-only after start):
+
+======================  ==========================================================================
+``bag``                 bag directory to create (default ``nip_twin_<UTC time>``); must not exist
+``topics``              topics to record, relative names resolve in the node's namespace
+                        (default: ``state, contact_force, operating_point, state_batch, status``,
+                        each recorded once a publisher appears)
+``flush_interval_s``    at most this much data is lost if the process is killed (default 1.0 s)
+``fsync``               fsync at each flush (default true)
+``split_size_bytes``    start a new bag part (``BAG_1``, ``BAG_2``, ...) at this size (0: never)
+``split_duration_s``    start a new bag part after this span of receive time (0: never)
+``discovery_period_s``  how often the graph is polled for the recorded topics (default 0.2 s)
+======================  ==========================================================================
+
+Messages are stored as the CDR bytes the middleware delivers (``raw=True``: no decode,
+no encode) with the receive time on the node clock (``use_sim_time`` respected) as log
+time; each topic's subscription takes the reliability/durability its publisher offers
+(transient-local publishers such as ``operating_point`` deliver their last message), and
+the offered QoS is written to the bag. Message definitions: rosbags' Jazzy store for standard
+types, the installed ``.msg`` files (ament index) for ``nip_twin_msgs``; a topic whose type
+cannot be resolved is reported and skipped.
+
+SIGINT / SIGTERM: the bag is closed (MCAP summary, metadata.yaml) and the counts are printed;
+exit status 0. SIGKILL: see docs/bags.md (at most ``flush_interval_s`` lost; the bag reads as
+is and ``python -m nip_twin.bags recover BAG`` completes it). Write errors (e.g. disk full)
+are logged naming the bag and the error, the recorder stops and exits with status 1 after
+closing what it can (everything flushed before stays readable).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from datetime import datetime, timezone
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from nip_twin.bags import NIP_TOPICS, BagError, BagWriter, msgdef_for
+
+try:
+    from rclpy.experimental import EventsExecutor as _Executor
+except ImportError:  # pragma: no cover
+    from rclpy.executors import SingleThreadedExecutor as _Executor
+
+__all__ = ["RecorderNode", "main"]
+
+_INF_NS = 9223372036854775807
+
+
+def _find_msg_file(msgtype: str):
+    """``share/<pkg>/msg/<Type>.msg`` from the ament index, or None."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    pkg, _, name = msgtype.partition("/msg/")
+    try:
+        path = os.path.join(get_package_share_directory(pkg), "msg", name + ".msg")
+    except (PackageNotFoundError, ValueError):
+        return None
+    return path if os.path.isfile(path) else None
+
+
+def _msg_class(msgtype: str):
+    import importlib
+
+    pkg, _, name = msgtype.partition("/msg/")
+    return getattr(importlib.import_module(pkg + ".msg"), name)
+
+
+def _duration(d) -> tuple[int, int]:
+    ns = d.nanoseconds
+    if ns >= _INF_NS or ns < 0 or ns >= 2**63 - 1:
+        return (9223372036, 854775807)
+    return (ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def _qos_dict(q) -> dict:
+    return {"history": "keep_last" if q.history != HistoryPolicy.KEEP_ALL else "keep_all",
+            "depth": int(q.depth),
+            "reliability": {ReliabilityPolicy.RELIABLE: "reliable",
+                            ReliabilityPolicy.BEST_EFFORT: "best_effort"}.get(q.reliability, "reliable"),
+            "durability": {DurabilityPolicy.TRANSIENT_LOCAL: "transient_local",
+                           DurabilityPolicy.VOLATILE: "volatile"}.get(q.durability, "volatile"),
+            "deadline": _duration(q.deadline), "lifespan": _duration(q.lifespan),
+            "liveliness": "automatic",
+            "liveliness_lease_duration": _duration(q.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": False}
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("recorder", **kwargs)
+        ro = lambda d, t: ParameterDescriptor(description=d, type=t, read_only=True)  # noqa: E731
+        stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+        self.declare_parameter("bag", f"nip_twin_{stamp}", ro("bag directory to create", ParameterType.PARAMETER_STRING))
+        self.declare_parameter("topics", list(NIP_TOPICS),
+                               ro("topics to record (relative: in the namespace)", ParameterType.PARAMETER_STRING_ARRAY))
+        self.declare_parameter("flush_interval_s", 1.0, ro("max data lost on a kill [s]", ParameterType.PARAMETER_DOUBLE))
+        self.declare_parameter("fsync", True, ro("fsync at each flush", ParameterType.PARAMETER_BOOL))
+        self.declare_parameter("split_size_bytes", 0, ro("new bag part at this size (0: never)", ParameterType.PARAMETER_INTEGER))
+        self.declare_parameter("split_duration_s", 0.0, ro("new bag part after this span (0: never) [s]", ParameterType.PARAMETER_DOUBLE))
+        self.declare_parameter("discovery_period_s", 0.2, ro("graph polling period [s]", ParameterType.PARAMETER_DOUBLE))
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        flush = float(g("flush_interval_s"))
+        if not (0.01 <= flush <= 3600.0):
+            raise ValueError(f"parameter 'flush_interval_s' = {flush!r} is out of range: allowed [0.01, 3600] s")
+        disc = float(g("discovery_period_s"))
+        if not (0.01 <= disc <= 60.0):
+            raise ValueError(f"parameter 'discovery_period_s' = {disc!r} is out of range: allowed [0.01, 60] s")
+        split_b, split_s = int(g("split_size_bytes")), float(g("split_duration_s"))
+        if split_b < 0 or split_s < 0:
+            raise ValueError(f"split_size_bytes = {split_b}, split_duration_s = {split_s}: must be >= 0")
+        topics = [str(t) for t in g("topics") if str(t).strip()]
+        if not topics:
+            raise ValueError("parameter 'topics' is empty: nothing to record")
+        self.wanted = {self.resolve_topic_name(t): t for t in topics}
+        self.writer = BagWriter(g("bag"), split_bytes=split_b, split_duration_s=split_s,
+                                fsync=bool(g("fsync")))
+        self.failed = False
+        self._subs = {}
+        self._skipped = set()
+        self._clock = self.get_clock()
+        self.create_timer(flush, self._flush)
+        self.create_timer(disc, self._discover)
+        self._discover()
+        self.get_logger().info(f"recording {sorted(self.wanted)} into {self.writer.path} "
+                               f"(flush every {flush:g} s)")
+
+    # ------------------------------------------------------------------ discovery
+    def _discover(self) -> None:
+        if self.failed:
+            return
+        for name, types in self.get_topic_names_and_types():
+            if name not in self.wanted or name in self._subs or name in self._skipped:
+                continue
+            if len(types) != 1:
+                self.get_logger().error(f"topic {name} has {len(types)} types {types}: not recorded")
+                self._skipped.add(name)
+                continue
+            msgtype = types[0]
+            pubs = self.get_publishers_info_by_topic(name)
+            if not pubs:
+                continue
+            try:
+                msgdef, rihs01 = msgdef_for(msgtype, _find_msg_file)
+                cls = _msg_class(msgtype)
+            except (KeyError, ImportError, AttributeError, OSError) as exc:
+                self.get_logger().error(f"topic {name} ({msgtype}) not recorded: {exc}")
+                self._skipped.add(name)
+                continue
+            offered = [_qos_dict(p.qos_profile) for p in pubs]
+            reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
+            latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            self.writer.add_topic(name, msgtype, msgdef, rihs01, offered)
+            self._subs[name] = self.create_subscription(
+                cls, name, self._callback_for(name), qos, raw=True)
+            self.get_logger().info(f"recording {name} ({msgtype}, {qos.reliability.name.lower()}, "
+                                   f"{qos.durability.name.lower()})")
+
+    def _callback_for(self, name: str):
+        write = self.writer.write
+        clock = self._clock
+
+        def cb(data: bytes) -> None:
+            if self.failed:
+                return
+            try:
+                write(name, clock.now().nanoseconds, data)
+            except Exception as exc:
+                self._fail(f"writing {name} to {self.writer.path} failed: {type(exc).__name__}: {exc}")
+        return cb
+
+    def _flush(self) -> None:
+        if self.failed:
+            return
+        try:
+            self.writer.flush()
+        except Exception as exc:
+            self._fail(f"flushing {self.writer.path} failed: {type(exc).__name__}: {exc}")
+
+    def _fail(self, text: str) -> None:
+        self.failed = True
+        self.get_logger().fatal(text + " -- recording stopped; what was flushed before stays readable")
+        rclpy.try_shutdown(context=self.context)
+
+    def close(self) -> str:
+        try:
+            self.writer.close()
+        except Exception as exc:
+            self.failed = True
+            return f"closing {self.writer.path} failed: {type(exc).__name__}: {exc}"
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.writer.counts.items())) or "nothing"
+        return f"closed {', '.join(map(str, self.writer.parts))}: {counts}"
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)  # installs SIGINT and SIGTERM handlers: both end spin() cleanly
+    try:
+        node = RecorderNode()
+    except (ValueError, BagError) as exc:
+        print(f"recorder: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = _Executor()
+    executor.add_node(node)
+    try:
+        # spin_once in a loop: the events executor's spin() does not return on shutdown
+        while rclpy.ok(context=node.context):
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        # no more signals while closing: a second Ctrl-C must not leave a half-written summary
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        text = node.close()
+        print(f"recorder: {text}", file=sys.stderr, flush=True)
+        try:
+            executor.shutdown()
+        except Exception:
+            pass
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 1 if node.failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,217 @@
+"""Live replay node: publishes a recording's messages on their topics with the recorded timing.
+
+``ros2 run nip_twin replay --ros-args -p bag:=bags/unstable_480mpm_1mm [-p rate:=2.0] [-p loop:=true]``
+
+Parameters (read-only):
+
+=========================  =====================================================================
+``bag``                    recording to play (bag directory, unfinished bag or ``.mcap`` file)
+``rate``                   playback speed factor (2.0: twice as fast; default 1.0)
+``loop``                   start over at the end (default false)
+``publish_clock``          publish ``/clock`` with the recorded time of each message (default false;
+                           listeners then run with ``use_sim_time:=true``)
+``topics``                 topics to play (default: all in the recording)
+``remap_namespace``        replace the recording's namespace prefix, e.g. ``/live`` makes
+                           ``/nip1/state`` go out as ``/live/state`` (default: as recorded)
+``wait_for_subscribers``   wait (up to ``wait_timeout_s``) until this many subscribers match each
+                           played topic before starting (default 0: start at once)
+``wait_timeout_s``         default 10 s
+``start_delay_s``          pause after the publishers are created (discovery; default 0.5 s)
+=========================  =====================================================================
+
+The stored CDR bytes are published as they are (``publish(bytes)``: no decode/encode). Message
+k goes out at wall time ``T0 + (log_time_k - log_time_0) / rate`` (computed from T0 each time:
+no drift; late messages are sent at once, never dropped, in order). Each publisher uses the
+reliability/durability the recording's publisher offered (so ``operating_point`` is latched
+again). Exits 0 at the end (unless ``loop``), printing the count of messages sent.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import threading
+import time
+
+import rclpy
+from builtin_interfaces.msg import Time as TimeMsg
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from nip_twin.bags import BagError, BagReader
+
+__all__ = ["ReplayNode", "main"]
+
+
+def _msg_class(msgtype: str):
+    pkg, _, name = msgtype.partition("/msg/")
+    try:
+        return getattr(importlib.import_module(pkg + ".msg"), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+def _qos(offered: list) -> QoSProfile:
+    q = offered[0] if offered else {}
+    latched = bool(offered) and all(o.get("durability") == "transient_local" for o in offered)
+    best_effort = bool(offered) and all(o.get("reliability") == "best_effort" for o in offered)
+    depth = int(q.get("depth", 100)) if str(q.get("history", "keep_last")) == "keep_last" else 1000
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(1, min(depth, 10000)),
+                      reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class ReplayNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("replay", **kwargs)
+        ro = lambda d, t: ParameterDescriptor(description=d, type=t, read_only=True)  # noqa: E731
+        S, D, B, I, SA = (ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_DOUBLE,
+                          ParameterType.PARAMETER_BOOL, ParameterType.PARAMETER_INTEGER,
+                          ParameterType.PARAMETER_STRING_ARRAY)
+        self.declare_parameter("bag", "", ro("recording to play", S))
+        self.declare_parameter("rate", 1.0, ro("playback speed factor", D))
+        self.declare_parameter("loop", False, ro("start over at the end", B))
+        self.declare_parameter("publish_clock", False, ro("publish /clock with the recorded time", B))
+        self.declare_parameter("topics", [""], ro("topics to play (default all)", SA))
+        self.declare_parameter("remap_namespace", "", ro("replace the recorded namespace", S))
+        self.declare_parameter("wait_for_subscribers", 0, ro("subscribers to wait for per topic", I))
+        self.declare_parameter("wait_timeout_s", 10.0, ro("max wait for subscribers [s]", D))
+        self.declare_parameter("start_delay_s", 0.5, ro("pause before the first message [s]", D))
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        bag = str(g("bag"))
+        if not bag:
+            raise ValueError("parameter 'bag' is required: the recording to play")
+        self.rate = float(g("rate"))
+        if not (0.001 <= self.rate <= 1000.0):
+            raise ValueError(f"parameter 'rate' = {self.rate!r} is out of range: allowed [0.001, 1000]")
+        self.loop = bool(g("loop"))
+        self.wait_subs = int(g("wait_for_subscribers"))
+        self.wait_timeout = float(g("wait_timeout_s"))
+        self.start_delay = float(g("start_delay_s"))
+        reader = BagReader(bag)
+        chans = reader.scan()
+        for p in dict.fromkeys(reader.problems):
+            self.get_logger().warning(p)
+        wanted = [t for t in g("topics") if t]
+        missing = [t for t in wanted if t not in chans]
+        if missing:
+            raise BagError(bag, f"has no topic(s) {missing} (topics: {sorted(chans)})")
+        play = wanted or sorted(chans)
+        ns = str(g("remap_namespace")).rstrip("/")
+        self.pubs = {}
+        self.out_names = {}
+        for name in play:
+            ch = chans[name]
+            cls = _msg_class(ch.msgtype)
+            if cls is None:
+                self.get_logger().error(f"topic {name}: type {ch.msgtype!r} is not installed here; not played")
+                continue
+            out = name
+            if ns:
+                out = ns + "/" + name.rsplit("/", 1)[-1] if name.count("/") >= 2 else ns + name
+            self.out_names[name] = out
+            self.pubs[name] = self.create_publisher(cls, out, _qos(ch.offered_qos))
+        if not self.pubs:
+            raise BagError(bag, "nothing to play: no topic with an installed message type")
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10) if bool(g("publish_clock")) else None
+        # the whole recording in memory (raw bytes): bounded by the reader's limits
+        self.messages = [(m.log_time_ns, m.topic, m.data) for m in reader.iter_messages(self.pubs.keys())]
+        self.messages.sort(key=lambda m: m[0])
+        self.sent = 0
+        self.finished = threading.Event()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="nip_twin_replay", daemon=True)
+        span = (self.messages[-1][0] - self.messages[0][0]) * 1e-9 if self.messages else 0.0
+        self.get_logger().info(f"playing {len(self.messages)} messages of {bag} ({span:.3f} s) on "
+                               f"{sorted(self.out_names.values())} at rate {self.rate:g}"
+                               f"{', looping' if self.loop else ''}"
+                               f"{', publishing /clock' if self.clock_pub else ''}")
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(2.0)
+
+    def _wait_for_subscribers(self) -> None:
+        if self.wait_subs <= 0:
+            return
+        end = time.monotonic() + self.wait_timeout
+        while not self._stop.is_set():
+            short = {self.out_names[k]: p.get_subscription_count() for k, p in self.pubs.items()
+                     if p.get_subscription_count() < self.wait_subs}
+            if not short:
+                return
+            if time.monotonic() > end:
+                self.get_logger().warning(f"starting without {self.wait_subs} subscriber(s) on {short} "
+                                          f"after {self.wait_timeout:g} s")
+                return
+            time.sleep(0.02)
+
+    def _run(self) -> None:
+        try:
+            if self._stop.wait(self.start_delay):
+                return
+            self._wait_for_subscribers()
+            clock_msg = Clock()
+            while not self._stop.is_set():
+                if not self.messages:
+                    break
+                t_first = self.messages[0][0]
+                w0 = time.monotonic()
+                last_clock = -1
+                for t_ns, topic, data in self.messages:
+                    due = w0 + (t_ns - t_first) * 1e-9 / self.rate
+                    delay = due - time.monotonic()
+                    if delay > 0 and self._stop.wait(delay):
+                        return
+                    if self.clock_pub is not None and t_ns > last_clock:
+                        clock_msg.clock = TimeMsg(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+                        self.clock_pub.publish(clock_msg)
+                        last_clock = t_ns
+                    self.pubs[topic].publish(data)
+                    self.sent += 1
+                if not self.loop:
+                    break
+        except Exception as exc:  # pragma: no cover - reported, then the process ends
+            if not self._stop.is_set():
+                self.get_logger().fatal(f"replay failed: {type(exc).__name__}: {exc}")
+        finally:
+            self.finished.set()
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = ReplayNode()
+    except (ValueError, BagError) as exc:
+        print(f"replay: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    node.start()
+    try:
+        while rclpy.ok(context=node.context) and not node.finished.is_set():
+            executor.spin_once(timeout_sec=0.1)
+        # let the middleware deliver the last (reliable) messages before leaving
+        end = time.monotonic() + 1.0
+        while rclpy.ok(context=node.context) and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.stop()
+        print(f"replay: sent {node.sent} messages", file=sys.stderr, flush=True)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
