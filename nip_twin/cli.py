@@ -10,6 +10,7 @@ Sub-commands::
     nip-twin chart --out chart.png
     nip-twin bifurcation --speed-mpm V --out fig.png
     nip-twin report --out DIR
+    nip-twin replay BAG [--json] [--plot out.png]   # recording vs twin (docs/bags.md)
     nip-twin check-normal-form --speed-mpm V --near-mm S [--distances 0.01 0.02 0.05]
 
 Errors in parameters print one line naming the parameter, its value and the allowed range,
@@ -293,6 +294,25 @@ def cmd_check_normal_form(args) -> int:
     return 0
 
 
+def cmd_replay(args) -> int:
+    """Offline replay of a recording against the twin (nip_twin.bags.replay_against_twin)."""
+    from .bags import BagError, format_report, plot_replay, replay_against_twin
+
+    base = NipParameters.from_yaml(args.config) if args.config else None
+    try:
+        rep, traces = replay_against_twin(args.path, base_params=base, topics=args.topics,
+                                          kick_m=args.kick_m, keep_traces=True)
+        if args.plot:
+            plot_replay(rep, traces, args.plot)
+    except BagError as exc:
+        print(f"nip-twin replay: error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(rep.as_dict(), indent=2) if args.json else format_report(rep))
+    if args.plot and not args.json:
+        print(f"wrote {args.plot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="nip-twin", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -365,6 +385,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--n-chart", dest="n_chart", type=int, default=200, help="chart grid per axis")
     sp.add_argument("--duration-s", dest="duration_s", type=float, default=60.0)
     sp.set_defaults(func=cmd_report)
+    sp = sub.add_parser("replay", help="replay a recording (bag) against the twin: residuals, regime")
+    sp.add_argument("path", help="rosbag2 directory (MCAP) or .mcap file")
+    sp.add_argument("--config", type=Path, help="twin parameters (default: packaged); the operating "
+                    "point comes from the recording's operating_point messages when present")
+    sp.add_argument("--topics", nargs="+", help="use only these topics (e.g. a force topic)")
+    sp.add_argument("--kick-m", dest="kick_m", type=float,
+                    help="force-only recordings: initial x1 of the twin [m] (default 1e-6)")
+    sp.add_argument("--json", action="store_true", help="JSON output")
+    sp.add_argument("--plot", help="write a figure (PNG)")
+    sp.set_defaults(func=cmd_replay)
     return ap
 
 
