@@ -1,0 +1,305 @@
+"""The monitor node end to end with real processes: simulator + monitor started like
+`ros2 run nip_twin ...` in a private namespace, checked by an rclpy node in this process
+over DDS (Fast DDS, isolated discovery by ./dev test).
+
+What is compared, and the tolerances (docs/monitor.md, "End-to-end results"):
+
+* regime and diagnostic level at a stable (490 m/min, 1.0 mm) and an unstable (480 m/min,
+  1.0 mm) operating point of the default parameters;
+* measured amplitude vs the simulator's true amplitude, computed here from the simulator's
+  own ``state`` messages (Hilbert envelope of x1 − x2, exponential trend divided out, at the
+  stamp of the last sample the status includes): within 2 %. The estimator's accuracy on the twin's output is 1 % of
+  the Hilbert envelope (tests/test_estimators.py, offline, same 1 kHz samples); DDS delivers
+  the same samples (reliable), so the only extra error is the Hilbert transform's own end
+  and edge error on a finite record, kept small by evaluating ≥ 0.5 s inside the record;
+* measured growth rate vs the predicted Re λ (the monitor's own prediction, which is also
+  checked against the analysis here): within 0.01 1/s, the estimator's tested accuracy on
+  the twin's output (the simulator starts from 1e-8 m so the run stays linear: the normal
+  form's cubic term changes the growth by < 1e-6 relative at that amplitude);
+* a run-time speed change on the simulator moves the monitor's prediction (it follows the
+  ``operating_point`` topic), and the regime follows;
+* STALE when the input stops; NaN samples are skipped, counted and reported (WARN); a bad
+  parameter update is refused with the library's message and the node keeps running.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import PointStamped  # noqa: E402
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
+from scipy.signal import hilbert  # noqa: E402
+
+from nip_twin_msgs.msg import NipState, VibrationStatus  # noqa: E402
+
+from ros_helpers import REPO_ROOT, unique_namespace  # noqa: E402
+
+CONFIG = os.path.join(REPO_ROOT, "config", "nip.yaml")
+AMPLITUDE_REL_TOL = 0.02
+GROWTH_ABS_TOL = 0.01     # 1/s
+
+
+def start_pair(launch, chk, ns, speed_mpm, *monitor_args, x1_0="1e-8"):
+    """Monitor + simulator in ``ns``. The first prediction of a fresh monitor takes seconds
+    (worker process start-up and the stability assessment; 5-15 s on a loaded 2-core
+    machine), during which the simulated nip would decay into rounding noise (490 m/min)
+    or grow out of the linear range (480 m/min). So a first simulator publishes only the
+    operating point until the prediction is ready, and is replaced by a fresh one at the
+    same operating point: the prediction comes from the monitor's cache at once, and the
+    estimators start on the fresh simulator's first sample."""
+    name = ns.strip("/")
+    mon = launch("monitor", "--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", f"nip_name:={name}",
+                 *monitor_args, name="mon_" + name)
+    sim_args = ("--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", f"speed_mpm:={speed_mpm}",
+                "-p", f"initial_x1_m:={x1_0}")
+    sim0 = launch("simulator", *sim_args, "-p", "publish_samples:=false", name="sim0_" + name)
+    chk.wait_for(lambda s: s.prediction_state == "ready", 120.0, "the first prediction")
+    assert sim0.stop() == 0, sim0.output()
+    n0 = len(chk.statuses)
+    sim = launch("simulator", *sim_args, name="sim_" + name)
+    return sim, mon, n0
+
+
+class Checker:
+    """Collects the simulator's states (raw), the monitor's statuses and diagnostics."""
+
+    def __init__(self, probe, ns, states=True):
+        self.probe, self.ns, self.name = probe, ns, ns.strip("/")
+        self.raw_states, self.statuses, self.diags = [], [], []
+        node = probe.node
+        self.subs = [node.create_subscription(VibrationStatus, f"{ns}/vibration_status",
+                                              self.statuses.append, 100),
+                     node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 100)]
+        if states:
+            self.subs.append(node.create_subscription(NipState, f"{ns}/state", self.raw_states.append, 5000,
+                                                      raw=True))
+
+    def _on_diag(self, msg):
+        self.diags.extend(s for s in msg.status if s.hardware_id == self.name)
+
+    def wait_for(self, pred, timeout, what):
+        self.probe.spin_until(lambda: bool(self.statuses) and pred(self.statuses[-1]), timeout, what)
+        return self.statuses[-1]
+
+    def true_signal(self):
+        """(t [s], x1 − x2 [m]) of the longest gap-free run of received samples."""
+        msgs = [deserialize_message(d, NipState) for d in self.raw_states]
+        t_ns = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in msgs], dtype=np.int64)
+        t = t_ns * 1e-9
+        y = np.array([m.x1 - m.x2 for m in msgs])
+        breaks = np.flatnonzero(np.diff(t_ns) != 1_000_000) + 1
+        bounds = np.concatenate([[0], breaks, [t.size]])
+        k = int(np.argmax(np.diff(bounds)))
+        return t[bounds[k]:bounds[k + 1]], y[bounds[k]:bounds[k + 1]]
+
+
+def _level(b):
+    return b[0] if isinstance(b, (bytes, bytearray)) else int(b)
+
+
+OK, WARN, ERROR, STALE = (_level(DiagnosticStatus.OK), _level(DiagnosticStatus.WARN),
+                          _level(DiagnosticStatus.ERROR), _level(DiagnosticStatus.STALE))
+
+
+def true_envelope(t, y):
+    """Amplitude of y(t) from the simulator's samples alone: the Hilbert envelope of y with its
+    exponential trend divided out (fitted to the log-envelope of the middle of the record), so
+    the periodic extension that the FFT assumes has no jump between a large start and a small
+    end of a decaying record (or the reverse when growing), then multiplied back."""
+    tm = t - t[len(t) // 2]
+    mid = slice(len(t) // 10, len(t) - len(t) // 10)
+    sigma = 0.0
+    for _ in range(3):
+        w = np.exp(-sigma * tm)
+        env = np.abs(hilbert(y * w)) / w
+        sigma = np.polyfit(tm[mid], np.log(env[mid]), 1)[0]
+    w = np.exp(-sigma * tm)
+    return np.abs(hilbert(y * w)) / w
+
+
+def check_amplitude_against_truth(checker, statuses):
+    """Each status with a valid amplitude whose last sample lies ≥ 0.5 s inside the
+    received record, against the Hilbert envelope there. Returns the relative errors."""
+    t, y = checker.true_signal()
+    env = true_envelope(t, y)
+    errs = []
+    for s in statuses:
+        if not s.amplitude_valid or not (t[0] + 0.5 <= s.last_sample_time <= t[-1] - 0.5):
+            continue
+        i = int(round((s.last_sample_time - t[0]) * 1000.0))
+        assert abs(t[i] - s.last_sample_time) < 1e-6
+        errs.append(s.measured_amplitude / env[i] - 1.0)
+    assert len(errs) >= 3, f"too few statuses inside the record ({len(errs)}; record {t[0]:.2f}..{t[-1]:.2f} s)"
+    return np.array(errs)
+
+
+def ready(s):
+    return s.prediction_state == "ready" and s.amplitude_valid and s.growth_rate_valid
+
+
+@pytest.mark.parametrize("speed_mpm,stable,regime,level,re_lambda", [
+    (490.0, True, VibrationStatus.REGIME_STABLE, OK, -1.3216),
+    (480.0, False, VibrationStatus.REGIME_GROWING, ERROR, +0.5931),
+])
+def test_regime_amplitude_and_growth_end_to_end(launch, probe, speed_mpm, stable, regime, level, re_lambda):
+    ns = unique_namespace("mon")
+    chk = Checker(probe, ns)
+    x1_0 = "1e-6" if stable else "1e-8"
+    sim, mon, _ = start_pair(launch, chk, ns, speed_mpm, x1_0=x1_0)
+    first = chk.wait_for(ready, 60.0, "a valid status with the prediction ready")
+    n0 = len(chk.statuses)
+    probe.spin_for(2.0)
+    assert sim.alive(), sim.output()
+    assert mon.alive(), mon.output()
+    window = [s for s in chk.statuses[n0 - 1:] if ready(s)]
+    assert len(window) >= 10, mon.output()
+    last = window[-1]
+
+    # prediction: the monitor's, against the analysis (docs/parameters.md calibration table)
+    assert last.predicted_stable is stable
+    assert last.rightmost_root_real == pytest.approx(re_lambda, abs=2e-4)
+    assert last.operating_speed == pytest.approx(speed_mpm / 60.0)
+    assert last.stability_margin == pytest.approx(-last.rightmost_root_real)
+    assert last.signal == "x1_minus_x2" and last.signal_unit == "m"
+
+    # regime and level, in the status and on /diagnostics (hardware id = nip name)
+    assert {s.regime for s in window} == {regime}, [s.message for s in window]
+    assert {s.level for s in window} == {level}, [s.message for s in window]
+    assert chk.diags, "no /diagnostics from the monitor"
+    assert _level(chk.diags[-1].level) == level, chk.diags[-1].message
+    values = {kv.key: kv.value for kv in chk.diags[-1].values}
+    assert values["regime"] == ("STABLE" if stable else "GROWING")
+
+    # growth rate vs predicted Re λ
+    growth_err = np.array([s.measured_growth_rate - s.rightmost_root_real for s in window])
+    assert np.max(np.abs(growth_err)) < GROWTH_ABS_TOL, growth_err
+    assert all(s.growth_rate_error == pytest.approx(e) for s, e in zip(window, growth_err))
+    assert np.all(np.abs([s.measured_frequency - s.rightmost_root_imag / (2 * math.pi) for s in window]) < 0.05)
+
+    # amplitude vs the simulator's true amplitude
+    errs = check_amplitude_against_truth(chk, window)
+    assert np.max(np.abs(errs)) < AMPLITUDE_REL_TOL, errs
+    # margins: measured as a fraction of the predicted cycle (subcritical at 490, supercritical at 480)
+    assert last.limit_cycle_kind == (VibrationStatus.CYCLE_SUBCRITICAL if stable else VibrationStatus.CYCLE_SUPERCRITICAL)
+    assert last.amplitude_ratio == pytest.approx(last.measured_amplitude / last.limit_cycle_amplitude)
+    assert last.limit_cycle_amplitude == pytest.approx(2.0 * last.limit_cycle_amplitude_x1, rel=1e-6)
+    t_rec, _ = chk.true_signal()
+    print(f"\n{speed_mpm:g} m/min: first valid status {first.last_sample_time - t_rec[0]:.2f} s into the "
+          f"received record; {len(window)} statuses; max |growth - Re λ| {np.max(np.abs(growth_err)):.2e} 1/s; "
+          f"amplitude vs Hilbert: max |err| {np.max(np.abs(errs)) * 100:.3f} % over {len(errs)}; "
+          f"regime {last.regime}, level {last.level}; {last.message}")
+
+    # shutdown prints the comparison line
+    assert mon.stop() == 0
+    with open(mon.log_path) as f:
+        out = f.read()
+    assert "monitor: nip " in out and "measured amplitude" in out and " vs predicted " in out, out[-2000:]
+
+
+def set_parameters(probe, target, **values):
+    client = probe.node.create_client(SetParameters, f"{target}/set_parameters")
+    req = SetParameters.Request()
+    for name, v in values.items():
+        pv = ParameterValue()
+        if isinstance(v, float):
+            pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, v
+        else:
+            pv.type, pv.string_value = ParameterType.PARAMETER_STRING, v
+        req.parameters.append(Parameter(name=name, value=pv))
+    return probe.call(client, req).results
+
+
+def test_runtime_speed_change_moves_the_prediction(launch, probe):
+    ns = unique_namespace("spd")
+    chk = Checker(probe, ns, states=False)
+    sim, mon, _ = start_pair(launch, chk, ns, 490.0, x1_0="1e-6")
+    before = chk.wait_for(ready, 60.0, "valid estimates at 490 m/min")
+    assert before.predicted_stable and before.regime == VibrationStatus.REGIME_STABLE
+    assert before.operating_speed == pytest.approx(490.0 / 60.0)
+    n0 = len(chk.statuses)
+    res = set_parameters(probe, f"{ns}/simulator", speed_mpm=480.0)
+    assert res[0].successful, res[0].reason
+    after = chk.wait_for(lambda s: s.prediction_state == "ready" and s.operating_speed == pytest.approx(8.0),
+                         60.0, "the prediction at 480 m/min")
+    # in between the status said the prediction was being recomputed
+    states = [s.prediction_state for s in chk.statuses[n0:]]
+    assert "pending" in states, states
+    assert not after.predicted_stable
+    assert after.rightmost_root_real == pytest.approx(0.5931, abs=2e-4)
+    assert after.chatter_frequency > 0 and after.critical_thickness != before.critical_thickness
+    assert after.limit_cycle_kind == VibrationStatus.CYCLE_SUPERCRITICAL
+    # the measurement follows: the nip now grows at the new Re λ
+    grown = chk.wait_for(lambda s: s.regime == VibrationStatus.REGIME_GROWING, 30.0, "regime GROWING at 480 m/min")
+    assert grown.level == ERROR
+    assert sim.alive() and mon.alive(), mon.output()
+
+
+def test_stale_nan_samples_and_bad_parameters(launch, probe):
+    """A displacement topic fed from this process: NaN samples are skipped and reported,
+    the estimate stays right, the node goes STALE when the input stops, refuses a bad
+    parameter with the library's message and keeps running."""
+    ns = unique_namespace("stl")
+    name = ns.strip("/")
+    mon = launch("monitor", "--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", f"nip_name:={name}",
+                 "-p", "input:=displacement", "-p", "signal:=x1", "-p", "operating_point_source:=parameters",
+                 "-p", "stale_timeout_s:=1.0", name="mon_" + name)
+    chk = Checker(probe, ns, states=False)
+    pub = probe.node.create_publisher(PointStamped, f"{ns}/displacement", 1000)
+    probe.spin_until(lambda: pub.get_subscription_count() > 0, 30.0, "the monitor's subscription")
+    chk.wait_for(lambda s: s.prediction_state == "ready", 60.0, "the prediction from the node's parameters")
+    stale = chk.wait_for(lambda s: s.level == STALE, 10.0, "STALE before any input")
+    assert "no input yet" in stale.message
+
+    amp, f = 1e-5, 80.0
+    msg = PointStamped()
+    n_nan = 0
+    t0 = 1000.0
+    for k in range(3000):
+        t = t0 + k * 1e-3
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t - int(t)) * 1e9))
+        bad = k % 20 == 7
+        n_nan += bad
+        msg.point.x = float("nan") if bad else amp * math.sin(2 * math.pi * f * (t - t0))
+        pub.publish(msg)
+        if k % 100 == 99:
+            probe.spin_for(0.05)        # 2 kHz of stamps per wall second: paced, nothing dropped
+    st = chk.wait_for(lambda s: s.samples_accepted + s.samples_nonfinite >= 3000, 10.0, "all samples counted")
+    assert st.samples_nonfinite == n_nan and st.samples_accepted == 3000 - n_nan
+    assert st.amplitude_valid and st.measured_amplitude == pytest.approx(amp, rel=AMPLITUDE_REL_TOL)
+    assert st.measured_frequency == pytest.approx(f, abs=0.1)
+    assert any("non-finite samples skipped" in s.message and s.level == WARN
+               for s in chk.statuses), [s.message for s in chk.statuses[-40:]]
+    # input stops: STALE within stale_timeout_s (+ one status period + transport)
+    t_stop = time.monotonic()
+    st = chk.wait_for(lambda s: s.level == STALE, 5.0, "STALE after the input stopped")
+    assert 0.6 <= time.monotonic() - t_stop <= 2.5
+    assert st.input_age >= 1.0 and "no input for" in st.message
+    probe.spin_until(lambda: chk.diags and _level(chk.diags[-1].level) == STALE, 5.0,
+                     "STALE on /diagnostics")
+
+    # bad parameter: refused with the library's message; the node runs on with the old value
+    res = set_parameters(probe, f"{ns}/monitor", speed_mpm=float("nan"))
+    assert not res[0].successful
+    assert "speed_mpm" in res[0].reason and "out of range" in res[0].reason, res[0].reason
+    res = set_parameters(probe, f"{ns}/monitor", growth_threshold_per_s=-1.0)
+    assert not res[0].successful and "growth_threshold_per_s" in res[0].reason, res[0].reason
+    assert mon.alive(), mon.output()
+    # a good one moves the prediction (operating point from parameters)
+    before = chk.statuses[-1]
+    assert before.predicted_stable
+    res = set_parameters(probe, f"{ns}/monitor", speed_mpm=480.0)
+    assert res[0].successful, res[0].reason
+    after = chk.wait_for(lambda s: s.prediction_state == "ready" and not s.predicted_stable, 60.0,
+                         "the prediction at 480 m/min")
+    assert after.operating_speed == pytest.approx(8.0)
+    assert after.rightmost_root_real == pytest.approx(0.5931, abs=2e-4)
+    assert mon.alive()
