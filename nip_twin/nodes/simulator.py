@@ -49,6 +49,7 @@ every 10th step.
 from __future__ import annotations
 
 import array
+import bisect
 import math
 import sys
 import threading
@@ -123,6 +124,24 @@ def _descriptor_for_node_param(name, default, description, rng) -> ParameterDesc
     if rng is not None:
         d.floating_point_range = [FloatingPointRange(from_value=rng[0], to_value=rng[1], step=0.0)]
     return d
+
+
+#: Upper edges [s] of the lateness histogram (constant memory; gives the percentiles reported).
+LATENESS_EDGES_S = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 1e-1, 2e-1, 5e-1, 1.0)
+
+
+def lateness_percentile(counts, q: float) -> float:
+    """Upper bin edge [s] below which a fraction ``q`` of the samples' lateness lies
+    (inf if in the overflow bin, NaN without samples)."""
+    n = sum(counts)
+    if n == 0:
+        return math.nan
+    need, acc = q * n, 0
+    for edge, c in zip(LATENESS_EDGES_S + (math.inf,), counts):
+        acc += c
+        if acc >= need:
+            return edge
+    return math.inf
 
 
 def _time_msg(ns: int) -> TimeMsg:
@@ -343,6 +362,8 @@ class SimulatorNode(Node):
         k = 0
         report_due = wall_t0 + self._report_period
         win_start, win_samples, win_over, win_max = wall_t0, 0, 0, 0.0
+        hist = [0] * (len(LATENESS_EDGES_S) + 1)
+        self.lateness_histogram = total_hist = [0] * (len(LATENESS_EDGES_S) + 1)
         pending = [first]
         while not self._stop.is_set():
             if not pending:
@@ -373,6 +394,9 @@ class SimulatorNode(Node):
                 if lateness > late_limit:
                     self.overruns += 1
                     win_over += 1
+                b = bisect.bisect_left(LATENESS_EDGES_S, lateness)
+                hist[b] += 1
+                total_hist[b] += 1
                 if lateness > win_max:
                     win_max = lateness
                     if lateness > self.max_lateness_s:
@@ -396,8 +420,9 @@ class SimulatorNode(Node):
                 win_samples += 1
             now = time.monotonic()
             if now >= report_due:
-                self._report(now - win_start, win_samples, win_over, win_max, k)
+                self._report(now - win_start, win_samples, win_over, win_max, k, hist)
                 win_start, win_samples, win_over, win_max = now, 0, 0, 0.0
+                hist = [0] * (len(LATENESS_EDGES_S) + 1)
                 report_due = now + self._report_period
 
     def _publish_block(self, block, stamp_ns: int, period: float) -> None:
@@ -414,12 +439,13 @@ class SimulatorNode(Node):
         msg.contact_lost = block.contact_lost.tolist()
         self.batch_pub.publish(msg)
 
-    def _report(self, window_s: float, n: int, over: int, max_late: float, total: int) -> None:
+    def _report(self, window_s: float, n: int, over: int, max_late: float, total: int, hist) -> None:
         rate = n / window_s if window_s > 0 else 0.0
         target = self._fs * self._rtf if self._rtf else float("nan")
+        p50, p99 = lateness_percentile(hist, 0.5), lateness_percentile(hist, 0.99)
         text = (f"timing: {rate:.1f} Hz achieved (target {target:g} Hz) over {window_s:.1f} s; "
-                f"overruns {over} in window, {self.overruns} total; max lateness {max_late * 1e3:.2f} ms; "
-                f"{total} samples")
+                f"overruns {over} in window, {self.overruns} total; lateness p50 <= {p50 * 1e3:g} ms, "
+                f"p99 <= {p99 * 1e3:g} ms, max {max_late * 1e3:.2f} ms; {total} samples")
         self.get_logger().info(text)
         st = DiagnosticStatus()
         st.level = DiagnosticStatus.OK if over == 0 else DiagnosticStatus.WARN
@@ -429,7 +455,9 @@ class SimulatorNode(Node):
         st.values = [KeyValue(key=k, value=v) for k, v in (
             ("achieved_rate_Hz", f"{rate:.3f}"), ("target_rate_Hz", f"{target:g}"),
             ("overruns_window", str(over)), ("overruns_total", str(self.overruns)),
-            ("max_lateness_ms_window", f"{max_late * 1e3:.3f}"), ("samples_total", str(total)),
+            ("max_lateness_ms_window", f"{max_late * 1e3:.3f}"),
+            ("lateness_p50_ms_window", f"<= {p50 * 1e3:g}"), ("lateness_p99_ms_window", f"<= {p99 * 1e3:g}"),
+            ("samples_total", str(total)),
             ("simulation_time_s", f"{total / self._fs:.3f}"))]
         arr = DiagnosticArray()
         arr.header.stamp = self._now_msg()
@@ -442,9 +470,12 @@ class SimulatorNode(Node):
         span = self._wall_last - self._wall_t0 if n > 1 else 0.0
         rate = (n - 1) / span if span > 0 else float("nan")
         late = 100.0 * self.overruns / n if n else 0.0
+        hist = getattr(self, "lateness_histogram", [])
+        p50, p99 = lateness_percentile(hist, 0.5), lateness_percentile(hist, 0.99)
         return (f"published {n} samples in {span:.2f} s of schedule: {rate:.2f} Hz achieved "
                 f"(target {self._fs * self._rtf:g} Hz); overruns {self.overruns} ({late:.2f} %); "
-                f"max lateness {self.max_lateness_s * 1e3:.2f} ms")
+                f"lateness p50 <= {p50 * 1e3:g} ms, p99 <= {p99 * 1e3:g} ms, "
+                f"max {self.max_lateness_s * 1e3:.2f} ms")
 
 
 def main(args=None) -> int:

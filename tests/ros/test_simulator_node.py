@@ -361,3 +361,16 @@ def test_use_sim_time_follows_an_external_clock(launch, probe):
     probe.spin_for(0.5)  # clock stopped: the simulator waits
     assert len(col.states) == n
     assert sim.alive(), sim.output()
+
+
+def test_lateness_percentiles_from_the_constant_memory_histogram():
+    from nip_twin.nodes.simulator import LATENESS_EDGES_S, lateness_percentile
+
+    counts = [0] * (len(LATENESS_EDGES_S) + 1)
+    assert math.isnan(lateness_percentile(counts, 0.5))
+    counts[0] = 98          # 98 samples <= 0.1 ms
+    counts[3] = 1           # one in (0.5, 1] ms
+    counts[-1] = 1          # one beyond the last edge
+    assert lateness_percentile(counts, 0.5) == 1e-4
+    assert lateness_percentile(counts, 0.99) == 1e-3
+    assert lateness_percentile(counts, 1.0) == math.inf
