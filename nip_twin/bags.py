@@ -136,6 +136,8 @@ def qos_from_dict(d: dict):
 
     def t(key):
         v = d.get(key, inf)
+        if isinstance(v, dict):   # rosbag2 metadata form {sec: .., nsec: ..}
+            v = (v.get("sec", inf[0]), v.get("nsec", inf[1]))
         return QosTime(int(v[0]), int(v[1]))
 
     return Qos(history=QosHistory[str(d.get("history", "keep_last")).upper()],
@@ -230,6 +232,11 @@ class BagWriter:
         if name in self.topics:
             raise BagError(self.path, f"topic {name!r} added twice")
         qos = [q if not isinstance(q, dict) else qos_from_dict(q) for q in qos]
+        if not rihs01:
+            rihs01 = _rihs01_from_schema(ChannelInfo(0, name, msgtype, "ros2msg", msgdef, "cdr"))
+        if not rihs01:
+            raise BagError(self.path, f"topic {name!r}: no RIHS01 hash given and the definition of "
+                           f"{msgtype!r} cannot be parsed to compute one")
         t = _Topic(name, msgtype, msgdef, rihs01, list(qos))
         self.topics[name] = t
         self.counts[name] = 0
@@ -444,7 +451,7 @@ class BagReader:
                     elif isinstance(rec, (Schema, Channel, Message)):
                         yield rec
                     elif isinstance(rec, Footer):
-                        return
+                        pass  # the reader then checks the closing magic
             except EndOfFile:
                 self.problems.append(f"{path}: ends at byte {strict.pos} without an MCAP footer "
                                      f"(unfinished or truncated); read what it holds")
@@ -786,8 +793,9 @@ class ReplayReport:
     max_abs_force_residual_N: float
     measured_amplitude: float         # final valid online amplitude of the signal (m or N)
     twin_amplitude: float
-    measured_frequency_Hz: float
+    measured_frequency_Hz: float      # final valid online frequency
     twin_frequency_Hz: float
+    measured_frequency_linear_Hz: float   # median valid frequency in the linear phase
     measured_growth_rate_per_s: float  # median valid growth rate in the linear phase
     twin_growth_rate_per_s: float
     predicted_growth_rate_per_s: float   # Re λ
@@ -964,11 +972,20 @@ def replay_against_twin(path, base_params=None, topics: Optional[Iterable[str]] 
         v = getattr(tr, attr)[getattr(tr, valid)]
         return float(v[-1]) if v.size else math.nan
 
-    def linear_growth(tr):
-        ok = tr.growth_rate_valid & tr.amplitude_valid
+    def linear_phase(tr, valid):
+        """Samples where the estimate is valid and the vibration still small (below 30 % of
+        a predicted stable cycle): where the linearisation (λ) applies."""
+        ok = valid & tr.amplitude_valid
         if math.isfinite(cyc_amp) and cyc_kind.startswith("stable"):
             ok &= tr.amplitude < 0.3 * cyc_amp
-        v = tr.growth_rate_per_s[ok]
+        return ok
+
+    def linear_growth(tr):
+        v = tr.growth_rate_per_s[linear_phase(tr, tr.growth_rate_valid)]
+        return float(np.median(v)) if v.size else math.nan
+
+    def linear_freq(tr):
+        v = tr.frequency_Hz[linear_phase(tr, tr.frequency_valid)]
         return float(np.median(v)) if v.size else math.nan
 
     m_amp, m_f = final(tr_m, "amplitude", "amplitude_valid"), final(tr_m, "frequency_Hz", "frequency_valid")
@@ -1000,6 +1017,7 @@ def replay_against_twin(path, base_params=None, topics: Optional[Iterable[str]] 
         max_abs_force_residual_N=float(np.max(np.abs(f_res))) if f_res.size else math.nan,
         measured_amplitude=m_amp, twin_amplitude=final(tr_t, "amplitude", "amplitude_valid"),
         measured_frequency_Hz=m_f, twin_frequency_Hz=final(tr_t, "frequency_Hz", "frequency_valid"),
+        measured_frequency_linear_Hz=linear_freq(tr_m),
         measured_growth_rate_per_s=m_lin, twin_growth_rate_per_s=linear_growth(tr_t),
         predicted_growth_rate_per_s=re_l, predicted_frequency_Hz=f_l,
         predicted_limit_cycle_amplitude=cyc_amp, limit_cycle=cyc_kind,
@@ -1029,8 +1047,9 @@ def format_report(r: ReplayReport) -> str:
         f"{g(r.rms_force_dev_N)} N; max |res| {g(r.max_abs_force_residual_N)} N)",
         f"amplitude ({u}): measured {g(r.measured_amplitude)}, twin {g(r.twin_amplitude)}, "
         f"normal form {g(r.predicted_limit_cycle_amplitude)} ({r.limit_cycle})",
-        f"frequency (Hz): measured {g(r.measured_frequency_Hz, '.3f')}, twin {g(r.twin_frequency_Hz, '.3f')}, "
-        f"Im λ/2π {g(r.predicted_frequency_Hz, '.3f')}",
+        f"frequency (Hz): measured {g(r.measured_frequency_Hz, '.3f')} at the end, "
+        f"{g(r.measured_frequency_linear_Hz, '.3f')} in the linear phase; twin {g(r.twin_frequency_Hz, '.3f')} "
+        f"at the end; Im λ/2π {g(r.predicted_frequency_Hz, '.3f')}",
         f"growth rate (1/s, linear phase): measured {g(r.measured_growth_rate_per_s, '+.4f')}, twin "
         f"{g(r.twin_growth_rate_per_s, '+.4f')}, Re λ {g(r.predicted_growth_rate_per_s, '+.4f')}",
         f"regime: predicted {r.predicted_regime}, measured {r.measured_regime} -> "
@@ -1092,20 +1111,58 @@ SAMPLES = (
 )
 
 
+def _record_sample(bag, node, env, v, s_mm, x0, dur):
+    import signal
+    import subprocess
+    import tempfile
+    import time
+
+    ns = "/nip"
+    logs = tempfile.mkdtemp(prefix="nip_twin_samples_")
+    rec_log = open(os.path.join(logs, "recorder.log"), "w")
+    sim_log = open(os.path.join(logs, "simulator.log"), "w")
+    rec = subprocess.Popen(node("recorder") + ["-r", f"__ns:={ns}", "-p", f"bag:={bag}",
+                           "-p", "topics:=[state, contact_force, operating_point]",
+                           "-p", "compression:=zstd"],
+                           stdout=rec_log, stderr=subprocess.STDOUT, env=env)
+    time.sleep(1.5)
+    sim = subprocess.Popen(node("simulator") + ["-r", f"__ns:={ns}", "-p", f"speed_mpm:={v}",
+                           "-p", f"thickness_mm:={s_mm}", "-p", f"initial_x1_m:={x0}"],
+                           stdout=sim_log, stderr=subprocess.STDOUT, env=env)
+    # wait until the flushed part of the bag holds about `dur` s of state samples
+    end = time.monotonic() + dur + 60.0
+    while time.monotonic() < end:
+        time.sleep(0.5)
+        try:
+            n = BagReader(bag).scan().get(f"{ns}/state")
+        except BagError:
+            continue
+        if n is not None and n.count >= dur * 1000.0 - 1100:
+            break
+    time.sleep(1.1)
+    sim.send_signal(signal.SIGINT)
+    sim.wait(10)
+    time.sleep(0.5)
+    rec.send_signal(signal.SIGINT)
+    rc = rec.wait(10)
+    rec_log.close()
+    sim_log.close()
+    if rc != 0 or not (Path(bag) / "metadata.yaml").exists():
+        raise RuntimeError(f"recorder failed for {bag} (exit {rc}); logs in {logs}")
+    return logs
+
+
 def make_samples(out_dir="bags", samples=SAMPLES, log=print) -> list[Path]:
     """Record the sample bags with the project's own nodes: for each sample a ``recorder``
     process (topics state, contact_force, operating_point) and a ``simulator`` process at
     the given speed/thickness/initial displacement, real time at 1 kHz, in a private
     namespace; the simulator is stopped after ``duration`` s, then the recorder (SIGINT: a
     complete bag). Needs the ROS environment (``./dev shell``)."""
-    import signal
-    import subprocess
-    import tempfile
-    import time
+    import shutil
 
-    from ament_index_python.packages import get_package_prefix
-
-    exe = lambda n: os.path.join(get_package_prefix("nip_twin"), "lib", "nip_twin", n)  # noqa: E731
+    root = str(Path(__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    node = lambda n: [sys.executable, "-m", f"nip_twin.nodes.{n}", "--ros-args"]  # noqa: E731
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     made = []
@@ -1113,30 +1170,20 @@ def make_samples(out_dir="bags", samples=SAMPLES, log=print) -> list[Path]:
         bag = out / name
         if bag.exists():
             raise BagError(bag, "exists already: remove it to re-make the sample")
-        ns = f"/sample{os.getpid()}"
-        logs = tempfile.mkdtemp(prefix="nip_twin_samples_")
-        rec_log = open(os.path.join(logs, "recorder.log"), "w")
-        sim_log = open(os.path.join(logs, "simulator.log"), "w")
-        rec = subprocess.Popen([exe("recorder"), "--ros-args", "-r", f"__ns:={ns}", "-p", f"bag:={bag}",
-                                "-p", "topics:=[state, contact_force, operating_point]"],
-                               stdout=rec_log, stderr=subprocess.STDOUT)
-        time.sleep(1.5)
-        sim = subprocess.Popen([exe("simulator"), "--ros-args", "-r", f"__ns:={ns}",
-                                "-p", f"speed_mpm:={v}", "-p", f"thickness_mm:={s_mm}",
-                                "-p", f"initial_x1_m:={x0}"],
-                               stdout=sim_log, stderr=subprocess.STDOUT)
-        # the simulator warms up (compiles) before its schedule starts: wait for its first
-        # samples in the log-free way: the bag's .mcap grows once chunks are flushed
-        time.sleep(dur + 2.0)
-        sim.send_signal(signal.SIGINT)
-        sim.wait(10)
-        time.sleep(0.5)
-        rec.send_signal(signal.SIGINT)
-        rc = rec.wait(10)
-        rec_log.close()
-        sim_log.close()
-        if rc != 0 or not (bag / "metadata.yaml").exists():
-            raise RuntimeError(f"recorder failed for {bag} (exit {rc}); logs in {logs}")
+        for attempt in range(1, 4):
+            logs = _record_sample(bag, node, env, v, s_mm, x0, dur)
+            # a sample must start with the simulator's first sample on every topic (DDS
+            # discovery may match one subscription later than another): check, else redo
+            rec = load_recording(bag)
+            ok = (rec.t_state.size >= dur * 1000 - 1100 and abs(rec.t_state.size - rec.t_force.size) <= 1
+                  and rec.x1[0] == x0 and rec.t_state[0] == rec.t_force[0] == 0.0)
+            if ok:
+                break
+            log(f"{bag}: attempt {attempt} missed the first samples (state {rec.t_state.size}, "
+                f"force {rec.t_force.size}, first x1 {rec.x1[0]:g}); recording again")
+            shutil.rmtree(bag)
+        else:
+            raise RuntimeError(f"could not record {bag} from the simulator's first sample; logs in {logs}")
         made.append(bag)
         log(f"made {bag} ({sum(f.stat().st_size for f in bag.iterdir())} bytes); logs {logs}")
     return made
@@ -1145,7 +1192,7 @@ def make_samples(out_dir="bags", samples=SAMPLES, log=print) -> list[Path]:
 def residuals_table(paths) -> str:
     """Markdown table of :func:`replay_against_twin` on the given bags (docs/bags.md)."""
     rows = ["| bag | signal | samples | RMS x1 res. (m) | RMS x1 (m) | RMS force res. (N) | "
-            "amplitude meas./twin/normal form | f meas./Im λ/2π (Hz) | σ meas./twin/Re λ (1/s) | "
+            "amplitude meas./twin/normal form | f meas. end/linear, Im λ/2π (Hz) | σ meas./twin/Re λ (1/s) | "
             "regime pred./meas. |",
             "|---|---|---:|---:|---:|---:|---|---|---|---|"]
     for p in paths:
@@ -1160,6 +1207,7 @@ def residuals_table(paths) -> str:
                 f"| {Path(p).name} | {r.signal} | {r.samples} | {f(r.rms_x1_residual_m)} | {f(r.rms_x1_m)} | "
                 f"{f(r.rms_force_residual_N)} | {f(r.measured_amplitude)} / {f(r.twin_amplitude)} / "
                 f"{f(r.predicted_limit_cycle_amplitude)} | {f(r.measured_frequency_Hz, '.2f')} / "
+                f"{f(r.measured_frequency_linear_Hz, '.2f')}, "
                 f"{f(r.predicted_frequency_Hz, '.2f')} | {f(r.measured_growth_rate_per_s, '+.3f')} / "
                 f"{f(r.twin_growth_rate_per_s, '+.3f')} / {f(r.predicted_growth_rate_per_s, '+.3f')} | "
                 f"{r.predicted_regime} / {r.measured_regime} |")
@@ -1172,6 +1220,8 @@ def _main(argv=None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     sp = sub.add_parser("make-samples", help="record the sample bags with the simulator and recorder nodes")
     sp.add_argument("--out", default="bags")
+    sp.add_argument("--only", nargs="+", help="sample names (default all: "
+                    + ", ".join(x[0] for x in SAMPLES) + ")")
     sp = sub.add_parser("info", help="topics, types, counts, QoS and problems of a recording")
     sp.add_argument("path")
     sp = sub.add_parser("recover", help="rewrite an unfinished/truncated recording as a complete bag")
@@ -1182,7 +1232,8 @@ def _main(argv=None) -> int:
     a = ap.parse_args(argv)
     try:
         if a.cmd == "make-samples":
-            make_samples(a.out)
+            chosen = [x for x in SAMPLES if not a.only or x[0] in a.only]
+            make_samples(a.out, chosen)
         elif a.cmd == "info":
             print(json.dumps(BagReader(a.path).info(), indent=2))
         elif a.cmd == "recover":

@@ -13,6 +13,7 @@ Parameters (read-only after start):
 ``fsync``               fsync at each flush (default true)
 ``split_size_bytes``    start a new bag part (``BAG_1``, ``BAG_2``, ...) at this size (0: never)
 ``split_duration_s``    start a new bag part after this span of receive time (0: never)
+``compression``         MCAP chunk compression, ``none`` (default) or ``zstd``
 ``discovery_period_s``  how often the graph is polled for the recorded topics (default 0.2 s)
 ======================  ==========================================================================
 
@@ -108,6 +109,7 @@ class RecorderNode(Node):
         self.declare_parameter("fsync", True, ro("fsync at each flush", ParameterType.PARAMETER_BOOL))
         self.declare_parameter("split_size_bytes", 0, ro("new bag part at this size (0: never)", ParameterType.PARAMETER_INTEGER))
         self.declare_parameter("split_duration_s", 0.0, ro("new bag part after this span (0: never) [s]", ParameterType.PARAMETER_DOUBLE))
+        self.declare_parameter("compression", "none", ro("MCAP chunk compression: none or zstd", ParameterType.PARAMETER_STRING))
         self.declare_parameter("discovery_period_s", 0.2, ro("graph polling period [s]", ParameterType.PARAMETER_DOUBLE))
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         flush = float(g("flush_interval_s"))
@@ -119,12 +121,15 @@ class RecorderNode(Node):
         split_b, split_s = int(g("split_size_bytes")), float(g("split_duration_s"))
         if split_b < 0 or split_s < 0:
             raise ValueError(f"split_size_bytes = {split_b}, split_duration_s = {split_s}: must be >= 0")
+        comp = str(g("compression"))
+        if comp not in ("none", "zstd"):
+            raise ValueError(f"parameter 'compression' = {comp!r} is not allowed: 'none' or 'zstd'")
         topics = [str(t) for t in g("topics") if str(t).strip()]
         if not topics:
             raise ValueError("parameter 'topics' is empty: nothing to record")
         self.wanted = {self.resolve_topic_name(t): t for t in topics}
         self.writer = BagWriter(g("bag"), split_bytes=split_b, split_duration_s=split_s,
-                                fsync=bool(g("fsync")))
+                                fsync=bool(g("fsync")), compress=comp == "zstd")
         self.failed = False
         self._subs = {}
         self._skipped = set()

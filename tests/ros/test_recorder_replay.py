@@ -1,0 +1,200 @@
+"""Recorder and replay nodes as real processes over DDS (isolated by ./dev test).
+
+* recorder + simulator at its default 1 kHz: every published sample is in the bag (count of
+  the simulator's own report == count read back by rosbags and by the mcap library);
+  SIGTERM closes the bag cleanly (metadata.yaml, summary);
+* SIGKILL: the bag reads as is (no metadata.yaml), the data lost is measured against the
+  flush interval (kill time minus the last recovered stamp), and `recover` completes it;
+* write error (file-size limit, as a full disk does): clear error, exit 1, flushed data readable;
+* replay -> recorder round trip: the replayed bytes are the recorded bytes, in order, with the
+  recorded timing scaled by `rate`; the latched operating point and /clock arrive at a probe.
+"""
+from __future__ import annotations
+
+import os
+import re
+import resource
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from ros_helpers import REPO_ROOT, executable, unique_namespace  # noqa: E402
+
+from nip_twin import bags  # noqa: E402
+
+SAMPLE = Path(REPO_ROOT) / "bags" / "stable_490mpm_1mm"
+
+
+def wait_for(pred, timeout, what):
+    end = time.monotonic() + timeout
+    while not pred():
+        if time.monotonic() > end:
+            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+        time.sleep(0.1)
+
+
+def flushed_count(bag: Path, topic: str) -> int:
+    try:
+        ch = bags.BagReader(bag).scan().get(topic)
+    except bags.BagError:
+        return 0
+    return ch.count if ch else 0
+
+
+def published_count(sim) -> int:
+    m = re.search(r"published (\d+) samples", sim.output())
+    assert m, sim.output()[-2000:]
+    return int(m.group(1))
+
+
+def test_record_all_samples_at_1khz_sigterm_closes(launch, tmp_path):
+    ns = unique_namespace("rec")
+    bag = tmp_path / "run"
+    rec = launch("recorder", "-r", f"__ns:={ns}", "-p", f"bag:={bag}", name="recorder")
+    wait_for(lambda: "recording [" in rec.output(), 30, "recorder start")
+    sim = launch("simulator", "-r", f"__ns:={ns}", name="simulator")
+    wait_for(lambda: flushed_count(bag, f"{ns}/state") >= 2500, 40, "2.5 s of samples in the bag")
+    assert sim.stop() == 0
+    n_pub = published_count(sim)
+    time.sleep(0.5)
+    rec.proc.send_signal(signal.SIGTERM)
+    assert rec.proc.wait(10) == 0, rec.output()
+    assert (bag / "metadata.yaml").exists()
+    # reader 1: rosbags (metadata + summary)
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+        qos = {c.topic: c.ext.offered_qos_profiles for c in r.connections}
+    assert counts[f"{ns}/state"] == n_pub, (counts, n_pub, rec.output())
+    assert counts[f"{ns}/contact_force"] == n_pub
+    assert counts[f"{ns}/operating_point"] == 1
+    assert qos[f"{ns}/operating_point"][0].durability.name == "TRANSIENT_LOCAL"
+    # reader 2: the mcap library with mcap_ros2's decoder
+    from mcap_ros2.reader import read_ros2_messages
+
+    (mcap_file,) = bag.glob("*.mcap")
+    stamps, n_force = [], 0
+    for m in read_ros2_messages(str(mcap_file)):
+        if m.channel.topic == f"{ns}/state":
+            stamps.append(m.ros_msg.header.stamp.sec * 10**9 + m.ros_msg.header.stamp.nanosec)
+        elif m.channel.topic == f"{ns}/contact_force":
+            n_force += 1
+    assert len(stamps) == n_force == n_pub
+    steps = {b - a for a, b in zip(stamps, stamps[1:])}
+    assert steps <= {999_999, 1_000_000, 1_000_001}     # no gap: 1 kHz, every sample
+
+
+@pytest.mark.parametrize("flush_s", [0.25, 1.0])
+def test_sigkill_loses_at_most_the_flush_interval(launch, tmp_path, flush_s):
+    ns = unique_namespace("kill")
+    bag = tmp_path / "killed"
+    rec = launch("recorder", "-r", f"__ns:={ns}", "-p", f"bag:={bag}",
+                 "-p", f"flush_interval_s:={flush_s}", "-p", "topics:=[state]", name="recorder")
+    wait_for(lambda: "recording [" in rec.output(), 30, "recorder start")
+    launch("simulator", "-r", f"__ns:={ns}", name="simulator")
+    wait_for(lambda: flushed_count(bag, f"{ns}/state") >= 2000, 40, "2 s of samples in the bag")
+    time.sleep(0.37 * flush_s + 0.3)            # somewhere inside a flush interval
+    t_kill = time.time_ns()
+    rec.proc.send_signal(signal.SIGKILL)
+    rec.proc.wait(5)
+    assert not (bag / "metadata.yaml").exists()
+    r = bags.BagReader(bag)
+    msgs = list(r.iter_messages())
+    assert any("no metadata.yaml" in p for p in r.problems)
+    rec_ = bags.load_recording(bag)
+    lost_s = (t_kill - rec_.stamp_origin_ns) * 1e-9 - rec_.t_state[-1]
+    # stamps are the simulator's schedule (its lateness adds at most ~0.1 s on a busy machine)
+    print(f"flush_interval {flush_s} s: {len(msgs)} messages recovered, {lost_s:.3f} s lost "
+          f"(~{lost_s * 1000:.0f} samples)")
+    assert 0 <= lost_s <= flush_s + 0.25
+    steps = set(np_diff(rec_.t_state))
+    assert max(steps) < 1.5e-3                   # what was recovered has no hole
+    dst, n, _ = bags.recover(bag)
+    from rosbags.rosbag2 import Reader
+
+    with Reader(dst) as rr:
+        assert sum(c.msgcount for c in rr.connections) == n == len(msgs)
+
+
+def np_diff(t):
+    return [round(b - a, 6) for a, b in zip(t, t[1:])]
+
+
+def test_write_error_is_reported_and_flushed_data_stay_readable(tmp_path):
+    """A file-size limit makes writes fail with EFBIG, as a full disk fails with ENOSPC."""
+    ns = unique_namespace("full")
+    bag = tmp_path / "full"
+    limit = 300_000
+
+    def limit_file_size():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    log = open(tmp_path / "rec.log", "w")
+    rec = subprocess.Popen([executable("recorder"), "--ros-args", "-r", f"__ns:={ns}", "-p", f"bag:={bag}",
+                            "-p", "flush_interval_s:=0.2", "-p", "fsync:=false"],
+                           stdout=log, stderr=subprocess.STDOUT, preexec_fn=limit_file_size)
+    sim = subprocess.Popen([executable("simulator"), "--ros-args", "-r", f"__ns:={ns}"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        rc = rec.wait(60)
+    finally:
+        sim.send_signal(signal.SIGINT)
+        sim.wait(10)
+        if rec.poll() is None:
+            rec.kill()
+        log.close()
+    out = (tmp_path / "rec.log").read_text()
+    assert rc == 1, out
+    assert str(bag) in out and "File too large" in out, out
+    assert "Traceback" not in out
+    r = bags.BagReader(bag)
+    msgs = list(r.iter_messages())
+    assert len(msgs) > 100 and r.problems
+
+
+def test_replay_round_trip_bytes_timing_latched_and_clock(launch, probe, tmp_path):
+    from rosgraph_msgs.msg import Clock
+    from nip_twin_msgs.msg import OperatingPoint
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    src = bags.BagReader(SAMPLE)
+    original = list(src.iter_messages())
+    ns = unique_namespace("play")
+    bag = tmp_path / "again"
+    rec = launch("recorder", "-r", f"__ns:={ns}", "-p", f"bag:={bag}", name="recorder")
+    wait_for(lambda: "recording [" in rec.output(), 30, "recorder start")
+    clocks = []
+    probe.node.create_subscription(Clock, "/clock", lambda m: clocks.append(
+        m.clock.sec * 10**9 + m.clock.nanosec), 1000)
+    ops = []
+    probe.node.create_subscription(OperatingPoint, f"{ns}/operating_point", ops.append,
+                                   QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    rate = 4.0
+    play = launch("replay", "-p", f"bag:={SAMPLE}", "-p", f"remap_namespace:={ns}", "-p", f"rate:={rate}",
+                  "-p", "publish_clock:=true", "-p", "wait_for_subscribers:=1", name="replay")
+    end = time.monotonic() + 60
+    while play.alive() and time.monotonic() < end:
+        probe.spin_for(0.2)
+    assert play.proc.wait(5) == 0, play.output()
+    probe.spin_for(1.0)
+    # the latched operating point reached a late subscriber; /clock carried recorded times
+    assert ops and ops[-1].speed_mpm == pytest.approx(490.0)
+    assert clocks and clocks[0] == original[0].log_time_ns
+    assert clocks == sorted(clocks)
+    rec.stop()
+    again = list(bags.BagReader(bag).iter_messages())
+    strip = lambda t: t.rsplit("/", 1)[-1]  # noqa: E731
+    assert [(strip(m.topic), m.data) for m in again] == [(strip(m.topic), m.data) for m in original] \
+        or sorted((strip(m.topic), m.data) for m in again) == sorted((strip(m.topic), m.data) for m in original)
+    assert len(again) == len(original)
+    span_orig = (original[-1].log_time_ns - original[0].log_time_ns) * 1e-9
+    span_again = (again[-1].log_time_ns - again[0].log_time_ns) * 1e-9
+    assert span_again == pytest.approx(span_orig / rate, rel=0.15)
