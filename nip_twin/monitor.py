@@ -476,6 +476,13 @@ class VibrationMonitor:
         self._pred_since_t = math.nan     # signal time at which the current prediction was first seen
         self._reported = (0, 0, 0)
         self.max_amplitude = 0.0          # largest valid amplitude seen (summary)
+        # A publisher that restarts with earlier stamps (a simulator restarted with /clock from
+        # 0, a replay started again) would otherwise be refused sample by sample for ever:
+        # after this many consecutive out-of-order samples (0.1 s of input, at least 10) the
+        # estimator restarts at the new stream.
+        self.restart_after = max(10, int(round(0.1 * self.config.sample_rate_Hz)))
+        self.restarts = 0
+        self._ooo_run = 0
 
     # ---------------------------------------------------------------- inputs
     def set_operating_point(self, params: NipParameters) -> None:
@@ -487,19 +494,38 @@ class VibrationMonitor:
                    now: Optional[float] = None) -> None:
         """One sample (t [s], value in signal units): the estimator update only."""
         est = self.estimator
-        n = est.samples_seen
+        n, o = est.samples_seen, est.samples_out_of_order
         est.update(t, value)
         if est.samples_seen != n:
+            self._ooo_run = 0
             self._last_arrival = self._clock() if now is None else now
             if contact_lost:
                 self._last_lost_t = est.t_last
+        elif est.samples_out_of_order != o:
+            self._ooo_run += 1
+            if self._ooo_run >= self.restart_after:
+                self._restart()
+                self.add_sample(t, value, contact_lost, now)
+
+    def _restart(self) -> None:
+        self.estimator.reset()
+        self.restarts += 1
+        self._ooo_run = 0
+        self._last_lost_t = -math.inf
 
     def add_block(self, t, values, contact_lost=None, now: Optional[float] = None) -> None:
         """Many samples (arrays); ``contact_lost`` a boolean array or None."""
         est = self.estimator
-        n = est.samples_seen
+        n, o = est.samples_seen, est.samples_out_of_order
         est.update_block(t, values)
+        if est.samples_seen == n and est.samples_out_of_order != o:
+            self._ooo_run += est.samples_out_of_order - o
+            if self._ooo_run >= self.restart_after:
+                self._restart()
+                self.add_block(t, values, contact_lost, now)
+            return
         if est.samples_seen != n:
+            self._ooo_run = 0
             self._last_arrival = self._clock() if now is None else now
             if contact_lost is not None:
                 lost = np.asarray(contact_lost, dtype=bool)
@@ -532,7 +558,7 @@ class VibrationMonitor:
         gerr = (est.growth_rate_per_s - pred.growth_rate_per_s
                 if pred is not None and est.growth_rate_valid else nan)
         age = now - self._last_arrival
-        counts = (est.samples_nonfinite, est.samples_out_of_order, est.resets)
+        counts = (est.samples_nonfinite, est.samples_out_of_order, est.resets + self.restarts)
         new = tuple(c - r for c, r in zip(counts, self._reported))
         self._reported = counts
 
@@ -578,7 +604,7 @@ class VibrationMonitor:
         if new[1] > 0:
             note(Level.WARN, f"{new[1]} out-of-order or duplicate samples skipped")
         if new[2] > 0:
-            note(Level.WARN, f"{new[2]} input gaps (estimator restarted)")
+            note(Level.WARN, f"{new[2]} input gaps or restarts (estimator restarted)")
         fs_meas = est.mean_sample_rate_Hz
         if (est.time_since_start_s >= 1.0 and math.isfinite(fs_meas)
                 and abs(fs_meas / self.config.sample_rate_Hz - 1.0) > th.rate_tolerance):
@@ -642,7 +668,7 @@ def plot_envelope(path, speed_mpm: float = 480.0, thickness_mm: float = 1.0, dur
     mon = VibrationMonitor(signal, fs_Hz, worker_mode="inline")
     mon.set_operating_point(p)
     pred = mon.worker.lookup()[0]
-    ts, amps, oks, sig = [], [], [], []
+    ts, amps, oks, grs = [], [], [], []
     first = integ.current_sample()
     blocks = [first] + [integ.advance_steps(every * int(fs_Hz * 0.1))
                         for _ in range(int(round(duration_s / 0.1)))]
@@ -652,8 +678,10 @@ def plot_envelope(path, speed_mpm: float = 480.0, thickness_mm: float = 1.0, dur
         ts.append(tr.t)
         amps.append(tr.amplitude)
         oks.append(tr.amplitude_valid)
-        sig.append(np.abs(vals - (np.mean(vals) if signal == "force" else 0.0)))
+        grs.append(np.where(tr.growth_rate_valid, tr.growth_rate_per_s, np.nan))
     t, a, ok = np.concatenate(ts), np.concatenate(amps), np.concatenate(oks)
+    gr = np.concatenate(grs)
+    lin = (t >= 2.0) & (t <= 8.0) & np.isfinite(gr)      # linear phase: amplitude < 4 % of the cycle
     st = mon.status(now=time.monotonic())
     cyc = pred.cycle_amplitude(signal)
     i2 = np.flatnonzero(ok & (t >= 2.0))
@@ -681,6 +709,8 @@ def plot_envelope(path, speed_mpm: float = 480.0, thickness_mm: float = 1.0, dur
     return {"speed_mpm": speed_mpm, "thickness_mm": thickness_mm, "signal": signal,
             "predicted_growth_rate_per_s": pred.growth_rate_per_s,
             "predicted_cycle_amplitude": cyc, "cycle_kind": pred.cycle_kind,
+            "max_abs_growth_error_2_to_8_s": float(np.max(np.abs(gr[lin] - pred.growth_rate_per_s)))
+            if lin.any() else float("nan"),
             "final_amplitude": st.estimate.amplitude, "final_growth_rate_per_s": st.estimate.growth_rate_per_s,
             "final_regime": st.regime_name}
 

@@ -355,6 +355,32 @@ def test_stale_and_bad_samples():
     assert st.estimate.amplitude == pytest.approx(1e-5, rel=0.02)
 
 
+def test_publisher_restart_with_earlier_stamps_recovers():
+    """A stream that starts again at earlier stamps (simulator restarted with /clock from 0):
+    after 0.1 s of refused samples the estimator restarts on the new stream."""
+    clock = FakeClock()
+    mon = VibrationMonitor("x1", 1000.0, worker=PredictionWorker("inline", predict_fn=lambda p: fake_prediction()),
+                           clock=clock)
+    mon.set_operating_point(P490)
+    t = np.arange(3000) / 1000.0
+    mon.add_block(t, 1e-5 * np.sin(2 * np.pi * 80.0 * t))
+    mon.status()
+    x2 = 3e-5 * np.sin(2 * np.pi * 80.0 * t)          # the new stream: same stamps again
+    for i in range(0, 50):
+        mon.add_sample(t[i], x2[i])                     # refused, not yet restarted
+    assert mon.restarts == 0 and mon.estimator.samples_out_of_order == 50
+    for i in range(50, 3000):
+        mon.add_sample(t[i], x2[i])
+    assert mon.restarts == 1
+    st = mon.status()
+    assert st.new_resets == 1 and "restarts" in st.message and st.level == Level.WARN
+    assert st.estimate.amplitude == pytest.approx(3e-5, rel=0.02)
+    # the same through the block path
+    mon.add_block(t, 2e-5 * np.sin(2 * np.pi * 80.0 * t))
+    assert mon.restarts == 2
+    assert mon.status().estimate.amplitude == pytest.approx(2e-5, rel=0.02)
+
+
 def test_growth_mismatch_warns_after_settling():
     pred = fake_prediction(re=-1.3)
     clock = FakeClock()

@@ -350,7 +350,7 @@ class MonitorNode(Node):
         m.samples_accepted = e.samples_seen
         m.samples_nonfinite = e.samples_nonfinite
         m.samples_out_of_order = e.samples_out_of_order
-        m.input_resets = e.resets
+        m.input_resets = e.resets + self.core.restarts
         m.contact_lost = st.contact_lost
         m.regime = st.regime
         m.level = st.level
@@ -382,7 +382,7 @@ class MonitorNode(Node):
               ("nearest_stable_speed_mpm", fmt(p.nearest_stable_speed_mps * 60) if p else "n/a"),
               ("input_age_s", fmt(st.input_age_s, ".3f")),
               ("samples_accepted", str(e.samples_seen)), ("samples_nonfinite", str(e.samples_nonfinite)),
-              ("samples_out_of_order", str(e.samples_out_of_order)), ("input_resets", str(e.resets))]
+              ("samples_out_of_order", str(e.samples_out_of_order)), ("input_resets", str(e.resets + self.core.restarts))]
         d.values = [KeyValue(key=k, value=v) for k, v in kv]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
