@@ -776,7 +776,7 @@ class ReplayReport:
     """Offline replay of a recording against the twin (SI units; see docs/bags.md)."""
 
     path: str
-    signal: str                       # 'x1' (displacement) or 'force'
+    signal: str                       # estimators' input: 'y' (= x1 - x2, m) or 'force' (N)
     samples: int
     duration_s: float
     sample_rate_Hz: float
@@ -825,6 +825,31 @@ def _params_for(op: OperatingPointRecord, base):
     return p
 
 
+def _kick_from_force(params, force0_N: float, dt: float, every: int) -> float:
+    """x1 at rest (constant past) whose contact force equals ``force0_N`` (secant steps from
+    the linear estimate; bounded to |x1| < half the static penetration)."""
+    from .integrator import NipIntegrator
+
+    n0 = params.static_force_N
+    lim = 0.5 * params.penetration_m
+
+    def f(k):
+        return float(NipIntegrator(params, dt_s=dt, initial=(k, 0.0, 0.0, 0.0),
+                                   record_every=every).current_sample().force[0]) - force0_N
+
+    k0, k1 = 0.0, 1e-7
+    f0, f1 = n0 - force0_N, f(k1)
+    for _ in range(8):
+        if f1 == f0:
+            break
+        k2 = min(max(k1 - f1 * (k1 - k0) / (f1 - f0), -lim), lim)
+        k0, f0, k1 = k1, f1, k2
+        f1 = f(k1)
+        if abs(f1) <= 1e-9 * max(abs(force0_N), 1.0):
+            break
+    return k1
+
+
 def replay_against_twin(path, base_params=None, topics: Optional[Iterable[str]] = None,
                         kick_m: Optional[float] = None, sigma_threshold: float = 0.1,
                         keep_traces: bool = False):
@@ -836,7 +861,8 @@ def replay_against_twin(path, base_params=None, topics: Optional[Iterable[str]] 
     round((t_i - t_0) fs). With a displacement recording the twin starts from the first
     recorded state (x1, v1, x2, v2) held constant over the past revolution (exactly the
     simulator's own start when the recording begins with its first sample); with a force-only
-    recording from x1 = ``kick_m`` (default 1e-6 m, the simulator's default) at rest.
+    recording from x1 = ``kick_m`` at rest, by default the x1 whose contact force equals the
+    first recorded force (again exact for a recording of the simulator from its start).
     Operating points: every OperatingPoint message applies from its stamp on
     (``NipIntegrator.set_parameters``); without any, ``base_params`` (default parameters).
 
@@ -855,7 +881,7 @@ def replay_against_twin(path, base_params=None, topics: Optional[Iterable[str]] 
     has_x = rec.t_state.size > 0
     if has_x:
         t_meas = rec.t_state
-        sig_name = "x1"
+        sig_name = "y"   # x1 - x2: the nip (antisymmetric) mode, decoupled for identical rolls
     else:
         t_meas = rec.t_force
         sig_name = "force"
@@ -900,10 +926,14 @@ def replay_against_twin(path, base_params=None, topics: Optional[Iterable[str]] 
         start = ("twin from the first recorded state (x1, v1, x2, v2) with that state held over "
                  "the past revolution; t = 0 at the first sample's stamp")
     else:
-        k = 1e-6 if kick_m is None else float(kick_m)
+        if kick_m is None:
+            k = _kick_from_force(params0, float(rec.force[order[0]]), dt, every)
+            how = "fitted to the first recorded force"
+        else:
+            k, how = float(kick_m), "given"
         initial = (k, 0.0, 0.0, 0.0)
-        start = (f"force-only recording: twin from x1 = {k:g} m at rest (constant past); t = 0 at "
-                 "the first sample's stamp; phases need not match, compare amplitudes")
+        start = (f"force-only recording: twin from x1 = {k:.4g} m ({how}) at rest with that state "
+                 "held over the past revolution; t = 0 at the first sample's stamp")
     integ = NipIntegrator(params0, dt_s=dt, initial=initial, record_every=every)
     n_twin = int(round(dur * fs)) + 1
     parts = [integ.current_sample()]
@@ -945,8 +975,8 @@ def replay_against_twin(path, base_params=None, topics: Optional[Iterable[str]] 
 
     # estimators (block path), on the recording and on the twin
     cfg = EstimatorConfig(sample_rate_Hz=fs)
-    meas_sig = rec.x1[order] if has_x else rec.force[order]
-    twin_sig = tw["x1"] if has_x else tw["force"]
+    meas_sig = (rec.x1 - rec.x2)[order] if has_x else rec.force[order]
+    twin_sig = (tw["x1"] - tw["x2"]) if has_x else tw["force"]
     t_sorted = t_meas[order]
     c0 = time.perf_counter()
     tr_m = OnlineVibrationEstimator(cfg).update_block(t_sorted - t0, meas_sig, trace=True)
@@ -964,7 +994,7 @@ def replay_against_twin(path, base_params=None, topics: Optional[Iterable[str]] 
         if math.isfinite(a):
             stable_cycle = hp.kind == "supercritical"
             cyc_kind = "stable cycle (attractor)" if stable_cycle else "unstable cycle (threshold)"
-            cyc_amp = a if has_x else a * hp.force_per_x1_N_per_m
+            cyc_amp = a * hp.ratio_y_to_x1 if has_x else a * hp.force_per_x1_N_per_m
     except Exception as exc:  # no Hopf point nearby: say so, keep the rest
         notes.append(f"normal form not available at this operating point: {exc}")
 
@@ -1033,7 +1063,7 @@ def replay_against_twin(path, base_params=None, topics: Optional[Iterable[str]] 
 
 
 def format_report(r: ReplayReport) -> str:
-    u = "m" if r.signal == "x1" else "N"
+    u = "N" if r.signal == "force" else "m"
     g = lambda v, f=".4g": "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, f)  # noqa: E731
     lines = [
         f"recording {r.path}: {r.samples} samples over {r.duration_s:.3f} s at {r.sample_rate_Hz:g} Hz "
@@ -1070,7 +1100,7 @@ def plot_replay(report: ReplayReport, traces: dict, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    u = "m" if report.signal == "x1" else "N"
+    u = "N" if report.signal == "force" else "m"
     fig, ax = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
     ax[0].plot(traces["t"], traces["meas"], lw=0.6, label=f"recorded {report.signal}")
     ax[0].plot(traces["t_twin"], traces["twin"], lw=0.6, ls="--", label=f"twin {report.signal}")
@@ -1196,7 +1226,7 @@ def residuals_table(paths) -> str:
             "regime pred./meas. |",
             "|---|---|---:|---:|---:|---:|---|---|---|---|"]
     for p in paths:
-        for topics, label in ((None, "x1"), ("force", "force")):
+        for topics, label in ((None, "y"), ("force", "force")):
             sel = None
             if topics == "force":
                 chans = BagReader(p).scan()

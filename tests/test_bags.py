@@ -331,11 +331,14 @@ def test_force_only_and_displacement_only(tmp_path, kind):
         w.write(m.topic, m.log_time_ns, m.data)
     w.close()
     r = bags.replay_against_twin(tmp_path / kind)
-    assert r.signal == ("force" if kind == "force" else "x1")
+    assert r.signal == ("force" if kind == "force" else "y")
     assert r.predicted_regime == "unstable" and r.regime_agreement
     if kind == "force":
-        assert math.isnan(r.rms_x1_residual_m) and math.isfinite(r.rms_force_residual_N)
-        assert r.measured_growth_rate_per_s > 0
+        assert math.isnan(r.rms_x1_residual_m)
+        # the twin starts from the x1 whose force is the first recorded force: for a recording
+        # of the simulator from its first sample that is its own start (up to the fit, 1e-9)
+        assert r.rms_force_residual_N <= 1e-6 * r.rms_force_dev_N
+        assert r.measured_growth_rate_per_s == pytest.approx(r.predicted_growth_rate_per_s, abs=0.02)
     else:
         assert r.rms_x1_residual_m <= 1e-9 * r.rms_x1_m
 

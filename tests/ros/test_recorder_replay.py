@@ -48,8 +48,9 @@ def flushed_count(bag: Path, topic: str) -> int:
 
 
 def published_count(sim) -> int:
-    m = re.search(r"published (\d+) samples", sim.output())
-    assert m, sim.output()[-2000:]
+    text = Path(sim.log_path).read_text()
+    m = re.search(r"published (\d+) samples", text)
+    assert m, text[-2000:]
     return int(m.group(1))
 
 
@@ -177,7 +178,7 @@ def test_replay_round_trip_bytes_timing_latched_and_clock(launch, probe, tmp_pat
     probe.node.create_subscription(OperatingPoint, f"{ns}/operating_point", ops.append,
                                    QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                               durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    rate = 4.0
+    rate = 2.0    # 2 x 2000 messages/s: the recorder keeps up (at 4x it drops, see docs/bags.md)
     play = launch("replay", "-p", f"bag:={SAMPLE}", "-p", f"remap_namespace:={ns}", "-p", f"rate:={rate}",
                   "-p", "publish_clock:=true", "-p", "wait_for_subscribers:=1", name="replay")
     end = time.monotonic() + 60
@@ -192,9 +193,12 @@ def test_replay_round_trip_bytes_timing_latched_and_clock(launch, probe, tmp_pat
     rec.stop()
     again = list(bags.BagReader(bag).iter_messages())
     strip = lambda t: t.rsplit("/", 1)[-1]  # noqa: E731
-    assert [(strip(m.topic), m.data) for m in again] == [(strip(m.topic), m.data) for m in original] \
-        or sorted((strip(m.topic), m.data) for m in again) == sorted((strip(m.topic), m.data) for m in original)
-    assert len(again) == len(original)
+    per_topic = lambda ms: {k: [m.data for m in ms if strip(m.topic) == k]  # noqa: E731
+                            for k in ("state", "contact_force", "operating_point")}
+    a, b = per_topic(again), per_topic(original)
+    for k in b:
+        assert len(a[k]) == len(b[k]), (k, len(a[k]), len(b[k]))
+        assert a[k] == b[k], k              # the same bytes in the same order
     span_orig = (original[-1].log_time_ns - original[0].log_time_ns) * 1e-9
     span_again = (again[-1].log_time_ns - again[0].log_time_ns) * 1e-9
     assert span_again == pytest.approx(span_orig / rate, rel=0.15)
