@@ -182,6 +182,14 @@ def predict(params: NipParameters) -> Prediction:
         compute_time_s=time.perf_counter() - t0)
 
 
+def _worker_init() -> None:
+    """Worker processes ignore SIGINT: Ctrl-C reaches the whole process group, and the
+    parent shuts its pool down itself."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _warm_up() -> bool:
     """First task of a worker process: the imports (scipy, numba-compiled model) take seconds
     on a loaded machine; doing them at start keeps the first prediction fast."""
@@ -223,7 +231,8 @@ class PredictionWorker:
         self.computed = 0
         if mode == "process":
             ctx = multiprocessing.get_context("spawn")   # never fork a process with DDS threads
-            self._pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+            self._pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx,
+                                                             initializer=_worker_init)
             self._pool.submit(_warm_up)
         elif mode == "thread":
             self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1,

@@ -417,17 +417,24 @@ def main(args=None) -> int:
         return 2
     executor = _make_executor(node.get_parameter("executor").value)
     executor.add_node(node)
+    rc = 0
     try:
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError as exc:
+        # rclpy's EventsExecutor can raise a pybind11 conversion error from spin_once while
+        # SIGINT shuts the context down; that is the shutdown, anything else is a failure.
+        if rclpy.ok():
+            print(f"monitor: executor failed: {exc}", file=sys.stderr)
+            rc = 1
     finally:
         print(f"monitor: {node.summary()}", flush=True)
         node.close()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return rc
 
 
 if __name__ == "__main__":
