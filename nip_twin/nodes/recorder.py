@@ -41,6 +41,7 @@ import time
 from datetime import datetime, timezone
 
 import rclpy
+import rclpy.signals
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -56,6 +57,15 @@ except ImportError:  # pragma: no cover
 __all__ = ["RecorderNode", "main"]
 
 _INF_NS = 9223372036854775807
+
+#: nip topics (relative names) whose types are known: (type, latched)
+KNOWN_TOPICS = {
+    "state": ("nip_twin_msgs/msg/NipState", False),
+    "contact_force": ("geometry_msgs/msg/WrenchStamped", False),
+    "operating_point": ("nip_twin_msgs/msg/OperatingPoint", True),
+    "state_batch": ("nip_twin_msgs/msg/NipStateBatch", False),
+    "status": ("nip_twin_msgs/msg/VibrationStatus", False),
+}
 
 
 def _find_msg_file(msgtype: str):
@@ -133,9 +143,17 @@ class RecorderNode(Node):
         self.failed = False
         self._subs = {}
         self._skipped = set()
+        self._pending = {}
+        self.received = 0
         self._clock = self.get_clock()
         self.create_timer(flush, self._flush)
         self.create_timer(disc, self._discover)
+        # the nip topics' types are known: subscribe now, so that a recorder started before
+        # the simulator misses none of its first samples (no wait for discovery)
+        for full, rel in self.wanted.items():
+            known = KNOWN_TOPICS.get(rel.rsplit("/", 1)[-1]) if not rel.startswith("/") else None
+            if known is not None:
+                self._subscribe(full, known[0], known[1], offered=None)
         self._discover()
         self.get_logger().info(f"recording {sorted(self.wanted)} into {self.writer.path} "
                                f"(flush every {flush:g} s)")
@@ -165,14 +183,30 @@ class RecorderNode(Node):
             offered = [_qos_dict(p.qos_profile) for p in pubs]
             reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
             latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
-                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-            self.writer.add_topic(name, msgtype, msgdef, rihs01, offered)
-            self._subs[name] = self.create_subscription(
-                cls, name, self._callback_for(name), qos, raw=True)
-            self.get_logger().info(f"recording {name} ({msgtype}, {qos.reliability.name.lower()}, "
-                                   f"{qos.durability.name.lower()})")
+            self._subscribe(name, msgtype, latched, offered, reliable, msgdef, rihs01, cls)
+
+    def _subscribe(self, name, msgtype, latched, offered, reliable=True, msgdef=None, rihs01=None,
+                   cls=None) -> None:
+        if cls is None:
+            cls = _msg_class(msgtype)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+                         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        self._pending[name] = (msgtype, msgdef, rihs01, offered)
+        if offered is not None:
+            self._register(name)
+        self._subs[name] = self.create_subscription(cls, name, self._callback_for(name), qos, raw=True)
+        self.get_logger().info(f"recording {name} ({msgtype}, {qos.reliability.name.lower()}, "
+                               f"{qos.durability.name.lower()})")
+
+    def _register(self, name: str) -> None:
+        """Add the topic to the bag (definition, hash, offered QoS of its publishers)."""
+        msgtype, msgdef, rihs01, offered = self._pending.pop(name)
+        if msgdef is None:
+            msgdef, rihs01 = msgdef_for(msgtype, _find_msg_file)
+        if offered is None:
+            offered = [_qos_dict(p.qos_profile) for p in self.get_publishers_info_by_topic(name)]
+        self.writer.add_topic(name, msgtype, msgdef, rihs01, offered)
 
     def _callback_for(self, name: str):
         write = self.writer.write
@@ -182,7 +216,10 @@ class RecorderNode(Node):
             if self.failed:
                 return
             try:
+                if name in self._pending:
+                    self._register(name)
                 write(name, clock.now().nanoseconds, data)
+                self.received += 1
             except Exception as exc:
                 self._fail(f"writing {name} to {self.writer.path} failed: {type(exc).__name__}: {exc}")
         return cb
@@ -211,7 +248,19 @@ class RecorderNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)  # installs SIGINT and SIGTERM handlers: both end spin() cleanly
+    # Own SIGINT/SIGTERM handling: the first signal stops recording *after* draining what the
+    # middleware has already delivered to the subscriptions (rclpy's handler would shut the
+    # context down at once and those messages would be lost).
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = {"sig": None}
+
+    def on_signal(signum, _frame):
+        stop["sig"] = signum
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     try:
         node = RecorderNode()
     except (ValueError, BagError) as exc:
@@ -222,12 +271,20 @@ def main(args=None) -> int:
     executor.add_node(node)
     try:
         # spin_once in a loop: the events executor's spin() does not return on shutdown
-        while rclpy.ok(context=node.context):
+        while rclpy.ok(context=node.context) and stop["sig"] is None and not node.failed:
             executor.spin_once(timeout_sec=0.1)
+        # drain: keep taking until nothing arrives for 0.3 s (at most 10 s)
+        end = time.monotonic() + 10.0
+        quiet_since, last = time.monotonic(), node.received
+        while rclpy.ok(context=node.context) and not node.failed and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+            if node.received != last:
+                quiet_since, last = time.monotonic(), node.received
+            elif time.monotonic() - quiet_since > 0.3:
+                break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        # no more signals while closing: a second Ctrl-C must not leave a half-written summary
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         text = node.close()

@@ -55,11 +55,12 @@ def _msg_class(msgtype: str):
 
 
 def _qos(offered: list) -> QoSProfile:
-    q = offered[0] if offered else {}
     latched = bool(offered) and all(o.get("durability") == "transient_local" for o in offered)
     best_effort = bool(offered) and all(o.get("reliability") == "best_effort" for o in offered)
-    depth = int(q.get("depth", 100)) if str(q.get("history", "keep_last")) == "keep_last" else 1000
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(1, min(depth, 10000)),
+    # DDS does not propagate history/depth (recorded as 0): a deep queue for streams, so a
+    # reliable subscriber that lags a little loses nothing; 1 for latched topics
+    depth = 1 if latched else 1000
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 

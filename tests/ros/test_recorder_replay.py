@@ -73,8 +73,9 @@ def test_record_all_samples_at_1khz_sigterm_closes(launch, tmp_path):
     with Reader(bag) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
         qos = {c.topic: c.ext.offered_qos_profiles for c in r.connections}
-    assert counts[f"{ns}/state"] == n_pub, (counts, n_pub, rec.output())
-    assert counts[f"{ns}/contact_force"] == n_pub
+    # the simulator counts a sample once both its messages are out; SIGINT may fall between
+    assert counts[f"{ns}/contact_force"] == n_pub, (counts, n_pub, rec.output())
+    assert counts[f"{ns}/state"] in (n_pub, n_pub + 1), (counts, n_pub)
     assert counts[f"{ns}/operating_point"] == 1
     assert qos[f"{ns}/operating_point"][0].durability.name == "TRANSIENT_LOCAL"
     # reader 2: the mcap library with mcap_ros2's decoder
@@ -87,7 +88,7 @@ def test_record_all_samples_at_1khz_sigterm_closes(launch, tmp_path):
             stamps.append(m.ros_msg.header.stamp.sec * 10**9 + m.ros_msg.header.stamp.nanosec)
         elif m.channel.topic == f"{ns}/contact_force":
             n_force += 1
-    assert len(stamps) == n_force == n_pub
+    assert n_force == n_pub and len(stamps) == counts[f"{ns}/state"]
     steps = {b - a for a, b in zip(stamps, stamps[1:])}
     assert steps <= {999_999, 1_000_000, 1_000_001}     # no gap: 1 kHz, every sample
 
