@@ -55,7 +55,7 @@ MAX_CHUNK_BYTES = 256 * 2**20
 MAX_METADATA_BYTES = 4 * 2**20
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
-NIP_TOPICS = ("state", "contact_force", "operating_point", "state_batch", "status")
+NIP_TOPICS = ("state", "contact_force", "operating_point", "state_batch", "vibration_status", "status")
 STATE_TYPE = "nip_twin_msgs/msg/NipState"
 BATCH_TYPE = "nip_twin_msgs/msg/NipStateBatch"
 OP_TYPE = "nip_twin_msgs/msg/OperatingPoint"

@@ -7,7 +7,7 @@ Parameters (read-only after start):
 ======================  ==========================================================================
 ``bag``                 bag directory to create (default ``nip_twin_<UTC time>``); must not exist
 ``topics``              topics to record, relative names resolve in the node's namespace
-                        (default: ``state, contact_force, operating_point, state_batch, status``,
+                        (default: ``state, contact_force, operating_point, state_batch, vibration_status, status``,
                         each recorded once a publisher appears)
 ``flush_interval_s``    at most this much data is lost if the process is killed (default 1.0 s)
 ``fsync``               fsync at each flush (default true)
@@ -64,6 +64,7 @@ KNOWN_TOPICS = {
     "contact_force": ("geometry_msgs/msg/WrenchStamped", False),
     "operating_point": ("nip_twin_msgs/msg/OperatingPoint", True),
     "state_batch": ("nip_twin_msgs/msg/NipStateBatch", False),
+    "vibration_status": ("nip_twin_msgs/msg/VibrationStatus", False),
     "status": ("nip_twin_msgs/msg/VibrationStatus", False),
 }
 

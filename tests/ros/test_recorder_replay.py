@@ -11,6 +11,7 @@
 """
 from __future__ import annotations
 
+import math
 import os
 import re
 import resource
@@ -203,3 +204,39 @@ def test_replay_round_trip_bytes_timing_latched_and_clock(launch, probe, tmp_pat
     span_orig = (original[-1].log_time_ns - original[0].log_time_ns) * 1e-9
     span_again = (again[-1].log_time_ns - again[0].log_time_ns) * 1e-9
     assert span_again == pytest.approx(span_orig / rate, rel=0.15)
+
+
+UNSTABLE = Path(REPO_ROOT) / "bags" / "unstable_480mpm_1mm"
+
+
+def test_record_replay_monitor_round_trip(launch, probe, tmp_path):
+    """The unstable sample replayed into a namespace with the monitor and a recorder: the
+    monitor, fed by the recording as if it were the plant, reports an unstable regime; the
+    recorder captures the replayed signals and the monitor's status; the offline replay of
+    that bag shows the monitor's regime beside its own."""
+    from nip_twin_msgs.msg import VibrationStatus
+
+    ns = unique_namespace("mon")
+    bag = tmp_path / "with_monitor"
+    rec = launch("recorder", "-r", f"__ns:={ns}", "-p", f"bag:={bag}", name="recorder")
+    mon = launch("monitor", "-r", f"__ns:={ns}", name="monitor")
+    wait_for(lambda: "recording [" in rec.output(), 30, "recorder start")
+    status = []
+    probe.node.create_subscription(VibrationStatus, f"{ns}/vibration_status", status.append, 100)
+    probe.spin_until(lambda: bool(status), 60, "monitor status")
+    play = launch("replay", "-p", f"bag:={UNSTABLE}", "-p", f"remap_namespace:={ns}", "-p", "rate:=2.0",
+                  "-p", "wait_for_subscribers:=2", name="replay")
+    end = time.monotonic() + 60
+    while play.alive() and time.monotonic() < end:
+        probe.spin_for(0.2)
+    assert play.proc.wait(5) == 0, play.output()
+    probe.spin_for(1.0)
+    unstable = {VibrationStatus.REGIME_GROWING, VibrationStatus.REGIME_LIMIT_CYCLE,
+                VibrationStatus.REGIME_CONTACT_LOST}
+    assert status[-1].regime in unstable, (status[-1], mon.output()[-2000:])
+    assert not status[-1].predicted_stable
+    assert max(s.measured_growth_rate for s in status if math.isfinite(s.measured_growth_rate)) > 0
+    rec.stop()
+    r = bags.replay_against_twin(bag)
+    assert r.monitor_regime in ("growing", "limit_cycle", "contact_lost")
+    assert r.predicted_regime == "unstable" and r.regime_agreement
