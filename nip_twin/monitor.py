@@ -653,7 +653,7 @@ def format_summary(st: MonitorStatus, params: Optional[NipParameters] = None, na
                 if math.isfinite(st.limit_cycle_amplitude) else "none (no cycle)")
     out += f"; measured amplitude {amp} vs predicted {pred_amp}"
     if math.isfinite(st.growth_rate_error_per_s):
-        out += f"; growth measured − predicted {st.growth_rate_error_per_s:+.4f} 1/s"
+        out += f"; growth measured − predicted {st.growth_rate_error_per_s:+.1e} 1/s"
     return out
 
 

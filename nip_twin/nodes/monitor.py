@@ -32,7 +32,8 @@ penetration; the other nip parameters are this node's own parameters) or, with
 ``NipParameters`` SPECS; changeable at run time; a bad value is rejected with the library's
 message and the previous one is kept).
 
-On shutdown (SIGINT, or after ``duration_s`` of input) the node prints one summary line,
+On shutdown (SIGINT, or after ``duration_s`` of input; then it first waits up to 60 s for a
+prediction still pending) the node prints one summary line,
 ``monitor: nip '...' at ... : regime ...; ... measured amplitude X m vs predicted Y m ...``.
 """
 
@@ -430,6 +431,10 @@ def main(args=None) -> int:
             print(f"monitor: executor failed: {exc}", file=sys.stderr)
             rc = 1
     finally:
+        if node.done and node.worker.lookup()[1] == "pending":
+            # duration_s reached before the first prediction (a loaded machine): the summary
+            # is the point of a timed run, so wait for it (the estimates stay as measured)
+            node.worker.wait(60.0)
         print(f"monitor: {node.summary()}", flush=True)
         node.close()
         node.destroy_node()
