@@ -282,8 +282,9 @@ def test_monitor_on_the_twin(params, regime, level, pred480, pred490):
     if params is P480:
         assert "predicted unstable" in st.message
     summary = format_summary(st, params)
-    assert "measured amplitude" in summary and " vs predicted " in summary and "480" in summary or \
-        "490" in summary
+    assert f"at {params.speed_mps * 60:g} m/min, 1 mm" in summary
+    assert f"measured amplitude {st.estimate.amplitude:.3e} m vs predicted " \
+           f"{pred.cycle_amplitude('x1_minus_x2'):.3e} m" in summary
 
 
 def test_monitor_force_input_at_the_unstable_point(pred480):

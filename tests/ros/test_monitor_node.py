@@ -303,3 +303,32 @@ def test_stale_nan_samples_and_bad_parameters(launch, probe):
     assert after.operating_speed == pytest.approx(8.0)
     assert after.rightmost_root_real == pytest.approx(0.5931, abs=2e-4)
     assert mon.alive()
+
+
+def test_timed_run_prints_the_comparison_and_exits(launch, probe):
+    """``duration_s``: the node stops by itself after that much input time, prints the
+    summary line (measured vs predicted) and exits 0 (the README's main job uses this)."""
+    ns = unique_namespace("dur")
+    mon = launch("monitor", "--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", "input:=displacement",
+                 "-p", "operating_point_source:=parameters", "-p", "duration_s:=1.0", name="mon_dur")
+    pub = probe.node.create_publisher(PointStamped, f"{ns}/displacement", 1000)
+    probe.spin_until(lambda: pub.get_subscription_count() > 0, 30.0, "the monitor's subscription")
+    msg = PointStamped()
+    k = 0
+    end = time.monotonic() + 60.0
+    while mon.alive() and time.monotonic() < end:
+        for _ in range(100):               # 100 samples (0.1 s of stamps) per 0.05 s
+            t = 50.0 + k * 1e-3
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t - int(t)) * 1e9))
+            msg.point.x = 2e-5 * math.sin(2 * math.pi * 80.0 * (t - 50.0))
+            pub.publish(msg)
+            k += 1
+        probe.spin_for(0.05)
+    assert not mon.alive(), "the monitor did not stop after duration_s"
+    assert mon.proc.returncode == 0
+    with open(mon.log_path) as f:
+        out = f.read()
+    line = [ln for ln in out.splitlines() if ln.startswith("monitor: nip ")]
+    assert line, out[-2000:]
+    assert "at 490 m/min, 1 mm" in line[0] and "measured amplitude 2.0" in line[0], line[0]
+    assert "vs predicted 2.885e-04 m" in line[0], line[0]     # the subcritical cycle of x1 - x2
