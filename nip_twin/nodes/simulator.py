@@ -454,6 +454,7 @@ class SimulatorNode(Node):
         st.message = "real time held" if over == 0 else f"{over} overruns in the last {window_s:.1f} s"
         st.values = [KeyValue(key=k, value=v) for k, v in (
             ("achieved_rate_Hz", f"{rate:.3f}"), ("target_rate_Hz", f"{target:g}"),
+            ("window_s", f"{window_s:.6f}"), ("samples_window", str(n)),
             ("overruns_window", str(over)), ("overruns_total", str(self.overruns)),
             ("max_lateness_ms_window", f"{max_late * 1e3:.3f}"),
             ("lateness_p50_ms_window", f"<= {p50 * 1e3:g}"), ("lateness_p99_ms_window", f"<= {p99 * 1e3:g}"),

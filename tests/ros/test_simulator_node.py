@@ -138,21 +138,27 @@ def test_topics_types_rate_and_stamps(launch, probe):
     services = dict(probe.node.get_service_names_and_types())
     assert services[f"{ns}/kick"] == ["nip_twin_msgs/srv/Kick"]
 
-    # rate: the received count over a 3 s wall window (the schedule catches up after a stall,
-    # so only a lag at the window's two ends can bias it)
-    assert n_window / wall == pytest.approx(FS, rel=0.05), (n_window, wall)
-    # and as the simulator measures it (timing report on /diagnostics, hardware id = frame)
+    # rate: the received count over a 3 s wall window. The schedule never drops a sample and
+    # catches up after a stall, so the count can differ from fs * window only by the change of
+    # the lag (receive time - stamp) between the window's ends: bounded by the largest lag seen.
+    lags = [recv - ns_of(m.header.stamp) * 1e-9 for m, recv in col.states]
+    assert abs(n_window - FS * wall) <= FS * max(lags) + 2, (n_window, wall, max(lags))
+    assert n_window / wall == pytest.approx(FS, rel=0.25), (n_window, wall)
+    # and as the simulator measures it (timing report on /diagnostics, hardware id = frame):
+    # per window, published = fs * window up to the change in lateness between its ends
     assert len(diags) >= 2, diags
-    for st in diags[1:]:
-        values = {kv.key: kv.value for kv in st.values}
-        assert float(values["achieved_rate_Hz"]) == pytest.approx(FS, rel=0.03), values
-        assert st.hardware_id == "nip" and int(values["samples_total"]) > 0
+    values = [{kv.key: kv.value for kv in st.values} for st in diags]
+    for prev, cur in zip(values, values[1:]):
+        n, window = int(cur["samples_window"]), float(cur["window_s"])
+        late = 1e-3 * max(float(cur["max_lateness_ms_window"]), float(prev["max_lateness_ms_window"]))
+        assert abs(n - FS * window) <= FS * late + 2, (prev, cur)
+        assert float(cur["achieved_rate_Hz"]) == pytest.approx(n / window, rel=1e-3)
+    assert all(st.hardware_id == "nip" for st in diags) and int(values[-1]["samples_total"]) > 0
 
     # stamps: the exact grid T0 + k/fs, no sample lost (reliable QoS), not in the future
     stamps = [ns_of(m.header.stamp) for m, _ in col.states]
     diffs = {b - a for a, b in zip(stamps, stamps[1:])}
     assert diffs == {1_000_000}, f"stamp steps (ns): {sorted(diffs)[:5]}"
-    lags = [recv - ns_of(m.header.stamp) * 1e-9 for m, recv in col.states]
     assert min(lags) > -0.005, "a sample was stamped in the future of its arrival"
     assert statistics.median(lags) < 0.1, f"median latency {statistics.median(lags):.3f} s"
     assert all(m.header.frame_id == "nip" for m, _ in col.states[:10])
