@@ -1125,6 +1125,12 @@ def plot_replay(report: ReplayReport, traces: dict, path) -> None:
     if math.isfinite(report.predicted_limit_cycle_amplitude):
         ax[2].axhline(report.predicted_limit_cycle_amplitude, color="C2", ls="--",
                       label=f"normal form: {report.limit_cycle}")
+    tops = [np.nanmax(tr.amplitude[tr.amplitude_valid]) for tr in (traces["trace_meas"], traces["trace_twin"])
+            if tr.amplitude_valid.any()]
+    if math.isfinite(report.predicted_limit_cycle_amplitude):
+        tops.append(report.predicted_limit_cycle_amplitude)
+    if tops:
+        ax[2].set_ylim(top=3 * max(tops))
     ax[2].set_ylabel(f"amplitude ({u})")
     ax[2].set_xlabel("t from the first sample (s)")
     ax[2].legend(loc="best", fontsize=8)
