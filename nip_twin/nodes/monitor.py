@@ -48,6 +48,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -412,7 +413,7 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = MonitorNode()
-    except ParameterError as exc:
+    except (ParameterError, ParameterException) as exc:   # ours, or rclpy's descriptor checks
         print(f"monitor: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

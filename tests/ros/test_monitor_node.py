@@ -332,3 +332,14 @@ def test_timed_run_prints_the_comparison_and_exits(launch, probe):
     assert line, out[-2000:]
     assert "at 490 m/min, 1 mm" in line[0] and "measured amplitude 2.0" in line[0], line[0]
     assert "vs predicted 2.885e-04 m" in line[0], line[0]     # the subcritical cycle of x1 - x2
+
+
+@pytest.mark.parametrize("arg,text", [("input:=bogus", "parameter 'input' = 'bogus' is not allowed"),
+                                      ("sample_rate_Hz:=0.5", "sample_rate_Hz out of range"),
+                                      ("freq_max_Hz:=600.0", "freq_min_Hz/freq_max_Hz")])
+def test_bad_start_parameters_are_refused_with_a_message(launch, arg, text):
+    mon = launch("monitor", "-p", arg, name="mon_bad")
+    assert mon.proc.wait(60) == 2
+    with open(mon.log_path) as f:
+        out = f.read()
+    assert text in out and "Traceback" not in out, out
