@@ -60,6 +60,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -483,7 +484,7 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = SimulatorNode()
-    except ParameterError as exc:
+    except (ValueError, ParameterException) as exc:  # ParameterError is a ValueError
         print(f"simulator: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

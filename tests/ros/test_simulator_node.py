@@ -380,3 +380,19 @@ def test_lateness_percentiles_from_the_constant_memory_histogram():
     assert lateness_percentile(counts, 0.5) == 1e-4
     assert lateness_percentile(counts, 0.99) == 1e-3
     assert lateness_percentile(counts, 1.0) == math.inf
+
+
+@pytest.mark.parametrize("arg, words", [
+    ("speed_mpm:=5000.0", ("speed_mpm", "5000", "3000")),            # descriptor range (rclpy)
+    ("nominal_force_N:=0.0", ("nominal_force_N", "(0, 1e+08]")),     # NipParameters (open bound)
+    ("sample_rate_Hz:=3000.0", ("sample_rate_Hz", "3000", "whole number of steps")),
+])
+def test_bad_start_parameters_exit_with_a_reason(arg, words):
+    import subprocess
+
+    from ros_helpers import executable
+
+    proc = subprocess.run([executable("simulator"), "--ros-args", "-p", arg], capture_output=True, text=True,
+                          timeout=60, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert all(w in proc.stderr for w in words), proc.stderr
