@@ -90,16 +90,21 @@ class Checker:
         self.probe.spin_until(lambda: bool(self.statuses) and pred(self.statuses[-1]), timeout, what)
         return self.statuses[-1]
 
-    def true_signal(self):
-        """(t [s], x1 − x2 [m]) of the longest gap-free run of received samples."""
+    def true_signal(self, quantity="x1_minus_x2"):
+        """(t [s], x1 − x2 [m] or contact force − its mean [N]) of the longest gap-free run
+        of received samples."""
         msgs = [deserialize_message(d, NipState) for d in self.raw_states]
         t_ns = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in msgs], dtype=np.int64)
         t = t_ns * 1e-9
-        y = np.array([m.x1 - m.x2 for m in msgs])
+        if quantity == "force":
+            y = np.array([m.contact_force for m in msgs])
+        else:
+            y = np.array([m.x1 - m.x2 for m in msgs])
         breaks = np.flatnonzero(np.diff(t_ns) != 1_000_000) + 1
         bounds = np.concatenate([[0], breaks, [t.size]])
         k = int(np.argmax(np.diff(bounds)))
-        return t[bounds[k]:bounds[k + 1]], y[bounds[k]:bounds[k + 1]]
+        t, y = t[bounds[k]:bounds[k + 1]], y[bounds[k]:bounds[k + 1]]
+        return t, (y - np.mean(y) if quantity == "force" else y)
 
 
 def _level(b):
@@ -126,10 +131,10 @@ def true_envelope(t, y):
     return np.abs(hilbert(y * w)) / w
 
 
-def check_amplitude_against_truth(checker, statuses):
+def check_amplitude_against_truth(checker, statuses, quantity="x1_minus_x2"):
     """Each status with a valid amplitude whose last sample lies ≥ 0.5 s inside the
     received record, against the Hilbert envelope there. Returns the relative errors."""
-    t, y = checker.true_signal()
+    t, y = checker.true_signal(quantity)
     env = true_envelope(t, y)
     errs = []
     for s in statuses:
@@ -343,3 +348,29 @@ def test_bad_start_parameters_are_refused_with_a_message(launch, arg, text):
     with open(mon.log_path) as f:
         out = f.read()
     assert text in out and "Traceback" not in out, out
+
+
+def test_force_input_end_to_end(launch, probe):
+    """input:=force (WrenchStamped force.x) at the unstable point: the same regime, growth
+    and amplitude tolerances, in newtons (the truth: the contact force of the simulator's
+    states minus its mean, the static 60 kN)."""
+    ns = unique_namespace("frc")
+    chk = Checker(probe, ns)
+    sim, mon, _ = start_pair(launch, chk, ns, 480.0, "-p", "input:=force", x1_0="1e-8")
+    chk.wait_for(ready, 60.0, "a valid status with the prediction ready")
+    n0 = len(chk.statuses)
+    probe.spin_for(2.0)
+    window = [s for s in chk.statuses[n0 - 1:] if ready(s)]
+    assert len(window) >= 10
+    assert all(s.signal == "force" and s.signal_unit == "N" for s in window)
+    assert {s.regime for s in window} == {VibrationStatus.REGIME_GROWING}
+    assert {s.level for s in window} == {ERROR}
+    growth_err = np.array([s.measured_growth_rate - s.rightmost_root_real for s in window])
+    assert np.max(np.abs(growth_err)) < GROWTH_ABS_TOL, growth_err
+    errs = check_amplitude_against_truth(chk, window, "force")
+    assert np.max(np.abs(errs)) < AMPLITUDE_REL_TOL, errs
+    last = window[-1]
+    assert last.limit_cycle_amplitude == pytest.approx(last.limit_cycle_amplitude_x1 * 7.32e8, rel=0.01)
+    print(f"\nforce input, 480 m/min: max |growth - Re λ| {np.max(np.abs(growth_err)):.2e} 1/s; amplitude vs "
+          f"Hilbert: max |err| {np.max(np.abs(errs)) * 100:.3f} % over {len(errs)}; A = {last.measured_amplitude:.4g} N")
+    assert sim.alive() and mon.alive()
