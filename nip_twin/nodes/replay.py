@@ -14,7 +14,7 @@ Parameters (read-only):
 ``remap_namespace``        replace the recording's namespace prefix, e.g. ``/live`` makes
                            ``/nip1/state`` go out as ``/live/state`` (default: as recorded)
 ``wait_for_subscribers``   wait (up to ``wait_timeout_s``) until this many subscribers match each
-                           played topic before starting (default 0: start at once)
+                           played topic (and ``/clock``) before starting (default 0: at once)
 ``wait_timeout_s``         default 10 s
 ``start_delay_s``          pause after the publishers are created (discovery; default 0.5 s)
 =========================  =====================================================================
@@ -144,7 +144,10 @@ class ReplayNode(Node):
             return
         end = time.monotonic() + self.wait_timeout
         while not self._stop.is_set():
-            short = {self.out_names[k]: p.get_subscription_count() for k, p in self.pubs.items()
+            pubs = [(self.out_names[k], p) for k, p in self.pubs.items()]
+            if self.clock_pub is not None:
+                pubs.append(("/clock", self.clock_pub))
+            short = {name: p.get_subscription_count() for name, p in pubs
                      if p.get_subscription_count() < self.wait_subs}
             if not short:
                 return
@@ -200,10 +203,14 @@ def main(args=None) -> int:
     try:
         while rclpy.ok(context=node.context) and not node.finished.is_set():
             executor.spin_once(timeout_sec=0.1)
-        # let the middleware deliver the last (reliable) messages before leaving
-        end = time.monotonic() + 1.0
-        while rclpy.ok(context=node.context) and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        # reliable publishers: wait until every subscriber has acknowledged everything sent
+        # (an exiting process drops what the middleware has not delivered yet)
+        from rclpy.duration import Duration
+
+        for pub in list(node.pubs.values()) + ([node.clock_pub] if node.clock_pub else []):
+            if rclpy.ok(context=node.context) and not pub.wait_for_all_acked(Duration(seconds=10.0)):
+                node.get_logger().warning(f"{pub.topic_name}: not all messages acknowledged "
+                                          "within 10 s")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -56,17 +56,20 @@ def published_count(sim) -> int:
 
 
 def test_record_all_samples_at_1khz_sigterm_closes(launch, tmp_path):
+    """The recorder is stopped (SIGTERM) while the simulator still publishes: the bag must
+    hold every sample the simulator published from the first one delivered to the stop, on
+    both topics (stamps are exactly T0 + k/fs: no k may be missing). (Stopping the
+    simulator first would also test its own exit: under load Fast DDS's asynchronous
+    publishing drops what is still in flight when a publisher process exits.)"""
     ns = unique_namespace("rec")
     bag = tmp_path / "run"
     rec = launch("recorder", "-r", f"__ns:={ns}", "-p", f"bag:={bag}", name="recorder")
     wait_for(lambda: "recording [" in rec.output(), 30, "recorder start")
     sim = launch("simulator", "-r", f"__ns:={ns}", name="simulator")
     wait_for(lambda: flushed_count(bag, f"{ns}/state") >= 2500, 40, "2.5 s of samples in the bag")
-    assert sim.stop() == 0
-    n_pub = published_count(sim)
-    time.sleep(0.5)
     rec.proc.send_signal(signal.SIGTERM)
-    assert rec.proc.wait(10) == 0, rec.output()
+    assert rec.proc.wait(15) == 0, rec.output()
+    assert sim.alive()
     assert (bag / "metadata.yaml").exists()
     # reader 1: rosbags (metadata + summary)
     from rosbags.rosbag2 import Reader
@@ -74,24 +77,28 @@ def test_record_all_samples_at_1khz_sigterm_closes(launch, tmp_path):
     with Reader(bag) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
         qos = {c.topic: c.ext.offered_qos_profiles for c in r.connections}
-    # the simulator counts a sample once both its messages are out; SIGINT may fall between
-    assert counts[f"{ns}/contact_force"] == n_pub, (counts, n_pub, rec.output())
-    assert counts[f"{ns}/state"] in (n_pub, n_pub + 1), (counts, n_pub)
     assert counts[f"{ns}/operating_point"] == 1
     assert qos[f"{ns}/operating_point"][0].durability.name == "TRANSIENT_LOCAL"
     # reader 2: the mcap library with mcap_ros2's decoder
     from mcap_ros2.reader import read_ros2_messages
 
     (mcap_file,) = bag.glob("*.mcap")
-    stamps, n_force = [], 0
+    stamps = {"state": [], "contact_force": []}
     for m in read_ros2_messages(str(mcap_file)):
-        if m.channel.topic == f"{ns}/state":
-            stamps.append(m.ros_msg.header.stamp.sec * 10**9 + m.ros_msg.header.stamp.nanosec)
-        elif m.channel.topic == f"{ns}/contact_force":
-            n_force += 1
-    assert n_force == n_pub and len(stamps) == counts[f"{ns}/state"]
-    steps = {b - a for a, b in zip(stamps, stamps[1:])}
-    assert steps <= {999_999, 1_000_000, 1_000_001}     # no gap: 1 kHz, every sample
+        kind = m.channel.topic.rsplit("/", 1)[-1]
+        if kind in stamps:
+            h = m.ros_msg.header.stamp
+            stamps[kind].append(h.sec * 10**9 + h.nanosec)
+    # Samples published before DDS has matched the recorder's subscription with the new
+    # publisher are not delivered to anyone (volatile topic); from the first delivered
+    # sample on, none may be missing: sample numbers k0..K without a hole.
+    for kind, st in stamps.items():
+        k = [round((s - st[0]) / 1e6) for s in st]   # stamps are T0 + k ms exactly
+        assert k == list(range(len(k))), kind         # none missing, none doubled
+        assert len(k) == counts[f"{ns}/{kind}"] >= 2500
+    assert abs(len(stamps["state"]) - len(stamps["contact_force"])) <= 1
+    print(f"recorded {len(stamps['state'])} + {len(stamps['contact_force'])} messages "
+          f"(1 kHz state + contact_force) without a gap")
 
 
 @pytest.mark.parametrize("flush_s", [0.25, 1.0])
