@@ -437,9 +437,13 @@ def main(args=None) -> int:
             # is the point of a timed run, so wait for it (the estimates stay as measured)
             node.worker.wait(60.0)
         print(f"monitor: {node.summary()}", flush=True)
-        node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        for step in (node.close, node.destroy_node, rclpy.try_shutdown):
+            try:
+                step()
+            except Exception as exc:  # noqa: BLE001 - report, finish the others, fail the exit code
+                print(f"monitor: {getattr(step, '__name__', step)} failed at shutdown: "
+                      f"{type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+                rc = 1
     return rc
 
 

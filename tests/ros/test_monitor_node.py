@@ -204,9 +204,10 @@ def test_regime_amplitude_and_growth_end_to_end(launch, probe, speed_mpm, stable
           f"regime {last.regime}, level {last.level}; {last.message}")
 
     # shutdown prints the comparison line
-    assert mon.stop() == 0
+    rc = mon.stop()
     with open(mon.log_path) as f:
         out = f.read()
+    assert rc == 0, out[-3000:]
     assert "monitor: nip " in out and "measured amplitude" in out and " vs predicted " in out, out[-2000:]
 
 
