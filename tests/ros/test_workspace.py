@@ -87,3 +87,18 @@ def test_nip_state_serialization_round_trip():
     back = deserialize_message(serialize_message(batch), NipStateBatch)
     assert list(back.x1) == [0.0, 1e-6, math.pi]
     assert list(back.contact_lost) == [False, True, False]
+
+
+def test_installed_cli_runs_like_a_user_runs_it():
+    # `nip-twin` as installed by colcon (what `./dev shell` puts on PATH and `ros2 run
+    # nip_twin nip-twin` starts): prints the parameters and derived quantities as JSON, and
+    # finds the packaged config/nip.yaml from the install prefix.
+    import json
+    import subprocess
+
+    exe = os.path.join(get_package_prefix("nip_twin"), "lib", "nip_twin", "nip-twin")
+    out = subprocess.run([exe, "params", "--json"], capture_output=True, text=True, check=True, cwd="/")
+    derived = json.loads(out.stdout)["derived"]
+    assert derived["static_force_N"] == pytest.approx(60_000.0)
+    bad = subprocess.run([exe, "params", "--thickness-mm", "-1"], capture_output=True, text=True, cwd="/")
+    assert bad.returncode == 2 and "thickness_mm" in bad.stderr
