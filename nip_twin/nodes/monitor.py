@@ -46,7 +46,7 @@ import time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, WrenchStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -54,6 +54,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from nip_twin.estimators import EstimatorConfig
+from nip_twin.nodes._descriptors import node_parameter_descriptor, nip_parameter_descriptor
 from nip_twin.monitor import (PredictionWorker, Thresholds, VibrationMonitor,
                               format_summary)
 from nip_twin.params import SPECS, NipParameters, ParameterError
@@ -106,38 +107,6 @@ _THRESHOLD_DOC = {
 }
 
 
-def _nip_descriptor(spec) -> ParameterDescriptor:
-    d = ParameterDescriptor(name=spec.name, description=spec.description)
-    if spec.choices:
-        d.type = ParameterType.PARAMETER_STRING
-        d.additional_constraints = "one of " + ", ".join(spec.choices)
-    else:
-        d.type = ParameterType.PARAMETER_DOUBLE
-        d.additional_constraints = f"allowed {spec.range_text()} (checked by NipParameters)"
-        d.floating_point_range = [FloatingPointRange(
-            from_value=float(spec.low) if spec.low is not None else -math.inf,
-            to_value=float(spec.high) if spec.high is not None else math.inf, step=0.0)]
-    return d
-
-
-def _plain_descriptor(name, default, description, rng, read_only) -> ParameterDescriptor:
-    d = ParameterDescriptor(name=name, description=description, read_only=read_only)
-    if isinstance(default, bool):
-        d.type = ParameterType.PARAMETER_BOOL
-    elif isinstance(default, str):
-        d.type = ParameterType.PARAMETER_STRING
-        if name in _CHOICES:
-            d.additional_constraints = "one of " + ", ".join(_CHOICES[name])
-    elif isinstance(default, int):
-        d.type = ParameterType.PARAMETER_INTEGER
-    else:
-        d.type = ParameterType.PARAMETER_DOUBLE
-        if rng is not None:
-            d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]),
-                                                         step=0.0)]
-    return d
-
-
 def _stamp_s(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
@@ -152,13 +121,14 @@ class MonitorNode(Node):
         super().__init__(node_name, **kwargs)
         defaults = NipParameters.default().to_mapping()
         for spec in SPECS:
-            self.declare_parameter(spec.name, defaults[spec.name], _nip_descriptor(spec))
+            self.declare_parameter(spec.name, defaults[spec.name], nip_parameter_descriptor(spec))
         for name, (default, desc, rng) in NODE_PARAMETERS.items():
-            self.declare_parameter(name, default, _plain_descriptor(name, default, desc, rng, True))
+            self.declare_parameter(name, default, node_parameter_descriptor(
+                name, default, desc, rng, read_only=True, choices=_CHOICES.get(name)))
         for name, default in THRESHOLD_PARAMETERS.items():
             lo, hi, _ = Thresholds.RANGES[name]
-            self.declare_parameter(name, float(default), _plain_descriptor(
-                name, float(default), _THRESHOLD_DOC[name], (lo, min(hi, 1e300)), False))
+            self.declare_parameter(name, float(default), node_parameter_descriptor(
+                name, float(default), _THRESHOLD_DOC[name], (lo, min(hi, 1e300)), read_only=False))
 
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         for name, choices in _CHOICES.items():

@@ -59,7 +59,7 @@ import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -68,6 +68,7 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from nip_twin.integrator import DEFAULT_DT_S, NipIntegrator
+from nip_twin.nodes._descriptors import node_parameter_descriptor, nip_parameter_descriptor
 from nip_twin.params import SPECS, NipParameters, ParameterError
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint
 from nip_twin_msgs.srv import Kick
@@ -96,35 +97,6 @@ NODE_PARAMETERS = {
     "report_period_s": (10.0, "period of the timing report (log line and /diagnostics) [s]",
                         (0.1, 3600.0)),
 }
-
-
-def _descriptor_for_spec(spec) -> ParameterDescriptor:
-    d = ParameterDescriptor(name=spec.name, description=spec.description)
-    if spec.choices:
-        d.type = ParameterType.PARAMETER_STRING
-        d.additional_constraints = "one of " + ", ".join(spec.choices)
-    else:
-        d.type = ParameterType.PARAMETER_DOUBLE
-        d.additional_constraints = f"allowed {spec.range_text()} (checked by NipParameters)"
-        d.floating_point_range = [FloatingPointRange(
-            from_value=float(spec.low) if spec.low is not None else -math.inf,
-            to_value=float(spec.high) if spec.high is not None else math.inf, step=0.0)]
-    # The integrator keeps one revolution of history: the circumference is fixed for a run.
-    d.read_only = spec.name == "cover_circumference_m"
-    return d
-
-
-def _descriptor_for_node_param(name, default, description, rng) -> ParameterDescriptor:
-    d = ParameterDescriptor(name=name, description=description, read_only=True)
-    if isinstance(default, bool):
-        d.type = ParameterType.PARAMETER_BOOL
-    elif isinstance(default, str):
-        d.type = ParameterType.PARAMETER_STRING
-    else:
-        d.type = ParameterType.PARAMETER_DOUBLE
-    if rng is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=rng[0], to_value=rng[1], step=0.0)]
-    return d
 
 
 #: Upper edges [s] of the lateness histogram (constant memory; gives the percentiles reported).
@@ -156,9 +128,11 @@ class SimulatorNode(Node):
         super().__init__(node_name, **kwargs)
         defaults = NipParameters.default().to_mapping()
         for spec in SPECS:
-            self.declare_parameter(spec.name, defaults[spec.name], _descriptor_for_spec(spec))
+            # The integrator keeps one revolution of history: the circumference is fixed for a run.
+            self.declare_parameter(spec.name, defaults[spec.name], nip_parameter_descriptor(
+                spec, read_only=spec.name == "cover_circumference_m"))
         for name, (default, desc, rng) in NODE_PARAMETERS.items():
-            self.declare_parameter(name, default, _descriptor_for_node_param(name, default, desc, rng))
+            self.declare_parameter(name, default, node_parameter_descriptor(name, default, desc, rng))
 
         values = {spec.name: self.get_parameter(spec.name).value for spec in SPECS}
         self._params = NipParameters.from_mapping(values)   # raises ParameterError naming value/range
