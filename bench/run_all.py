@@ -4,7 +4,9 @@
 
 Each benchmark script runs in its own process (``--json`` to a temporary file); bench_single's
 jitcdde tolerance at equal accuracy is passed to bench_ensemble. Every figure's ratio is
-against a baseline measured in the same run (see each script's docstring). The estimator
+against a baseline measured in the same run (see each script's docstring). Monitor latency and
+recording (bench_monitor_latency.py, bench_recording.py) start ROS nodes: run bench/run after
+``eval "$(./dev env)"`` (with ROS_DOMAIN_ID of your own), else their rows say "not measured". The estimator
 table comes from bench/bench_estimators.py (its author's script, printed as it prints it).
 """
 
@@ -23,16 +25,20 @@ sys.path.insert(0, HERE)
 
 from _common import machine, markdown, row  # noqa: E402
 
-SLOTS = [
-    row("e. monitor", "end-to-end latency, state publish → status including it, median / p99, 1 kHz input",
-        "not measured yet", "ms", note="monitor node pending"),
-    row("e. monitor", "end-to-end latency, median / p99, 10 kHz input", "not measured yet", "ms",
-        note="monitor node pending"),
-    row("f. recording", "messages/s recorded with no loss (published vs recorded), 1 kHz",
-        "not measured yet", "msg/s", note="recorder node pending"),
-    row("f. recording", "messages/s recorded with no loss, 10 kHz (10× the default rate)",
-        "not measured yet", "msg/s", note="recorder node pending"),
-]
+# e. monitor latency and f. recording need the ROS environment (eval "$(./dev env)"): without
+# rclpy each script prints its rows as "not measured" with the reason; if one fails, these stand.
+ROS_FALLBACK = {
+    "bench_monitor_latency.py": [
+        row("e. monitor", "end-to-end latency, state publish → status including it, median / p99, 1 kHz input",
+            "not measured", "ms", note="bench_monitor_latency.py failed (see stderr)"),
+        row("e. monitor", "end-to-end latency, median / p99, 10 kHz input", "not measured", "ms",
+            note="bench_monitor_latency.py failed (see stderr)")],
+    "bench_recording.py": [
+        row("f. recording", "messages/s recorded with no loss (published vs recorded), 1 kHz",
+            "not measured", "msg/s", note="bench_recording.py failed (see stderr)"),
+        row("f. recording", "messages/s recorded with no loss, 10 kHz (10× the default rate)",
+            "not measured", "msg/s", note="bench_recording.py failed (see stderr)")],
+}
 
 
 def _run(script, args, tmp):
@@ -81,7 +87,14 @@ def main(argv=None):
     walls["bench_estimators"] = time.perf_counter() - t0
     rows.append(row("e. monitor", "estimator throughput on a synthetic recorded signal",
                     "see the estimators table", "samples/s", note="bench/bench_estimators.py"))
-    rows += SLOTS
+    with tempfile.TemporaryDirectory() as tmp:
+        for script, fallback in ROS_FALLBACK.items():
+            try:
+                data, _, walls[script[:-3]] = _run(script, q, tmp)
+                rows += data["rows"]
+            except SystemExit as exc:
+                sys.stderr.write(f"{exc}\n")
+                rows += fallback
     total = time.perf_counter() - t_start
 
     lines = ["## Machine", "",
