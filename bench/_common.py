@@ -194,3 +194,39 @@ def jitcdde_run(dde, times, atol, rtol, max_step=None, kick=KICK, params=None):
         dde.set_integration_parameters(atol=atol, rtol=rtol, **kw)
         dde.adjust_diff()
         return np.array([dde.integrate(T)[0] for T in times])
+
+
+# ---------------------------------------------------------------- ROS process helpers
+def node_executable(name: str) -> str:
+    """<prefix>/lib/nip_twin/<name>, resolved the way `ros2 run nip_twin <name>` does."""
+    from ament_index_python.packages import get_package_prefix
+
+    return os.path.join(get_package_prefix("nip_twin"), "lib", "nip_twin", name)
+
+
+def stop_process(proc, sig=None, timeout: float = 10.0):
+    """Send ``sig`` (default SIGINT), wait, kill after ``timeout``; close ``proc._log`` if set."""
+    import signal
+    import subprocess
+
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT if sig is None else sig)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+    log = getattr(proc, "_log", None)
+    if log is not None:
+        log.close()
+    return proc.returncode
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far [s] (from /proc), NaN if it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except OSError:
+        return float("nan")

@@ -37,21 +37,12 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from _common import ROOT, cli, finish, row  # noqa: E402
+from _common import ROOT, cli, cpu_seconds, finish, node_executable, row, stop_process  # noqa: E402
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 70))
 
 BENCH = "e. monitor"
-
-
-def _cpu_s(pid):
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    except OSError:
-        return float("nan")
 
 
 def _pct(a, q):
@@ -166,22 +157,6 @@ class Bench:
         rclpy.shutdown(context=self.ctx)
 
 
-def _executable(name):
-    from ament_index_python.packages import get_package_prefix
-
-    return os.path.join(get_package_prefix("nip_twin"), "lib", "nip_twin", name)
-
-
-def _stop(proc, timeout=10.0):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5)
-
-
 def measure_round_trip(b, ns, logdir, seconds):
     import numpy as np
 
@@ -197,7 +172,7 @@ def measure_round_trip(b, ns, logdir, seconds):
         stamps, pubt, _ = b.stream(b.ping_pub, 1000.0, seconds)
         time.sleep(1.0)
     finally:
-        _stop(echo)
+        stop_process(echo)
         log.close()
     sent = dict(zip(stamps.tolist(), pubt.tolist()))
     rtt = np.array([(t - sent[k]) * 1e-6 for t, k in b.pongs if k in sent])
@@ -208,7 +183,7 @@ def measure_monitor(b, ns, logdir, fs, seconds):
     import numpy as np
 
     log = open(os.path.join(logdir, f"monitor_{int(fs)}.log"), "w")
-    mon = subprocess.Popen([_executable("monitor"), "--ros-args", "-r", f"__ns:={ns}",
+    mon = subprocess.Popen([node_executable("monitor"), "--ros-args", "-r", f"__ns:={ns}",
                             "-p", f"sample_rate_Hz:={fs}", "-p", "log_period_s:=0.0",
                             "-p", "prediction_worker:=thread"],
                            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT)
@@ -218,7 +193,7 @@ def measure_monitor(b, ns, logdir, fs, seconds):
                "the monitor's subscription and first statuses")
         time.sleep(0.3)
         b.statuses.clear()
-        cpu0, w0 = _cpu_s(mon.pid), time.perf_counter()
+        cpu0, w0 = cpu_seconds(mon.pid), time.perf_counter()
         stamps, pubt, pub_wall = b.stream(b.state_pub, fs, seconds,
                                           lambda t: 1e-6 * math.sin(2 * math.pi * 82.0 * t))
         # the statuses that cover the last samples (the queue may still hold some)
@@ -227,10 +202,10 @@ def measure_monitor(b, ns, logdir, fs, seconds):
         while time.monotonic() < end and not (b.statuses and b.statuses[-1][1] >= last - 1e-7):
             time.sleep(0.05)
         time.sleep(0.3)
-        cpu = (_cpu_s(mon.pid) - cpu0) / (time.perf_counter() - w0)
+        cpu = (cpu_seconds(mon.pid) - cpu0) / (time.perf_counter() - w0)
         alive = mon.poll() is None
     finally:
-        _stop(mon)
+        stop_process(mon)
         log.close()
     st = np.array([(r, l) for r, l, _ in b.statuses], dtype=float)
     accepted = b.statuses[-1][2] if b.statuses else 0

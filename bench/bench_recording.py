@@ -37,7 +37,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from _common import ROOT, cli, finish, row  # noqa: E402
+from _common import ROOT, cli, cpu_seconds, finish, node_executable, row, stop_process  # noqa: E402
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 70))
@@ -45,30 +45,12 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 70))
 BENCH = "f. recording"
 
 
-def _executable(name):
-    from ament_index_python.packages import get_package_prefix
-
-    return os.path.join(get_package_prefix("nip_twin"), "lib", "nip_twin", name)
-
-
 def _start(exe, args, log_path):
     log = open(log_path, "w")
-    p = subprocess.Popen([_executable(exe), "--ros-args", *args], stdout=log, stderr=subprocess.STDOUT,
+    p = subprocess.Popen([node_executable(exe), "--ros-args", *args], stdout=log, stderr=subprocess.STDOUT,
                          stdin=subprocess.DEVNULL, cwd=ROOT)
     p._log = log
     return p
-
-
-def _stop(p, sig=signal.SIGINT, timeout=20.0):
-    if p.poll() is None:
-        p.send_signal(sig)
-        try:
-            p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(5)
-    p._log.close()
-    return p.returncode
 
 
 def _wait(pred, timeout, what):
@@ -82,15 +64,6 @@ def _wait(pred, timeout, what):
 def _read(path):
     with open(path) as f:
         return f.read()
-
-
-def _cpu_s(pid):
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    except OSError:
-        return float("nan")
 
 
 def read_bag(bag):
@@ -120,19 +93,19 @@ def run_rate(ns, tmp, fs, seconds):
                      os.path.join(tmp, f"sim_{int(fs)}.log"))
         time.sleep(2.5)   # simulator start-up (numba warm start ~1.5 s); the window is set by the stamps
         t0 = time.monotonic()
-        c_rec0, c_sim0 = _cpu_s(rec.pid), _cpu_s(sim.pid)
+        c_rec0, c_sim0 = cpu_seconds(rec.pid), cpu_seconds(sim.pid)
         time.sleep(seconds)
         dt = time.monotonic() - t0
-        cpu_rec, cpu_sim = (_cpu_s(rec.pid) - c_rec0) / dt, (_cpu_s(sim.pid) - c_sim0) / dt
-        rc_sim = _stop(sim)
+        cpu_rec, cpu_sim = (cpu_seconds(rec.pid) - c_rec0) / dt, (cpu_seconds(sim.pid) - c_sim0) / dt
+        rc_sim = stop_process(sim)
         sim_out = _read(sim._log.name)
         sim = None
-        rc_rec = _stop(rec, signal.SIGTERM, 30.0)
+        rc_rec = stop_process(rec, signal.SIGTERM, 30.0)
     finally:
         if sim is not None:
-            _stop(sim)
+            stop_process(sim)
         if rec.poll() is None:
-            _stop(rec, signal.SIGTERM, 30.0)
+            stop_process(rec, signal.SIGTERM, 30.0)
     rec_out = _read(rec._log.name)
     m = re.search(r"published (\d+) samples in ([\d.]+) s of schedule: ([\d.]+) Hz", sim_out)
     published = int(m.group(1)) if m else None
@@ -173,7 +146,7 @@ def main(argv=None):
     try:
         import rclpy  # noqa: F401
         import rosbags  # noqa: F401
-        _executable("recorder")
+        node_executable("recorder")
     except Exception as exc:
         reason = f"not measured: no ROS environment ({exc}); run after eval \"$(./dev env)\""
         rows = [row(BENCH, "messages/s recorded with no loss (published vs recorded), 1 kHz", "not measured",
