@@ -259,8 +259,8 @@ class NipParameters:
             doc = yaml.safe_load(path.read_text())
         except (OSError, yaml.YAMLError) as exc:
             raise ParameterError(f"cannot read parameter file {path}: {exc}") from exc
-        return cls.from_mapping(ros_parameters_from_document(doc, node_name, source=str(path)),
-                                base=None if path.resolve() == DEFAULT_CONFIG else cls.default())
+        # Names the file leaves out come from the packaged defaults (from_mapping's base).
+        return cls.from_mapping(ros_parameters_from_document(doc, node_name, source=str(path)))
 
     @classmethod
     def default(cls) -> "NipParameters":
@@ -399,17 +399,6 @@ class NipParameters:
         return (math.sqrt(self.stiffness1_N_per_m / self.mass1_kg) / (2 * math.pi),
                 math.sqrt(self.stiffness2_N_per_m / self.mass2_kg) / (2 * math.pi))
 
-    def coupled_frequencies_Hz(self) -> tuple[float, float]:
-        """Undamped natural frequencies [Hz] of the two-roll system with the effective static
-        nip stiffness k_c (1 − c_e) (a delayed value equal to the current one), lower first."""
-        import numpy as np
-
-        kc = self.nip_stiffness_N_per_m * (1.0 - self.relaxation_fraction)
-        k = np.array([[self.stiffness1_N_per_m + kc, -kc], [-kc, self.stiffness2_N_per_m + kc]])
-        m = np.array([self.mass1_kg, self.mass2_kg])
-        w2 = np.linalg.eigvalsh(k / np.sqrt(np.outer(m, m)))
-        return tuple(float(np.sqrt(w)) / (2 * math.pi) for w in w2)  # type: ignore[return-value]
-
     @property
     def nip_mode_frequency_Hz(self) -> float:
         """Frequency of the antisymmetric nip mode without the delayed term, sqrt((k+2k_c)/m)/2π
@@ -481,6 +470,4 @@ def ros_parameters_from_document(doc: Any, node_name: str | None, source: str) -
         found = True
     if not found:
         raise ParameterError(f"{source}: no '/**' section" + (f" nor '{node_name}'" if node_name else ""))
-    # Keys that are not nip parameters but are legitimate ROS parameters of the nodes are
-    # left to the caller: keep only ours, report the rest as unknown in from_mapping.
     return merged

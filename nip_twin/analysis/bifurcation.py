@@ -24,17 +24,20 @@ __all__ = ["settled_amplitude", "Diagram", "bifurcation_diagram", "unstable_cycl
 
 
 def settled_amplitude(params: NipParameters, start_amplitude_m: float, duration_s: float = 60.0,
-                      tail_s: float = 2.0, dt_s: float = 2e-4) -> tuple[float, float]:
-    """(half peak-to-peak of x1 over the last ``tail_s`` [m], fraction of samples with contact lost), starting
-    on the antisymmetric mode x1 = −x2 with x1 amplitude ``start_amplitude_m`` at the nip-mode
-    frequency (the past is that oscillation)."""
-    omega = 2 * math.pi * params.nip_mode_frequency_Hz
+                      tail_s: float = 2.0, dt_s: float = 2e-4, omega: float | None = None) -> tuple[float, float]:
+    """(half peak-to-peak of x1 over the last ``tail_s`` [m], fraction of samples with contact
+    lost), starting on the antisymmetric mode x1 = −x2 with x1 amplitude ``start_amplitude_m``
+    at ω [rad/s] (default: the nip-mode frequency); the past is that oscillation. Sampled at
+    1 kHz whatever the step."""
+    if omega is None:
+        omega = 2 * math.pi * params.nip_mode_frequency_Hz
     a = start_amplitude_m
 
     def past(theta):
         return 2 * a * np.cos(omega * theta), -2 * a * omega * np.sin(omega * theta)
 
-    integ = NipIntegrator(params, dt_s, initial=(a, 0.0, -a, 0.0), past=past, record_every=5)
+    every = max(1, int(round(1e-3 / dt_s)))
+    integ = NipIntegrator(params, dt_s, initial=(a, 0.0, -a, 0.0), past=past, record_every=every)
     s = integ.advance(duration_s)
     tail = s.t > duration_s - tail_s
     return _half_range(s.x1[tail]), float(np.mean(s.contact_lost))
@@ -106,16 +109,9 @@ def bifurcation_diagram(params: NipParameters, thicknesses_m, duration_s: float 
     return Diagram(params.speed_mps, params.delay_s, params.hold, s_arr, small, large, lost, hopf, branches)
 
 
-def _mode_start(params: NipParameters, amplitude: float, omega: float, duration_s: float,
-                dt_s: float = 1e-4) -> float:
-    """Half peak-to-peak of x1 over the last second, starting on the critical mode (x2 = −x1) of x1 amplitude
-    ``amplitude`` at frequency ω, with the past equal to that oscillation."""
-    def past(theta):
-        return 2 * amplitude * np.cos(omega * theta), -2 * amplitude * omega * np.sin(omega * theta)
-
-    integ = NipIntegrator(params, dt_s, initial=(amplitude, 0.0, -amplitude, 0.0), past=past, record_every=10)
-    s = integ.advance(duration_s)
-    return _half_range(s.x1[s.t > duration_s - 1.0])
+def _mode_start(params: NipParameters, amplitude: float, omega: float, duration_s: float) -> float:
+    """Settled amplitude over the last second from the critical mode at ω (step 1e-4 s)."""
+    return settled_amplitude(params, amplitude, duration_s, tail_s=1.0, dt_s=1e-4, omega=omega)[0]
 
 
 def unstable_cycle_amplitude(params: NipParameters, omega: float, guess_m: float, bracket=(0.5, 1.5),

@@ -260,7 +260,6 @@ def _term_scale(lam, A0, A1, tau):
 def _newton_vectorised(lam0, A0, A1, tau, tol, maxiter):
     """Newton on det Delta for an array of starts. Returns (lam, converged)."""
     lam = np.array(lam0, dtype=complex).ravel()
-    n = A0.shape[0]
     active = np.ones(lam.shape, dtype=bool)
     converged = np.zeros(lam.shape, dtype=bool)
     last = np.full(lam.shape, np.inf)

@@ -152,9 +152,7 @@ class OperatingPointStability:
     nearest_stable_speed_mps: float
 
     def as_dict(self) -> dict:
-        d = asdict(self)
-        d["thickness_crossings"] = [c if isinstance(c, dict) else c for c in d["thickness_crossings"]]
-        return d
+        return asdict(self)
 
 
 def assess(params: NipParameters, thickness_range_m: tuple[float, float] | None = None,

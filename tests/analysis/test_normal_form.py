@@ -33,16 +33,20 @@ def test_g1_matches_finite_difference_of_rightmost_root():
     assert hp.g1 == pytest.approx((re[1] - re[0]) / (2e-4 * h_c), rel=1e-5)
 
 
-def test_supercritical_cycle_amplitude_matches_simulation():
-    # Thick edge of the 480 m/min stripe (s_c ≈ 1.05 mm): supercritical, a stable cycle
-    # grows on the thinner side. Simulated from the predicted amplitude for 80 s (settled:
-    # the cycle attracts at ≈ 2 g1 (h − h_c) ≥ 0.4 1/s). The normal form is the leading term
-    # of an expansion in μ = (h − h_c)/h_c, so its relative error is O(μ): measured −2.0 %,
-    # −3.9 %, −9.5 % at μ = 1, 2, 5 % (`nip-twin check-normal-form --speed-mpm 480
-    # --near-mm 1.05`). Asserted: |error| < 3 μ and growing with μ.
-    out = check_normal_form(P480, 1.05e-3, (0.01, 0.02, 0.05))
-    assert out["hopf_point"]["kind"] == "supercritical"
-    assert out["hopf_point"]["unstable_side"] == "thinner"
+@pytest.mark.parametrize("near_m,kind,unstable_side", [(1.05e-3, "supercritical", "thinner"),
+                                                       (0.95e-3, "subcritical", "thicker")])
+def test_cycle_amplitude_matches_simulation(near_m, kind, unstable_side):
+    # The two edges of the 480 m/min stripe. Supercritical (thick edge, s_c ≈ 1.05 mm): the
+    # stable cycle on the thinner side, simulated for 80 s from the predicted amplitude (it
+    # attracts at ≈ 2 g1 (h − h_c) ≥ 0.4 1/s). Subcritical (thin edge, s_c ≈ 0.95 mm): the
+    # unstable cycle on the stable (thinner) side, by bisection on the initial amplitude of
+    # the critical mode. The normal form is the leading term of an expansion in
+    # μ = (h − h_c)/h_c, so its relative error is O(μ). Measured (`nip-twin check-normal-form
+    # --speed-mpm 480 --near-mm 1.05` / `0.95`): −2.0/−3.9/−9.5 % (super) and
+    # −3.0/−5.4/−12.1 % (sub) at μ = 1/2/5 %. Asserted: |error| < 3 μ and growing with μ.
+    out = check_normal_form(P480, near_m, (0.01, 0.02, 0.05))
+    assert out["hopf_point"]["kind"] == kind
+    assert out["hopf_point"]["unstable_side"] == unstable_side
     errors = [r["relative_error"] for r in out["rows"]]
     for mu, err in zip((0.01, 0.02, 0.05), errors):
         assert abs(err) < 3 * mu, (mu, errors)
@@ -55,21 +59,6 @@ def test_no_cycle_on_the_wrong_side():
     hp = normal_form(P480, 1.05e-3)
     s_stable = 1 / (hp.critical_inverse_thickness_per_m * 0.99)
     assert np.isnan(hp.amplitude_x1_m(s_stable))
-
-
-def test_subcritical_unstable_cycle_amplitude_by_bisection():
-    # Thin edge of the 480 m/min stripe (s_c ≈ 0.95 mm): subcritical; on the stable (thinner)
-    # side an unstable cycle separates decay from escape to a large stable cycle. Bisection
-    # on the initial amplitude of the critical mode locates it. Measured errors vs the normal
-    # form: −3.0 %, −5.4 %, −12.1 % at μ = 1, 2, 5 % (`nip-twin check-normal-form
-    # --speed-mpm 480 --near-mm 0.95`; O(μ) as expected). Asserted: |error| < 3 μ, growing.
-    out = check_normal_form(P480, 0.95e-3, (0.01, 0.02, 0.05))
-    assert out["hopf_point"]["kind"] == "subcritical"
-    assert out["hopf_point"]["unstable_side"] == "thicker"
-    errors = [r["relative_error"] for r in out["rows"]]
-    for mu, err in zip((0.01, 0.02, 0.05), errors):
-        assert abs(err) < 3 * mu, (mu, errors)
-    assert abs(errors[0]) < abs(errors[1]) < abs(errors[2])
 
 
 def test_growth_rate_near_hopf_point_matches_root_and_g1():
