@@ -37,7 +37,7 @@ from .estimators import EstimatorConfig, OnlineVibrationEstimator, VibrationEsti
 from .params import NipParameters
 
 __all__ = ["SIGNALS", "SIGNAL_UNITS", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
-           "PredictionWorker", "Thresholds", "MonitorStatus", "VibrationMonitor", "classify",
+           "cycle_extrapolation", "CHECKED_RELATIVE_DISTANCE", "PredictionWorker", "Thresholds", "MonitorStatus", "VibrationMonitor", "classify",
            "format_summary", "plot_envelope"]
 
 #: Measured quantities the monitor understands, and their units.
@@ -80,7 +80,9 @@ class Prediction:
     means here: for a subcritical cycle at a stable point, the disturbance amplitude the nip
     absorbs before it jumps to large vibration; for a supercritical cycle at an unstable
     point, the expected settled amplitude. ``cycle_relative_distance``: |s − s_c|/s_c of the
-    crossing used (the normal form's error grows with it: 7 % at 5 % from s_c, MODEL check).
+    crossing used (the normal form's error grows with it: −9.5 % supercritical, −12.1 %
+    subcritical at 5 % from s_c, ``nip-twin check-normal-form``). ``cycle_extrapolated``:
+    the number is outside what the normal form can vouch for (:func:`cycle_extrapolation`).
     """
 
     speed_mps: float
@@ -100,6 +102,7 @@ class Prediction:
     ratio_y_to_x1: float
     force_per_x1_N_per_m: float
     compute_time_s: float = math.nan
+    cycle_extrapolated: bool = False
 
     @property
     def frequency_Hz(self) -> float:
@@ -121,6 +124,32 @@ class Prediction:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+
+#: Largest |s − s_c|/s_c at which the normal form's amplitude was checked against simulation
+#: (docs/analysis.md: errors −9.5 % / −12.1 % there); beyond it the number is extrapolated.
+CHECKED_RELATIVE_DISTANCE = 0.05
+
+
+def cycle_extrapolation(relative_distance: float, amplitude_x1_m: float, ratio_y_to_x1: float,
+                        penetration_m: float) -> str:
+    """Why a normal-form cycle amplitude is an extrapolation, or "" if it is not.
+
+    Two limits: the distance from the crossing beyond :data:`CHECKED_RELATIVE_DISTANCE`
+    (the truncated normal form's error grows linearly with it), and a penetration amplitude
+    |x1 − x2| (MODEL.md: δ = δ0 + x1 − x2) at or above the static penetration δ0, where the
+    rolls would separate: the Taylor expansion of (1 + u)^{3/2}, u = (x1 − x2)/δ0, behind the
+    normal form only holds for |u| < 1, and the real motion loses contact first.
+    """
+    why = []
+    if math.isfinite(relative_distance) and relative_distance > CHECKED_RELATIVE_DISTANCE:
+        why.append(f"{100 * relative_distance:.1f} % from the crossing, beyond the "
+                   f"{100 * CHECKED_RELATIVE_DISTANCE:g} % checked by simulation")
+    y = abs(amplitude_x1_m * ratio_y_to_x1)
+    if math.isfinite(y) and y >= penetration_m:
+        why.append(f"x1 - x2 amplitude {y:.3g} m >= static penetration {penetration_m:.3g} m: "
+                   f"contact would be lost first")
+    return "; ".join(why)
 
 
 def limit_cycle_at(params: NipParameters, crossings, normal_form_fn=None):
@@ -170,6 +199,10 @@ def predict(params: NipParameters) -> Prediction:
             meaning = "stable cycle: the expected settled vibration amplitude"
         else:
             meaning = f"{kind} cycle of the crossing at {sc * 1e3:.4f} mm"
+    dist = abs(params.thickness_m - sc) / sc if math.isfinite(sc) else nan
+    extrapolated = cycle_extrapolation(dist, amp, ry, params.penetration_m) if found else ""
+    if extrapolated:
+        meaning += f" (EXTRAPOLATED: {extrapolated})"
     return Prediction(
         speed_mps=params.speed_mps, thickness_m=params.thickness_m, hold=params.hold,
         stable=a.stable, growth_rate_per_s=a.rightmost_root_real_per_s,
@@ -177,9 +210,9 @@ def predict(params: NipParameters) -> Prediction:
         critical_thickness_m=a.critical_thickness_m, chatter_frequency_Hz=a.chatter_frequency_Hz,
         nearest_stable_speed_mps=a.nearest_stable_speed_mps, cycle_kind=kind,
         cycle_meaning=meaning, cycle_crossing_m=sc,
-        cycle_relative_distance=abs(params.thickness_m - sc) / sc if math.isfinite(sc) else nan,
+        cycle_relative_distance=dist,
         cycle_amplitude_x1_m=amp, ratio_y_to_x1=ry, force_per_x1_N_per_m=fx,
-        compute_time_s=time.perf_counter() - t0)
+        compute_time_s=time.perf_counter() - t0, cycle_extrapolated=bool(extrapolated))
 
 
 def _worker_init() -> None:
@@ -649,7 +682,8 @@ def format_summary(st: MonitorStatus, params: Optional[NipParameters] = None, na
            if math.isfinite(st.limit_cycle_amplitude) else "none")
     out += (f"; predicted {'stable' if p.stable else 'unstable'}: Re λ {p.growth_rate_per_s:+.3f} 1/s, "
             f"{p.frequency_Hz:.2f} Hz, limit cycle {cyc}")
-    pred_amp = (f"{st.limit_cycle_amplitude:.3e} {u} (ratio {st.amplitude_ratio:.3g})"
+    pred_amp = (f"{st.limit_cycle_amplitude:.3e} {u} (ratio {st.amplitude_ratio:.3g}"
+                f"{', extrapolated' if p.cycle_extrapolated else ''})"
                 if math.isfinite(st.limit_cycle_amplitude) else "none (no cycle)")
     out += f"; measured amplitude {amp} vs predicted {pred_amp}"
     if math.isfinite(st.growth_rate_error_per_s):

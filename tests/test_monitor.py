@@ -20,7 +20,7 @@ import pytest
 from nip_twin.estimators import EstimatorConfig, VibrationEstimate
 from nip_twin.integrator import NipIntegrator
 from nip_twin.monitor import (Level, Prediction, PredictionWorker, Regime, Thresholds, VibrationMonitor,
-                              classify, format_summary, limit_cycle_at, predict)
+                              classify, cycle_extrapolation, format_summary, limit_cycle_at, predict)
 from nip_twin.params import NipParameters
 
 BASE = NipParameters.default()
@@ -70,6 +70,9 @@ def test_prediction_at_the_unstable_point(pred480):
     assert p.cycle_crossing_m == pytest.approx(1.0513e-3, rel=1e-4)
     assert p.cycle_amplitude_x1_m == pytest.approx(8.97e-5, rel=2e-3)
     assert "settled" in p.cycle_meaning
+    # 4.9 % from s_c and x1 - x2 of 1.8e-4 m < delta0 = 2.46e-4 m: inside the checked range
+    assert p.cycle_relative_distance == pytest.approx(0.0488, abs=2e-4)
+    assert not p.cycle_extrapolated and "EXTRAPOLATED" not in p.cycle_meaning
     assert p.cycle_amplitude("x1_minus_x2") == pytest.approx(2 * p.cycle_amplitude_x1_m, rel=1e-6)
     assert p.cycle_amplitude("force") == pytest.approx(p.cycle_amplitude_x1_m * p.force_per_x1_N_per_m)
     assert p.nearest_stable_speed_mps != p.speed_mps
@@ -85,9 +88,21 @@ def test_prediction_at_the_stable_point(pred490):
     assert p.cycle_crossing_m == pytest.approx(1.1171e-3, rel=1e-4)
     assert p.cycle_amplitude_x1_m == pytest.approx(1.442e-4, rel=2e-3)
     assert "absorbs" in p.cycle_meaning
+    # 10.5 % from s_c, and x1 - x2 = 2.9e-4 m exceeds delta0: flagged, with both reasons
+    assert p.cycle_extrapolated
+    assert "10.5 % from the crossing" in p.cycle_meaning and "contact would be lost first" in p.cycle_meaning
     assert p.nearest_stable_speed_mps == p.speed_mps
     with pytest.raises(ValueError, match="signal = 'y' is not allowed"):
         p.cycle_amplitude("y")
+
+
+@pytest.mark.parametrize("dist,amp,expect", [
+    (0.049, 1e-4, ()), (0.051, 1e-4, ("5.1 % from the crossing",)),
+    (0.01, 1.3e-4, ("contact would be lost first",)),      # 2.6e-4 m of x1 - x2 >= 2.5e-4 m
+    (0.2, 2e-4, ("20.0 %", "contact")), (math.nan, math.nan, ())])
+def test_cycle_extrapolation_limits(dist, amp, expect):
+    why = cycle_extrapolation(dist, amp, 2.0, 2.5e-4)
+    assert bool(why) == bool(expect) and all(w in why for w in expect), why
 
 
 class _HP:

@@ -312,6 +312,7 @@ class MonitorNode(Node):
             m.limit_cycle_amplitude_x1 = p.cycle_amplitude_x1_m
             m.limit_cycle_thickness = p.cycle_crossing_m
             m.limit_cycle_meaning = p.cycle_meaning
+            m.limit_cycle_extrapolated = p.cycle_extrapolated
             m.nearest_stable_speed = p.nearest_stable_speed_mps
         else:
             for f in ("rightmost_root_real", "rightmost_root_imag", "critical_thickness", "chatter_frequency",
@@ -348,6 +349,7 @@ class MonitorNode(Node):
               ("critical_thickness_mm", fmt(p.critical_thickness_m * 1e3) if p else "n/a"),
               ("limit_cycle", (p.cycle_kind + ": " + p.cycle_meaning) if p else "n/a"),
               ("limit_cycle_amplitude", fmt(st.limit_cycle_amplitude)),
+              ("limit_cycle_extrapolated", str(p.cycle_extrapolated) if p else "n/a"),
               ("amplitude_ratio", fmt(st.amplitude_ratio)),
               ("stability_margin_per_s", fmt(st.stability_margin_per_s)),
               ("growth_rate_error_per_s", fmt(st.growth_rate_error_per_s)),

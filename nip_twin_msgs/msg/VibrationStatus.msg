@@ -48,6 +48,8 @@ uint8 limit_cycle_kind            # one of the CYCLE_* constants
 float64 limit_cycle_amplitude_x1  # m, predicted cycle as an amplitude of x1 (NaN if none)
 float64 limit_cycle_thickness     # m, crossing whose normal-form branch gives the cycle
 string limit_cycle_meaning        # what the predicted cycle amplitude means at this point
+bool limit_cycle_extrapolated     # outside the normal form's checked range: > 5 % from the crossing,
+                                  # or an x1 - x2 amplitude >= the static penetration (contact lost first)
 float64 growth_rate_error         # 1/s, measured_growth_rate - rightmost_root_real
 float64 nearest_stable_speed      # m/s, the current speed if stable, else the nearest stable one
 

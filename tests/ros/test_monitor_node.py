@@ -197,6 +197,9 @@ def test_regime_amplitude_and_growth_end_to_end(launch, probe, speed_mpm, stable
     assert last.limit_cycle_kind == (VibrationStatus.CYCLE_SUBCRITICAL if stable else VibrationStatus.CYCLE_SUPERCRITICAL)
     assert last.amplitude_ratio == pytest.approx(last.measured_amplitude / last.limit_cycle_amplitude)
     assert last.limit_cycle_amplitude == pytest.approx(2.0 * last.limit_cycle_amplitude_x1, rel=1e-6)
+    # 490: 10.5 % from its crossing and above delta0 (flagged); 480: 4.9 % away (checked range)
+    assert last.limit_cycle_extrapolated == stable
+    assert ("EXTRAPOLATED" in last.limit_cycle_meaning) == stable
     t_rec, _ = chk.true_signal()
     print(f"\n{speed_mpm:g} m/min: first valid status {first.last_sample_time - t_rec[0]:.2f} s into the "
           f"received record; {len(window)} statuses; max |growth - Re λ| {np.max(np.abs(growth_err)):.2e} 1/s; "
