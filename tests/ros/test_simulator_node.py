@@ -20,7 +20,7 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from nip_twin.params import NipParameters  # noqa: E402
-from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint  # noqa: E402
+from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint, VibrationStatus  # noqa: E402
 from nip_twin_msgs.srv import Kick  # noqa: E402
 
 from ros_helpers import REPO_ROOT, unique_namespace  # noqa: E402
@@ -282,6 +282,50 @@ def test_kick_service(launch, probe):
         res = probe.call(client, req)
         assert not res.success and word in res.message, res.message
     assert sim.alive(), sim.output()
+
+
+def test_large_kick_separates_the_rolls_and_contact_returns(launch, probe):
+    """Physics fault: a 1 mm step (4x the static penetration) drives the rolls apart on the
+    rebound. The simulator keeps its schedule, publishes no NaN/inf, flags every separated
+    sample (contact_lost, force exactly 0, penetration <= 0), contact returns by itself,
+    and the monitor beside it reports CONTACT_LOST and then leaves it."""
+    ns = unique_namespace("sep")
+    sim = start_simulator(launch, ns, "-p", "initial_x1_m:=0.0")
+    mon = launch("monitor", "--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", "status_rate_Hz:=20.0",
+                 name="mon" + ns.replace("/", "_"))
+    statuses = []
+    probe.node.create_subscription(VibrationStatus, f"{ns}/vibration_status", statuses.append, 100)
+    col = Collector(probe, ns)
+    col.wait_connected()
+    probe.spin_until(lambda: statuses and statuses[-1].prediction_state == "ready", 60.0, "monitor prediction")
+    col.wait_states(200)
+    assert not any(m.contact_lost for m, _ in col.states)
+
+    res = probe.call(probe.node.create_client(Kick, f"{ns}/kick"), Kick.Request(dx1=1.0e-3, mode="step"))
+    assert res.success, res.message
+    n0 = len(col.states)
+    probe.spin_until(lambda: any(s.contact_lost for s in statuses), 10.0, "the monitor's contact_lost")
+    col.wait_states(2500, timeout=20.0)
+    assert sim.alive() and mon.alive(), sim.output() + mon.output()
+    after = [m for m, _ in col.states[n0:]]
+    fields = ("x1", "x2", "v1", "v2", "penetration", "contact_half_width", "contact_force")
+    assert all(math.isfinite(getattr(m, f)) for m in after for f in fields)
+    lost = [i for i, m in enumerate(after) if m.contact_lost]
+    assert len(lost) > 50, "the kick did not separate the rolls"
+    # lost = zero force (model.contact_force: no contact at delta <= 0, and a contact cannot
+    # pull when the cover's delayed recovery and the rebound's damping term outweigh delta^1.5)
+    assert all((m.contact_force == 0.0) == m.contact_lost for m in after)
+    assert any(m.penetration <= 0.0 for m in after)
+    assert max(m.contact_force for m in after) > 5 * statistics.fmean(m.contact_force for m, _ in col.states[:n0])
+    # contact returns (about 0.8 s after the kick in the model) and stays
+    assert lost[-1] < len(after) - 1000, f"still separating at sample {lost[-1]} of {len(after)}"
+    stamps = [ns_of(m.header.stamp) for m, _ in col.states]
+    assert {b - a for a, b in zip(stamps, stamps[1:])} == {1_000_000}
+    seen = next(s for s in statuses if s.contact_lost)
+    assert seen.regime == VibrationStatus.REGIME_CONTACT_LOST and seen.level == 2, seen.message
+    probe.spin_until(lambda: not statuses[-1].contact_lost and
+                     statuses[-1].regime != VibrationStatus.REGIME_CONTACT_LOST, 10.0,
+                     "the monitor leaving CONTACT_LOST once contact is back")
 
 
 def test_two_nips_side_by_side_and_clock_mode(launch, probe):
