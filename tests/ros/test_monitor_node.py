@@ -378,3 +378,72 @@ def test_force_input_end_to_end(launch, probe):
     print(f"\nforce input, 480 m/min: max |growth - Re λ| {np.max(np.abs(growth_err)):.2e} 1/s; amplitude vs "
           f"Hilbert: max |err| {np.max(np.abs(errs)) * 100:.3f} % over {len(errs)}; A = {last.measured_amplitude:.4g} N")
     assert sim.alive() and mon.alive()
+
+
+def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, probe):
+    """Monitor input faults over DDS (displacement input fed from this process): before any
+    operating point the estimates run and the status says so (WARN); duplicate and inf
+    samples are skipped and counted; a burst of 5000 samples published at once is taken
+    (reliable, queue_depth 2000 + DDS history) or dropped without a crash; a publisher that
+    restarts at earlier stamps restarts the estimator; the estimate recovers each time."""
+    ns = unique_namespace("flt")
+    name = ns.strip("/")
+    mon = launch("monitor", "--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", f"nip_name:={name}",
+                 "-p", "input:=displacement", "-p", "signal:=x1", "-p", "stale_timeout_s:=2.0",
+                 name="mon_" + name)
+    chk = Checker(probe, ns, states=False)
+    msg = PointStamped()
+
+    def new_publisher():
+        pub = probe.node.create_publisher(PointStamped, f"{ns}/displacement", 1000)
+        probe.spin_until(lambda: pub.get_subscription_count() > 0, 30.0, "the monitor's subscription")
+        return pub
+
+    def send(pub, t0, n, amp, dup_every=0, inf_every=0, pace=True):
+        dups = infs = 0
+        for k in range(n):
+            t = t0 + k * 1e-3
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t - int(t)) * 1e9))
+            bad = inf_every and k % inf_every == 3
+            infs += bool(bad)
+            msg.point.x = math.inf if bad else amp * math.sin(2 * math.pi * 80.0 * (t - t0))
+            pub.publish(msg)
+            if dup_every and k % dup_every == 5:
+                pub.publish(msg)                  # the same stamp again
+                dups += 1
+            if pace and k % 100 == 99:
+                probe.spin_for(0.05)
+        return dups, infs
+
+    pub = new_publisher()
+    dups, infs = send(pub, 100.0, 3000, 1e-5, dup_every=50, inf_every=100)  # disjoint sets
+    st = chk.wait_for(lambda s: s.samples_accepted + s.samples_nonfinite + s.samples_out_of_order >= 3000 + dups,
+                      20.0, "the first stream counted")
+    assert st.prediction_state == "none" and "no operating point yet" in st.message and st.level == WARN
+    assert st.samples_out_of_order == dups and st.samples_nonfinite == infs, (dups, infs, st)
+    assert st.measured_amplitude == pytest.approx(1e-5, rel=AMPLITUDE_REL_TOL)
+    assert any("duplicate samples skipped" in s.message for s in chk.statuses), [s.message for s in chk.statuses]
+
+    # a burst: 5 s of stamps published as fast as possible, nothing spun meanwhile
+    n_before = chk.statuses[-1].samples_accepted
+    send(pub, 103.0, 5000, 2e-5, pace=False)
+    st = chk.wait_for(lambda s: s.samples_accepted > n_before + 1000 and s.last_sample_time > 107.5, 20.0,
+                      "the burst taken")
+    got = st.samples_accepted - n_before
+    print(f"\nburst: {got} of 5000 samples accepted")
+    assert mon.alive(), mon.output()
+    st = chk.wait_for(lambda s: s.amplitude_valid and s.measured_amplitude == pytest.approx(2e-5, rel=0.05),
+                      10.0, "the amplitude after the burst")
+
+    # the publisher restarts (new participant) with earlier stamps, as a restarted plant logger
+    probe.node.destroy_publisher(pub)
+    pub = new_publisher()
+    resets = chk.statuses[-1].input_resets
+    send(pub, 10.0, 3000, 3e-5)
+    st = chk.wait_for(lambda s: s.input_resets > resets and s.amplitude_valid
+                      and s.measured_amplitude == pytest.approx(3e-5, rel=AMPLITUDE_REL_TOL), 20.0,
+                      "the estimate on the restarted stream")
+    assert any("restarts" in s.message and s.level == WARN for s in chk.statuses[-40:])
+    # and STALE once it stops, then still alive
+    chk.wait_for(lambda s: s.level == STALE, 10.0, "STALE after the input stopped")
+    assert mon.alive(), mon.output()
