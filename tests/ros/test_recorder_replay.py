@@ -55,8 +55,9 @@ def published_count(sim) -> int:
     return int(m.group(1))
 
 
-def test_record_all_samples_at_1khz_sigterm_closes(launch, tmp_path):
-    """The recorder is stopped (SIGTERM) while the simulator still publishes: the bag must
+@pytest.mark.parametrize("stop_signal", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_record_all_samples_at_1khz_and_a_signal_closes(launch, tmp_path, stop_signal):
+    """The recorder is stopped (SIGTERM, or SIGINT as Ctrl-C) while the simulator still publishes: the bag must
     hold every sample the simulator published from the first one delivered to the stop, on
     both topics (stamps are exactly T0 + k/fs: no k may be missing). (Stopping the
     simulator first would also test its own exit: under load Fast DDS's asynchronous
@@ -67,7 +68,7 @@ def test_record_all_samples_at_1khz_sigterm_closes(launch, tmp_path):
     wait_for(lambda: "recording [" in rec.output(), 30, "recorder start")
     sim = launch("simulator", "-r", f"__ns:={ns}", name="simulator")
     wait_for(lambda: flushed_count(bag, f"{ns}/state") >= 2500, 40, "2.5 s of samples in the bag")
-    rec.proc.send_signal(signal.SIGTERM)
+    rec.proc.send_signal(stop_signal)
     assert rec.proc.wait(15) == 0, rec.output()
     assert sim.alive()
     assert (bag / "metadata.yaml").exists()
@@ -137,14 +138,36 @@ def np_diff(t):
     return [round(b - a, 6) for a, b in zip(t, t[1:])]
 
 
-def test_write_error_is_reported_and_flushed_data_stay_readable(tmp_path):
-    """A file-size limit makes writes fail with EFBIG, as a full disk fails with ENOSPC."""
-    ns = unique_namespace("full")
-    bag = tmp_path / "full"
-    limit = 300_000
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 300 kB tmpfs mounted for the test (needs CAP_SYS_ADMIN, as root on the CI machines)."""
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    res = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(mnt)],
+                         capture_output=True, text=True)
+    if res.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here ({res.stderr.strip()}): the RLIMIT_FSIZE case still runs")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], check=False)
 
-    def limit_file_size():
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+@pytest.mark.parametrize("limit_kind", ["full_disk", "file_size_limit"])
+def test_write_error_is_reported_and_flushed_data_stay_readable(request, tmp_path, limit_kind):
+    """The disk fills up (a 300 kB tmpfs: ENOSPC), or a file-size limit (RLIMIT_FSIZE: EFBIG)
+    makes the writes fail: the recorder says so naming the bag, exits 1, and what it flushed
+    before stays readable."""
+    ns = unique_namespace("full")
+    limit = 300_000
+    if limit_kind == "full_disk":
+        bag = request.getfixturevalue("small_disk") / "full"
+        error_text = "No space left on device"
+        limit_file_size = None
+    else:
+        bag = tmp_path / "full"
+        error_text = "File too large"
+
+        def limit_file_size():
+            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
     log = open(tmp_path / "rec.log", "w")
     rec = subprocess.Popen([executable("recorder"), "--ros-args", "-r", f"__ns:={ns}", "-p", f"bag:={bag}",
@@ -162,7 +185,7 @@ def test_write_error_is_reported_and_flushed_data_stay_readable(tmp_path):
         log.close()
     out = (tmp_path / "rec.log").read_text()
     assert rc == 1, out
-    assert str(bag) in out and "File too large" in out, out
+    assert str(bag) in out and error_text in out, out
     assert "Traceback" not in out
     r = bags.BagReader(bag)
     msgs = list(r.iter_messages())
