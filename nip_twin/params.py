@@ -37,7 +37,7 @@ from typing import Any, Mapping
 
 import yaml
 
-__all__ = ["ParameterError", "Spec", "SPECS", "NipParameters", "DEFAULT_CONFIG"]
+__all__ = ["ParameterError", "Spec", "SPECS", "NipParameters", "DEFAULT_CONFIG", "MAX_PARAMETER_FILE_BYTES"]
 
 
 def _find_default_config() -> Path:
@@ -54,6 +54,8 @@ def _find_default_config() -> Path:
 
 
 DEFAULT_CONFIG = _find_default_config()
+#: Largest parameter file read (bytes): a parameter file is a few kB; bounded before reading.
+MAX_PARAMETER_FILE_BYTES = 1 << 20
 
 
 class ParameterError(ValueError):
@@ -256,6 +258,10 @@ class NipParameters:
         """
         path = Path(path)
         try:
+            size = path.stat().st_size
+            if size > MAX_PARAMETER_FILE_BYTES:
+                raise ParameterError(f"parameter file {path} is {size} bytes, more than the "
+                                     f"{MAX_PARAMETER_FILE_BYTES} accepted")
             doc = yaml.safe_load(path.read_text())
         except (OSError, yaml.YAMLError) as exc:
             raise ParameterError(f"cannot read parameter file {path}: {exc}") from exc

@@ -83,7 +83,9 @@ BAD = [(-1.0, "out of range"), (0.0, "out of range"), (float("nan"), "out of ran
 @pytest.mark.parametrize("value,what", BAD, ids=[repr(b[0]) for b in BAD])
 def test_every_numeric_parameter_rejects_bad_values(p, spec, value, what):
     if value == 0.0 and not spec.low_open and spec.low == 0.0:
-        pytest.skip(f"{spec.name} allows 0")
+        # zero is inside the closed range [0, ...]: accepted (the case is then "zero allowed")
+        assert p.with_values(**{spec.name: 0.0}).to_mapping()[spec.name] == 0.0
+        return
     if value == 0.0 and spec.low is not None and spec.low > 0:
         what = "out of range"
     with pytest.raises(ParameterError) as err:
