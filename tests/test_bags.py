@@ -11,11 +11,13 @@ Sample bags (bags/) were recorded by the project's recorder from the simulator n
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import random
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -190,6 +192,69 @@ def test_random_bytes_and_byte_flips(tmp_path):
             assert str(f) in str(exc)
             continue
         assert len(msgs) <= 200
+
+
+@contextlib.contextmanager
+def no_hang(seconds: float, what: str):
+    """Fail (instead of hanging the suite) if the block runs longer than ``seconds``."""
+    def on_alarm(signum, frame):
+        raise AssertionError(f"{what}: still running after {seconds:g} s (a hang)")
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def test_fuzz_the_whole_read_path(tmp_path):
+    """300 damaged copies of a recording (fixed seed): cuts, byte flips, zeroed and
+    duplicated ranges, inserted noise. Each goes through BagReader and load_recording (the
+    replay path) under a 5 s deadline: the outcome is a clear BagError naming the file or a
+    read (for a cut: exactly a prefix of the original), never another exception and never a
+    hang. (A changed byte inside a message payload reads as a changed value: rosbags' MCAP
+    writer stores no chunk CRC (uncompressed_crc = 0), so there is nothing to check it
+    against; a CRC, where a bag has one, is checked.)"""
+    bag = tmp_path / "b"
+    _, data = write_bag(bag, 300, flush_every=30)
+    blob = (bag / "b.mcap").read_bytes()
+    rng = random.Random(20261212)
+    outcomes = {"error": 0, "partial": 0, "complete": 0}
+    for i in range(300):
+        b = bytearray(blob)
+        kind = i % 5
+        if kind == 0:
+            b = b[:rng.randrange(len(b))]
+        elif kind == 1:
+            for _ in range(rng.randint(1, 8)):
+                b[rng.randrange(len(b))] = rng.randrange(256)
+        elif kind == 2:
+            a, n = rng.randrange(len(b)), rng.randint(1, 64)
+            b[a:a + n] = bytes(len(b[a:a + n]))          # a zeroed range, same length
+        elif kind == 3:
+            a, n = rng.randrange(len(b)), rng.randint(1, 200)
+            b[a:a] = b[a:a + n]
+        else:
+            a = rng.randrange(len(b))
+            b[a:a] = rng.randbytes(rng.randint(1, 100))
+        f = tmp_path / f"fz{i}.mcap"
+        f.write_bytes(bytes(b))
+        with no_hang(5.0, f"case {i} (kind {kind})"):
+            try:
+                msgs = [m.data for m in BagReader(f).iter_messages()]
+                bags.load_recording(f)
+            except BagError as exc:
+                assert str(f) in str(exc), exc
+                outcomes["error"] += 1
+                continue
+        if kind == 0:
+            assert msgs == data[:len(msgs)], f"case {i}: a cut must leave a prefix"
+        assert len(msgs) <= 2 * len(data), f"case {i}: {len(msgs)} messages from {len(data)}"
+        outcomes["complete" if msgs == data else "partial"] += 1
+    print(f"\nfuzz 300 cases: {outcomes}")
+    assert outcomes["error"] > 0 and outcomes["partial"] + outcomes["complete"] > 0
 
 
 def test_huge_length_field_is_refused_before_allocating(tmp_path):
