@@ -147,7 +147,7 @@ def cycle_extrapolation(relative_distance: float, amplitude_x1_m: float, ratio_y
                    f"{100 * CHECKED_RELATIVE_DISTANCE:g} % checked by simulation")
     y = abs(amplitude_x1_m * ratio_y_to_x1)
     if math.isfinite(y) and y >= penetration_m:
-        why.append(f"x1 - x2 amplitude {y:.3g} m >= static penetration {penetration_m:.3g} m: "
+        why.append(f"x1 - x2 amplitude {y:.3e} m >= static penetration {penetration_m:.3e} m: "
                    f"contact would be lost first")
     return "; ".join(why)
 
