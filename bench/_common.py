@@ -199,9 +199,9 @@ def jitcdde_run(dde, times, atol, rtol, max_step=None, kick=KICK, params=None):
 # ---------------------------------------------------------------- ROS process helpers
 def node_executable(name: str) -> str:
     """<prefix>/lib/nip_twin/<name>, resolved the way `ros2 run nip_twin <name>` does."""
-    from ament_index_python.packages import get_package_prefix
+    from nip_twin.nodes._process import executable
 
-    return os.path.join(get_package_prefix("nip_twin"), "lib", "nip_twin", name)
+    return executable(name)
 
 
 def stop_process(proc, sig=None, timeout: float = 10.0):

@@ -18,18 +18,12 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
-import subprocess
 import sys
 import tempfile
 import time
 from datetime import datetime, timezone
 
-
-def _executable(name: str) -> str:
-    from ament_index_python.packages import get_package_prefix
-
-    return os.path.join(get_package_prefix("nip_twin"), "lib", "nip_twin", name)
+from nip_twin.nodes._process import NodeProcess
 
 
 def _default_params_file() -> str:
@@ -48,30 +42,10 @@ def _parse_overrides(items):
     return out
 
 
-class _Proc:
-    def __init__(self, name: str, args: list[str]):
-        self.name = name
-        self.log = tempfile.NamedTemporaryFile("w+", prefix=f"nip_twin_demo_{name}_", suffix=".log", delete=False)
-        self.proc = subprocess.Popen([_executable(name), *args], stdout=self.log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL)
-
-    def output(self) -> str:
-        self.log.flush()
-        with open(self.log.name) as f:
-            return f.read()
-
-    def stop(self, timeout: float = 15.0) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        return self.proc.returncode
-
-    def lines(self, prefix: str) -> list[str]:
-        return [ln for ln in self.output().splitlines() if ln.startswith(prefix)]
+def _start(name: str, args: list[str]) -> NodeProcess:
+    fd, log = tempfile.mkstemp(prefix=f"nip_twin_demo_{name}_", suffix=".log")
+    os.close(fd)
+    return NodeProcess(name, args, log)
 
 
 def _bag_counts(path: str) -> dict:
@@ -110,9 +84,9 @@ def run(duration_s: float, params_file: str, overrides: dict, bag: str, out=sys.
 
     print(f"demo: recorder, monitor and simulator in namespace {ns}; {duration_s:g} s of samples at "
           f"{params.speed_mps * 60:g} m/min, cover {params.thickness_m * 1e3:g} mm ...", file=out, flush=True)
-    rec = _Proc("recorder", rec_args)
-    mon = _Proc("monitor", mon_args)
-    sim = _Proc("simulator", sim_args)
+    rec = _start("recorder", rec_args)
+    mon = _start("monitor", mon_args)
+    sim = _start("simulator", sim_args)
     procs = (sim, mon, rec)
     ok = True
     try:
@@ -128,7 +102,7 @@ def run(duration_s: float, params_file: str, overrides: dict, bag: str, out=sys.
                 return 1
             time.sleep(0.2)
     finally:
-        codes = {p.name: p.stop() for p in procs}
+        codes = {p.name: p.stop(15.0) for p in procs}
     for name, code in codes.items():
         if code != 0:
             ok = False

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import signal
-import subprocess
 import time
 
 import rclpy
@@ -19,48 +17,22 @@ try:  # rclpy's C++ events executor: far less CPU per message than the Python ex
 except ImportError:  # pragma: no cover - older rclpy
     from rclpy.executors import SingleThreadedExecutor as _Executor
 
+from nip_twin.nodes._process import NodeProcess as _NodeProcess, executable  # noqa: E402,F401
+
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 _counter = itertools.count()
-
-
-def executable(name: str) -> str:
-    from ament_index_python.packages import get_package_prefix
-
-    return os.path.join(get_package_prefix("nip_twin"), "lib", "nip_twin", name)
 
 
 def unique_namespace(tag: str = "t") -> str:
     return f"/{tag}{os.getpid()}_{next(_counter)}"
 
 
-class NodeProcess:
-    """A node started as its own process; output goes to a log file shown on failure."""
+class NodeProcess(_NodeProcess):
+    """A node started as its own process with ``--ros-args *ros_args``; output goes to
+    ``log_dir/name.log`` (shown on failure)."""
 
     def __init__(self, exe: str, ros_args: list[str], log_dir: str, name: str):
-        self.log_path = os.path.join(log_dir, f"{name}.log")
-        self._log = open(self.log_path, "w")
-        self.cmd = [executable(exe), "--ros-args", *ros_args]
-        self.proc = subprocess.Popen(self.cmd, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, cwd=REPO_ROOT)
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-    def output(self) -> str:
-        self._log.flush()
-        with open(self.log_path) as f:
-            return f.read()
-
-    def stop(self, timeout: float = 5.0) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout)
-        self._log.close()
-        return self.proc.returncode
+        super().__init__(exe, ["--ros-args", *ros_args], os.path.join(log_dir, f"{name}.log"), cwd=REPO_ROOT)
 
 
 class Probe:
