@@ -384,7 +384,8 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
     """Monitor input faults over DDS (displacement input fed from this process): before any
     operating point the estimates run and the status says so (WARN); duplicate and inf
     samples are skipped and counted; a burst of 5000 samples published at once is taken
-    (reliable, queue_depth 2000 + DDS history) or dropped without a crash; a publisher that
+    (reliable, queue_depth 2000 + DDS history) or dropped without a crash, the drop
+    visible as input gaps (WARN); a publisher that
     restarts at earlier stamps restarts the estimator; the estimate recovers each time."""
     ns = unique_namespace("flt")
     name = ns.strip("/")
@@ -430,7 +431,10 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
     st = chk.wait_for(lambda s: s.samples_accepted > n_before + 1000 and s.last_sample_time > 107.5, 20.0,
                       "the burst taken")
     got = st.samples_accepted - n_before
-    print(f"\nburst: {got} of 5000 samples accepted")
+    gaps = [m.message for m in chk.statuses if "input gaps" in m.message]
+    print(f"\nburst: {got} of 5000 samples accepted; reported: {gaps}")
+    if got < 5000:    # what DDS dropped shows as stamp gaps: estimator restarts, WARN
+        assert gaps and all(m.level == WARN for m in chk.statuses if "input gaps" in m.message)
     assert mon.alive(), mon.output()
     st = chk.wait_for(lambda s: s.amplitude_valid and s.measured_amplitude == pytest.approx(2e-5, rel=0.05),
                       10.0, "the amplitude after the burst")
