@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import concurrent.futures.process
 import math
 import multiprocessing
 import threading
@@ -262,16 +263,30 @@ class PredictionWorker:
         self._running: Optional[NipParameters] = None
         self._closed = False
         self.computed = 0
+        self.worker_restarts = 0
         if mode == "process":
-            ctx = multiprocessing.get_context("spawn")   # never fork a process with DDS threads
-            self._pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx,
-                                                             initializer=_worker_init)
-            self._pool.submit(_warm_up)
+            self._pool = self._new_process_pool()
         elif mode == "thread":
             self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1,
                                                                thread_name_prefix="nip_predict")
         else:
             self._pool = None
+
+    @staticmethod
+    def _new_process_pool():
+        ctx = multiprocessing.get_context("spawn")   # never fork a process with DDS threads
+        pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_init)
+        pool.submit(_warm_up)
+        return pool
+
+    def _restart_process_pool(self, broken) -> None:
+        """Replace a pool whose worker died (killed, out of memory) by a fresh one, once."""
+        with self._lock:
+            if self._closed or self._pool is not broken:
+                return
+            self._pool = self._new_process_pool()
+            self.worker_restarts += 1
+        broken.shutdown(wait=False, cancel_futures=True)
 
     def request(self, params: NipParameters) -> None:
         """Ask for the prediction at ``params`` (returns at once unless mode is "inline")."""
@@ -282,7 +297,7 @@ class PredictionWorker:
             self._running = params
         self._launch(params)
 
-    def _launch(self, params: NipParameters) -> None:
+    def _launch(self, params: NipParameters, attempt: int = 1) -> None:
         if self._pool is None:
             try:
                 res = (self._fn(params), None)
@@ -290,16 +305,31 @@ class PredictionWorker:
                 res = (None, f"{type(exc).__name__}: {exc}")
             self._finish(params, res)
             return
-        if self.mode == "process":
-            fut = self._pool.submit(_predict_from_mapping, params.to_mapping())
-        else:
-            fut = self._pool.submit(self._fn, params)
+        pool = self._pool
+        try:
+            if self.mode == "process":
+                fut = pool.submit(_predict_from_mapping, params.to_mapping())
+            else:
+                fut = pool.submit(self._fn, params)
+        except concurrent.futures.process.BrokenProcessPool:
+            fut = concurrent.futures.Future()          # handled below like a death mid-way
+            fut.set_exception(concurrent.futures.process.BrokenProcessPool("the worker process died"))
+        except RuntimeError as exc:                    # shut down (closing): not computed
+            self._finish(params, (None, f"not computed: {exc}"))
+            return
 
-        def done(f, params=params):
+        def done(f, params=params, pool=pool):
             try:
                 res = (f.result(), None)
             except concurrent.futures.CancelledError:
                 res = (None, "cancelled")
+            except concurrent.futures.process.BrokenProcessPool as exc:
+                # The worker was killed (OOM killer, a signal): a fresh worker, and one more try.
+                self._restart_process_pool(pool)
+                if attempt < 2 and not self._closed:
+                    self._launch(params, attempt + 1)
+                    return
+                res = (None, f"the prediction worker process died twice ({exc})")
             except Exception as exc:  # noqa: BLE001
                 res = (None, f"{type(exc).__name__}: {exc}")
             self._finish(params, res)

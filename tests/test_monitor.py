@@ -10,6 +10,7 @@ tested accuracy on simulator output, docs/monitor.md); the limit-cycle predictio
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 from dataclasses import replace
@@ -205,6 +206,45 @@ def test_worker_process_runs_predict():
         w.close()
     with pytest.raises(ValueError, match="mode = 'fork' is not allowed"):
         PredictionWorker("fork")
+
+
+def _kill_workers() -> int:
+    import multiprocessing
+    import signal
+
+    kids = multiprocessing.active_children()
+    for k in kids:
+        os.kill(k.pid, signal.SIGKILL)
+    for k in kids:
+        k.join(10)
+    return len(kids)
+
+
+def test_worker_process_killed_is_replaced_and_the_prediction_still_comes():
+    """The prediction worker killed (as the OOM killer would), idle and in the middle of a
+    prediction: a fresh worker takes over, the predictions come, nothing hangs."""
+    w = PredictionWorker("process")
+    try:
+        w.request(P490)
+        assert w.wait(120) and w.lookup()[1] == "ready"
+        assert _kill_workers() == 1                       # idle
+        w.request(P480)
+        assert w.wait(120)
+        pred, state, err = w.lookup()
+        assert state == "ready", err
+        assert pred.growth_rate_per_s == pytest.approx(0.5931, abs=2e-4)
+        p500 = P490.with_values(speed_mpm=500.0)
+        w.request(p500)
+        time.sleep(0.2)
+        assert _kill_workers() == 1                       # computing
+        assert w.wait(120)
+        pred, state, err = w.lookup()
+        assert state == "ready", err
+        assert pred.speed_mps == pytest.approx(500.0 / 60.0)
+        assert w.worker_restarts == 2
+        assert w.lookup(P490)[1] == "ready"               # the cache survives
+    finally:
+        w.close()
 
 
 # ---------------------------------------------------------------------- classification
