@@ -386,7 +386,8 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
     samples are skipped and counted; a burst of 5000 samples published at once is taken
     (reliable, queue_depth 2000 + DDS history) or dropped without a crash, the drop
     visible as input gaps (WARN); a publisher that
-    restarts at earlier stamps restarts the estimator; the estimate recovers each time."""
+    restarts at earlier stamps restarts the estimator; the estimate recovers each time; bad
+    operating points are ignored with a message naming the value."""
     ns = unique_namespace("flt")
     name = ns.strip("/")
     mon = launch("monitor", "--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", f"nip_name:={name}",
@@ -448,6 +449,27 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
                       and s.measured_amplitude == pytest.approx(3e-5, rel=AMPLITUDE_REL_TOL), 20.0,
                       "the estimate on the restarted stream")
     assert any("restarts" in s.message and s.level == WARN for s in chk.statuses[-40:])
+
+    # bad operating points (NaN speed, negative thickness, unknown hold) are ignored with
+    # the library's message; a good one then gives the prediction
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from nip_twin_msgs.msg import OperatingPoint
+
+    op_pub = probe.node.create_publisher(OperatingPoint, f"{ns}/operating_point", QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    probe.spin_until(lambda: op_pub.get_subscription_count() > 0, 30.0, "the monitor's operating_point subscription")
+    good = dict(speed=490.0 / 60.0, thickness=1.0e-3, held="load", nominal_force=60000.0)
+    for bad, words in ((dict(good, speed=math.nan), ("'speed_mpm' = nan", "allowed [10, 3000]")),
+                       (dict(good, thickness=-1.0e-3), ("'thickness_mm' = -1.0", "allowed [0.05, 50]")),
+                       (dict(good, held="both"), ("'hold' = 'both'", "'load', 'penetration'"))):
+        op_pub.publish(OperatingPoint(**bad))
+        probe.spin_until(lambda: all(w in mon.output() for w in words), 10.0, f"the warning naming {words}")
+    assert mon.output().count("ignored operating point") == 3
+    assert chk.statuses[-1].prediction_state == "none" and mon.alive()
+    op_pub.publish(OperatingPoint(**good))
+    st = chk.wait_for(lambda s: s.prediction_state == "ready", 120.0, "the prediction from the good operating point")
+    assert st.predicted_stable and st.operating_speed == pytest.approx(490.0 / 60.0)
+
     # and STALE once it stops, then still alive
     chk.wait_for(lambda s: s.level == STALE, 10.0, "STALE after the input stopped")
     assert mon.alive(), mon.output()
