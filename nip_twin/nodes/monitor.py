@@ -50,11 +50,10 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from nip_twin.estimators import EstimatorConfig
-from nip_twin.nodes._descriptors import node_parameter_descriptor, nip_parameter_descriptor
+from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters, nip_parameter_descriptor
 from nip_twin.monitor import (PredictionWorker, Thresholds, VibrationMonitor,
                               format_summary)
 from nip_twin.params import SPECS, NipParameters, ParameterError
@@ -107,6 +106,23 @@ _THRESHOLD_DOC = {
 }
 
 
+def _refuses(name: str, value: float) -> bool:
+    try:
+        Thresholds(**{name: value})
+    except ValueError:
+        return True
+    return False
+
+
+#: Thresholds whose lower bound itself is not allowed (as Thresholds checks them).
+_THRESHOLD_OPEN_LOW = frozenset(n for n, (lo, _, _) in Thresholds.RANGES.items() if _refuses(n, lo))
+#: The thresholds as a node-parameter table (an infinite upper bound as 1e300: rclpy's range
+#: check lets a value equal to the bound through, so +inf would reach the callback).
+_THRESHOLD_TABLE = {name: (float(default), _THRESHOLD_DOC[name],
+                           (Thresholds.RANGES[name][0], min(Thresholds.RANGES[name][1], 1e300)))
+                    for name, default in THRESHOLD_PARAMETERS.items()}
+
+
 def _stamp_s(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
@@ -114,7 +130,7 @@ def _stamp_s(stamp) -> float:
 _NAN = float("nan")
 
 
-class MonitorNode(Node):
+class MonitorNode(CheckedNode):
     """See the module docstring."""
 
     def __init__(self, node_name: str = "monitor", **kwargs) -> None:
@@ -122,24 +138,11 @@ class MonitorNode(Node):
         defaults = NipParameters.default().to_mapping()
         for spec in SPECS:
             self.declare_parameter(spec.name, defaults[spec.name], nip_parameter_descriptor(spec))
-        for name, (default, desc, rng) in NODE_PARAMETERS.items():
-            self.declare_parameter(name, default, node_parameter_descriptor(
-                name, default, desc, rng, read_only=True, choices=_CHOICES.get(name)))
-        for name, default in THRESHOLD_PARAMETERS.items():
-            lo, hi, _ = Thresholds.RANGES[name]
-            self.declare_parameter(name, float(default), node_parameter_descriptor(
-                name, float(default), _THRESHOLD_DOC[name], (lo, min(hi, 1e300)), read_only=False))
+        declare_node_parameters(self, NODE_PARAMETERS, _CHOICES)
+        declare_node_parameters(self, _THRESHOLD_TABLE, read_only=False, open_low=_THRESHOLD_OPEN_LOW)
+        self.refuse_unknown_overrides()
 
         g = lambda n: self.get_parameter(n).value  # noqa: E731
-        for name, choices in _CHOICES.items():
-            if g(name) not in choices:
-                raise ParameterError(f"parameter '{name}' = {g(name)!r} is not allowed: one of "
-                                     f"{', '.join(repr(c) for c in choices)}")
-        for name, (_, _, rng) in NODE_PARAMETERS.items():
-            v = g(name)
-            if rng is not None and not (isinstance(v, (int, float)) and rng[0] <= v <= rng[1]):
-                raise ParameterError(f"parameter '{name}' = {v!r} is out of range: allowed "
-                                     f"[{rng[0]:g}, {rng[1]:g}] ({NODE_PARAMETERS[name][1]})")
         self._own = NipParameters.from_mapping({s.name: g(s.name) for s in SPECS})
         try:
             thresholds = Thresholds(**{n: float(g(n)) for n in THRESHOLD_PARAMETERS})

@@ -17,6 +17,11 @@ Parameters (read-only after start):
 ``discovery_period_s``  how often the graph is polled for the recorded topics (default 0.2 s)
 ======================  ==========================================================================
 
+Allowed: ``flush_interval_s`` [0.01, 3600] s, ``discovery_period_s`` [0.01, 60] s,
+``split_size_bytes`` [0, 2^63 − 1], ``split_duration_s`` [0, 1e7] s (``NODE_PARAMETERS``; the
+descriptors carry them). A bad value, or a name the node does not declare, ends the node at
+start with exit status 2 and a message naming the parameter, the value and what is allowed.
+
 Messages are stored as the CDR bytes the middleware delivers (``raw=True``: no decode,
 no encode) with the receive time on the node clock (``use_sim_time`` respected) as log
 time; each topic's subscription takes the reliability/durability its publisher offers
@@ -42,19 +47,35 @@ from datetime import datetime, timezone
 
 import rclpy
 import rclpy.signals
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from nip_twin.bags import NIP_TOPICS, BagError, BagWriter, msgdef_for
+from nip_twin.nodes._descriptors import INT_MAX, CheckedNode, declare_node_parameters
+from nip_twin.params import ParameterError
 
 try:
     from rclpy.experimental import EventsExecutor as _Executor
 except ImportError:  # pragma: no cover
     from rclpy.executors import SingleThreadedExecutor as _Executor
 
-__all__ = ["RecorderNode", "main"]
+__all__ = ["RecorderNode", "main", "NODE_PARAMETERS"]
+
+#: Read-only parameters: name -> (default, description, (low, high) or None); the default
+#: bag name is made at start (nip_twin_<UTC time>).
+NODE_PARAMETERS = {
+    "bag": ("", "bag directory to create (default nip_twin_<UTC time>); must not exist", None),
+    "topics": (list(NIP_TOPICS), "topics to record (relative: in the node's namespace)", None),
+    "flush_interval_s": (1.0, "at most this much data is lost if the process is killed [s]", (0.01, 3600.0)),
+    "fsync": (True, "fsync at each flush", None),
+    "split_size_bytes": (0, "start a new bag part at this size; 0: never [bytes]", (0, INT_MAX)),
+    "split_duration_s": (0.0, "start a new bag part after this span of receive time; 0: never [s]",
+                         (0.0, 1.0e7)),
+    "compression": ("none", "MCAP chunk compression", None),
+    "discovery_period_s": (0.2, "how often the graph is polled for the recorded topics [s]", (0.01, 60.0)),
+}
+_CHOICES = {"compression": ("none", "zstd")}
 
 _INF_NS = 9223372036854775807
 
@@ -108,37 +129,26 @@ def _qos_dict(q) -> dict:
             "avoid_ros_namespace_conventions": False}
 
 
-class RecorderNode(Node):
+class RecorderNode(CheckedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("recorder", **kwargs)
-        ro = lambda d, t: ParameterDescriptor(description=d, type=t, read_only=True)  # noqa: E731
         stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-        self.declare_parameter("bag", f"nip_twin_{stamp}", ro("bag directory to create", ParameterType.PARAMETER_STRING))
-        self.declare_parameter("topics", list(NIP_TOPICS),
-                               ro("topics to record (relative: in the namespace)", ParameterType.PARAMETER_STRING_ARRAY))
-        self.declare_parameter("flush_interval_s", 1.0, ro("max data lost on a kill [s]", ParameterType.PARAMETER_DOUBLE))
-        self.declare_parameter("fsync", True, ro("fsync at each flush", ParameterType.PARAMETER_BOOL))
-        self.declare_parameter("split_size_bytes", 0, ro("new bag part at this size (0: never)", ParameterType.PARAMETER_INTEGER))
-        self.declare_parameter("split_duration_s", 0.0, ro("new bag part after this span (0: never) [s]", ParameterType.PARAMETER_DOUBLE))
-        self.declare_parameter("compression", "none", ro("MCAP chunk compression: none or zstd", ParameterType.PARAMETER_STRING))
-        self.declare_parameter("discovery_period_s", 0.2, ro("graph polling period [s]", ParameterType.PARAMETER_DOUBLE))
+        declare_node_parameters(self, {**NODE_PARAMETERS, "bag": (f"nip_twin_{stamp}", NODE_PARAMETERS["bag"][1],
+                                                                 None)}, _CHOICES)
+        self.refuse_unknown_overrides()
         g = lambda n: self.get_parameter(n).value  # noqa: E731
-        flush = float(g("flush_interval_s"))
-        if not (0.01 <= flush <= 3600.0):
-            raise ValueError(f"parameter 'flush_interval_s' = {flush!r} is out of range: allowed [0.01, 3600] s")
-        disc = float(g("discovery_period_s"))
-        if not (0.01 <= disc <= 60.0):
-            raise ValueError(f"parameter 'discovery_period_s' = {disc!r} is out of range: allowed [0.01, 60] s")
+        flush, disc = float(g("flush_interval_s")), float(g("discovery_period_s"))
         split_b, split_s = int(g("split_size_bytes")), float(g("split_duration_s"))
-        if split_b < 0 or split_s < 0:
-            raise ValueError(f"split_size_bytes = {split_b}, split_duration_s = {split_s}: must be >= 0")
         comp = str(g("compression"))
-        if comp not in ("none", "zstd"):
-            raise ValueError(f"parameter 'compression' = {comp!r} is not allowed: 'none' or 'zstd'")
         topics = [str(t) for t in g("topics") if str(t).strip()]
         if not topics:
-            raise ValueError("parameter 'topics' is empty: nothing to record")
-        self.wanted = {self.resolve_topic_name(t): t for t in topics}
+            raise ParameterError(f"parameter 'topics' = {list(g('topics'))!r} names no topic: nothing to record")
+        if not str(g("bag")).strip():
+            raise ParameterError("parameter 'bag' = '' names no directory: give the bag directory to create")
+        try:
+            self.wanted = {self.resolve_topic_name(t): t for t in topics}
+        except NameValidationException as exc:
+            raise ParameterError(f"parameter 'topics' = {topics!r} holds an invalid topic name: {exc}") from exc
         self.writer = BagWriter(g("bag"), split_bytes=split_b, split_duration_s=split_s,
                                 fsync=bool(g("fsync")), compress=comp == "zstd")
         self.failed = False
@@ -264,7 +274,7 @@ def main(args=None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     try:
         node = RecorderNode()
-    except (ValueError, BagError) as exc:
+    except (ValueError, BagError, ParameterException) as exc:   # ParameterError is a ValueError
         print(f"recorder: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

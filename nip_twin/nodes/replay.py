@@ -19,6 +19,11 @@ Parameters (read-only):
 ``start_delay_s``          pause after the publishers are created (discovery; default 0.5 s)
 =========================  =====================================================================
 
+Allowed: ``rate`` [0.001, 1000], ``wait_for_subscribers`` [0, 1000], ``wait_timeout_s`` and
+``start_delay_s`` [0, 3600] s, ``remap_namespace`` empty or absolute (``NODE_PARAMETERS``; the
+descriptors carry them). A bad value, or a name the node does not declare, ends the node at
+start with exit status 2 and a message naming the parameter, the value and what is allowed.
+
 The stored CDR bytes are published as they are (``publish(bytes)``: no decode/encode). Message
 k goes out at wall time ``T0 + (log_time_k - log_time_0) / rate`` (computed from T0 each time:
 no drift; late messages are sent at once, never dropped, in order). Each publisher uses the
@@ -35,15 +40,32 @@ import time
 
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.exceptions import InvalidNamespaceException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.validate_namespace import validate_namespace
 from rosgraph_msgs.msg import Clock
 
 from nip_twin.bags import BagError, BagReader
+from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters
+from nip_twin.params import ParameterError
 
-__all__ = ["ReplayNode", "main"]
+__all__ = ["ReplayNode", "main", "NODE_PARAMETERS"]
+
+#: Read-only parameters: name -> (default, description, (low, high) or None).
+NODE_PARAMETERS = {
+    "bag": ("", "recording to play (bag directory, unfinished bag or .mcap file); required", None),
+    "rate": (1.0, "playback speed factor (2.0: twice as fast) [1]", (0.001, 1000.0)),
+    "loop": (False, "start over at the end", None),
+    "publish_clock": (False, "publish /clock with the recorded time of each message", None),
+    "topics": ([""], "topics to play (default: all in the recording)", None),
+    "remap_namespace": ("", "replace the recording's namespace prefix, e.g. /live (default: as recorded)",
+                        None),
+    "wait_for_subscribers": (0, "before starting, wait until this many subscribers match each played "
+                             "topic (0: start at once)", (0, 1000)),
+    "wait_timeout_s": (10.0, "longest wait for the subscribers [s]", (0.0, 3600.0)),
+    "start_delay_s": (0.5, "pause after the publishers are created (discovery) [s]", (0.0, 3600.0)),
+}
 
 
 def _msg_class(msgtype: str):
@@ -65,29 +87,23 @@ def _qos(offered: list) -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
-class ReplayNode(Node):
+class ReplayNode(CheckedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("replay", **kwargs)
-        ro = lambda d, t: ParameterDescriptor(description=d, type=t, read_only=True)  # noqa: E731
-        S, D, B, I, SA = (ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_DOUBLE,
-                          ParameterType.PARAMETER_BOOL, ParameterType.PARAMETER_INTEGER,
-                          ParameterType.PARAMETER_STRING_ARRAY)
-        self.declare_parameter("bag", "", ro("recording to play", S))
-        self.declare_parameter("rate", 1.0, ro("playback speed factor", D))
-        self.declare_parameter("loop", False, ro("start over at the end", B))
-        self.declare_parameter("publish_clock", False, ro("publish /clock with the recorded time", B))
-        self.declare_parameter("topics", [""], ro("topics to play (default all)", SA))
-        self.declare_parameter("remap_namespace", "", ro("replace the recorded namespace", S))
-        self.declare_parameter("wait_for_subscribers", 0, ro("subscribers to wait for per topic", I))
-        self.declare_parameter("wait_timeout_s", 10.0, ro("max wait for subscribers [s]", D))
-        self.declare_parameter("start_delay_s", 0.5, ro("pause before the first message [s]", D))
+        declare_node_parameters(self, NODE_PARAMETERS)
+        self.refuse_unknown_overrides()
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         bag = str(g("bag"))
         if not bag:
-            raise ValueError("parameter 'bag' is required: the recording to play")
+            raise ParameterError("parameter 'bag' is required: the recording to play")
+        ns = str(g("remap_namespace")).rstrip("/")
+        if ns:
+            try:
+                validate_namespace(ns)
+            except InvalidNamespaceException as exc:
+                raise ParameterError(f"parameter 'remap_namespace' = {g('remap_namespace')!r} is not "
+                                     f"an absolute namespace such as /live: {exc}") from exc
         self.rate = float(g("rate"))
-        if not (0.001 <= self.rate <= 1000.0):
-            raise ValueError(f"parameter 'rate' = {self.rate!r} is out of range: allowed [0.001, 1000]")
         self.loop = bool(g("loop"))
         self.wait_subs = int(g("wait_for_subscribers"))
         self.wait_timeout = float(g("wait_timeout_s"))
@@ -101,7 +117,6 @@ class ReplayNode(Node):
         if missing:
             raise BagError(bag, f"has no topic(s) {missing} (topics: {sorted(chans)})")
         play = wanted or sorted(chans)
-        ns = str(g("remap_namespace")).rstrip("/")
         self.pubs = {}
         self.out_names = {}
         for name in play:
@@ -193,7 +208,7 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = ReplayNode()
-    except (ValueError, BagError) as exc:
+    except (ValueError, BagError, ParameterException) as exc:   # ParameterError is a ValueError
         print(f"replay: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

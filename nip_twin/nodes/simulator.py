@@ -62,13 +62,12 @@ from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from nip_twin.integrator import DEFAULT_DT_S, NipIntegrator
-from nip_twin.nodes._descriptors import node_parameter_descriptor, nip_parameter_descriptor
+from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters, nip_parameter_descriptor
 from nip_twin.params import SPECS, NipParameters, ParameterError
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint
 from nip_twin_msgs.srv import Kick
@@ -121,7 +120,7 @@ def _time_msg(ns: int) -> TimeMsg:
     return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-class SimulatorNode(Node):
+class SimulatorNode(CheckedNode):
     """Integrates the nip model and publishes it in real time (see the module docstring)."""
 
     def __init__(self, node_name: str = "simulator", **kwargs) -> None:
@@ -131,8 +130,8 @@ class SimulatorNode(Node):
             # The integrator keeps one revolution of history: the circumference is fixed for a run.
             self.declare_parameter(spec.name, defaults[spec.name], nip_parameter_descriptor(
                 spec, read_only=spec.name == "cover_circumference_m"))
-        for name, (default, desc, rng) in NODE_PARAMETERS.items():
-            self.declare_parameter(name, default, node_parameter_descriptor(name, default, desc, rng))
+        declare_node_parameters(self, NODE_PARAMETERS)
+        self.refuse_unknown_overrides()
 
         values = {spec.name: self.get_parameter(spec.name).value for spec in SPECS}
         self._params = NipParameters.from_mapping(values)   # raises ParameterError naming value/range
