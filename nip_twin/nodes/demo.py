@@ -9,7 +9,9 @@ like ``ros2 run nip_twin EXE``) in a private namespace. The monitor stops after
 ``--duration`` seconds of input and prints its comparison of measured and predicted
 vibration; then the simulator and the recorder are stopped (SIGINT: the bag is closed
 cleanly) and the bag is read back with rosbags, an independent reader. ``-p`` overrides go
-to the simulator and the monitor (e.g. ``-p speed_mpm:=480.0``: an unstable point).
+to the node(s) that declare them: nip parameters to both (e.g. ``-p speed_mpm:=480.0``: an
+unstable point), the others to the simulator or the monitor; a name neither declares is an
+error.
 Exit status 0 when every step worked.
 """
 
@@ -58,7 +60,16 @@ def _bag_counts(path: str) -> dict:
 def run(duration_s: float, params_file: str, overrides: dict, bag: str, out=sys.stdout) -> int:
     from nip_twin.params import SPECS, NipParameters, ParameterError
 
+    from nip_twin.nodes import monitor, simulator
+
     nip_names = {s.name for s in SPECS}
+    sim_names = nip_names | set(simulator.NODE_PARAMETERS)
+    mon_names = nip_names | set(monitor.NODE_PARAMETERS) | set(monitor.THRESHOLD_PARAMETERS)
+    unknown = sorted(set(overrides) - sim_names - mon_names)
+    if unknown:
+        print(f"demo: unknown parameter(s) {', '.join(map(repr, unknown))}: -p takes the simulator's "
+              f"and the monitor's parameters (docs/parameters.md, docs/monitor.md)", file=sys.stderr)
+        return 2
     nip_overrides = {k: v for k, v in overrides.items() if k in nip_names}
     try:
         values = {k: (v if not _is_number(v) else float(v)) for k, v in nip_overrides.items()}
@@ -75,11 +86,13 @@ def run(duration_s: float, params_file: str, overrides: dict, bag: str, out=sys.
     common = ["--ros-args", "-r", f"__ns:={ns}"]
     sim_args = [*common, "--params-file", params_file, "-p", f"report_period_s:={max(duration_s, 0.1)}"]
     for k, v in overrides.items():
-        sim_args += ["-p", f"{k}:={v}"]
+        if k in sim_names:
+            sim_args += ["-p", f"{k}:={v}"]
     mon_args = [*common, "--params-file", params_file, "-p", f"duration_s:={duration_s}",
                 "-p", "log_period_s:=0.0"]
-    for k, v in nip_overrides.items():
-        mon_args += ["-p", f"{k}:={v}"]
+    for k, v in overrides.items():
+        if k in mon_names:
+            mon_args += ["-p", f"{k}:={v}"]
     rec_args = [*common, "-p", f"bag:={os.path.abspath(bag)}"]
 
     print(f"demo: recorder, monitor and simulator in namespace {ns}; {duration_s:g} s of samples at "

@@ -14,7 +14,10 @@ from ros_helpers import REPO_ROOT  # noqa: E402
 
 def test_demo_runs_simulator_monitor_and_recorder(tmp_path):
     bag = tmp_path / "demo_bag"
-    proc = subprocess.run([sys.executable, "-m", "nip_twin.nodes.demo", "--duration", "3", "--bag", str(bag)],
+    # a simulator-only and a monitor-only override: each reaches only the node that declares it
+    # (the other would refuse an unknown name and exit 2)
+    proc = subprocess.run([sys.executable, "-m", "nip_twin.nodes.demo", "--duration", "3", "--bag", str(bag),
+                           "-p", "block_duration_s:=0.02", "-p", "stale_timeout_s:=5.0"],
                           cwd=REPO_ROOT, capture_output=True, text=True, timeout=180)
     out = proc.stdout
     assert proc.returncode == 0, out + proc.stderr
@@ -26,10 +29,13 @@ def test_demo_runs_simulator_monitor_and_recorder(tmp_path):
     assert (bag / "metadata.yaml").is_file() and list(bag.glob("*.mcap"))
 
 
-def test_demo_rejects_a_bad_parameter_with_its_range(tmp_path):
+@pytest.mark.parametrize("arg,words", [("speed_mpm:=5000.0", ("speed_mpm", "5000", "3000")),
+                                       ("speed_mmp:=500.0", ("unknown parameter(s) 'speed_mmp'",))])
+def test_demo_rejects_a_bad_parameter_with_its_range(tmp_path, arg, words):
     proc = subprocess.run([sys.executable, "-m", "nip_twin.nodes.demo", "--duration", "1", "--bag",
-                           str(tmp_path / "b"), "-p", "speed_mpm:=5000.0"], cwd=REPO_ROOT,
+                           str(tmp_path / "b"), "-p", arg], cwd=REPO_ROOT,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
-    assert "speed_mpm" in proc.stderr and "5000" in proc.stderr and "3000" in proc.stderr, proc.stderr
+    assert all(w in proc.stderr for w in words), proc.stderr
+    assert "Traceback" not in proc.stderr
     assert not (tmp_path / "b").exists()
