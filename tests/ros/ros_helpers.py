@@ -67,3 +67,15 @@ class Probe:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
+
+
+def set_parameters(probe: "Probe", node_fqn: str, **values):
+    """Set parameters on the node ``node_fqn`` (e.g. ``/ns/simulator``) through its
+    set_parameters service; the type follows the Python type (float: double, int:
+    integer, str: string). Returns the per-parameter results."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    client = probe.node.create_client(SetParameters, f"{node_fqn}/set_parameters")
+    req = SetParameters.Request(parameters=[Parameter(n, value=v).to_parameter_msg() for n, v in values.items()])
+    return probe.call(client, req).results

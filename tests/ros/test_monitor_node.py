@@ -34,14 +34,12 @@ rclpy = pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
-from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from scipy.signal import hilbert  # noqa: E402
 
 from nip_twin_msgs.msg import NipState, VibrationStatus  # noqa: E402
 
-from ros_helpers import REPO_ROOT, unique_namespace  # noqa: E402
+from ros_helpers import REPO_ROOT, set_parameters, unique_namespace  # noqa: E402
 
 CONFIG = os.path.join(REPO_ROOT, "config", "nip.yaml")
 AMPLITUDE_REL_TOL = 0.02
@@ -212,19 +210,6 @@ def test_regime_amplitude_and_growth_end_to_end(launch, probe, speed_mpm, stable
         out = f.read()
     assert rc == 0, out[-3000:]
     assert "monitor: nip " in out and "measured amplitude" in out and " vs predicted " in out, out[-2000:]
-
-
-def set_parameters(probe, target, **values):
-    client = probe.node.create_client(SetParameters, f"{target}/set_parameters")
-    req = SetParameters.Request()
-    for name, v in values.items():
-        pv = ParameterValue()
-        if isinstance(v, float):
-            pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, v
-        else:
-            pv.type, pv.string_value = ParameterType.PARAMETER_STRING, v
-        req.parameters.append(Parameter(name=name, value=pv))
-    return probe.call(client, req).results
 
 
 def test_runtime_speed_change_moves_the_prediction(launch, probe):

@@ -13,8 +13,8 @@ rclpy = pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
-from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters  # noqa: E402
+from rcl_interfaces.msg import ParameterType  # noqa: E402
+from rcl_interfaces.srv import DescribeParameters, GetParameters  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -23,7 +23,7 @@ from nip_twin.params import NipParameters  # noqa: E402
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint, VibrationStatus  # noqa: E402
 from nip_twin_msgs.srv import Kick  # noqa: E402
 
-from ros_helpers import REPO_ROOT, unique_namespace  # noqa: E402
+from ros_helpers import REPO_ROOT, set_parameters, unique_namespace  # noqa: E402
 
 CONFIG = os.path.join(REPO_ROOT, "config", "nip.yaml")
 FS = 1000.0
@@ -94,18 +94,7 @@ def start_simulator(launch, ns: str, *extra: str):
 
 
 def set_params(probe, ns: str, **values):
-    client = probe.node.create_client(SetParameters, f"{ns}/simulator/set_parameters")
-    req = SetParameters.Request()
-    for name, v in values.items():
-        pv = ParameterValue()
-        if isinstance(v, float):
-            pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, v
-        elif isinstance(v, int):
-            pv.type, pv.integer_value = ParameterType.PARAMETER_INTEGER, v
-        else:
-            pv.type, pv.string_value = ParameterType.PARAMETER_STRING, v
-        req.parameters.append(Parameter(name=name, value=pv))
-    return probe.call(client, req).results
+    return set_parameters(probe, f"{ns}/simulator", **values)
 
 
 def get_param(probe, ns: str, name: str):
