@@ -165,7 +165,7 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
       over the whole schedule (final report) is 1000 Hz within 1e-4.
     * overruns (published > 1 period late) at most 20 % of the samples. Measured here
       (2 shared cores; the soak's own four processes take ~0.9 core): 0.7-5.4 % in 30-60 s
-      runs; 1.7 %, 3.7 % and 10.8 % in 600 s runs, the last while another engineer's ROS
+      runs; 1.7 %, 3.7 %, 5.2 % and 10.8 % in 600 s runs, the last while another engineer's ROS
       tests ran alongside (load average up to ~5); the README has 67 % on a host with
       ~60 % CPU steal. The bound is about twice the worst seen under shared load; a
       simulator that cannot keep up is late on ~100 % of the samples (and then drifts,
@@ -181,8 +181,8 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
       their own, so their first samples may differ by a few ms). The first recorded sample
       is at most 5000 samples (5 s) after the simulator's first: the recorder subscribes
       before the simulator starts, but samples published before DDS has matched the two
-      are delivered to no one. Measured: k = 0 in four runs, 36 in one, 2148-2702 in
-      three; in those the recorder and the monitor got the simulator's latched
+      are delivered to no one. Measured: k = 0 in five runs, 36 in one, 2148-2702 in
+      four; in those the recorder and the monitor got the simulator's latched
       operating_point only ~3.1-3.4 s after its node was created, i.e. they learnt of its
       participant from a later announcement (Fast DDS: an initial burst, then every 3 s).
       Bound: one announcement period after the simulator's ~0.5 s warm-up, plus margin
