@@ -23,7 +23,8 @@ import numpy as np
 from ._jit import jit
 from .params import NipParameters
 
-__all__ = ["pack", "NPARAM", "contact_force", "rhs", "rk4_step", "linear_system", "first_order_system"]
+__all__ = ["pack", "NPARAM", "contact_force", "rhs", "rk4_step", "linear_system", "first_order_system",
+           "FLUSH_TO_ZERO"]
 
 # Index of each entry of the packed parameter vector.
 M1, M2, K1, K2, C1, C2, D0, TWO_R, FSCALE, CE, DAMP, N0 = range(12)
@@ -74,20 +75,33 @@ def rhs(x1, v1, x2, v2, y_delayed, pv):
     return v1, a1, v2, a2
 
 
+#: Magnitude [m, m/s] below which a state component is set to 0 after each step. A decaying
+#: run otherwise ends in subnormal numbers (below 2.2e-308), each step about 30x slower
+#: (measured: 10 ms -> 320 ms per 10 s simulated after ~400 s at the default point); 1e-200 m
+#: is far below anything physical, and far above where products of the state turn subnormal.
+FLUSH_TO_ZERO = 1e-200
+
+
+@jit
+def _flush(v):
+    return v * (np.abs(v) >= FLUSH_TO_ZERO)
+
+
 @jit
 def rk4_step(x1, v1, x2, v2, yd0, ydh, yd1, dt, pv):
     """One classical RK4 step of length dt [s]; yd0, ydh, yd1 are y(t − τ) at the stage
-    times t, t + dt/2, t + dt (interpolated from the history by the caller)."""
+    times t, t + dt/2, t + dt (interpolated from the history by the caller). Components
+    below :data:`FLUSH_TO_ZERO` in magnitude come out as 0."""
     a1, b1, c1, e1 = rhs(x1, v1, x2, v2, yd0, pv)
     h2 = 0.5 * dt
     a2, b2, c2, e2 = rhs(x1 + h2 * a1, v1 + h2 * b1, x2 + h2 * c1, v2 + h2 * e1, ydh, pv)
     a3, b3, c3, e3 = rhs(x1 + h2 * a2, v1 + h2 * b2, x2 + h2 * c2, v2 + h2 * e2, ydh, pv)
     a4, b4, c4, e4 = rhs(x1 + dt * a3, v1 + dt * b3, x2 + dt * c3, v2 + dt * e3, yd1, pv)
     s = dt / 6.0
-    return (x1 + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
-            v1 + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
-            x2 + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4),
-            v2 + s * (e1 + 2.0 * e2 + 2.0 * e3 + e4))
+    return (_flush(x1 + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)),
+            _flush(v1 + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4)),
+            _flush(x2 + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4)),
+            _flush(v2 + s * (e1 + 2.0 * e2 + 2.0 * e3 + e4)))
 
 
 def linear_system(params: NipParameters) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -209,6 +209,22 @@ def test_kick_is_exact_jump_and_separation_runs_without_nan():
     assert np.all(s.delta[s.force > 0] > 0)
 
 
+def test_a_long_decay_ends_in_zeros_not_subnormal_numbers():
+    """420 s at the stable default point from 1 µm: the motion decays through 1e-300 m. Each
+    state component is 0 or at least FLUSH_TO_ZERO (never subnormal: that would make each
+    step about 30x slower, docs/RELIABILITY.md), and the run ends exactly at rest."""
+    from nip_twin.model import FLUSH_TO_ZERO
+
+    integ = NipIntegrator(P0, initial=(KICK, 0.0, 0.0, 0.0), record_every=10)
+    for _ in range(42):
+        s = integ.advance_steps(100_000)
+        for f in ("x1", "v1", "x2", "v2"):
+            a = np.abs(getattr(s, f))
+            assert np.all((a == 0.0) | (a >= FLUSH_TO_ZERO)), f
+    assert np.all(integ.state == 0.0)
+    assert np.all(s.force == pytest.approx(P0.static_force_N, rel=1e-12))
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="dt_s"):
         NipIntegrator(P0, dt_s=float("nan"))
