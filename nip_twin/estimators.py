@@ -214,6 +214,8 @@ class VibrationEstimate:
         accepted sample (NaN if none); time_since_start_s: elapsed since the last (re)start;
         mean_sample_rate_Hz: (samples - 1)/elapsed since the last (re)start (NaN below two
         samples) -- compare with the configured rate to detect a misconfiguration.
+    below_floor: the envelope is at or below the floor (``EstimatorConfig.relative_floor``,
+        ``amplitude_floor``): no measurable vibration; the growth fit is cleared meanwhile.
     """
 
     amplitude: float
@@ -229,6 +231,7 @@ class VibrationEstimate:
     last_time: float
     time_since_start_s: float
     mean_sample_rate_Hz: float
+    below_floor: bool = False
 
     @property
     def valid(self) -> bool:
@@ -768,6 +771,7 @@ class OnlineVibrationEstimator:
             last_time=self.t_last if self._started else math.nan,
             time_since_start_s=el,
             mean_sample_rate_Hz=(self.n_run - 1) / el if self.n_run >= 2 else math.nan,
+            below_floor=bool(started and a2x <= self.floor2),
         )
 
 

@@ -443,7 +443,8 @@ def classify(est: VibrationEstimate, pred: Optional[Prediction], signal: str,
     """(regime, reason) from the estimates and the prediction (docs/monitor.md, "Thresholds").
 
     Order: CONTACT_LOST (seen within ``contact_lost_hold_s``); UNKNOWN while the amplitude
-    is not valid; no vibration (amplitude ≤ min_amplitude) -> STABLE if predicted stable;
+    is not valid; no vibration (amplitude ≤ min_amplitude, or the envelope at the
+    estimator's floor) -> STABLE if predicted stable;
     GROWING if σ̂ > growth_threshold (needs no prediction); without a prediction UNKNOWN;
     predicted stable: amplitude ≥ the subcritical cycle and steady -> LIMIT_CYCLE (the nip
     has jumped), ≥ near_cycle_fraction of it -> STABLE_NEAR_CYCLE, else STABLE; predicted
@@ -455,11 +456,11 @@ def classify(est: VibrationEstimate, pred: Optional[Prediction], signal: str,
     if not est.amplitude_valid:
         return Regime.UNKNOWN, "estimates warming up"
     amp = est.amplitude
-    if not amp > th.min_amplitude:
+    if not amp > th.min_amplitude or est.below_floor:
+        what = "no vibration above " + ("the estimator's floor" if est.below_floor else "min_amplitude")
         if pred is not None and pred.stable:
-            return Regime.STABLE, "no vibration above min_amplitude"
-        return Regime.UNKNOWN, ("no vibration above min_amplitude" +
-                                ("; predicted unstable" if pred is not None else "; no prediction"))
+            return Regime.STABLE, what
+        return Regime.UNKNOWN, what + ("; predicted unstable" if pred is not None else "; no prediction")
     if not est.growth_rate_valid:
         return Regime.UNKNOWN, "growth rate warming up"
     sigma = est.growth_rate_per_s

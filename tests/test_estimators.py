@@ -69,7 +69,7 @@ def test_pure_sinusoid_80Hz_1kHz():
     assert ef < 0.1
     assert eg < 0.05
     e = est.estimate()
-    assert isinstance(e, VibrationEstimate) and e.valid
+    assert isinstance(e, VibrationEstimate) and e.valid and not e.below_floor
     assert abs(e.amplitude / 2.5 - 1) < 0.01
     # validity times as documented: amplitude from T_bp + 10 tau_A, growth T_bp+6tau_A+2tau_s;
     # each of the (up to 3) chained thresholds rounds up to the next sample: < 3 samples late
@@ -460,13 +460,13 @@ def test_empty_and_zero_input():
     e = est.estimate()
     # a constant is removed to the rounding level of the DC value (eps x 42 ~ 1e-14), below
     # the relative floor 1e-12 x 42: "no vibration" -- amplitude valid, no frequency/growth
-    assert e.amplitude_valid and e.amplitude < 1e-12 * 42.0
+    assert e.amplitude_valid and e.amplitude < 1e-12 * 42.0 and e.below_floor
     assert not e.frequency_valid
     assert not e.growth_rate_valid and math.isnan(e.growth_rate_per_s)
     z = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1000.0))
     z.update_block(t, np.zeros(t.size))
     e = z.estimate()
-    assert e.amplitude == 0.0 and e.amplitude_valid and not e.growth_rate_valid
+    assert e.amplitude == 0.0 and e.amplitude_valid and not e.growth_rate_valid and e.below_floor
 
 
 @pytest.mark.parametrize("dc", [0.0, 60e3])

@@ -255,6 +255,8 @@ TH = Thresholds()
     (estimate(), fake_prediction(), True, Regime.CONTACT_LOST),
     (estimate(amp_ok=False), fake_prediction(), False, Regime.UNKNOWN),
     (estimate(sig_ok=False), fake_prediction(), False, Regime.UNKNOWN),
+    (estimate(amp=1e-18, sig_ok=False, below_floor=True), fake_prediction(), False, Regime.STABLE),
+    (estimate(amp=1e-18, sig_ok=False, below_floor=True), fake_prediction(stable=False), False, Regime.UNKNOWN),
     (estimate(sigma=0.5), None, False, Regime.GROWING),                  # needs no prediction
     (estimate(sigma=0.0), None, False, Regime.UNKNOWN),
     (estimate(sigma=0.5), fake_prediction(), False, Regime.GROWING),     # growing at a stable point
@@ -313,6 +315,28 @@ def run_twin(params, seconds, mon, clock, signal="x1_minus_x2", x1_0=1e-8, block
         clock.t += block_s
         mon.add_block(b.t, vals, b.contact_lost)
     return integ
+
+
+def test_a_decay_into_the_estimators_floor_stays_stable(pred490):
+    """The soak's finding: at the stable point the 1 µm start decays below the estimator's
+    relative floor (1e-12 of the first sample) after ~35 s; that is 'no vibration', so the
+    regime stays STABLE (it read UNKNOWN "growth rate warming up" for the rest of the run)."""
+    clock = FakeClock()
+    mon = VibrationMonitor("x1_minus_x2", 1000.0, worker=PredictionWorker("inline", predict_fn=lambda p: pred490),
+                           clock=clock)
+    mon.set_operating_point(P490)
+    regimes = []
+    integ = NipIntegrator(P490, dt_s=1e-4, initial=(1e-6, 0.0, 0.0, 0.0), record_every=10)
+    for k in range(500):                                  # 50 s in 0.1 s blocks
+        b = integ.advance_steps(1000)
+        clock.t += 0.1
+        mon.add_block(b.t, b.x1 - b.x2, b.contact_lost)
+        if k >= 20:                                       # after the 2 s warm-up
+            st = mon.status()
+            regimes.append((round(b.t[-1], 1), st.regime, st.estimate.below_floor))
+    assert {r for _, r, _ in regimes} == {Regime.STABLE}, [x for x in regimes if x[1] != Regime.STABLE][:5]
+    assert regimes[0][2] is False and regimes[-1][2] is True
+    assert "no vibration above the estimator's floor" in mon.status().regime_reason
 
 
 @pytest.mark.parametrize("params,regime,level", [(P480, Regime.GROWING, Level.ERROR),
