@@ -192,8 +192,8 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
     * monitor healthy: VibrationStatus with no gap over 1 s (10 status periods; the
       monitor's own header stamps, the gap at the probe is reported) and at the status
       rate within 5 %; after W: prediction ready, never STALE, no sample out of order, no
-      estimator restart, always regime STABLE (asserted last: it fails with the monitor as
-      of 2026-12-12, see the comment there); all processes alive at the end; exit status 0
+      estimator restart, always regime STABLE (also once the decay is below the estimator's
+      floor, see the comment there); all processes alive at the end; exit status 0
       after SIGINT.
     """
     from diagnostic_msgs.msg import DiagnosticArray
@@ -422,9 +422,8 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
     assert st_after[-1][4] == 0, summary                 # no sample out of order
     assert st_after[-1][5] == st_after[0][5], summary    # no estimator restart (input gap)
     assert "monitor: " in outputs["monitor"] and "regime" in outputs["monitor"], outputs["monitor"][-2000:]
-    # Last, as it is the one known to fail (2026-12-12): once the decaying 1 um start falls
-    # below the estimators' relative floor (1e-12 of the first sample, ~35 s in), the growth
-    # regression is cleared but classify() (min_amplitude 0) still sees an amplitude > 0 and
-    # says UNKNOWN "growth rate warming up" (WARN) for the rest of the run.
+    # The decaying 1 um start falls below the estimator's relative floor (1e-12 of the first
+    # sample) ~35 s in: that is "no vibration", STABLE (before the fix of 2026-12-12 it read
+    # UNKNOWN "growth rate warming up" for the rest of the run; this soak found it).
     assert regimes == [VibrationStatus.REGIME_STABLE], (
         f"not STABLE throughout after warm-up (first at {first_not_stable} s): {summary}")
