@@ -307,6 +307,8 @@ def test_large_kick_separates_the_rolls_and_contact_returns(launch, probe):
     assert any(m.penetration <= 0.0 for m in after)
     assert max(m.contact_force for m in after) > 5 * statistics.fmean(m.contact_force for m, _ in col.states[:n0])
     # contact returns (about 0.8 s after the kick in the model) and stays
+    print(f"\nkick 1 mm: {len(lost)} of {len(after)} samples with contact lost, the last "
+          f"{lost[-1]} ms after the kick; force peak {max(m.contact_force for m in after):.3g} N")
     assert lost[-1] < len(after) - 1000, f"still separating at sample {lost[-1]} of {len(after)}"
     stamps = [ns_of(m.header.stamp) for m, _ in col.states]
     assert {b - a for a, b in zip(stamps, stamps[1:])} == {1_000_000}
