@@ -84,7 +84,9 @@ def run(duration_s: float, params_file: str, overrides: dict, bag: str, out=sys.
 
     ns = f"/demo{os.getpid()}"
     common = ["--ros-args", "-r", f"__ns:={ns}"]
-    sim_args = [*common, "--params-file", params_file, "-p", f"report_period_s:={max(duration_s, 0.1)}"]
+    # wait_for_subscribers 2: the recorder and the monitor (both started first) get sample 0
+    sim_args = [*common, "--params-file", params_file, "-p", f"report_period_s:={max(duration_s, 0.1)}",
+                "-p", "wait_for_subscribers:=2"]
     for k, v in overrides.items():
         if k in sim_names:
             sim_args += ["-p", f"{k}:={v}"]

@@ -21,6 +21,11 @@ topic                         type                                   QoS
 Service ``kick`` (``nip_twin_msgs/srv/Kick``): mode ``step`` adds a displacement jump
 (dx1, dx2 [m]) to the current state, mode ``impulse`` a velocity jump (dv1, dv2 [m/s]).
 
+Start. Samples published before DDS has matched a subscriber reach no one; with
+``wait_for_subscribers:=N`` the schedule (t0, sample 0) starts only once N subscribers match
+``state`` (or after ``wait_timeout_s``, with a warning), so e.g. a recorder started first
+records from sample 0.
+
 Timing. Samples are computed ahead in blocks of ``block_duration_s`` (one integrator call
 per block) and published one by one when due: sample k (k = 0, 1, ...) is due at wall time
 t0 + k / (fs · real_time_factor), computed from t0 each time, so the schedule does not drift
@@ -95,6 +100,10 @@ NODE_PARAMETERS = {
                      (-1.0e-3, 1.0e-3)),
     "report_period_s": (10.0, "period of the timing report (log line and /diagnostics) [s]",
                         (0.1, 3600.0)),
+    "wait_for_subscribers": (0, "before the first sample, wait until this many subscribers match "
+                             "'state' (0: start at once), so a recorder started first gets sample 0", (0, 1000)),
+    "wait_timeout_s": (10.0, "longest wait for the subscribers, then start anyway (warning) [s]",
+                       (0.0, 3600.0)),
 }
 
 
@@ -146,6 +155,8 @@ class SimulatorNode(CheckedNode):
         self._frame_id = str(g("frame_id"))
         self._report_period = float(g("report_period_s"))
         self._sim_time = bool(g("use_sim_time"))
+        self._wait_subs = int(g("wait_for_subscribers"))
+        self._wait_timeout = float(g("wait_timeout_s"))
 
         steps = 1.0 / (self._fs * self._dt)
         self._record_every = int(round(steps))
@@ -294,6 +305,21 @@ class SimulatorNode(CheckedNode):
             self._stop.set()
             rclpy.try_shutdown(context=self.context)
 
+    def _wait_for_subscribers(self) -> None:
+        """Samples published before DDS has matched a subscriber reach no one (volatile
+        topic): with ``wait_for_subscribers`` the schedule starts once that many match."""
+        n = self._wait_subs
+        if n <= 0:
+            return
+        self.get_logger().info(f"waiting for {n} subscriber(s) on 'state' (up to {self._wait_timeout:g} s)")
+        end = time.monotonic() + self._wait_timeout
+        while not self._stop.is_set() and self.state_pub.get_subscription_count() < n:
+            if time.monotonic() > end:
+                self.get_logger().warning(f"starting with {self.state_pub.get_subscription_count()} of {n} "
+                                          f"subscriber(s) on 'state' after {self._wait_timeout:g} s")
+                return
+            time.sleep(0.01)
+
     def _wait_clock_start(self) -> int:
         """T0 [ns] on the node clock; with use_sim_time, wait until /clock has started."""
         if self._publish_clock:
@@ -318,6 +344,9 @@ class SimulatorNode(CheckedNode):
         t_warm = time.monotonic()
         self._warm_up()
         self.get_logger().debug(f"warm-up took {time.monotonic() - t_warm:.2f} s")
+        self._wait_for_subscribers()
+        if self._stop.is_set():
+            return
         period = 1.0 / self._fs
         wall_scale = 0.0 if self._rtf == 0.0 else 1.0 / (self._fs * self._rtf)  # wall s per sample
         # overrun: published later than one sample interval (in the pacing clock) after due

@@ -368,6 +368,36 @@ def test_two_nips_side_by_side_and_clock_mode(launch, probe):
         assert (batch.x1[i], batch.v2[i], batch.contact_force[i]) == (s.x1, s.v2, s.contact_force)
 
 
+@pytest.mark.parametrize("wait", [1, 0])
+def test_wait_for_subscribers_delivers_sample_zero(launch, probe, wait):
+    """A 'state' subscriber that appears late. With wait_for_subscribers:=1 the schedule holds
+    (no /clock yet after 1.5 s) and the subscriber's first sample is sample 0 (publish_clock:
+    stamps are the simulation time k/fs, exactly). Without, the samples published before it
+    matched reached no one: its first is later than the /clock it had already seen."""
+    ns = unique_namespace("wait")
+    clocks = []
+    probe.node.create_subscription(Clock, "/clock", lambda m: clocks.append(ns_of(m.clock)), 100)
+    sim = start_simulator(launch, ns, "-p", f"wait_for_subscribers:={wait}", "-p", "publish_clock:=true")
+    if wait:
+        probe.spin_for(1.5)
+        assert not clocks, "the schedule started before its subscriber"
+    else:
+        probe.spin_until(lambda: clocks and clocks[-1] >= 500_000_000, 30.0, "0.5 s of simulation time")
+    seen = clocks[-1] if clocks else 0
+    col = Collector(probe, ns, forces=False)
+    col.wait_connected()
+    col.wait_states(100)
+    first = ns_of(col.states[0][0].header.stamp)
+    stamps = [ns_of(m.header.stamp) for m, _ in col.states]
+    assert {b - a for a, b in zip(stamps, stamps[1:])} == {1_000_000}
+    if wait:
+        assert first == 0, first
+        assert "waiting for 1 subscriber(s) on 'state'" in sim.output()
+    else:
+        assert first > seen >= 500_000_000, (first, seen)
+    assert sim.alive(), sim.output()
+
+
 def test_use_sim_time_follows_an_external_clock(launch, probe):
     ns = unique_namespace("simt")
     clock_pub = probe.node.create_publisher(Clock, "/clock", 10)
