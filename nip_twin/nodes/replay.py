@@ -48,6 +48,7 @@ from rosgraph_msgs.msg import Clock
 
 from nip_twin.bags import BagError, BagReader
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters
+from nip_twin.nodes._startup import wait_for_subscribers
 from nip_twin.params import ParameterError
 
 __all__ = ["ReplayNode", "main", "NODE_PARAMETERS"]
@@ -155,22 +156,10 @@ class ReplayNode(CheckedNode):
             self._thread.join(2.0)
 
     def _wait_for_subscribers(self) -> None:
-        if self.wait_subs <= 0:
-            return
-        end = time.monotonic() + self.wait_timeout
-        while not self._stop.is_set():
-            pubs = [(self.out_names[k], p) for k, p in self.pubs.items()]
-            if self.clock_pub is not None:
-                pubs.append(("/clock", self.clock_pub))
-            short = {name: p.get_subscription_count() for name, p in pubs
-                     if p.get_subscription_count() < self.wait_subs}
-            if not short:
-                return
-            if time.monotonic() > end:
-                self.get_logger().warning(f"starting without {self.wait_subs} subscriber(s) on {short} "
-                                          f"after {self.wait_timeout:g} s")
-                return
-            time.sleep(0.02)
+        pubs = {self.out_names[k]: p for k, p in self.pubs.items()}
+        if self.clock_pub is not None:
+            pubs["/clock"] = self.clock_pub
+        wait_for_subscribers(pubs, self.wait_subs, self.wait_timeout, self._stop, self.get_logger())
 
     def _run(self) -> None:
         try:

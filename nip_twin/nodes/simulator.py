@@ -73,6 +73,7 @@ from rosgraph_msgs.msg import Clock
 
 from nip_twin.integrator import DEFAULT_DT_S, NipIntegrator
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters, nip_parameter_descriptor
+from nip_twin.nodes._startup import wait_for_subscribers
 from nip_twin.params import SPECS, NipParameters, ParameterError
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint
 from nip_twin_msgs.srv import Kick
@@ -305,21 +306,6 @@ class SimulatorNode(CheckedNode):
             self._stop.set()
             rclpy.try_shutdown(context=self.context)
 
-    def _wait_for_subscribers(self) -> None:
-        """Samples published before DDS has matched a subscriber reach no one (volatile
-        topic): with ``wait_for_subscribers`` the schedule starts once that many match."""
-        n = self._wait_subs
-        if n <= 0:
-            return
-        self.get_logger().info(f"waiting for {n} subscriber(s) on 'state' (up to {self._wait_timeout:g} s)")
-        end = time.monotonic() + self._wait_timeout
-        while not self._stop.is_set() and self.state_pub.get_subscription_count() < n:
-            if time.monotonic() > end:
-                self.get_logger().warning(f"starting with {self.state_pub.get_subscription_count()} of {n} "
-                                          f"subscriber(s) on 'state' after {self._wait_timeout:g} s")
-                return
-            time.sleep(0.01)
-
     def _wait_clock_start(self) -> int:
         """T0 [ns] on the node clock; with use_sim_time, wait until /clock has started."""
         if self._publish_clock:
@@ -344,7 +330,8 @@ class SimulatorNode(CheckedNode):
         t_warm = time.monotonic()
         self._warm_up()
         self.get_logger().debug(f"warm-up took {time.monotonic() - t_warm:.2f} s")
-        self._wait_for_subscribers()
+        wait_for_subscribers({"state": self.state_pub}, self._wait_subs, self._wait_timeout, self._stop,
+                             self.get_logger())
         if self._stop.is_set():
             return
         period = 1.0 / self._fs
