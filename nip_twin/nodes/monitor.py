@@ -48,12 +48,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from nip_twin.estimators import EstimatorConfig
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters, nip_parameter_descriptor
+from nip_twin.nodes._startup import create_node
 from nip_twin.monitor import (PredictionWorker, Thresholds, VibrationMonitor,
                               format_summary)
 from nip_twin.params import SPECS, NipParameters, ParameterError
@@ -386,11 +386,8 @@ def _make_executor(kind: str):
 
 def main(args=None) -> int:
     rclpy.init(args=args)
-    try:
-        node = MonitorNode()
-    except (ParameterError, ParameterException) as exc:   # ours, or rclpy's descriptor checks
-        print(f"monitor: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
+    node = create_node("monitor", MonitorNode)
+    if node is None:
         return 2
     executor = _make_executor(node.get_parameter("executor").value)
     executor.add_node(node)

@@ -47,12 +47,13 @@ from datetime import datetime, timezone
 
 import rclpy
 import rclpy.signals
-from rclpy.exceptions import NameValidationException, ParameterException
+from rclpy.exceptions import NameValidationException
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from nip_twin.bags import NIP_TOPICS, BagError, BagWriter, msgdef_for
+from nip_twin.bags import NIP_TOPICS, BagWriter, msgdef_for
 from nip_twin.nodes._descriptors import INT_MAX, CheckedNode, declare_node_parameters
+from nip_twin.nodes._startup import create_node
 from nip_twin.params import ParameterError
 
 try:
@@ -272,11 +273,8 @@ def main(args=None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    try:
-        node = RecorderNode()
-    except (ValueError, BagError, ParameterException) as exc:   # ParameterError is a ValueError
-        print(f"recorder: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
+    node = create_node("recorder", RecorderNode)
+    if node is None:
         return 2
     executor = _Executor()
     executor.add_node(node)

@@ -40,7 +40,7 @@ import time
 
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
-from rclpy.exceptions import InvalidNamespaceException, ParameterException
+from rclpy.exceptions import InvalidNamespaceException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.validate_namespace import validate_namespace
@@ -48,7 +48,7 @@ from rosgraph_msgs.msg import Clock
 
 from nip_twin.bags import BagError, BagReader
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters
-from nip_twin.nodes._startup import wait_for_subscribers
+from nip_twin.nodes._startup import LoopThread, create_node, wait_for_subscribers
 from nip_twin.params import ParameterError
 
 __all__ = ["ReplayNode", "main", "NODE_PARAMETERS"]
@@ -88,7 +88,7 @@ def _qos(offered: list) -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
-class ReplayNode(CheckedNode):
+class ReplayNode(LoopThread, CheckedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("replay", **kwargs)
         declare_node_parameters(self, NODE_PARAMETERS)
@@ -139,21 +139,12 @@ class ReplayNode(CheckedNode):
         self.messages.sort(key=lambda m: m[0])
         self.sent = 0
         self.finished = threading.Event()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="nip_twin_replay", daemon=True)
+        self._init_loop("nip_twin_replay")
         span = (self.messages[-1][0] - self.messages[0][0]) * 1e-9 if self.messages else 0.0
         self.get_logger().info(f"playing {len(self.messages)} messages of {bag} ({span:.3f} s) on "
                                f"{sorted(self.out_names.values())} at rate {self.rate:g}"
                                f"{', looping' if self.loop else ''}"
                                f"{', publishing /clock' if self.clock_pub else ''}")
-
-    def start(self) -> None:
-        self._thread.start()
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(2.0)
 
     def _wait_for_subscribers(self) -> None:
         pubs = {self.out_names[k]: p for k, p in self.pubs.items()}
@@ -195,11 +186,8 @@ class ReplayNode(CheckedNode):
 
 def main(args=None) -> int:
     rclpy.init(args=args)
-    try:
-        node = ReplayNode()
-    except (ValueError, BagError, ParameterException) as exc:   # ParameterError is a ValueError
-        print(f"replay: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
+    node = create_node("replay", ReplayNode)
+    if node is None:
         return 2
     executor = SingleThreadedExecutor()
     executor.add_node(node)

@@ -65,7 +65,6 @@ from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
@@ -73,7 +72,7 @@ from rosgraph_msgs.msg import Clock
 
 from nip_twin.integrator import DEFAULT_DT_S, NipIntegrator
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters, nip_parameter_descriptor
-from nip_twin.nodes._startup import wait_for_subscribers
+from nip_twin.nodes._startup import LoopThread, create_node, wait_for_subscribers
 from nip_twin.params import SPECS, NipParameters, ParameterError
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint
 from nip_twin_msgs.srv import Kick
@@ -130,7 +129,7 @@ def _time_msg(ns: int) -> TimeMsg:
     return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-class SimulatorNode(CheckedNode):
+class SimulatorNode(LoopThread, CheckedNode):
     """Integrates the nip model and publishes it in real time (see the module docstring)."""
 
     def __init__(self, node_name: str = "simulator", **kwargs) -> None:
@@ -196,9 +195,8 @@ class SimulatorNode(CheckedNode):
         self.samples_published = 0
         self.overruns = 0
         self.max_lateness_s = 0.0
-        self._stop = threading.Event()
         self.failed = False
-        self._thread = threading.Thread(target=self._run, name="nip_twin_simulator", daemon=True)
+        self._init_loop("nip_twin_simulator")
         self._t0_ns = 0
         self._wall_t0 = self._wall_last = 0.0
         self._publish_operating_point()
@@ -208,15 +206,6 @@ class SimulatorNode(CheckedNode):
             f"{self._fs:g} Hz (every {self._record_every} steps of {self._dt:g} s), "
             f"real_time_factor {self._rtf:g}, clock: "
             f"{'publishes /clock' if self._publish_clock else ('use_sim_time' if self._sim_time else 'wall')}")
-
-    # ------------------------------------------------------------------ lifecycle
-    def start(self) -> None:
-        self._thread.start()
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=2.0)
 
     @property
     def params(self) -> NipParameters:
@@ -471,11 +460,8 @@ class SimulatorNode(CheckedNode):
 
 def main(args=None) -> int:
     rclpy.init(args=args)
-    try:
-        node = SimulatorNode()
-    except (ValueError, ParameterException) as exc:  # ParameterError is a ValueError
-        print(f"simulator: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
+    node = create_node("simulator", SimulatorNode)
+    if node is None:
         return 2
     executor = SingleThreadedExecutor()
     executor.add_node(node)
