@@ -29,7 +29,6 @@ import os
 import re
 import signal
 import struct
-import subprocess
 import sys
 import tempfile
 import time
@@ -37,7 +36,8 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from _common import ROOT, cli, cpu_seconds, finish, node_executable, row, stop_process  # noqa: E402
+from _common import ROOT, cli, cpu_seconds, finish, node_executable, row  # noqa: E402
+from nip_twin.nodes._process import NodeProcess  # noqa: E402
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 70))
@@ -45,12 +45,8 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 70))
 BENCH = "f. recording"
 
 
-def _start(exe, args, log_path):
-    log = open(log_path, "w")
-    p = subprocess.Popen([node_executable(exe), "--ros-args", *args], stdout=log, stderr=subprocess.STDOUT,
-                         stdin=subprocess.DEVNULL, cwd=ROOT)
-    p._log = log
-    return p
+def _start(exe, args, log_path) -> NodeProcess:
+    return NodeProcess(exe, ["--ros-args", *args], log_path, cwd=ROOT)
 
 
 def _wait(pred, timeout, what):
@@ -59,11 +55,6 @@ def _wait(pred, timeout, what):
         if time.monotonic() > end:
             raise RuntimeError(f"timed out after {timeout:g} s waiting for {what}")
         time.sleep(0.1)
-
-
-def _read(path):
-    with open(path) as f:
-        return f.read()
 
 
 def read_bag(bag):
@@ -88,7 +79,7 @@ def run_rate(ns, tmp, fs, seconds):
                  os.path.join(tmp, f"rec_{int(fs)}.log"))
     sim = None
     try:
-        _wait(lambda: "recording [" in _read(rec._log.name), 30, "recorder start")
+        _wait(lambda: "recording [" in rec.output(), 30, "recorder start")
         sim = _start("simulator", ["-r", f"__ns:={ns}", "-p", f"sample_rate_Hz:={fs}"],
                      os.path.join(tmp, f"sim_{int(fs)}.log"))
         time.sleep(2.5)   # simulator start-up (numba warm start ~1.5 s); the window is set by the stamps
@@ -97,16 +88,16 @@ def run_rate(ns, tmp, fs, seconds):
         time.sleep(seconds)
         dt = time.monotonic() - t0
         cpu_rec, cpu_sim = (cpu_seconds(rec.pid) - c_rec0) / dt, (cpu_seconds(sim.pid) - c_sim0) / dt
-        rc_sim = stop_process(sim)
-        sim_out = _read(sim._log.name)
+        rc_sim = sim.stop(10.0)
+        sim_out = sim.output()
         sim = None
-        rc_rec = stop_process(rec, signal.SIGTERM, 30.0)
+        rc_rec = rec.stop(30.0, signal.SIGTERM)
     finally:
         if sim is not None:
-            stop_process(sim)
-        if rec.poll() is None:
-            stop_process(rec, signal.SIGTERM, 30.0)
-    rec_out = _read(rec._log.name)
+            sim.stop(10.0)
+        if rec.alive():
+            rec.stop(30.0, signal.SIGTERM)
+    rec_out = rec.output()
     m = re.search(r"published (\d+) samples in ([\d.]+) s of schedule: ([\d.]+) Hz", sim_out)
     published = int(m.group(1)) if m else None
     achieved = float(m.group(3)) if m else float("nan")
