@@ -12,7 +12,7 @@ topic                         type                                   QoS
 ``state``                     ``nip_twin_msgs/NipState``             reliable, keep last 100
 ``contact_force``             ``geometry_msgs/WrenchStamped``        reliable, keep last 100
                               (``force.x`` = contact force [N])
-``state_batch`` (optional)    ``nip_twin_msgs/NipStateBatch``        reliable, keep last 10
+``state_batch`` (optional)    ``nip_twin_msgs/NipStateBatch``        reliable, keep last 100
 ``operating_point``           ``nip_twin_msgs/OperatingPoint``       reliable, transient local
 ``/diagnostics``              ``diagnostic_msgs/DiagnosticArray``    timing: rate, overruns
 ``/clock`` (clock mode)       ``rosgraph_msgs/Clock``                one per sample
@@ -184,7 +184,7 @@ class SimulatorNode(LoopThread, CheckedNode):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.state_pub = self.create_publisher(NipState, "state", deep)
         self.force_pub = self.create_publisher(WrenchStamped, "contact_force", deep)
-        self.batch_pub = self.create_publisher(NipStateBatch, "state_batch", 10) if self._publish_batch else None
+        self.batch_pub = self.create_publisher(NipStateBatch, "state_batch", deep) if self._publish_batch else None
         self.op_pub = self.create_publisher(OperatingPoint, "operating_point", latched)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self._publish_clock else None

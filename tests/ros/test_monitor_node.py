@@ -7,7 +7,8 @@ What is compared, and the tolerances (docs/monitor.md, "End-to-end results"):
 * regime and diagnostic level at a stable (490 m/min, 1.0 mm) and an unstable (480 m/min,
   1.0 mm) operating point of the default parameters;
 * measured amplitude vs the simulator's true amplitude, computed here from the simulator's
-  own ``state`` messages (Hilbert envelope of x1 − x2, exponential trend divided out, at the
+  own samples (its ``state_batch`` messages, the same samples as ``state``, one message per
+  10 ms block; Hilbert envelope of x1 − x2, exponential trend divided out, at the
   stamp of the last sample the status includes): within 2 %. The estimator's accuracy on the twin's output is 1 % of
   the Hilbert envelope (tests/test_estimators.py, offline, same 1 kHz samples); DDS delivers
   the same samples (reliable), so the only extra error is the Hilbert transform's own end
@@ -37,7 +38,7 @@ from geometry_msgs.msg import PointStamped  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from scipy.signal import hilbert  # noqa: E402
 
-from nip_twin_msgs.msg import NipState, VibrationStatus  # noqa: E402
+from nip_twin_msgs.msg import NipStateBatch, VibrationStatus  # noqa: E402
 
 from ros_helpers import REPO_ROOT, set_parameters, unique_namespace  # noqa: E402
 
@@ -63,23 +64,25 @@ def start_pair(launch, chk, ns, speed_mpm, *monitor_args, x1_0="1e-8"):
     chk.wait_for(lambda s: s.prediction_state == "ready", 120.0, "the first prediction")
     assert sim0.stop() == 0, sim0.output()
     n0 = len(chk.statuses)
-    sim = launch("simulator", *sim_args, name="sim_" + name)
+    sim = launch("simulator", *sim_args, "-p", "publish_batch:=true", name="sim_" + name)
     return sim, mon, n0
 
 
 class Checker:
-    """Collects the simulator's states (raw), the monitor's statuses and diagnostics."""
+    """Collects the simulator's states (raw ``state_batch`` messages: one per 10 ms block, so
+    this process keeps up with 1 kHz on a loaded machine), the monitor's statuses and
+    diagnostics."""
 
     def __init__(self, probe, ns, states=True):
         self.probe, self.ns, self.name = probe, ns, ns.strip("/")
-        self.raw_states, self.statuses, self.diags = [], [], []
+        self.raw_batches, self.statuses, self.diags = [], [], []
         node = probe.node
         self.subs = [node.create_subscription(VibrationStatus, f"{ns}/vibration_status",
                                               self.statuses.append, 100),
                      node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 100)]
         if states:
-            self.subs.append(node.create_subscription(NipState, f"{ns}/state", self.raw_states.append, 5000,
-                                                      raw=True))
+            self.subs.append(node.create_subscription(NipStateBatch, f"{ns}/state_batch", self.raw_batches.append,
+                                                      1000, raw=True))
 
     def _on_diag(self, msg):
         self.diags.extend(s for s in msg.status if s.hardware_id == self.name)
@@ -88,21 +91,29 @@ class Checker:
         self.probe.spin_until(lambda: bool(self.statuses) and pred(self.statuses[-1]), timeout, what)
         return self.statuses[-1]
 
-    def true_signal(self, quantity="x1_minus_x2"):
-        """(t [s], x1 − x2 [m] or contact force − its mean [N]) of the longest gap-free run
-        of received samples."""
-        msgs = [deserialize_message(d, NipState) for d in self.raw_states]
-        t_ns = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in msgs], dtype=np.int64)
-        t = t_ns * 1e-9
-        if quantity == "force":
-            y = np.array([m.contact_force for m in msgs])
-        else:
-            y = np.array([m.x1 - m.x2 for m in msgs])
+    def true_segments(self, quantity="x1_minus_x2", min_s=1.5):
+        """[(t [s], x1 − x2 [m] or contact force − its mean [N]), ...] for each gap-free run
+        of received samples at least ``min_s`` long (DDS keeps the last 100 blocks for a slow
+        reader; a longer stall leaves a hole), longest first."""
+        ts, ys = [], []
+        for raw in self.raw_batches:
+            b = deserialize_message(raw, NipStateBatch)
+            t0 = b.header.stamp.sec * 1_000_000_000 + b.header.stamp.nanosec
+            n = len(b.x1)
+            ts.append(t0 + np.round(np.arange(n) * b.sample_period * 1e9).astype(np.int64))
+            ys.append(np.asarray(b.contact_force) if quantity == "force" else np.asarray(b.x1) - np.asarray(b.x2))
+        if not ts:
+            return []
+        t_ns, y = np.concatenate(ts), np.concatenate(ys)
         breaks = np.flatnonzero(np.diff(t_ns) != 1_000_000) + 1
-        bounds = np.concatenate([[0], breaks, [t.size]])
-        k = int(np.argmax(np.diff(bounds)))
-        t, y = t[bounds[k]:bounds[k + 1]], y[bounds[k]:bounds[k + 1]]
-        return t, (y - np.mean(y) if quantity == "force" else y)
+        bounds = np.concatenate([[0], breaks, [t_ns.size]])
+        runs = sorted(zip(bounds[:-1], bounds[1:]), key=lambda r: r[0] - r[1])
+        out = []
+        for a, b in runs:
+            if (b - a) * 1e-3 >= min_s:
+                yy = y[a:b]
+                out.append((t_ns[a:b] * 1e-9, yy - np.mean(yy) if quantity == "force" else yy))
+        return out
 
 
 def _level(b):
@@ -130,18 +141,20 @@ def true_envelope(t, y):
 
 
 def check_amplitude_against_truth(checker, statuses, quantity="x1_minus_x2"):
-    """Each status with a valid amplitude whose last sample lies ≥ 0.5 s inside the
-    received record, against the Hilbert envelope there. Returns the relative errors."""
-    t, y = checker.true_signal(quantity)
-    env = true_envelope(t, y)
+    """Each status with a valid amplitude whose last sample lies ≥ 0.5 s inside a gap-free
+    run of received samples, against the Hilbert envelope of that run there. Returns the
+    relative errors."""
+    segments = [(t, true_envelope(t, y)) for t, y in checker.true_segments(quantity)]
     errs = []
     for s in statuses:
-        if not s.amplitude_valid or not (t[0] + 0.5 <= s.last_sample_time <= t[-1] - 0.5):
-            continue
-        i = int(round((s.last_sample_time - t[0]) * 1000.0))
-        assert abs(t[i] - s.last_sample_time) < 1e-6
-        errs.append(s.measured_amplitude / env[i] - 1.0)
-    assert len(errs) >= 3, f"too few statuses inside the record ({len(errs)}; record {t[0]:.2f}..{t[-1]:.2f} s)"
+        for t, env in segments:
+            if s.amplitude_valid and t[0] + 0.5 <= s.last_sample_time <= t[-1] - 0.5:
+                i = int(round((s.last_sample_time - t[0]) * 1000.0))
+                assert abs(t[i] - s.last_sample_time) < 1e-6
+                errs.append(s.measured_amplitude / env[i] - 1.0)
+                break
+    spans = ", ".join(f"{t[0]:.2f}..{t[-1]:.2f}" for t, _ in segments)
+    assert len(errs) >= 3, f"too few statuses inside the received record ({len(errs)}; runs {spans} s)"
     return np.array(errs)
 
 
@@ -198,7 +211,7 @@ def test_regime_amplitude_and_growth_end_to_end(launch, probe, speed_mpm, stable
     # 490: 10.5 % from its crossing and above delta0 (flagged); 480: 4.9 % away (checked range)
     assert last.limit_cycle_extrapolated == stable
     assert ("EXTRAPOLATED" in last.limit_cycle_meaning) == stable
-    t_rec, _ = chk.true_signal()
+    t_rec, _ = chk.true_segments()[0]
     print(f"\n{speed_mpm:g} m/min: first valid status {first.last_sample_time - t_rec[0]:.2f} s into the "
           f"received record; {len(window)} statuses; max |growth - Re λ| {np.max(np.abs(growth_err)):.2e} 1/s; "
           f"amplitude vs Hilbert: max |err| {np.max(np.abs(errs)) * 100:.3f} % over {len(errs)}; "
