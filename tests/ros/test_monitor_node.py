@@ -140,6 +140,15 @@ def true_envelope(t, y):
     return np.abs(hilbert(y * w)) / w
 
 
+def _segment_of(segments, status):
+    """The (t, ...) run whose inside (≥ 0.5 s from either end) holds the status's last sample."""
+    for seg in segments:
+        t = seg[0]
+        if status.amplitude_valid and t[0] + 0.5 <= status.last_sample_time <= t[-1] - 0.5:
+            return seg
+    return None
+
+
 def check_amplitude_against_truth(checker, statuses, quantity="x1_minus_x2"):
     """Each status with a valid amplitude whose last sample lies ≥ 0.5 s inside a gap-free
     run of received samples, against the Hilbert envelope of that run there. Returns the
@@ -147,15 +156,30 @@ def check_amplitude_against_truth(checker, statuses, quantity="x1_minus_x2"):
     segments = [(t, true_envelope(t, y)) for t, y in checker.true_segments(quantity)]
     errs = []
     for s in statuses:
-        for t, env in segments:
-            if s.amplitude_valid and t[0] + 0.5 <= s.last_sample_time <= t[-1] - 0.5:
-                i = int(round((s.last_sample_time - t[0]) * 1000.0))
-                assert abs(t[i] - s.last_sample_time) < 1e-6
-                errs.append(s.measured_amplitude / env[i] - 1.0)
-                break
+        seg = _segment_of(segments, s)
+        if seg is not None:
+            t, env = seg
+            i = int(round((s.last_sample_time - t[0]) * 1000.0))
+            assert abs(t[i] - s.last_sample_time) < 1e-6
+            errs.append(s.measured_amplitude / env[i] - 1.0)
     spans = ", ".join(f"{t[0]:.2f}..{t[-1]:.2f}" for t, _ in segments)
     assert len(errs) >= 3, f"too few statuses inside the received record ({len(errs)}; runs {spans} s)"
     return np.array(errs)
+
+
+def collect_window(chk, n0, quantity="x1_minus_x2", min_s=2.0, max_s=10.0, need=5):
+    """The ready statuses from status n0 - 1 on, after spinning ``min_s`` and then on (up to
+    ``max_s``) until ``need`` of them lie inside a received run: this process may match the
+    fresh simulator's ``state_batch`` a second or more after the monitor did (DDS discovery
+    on a loaded machine), so its record can start after the monitor's first valid status."""
+    chk.probe.spin_for(min_s)
+    end = time.monotonic() + max_s - min_s
+    while True:
+        window = [s for s in chk.statuses[n0 - 1:] if ready(s)]
+        segments = chk.true_segments(quantity)
+        if sum(_segment_of(segments, s) is not None for s in window) >= need or time.monotonic() > end:
+            return window
+        chk.probe.spin_for(0.5)
 
 
 def ready(s):
@@ -173,10 +197,9 @@ def test_regime_amplitude_and_growth_end_to_end(launch, probe, speed_mpm, stable
     sim, mon, _ = start_pair(launch, chk, ns, speed_mpm, x1_0=x1_0)
     first = chk.wait_for(ready, 60.0, "a valid status with the prediction ready")
     n0 = len(chk.statuses)
-    probe.spin_for(2.0)
+    window = collect_window(chk, n0)
     assert sim.alive(), sim.output()
     assert mon.alive(), mon.output()
-    window = [s for s in chk.statuses[n0 - 1:] if ready(s)]
     assert len(window) >= 10, mon.output()
     last = window[-1]
 
@@ -361,8 +384,7 @@ def test_force_input_end_to_end(launch, probe):
     sim, mon, _ = start_pair(launch, chk, ns, 480.0, "-p", "input:=force", x1_0="1e-8")
     chk.wait_for(ready, 60.0, "a valid status with the prediction ready")
     n0 = len(chk.statuses)
-    probe.spin_for(2.0)
-    window = [s for s in chk.statuses[n0 - 1:] if ready(s)]
+    window = collect_window(chk, n0, "force")
     assert len(window) >= 10
     assert all(s.signal == "force" and s.signal_unit == "N" for s in window)
     assert {s.regime for s in window} == {VibrationStatus.REGIME_GROWING}
