@@ -85,7 +85,10 @@ is not strictly greater than the last accepted one (duplicate or out of order) i
 and counted (``samples_out_of_order``); if the step to the last accepted sample exceeds
 ``max_gap_s`` the estimator restarts at that sample (all estimates invalid again until
 warm-up; counted in ``resets``). Shorter gaps are bridged (the filters treat the next sample
-as the next uniform one).
+as the next uniform one) and the stamps skipped in them are counted (``samples_missing``: a
+step of round(dt·fs) = k > 1 sample periods counts k − 1), so samples lost in transport
+are not silent (the stamps of samples skipped as non-finite count there too: the
+estimator sees only the accepted stream).
 
 ``update_block`` gives the same result as calling ``update`` sample by sample (same
 recursions; ``scipy.signal.sosfilt`` with carried ``zi`` for the linear parts, the same scalar
@@ -210,7 +213,9 @@ class VibrationEstimate:
     frequency_Hz: dominant frequency (Hz), NaN before the first two committed crossings.
     growth_rate_per_s: slope sigma of log-amplitude (1/s), NaN before the regression starts.
     samples_seen: accepted samples (all time); samples_nonfinite, samples_out_of_order:
-        skipped samples; resets: restarts caused by gaps; last_time: timestamp (s) of the last
+        skipped samples; samples_missing: stamps absent inside bridged gaps (a step of
+        k = round(dt·fs) > 1 periods, dt ≤ ``max_gap_s``, counts k − 1); resets: restarts
+        caused by longer gaps; last_time: timestamp (s) of the last
         accepted sample (NaN if none); time_since_start_s: elapsed since the last (re)start;
         mean_sample_rate_Hz: (samples - 1)/elapsed since the last (re)start (NaN below two
         samples) -- compare with the configured rate to detect a misconfiguration.
@@ -232,6 +237,7 @@ class VibrationEstimate:
     time_since_start_s: float
     mean_sample_rate_Hz: float
     below_floor: bool = False
+    samples_missing: int = 0
 
     @property
     def valid(self) -> bool:
@@ -311,6 +317,7 @@ class OnlineVibrationEstimator:
         self.sos_s = _ema_sos(self.lam_s)
         self.recentre_every = max(1, int(round(c.growth_tau_s * fs)))
         self._max_gap = c.max_gap_s_eff
+        self._fs = float(fs)
         self._kappa = float(c.hysteresis)
         # elapsed-time thresholds after a (re)start
         self.t_env = self.t_bp
@@ -326,6 +333,7 @@ class OnlineVibrationEstimator:
         self.samples_seen = 0
         self.samples_nonfinite = 0
         self.samples_out_of_order = 0
+        self.samples_missing = 0
         self.resets = 0
         self.t_last = -math.inf
         self._started = False
@@ -421,7 +429,8 @@ class OnlineVibrationEstimator:
           ``samples_out_of_order += 1``;
         * ``t - last accepted t > max_gap_s``: the estimator restarts at this sample
           (``resets += 1``; every ``*_valid`` flag false until the warm-up has passed again);
-        * otherwise the sample is accepted (``samples_seen += 1``, ``last_time = t``).
+        * otherwise the sample is accepted (``samples_seen += 1``, ``last_time = t``), and a
+          step of k = round((t − last t)·fs) > 1 periods adds k − 1 to ``samples_missing``.
 
         The recursions are listed in the module docstring.
         """
@@ -438,6 +447,10 @@ class OnlineVibrationEstimator:
         elif t - self.t_last > self._max_gap:
             self.resets += 1
             self._start(t, x)
+        else:
+            k = round((t - self.t_last) * self._fs)
+            if k > 1:
+                self.samples_missing += k - 1
         self.t_last = t
         self.samples_seen += 1
         self.n_run += 1
@@ -541,6 +554,9 @@ class OnlineVibrationEstimator:
             gap = steps > self._max_gap
             if not self._started:
                 gap[0] = False
+            bridged = steps[~gap & np.isfinite(steps)]   # the first step of a fresh start is inf
+            k = np.rint(bridged * self._fs)
+            self.samples_missing += int(np.sum(k[k > 1] - 1))
             starts = np.flatnonzero(gap)
             bounds = np.concatenate([[0], starts, [ta.size]])
             for k in range(bounds.size - 1):
@@ -767,6 +783,7 @@ class OnlineVibrationEstimator:
             samples_seen=self.samples_seen,
             samples_nonfinite=self.samples_nonfinite,
             samples_out_of_order=self.samples_out_of_order,
+            samples_missing=self.samples_missing,
             resets=self.resets,
             last_time=self.t_last if self._started else math.nan,
             time_since_start_s=el,

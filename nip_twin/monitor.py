@@ -507,6 +507,7 @@ class MonitorStatus:
     new_nonfinite: int                # skipped samples since the previous status
     new_out_of_order: int
     new_resets: int
+    new_missing: int = 0              # stamps absent in bridged gaps since the previous status
 
     @property
     def regime_name(self) -> str:
@@ -547,7 +548,7 @@ class VibrationMonitor:
         self._last_lost_t = -math.inf
         self._pred_seen: Optional[Prediction] = None
         self._pred_since_t = math.nan     # signal time at which the current prediction was first seen
-        self._reported = (0, 0, 0)
+        self._reported = (0, 0, 0, 0)
         self.max_amplitude = 0.0          # largest valid amplitude seen (summary)
         # A publisher that restarts with earlier stamps (a simulator restarted with /clock from
         # 0, a replay started again) would otherwise be refused sample by sample for ever:
@@ -631,7 +632,8 @@ class VibrationMonitor:
         gerr = (est.growth_rate_per_s - pred.growth_rate_per_s
                 if pred is not None and est.growth_rate_valid else nan)
         age = now - self._last_arrival
-        counts = (est.samples_nonfinite, est.samples_out_of_order, est.resets + self.restarts)
+        counts = (est.samples_nonfinite, est.samples_out_of_order, est.resets + self.restarts,
+                  est.samples_missing)
         new = tuple(c - r for c, r in zip(counts, self._reported))
         self._reported = counts
 
@@ -678,6 +680,8 @@ class VibrationMonitor:
             note(Level.WARN, f"{new[1]} out-of-order or duplicate samples skipped")
         if new[2] > 0:
             note(Level.WARN, f"{new[2]} input gaps or restarts (estimator restarted)")
+        if new[3] > 0:
+            note(Level.WARN, f"{new[3]} samples missing in short input gaps (bridged)")
         fs_meas = est.mean_sample_rate_Hz
         if (est.time_since_start_s >= 1.0 and math.isfinite(fs_meas)
                 and abs(fs_meas / self.config.sample_rate_Hz - 1.0) > th.rate_tolerance):
@@ -690,7 +694,7 @@ class VibrationMonitor:
             regime_reason=reason, level=level, message="; ".join(notes),
             limit_cycle_amplitude=cyc, amplitude_ratio=ratio, stability_margin_per_s=margin,
             growth_rate_error_per_s=gerr, input_age_s=age, contact_lost=lost,
-            new_nonfinite=new[0], new_out_of_order=new[1], new_resets=new[2])
+            new_nonfinite=new[0], new_out_of_order=new[1], new_resets=new[2], new_missing=new[3])
 
     def close(self) -> None:
         if self._own_worker:

@@ -288,9 +288,9 @@ def test_block_equals_sample_by_sample():
         assert e.amplitude == pytest.approx(r.amplitude, rel=1e-12)
         assert e.frequency_Hz == pytest.approx(r.frequency_Hz, rel=1e-12)
         assert e.growth_rate_per_s == pytest.approx(r.growth_rate_per_s, abs=1e-12)
-        assert (e.samples_seen, e.samples_nonfinite, e.samples_out_of_order, e.resets,
+        assert (e.samples_seen, e.samples_nonfinite, e.samples_out_of_order, e.samples_missing, e.resets,
                 e.last_time, e.time_since_start_s, e.mean_sample_rate_Hz) == (
-            r.samples_seen, r.samples_nonfinite, r.samples_out_of_order, r.resets,
+            r.samples_seen, r.samples_nonfinite, r.samples_out_of_order, r.samples_missing, r.resets,
             r.last_time, r.time_since_start_s, r.mean_sample_rate_Hz)
         assert (e.amplitude_valid, e.frequency_valid, e.growth_rate_valid) == (
             r.amplitude_valid, r.frequency_valid, r.growth_rate_valid)
@@ -350,7 +350,7 @@ def test_block_equals_samples_fuzz(seed):
         a_, b_ = e.growth_rate_per_s, r.growth_rate_per_s
         assert (math.isnan(a_) and math.isnan(b_)) or abs(a_ - b_) <= 1e-12 * max(1, abs(b_))
         for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid", "samples_seen",
-                     "samples_nonfinite", "samples_out_of_order", "resets", "last_time"):
+                     "samples_nonfinite", "samples_out_of_order", "samples_missing", "resets", "last_time"):
             assert getattr(e, name) == getattr(r, name), name
     assert r.resets >= 1 and r.samples_nonfinite >= 10 and r.samples_out_of_order >= 1
 
@@ -418,7 +418,7 @@ def test_gap_restarts_and_revalidates():
     t = t.copy()
     t[2500:] += 0.2  # 0.2 s gap > default 10 ms
     est, tr = run(fs, t, x)
-    assert est.estimate().resets == 1
+    assert est.estimate().resets == 1 and est.estimate().samples_missing == 0  # a restart, not a bridge
     assert tr.amplitude_valid[2499] and tr.frequency_valid[2499] and tr.growth_rate_valid[2499]
     assert not (tr.amplitude_valid[2500] or tr.frequency_valid[2500]
                 or tr.growth_rate_valid[2500])
@@ -430,10 +430,40 @@ def test_gap_restarts_and_revalidates():
     t2 = make_signal(fs, 80.0, 0.0, 1.0, duration=2.0)[0].copy()
     t2[1000:] += 0.005
     est2, _ = run(fs, t2, x[:2000])
-    assert est2.estimate().resets == 0
+    assert est2.estimate().resets == 0 and est2.estimate().samples_missing == 5
     # configurable
     est3, _ = run(fs, t2, x[:2000], max_gap_s=0.004)
-    assert est3.estimate().resets == 1
+    assert est3.estimate().resets == 1 and est3.estimate().samples_missing == 0
+
+
+@pytest.mark.parametrize("path", ["sample", "block"])
+def test_dropped_samples_are_counted_exactly(path):
+    """Samples lost in transport (isolated and in runs of up to 8, inside max_gap_s) are
+    bridged and counted exactly in samples_missing, on both paths, with ±5 % stamp jitter
+    (which alone counts nothing); a 20-sample hole is a restart instead, not counted."""
+    fs = 1000.0
+    t, x, _ = make_signal(fs, 80.0, 0.0, 1.0, duration=4.0)
+    rng = np.random.default_rng(11)
+    t = t + rng.uniform(-0.05, 0.05, t.size) / fs
+    keep = np.ones(t.size, bool)
+    dropped = 0
+    for start in rng.choice(np.arange(10, 2900, 30), size=40, replace=False):
+        run_len = int(rng.integers(1, 9))   # a step of <= 9.1 periods stays inside max_gap_s
+        keep[start:start + run_len] = False
+        dropped += run_len
+    keep[3200:3220] = False          # > max_gap_s (10 samples): a restart
+    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
+    if path == "sample":
+        for ti, xi in zip(t[keep].tolist(), x[keep].tolist()):
+            est.update(ti, xi)
+    else:
+        est.update_block(t[keep], x[keep])
+    e = est.estimate()
+    assert e.samples_missing == dropped and e.resets == 1
+    assert e.samples_seen == int(keep.sum())
+    jitter_only = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
+    jitter_only.update_block(t, x)
+    assert jitter_only.estimate().samples_missing == 0
 
 
 def test_frequency_goes_stale_when_signal_vanishes():

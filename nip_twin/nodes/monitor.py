@@ -327,6 +327,7 @@ class MonitorNode(CheckedNode):
         m.samples_nonfinite = e.samples_nonfinite
         m.samples_out_of_order = e.samples_out_of_order
         m.input_resets = e.resets + self.core.restarts
+        m.samples_missing = e.samples_missing
         m.contact_lost = st.contact_lost
         m.regime = st.regime
         m.level = st.level
@@ -359,7 +360,8 @@ class MonitorNode(CheckedNode):
               ("nearest_stable_speed_mpm", fmt(p.nearest_stable_speed_mps * 60) if p else "n/a"),
               ("input_age_s", fmt(st.input_age_s, ".3f")),
               ("samples_accepted", str(e.samples_seen)), ("samples_nonfinite", str(e.samples_nonfinite)),
-              ("samples_out_of_order", str(e.samples_out_of_order)), ("input_resets", str(e.resets + self.core.restarts))]
+              ("samples_out_of_order", str(e.samples_out_of_order)), ("input_resets", str(e.resets + self.core.restarts)),
+              ("samples_missing", str(e.samples_missing))]
         d.values = [KeyValue(key=k, value=v) for k, v in kv]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -9,8 +9,8 @@ works in a namespace (``-r __ns:=/nip3``) and several nips run side by side on o
 ============================  =====================================  ==========================
 topic                         type                                   QoS
 ============================  =====================================  ==========================
-``state``                     ``nip_twin_msgs/NipState``             reliable, keep last 100
-``contact_force``             ``geometry_msgs/WrenchStamped``        reliable, keep last 100
+``state``                     ``nip_twin_msgs/NipState``             reliable, keep last 1000
+``contact_force``             ``geometry_msgs/WrenchStamped``        reliable, keep last 1000
                               (``force.x`` = contact force [N])
 ``state_batch`` (optional)    ``nip_twin_msgs/NipStateBatch``        reliable, keep last 100
 ``operating_point``           ``nip_twin_msgs/OperatingPoint``       reliable, transient local
@@ -179,12 +179,15 @@ class SimulatorNode(LoopThread, CheckedNode):
                                     initial=(float(g("initial_x1_m")), 0.0, 0.0, 0.0),
                                     record_every=self._record_every)
 
-        deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        # writer history: a reliable reader that falls further behind than this (a stalled
+        # process on a loaded machine) loses samples; 1 s at 1 kHz, as the replay's
+        deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        blocks = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.state_pub = self.create_publisher(NipState, "state", deep)
         self.force_pub = self.create_publisher(WrenchStamped, "contact_force", deep)
-        self.batch_pub = self.create_publisher(NipStateBatch, "state_batch", deep) if self._publish_batch else None
+        self.batch_pub = self.create_publisher(NipStateBatch, "state_batch", blocks) if self._publish_batch else None
         self.op_pub = self.create_publisher(OperatingPoint, "operating_point", latched)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self._publish_clock else None

@@ -447,15 +447,28 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
     assert any("duplicate samples skipped" in s.message for s in chk.statuses), [s.message for s in chk.statuses]
 
     # a burst: 5 s of stamps published as fast as possible, nothing spun meanwhile
-    n_before = chk.statuses[-1].samples_accepted
+    before = chk.statuses[-1]
+    assert before.last_sample_time == pytest.approx(102.999, abs=1e-6)
+    i_burst = len(chk.statuses)
     send(pub, 103.0, 5000, 2e-5, pace=False)
-    st = chk.wait_for(lambda s: s.samples_accepted > n_before + 1000 and s.last_sample_time > 107.5, 20.0,
-                      "the burst taken")
-    got = st.samples_accepted - n_before
-    gaps = [m.message for m in chk.statuses if "input gaps" in m.message]
-    print(f"\nburst: {got} of 5000 samples accepted; reported: {gaps}")
-    if got < 5000:    # what DDS dropped shows as stamp gaps: estimator restarts, WARN
-        assert gaps and all(m.level == WARN for m in chk.statuses if "input gaps" in m.message)
+    st = chk.wait_for(lambda s: s.samples_accepted > before.samples_accepted + 1000 and s.last_sample_time > 107.5,
+                      20.0, "the burst taken")
+    got = st.samples_accepted - before.samples_accepted
+    missing = st.samples_missing - before.samples_missing
+    restarts = st.input_resets - before.input_resets
+    reported = [m.message for m in chk.statuses[i_burst:] if "input gaps" in m.message or "samples missing" in m.message]
+    print(f"\nburst: {got} of 5000 samples accepted, {missing} counted missing in bridged gaps, "
+          f"{restarts} restarts after longer gaps; reported: {reported[:4]}")
+    # every stamp up to the last one taken is accounted for: accepted, or missing in a bridged
+    # gap, or inside a longer gap (a restart, WARN "input gaps")
+    span = int(round((st.last_sample_time - before.last_sample_time) * 1000.0))
+    if restarts == 0:
+        assert got + missing == span, (got, missing, span)
+    else:
+        assert got + missing < span and any("input gaps" in m for m in reported)
+    if missing:
+        assert any("samples missing in short input gaps" in m.message and m.level >= WARN
+                   for m in chk.statuses[i_burst:]), reported
     assert mon.alive(), mon.output()
     st = chk.wait_for(lambda s: s.amplitude_valid and s.measured_amplitude == pytest.approx(2e-5, rel=0.05),
                       10.0, "the amplitude after the burst")
