@@ -192,7 +192,8 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
     * monitor healthy: VibrationStatus with no gap over 1 s (10 status periods; the
       monitor's own header stamps, the gap at the probe is reported) and at the status
       rate within 5 %; after W: prediction ready, never STALE, no sample out of order, no
-      estimator restart, always regime STABLE (also once the decay is below the estimator's
+      estimator restart, no sample missing (``samples_missing`` unchanged: nothing lost on
+      the way to the monitor either), always regime STABLE (also once the decay is below the estimator's
       floor, see the comment there); all processes alive at the end; exit status 0
       after SIGINT.
     """
@@ -207,14 +208,14 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
     # probe first: its subscriptions exist before the publishers
     states = StateProbe()
     statuses = []   # (receive monotonic, regime, level, samples_accepted, out_of_order, resets,
-    #                 prediction_state, reason, header stamp ns)
+    #                 prediction_state, reason, header stamp ns, samples_missing)
     sim_diags = []         # (header stamp ns, samples_total, overruns_total, receive monotonic)
     node = probe.node
     node.create_subscription(NipState, f"{ns}/state", states, 5000, raw=True)
     node.create_subscription(VibrationStatus, f"{ns}/vibration_status", lambda m: statuses.append(
         (time.monotonic(), m.regime, m.level, m.samples_accepted, m.samples_out_of_order,
          m.input_resets, m.prediction_state, m.message.split(";")[0][:80],
-         m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)), 100)
+         m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.samples_missing)), 100)
 
     def on_diag(m):
         for st in m.status:
@@ -366,7 +367,8 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
         f"contact_force {len(nt_stamps[force_t])} (first k="
         f"{round((nt_stamps[force_t][0] - t0_upper) / PERIOD_NS) if nt_stamps[force_t] else None}), counts {rb_counts} (read in {read_s:.1f} s); "
         f"monitor: {st_after[-1][3] if st_after else 0} samples accepted, "
-        f"resets {st_after[0][5] if st_after else '-'}->{st_after[-1][5] if st_after else '-'}; "
+        f"resets {st_after[0][5] if st_after else '-'}->{st_after[-1][5] if st_after else '-'}, "
+        f"missing {st_after[0][9] if st_after else '-'}->{st_after[-1][9] if st_after else '-'}; "
         f"status: {len(recv)} at {status_rate:.2f} Hz, max gap {status_gap:.3f} s (at the probe {recv_gap:.3f} s), regimes {regimes}, "
         f"levels {levels}, first non-STABLE after warm-up at {first_not_stable} s, "
         f"(regime, level, reason) {dict(reasons)}; exit {rc}")
@@ -421,6 +423,7 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
     assert all(s[6] == "ready" for s in st_after), summary
     assert st_after[-1][4] == 0, summary                 # no sample out of order
     assert st_after[-1][5] == st_after[0][5], summary    # no estimator restart (input gap)
+    assert st_after[-1][9] == st_after[0][9], summary    # no sample lost on the way to the monitor
     assert "monitor: " in outputs["monitor"] and "regime" in outputs["monitor"], outputs["monitor"][-2000:]
     # The decaying 1 um start falls below the estimator's relative floor (1e-12 of the first
     # sample) ~35 s in: that is "no vibration", STABLE (before the fix of 2026-12-12 it read
