@@ -555,8 +555,8 @@ class OnlineVibrationEstimator:
             if not self._started:
                 gap[0] = False
             bridged = steps[~gap & np.isfinite(steps)]   # the first step of a fresh start is inf
-            k = np.rint(bridged * self._fs)
-            self.samples_missing += int(np.sum(k[k > 1] - 1))
+            periods = np.rint(bridged * self._fs)
+            self.samples_missing += int(np.sum(periods[periods > 1] - 1))
             starts = np.flatnonzero(gap)
             bounds = np.concatenate([[0], starts, [ta.size]])
             for k in range(bounds.size - 1):

@@ -97,11 +97,11 @@ class Checker:
         reader; a longer stall leaves a hole), longest first."""
         ts, ys = [], []
         for raw in self.raw_batches:
-            b = deserialize_message(raw, NipStateBatch)
-            t0 = b.header.stamp.sec * 1_000_000_000 + b.header.stamp.nanosec
-            n = len(b.x1)
-            ts.append(t0 + np.round(np.arange(n) * b.sample_period * 1e9).astype(np.int64))
-            ys.append(np.asarray(b.contact_force) if quantity == "force" else np.asarray(b.x1) - np.asarray(b.x2))
+            msg = deserialize_message(raw, NipStateBatch)
+            t0 = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            ts.append(t0 + np.round(np.arange(len(msg.x1)) * msg.sample_period * 1e9).astype(np.int64))
+            ys.append(np.asarray(msg.contact_force) if quantity == "force"
+                      else np.asarray(msg.x1) - np.asarray(msg.x2))
         if not ts:
             return []
         t_ns, y = np.concatenate(ts), np.concatenate(ys)
