@@ -85,10 +85,10 @@ is not strictly greater than the last accepted one (duplicate or out of order) i
 and counted (``samples_out_of_order``); if the step to the last accepted sample exceeds
 ``max_gap_s`` the estimator restarts at that sample (all estimates invalid again until
 warm-up; counted in ``resets``). Shorter gaps are bridged (the filters treat the next sample
-as the next uniform one) and the stamps skipped in them are counted (``samples_missing``: a
-step of round(dt·fs) = k > 1 sample periods counts k − 1), so samples lost in transport
-are not silent (the stamps of samples skipped as non-finite count there too: the
-estimator sees only the accepted stream).
+as the next uniform one) and the samples never received in them are counted
+(``samples_missing``: a step of round(dt·fs) = k > 1 sample periods counts k − 1, less the
+samples that did arrive inside it with a finite stamp but were skipped as non-finite), so
+samples lost in transport are not silent and are not confused with bad values.
 
 ``update_block`` gives the same result as calling ``update`` sample by sample (same
 recursions; ``scipy.signal.sosfilt`` with carried ``zi`` for the linear parts, the same scalar
@@ -213,9 +213,9 @@ class VibrationEstimate:
     frequency_Hz: dominant frequency (Hz), NaN before the first two committed crossings.
     growth_rate_per_s: slope sigma of log-amplitude (1/s), NaN before the regression starts.
     samples_seen: accepted samples (all time); samples_nonfinite, samples_out_of_order:
-        skipped samples; samples_missing: stamps absent inside bridged gaps (a step of
-        k = round(dt·fs) > 1 periods, dt ≤ ``max_gap_s``, counts k − 1); resets: restarts
-        caused by longer gaps; last_time: timestamp (s) of the last
+        skipped samples; samples_missing: samples never received inside bridged gaps (a
+        step of k = round(dt·fs) > 1 periods, dt ≤ ``max_gap_s``, counts k − 1 less the
+        non-finite samples received inside it); resets: restarts caused by longer gaps; last_time: timestamp (s) of the last
         accepted sample (NaN if none); time_since_start_s: elapsed since the last (re)start;
         mean_sample_rate_Hz: (samples - 1)/elapsed since the last (re)start (NaN below two
         samples) -- compare with the configured rate to detect a misconfiguration.
@@ -334,6 +334,7 @@ class OnlineVibrationEstimator:
         self.samples_nonfinite = 0
         self.samples_out_of_order = 0
         self.samples_missing = 0
+        self._skipped_inside = 0     # non-finite samples with a finite stamp since the last accepted
         self.resets = 0
         self.t_last = -math.inf
         self._started = False
@@ -344,6 +345,7 @@ class OnlineVibrationEstimator:
         """Forget all signal state (counters kept); the next sample starts a new run."""
         self._started = False
         self.t_last = -math.inf
+        self._skipped_inside = 0
         self._init_run_state()
 
     def _init_run_state(self) -> None:
@@ -430,7 +432,8 @@ class OnlineVibrationEstimator:
         * ``t - last accepted t > max_gap_s``: the estimator restarts at this sample
           (``resets += 1``; every ``*_valid`` flag false until the warm-up has passed again);
         * otherwise the sample is accepted (``samples_seen += 1``, ``last_time = t``), and a
-          step of k = round((t − last t)·fs) > 1 periods adds k − 1 to ``samples_missing``.
+          step of k = round((t − last t)·fs) > 1 periods adds to ``samples_missing`` the k − 1
+          samples it spans, less those received in it and skipped as non-finite.
 
         The recursions are listed in the module docstring.
         """
@@ -438,6 +441,8 @@ class OnlineVibrationEstimator:
         x = float(value)
         if not (math.isfinite(t) and abs(x) <= self.MAX_ABS_VALUE):
             self.samples_nonfinite += 1
+            if t > self.t_last:          # received inside the coming step: not missing
+                self._skipped_inside += 1
             return
         if t <= self.t_last:
             self.samples_out_of_order += 1
@@ -450,7 +455,8 @@ class OnlineVibrationEstimator:
         else:
             k = round((t - self.t_last) * self._fs)
             if k > 1:
-                self.samples_missing += k - 1
+                self.samples_missing += max(k - 1 - self._skipped_inside, 0)
+        self._skipped_inside = 0
         self.t_last = t
         self.samples_seen += 1
         self.n_run += 1
@@ -548,15 +554,23 @@ class OnlineVibrationEstimator:
         accepted = finite & (t > prev_max)
         self.samples_out_of_order += int(np.count_nonzero(finite & ~accepted))
         ta, xa = t[accepted], x[accepted]
+        # non-finite samples with a finite stamp, received inside the step to the next accepted one
+        with np.errstate(invalid="ignore"):
+            inside = np.cumsum(~finite & (t > prev_max))
         parts = []
-        if ta.size:
+        if not ta.size:
+            self._skipped_inside += int(inside[-1]) if inside.size else 0
+        else:
             steps = np.diff(np.concatenate([[self.t_last], ta]))
             gap = steps > self._max_gap
             if not self._started:
                 gap[0] = False
-            bridged = steps[~gap & np.isfinite(steps)]   # the first step of a fresh start is inf
-            periods = np.rint(bridged * self._fs)
-            self.samples_missing += int(np.sum(periods[periods > 1] - 1))
+            at = inside[np.flatnonzero(accepted)]
+            received = np.diff(np.concatenate([[-self._skipped_inside], at]))
+            self._skipped_inside = int(inside[-1] - at[-1])
+            bridged = ~gap & np.isfinite(steps)          # the first step of a fresh start is inf
+            lost = np.rint(steps[bridged] * self._fs) - 1 - received[bridged]
+            self.samples_missing += int(np.sum(lost[lost > 0]))
             starts = np.flatnonzero(gap)
             bounds = np.concatenate([[0], starts, [ta.size]])
             for k in range(bounds.size - 1):

@@ -436,31 +436,44 @@ def test_gap_restarts_and_revalidates():
     assert est3.estimate().resets == 1 and est3.estimate().samples_missing == 0
 
 
-@pytest.mark.parametrize("path", ["sample", "block"])
+@pytest.mark.parametrize("path", ["sample", "block", "blocks"])
 def test_dropped_samples_are_counted_exactly(path):
     """Samples lost in transport (isolated and in runs of up to 8, inside max_gap_s) are
-    bridged and counted exactly in samples_missing, on both paths, with ±5 % stamp jitter
-    (which alone counts nothing); a 20-sample hole is a restart instead, not counted."""
+    bridged and counted exactly in samples_missing, on the sample path, one block and random
+    blocks, with ±5 % stamp jitter (which alone counts nothing); NaN values received beside
+    the holes are skipped as non-finite, not missing; a 20-sample hole is a restart
+    instead, not counted."""
     fs = 1000.0
     t, x, _ = make_signal(fs, 80.0, 0.0, 1.0, duration=4.0)
     rng = np.random.default_rng(11)
     t = t + rng.uniform(-0.05, 0.05, t.size) / fs
     keep = np.ones(t.size, bool)
-    dropped = 0
+    dropped, nan_at = 0, []
     for start in rng.choice(np.arange(10, 2900, 30), size=40, replace=False):
         run_len = int(rng.integers(1, 9))   # a step of <= 9.1 periods stays inside max_gap_s
         keep[start:start + run_len] = False
         dropped += run_len
+        if run_len <= 7 and start % 60 == 10:   # a NaN received right after the hole
+            nan_at.append(start + run_len)
     keep[3200:3220] = False          # > max_gap_s (10 samples): a restart
+    x = x.copy()
+    nan_at = np.array(nan_at)
+    x[nan_at] = np.nan
     est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
+    tk, xk = t[keep], x[keep]
     if path == "sample":
-        for ti, xi in zip(t[keep].tolist(), x[keep].tolist()):
+        for ti, xi in zip(tk.tolist(), xk.tolist()):
             est.update(ti, xi)
+    elif path == "block":
+        est.update_block(tk, xk)
     else:
-        est.update_block(t[keep], x[keep])
+        cuts = np.sort(rng.choice(np.arange(1, tk.size), size=60, replace=False))
+        for a, b in zip(np.split(tk, cuts), np.split(xk, cuts)):
+            est.update_block(a, b)
     e = est.estimate()
+    assert e.samples_nonfinite == nan_at.size > 10
     assert e.samples_missing == dropped and e.resets == 1
-    assert e.samples_seen == int(keep.sum())
+    assert e.samples_seen == int(keep.sum()) - nan_at.size
     jitter_only = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
     jitter_only.update_block(t, x)
     assert jitter_only.estimate().samples_missing == 0

@@ -416,10 +416,8 @@ def test_stale_and_bad_samples():
     assert st.estimate.samples_nonfinite == 150 + 1 + 1     # NaN values, the inf, the NaN stamp
     assert st.new_nonfinite == 152 and st.new_out_of_order == 1
     assert st.level == Level.WARN and "non-finite samples skipped" in st.message
-    # the stamps of skipped samples inside the record (149 NaN after the first one, the inf)
-    # are absent from the accepted stream too: bridged and counted as missing
-    assert st.new_missing == st.estimate.samples_missing == 150
-    assert "150 samples missing in short input gaps" in st.message
+    # the NaN/inf samples arrived (finite stamps): skipped, not missing
+    assert st.new_missing == st.estimate.samples_missing == 0 and "missing" not in st.message
     assert st.estimate.amplitude_valid and st.estimate.amplitude == pytest.approx(1e-5, rel=0.02)
     st = mon.status()          # counters are per report: the next report is clean again
     assert st.new_nonfinite == 0 and "non-finite" not in st.message

@@ -58,7 +58,7 @@ uint64 samples_accepted           # samples used by the estimators (since start)
 uint64 samples_nonfinite          # skipped: NaN/inf stamp or value
 uint64 samples_out_of_order       # skipped: duplicate or earlier stamp
 uint64 input_resets               # estimator restarts after input gaps
-uint64 samples_missing            # stamps absent inside short, bridged input gaps (lost, or skipped above)
+uint64 samples_missing            # samples never received, inside short (bridged) input gaps
 bool contact_lost                 # contact loss seen within contact_lost_hold_s
 
 uint8 level                       # diagnostic level: 0 OK, 1 WARN, 2 ERROR, 3 STALE (diagnostic_msgs/DiagnosticStatus)

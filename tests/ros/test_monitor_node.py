@@ -443,6 +443,7 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
                       20.0, "the first stream counted")
     assert st.prediction_state == "none" and "no operating point yet" in st.message and st.level == WARN
     assert st.samples_out_of_order == dups and st.samples_nonfinite == infs, (dups, infs, st)
+    assert st.samples_missing == 0           # the inf samples arrived: bad values, not lost
     assert st.measured_amplitude == pytest.approx(1e-5, rel=AMPLITUDE_REL_TOL)
     assert any("duplicate samples skipped" in s.message for s in chk.statuses), [s.message for s in chk.statuses]
 

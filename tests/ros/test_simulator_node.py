@@ -352,7 +352,6 @@ def test_two_nips_side_by_side_and_clock_mode(launch, probe):
     assert {s for s in b_stamps if s >= min(clock_times)} <= clock_times
     assert {b - a for a, b in zip(b_stamps, b_stamps[1:])} == {5_000_000}  # 200 Hz
     # a: wall-clock stamps, 1x
-    a_stamps = [ns_of(m.header.stamp) for m, _ in col_a.states]
     last_a, recv_a = col_a.states[-1]
     assert abs(recv_a - ns_of(last_a.header.stamp) * 1e-9) < 0.5
     assert nb / na == pytest.approx(2.0 * 200.0 / 1000.0, rel=0.15), (na, nb)
