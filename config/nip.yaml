@@ -7,9 +7,9 @@
     # operating point
     speed_mpm: 490.0                 # surface speed [m/min]; paper: 480-540
     thickness_mm: 1.0                # cover thickness s [mm]; paper: s_c = 1 mm
-    hold: load                       # thickness changes hold N0 ('load') or delta0 ('penetration')
+    hold: load                       # thickness changes hold N0 ('load') or delta0 ('penetration'); docs/model.md section 5
     nominal_force_N: 60000.0         # N0 [N]; paper: about 60 kN
-    nominal_penetration_m: 2.4605e-4 # delta0 [m], used only with hold: penetration (delta0 of N0 at s = 1 mm)
+    nominal_penetration_m: 2.4605e-4 # delta0 [m], used only with hold: penetration, must be < thickness (delta0 of N0 at s = 1 mm)
     # rolls (identical, as the paper assumes)
     mass1_kg: 4000.0                 # modal mass, about half of a 0.55 m x 4.4 m steel roll
     mass2_kg: 4000.0
@@ -21,7 +21,7 @@
     radius2_m: 0.275
     cover_circumference_m: 1.728     # from the paper's delays (tau = C / v)
     face_width_m: 4.4                # paper
-    # contact law (MODEL.md "Contact force")
+    # contact law (docs/model.md section 2, eqs. (5)-(8))
     contact_law: coefficient         # F_U given directly (the paper's constant form)
     contact_coefficient_N_per_m3: 2.5e+7   # F_U per unit face width
     elastic_modulus_Pa: 5.0e+6        # used only with contact_law: viscoelastic

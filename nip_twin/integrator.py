@@ -1,4 +1,4 @@
-"""Fixed-step integrator of the delayed nip model (MODEL.md "Equations of motion").
+"""Fixed-step integrator of the delayed nip model (docs/model.md eqs. (11)-(12)).
 
 Classical RK4 in time; the delayed value y(t − τ), y = x1 − x2, at each stage is taken from
 the stored history by cubic Hermite interpolation between grid points, using the stored y

@@ -1,12 +1,12 @@
 """The delayed nip model: contact force, equations of motion, linearisation.
 
-State ``(x1, v1, x2, v2)`` measured from the static equilibrium (MODEL.md "Equations of
-motion")::
+State ``(x1, v1, x2, v2)`` measured from the static equilibrium (docs/model.md eqs.
+(11)-(12))::
 
     m1 x1'' + c1 x1' + k1 x1 = −(N(t) − N0)
     m2 x2'' + c2 x2' + k2 x2 = +(N(t) − N0)
 
-with the contact force (MODEL.md "Contact force", forces totalled over the face width L)::
+with the contact force (docs/model.md eqs. (2), (7), (8); totalled over the face width L)::
 
     δ = δ0 + x1 − x2,   a³ = (2 R max(δ, 0))^(3/2)
     N = L h [F_U (a³(t) − c_e a³(t − τ)) + c_nip δ'],   N := 0 if δ ≤ 0,   N := max(N, 0)
@@ -53,7 +53,7 @@ def contact_force(delta, delta_delayed, delta_rate, pv):
 
     Works elementwise on floats or arrays. No fractional power of a negative number is ever
     taken (``max(δ, 0)``); without contact (δ ≤ 0) the force is 0; a contact cannot pull, so
-    the total is clipped at N ≥ 0 (MODEL.md "Beyond the paper"). ``N == 0`` means contact lost.
+    the total is clipped at N ≥ 0 (docs/model.md eq. (8)). ``N == 0`` means contact lost.
     """
     # a³ = u^(3/2) as u·sqrt(u): the same value to rounding (≤ 1 ulp apart), and about twice
     # as fast as pow() in the compiled step loop (docs/BENCHMARKS.md).
@@ -107,8 +107,8 @@ def rk4_step(x1, v1, x2, v2, yd0, ydh, yd1, dt, pv):
 def linear_system(params: NipParameters) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Second-order linearisation ``M q'' + C q' + K q = K_tau q(t − τ)``, q = (x1, x2).
 
-    From N − N0 ≈ k_c (y − c_e y(t−τ)) + L h c_nip y', y = x1 − x2 (MODEL.md "Linear
-    stability"), with e = (1, −1): C = diag(c) + L h c_nip e eᵀ, K = diag(k) + k_c e eᵀ,
+    From N − N0 ≈ k_c (y − c_e y(t−τ)) + L h c_nip y', y = x1 − x2 (docs/model.md eqs.
+    (16)-(18)), with e = (1, −1): C = diag(c) + L h c_nip e eᵀ, K = diag(k) + k_c e eᵀ,
     K_tau = c_e k_c e eᵀ. Returns (M, C, K, K_tau) in SI units.
     """
     p = params
@@ -123,7 +123,7 @@ def linear_system(params: NipParameters) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 def first_order_system(params: NipParameters) -> tuple[np.ndarray, np.ndarray]:
-    """(A0, A1) of ``z' = A0 z + A1 z(t − τ)`` for z = (x1, x2, v1, v2)."""
+    """(A0, A1) of ``z' = A0 z + A1 z(t − τ)`` for z = (x1, x2, v1, v2) (docs/model.md eq. (19))."""
     mass, damp, stiff, stiff_tau = linear_system(params)
     minv = np.linalg.inv(mass)
     a0 = np.zeros((4, 4))

@@ -5,23 +5,25 @@ file (human units carry a suffix, e.g. ``speed_mpm``), the SI attribute it sets,
 between the two, the allowed range and a description. The same table validates the library,
 the command line and the ROS nodes (which build their ``ParameterDescriptor`` from it).
 
-Equations referenced as (MODEL.md "...") are in ``../shared/MODEL.md``; see also
-``docs/parameters.md`` for the default values and why they were chosen.
+Equations referenced as "eq. (N)" are those of ``docs/model.md`` (section 8 lists these
+names with their symbols); ``docs/parameters.md`` gives the default values and why.
 
 Two contact laws (``contact_law``):
 
 * ``coefficient``: F_U (per unit face width, N/m^3) is given directly;
 * ``viscoelastic``: F_U = (E/R) [2/3 + βn²(1+e^(−2/n)) − βn³(1−e^(−2/n))] with the Deborah
   number n = v_ref t_relax / a0 evaluated at the reference speed and the nominal half-width
-  a0 = sqrt(2 R δ0) (MODEL.md "Contact force"); F_U is then a constant of the nominal state,
+  a0 = sqrt(2 R δ0) (eqs. (5)-(6)); F_U is then a constant of the nominal state,
   as in the paper.
 
 Two nominal states (``hold``), i.e. what stays fixed when the thickness changes
-(MODEL.md "What stays fixed when the thickness changes"):
+(docs/model.md section 5):
 
 * ``load``: the nominal nip force N0 is held (a load-controlled calender); δ0 follows from
-  N0 = L h F_U (2 R δ0)^(3/2) (1 − c_e);
+  N0 = L h F_U (2 R δ0)^(3/2) (1 − c_e) (eqs. (13)-(14));
 * ``penetration``: δ0 is held and N0 follows (the paper's perturbation analysis).
+
+Either way 0 < δ0 < s (eq. (15)): the penetration lies inside the cover.
 
 Forces are totals over the face width L: the contact force is
 N = L h [F_U (a³ − c_e a_τ³) + c_nip δ'] with F_U and c_nip per unit face width.
@@ -164,7 +166,7 @@ _BY_ATTR = {s.attr: s for s in SPECS}
 
 
 def _viscoelastic_bracket(n: float, beta: float) -> float:
-    """2/3 + βn²(1+e^(−2/n)) − βn³(1−e^(−2/n)) (MODEL.md "Contact force"), stable for all n > 0."""
+    """2/3 + βn²(1+e^(−2/n)) − βn³(1−e^(−2/n)) (eq. (5)), stable for all n > 0."""
     x = 2.0 / n
     em1 = -math.expm1(-x)  # 1 − e^(−x), accurate for small x (large n)
     return 2.0 / 3.0 + beta * n * n * (2.0 - em1) - beta * n**3 * em1
@@ -326,6 +328,11 @@ class NipParameters:
 
         if self.hold == "penetration":
             d0 = self.nominal_penetration_m
+            if not d0 < self.thickness_m:
+                raise ParameterError(
+                    f"parameter 'nominal_penetration_m' = {d0:g} is not inside the cover: allowed "
+                    f"(0, {self.thickness_m:g}) m, below thickness_mm = {self.thickness_m * 1e3:g} "
+                    f"(hold='penetration')")
             return d0, fu_of(d0)
         # hold == "load": N0 = scale F_U(δ0) (2R δ0)^(3/2); F_U depends on δ0 only through n.
         n0 = self.nominal_force_N
@@ -340,7 +347,8 @@ class NipParameters:
         if not (0.0 < d0 < self.thickness_m):
             raise ParameterError(
                 f"the nominal penetration δ0 = {d0:.4g} m derived from nominal_force_N = {n0:g} N "
-                f"is not inside the cover (0, thickness {self.thickness_m:g} m): lower the load")
+                f"is not inside the cover: allowed (0, {self.thickness_m:g}) m, below thickness_mm = "
+                f"{self.thickness_m * 1e3:g} (hold='load'): lower the load")
         return d0, fu_of(d0)
 
     @property
@@ -355,7 +363,7 @@ class NipParameters:
 
     @property
     def delay_s(self) -> float:
-        """τ = C / v [s] (MODEL.md "Delay")."""
+        """τ = C / v [s] (eq. (9))."""
         return self.cover_circumference_m / self.speed_mps
 
     @property
@@ -385,19 +393,26 @@ class NipParameters:
 
     @property
     def static_force_N(self) -> float:
-        """N0 = L h F_U (2 R δ0)^(3/2) (1 − c_e) [N] (MODEL.md "Contact force")."""
+        """N0 = L h F_U (2 R δ0)^(3/2) (1 − c_e) [N] (eq. (13))."""
         a0 = self.half_width_m
         return self.force_scale_N_per_m3 * a0**3 * (1.0 - self.relaxation_fraction)
 
     @property
     def nip_stiffness_N_per_m(self) -> float:
-        """k_c = (3/2) L h F_U (2R)^(3/2) δ0^(1/2) [N/m] (MODEL.md "Linear stability")."""
+        """k_c = (3/2) L h F_U (2R)^(3/2) δ0^(1/2) [N/m] (eq. (16))."""
         return 1.5 * self.force_scale_N_per_m3 * (2.0 * self.equivalent_radius_m) ** 1.5 * math.sqrt(
             self.penetration_m)
 
     @property
     def deborah_number(self) -> float:
-        """n = v t_relax / a0 at the current speed (informative; 0 for the coefficient law)."""
+        """Deborah number n = v t_relax / a0 at the current speed [1] (informative: F_U itself
+        uses n at ``reference_speed_mpm``, docs/model.md eq. (6)).
+
+        0 for the coefficient law: no relaxation time enters that law (``relaxation_time_s``
+        is not used); a constant F_U is the n → 0 form of eq. (5), F_U = 2E/(3R).
+        """
+        if self.contact_law == "coefficient":
+            return 0.0
         return self.speed_mps * self.relaxation_time_s / self.half_width_m
 
     def roll_frequencies_Hz(self) -> tuple[float, float]:

@@ -2,7 +2,7 @@
 
 References: jitcdde (an independent adaptive DDE solver, compiled) at tight tolerance; the
 rightmost root of the closed-form characteristic equation of the antisymmetric mode
-(MODEL.md "Linear stability"), found by Newton here and independently by spectral collocation.
+(docs/model.md eqs. (21)-(22)), found by Newton here and independently by spectral collocation.
 """
 
 import os

@@ -1,6 +1,7 @@
-"""NipParameters: validation, YAML round trip, derived quantities (MODEL.md "Contact force")."""
+"""NipParameters: validation, YAML round trip, derived quantities (docs/model.md sections 2-5)."""
 
 import math
+from pathlib import Path
 
 import pytest
 import yaml
@@ -119,8 +120,53 @@ def test_yaml_errors_name_the_file(tmp_path):
 
 
 def test_load_too_high_for_cover_is_refused(p):
-    with pytest.raises(ParameterError, match="not inside the cover"):
+    with pytest.raises(ParameterError, match="not inside the cover") as err:
         p.with_values(nominal_force_N=1e7, thickness_mm=0.1)
+    assert "nominal_force_N = 1e+07" in str(err.value) and "allowed (0, 0.0001) m" in str(err.value)
+
+
+@pytest.mark.parametrize("delta0_m", [5e-3, 1e-3])
+def test_held_penetration_outside_the_cover_is_refused(p, delta0_m):
+    # 5 mm (or exactly 1 mm) pressed into a 1 mm cover: docs/model.md eq. (15), 0 < δ0 < s.
+    with pytest.raises(ParameterError) as err:
+        p.with_values(hold="penetration", nominal_penetration_m=delta0_m, thickness_mm=1.0)
+    msg = str(err.value)
+    assert f"'nominal_penetration_m' = {delta0_m:g}" in msg and "allowed (0, 0.001) m" in msg
+    assert "hold='penetration'" in msg
+
+
+def test_held_penetration_limits_a_thickness_change(p):
+    q = p.with_values(hold="penetration", nominal_penetration_m=2.5e-4)
+    assert q.with_values(thickness_mm=0.26).penetration_m == 2.5e-4   # just inside: accepted
+    with pytest.raises(ParameterError, match=r"'nominal_penetration_m' = 0.00025 .*allowed \(0, 0.0002\) m"):
+        q.with_values(thickness_mm=0.2)
+    # the unused penetration of hold='load' is not checked against the cover
+    assert p.with_values(nominal_penetration_m=5e-3).hold == "load"
+
+
+SHIPPED_CONFIGS = sorted((Path(__file__).resolve().parents[1] / "config").glob("*.yaml"))
+
+
+def test_the_shipped_configs_are_found():
+    assert "nip.yaml" in [f.name for f in SHIPPED_CONFIGS]
+
+
+@pytest.mark.parametrize("path", SHIPPED_CONFIGS, ids=lambda f: f.name)
+@pytest.mark.parametrize("hold", ["load", "penetration"])
+def test_every_shipped_config_is_accepted_under_both_holds(path, hold):
+    q = NipParameters.from_yaml(path).with_values(hold=hold)
+    assert 0 < q.penetration_m < q.thickness_m
+    assert q.static_force_N > 0
+
+
+def test_deborah_number_is_that_of_the_contact_law(p):
+    # Coefficient law: no relaxation time enters (F_U constant: the n -> 0 form), so n = 0.
+    assert p.contact_law == "coefficient" and p.relaxation_time_s > 0
+    assert p.deborah_number == 0.0 and p.derived()["deborah_number"] == 0.0
+    q = p.with_values(contact_law="viscoelastic", speed_mpm=510.0, relaxation_time_s=2e-3)
+    n = (510.0 / 60) * 2e-3 / math.sqrt(2 * q.equivalent_radius_m * q.penetration_m)
+    assert q.deborah_number == pytest.approx(n, rel=1e-14)
+    assert q.derived()["deborah_number"] == q.deborah_number
 
 
 def test_immutable(p):

@@ -1,4 +1,4 @@
-"""Hopf points and the Hopf normal form of the nip (MODEL.md "Nonlinear normal form").
+"""Hopf points and the Hopf normal form of the nip (docs/model.md section 7, eqs. (24)-(31)).
 
 First-order form z = (x1, x2, v1, v2): z' = A0 z + A1 z(t − τ) + b G(y, y_τ), y = x1 − x2,
 b = (0, 0, −1/m1, 1/m2), with the nonlinear part of the contact force (Taylor series of

@@ -1,7 +1,7 @@
 """Stability of the nip's operating point: rightmost roots, critical thicknesses, stable speeds.
 
-For identical rolls the antisymmetric coordinate y = x1 − x2 decouples (MODEL.md "Linear
-stability")::
+For identical rolls the antisymmetric coordinate y = x1 − x2 decouples (docs/model.md
+eq. (21))::
 
     m y'' + (c + 2 L h c_nip) y' + (k + 2 k_c) y − 2 c_e k_c y(t − τ) = 0
 

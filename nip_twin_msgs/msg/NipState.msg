@@ -11,4 +11,5 @@ float64 v2                  # m/s, velocity of roll 2 (dx2/dt)
 float64 penetration         # m, nip penetration delta = delta0 + x1 - x2
 float64 contact_half_width  # m, half-width of the contact zone in the machine direction
 float64 contact_force       # N, contact force between the rolls (0 when contact is lost)
-bool contact_lost           # true when penetration <= 0 (the rolls have separated)
+bool contact_lost           # true when contact_force == 0: the rolls have separated (penetration <= 0),
+                            # or they touch but the contact carries no load (docs/model.md eq. (8))

@@ -12,4 +12,4 @@ float64[] v2                  # m/s, velocity of roll 2
 float64[] penetration         # m, nip penetration delta = delta0 + x1 - x2
 float64[] contact_half_width  # m, half-width of the contact zone
 float64[] contact_force       # N, contact force between the rolls
-bool[] contact_lost           # true where penetration <= 0
+bool[] contact_lost           # true where contact_force == 0 (see NipState.msg; docs/model.md eq. (8))

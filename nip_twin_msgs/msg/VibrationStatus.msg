@@ -10,12 +10,12 @@ std_msgs/Header header
 string nip_name                   # name of the nip (diagnostics hardware id)
 
 # measured (online estimators)
-float64 measured_amplitude        # m, vibration amplitude (envelope) of the measured signal
+float64 measured_amplitude        # signal_unit (m or N), vibration amplitude (envelope) of the measured signal
 float64 measured_frequency        # Hz, dominant vibration frequency
 float64 measured_growth_rate      # 1/s, slope of the log-envelope (> 0: growing)
 
 # predicted (twin, at the current operating point)
-float64 limit_cycle_amplitude     # m, predicted limit-cycle amplitude (NaN if none)
+float64 limit_cycle_amplitude     # signal_unit (m or N), predicted limit-cycle amplitude of the signal (NaN if none)
 float64 rightmost_root_real       # 1/s, real part of the rightmost characteristic root
 float64 rightmost_root_imag       # rad/s, imaginary part of the rightmost characteristic root
 float64 critical_thickness        # m, cover thickness at the stability boundary
