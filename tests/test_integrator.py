@@ -194,19 +194,55 @@ def test_speed_decrease_grows_history_and_runs():
     assert integ.history_capacity > cap and np.all(np.isfinite(s.x1))
 
 
+def _force_law(p, delta, delta_delayed, rate):
+    """docs/model.md eqs. (7)-(8) from the SI parameters (not the kernels' packed vector):
+    (N unclipped, N)."""
+    scale = p.face_width_m / p.thickness_m
+    two_r = 2 * p.equivalent_radius_m
+    a3 = (two_r * np.maximum(delta, 0.0)) ** 1.5
+    a3_delayed = (two_r * np.maximum(delta_delayed, 0.0)) ** 1.5
+    raw = scale * (p.contact_coefficient * (a3 - p.relaxation_fraction * a3_delayed)
+                   + p.nip_damping_Ns_per_m * rate)
+    return raw, np.where(delta > 0, np.maximum(raw, 0.0), 0.0)
+
+
 def test_kick_is_exact_jump_and_separation_runs_without_nan():
-    # A kick far larger than δ0 separates the rolls: force clipped to 0, flagged, no NaN,
-    # contact returns.
-    integ = NipIntegrator(P0)
-    integ.advance(0.01)
-    integ.kick(dx1_m=-5 * P0.penetration_m, dx2_m=0.0)
-    assert integ.state[0] == pytest.approx(-5 * P0.penetration_m)
+    # A kick far larger than δ0 separates the rolls: no NaN, contact returns. The recorded
+    # penetration, half-width, force and contact_lost are checked against the state itself
+    # and the force law evaluated independently. At 480 m/min τ = 1.728/8 s = 2160 steps, so
+    # y(t − τ) is the recorded y 2160 steps earlier (0 before t = 0: the past is the rest state).
+    p = P0.with_values(speed_mpm=480.0)
+    d0 = p.penetration_m
+    lag = 2160
+    assert p.delay_s == pytest.approx(lag * 1e-4, rel=1e-14)
+    integ = NipIntegrator(p, dt_s=1e-4, record_every=1)
+    before = integ.advance(0.01)
+    integ.kick(dx1_m=-5 * d0, dx2_m=0.0)
+    assert integ.state[0] == -5 * d0 and integ.state[2] == 0.0     # at rest before: exact jump
     s = integ.advance(1.0)
     for f in ("x1", "v1", "x2", "v2", "force", "delta", "half_width"):
         assert np.all(np.isfinite(getattr(s, f))), f
-    assert s.contact_lost.any() and (~s.contact_lost).any()
-    assert np.all(s.force[s.contact_lost] == 0.0) and np.all(s.force >= 0)
-    assert np.all(s.delta[s.force > 0] > 0)
+
+    delta = d0 + s.x1 - s.x2
+    assert np.array_equal(s.delta, delta)
+    assert np.allclose(s.half_width, np.sqrt(2 * p.equivalent_radius_m * np.maximum(delta, 0)),
+                       rtol=1e-15, atol=0)
+    y_all = np.concatenate([[0.0], before.x1 - before.x2, s.x1 - s.x2])   # y at steps 0, 1, ...
+    steps = np.rint(s.t / 1e-4).astype(int)
+    assert np.array_equal(steps, np.arange(101, 101 + len(s)))
+    y_delayed = np.where(steps >= lag, y_all[np.maximum(steps - lag, 0)], 0.0)
+    # The delayed lookup at the kick's step itself may take either side of the jump: skip it.
+    keep = steps - lag != 100
+    raw, expected = _force_law(p, delta, d0 + y_delayed, s.v1 - s.v2)
+    tol = 1e-9 * p.static_force_N
+    assert np.all(np.abs(s.force - expected)[keep] <= tol)
+    clear = keep & (np.abs(raw) > tol)      # away from the clip threshold N = 0
+    assert np.array_equal(s.contact_lost[clear], (expected == 0.0)[clear])
+    # Both kinds of contact loss happen in this run, and contact returns.
+    assert np.any(s.contact_lost & (delta <= 0))           # rolls apart
+    assert np.any(s.contact_lost & (delta > 0))            # touching, but the law would pull
+    assert np.all(s.contact_lost[delta <= 0])
+    assert (~s.contact_lost).any()
 
 
 def test_a_long_decay_ends_in_zeros_not_subnormal_numbers():
