@@ -12,7 +12,9 @@ cleanly) and the bag is read back with rosbags, an independent reader. ``-p`` ov
 to the node(s) that declare them: nip parameters to both (e.g. ``-p speed_mpm:=480.0``: an
 unstable point), the others to the simulator or the monitor; a name neither declares is an
 error.
-Exit status 0 when every step worked.
+Exit status 0 when every step worked. The nodes' output is written to a temporary
+directory (``nip_twin_demo_*`` under ``$TMPDIR``), removed on success; when a step failed it
+is kept and its path printed.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -44,10 +47,8 @@ def _parse_overrides(items):
     return out
 
 
-def _start(name: str, args: list[str]) -> NodeProcess:
-    fd, log = tempfile.mkstemp(prefix=f"nip_twin_demo_{name}_", suffix=".log")
-    os.close(fd)
-    return NodeProcess(name, args, log)
+def _start(name: str, args: list[str], log_dir: str) -> NodeProcess:
+    return NodeProcess(name, args, os.path.join(log_dir, f"{name}.log"))
 
 
 def _bag_counts(path: str) -> dict:
@@ -99,9 +100,26 @@ def run(duration_s: float, params_file: str, overrides: dict, bag: str, out=sys.
 
     print(f"demo: recorder, monitor and simulator in namespace {ns}; {duration_s:g} s of samples at "
           f"{params.speed_mps * 60:g} m/min, cover {params.thickness_m * 1e3:g} mm ...", file=out, flush=True)
-    rec = _start("recorder", rec_args)
-    mon = _start("monitor", mon_args)
-    sim = _start("simulator", sim_args)
+    # The nodes' output goes to one private directory, removed when every step worked and
+    # kept (and named) when something failed, for the user to read.
+    log_dir = tempfile.mkdtemp(prefix="nip_twin_demo_")
+    status = 1
+    try:
+        status = _run_nodes(sim_args, mon_args, rec_args, duration_s, bag, log_dir, out)
+        return status
+    finally:
+        if status == 0:
+            shutil.rmtree(log_dir, ignore_errors=True)
+        else:
+            print(f"demo: the nodes' logs are kept in {log_dir}", file=sys.stderr)
+
+
+def _run_nodes(sim_args, mon_args, rec_args, duration_s: float, bag: str, log_dir: str, out) -> int:
+    """Start the three nodes, wait for the monitor, stop the others, read the bag back: 0 if
+    every step worked, else 1 (the reason printed on stderr)."""
+    rec = _start("recorder", rec_args, log_dir)
+    mon = _start("monitor", mon_args, log_dir)
+    sim = _start("simulator", sim_args, log_dir)
     procs = (sim, mon, rec)
     ok = True
     try:
