@@ -10,11 +10,15 @@ Sub-commands::
     nip-twin chart --out chart.png
     nip-twin bifurcation --speed-mpm V --out fig.png
     nip-twin report --out DIR
-    nip-twin replay BAG [--json] [--plot out.png]   # recording vs twin (docs/bags.md)
     nip-twin check-normal-form --speed-mpm V --near-mm S [--distances 0.01 0.02 0.05]
+    nip-twin predict --speed-mpm V [--thickness-mm S] [--json]   # the monitor's prediction
+    nip-twin replay BAG [--json] [--plot out.png]   # recording vs twin (docs/bags.md)
+    nip-twin replay --table BAG [BAG ...]            # markdown table of the residuals
+    nip-twin bag info BAG [--json]                   # topics, types, counts, QoS, problems
+    nip-twin bag recover SRC [DST]                   # unfinished/truncated bag -> complete bag
 
-Errors in parameters print one line naming the parameter, its value and the allowed range,
-and exit with status 2.
+Errors in parameters, and unreadable recordings, print one line naming the parameter, its
+value and the allowed range (or the file and its problem), and exit with status 2.
 """
 
 from __future__ import annotations
@@ -294,22 +298,69 @@ def cmd_check_normal_form(args) -> int:
     return 0
 
 
+def cmd_predict(args) -> int:
+    """The monitor's prediction at an operating point (nip_twin.monitor.predict)."""
+    from .monitor import predict
+
+    out = predict(_load(args)).as_dict()
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            print(f"{k}: {v}")
+    return 0
+
+
 def cmd_replay(args) -> int:
-    """Offline replay of a recording against the twin (nip_twin.bags.replay_against_twin)."""
-    from .bags import BagError, format_report, plot_replay, replay_against_twin
+    """Offline replay of a recording against the twin (nip_twin.twin_replay)."""
+    from .twin_replay import format_report, plot_replay, replay_against_twin, residuals_table
 
     base = NipParameters.from_yaml(args.config) if args.config else None
-    try:
-        rep, traces = replay_against_twin(args.path, base_params=base, topics=args.topics,
-                                          kick_m=args.kick_m, keep_traces=True)
-        if args.plot:
-            plot_replay(rep, traces, args.plot)
-    except BagError as exc:
-        print(f"nip-twin replay: error: {exc}", file=sys.stderr)
-        return 2
+    if args.table:
+        if args.json or args.plot or args.topics or args.kick_m is not None:
+            raise ParameterError("--table takes only BAG paths (and --config), not --json, --plot, "
+                                 "--topics or --kick-m")
+        print(residuals_table(args.path, base_params=base))
+        return 0
+    if len(args.path) != 1:
+        raise ParameterError(f"{len(args.path)} recordings given: replay takes one BAG (or --table for several)")
+    rep, traces = replay_against_twin(args.path[0], base_params=base, topics=args.topics,
+                                      kick_m=args.kick_m, keep_traces=True)
+    if args.plot:
+        plot_replay(rep, traces, args.plot)
     print(json.dumps(rep.as_dict(), indent=2) if args.json else format_report(rep))
     if args.plot and not args.json:
         print(f"wrote {args.plot}")
+    return 0
+
+
+def cmd_bag_info(args) -> int:
+    """Topics, types, message counts, offered QoS and problems of a recording."""
+    from .bags import BagReader
+
+    info = BagReader(args.path).info()
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"{info['path']}: {'complete' if info['complete'] else 'INCOMPLETE'} bag, "
+          f"{len(info['files'])} file(s): {', '.join(info['files'])}")
+    for name, t in sorted(info["topics"].items()):
+        qos = ", ".join(f"{q.get('reliability', '?')}/{q.get('durability', '?')}" for q in t["offered_qos"])
+        print(f"  {name:32s} {t['msgtype']:40s} {t['count']:8d} messages"
+              + (f"  (QoS {qos})" if qos else ""))
+    for p in info["problems"]:
+        print(f"problem: {p}")
+    return 0
+
+
+def cmd_bag_recover(args) -> int:
+    """Rewrite an unfinished/truncated recording as a complete bag."""
+    from .bags import recover
+
+    dst, n, problems = recover(args.src, args.dst)
+    for p in problems:
+        print(f"note: {p}", file=sys.stderr)
+    print(f"recovered {n} messages into {dst}")
     return 0
 
 
@@ -385,8 +436,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--n-chart", dest="n_chart", type=int, default=200, help="chart grid per axis")
     sp.add_argument("--duration-s", dest="duration_s", type=float, default=60.0)
     sp.set_defaults(func=cmd_report)
+    sp = sub.add_parser("predict", help="the monitor's prediction: stability, margins, limit cycle")
+    _common(sp)
+    sp.add_argument("--json", action="store_true", help="JSON output")
+    sp.set_defaults(func=cmd_predict)
+
     sp = sub.add_parser("replay", help="replay a recording (bag) against the twin: residuals, regime")
-    sp.add_argument("path", help="rosbag2 directory (MCAP) or .mcap file")
+    sp.add_argument("path", nargs="+", help="rosbag2 directory (MCAP) or .mcap file (several with --table)")
+    sp.add_argument("--table", action="store_true",
+                    help="markdown table of the residuals of each BAG, all topics and force only (docs/bags.md)")
     sp.add_argument("--config", type=Path, help="twin parameters (default: packaged); the operating "
                     "point comes from the recording's operating_point messages when present")
     sp.add_argument("--topics", nargs="+", help="use only these topics (e.g. a force topic)")
@@ -395,15 +453,29 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true", help="JSON output")
     sp.add_argument("--plot", help="write a figure (PNG)")
     sp.set_defaults(func=cmd_replay)
+
+    bag = sub.add_parser("bag", help="recordings: info, recovery").add_subparsers(dest="bag_command",
+                                                                                  required=True)
+    sp = bag.add_parser("info", help="topics, types, counts, QoS and problems of a recording")
+    sp.add_argument("path", help="rosbag2 directory (MCAP) or .mcap file")
+    sp.add_argument("--json", action="store_true", help="JSON output")
+    sp.set_defaults(func=cmd_bag_info)
+    sp = bag.add_parser("recover", help="rewrite an unfinished/truncated recording as a complete bag")
+    sp.add_argument("src", help="the recording (read, not modified)")
+    sp.add_argument("dst", nargs="?", help="the new bag (default SRC-recovered; must not exist)")
+    sp.set_defaults(func=cmd_bag_recover)
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .bags import BagError
+
     args = build_parser().parse_args(argv)
+    name = " ".join(x for x in (args.command, getattr(args, "bag_command", None)) if x)
     try:
         return args.func(args)
-    except (ParameterError, ValueError) as exc:
-        print(f"nip-twin {args.command}: error: {exc}", file=sys.stderr)
+    except (ParameterError, ValueError, BagError) as exc:
+        print(f"nip-twin {name}: error: {exc}", file=sys.stderr)
         return 2
 
 

@@ -7,27 +7,21 @@ Pieces
 * :func:`predict` (slow, ~1-2 s): stability of the operating point (:func:`.analysis.stability.assess`)
   and the predicted limit cycle at the current thickness (:func:`limit_cycle_at`) ->
   :class:`Prediction`.
-* :class:`PredictionWorker`: computes predictions off the sample path (a worker process by
-  default, so the sample path never waits for the GIL; or a thread, or inline for tests),
-  latest request wins, results cached per operating point.
+* :class:`~nip_twin.prediction_worker.PredictionWorker` (its own module, importable from
+  here): computes predictions off the sample path, latest request wins, an LRU cache per
+  operating point, failures retried.
 * :class:`VibrationMonitor`: the sample path (``add_sample`` / ``add_block``: only the
   constant-cost estimator update) and ``status(now)`` -> :class:`MonitorStatus` (regime,
   margins, diagnostic level and message), using the thresholds of :class:`Thresholds`.
 
 Thresholds, regimes and levels are documented in docs/monitor.md ("Thresholds").
-
-``python -m nip_twin.monitor --plot docs/img/monitor_envelope.png`` draws a measured envelope
-against the prediction (simulated samples through this module's monitor).
+``nip-twin predict`` prints :func:`predict`; the offline replay (:mod:`nip_twin.twin_replay`)
+asks the same question of a recording through :func:`predict` and :func:`classify`.
 """
 
 from __future__ import annotations
 
-import argparse
-import concurrent.futures
-import concurrent.futures.process
 import math
-import multiprocessing
-import threading
 import time
 from dataclasses import asdict, dataclass
 from typing import Callable, Optional
@@ -36,19 +30,23 @@ import numpy as np
 
 from .estimators import EstimatorConfig, OnlineVibrationEstimator, VibrationEstimate
 from .params import NipParameters
+from .prediction_worker import PredictionWorker
 
-__all__ = ["SIGNALS", "SIGNAL_UNITS", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
-           "cycle_extrapolation", "CHECKED_RELATIVE_DISTANCE", "PredictionWorker", "Thresholds", "MonitorStatus", "VibrationMonitor", "classify",
-           "format_summary", "plot_envelope"]
+__all__ = ["SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
+           "cycle_extrapolation", "CHECKED_RELATIVE_DISTANCE", "PredictionWorker", "Thresholds",
+           "MonitorStatus", "VibrationMonitor", "classify",
+           "format_summary"]
 
-#: Measured quantities the monitor understands, and their units.
+#: Measured quantities the monitor understands, their units and their names in text.
 SIGNALS = ("x1", "x1_minus_x2", "force")
 SIGNAL_UNITS = {"x1": "m", "x1_minus_x2": "m", "force": "N"}
-_SIGNAL_TEXT = {"x1": "x1", "x1_minus_x2": "x1 - x2", "force": "contact force"}
+SIGNAL_TEXT = {"x1": "x1", "x1_minus_x2": "x1 - x2", "force": "contact force"}
 
 
 class Regime:
-    """Same values as the REGIME_* constants of nip_twin_msgs/VibrationStatus."""
+    """The regimes of the monitor, the one table of them: the REGIME_* constants of
+    nip_twin_msgs/msg/VibrationStatus.msg have these values and names
+    (tests/ros/test_regime_table.py checks it); the offline replay reports them by these names."""
 
     UNKNOWN = 0
     STABLE = 1
@@ -214,169 +212,6 @@ def predict(params: NipParameters) -> Prediction:
         cycle_relative_distance=dist,
         cycle_amplitude_x1_m=amp, ratio_y_to_x1=ry, force_per_x1_N_per_m=fx,
         compute_time_s=time.perf_counter() - t0, cycle_extrapolated=bool(extrapolated))
-
-
-def _worker_init() -> None:
-    """Worker processes ignore SIGINT: Ctrl-C reaches the whole process group, and the
-    parent shuts its pool down itself."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _warm_up() -> bool:
-    """First task of a worker process: the imports (scipy, numba-compiled model) take seconds
-    on a loaded machine; doing them at start keeps the first prediction fast."""
-    from .analysis import normal_form, stability  # noqa: F401
-
-    return True
-
-
-def _predict_from_mapping(values: dict) -> Prediction:
-    """Worker-process entry point (a mapping pickles without the derived state)."""
-    return predict(NipParameters.from_mapping(values, base=None))
-
-
-class PredictionWorker:
-    """Computes :func:`predict` off the caller's thread, one at a time, latest request wins;
-    results (and errors) are cached per operating point (LRU, ``cache_size`` entries).
-
-    mode: "process" (default: a spawned worker process, so the computation never holds the
-    caller's GIL), "thread", or "inline" (``request`` computes before returning; tests).
-    ``predict_fn`` replaces :func:`predict` (thread/inline only). ``on_ready(params,
-    prediction or None, error or None)`` is called from the worker's completion thread.
-    """
-
-    def __init__(self, mode: str = "process", predict_fn: Optional[Callable] = None,
-                 on_ready: Optional[Callable] = None, cache_size: int = 32):
-        if mode not in ("process", "thread", "inline"):
-            raise ValueError(f"mode = {mode!r} is not allowed: 'process', 'thread' or 'inline'")
-        if mode == "process" and predict_fn is not None:
-            raise ValueError("predict_fn needs mode 'thread' or 'inline' (a process runs predict)")
-        self.mode = mode
-        self._fn = predict_fn or predict
-        self._on_ready = on_ready
-        self._cache_size = int(cache_size)
-        self._lock = threading.Lock()
-        self._cache: dict = {}            # params -> (Prediction | None, error | None)
-        self._wanted: Optional[NipParameters] = None
-        self._running: Optional[NipParameters] = None
-        self._closed = False
-        self.computed = 0
-        self.worker_restarts = 0
-        if mode == "process":
-            self._pool = self._new_process_pool()
-        elif mode == "thread":
-            self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1,
-                                                               thread_name_prefix="nip_predict")
-        else:
-            self._pool = None
-
-    @staticmethod
-    def _new_process_pool():
-        ctx = multiprocessing.get_context("spawn")   # never fork a process with DDS threads
-        pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_init)
-        pool.submit(_warm_up)
-        return pool
-
-    def _restart_process_pool(self, broken) -> None:
-        """Replace a pool whose worker died (killed, out of memory) by a fresh one, once."""
-        with self._lock:
-            if self._closed or self._pool is not broken:
-                return
-            self._pool = self._new_process_pool()
-            self.worker_restarts += 1
-        broken.shutdown(wait=False, cancel_futures=True)
-
-    def request(self, params: NipParameters) -> None:
-        """Ask for the prediction at ``params`` (returns at once unless mode is "inline")."""
-        with self._lock:
-            self._wanted = params
-            if params in self._cache or self._running is not None or self._closed:
-                return
-            self._running = params
-        self._launch(params)
-
-    def _launch(self, params: NipParameters, attempt: int = 1) -> None:
-        if self._pool is None:
-            try:
-                res = (self._fn(params), None)
-            except Exception as exc:  # noqa: BLE001 - reported in the status
-                res = (None, f"{type(exc).__name__}: {exc}")
-            self._finish(params, res)
-            return
-        pool = self._pool
-        try:
-            if self.mode == "process":
-                fut = pool.submit(_predict_from_mapping, params.to_mapping())
-            else:
-                fut = pool.submit(self._fn, params)
-        except concurrent.futures.process.BrokenProcessPool:
-            fut = concurrent.futures.Future()          # handled below like a death mid-way
-            fut.set_exception(concurrent.futures.process.BrokenProcessPool("the worker process died"))
-        except RuntimeError as exc:                    # shut down (closing): not computed
-            self._finish(params, (None, f"not computed: {exc}"))
-            return
-
-        def done(f, params=params, pool=pool):
-            try:
-                res = (f.result(), None)
-            except concurrent.futures.CancelledError:
-                res = (None, "cancelled")
-            except concurrent.futures.process.BrokenProcessPool as exc:
-                # The worker was killed (OOM killer, a signal): a fresh worker, and one more try.
-                self._restart_process_pool(pool)
-                if attempt < 2 and not self._closed:
-                    self._launch(params, attempt + 1)
-                    return
-                res = (None, f"the prediction worker process died twice ({exc})")
-            except Exception as exc:  # noqa: BLE001
-                res = (None, f"{type(exc).__name__}: {exc}")
-            self._finish(params, res)
-        fut.add_done_callback(done)
-
-    def _finish(self, params, res) -> None:
-        with self._lock:
-            self._cache[params] = res
-            while len(self._cache) > self._cache_size:
-                self._cache.pop(next(iter(self._cache)))
-            self.computed += 1
-            self._running = None
-            nxt = self._wanted if (self._wanted is not None and self._wanted not in self._cache
-                                   and not self._closed) else None
-            if nxt is not None:
-                self._running = nxt
-        if self._on_ready is not None:
-            self._on_ready(params, *res)
-        if nxt is not None:
-            self._launch(nxt)
-
-    def lookup(self, params: Optional[NipParameters] = None):
-        """(prediction or None, state, error or None) for ``params`` (default: the last
-        requested); state is "none" (nothing requested), "pending", "ready" or "failed"."""
-        with self._lock:
-            p = self._wanted if params is None else params
-            if p is None:
-                return None, "none", None
-            if p not in self._cache:
-                return None, "pending", None
-            pred, err = self._cache[p]
-        return (pred, "ready", None) if err is None else (None, "failed", err)
-
-    def wait(self, timeout: float = 60.0) -> bool:
-        """Block until the last request is answered (True) or ``timeout`` [s] passes."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if self.lookup()[1] in ("ready", "failed", "none"):
-                return True
-            time.sleep(0.01)
-        return False
-
-    def close(self) -> None:
-        with self._lock:
-            self._closed = True
-        if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
 
 
 # ---------------------------------------------------------------------- classification
@@ -615,6 +450,8 @@ class VibrationMonitor:
         th = self.thresholds
         est = self.estimator.estimate()
         pred, state, err = self.worker.lookup(self.params) if self.params is not None else (None, "none", None)
+        if state == "failed":
+            self.worker.request(self.params)   # recomputed once the worker's retry_after_s passed
         if pred is not None and pred is not self._pred_seen:
             self._pred_seen = pred
             # signal time from which the samples belong to this prediction (all, if none yet)
@@ -710,7 +547,7 @@ def format_summary(st: MonitorStatus, params: Optional[NipParameters] = None, na
     gr = f"{e.growth_rate_per_s:+.3f} 1/s" if e.growth_rate_valid else "n/a"
     fr = f"{e.frequency_Hz:.2f} Hz" if e.frequency_valid else "n/a"
     out = (f"nip '{name}'{where}: regime {st.regime_name} ({st.level_name}); measured "
-           f"{_SIGNAL_TEXT[st.signal]}: amplitude {amp}, growth {gr}, frequency {fr}")
+           f"{SIGNAL_TEXT[st.signal]}: amplitude {amp}, growth {gr}, frequency {fr}")
     if p is None:
         return out + f"; prediction {st.prediction_state}"
     cyc = (f"{st.limit_cycle_amplitude:.3e} {u} ({p.cycle_kind}: {p.cycle_meaning})"
@@ -724,96 +561,3 @@ def format_summary(st: MonitorStatus, params: Optional[NipParameters] = None, na
     if math.isfinite(st.growth_rate_error_per_s):
         out += f"; growth measured − predicted {st.growth_rate_error_per_s:+.1e} 1/s"
     return out
-
-
-# ---------------------------------------------------------------------- figure
-def plot_envelope(path, speed_mpm: float = 480.0, thickness_mm: float = 1.0, duration_s: float = 30.0,
-                  initial_x1_m: float = 1e-7, signal: str = "x1_minus_x2", fs_Hz: float = 1000.0) -> dict:
-    """Figure: the monitor's online envelope of a simulated run against the prediction
-    (e^(Re λ t) through the envelope at 2 s, and the predicted limit-cycle amplitude).
-    Returns the numbers drawn. Needs matplotlib (imported here only)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .integrator import NipIntegrator
-
-    p = NipParameters.default().with_values(speed_mpm=speed_mpm, thickness_mm=thickness_mm)
-    dt = 1e-4
-    every = int(round(1.0 / (fs_Hz * dt)))
-    integ = NipIntegrator(p, dt_s=dt, initial=(initial_x1_m, 0.0, 0.0, 0.0), record_every=every)
-    mon = VibrationMonitor(signal, fs_Hz, worker_mode="inline")
-    mon.set_operating_point(p)
-    pred = mon.worker.lookup()[0]
-    ts, amps, oks, grs = [], [], [], []
-    first = integ.current_sample()
-    blocks = [first] + [integ.advance_steps(every * int(fs_Hz * 0.1))
-                        for _ in range(int(round(duration_s / 0.1)))]
-    for b in blocks:
-        vals = {"x1": b.x1, "x1_minus_x2": b.x1 - b.x2, "force": b.force}[signal]
-        tr = mon.estimator.update_block(b.t, vals, trace=True)
-        ts.append(tr.t)
-        amps.append(tr.amplitude)
-        oks.append(tr.amplitude_valid)
-        grs.append(np.where(tr.growth_rate_valid, tr.growth_rate_per_s, np.nan))
-    t, a, ok = np.concatenate(ts), np.concatenate(amps), np.concatenate(oks)
-    gr = np.concatenate(grs)
-    lin = (t >= 2.0) & (t <= 8.0) & np.isfinite(gr)      # linear phase: amplitude < 4 % of the cycle
-    st = mon.status(now=time.monotonic())
-    cyc = pred.cycle_amplitude(signal)
-    i2 = np.flatnonzero(ok & (t >= 2.0))
-    anchor_t, anchor_a = (float(t[i2[0]]), float(a[i2[0]])) if i2.size else (0.0, float("nan"))
-    line = anchor_a * np.exp(pred.growth_rate_per_s * (t - anchor_t))
-    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
-    unit = SIGNAL_UNITS[signal]
-    ax.semilogy(t[ok], a[ok], "C0", lw=1.6, label=f"monitor: online amplitude of {_SIGNAL_TEXT[signal]}")
-    lim = (a[ok].min() * 0.5, max(a[ok].max(), cyc if math.isfinite(cyc) else 0) * 2)
-    ax.semilogy(t, line, "C3--", lw=1, label=f"prediction e^(Re λ t), Re λ = {pred.growth_rate_per_s:+.3f} 1/s")
-    if math.isfinite(cyc):
-        ax.axhline(cyc, color="C2", ls=":", lw=1.5,
-                   label=f"predicted {pred.cycle_kind} cycle {cyc:.3g} {unit} (normal form, "
-                         f"s_c = {pred.cycle_crossing_m * 1e3:.4f} mm)")
-    ax.set_ylim(*lim)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel(f"amplitude ({unit})")
-    ax.set_title(f"{speed_mpm:g} m/min, {thickness_mm:g} mm: settled {st.estimate.amplitude:.3g} {unit}, "
-                 f"regime {st.regime_name}")
-    ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    mon.close()
-    return {"speed_mpm": speed_mpm, "thickness_mm": thickness_mm, "signal": signal,
-            "predicted_growth_rate_per_s": pred.growth_rate_per_s,
-            "predicted_cycle_amplitude": cyc, "cycle_kind": pred.cycle_kind,
-            "max_abs_growth_error_2_to_8_s": float(np.max(np.abs(gr[lin] - pred.growth_rate_per_s)))
-            if lin.any() else float("nan"),
-            "final_amplitude": st.estimate.amplitude, "final_growth_rate_per_s": st.estimate.growth_rate_per_s,
-            "final_regime": st.regime_name}
-
-
-def _main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m nip_twin.monitor",
-                                 description="Monitor logic: prediction at an operating point; envelope plot.")
-    ap.add_argument("--speed-mpm", type=float, default=480.0)
-    ap.add_argument("--thickness-mm", type=float, default=1.0)
-    ap.add_argument("--predict", action="store_true", help="print the prediction at the operating point")
-    ap.add_argument("--plot", metavar="PATH", help="simulate and plot the monitor's envelope vs the prediction")
-    ap.add_argument("--duration", type=float, default=30.0, help="simulated seconds for --plot")
-    args = ap.parse_args(argv)
-    if args.predict:
-        p = NipParameters.default().with_values(speed_mpm=args.speed_mpm, thickness_mm=args.thickness_mm)
-        for k, v in predict(p).as_dict().items():
-            print(f"{k}: {v}")
-    if args.plot:
-        out = plot_envelope(args.plot, args.speed_mpm, args.thickness_mm, args.duration)
-        for k, v in out.items():
-            print(f"{k}: {v}")
-    if not (args.predict or args.plot):
-        ap.print_help()
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(_main())
