@@ -2,11 +2,17 @@
 
 import csv
 import json
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+
+
+REPO = Path(__file__).resolve().parents[1]
+STABLE = REPO / "bags" / "stable_490mpm_1mm"
 
 
 def run(*args, check=True):
@@ -64,7 +70,7 @@ def test_calibration_reproduces_paper_alternation_at_1mm():
 
 def test_normal_form_json():
     out = json.loads(run("normal-form", "--speed-mpm", "480", "--near-mm", "1.05", "--json").stdout)
-    assert out["kind"] in ("subcritical", "supercritical")
+    assert out["kind"] == "supercritical"     # the 1.0513 mm crossing (docs/analysis.md)
     assert 1.0 < out["critical_thickness_mm"] < 1.1 and 80 < out["chatter_frequency_Hz"] < 85
     assert out["residual"] < 1e-12
 
@@ -89,3 +95,65 @@ def test_normal_form_table_lists_every_crossing():
     rows = json.loads(run("normal-form", "--speed-mpm", "480", "--range-mm", "0.9", "1.1", "--json").stdout)
     assert [round(r["critical_thickness_mm"], 3) for r in rows] == [0.95, 1.051]
     assert [r["kind"] for r in rows] == ["subcritical", "supercritical"]
+
+
+def test_predict_prints_the_monitors_prediction():
+    out = json.loads(run("predict", "--speed-mpm", "490", "--json").stdout)
+    assert out["stable"] is True and out["cycle_kind"] == "subcritical" and out["cycle_extrapolated"] is True
+    assert abs(out["cycle_amplitude_x1_m"] - 1.442e-4) < 3e-7
+    text = run("predict", "--speed-mpm", "480").stdout
+    assert "cycle_kind: supercritical" in text and "stable: False" in text
+    r = run("predict", "--speed-mpm", "-5", check=False)
+    assert r.returncode == 2 and "'speed_mpm' = -5.0 is out of range" in r.stderr
+
+
+@pytest.mark.skipif(not (STABLE / "metadata.yaml").exists(), reason="sample bags missing")
+def test_predict_and_replay_agree_at_the_default_point():
+    """`nip-twin predict` and `nip-twin replay` of the 490 m/min sample give one prediction."""
+    pred = json.loads(run("predict", "--speed-mpm", "490", "--json").stdout)
+    rep = json.loads(run("replay", str(STABLE), "--json").stdout)
+    assert rep["predicted_growth_rate_per_s"] == pred["growth_rate_per_s"]
+    assert rep["limit_cycle_x1_m"] == pred["cycle_amplitude_x1_m"]
+    assert rep["predicted_limit_cycle_amplitude"] == pred["cycle_amplitude_x1_m"] * pred["ratio_y_to_x1"]
+    assert rep["limit_cycle_extrapolated"] == pred["cycle_extrapolated"] is True
+    assert rep["limit_cycle"] == "unstable cycle (threshold)"
+
+
+@pytest.mark.skipif(not (STABLE / "metadata.yaml").exists(), reason="sample bags missing")
+def test_replay_table_and_argument_errors():
+    out = run("replay", "--table", str(STABLE)).stdout.splitlines()
+    assert out[0].startswith("| bag | signal |") and len(out) == 4
+    assert out[2].startswith("| stable_490mpm_1mm | y | 7491 |") and out[3].split("|")[2].strip() == "force"
+    r = run("replay", str(STABLE), str(STABLE), check=False)
+    assert r.returncode == 2 and "2 recordings given" in r.stderr
+    r = run("replay", "--table", str(STABLE), "--json", check=False)
+    assert r.returncode == 2 and "--table takes only BAG paths" in r.stderr
+
+
+@pytest.mark.skipif(not (STABLE / "metadata.yaml").exists(), reason="sample bags missing")
+def test_bag_info_and_recover(tmp_path):
+    info = json.loads(run("bag", "info", str(STABLE), "--json").stdout)
+    assert info["complete"] is True and info["problems"] == []
+    assert info["topics"]["/nip/state"]["count"] == 7491
+    assert info["topics"]["/nip/operating_point"]["offered_qos"][0]["durability"] == "transient_local"
+    text = run("bag", "info", str(STABLE)).stdout
+    assert "complete bag" in text and "nip_twin_msgs/msg/NipState" in text and "7491 messages" in text
+    # a bag without metadata.yaml (a killed recorder): info says so, recover makes it whole
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    shutil.copy(next(STABLE.glob("*.mcap")), killed / "k.mcap")
+    text = run("bag", "info", str(killed)).stdout
+    assert "INCOMPLETE" in text and "no metadata.yaml" in text and "nip-twin bag recover" in text
+    r = run("bag", "recover", str(killed))
+    assert f"into {tmp_path / 'killed-recovered'}" in r.stdout and "no metadata.yaml" in r.stderr
+    n = int(r.stdout.split()[1])
+    assert n == sum(t["count"] for t in info["topics"].values())
+    again = json.loads(run("bag", "info", str(tmp_path / "killed-recovered"), "--json").stdout)
+    assert again["complete"] is True and again["topics"]["/nip/state"]["count"] == 7491
+    r = run("bag", "recover", str(killed), check=False)     # the destination exists now
+    assert r.returncode == 2 and "nip-twin bag recover: error:" in r.stderr and "exists already" in r.stderr
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"not a bag")
+    r = run("bag", "info", str(bad), check=False)
+    assert r.returncode == 2 and "bad.mcap" in r.stderr and "not an MCAP file" in r.stderr
+    assert "Traceback" not in r.stderr

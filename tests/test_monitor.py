@@ -1,6 +1,7 @@
 """Monitor logic (nip_twin/monitor.py): prediction at an operating point, the worker and its
-cache, regime classification, diagnostic levels, staleness and bad input. No ROS here; the
-node with real processes is tested in tests/ros/test_monitor_node.py.
+cache (nip_twin/prediction_worker.py), regime classification, diagnostic levels, staleness
+and bad input. No ROS here; the node with real processes is tested in
+tests/ros/test_monitor_node.py.
 
 Accuracy claims checked here: on the twin's own output (default parameters, y = x1 − x2,
 1 kHz) the monitor's growth rate is within 0.01 1/s of the predicted Re λ (the estimator's
@@ -166,6 +167,73 @@ def test_worker_inline_caches_and_reports_failures():
     assert w.lookup(P490)[1] == "ready"
 
 
+def test_worker_cache_evicts_the_least_recently_used():
+    calls = []
+
+    def fn(params):
+        calls.append(round(params.speed_mps * 60))
+        return fake_prediction(speed_mps=params.speed_mps)
+
+    w = PredictionWorker("inline", predict_fn=fn, cache_size=2)
+    a, b, c = (BASE.with_values(speed_mpm=v) for v in (480.0, 490.0, 500.0))
+    w.request(a)
+    w.request(b)
+    assert w.lookup(a)[1] == "ready"     # a use: a is now more recent than b
+    w.request(c)                         # evicts b, the least recently used (not a, the oldest)
+    assert w.lookup(a)[1] == "ready" and w.lookup(c)[1] == "ready"
+    assert w.lookup(b)[1] == "pending"
+    w.request(a)
+    assert calls == [480, 490, 500]      # a still cached
+    w.request(b)
+    assert calls == [480, 490, 500, 490]
+    with pytest.raises(ValueError, match="cache_size = 0 is out of range"):
+        PredictionWorker("inline", predict_fn=fn, cache_size=0)
+
+
+def test_worker_retries_a_failure_after_retry_after_s():
+    now = [0.0]
+    fails = [True]
+    calls = []
+
+    def fn(params):
+        calls.append(params.speed_mps)
+        if fails[0]:
+            raise RuntimeError("solver did not converge")
+        return fake_prediction(speed_mps=params.speed_mps)
+
+    w = PredictionWorker("inline", predict_fn=fn, retry_after_s=10.0, clock=lambda: now[0])
+    w.request(P480)
+    assert w.lookup()[1] == "failed" and "solver did not converge" in w.lookup()[2]
+    now[0] = 9.0
+    w.request(P480)                      # too soon: the failure stands, not recomputed
+    assert len(calls) == 1 and w.lookup()[1] == "failed"
+    fails[0] = False
+    now[0] = 10.5
+    w.request(P480)                      # retried
+    assert len(calls) == 2 and w.lookup()[1] == "ready"
+    # the monitor re-requests a failed current point at each status: no new operating point needed
+    fails[0] = True
+    w2 = PredictionWorker("inline", predict_fn=fn, retry_after_s=10.0, clock=lambda: now[0])
+    mon = VibrationMonitor("x1", 1000.0, worker=w2, clock=lambda: now[0])
+    mon.set_operating_point(P490)
+    assert mon.status().prediction_state == "failed"
+    fails[0] = False
+    mon.status()                         # 0 s after the failure: not yet
+    assert mon.status().prediction_state == "failed"
+    now[0] += 11.0
+    mon.status()                         # retried here
+    assert mon.status().prediction_state == "ready"
+    # retry_after_s = 0: every request retries; a failure does not loop on itself
+    fails[0] = True
+    n = len(calls)
+    w3 = PredictionWorker("inline", predict_fn=fn, retry_after_s=0.0)
+    w3.request(P480)
+    w3.request(P480)
+    assert len(calls) == n + 2 and w3.lookup()[1] == "failed"
+    with pytest.raises(ValueError, match="retry_after_s = -1.0 is out of range"):
+        PredictionWorker("inline", predict_fn=fn, retry_after_s=-1.0)
+
+
 def test_worker_thread_latest_request_wins():
     gate = threading.Event()
     calls = []
@@ -251,32 +319,40 @@ def test_worker_process_killed_is_replaced_and_the_prediction_still_comes():
 TH = Thresholds()
 
 
-@pytest.mark.parametrize("est,pred,lost,regime", [
-    (estimate(), fake_prediction(), True, Regime.CONTACT_LOST),
-    (estimate(amp_ok=False), fake_prediction(), False, Regime.UNKNOWN),
-    (estimate(sig_ok=False), fake_prediction(), False, Regime.UNKNOWN),
-    (estimate(amp=1e-18, sig_ok=False, below_floor=True), fake_prediction(), False, Regime.STABLE),
-    (estimate(amp=1e-18, sig_ok=False, below_floor=True), fake_prediction(stable=False), False, Regime.UNKNOWN),
-    (estimate(sigma=0.5), None, False, Regime.GROWING),                  # needs no prediction
-    (estimate(sigma=0.0), None, False, Regime.UNKNOWN),
-    (estimate(sigma=0.5), fake_prediction(), False, Regime.GROWING),     # growing at a stable point
-    (estimate(amp=1e-5, sigma=-1.3), fake_prediction(), False, Regime.STABLE),
-    (estimate(amp=1e-5, sigma=0.0), fake_prediction(), False, Regime.STABLE),
+@pytest.mark.parametrize("est,pred,lost,regime,why", [
+    (estimate(), fake_prediction(), True, Regime.CONTACT_LOST, "contact lost (rolls separated)"),
+    (estimate(amp_ok=False), fake_prediction(), False, Regime.UNKNOWN, "estimates warming up"),
+    (estimate(sig_ok=False), fake_prediction(), False, Regime.UNKNOWN, "growth rate warming up"),
+    (estimate(amp=1e-18, sig_ok=False, below_floor=True), fake_prediction(), False, Regime.STABLE,
+     "no vibration above the estimator's floor"),
+    (estimate(amp=1e-18, sig_ok=False, below_floor=True), fake_prediction(stable=False), False, Regime.UNKNOWN,
+     "no vibration above the estimator's floor; predicted unstable"),
+    (estimate(sigma=0.5), None, False, Regime.GROWING, "growing at +0.500 1/s"),   # needs no prediction
+    (estimate(sigma=0.0), None, False, Regime.UNKNOWN, "no prediction"),
+    (estimate(sigma=0.5), fake_prediction(), False, Regime.GROWING, "growing at +0.500 1/s"),  # at a stable point
+    (estimate(amp=1e-5, sigma=-1.3), fake_prediction(), False, Regime.STABLE, "decaying"),
+    (estimate(amp=1e-5, sigma=0.0), fake_prediction(), False, Regime.STABLE, "steady small vibration"),
     # subcritical cycle 1e-4 m of x1 = 2e-4 m of y
-    (estimate(amp=1.2e-4, sigma=0.0), fake_prediction(), False, Regime.STABLE_NEAR_CYCLE),
-    (estimate(amp=0.9e-4, sigma=0.0), fake_prediction(), False, Regime.STABLE),
-    (estimate(amp=1.9e-4, sigma=-1.0), fake_prediction(), False, Regime.STABLE_NEAR_CYCLE),
-    (estimate(amp=2.1e-4, sigma=0.0), fake_prediction(), False, Regime.LIMIT_CYCLE),   # jumped
+    (estimate(amp=1.2e-4, sigma=0.0), fake_prediction(), False, Regime.STABLE_NEAR_CYCLE,
+     "amplitude 0.60 of the subcritical cycle (warn at 0.5)"),
+    (estimate(amp=0.9e-4, sigma=0.0), fake_prediction(), False, Regime.STABLE, "steady small vibration"),
+    (estimate(amp=1.9e-4, sigma=-1.0), fake_prediction(), False, Regime.STABLE_NEAR_CYCLE,
+     "amplitude 0.95 of the subcritical cycle (warn at 0.5)"),
+    (estimate(amp=2.1e-4, sigma=0.0), fake_prediction(), False, Regime.LIMIT_CYCLE,        # jumped
+     "amplitude above the subcritical cycle: jumped to large vibration"),
     (estimate(amp=1.6e-4, sigma=0.01), fake_prediction(False, 0.59, "supercritical"), False,
-     Regime.LIMIT_CYCLE),
-    (estimate(amp=1e-6, sigma=-1.0), fake_prediction(False, 0.59, "supercritical"), False, Regime.UNKNOWN),
-    (estimate(amp=0.0, sig_ok=False), fake_prediction(), False, Regime.STABLE),       # still nip
-    (estimate(amp=0.0, sig_ok=False), fake_prediction(False, 0.59), False, Regime.UNKNOWN),
+     Regime.LIMIT_CYCLE, "settled vibration at a predicted-unstable point"),
+    (estimate(amp=1e-6, sigma=-1.0), fake_prediction(False, 0.59, "supercritical"), False, Regime.UNKNOWN,
+     "decaying at -1.000 1/s although predicted unstable"),
+    (estimate(amp=0.0, sig_ok=False), fake_prediction(), False, Regime.STABLE,             # still nip
+     "no vibration above min_amplitude"),
+    (estimate(amp=0.0, sig_ok=False), fake_prediction(False, 0.59), False, Regime.UNKNOWN,
+     "no vibration above min_amplitude; predicted unstable"),
 ])
-def test_classify(est, pred, lost, regime):
+def test_classify(est, pred, lost, regime, why):
     got, reason = classify(est, pred, "x1_minus_x2", lost, TH)
     assert got == regime, reason
-    assert reason
+    assert reason == why
 
 
 def test_classify_uses_the_signal_units_and_min_amplitude():

@@ -7,7 +7,7 @@ sizes read from a file are bounded before anything is allocated.
   command is not run) and in a bag's metadata.yaml;
 * a parameter file and a bag's metadata.yaml larger than their limits are refused from
   their size alone; an MCAP chunk declaring a huge uncompressed size is refused before
-  decompression (the record-length case is ``test_bags.py::test_huge_length_field...``).
+  decompression (the record-length case is ``tests/bags/test_reader.py::test_huge_length_field...``).
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ import pytest
 from nip_twin import bags
 from nip_twin.params import MAX_PARAMETER_FILE_BYTES, NipParameters, ParameterError
 
-from test_bags import QOS, find_msg, state_bytes, typestore
+from tests.bags.bag_helpers import QOS, find_msg, state_bytes, typestore
 
 PACKAGE = Path(__file__).resolve().parents[1] / "nip_twin"
 

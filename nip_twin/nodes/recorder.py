@@ -7,7 +7,7 @@ Parameters (read-only after start):
 ======================  ==========================================================================
 ``bag``                 bag directory to create (default ``nip_twin_<UTC time>``); must not exist
 ``topics``              topics to record, relative names resolve in the node's namespace
-                        (default: ``state, contact_force, operating_point, state_batch, vibration_status, status``,
+                        (default: ``state, contact_force, operating_point, state_batch, vibration_status``,
                         each recorded once a publisher appears)
 ``flush_interval_s``    at most this much data is lost if the process is killed (default 1.0 s)
 ``fsync``               fsync at each flush (default true)
@@ -32,7 +32,7 @@ cannot be resolved is reported and skipped.
 
 SIGINT / SIGTERM: the bag is closed (MCAP summary, metadata.yaml) and the counts are printed;
 exit status 0. SIGKILL: see docs/bags.md (at most ``flush_interval_s`` lost; the bag reads as
-is and ``python -m nip_twin.bags recover BAG`` completes it). Write errors (e.g. disk full)
+is and ``nip-twin bag recover BAG`` completes it). Write errors (e.g. disk full)
 are logged naming the bag and the error, the recorder stops and exits with status 1 after
 closing what it can (everything flushed before stays readable).
 """
@@ -87,7 +87,6 @@ KNOWN_TOPICS = {
     "operating_point": ("nip_twin_msgs/msg/OperatingPoint", True),
     "state_batch": ("nip_twin_msgs/msg/NipStateBatch", False),
     "vibration_status": ("nip_twin_msgs/msg/VibrationStatus", False),
-    "status": ("nip_twin_msgs/msg/VibrationStatus", False),
 }
 
 

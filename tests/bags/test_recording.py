@@ -1,0 +1,75 @@
+"""Loading a recording's nip signals (nip_twin/bags/recording.py, schema decoding in
+nip_twin/bags/schema.py): foreign topics, unknown encodings, wrong schemas, missing topics;
+the sample bags are small and complete."""
+from __future__ import annotations
+
+import pytest
+
+from nip_twin import bags
+from nip_twin.bags import BagError, BagReader
+
+from bag_helpers import STABLE, UNSTABLE, needs_samples, state_bytes, typestore, write_bag
+
+
+def test_foreign_topics_unknown_encoding_and_wrong_schema(tmp_path):
+    from mcap.writer import Writer
+
+    # a valid MCAP with a JSON topic only
+    f = tmp_path / "foreign.mcap"
+    with open(f, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        sid = w.register_schema("Foo", "jsonschema", b"{}")
+        cid = w.register_channel("/foo", "json", sid)
+        for k in range(20):
+            w.add_message(cid, log_time=k, publish_time=k, data=b"{}")
+        w.finish()
+    with pytest.raises(BagError, match=r"foreign\.mcap: has no nip signal.*'/foo'"):
+        bags.load_recording(f)
+    # a NipState topic whose schema is not ros2msg
+    f2 = tmp_path / "unknown_enc.mcap"
+    with open(f2, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        sid = w.register_schema("nip_twin_msgs/msg/NipState", "protobuf", b"\x00")
+        cid = w.register_channel("/nip/state", "cdr", sid)
+        w.add_message(cid, log_time=1, publish_time=1, data=b"\x00" * 8)
+        w.finish()
+    with pytest.raises(BagError, match=r"unknown_enc\.mcap: topic '/nip/state'.*schema encoding 'protobuf'"):
+        bags.load_recording(f2)
+    # a NipState channel whose schema is another message's: data do not match it
+    ts = typestore()
+    d, _ = ts.generate_msgdef("geometry_msgs/msg/WrenchStamped", ros_version=2)
+    f3 = tmp_path / "wrong_schema.mcap"
+    with open(f3, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        sid = w.register_schema("nip_twin_msgs/msg/NipState", "ros2msg", d.encode())
+        cid = w.register_channel("/nip/state", "cdr", sid)
+        for k in range(20):
+            w.add_message(cid, log_time=k, publish_time=k, data=state_bytes(ts, k))
+        w.finish()
+    with pytest.raises(BagError, match=r"wrong_schema\.mcap: topic '/nip/state'"):
+        bags.load_recording(f3)
+    # missing topic asked for
+    _, _ = write_bag(tmp_path / "ok", 50)
+    with pytest.raises(BagError, match=r"has no topic\(s\) \['/nip/contact_force'\]"):
+        bags.load_recording(tmp_path / "ok", topics=["/nip/contact_force"])
+
+
+
+@needs_samples
+def test_sample_bags_are_small_and_complete():
+    total = sum(f.stat().st_size for d in (STABLE, UNSTABLE) for f in d.iterdir())
+    assert total < 4 * 2**20
+    for d in (STABLE, UNSTABLE):
+        r = BagReader(d)
+        ch = r.scan()
+        assert not r.problems
+        assert {c.msgtype for c in ch.values()} == {bags.STATE_TYPE, bags.FORCE_TYPE, bags.OP_TYPE}
+        counts = {c.msgtype: c.count for c in ch.values()}
+        assert counts[bags.STATE_TYPE] == counts[bags.FORCE_TYPE] >= 4000
+        op = [c for c in ch.values() if c.msgtype == bags.OP_TYPE][0]
+        assert op.offered_qos[0]["durability"] == "transient_local"
+
+
