@@ -11,51 +11,43 @@ from nip_twin.bags import BagError, BagReader
 from bag_helpers import STABLE, UNSTABLE, needs_samples, state_bytes, typestore, write_bag
 
 
-def test_foreign_topics_unknown_encoding_and_wrong_schema(tmp_path):
+def _mcap(path, schema: str, schema_encoding: str, schema_data: bytes, topic: str, encoding: str,
+          messages) -> None:
+    """A bare MCAP file written by the mcap library: one schema, one channel, ``messages``."""
     from mcap.writer import Writer
 
-    # a valid MCAP with a JSON topic only
-    f = tmp_path / "foreign.mcap"
-    with open(f, "wb") as fh:
+    with open(path, "wb") as fh:
         w = Writer(fh)
         w.start()
-        sid = w.register_schema("Foo", "jsonschema", b"{}")
-        cid = w.register_channel("/foo", "json", sid)
-        for k in range(20):
-            w.add_message(cid, log_time=k, publish_time=k, data=b"{}")
+        cid = w.register_channel(topic, encoding, w.register_schema(schema, schema_encoding, schema_data))
+        for k, data in enumerate(messages):
+            w.add_message(cid, log_time=k + 1, publish_time=k + 1, data=data)
         w.finish()
+
+
+def test_foreign_topics_unknown_encoding_and_wrong_schema(tmp_path):
+    # a valid MCAP with a JSON topic only
+    f = tmp_path / "foreign.mcap"
+    _mcap(f, "Foo", "jsonschema", b"{}", "/foo", "json", [b"{}"] * 20)
     with pytest.raises(BagError, match=r"foreign\.mcap: has no nip signal.*'/foo'"):
         bags.load_recording(f)
     # a NipState topic whose schema is not ros2msg
     f2 = tmp_path / "unknown_enc.mcap"
-    with open(f2, "wb") as fh:
-        w = Writer(fh)
-        w.start()
-        sid = w.register_schema("nip_twin_msgs/msg/NipState", "protobuf", b"\x00")
-        cid = w.register_channel("/nip/state", "cdr", sid)
-        w.add_message(cid, log_time=1, publish_time=1, data=b"\x00" * 8)
-        w.finish()
+    _mcap(f2, "nip_twin_msgs/msg/NipState", "protobuf", b"\x00", "/nip/state", "cdr", [b"\x00" * 8])
     with pytest.raises(BagError, match=r"unknown_enc\.mcap: topic '/nip/state'.*schema encoding 'protobuf'"):
         bags.load_recording(f2)
     # a NipState channel whose schema is another message's: data do not match it
     ts = typestore()
     d, _ = ts.generate_msgdef("geometry_msgs/msg/WrenchStamped", ros_version=2)
     f3 = tmp_path / "wrong_schema.mcap"
-    with open(f3, "wb") as fh:
-        w = Writer(fh)
-        w.start()
-        sid = w.register_schema("nip_twin_msgs/msg/NipState", "ros2msg", d.encode())
-        cid = w.register_channel("/nip/state", "cdr", sid)
-        for k in range(20):
-            w.add_message(cid, log_time=k, publish_time=k, data=state_bytes(ts, k))
-        w.finish()
+    _mcap(f3, "nip_twin_msgs/msg/NipState", "ros2msg", d.encode(), "/nip/state", "cdr",
+          [state_bytes(ts, k) for k in range(20)])
     with pytest.raises(BagError, match=r"wrong_schema\.mcap: topic '/nip/state'"):
         bags.load_recording(f3)
     # missing topic asked for
     _, _ = write_bag(tmp_path / "ok", 50)
     with pytest.raises(BagError, match=r"has no topic\(s\) \['/nip/contact_force'\]"):
         bags.load_recording(tmp_path / "ok", topics=["/nip/contact_force"])
-
 
 
 @needs_samples
