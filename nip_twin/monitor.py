@@ -136,7 +136,7 @@ def cycle_extrapolation(relative_distance: float, amplitude_x1_m: float, ratio_y
 
     Two limits: the distance from the crossing beyond :data:`CHECKED_RELATIVE_DISTANCE`
     (the truncated normal form's error grows linearly with it), and a penetration amplitude
-    |x1 − x2| (MODEL.md: δ = δ0 + x1 − x2) at or above the static penetration δ0, where the
+    |x1 − x2| (docs/model.md eq. (2): δ = δ0 + x1 − x2) at or above the static penetration δ0, where the
     rolls would separate: the Taylor expansion of (1 + u)^{3/2}, u = (x1 − x2)/δ0, behind the
     normal form only holds for |u| < 1, and the real motion loses contact first.
     """
