@@ -23,7 +23,8 @@ _ENTRY_POINTS = [
 
 
 def _module_exists(module: str) -> bool:
-    return os.path.isfile(os.path.join(here, *module.split(".")) + ".py")
+    base = os.path.join(here, *module.split("."))
+    return os.path.isfile(base + ".py") or os.path.isfile(os.path.join(base, "__init__.py"))
 
 
 console_scripts = [

@@ -40,29 +40,44 @@ def test_simulate_writes_columns(tmp_path, fmt):
     assert "wrote" in r.stdout
     if fmt == "npz":
         z = np.load(out)
-        assert len(z["t"]) == 501 and z["x1"][0] == 1e-6
-        assert np.all(z["N"] > 0) and json.loads(str(z["parameters"]))["speed_mpm"] == 480.0
+        assert len(z["t_s"]) == 501 and z["x1_m"][0] == 1e-6
+        assert np.all(z["force_N"] > 0) and json.loads(str(z["parameters"]))["speed_mpm"] == 480.0
     else:
         rows = list(csv.DictReader(out.open()))
-        assert len(rows) == 501 and set(rows[0]) >= {"t_s", "x1_m", "x2_m", "v1_mps", "v2_mps", "delta_m", "N_N"}
+        assert len(rows) == 501 and list(rows[0]) == ["t_s", "x1_m", "x2_m", "v1_mps", "v2_mps", "delta_m",
+                                                     "force_N", "contact_lost"]
+        assert float(rows[0]["x1_m"]) == 1e-6 and float(rows[-1]["t_s"]) == 0.5
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["params", "--thickness-mm", "-1"], "'thickness_mm' = -1.0 is out of range: allowed [0.05, 50]"),
-    (["params", "--speed-mpm", "0"], "'speed_mpm' = 0.0 is out of range"),
-    (["params", "--speed-mpm", "nan"], "'speed_mpm' = nan"),
-    (["params", "--set", "bogus=1"], "unknown parameter(s) 'bogus'"),
-    (["simulate", "--duration-s", "-1", "--out", "x.npz"], "--duration-s = -1.0 is out of range"),
+    (["params", "--thickness-mm", "-1"], "argument --thickness-mm: -1 is out of range: allowed numbers in "
+                                         "[0.05, 50] mm"),
+    (["params", "--speed-mpm", "0"], "argument --speed-mpm: 0 is out of range: allowed numbers in [10, 3000]"),
+    (["params", "--speed-mpm", "nan"], "argument --speed-mpm: nan is not allowed"),
+    (["params", "--set", "bogus=1"], "unknown parameter 'bogus'"),
+    (["params", "--set", "sped_mpm=480"], "unknown parameter 'sped_mpm': did you mean 'speed_mpm'?"),
+    (["simulate", "--duration-s", "-1", "--out", "x.npz"], "argument --duration-s: -1 is out of range"),
     (["simulate", "--duration-s", "1", "--out", "x.txt"], "must end in .npz or .csv"),
+    (["simulate", "--duration-s", "1", "--out", "x.npz", "--sample-rate-hz", "3000"],
+     "--sample-rate-hz 3000 is not the step rate 1/dt = 10000 Hz divided by a whole number"),
+    (["simulate", "--duration-s", "1", "--out", "x.npz", "--dt-s", "0"], "argument --dt-s: 0 is out of range"),
+    (["calibration", "--set", "speed_mpm=600"], "--set speed_mpm: this sub-command does not use it"),
+    (["stability", "--thickness-mm", "0.05", "--speed-mpm", "480"], None),
+    (["normal-form", "--near-mm", "40"], "no crossing (Hopf point) found near s = 40 mm"),
 ])
 def test_bad_input_exits_2_with_a_clear_message(tmp_path, args, needle):
     r = run(*args, check=False)
+    if needle is None:                  # a valid value that used to be refused
+        assert r.returncode == 0, r.stderr
+        return
     assert r.returncode == 2 and needle in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert "= -77" not in r.stderr       # no internal iterate in a message
 
 
 def test_calibration_reproduces_paper_alternation_at_1mm():
     rows = json.loads(run("calibration", "--json").stdout)
-    at1 = {r["speed_mpm"]: r for r in rows if r["thickness_mm"] == 1.0}
+    at1 = {round(r["speed_mps"] * 60, 6): r for r in rows if r["thickness_m"] == 1.0e-3}
     assert [at1[v]["stable"] for v in (480, 490, 510, 520, 540)] == [False, True, False, True, False]
     assert all(r["residual"] < 1e-10 for r in rows)
     assert all(abs(at1[v]["frequency_Hz"] - 82.5) < 1.0 for v in at1)
@@ -71,7 +86,7 @@ def test_calibration_reproduces_paper_alternation_at_1mm():
 def test_normal_form_json():
     out = json.loads(run("normal-form", "--speed-mpm", "480", "--near-mm", "1.05", "--json").stdout)
     assert out["kind"] == "supercritical"     # the 1.0513 mm crossing (docs/analysis.md)
-    assert 1.0 < out["critical_thickness_mm"] < 1.1 and 80 < out["chatter_frequency_Hz"] < 85
+    assert 1.0e-3 < out["critical_thickness_m"] < 1.1e-3 and 80 < out["chatter_frequency_Hz"] < 85
     assert out["residual"] < 1e-12
 
 
@@ -79,7 +94,8 @@ def test_stability_json_lists_all_crossings():
     out = json.loads(run("stability", "--speed-mpm", "480", "--range-mm", "0.7", "1.4", "--json").stdout)
     assert out["stable"] is False and out["rightmost_root_real_per_s"] > 0
     assert len(out["thickness_crossings"]) == 6
-    assert abs(out["nearest_stable_speed_mpm"] - 480.0) < 0.03 * 480.0 and out["nearest_stable_speed_mpm"] != 480.0
+    assert abs(out["nearest_stable_speed_mps"] - 8.0) < 0.03 * 8.0 and out["nearest_stable_speed_mps"] != 8.0
+    assert out["speed_mps"] == 8.0 and "speed_mpm" not in out           # SI only in JSON
 
 
 def test_chart_writes_png_and_json(tmp_path):
@@ -93,7 +109,7 @@ def test_chart_writes_png_and_json(tmp_path):
 
 def test_normal_form_table_lists_every_crossing():
     rows = json.loads(run("normal-form", "--speed-mpm", "480", "--range-mm", "0.9", "1.1", "--json").stdout)
-    assert [round(r["critical_thickness_mm"], 3) for r in rows] == [0.95, 1.051]
+    assert [round(r["critical_thickness_m"] * 1e3, 3) for r in rows] == [0.95, 1.051]
     assert [r["kind"] for r in rows] == ["subcritical", "supercritical"]
 
 
@@ -104,7 +120,7 @@ def test_predict_prints_the_monitors_prediction():
     text = run("predict", "--speed-mpm", "480").stdout
     assert "cycle_kind: supercritical" in text and "stable: False" in text
     r = run("predict", "--speed-mpm", "-5", check=False)
-    assert r.returncode == 2 and "'speed_mpm' = -5.0 is out of range" in r.stderr
+    assert r.returncode == 2 and "argument --speed-mpm: -5 is out of range" in r.stderr
 
 
 @pytest.mark.skipif(not (STABLE / "metadata.yaml").exists(), reason="sample bags missing")

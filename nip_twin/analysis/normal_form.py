@@ -29,10 +29,14 @@ import numpy as np
 from scipy.optimize import root
 
 from ..model import first_order_system
-from ..params import NipParameters
+from ..params import NipParameters, ParameterError
 from .roots import characteristic_matrix, rightmost_roots
 
-__all__ = ["HopfPoint", "hopf_point", "normal_form"]
+__all__ = ["HopfPoint", "HopfPointNotFound", "hopf_point", "normal_form"]
+
+
+class HopfPointNotFound(RuntimeError):
+    """No crossing of the imaginary axis near the given thickness."""
 
 
 def _at_h(params: NipParameters, h: float) -> NipParameters:
@@ -113,11 +117,16 @@ def hopf_point(params: NipParameters, thickness_guess_m: float | None = None,
         return [d.real / scale, d.imag / scale]
 
     scale = abs(np.linalg.det(_delta(_at_h(params, h0), 1j * omega_guess * 1.01))) or 1.0
-    sol = root(f, [omega_guess, 1.0], method="hybr", options={"xtol": 1e-14})
-    omega, h = float(sol.x[0]), float(sol.x[1] * h0)
-    _, _, res = _null(_delta(_at_h(params, h), 1j * omega))
+    try:
+        sol = root(f, [omega_guess, 1.0], method="hybr", options={"xtol": 1e-14})
+        omega, h = float(sol.x[0]), float(sol.x[1] * h0)
+        _, _, res = _null(_delta(_at_h(params, h), 1j * omega))
+    except ParameterError:
+        # the Newton iterate left the allowed thickness range: no crossing near the guess
+        raise HopfPointNotFound(f"no crossing (Hopf point) found near s = {s0 * 1e3:g} mm: the search "
+                                "left the allowed thickness range; search a range instead") from None
     if not sol.success and res > 1e-10:
-        raise RuntimeError(f"Hopf point not found near s = {s0:g} m: {sol.message}")
+        raise HopfPointNotFound(f"no crossing (Hopf point) found near s = {s0 * 1e3:g} mm: {sol.message}")
     return h, omega, res
 
 

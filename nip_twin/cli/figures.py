@@ -1,0 +1,100 @@
+"""``nip-twin`` sub-commands that draw: chart, bifurcation, report (PNG + JSON beside)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .args import Number, OutputPath, add_parameter_flags, check_range_pair, load_parameters, spec_number
+from .analysis import PAPER_SPEEDS_MPM
+
+
+def progress_bar(total: int, desc: str):
+    """A tqdm bar on stderr (off where stderr is not a terminal)."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="run", disable=None, file=sys.stderr)
+
+
+def cmd_chart(args) -> int:
+    from .. import plots
+
+    p = load_parameters(args)
+    speeds = check_range_pair("--speed-range-mpm", args.speed_range_mpm)
+    thicknesses = check_range_pair("--thickness-range-mm", args.thickness_range_mm)
+    with progress_bar(args.n, "chart rows") as bar:
+        data = plots.chart_figure(p, Path(args.out), speeds, thicknesses, n=args.n, progress=bar.update)
+    plots.write_json(Path(args.out).with_suffix(".json"), data)
+    print(f"wrote {args.out} and {Path(args.out).with_suffix('.json')}")
+    return 0
+
+
+def cmd_bifurcation(args) -> int:
+    from .. import plots
+
+    p = load_parameters(args)
+    thicknesses = check_range_pair("--thickness-range-mm", args.thickness_range_mm)
+    with progress_bar(args.n, "thicknesses") as bar:
+        diagrams = plots.diagrams_for(p, [p.speed_mps * 60], thicknesses, n=args.n,
+                                      duration_s=args.duration_s, progress=bar.update)
+    data = plots.bifurcation_figure(diagrams, Path(args.out))
+    plots.write_json(Path(args.out).with_suffix(".json"), data)
+    print(f"wrote {args.out} and {Path(args.out).with_suffix('.json')}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .. import plots
+
+    p = load_parameters(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    speeds = PAPER_SPEEDS_MPM
+    with progress_bar(len(speeds) * args.n + len(speeds) + args.n_chart, "report") as bar:
+        data = plots.chart_figure(p, out / "chart.png", n=args.n_chart, progress=bar.update)
+        plots.write_json(out / "chart.json", data)
+        diagrams = plots.diagrams_for(p, speeds, n=args.n, duration_s=args.duration_s, progress=bar.update)
+        for name, subset in (("fig3", (480.0, 490.0, 510.0)), ("fig4", (510.0, 520.0, 540.0))):
+            data = plots.bifurcation_figure({v: diagrams[v] for v in subset}, out / f"{name}_bifurcation.png",
+                                            title=f"{name}: amplitude of x1 vs s (hold {p.hold})")
+            plots.write_json(out / f"{name}_bifurcation.json", data)
+        data = plots.time_history_figure(p, out / "fig5_time_histories.png", speeds, progress=bar.update)
+        plots.write_json(out / "fig5_time_histories.json", data)
+    print(f"wrote {out}/chart.png, fig3_bifurcation.png, fig4_bifurcation.png, fig5_time_histories.png (+ .json)")
+    return 0
+
+
+def register(sub) -> None:
+    speed, thickness = spec_number("speed_mpm"), spec_number("thickness_mm")
+    duration = Number(0.0, 3600.0, low_open=True, unit="s")
+
+    sp = sub.add_parser("chart", help="stability lobes over speed x thickness (PNG + JSON)")
+    add_parameter_flags(sp, flags=("thickness_mm", "hold"), ignores=("speed_mpm",))
+    sp.add_argument("--out", type=OutputPath((".png",)), required=True, help="PNG file (JSON beside it)")
+    sp.add_argument("--n", type=Number(2, 2000, integer=True), default=200, help="grid points per axis (default 200)")
+    sp.add_argument("--speed-range-mpm", nargs=2, type=speed, default=[450.0, 570.0], metavar=("LOW", "HIGH"),
+                    help="speed axis [m/min] (default 450 570)")
+    sp.add_argument("--thickness-range-mm", nargs=2, type=thickness, default=[0.7, 1.4], metavar=("LOW", "HIGH"),
+                    help="thickness axis [mm] (default 0.7 1.4)")
+    sp.set_defaults(func=cmd_chart)
+
+    sp = sub.add_parser("bifurcation", help="amplitude vs thickness: simulation and normal form (PNG + JSON)")
+    add_parameter_flags(sp, flags=("speed_mpm", "hold"), ignores=("thickness_mm",))
+    sp.add_argument("--out", type=OutputPath((".png",)), required=True, help="PNG file (JSON beside it)")
+    sp.add_argument("--n", type=Number(2, 500, integer=True), default=29, help="thicknesses simulated (default 29)")
+    sp.add_argument("--thickness-range-mm", nargs=2, type=thickness, default=[0.7, 1.4], metavar=("LOW", "HIGH"),
+                    help="thickness axis [mm] (default 0.7 1.4)")
+    sp.add_argument("--duration-s", dest="duration_s", type=duration, default=60.0,
+                    help="simulated time per run [s] (default 60)")
+    sp.set_defaults(func=cmd_bifurcation)
+
+    sp = sub.add_parser("report", help="the paper's Figs. 3-5 and the chart (PNG + JSON) into a folder")
+    add_parameter_flags(sp, flags=("thickness_mm", "hold"), ignores=("speed_mpm",))
+    sp.add_argument("--out", type=OutputPath(folder=True), required=True, help="output folder (made if missing)")
+    sp.add_argument("--n", type=Number(2, 500, integer=True), default=29,
+                    help="thicknesses per bifurcation diagram (default 29)")
+    sp.add_argument("--n-chart", dest="n_chart", type=Number(2, 2000, integer=True), default=200,
+                    help="chart grid per axis (default 200)")
+    sp.add_argument("--duration-s", dest="duration_s", type=duration, default=60.0,
+                    help="simulated time per run [s] (default 60)")
+    sp.set_defaults(func=cmd_report)
