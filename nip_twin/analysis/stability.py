@@ -6,10 +6,12 @@ eq. (21))::
     m y'' + (c + 2 L h c_nip) y' + (k + 2 k_c) y − 2 c_e k_c y(t − τ) = 0
 
 and the boundary crossings in thickness or speed follow exactly from D-subdivision
-(:mod:`.lobes`). For non-identical rolls the 4-dimensional system is scanned with the
-spectral rightmost roots (:mod:`.roots`) and every sign change of the spectral abscissa is
-polished on det Δ(iω; h) = 0 (:func:`.normal_form.hopf_point`). Both report every crossing
-(the unstable set is a family of thin slanted stripes: several crossings per speed).
+(:mod:`.lobes`). For any rolls the two-roll equation is subdivided exactly in the same way
+(:mod:`.lobes_general`: at λ = iω the nip terms enter linearly, so the boundary is explicit
+per thickness). The reference method (``method="spectral"``) scans the 4-dimensional system
+with the spectral rightmost roots (:mod:`.roots`) and polishes every sign change of the
+spectral abscissa on det Δ(iω; h) = 0 (:func:`.normal_form.hopf_point`). All report every
+crossing (the unstable set is a family of thin slanted stripes: several crossings per speed).
 """
 
 from __future__ import annotations
@@ -21,10 +23,10 @@ import numpy as np
 
 from ..model import first_order_system
 from ..params import NipParameters
-from . import lobes
+from . import lobes, lobes_general
 from .roots import rightmost_roots
 
-__all__ = ["antisymmetric_coefficients", "Crossing", "thickness_crossings", "speed_crossings",
+__all__ = ["antisymmetric_coefficients", "two_roll_coefficients", "Crossing", "thickness_crossings", "speed_crossings",
            "stable_intervals", "rightmost", "OperatingPointStability", "assess"]
 
 
@@ -35,6 +37,15 @@ def antisymmetric_coefficients(params: NipParameters) -> tuple[float, float, flo
     kc = params.nip_stiffness_N_per_m
     return (params.mass1_kg, params.damping1_Ns_per_m + 2 * params.nip_damping_total_Ns_per_m,
             params.stiffness1_N_per_m + 2 * kc, 2 * params.relaxation_fraction * kc, params.delay_s)
+
+
+def two_roll_coefficients(params: NipParameters) -> tuple[float, ...]:
+    """(m1, c1, k1, m2, c2, k2, k_c, L h c_nip, c_e k_c, τ) of :mod:`.lobes_general` [SI]."""
+    p = params
+    kc = p.nip_stiffness_N_per_m
+    return (p.mass1_kg, p.damping1_Ns_per_m, p.stiffness1_N_per_m, p.mass2_kg,
+            p.damping2_Ns_per_m, p.stiffness2_N_per_m, kc, p.nip_damping_total_Ns_per_m,
+            p.relaxation_fraction * kc, p.delay_s)
 
 
 @dataclass(frozen=True)
@@ -55,22 +66,26 @@ class Crossing:
         return asdict(self)
 
 
-def _coeff_fn(params: NipParameters, attr: str):
+def _coeff_fn(params: NipParameters, attr: str, of=antisymmetric_coefficients):
     def coeffs(p):
-        rows = np.array([antisymmetric_coefficients(params.replace(**{attr: float(v)}))
-                         for v in np.atleast_1d(p)])
-        return tuple(rows[:, i].reshape(np.shape(p)) for i in range(5))
+        rows = np.array([of(params.replace(**{attr: float(v)})) for v in np.atleast_1d(p)])
+        return tuple(rows[:, i].reshape(np.shape(p)) for i in range(rows.shape[1]))
     return coeffs
 
 
 def _crossings(params: NipParameters, attr: str, lo: float, hi: float, n_grid: int,
                method: str = "auto") -> list[Crossing]:
-    if method not in ("auto", "lobes", "spectral"):
-        raise ValueError(f"method = {method!r} must be 'auto', 'lobes' or 'spectral'")
+    if method not in ("auto", "lobes", "general", "spectral"):
+        raise ValueError(f"method = {method!r} must be 'auto', 'lobes', 'general' or 'spectral'")
     if method == "lobes" or (method == "auto" and params.identical_rolls):
         found, _ = lobes.crossings(_coeff_fn(params, attr), lo, hi, n_grid=n_grid)
         return [Crossing(attr, c.p, c.omega / (2 * math.pi), c.direction, c.count_after)
                 for c in found if c.lobe > 0 or c.omega > 0]
+    if method in ("auto", "general"):
+        found, _ = lobes_general.crossings(_coeff_fn(params, attr, two_roll_coefficients), lo, hi,
+                                           n_grid=n_grid)
+        return [Crossing(attr, c.p, c.omega / (2 * math.pi), c.direction, c.count_after)
+                for c in found]
     # General case: scan the spectral abscissa and polish each sign change.
     from .normal_form import hopf_point
 
@@ -98,8 +113,9 @@ def thickness_crossings(params: NipParameters, s_lo_m: float, s_hi_m: float, n_g
                         method: str = "auto"):
     """Every crossing for thickness in [s_lo, s_hi] [m] at the current speed (``hold`` as set).
 
-    method: "lobes" (exact D-subdivision, identical rolls), "spectral" (any rolls), or
-    "auto" (lobes when the rolls are identical)."""
+    method: "lobes" (exact D-subdivision, identical rolls), "general" (exact D-subdivision,
+    any rolls), "spectral" (scan of the spectral abscissa, any rolls; the reference), or
+    "auto" (lobes when the rolls are identical, else general)."""
     return _crossings(params, "thickness_m", s_lo_m, s_hi_m, n_grid, method)
 
 
@@ -191,16 +207,22 @@ def assess(params: NipParameters, thickness_range_m: tuple[float, float] | None 
         stable_speed_windows_mps=[list(w) for w in windows], nearest_stable_speed_mps=nearest_v)
 
 
-def stability_chart(params: NipParameters, speeds_mps, thicknesses_m, progress=None):
+def stability_chart(params: NipParameters, speeds_mps, thicknesses_m, progress=None,
+                    method: str = "auto"):
     """Number of unstable roots on a speed × thickness grid: array (len(thicknesses), len(speeds)).
 
     Identical rolls: exact closed-form counting of :func:`.lobes.unstable_root_count`
     (vectorised; the coefficients depend on the thickness, the delay on the speed).
-    Otherwise the spectral rightmost root per point (slow; ``progress`` is advanced per row).
+    Otherwise the exact two-roll count of :func:`.lobes_general.unstable_root_count` (one
+    endpoint solve per thickness, vectorised). ``method``: "auto" (the above), "general"
+    (the two-roll count for any rolls) or "spectral" (the spectral rightmost roots per point,
+    the reference: slow, ``progress`` is advanced per row).
     """
+    if method not in ("auto", "general", "spectral"):
+        raise ValueError(f"method = {method!r} must be 'auto', 'general' or 'spectral'")
     v = np.asarray(speeds_mps, dtype=float)
     s = np.asarray(thicknesses_m, dtype=float)
-    if params.identical_rolls:
+    if method == "auto" and params.identical_rolls:
         rows = np.array([antisymmetric_coefficients(params.replace(thickness_m=float(x)))[:4] for x in s])
         m, c, k, K = (rows[:, i][:, None] for i in range(4))
         tau = params.cover_circumference_m / v[None, :]
@@ -208,6 +230,13 @@ def stability_chart(params: NipParameters, speeds_mps, thicknesses_m, progress=N
         if progress:
             progress(len(s))
         return np.asarray(counts)
+    if method != "spectral":
+        rows = np.array([two_roll_coefficients(params.replace(thickness_m=float(x)))[:9] for x in s])
+        counts = lobes_general.unstable_root_count(*(rows[:, i][:, None] for i in range(9)),
+                                                   params.cover_circumference_m / v[None, :])
+        if progress:
+            progress(len(s))
+        return counts
     counts = np.zeros((len(s), len(v)), dtype=int)
     for i, x in enumerate(s):
         for j, vv in enumerate(v):

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from nip_twin.analysis.stability import (assess, rightmost, speed_crossings, stable_intervals,
-                                         thickness_crossings)
+from nip_twin.analysis.stability import (assess, rightmost, speed_crossings, stability_chart,
+                                         stable_intervals, thickness_crossings)
 from nip_twin.params import NipParameters
 
 P0 = NipParameters.default()
@@ -59,10 +59,40 @@ def test_nearest_stable_speed_is_stable_and_near():
     assert abs(v - p.speed_mps) < 0.03 * p.speed_mps
 
 
-def test_general_rolls_use_the_spectral_path():
+def test_general_rolls_spectral_path():
     p = P0.with_values(speed_mpm=480.0, mass2_kg=4400.0)
     assert not p.identical_rolls
-    cross = thickness_crossings(p, 0.9e-3, 1.1e-3, n_grid=120)
+    cross = thickness_crossings(p, 0.9e-3, 1.1e-3, n_grid=120, method="spectral")
     assert len(cross) >= 1
     for c in cross:
         assert abs(rightmost(p.replace(thickness_m=c.value), 1)[0].real) < 1e-8
+
+
+def test_general_rolls_use_the_exact_two_roll_path():
+    # auto = "general" (lobes_general) for non-identical rolls; every crossing on the axis,
+    # stability flipping across it as its direction says
+    p = P0.with_values(speed_mpm=480.0, mass2_kg=4400.0)
+    cross = thickness_crossings(p, 0.7e-3, 1.4e-3)
+    assert cross == thickness_crossings(p, 0.7e-3, 1.4e-3, method="general")
+    assert len(cross) >= 4
+    for c in cross:
+        lam = rightmost(p.replace(thickness_m=c.value), 1)[0]
+        assert abs(lam.real) < 1e-8 and lam.imag / (2 * np.pi) == pytest.approx(c.frequency_Hz, rel=1e-8)
+        below = rightmost(p.replace(thickness_m=c.value * (1 - 1e-4)), 1)[0].real
+        above = rightmost(p.replace(thickness_m=c.value * (1 + 1e-4)), 1)[0].real
+        assert np.sign(above - below) == c.direction and below * above < 0
+    windows = stable_intervals(p, "speed_mps", 0.85 * p.speed_mps, 1.15 * p.speed_mps)
+    assert windows
+    for lo, hi in windows:
+        assert rightmost(p.replace(speed_mps=0.5 * (lo + hi)), 1)[0].real < 0
+
+
+def test_chart_methods_agree_for_general_rolls():
+    p = P0.with_values(mass2_kg=4400.0)
+    v = np.linspace(480.0, 540.0, 6) / 60
+    s = np.linspace(0.8e-3, 1.2e-3, 5)
+    auto = stability_chart(p, v, s)
+    assert np.array_equal(auto, stability_chart(p, v, s, method="general"))
+    spectral = stability_chart(p, v, s, method="spectral")   # counts up to 4 (two roots)
+    assert np.count_nonzero(auto) > 0
+    assert np.array_equal(np.minimum(auto, 4), spectral)
