@@ -6,8 +6,10 @@ Baseline: one ``rightmost_roots(A0, A1, τ, count=4)`` call (spectral collocatio
 winding check) on the default linearisation at 490 m/min, s = 1 mm.
 * ``stability_chart`` on 200 speeds (480–540 m/min) × 200 thicknesses (0.7–1.4 mm), default
   (identical rolls: closed-form D-subdivision count, vectorised);
-* the same chart for non-identical rolls (mass2 +10 %: one spectral rightmost-roots call per
-  point), timed on 20 points and extrapolated to 40 000 (the note says so);
+* the same chart for non-identical rolls (mass2 +10 %): exact two-roll D-subdivision
+  (``lobes_general``), ratio against the identical-roll chart of the same run (goal < 1 s);
+* the same by the reference method (one spectral rightmost-roots call per point,
+  ``method="spectral"``), timed on 20 points and extrapolated to 40 000 (the note says so);
 * ``normal_form`` at 490 m/min (Hopf point nearest 1 mm and g1, g2).
 """
 
@@ -43,14 +45,19 @@ def main(argv=None):
                     note=f"{int(np.count_nonzero(counts))} of 40000 points unstable"))
 
     q = p.with_values(mass2_kg=1.1 * p.mass2_kg)
+    tg = best_of(lambda: stability_chart(q, speeds, thick), repeat)
+    rows.append(row(BENCH, "stability_chart 200 × 200, non-identical rolls (exact two-roll "
+                    "D-subdivision)", tg.wall, "s", baseline="identical-roll chart",
+                    baseline_value=chart_s, cpu_ratio=tg.cpu / tc.cpu, goal="< 1 s",
+                    note=f"mass2 +10 %; {int(np.count_nonzero(tg.out))} of 40000 points unstable"))
     sub_v, sub_s = speeds[::10][:20], np.full(20, 1.0e-3)
     import time
 
     t0 = time.perf_counter()
     for v, s in zip(sub_v, sub_s):
-        stability_chart(q, [v], [s])
+        stability_chart(q, [v], [s], method="spectral")
     per_point = (time.perf_counter() - t0) / len(sub_v)
-    rows.append(row(BENCH, "stability_chart 200 × 200, non-identical rolls (spectral per point)",
+    rows.append(row(BENCH, "the same chart by the spectral reference (method='spectral')",
                     per_point * 40000, "s", baseline="one rightmost_roots", baseline_value=base_s,
                     note="timed on 20 points, extrapolated to 40000"))
 
