@@ -26,8 +26,9 @@ from ..params import NipParameters
 from . import lobes, lobes_general
 from .roots import rightmost_roots
 
-__all__ = ["antisymmetric_coefficients", "two_roll_coefficients", "Crossing", "thickness_crossings", "speed_crossings",
-           "stable_intervals", "rightmost", "OperatingPointStability", "assess"]
+__all__ = ["antisymmetric_coefficients", "two_roll_coefficients", "Crossing", "thickness_crossings",
+           "speed_crossings", "stable_intervals", "rightmost", "OperatingPointStability", "assess",
+           "stability_chart"]
 
 
 def antisymmetric_coefficients(params: NipParameters) -> tuple[float, float, float, float, float]:

@@ -22,18 +22,24 @@ def test_lobes_and_spectral_give_the_same_crossings(hold):
         assert a.direction == b.direction
 
 
-def test_every_crossing_is_on_the_axis_and_flips_stability():
-    p = P0.with_values(speed_mpm=510.0)
-    cross = thickness_crossings(p, 0.7e-3, 1.4e-3)
-    assert len(cross) >= 4
-    dirs = [c.direction for c in cross]
-    assert all(a == -b for a, b in zip(dirs[:-1], dirs[1:]))   # stripes: in, out, in, ...
+def assert_on_the_axis_and_flipping(p, cross):
+    """Each thickness crossing is a root on the imaginary axis at its frequency, and the
+    rightmost root changes sign across it in the crossing's direction."""
     for c in cross:
         lam = rightmost(p.replace(thickness_m=c.value), 1)[0]
         assert abs(lam.real) < 1e-8 and lam.imag / (2 * np.pi) == pytest.approx(c.frequency_Hz, rel=1e-8)
         below = rightmost(p.replace(thickness_m=c.value * (1 - 1e-4)), 1)[0].real
         above = rightmost(p.replace(thickness_m=c.value * (1 + 1e-4)), 1)[0].real
         assert np.sign(above - below) == c.direction and below * above < 0
+
+
+def test_every_crossing_is_on_the_axis_and_flips_stability():
+    p = P0.with_values(speed_mpm=510.0)
+    cross = thickness_crossings(p, 0.7e-3, 1.4e-3)
+    assert len(cross) >= 4
+    dirs = [c.direction for c in cross]
+    assert all(a == -b for a, b in zip(dirs[:-1], dirs[1:]))   # stripes: in, out, in, ...
+    assert_on_the_axis_and_flipping(p, cross)
 
 
 def test_paper_pattern_at_1mm_and_stable_intervals():
@@ -75,12 +81,7 @@ def test_general_rolls_use_the_exact_two_roll_path():
     cross = thickness_crossings(p, 0.7e-3, 1.4e-3)
     assert cross == thickness_crossings(p, 0.7e-3, 1.4e-3, method="general")
     assert len(cross) >= 4
-    for c in cross:
-        lam = rightmost(p.replace(thickness_m=c.value), 1)[0]
-        assert abs(lam.real) < 1e-8 and lam.imag / (2 * np.pi) == pytest.approx(c.frequency_Hz, rel=1e-8)
-        below = rightmost(p.replace(thickness_m=c.value * (1 - 1e-4)), 1)[0].real
-        above = rightmost(p.replace(thickness_m=c.value * (1 + 1e-4)), 1)[0].real
-        assert np.sign(above - below) == c.direction and below * above < 0
+    assert_on_the_axis_and_flipping(p, cross)
     windows = stable_intervals(p, "speed_mps", 0.85 * p.speed_mps, 1.15 * p.speed_mps)
     assert windows
     for lo, hi in windows:
