@@ -1,7 +1,7 @@
 """Exact D-subdivision of two rolls coupled through the linearised nip (any rolls)
 
     m1 x1'' + c1 x1' + k1 x1 = -n,   m2 x2'' + c2 x2' + k2 x2 = +n,   y = x1 - x2,
-    n(t) = kc (y - ce y(t - tau)) + d y'          (nip force about N0; nip_twin/model.py)
+    n(t) = kc (y - ce y(t - tau)) + d y'    (nip force about N0: docs/model.md eq. (17), D = d)
 
 with P_i(lambda) = m_i lambda^2 + c_i lambda + k_i [N/m], all m_i, c_i, k_i > 0, kc, d >= 0,
 kd = ce kc >= 0 the delayed stiffness [N/m], tau > 0 [s]. x_i = -/+ n/P_i gives
