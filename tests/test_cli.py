@@ -96,6 +96,13 @@ def test_stability_json_lists_all_crossings():
     assert len(out["thickness_crossings"]) == 6
     assert abs(out["nearest_stable_speed_mps"] - 8.0) < 0.03 * 8.0 and out["nearest_stable_speed_mps"] != 8.0
     assert out["speed_mps"] == 8.0 and "speed_mpm" not in out           # SI only in JSON
+    # the rightmost root's frequency, named apart from the nearest crossing's
+    assert out["rightmost_root_frequency_Hz"] == pytest.approx(out["rightmost_root_imag_rad_per_s"] / (2 * np.pi))
+    assert out["rightmost_root_frequency_Hz"] != out["chatter_frequency_Hz"]
+    assert out["speed_search_range_mps"] == pytest.approx([0.85 * 8.0, 1.15 * 8.0])
+    text = run("stability", "--speed-mpm", "480").stdout
+    last = text.split("stable speed windows")[1].splitlines()[0]
+    assert last.endswith("552.0 (search bound)"), last      # the search's end is not a boundary
 
 
 def test_chart_writes_png_and_json(tmp_path):

@@ -162,10 +162,13 @@ class OperatingPointStability:
     rightmost_root_imag_rad_per_s: float
     rightmost_residual: float
     roots: list                    # [(re, im)] of the rightmost few
+    rightmost_root_frequency_Hz: float  # Im of the rightmost root / 2π (the vibration now)
     critical_thickness_m: float    # nearest crossing in thickness (NaN if none in range)
-    chatter_frequency_Hz: float    # at that crossing
+    chatter_frequency_Hz: float    # at that crossing (the vibration where it sets in), not the rightmost root's
     thickness_crossings: list      # all crossings in the searched range
-    stable_speed_windows_mps: list
+    thickness_search_range_m: list  # [low, high] searched for crossings
+    stable_speed_windows_mps: list  # [[a, b]]: an end equal to the search range's is the search bound, not a boundary
+    speed_search_range_mps: list    # [low, high] searched for stable windows
     nearest_stable_speed_mps: float
 
     def as_dict(self) -> dict:
@@ -203,9 +206,11 @@ def assess(params: NipParameters, thickness_range_m: tuple[float, float] | None 
         speed_mps=v, thickness_m=s, hold=params.hold, stable=bool(lam.real < 0),
         rightmost_root_real_per_s=lam.real, rightmost_root_imag_rad_per_s=abs(lam.imag),
         rightmost_residual=lam.residual, roots=[(r.real, r.imag) for r in roots],
+        rightmost_root_frequency_Hz=abs(lam.imag) / (2 * math.pi),
         critical_thickness_m=s_c, chatter_frequency_Hz=f_c,
-        thickness_crossings=[c.as_dict() for c in cross],
-        stable_speed_windows_mps=[list(w) for w in windows], nearest_stable_speed_mps=nearest_v)
+        thickness_crossings=[c.as_dict() for c in cross], thickness_search_range_m=[lo, hi],
+        stable_speed_windows_mps=[list(w) for w in windows], speed_search_range_mps=[vlo, vhi],
+        nearest_stable_speed_mps=nearest_v)
 
 
 def stability_chart(params: NipParameters, speeds_mps, thicknesses_m, progress=None,

@@ -177,13 +177,18 @@ def cmd_stability(args) -> int:
     lam = complex(a.rightmost_root_real_per_s, a.rightmost_root_imag_rad_per_s)
     print(f"{p.speed_mps * 60:g} m/min, s = {p.thickness_m * 1e3:g} mm (hold {p.hold}): "
           f"{'STABLE' if a.stable else 'UNSTABLE'}, rightmost root {lam.real:+.4f} {lam.imag:+.3f}i 1/s "
-          f"({lam.imag / 2 / math.pi:.2f} Hz), residual {a.rightmost_residual:.1e}")
+          f"({a.rightmost_root_frequency_Hz:.2f} Hz), residual {a.rightmost_residual:.1e}")
     print(f"crossings in thickness [{lo:g}, {hi:g}] mm:")
     for c in a.thickness_crossings:
         side = "thinner unstable" if c["direction"] < 0 else "thicker unstable"
         print(f"  s_c = {c['value'] * 1e3:.5f} mm at {c['frequency_Hz']:.3f} Hz ({side} next to it)")
-    print("stable speed windows [m/min]: "
-          + ", ".join(f"{w[0] * 60:.1f}-{w[1] * 60:.1f}" for w in a.stable_speed_windows_mps))
+    vlo, vhi = a.speed_search_range_mps
+
+    def end(x, bound):
+        return f"{x * 60:.1f}" + (" (search bound)" if abs(x - bound) <= 1e-12 * bound else "")
+
+    print(f"stable speed windows in [{vlo * 60:.1f}, {vhi * 60:.1f}] m/min: "
+          + (", ".join(f"{end(w[0], vlo)} - {end(w[1], vhi)}" for w in a.stable_speed_windows_mps) or "none"))
     print(f"nearest stable speed: {a.nearest_stable_speed_mps * 60:.1f} m/min")
     return 0
 
