@@ -133,7 +133,7 @@ def test_growth_correction_matters():
     correction is what makes the 1 % (the raw value is recomputed from the filter state)."""
     t, x, env = make_signal(1000.0, 80.0, 1.0, 1.0)
     est, _ = run(1000.0, t, x)
-    raw = math.sqrt(2 * est.m / est.g)
+    raw = math.sqrt(2 * est.envelope.m / est.envelope.g)
     assert abs(raw / env[-1] - 1) > 0.05
     assert abs(est.estimate().amplitude / env[-1] - 1) < 0.01
 

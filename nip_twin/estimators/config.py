@@ -1,0 +1,156 @@
+"""Configuration and outputs of the online estimators: :class:`EstimatorConfig` (tuning, SI
+units, validated with one-line errors), :class:`VibrationEstimate` (a snapshot) and
+:class:`EstimateTrace` (per-sample history of the block path)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Tuning of :class:`~nip_twin.estimators.online.OnlineVibrationEstimator` (SI units).
+
+    sample_rate_Hz: nominal sampling rate fs (the filter coefficients assume h = 1/fs).
+    freq_min_Hz, freq_max_Hz: expected vibration band (default 20-300 Hz).
+    highpass_Hz: band-pass lower edge (default freq_min_Hz/2).
+    lowpass_Hz: band-pass upper edge (default min(2*freq_max_Hz, 0.45*fs)).
+    filter_order: Butterworth order of each of the high- and low-pass (default 2).
+    envelope_tau_s: tau_A, time constant of each of the two envelope sections (default 0.05 s).
+    frequency_tau_s: tau_f, forgetting time of the period average (default 0.2 s).
+    growth_tau_s: tau_s, forgetting time of the log-envelope regression (default 0.5 s).
+    hysteresis: kappa, crossing hysteresis as a fraction of the envelope (default 0.3).
+    max_gap_s: a timestamp step above this restarts the estimator (default 10/fs).
+    amplitude_floor, relative_floor: an envelope A_raw at or below
+        ``floor = max(amplitude_floor, relative_floor * |x0|, 1e-150)`` (``x0`` the first sample
+        of the run, i.e. about the DC level) counts as *no vibration*: the growth regression is
+        cleared and restarts ``6 tau_A`` after the envelope rises above the floor again (so an
+        exactly-still signal, or the rounding residue ~1e-14 |DC| of removing a constant,
+        followed by a kick does not poison the log-envelope fit). Defaults 0 and 1e-12.
+    """
+
+    sample_rate_Hz: float
+    freq_min_Hz: float = 20.0
+    freq_max_Hz: float = 300.0
+    highpass_Hz: Optional[float] = None
+    lowpass_Hz: Optional[float] = None
+    filter_order: int = 2
+    envelope_tau_s: float = 0.05
+    frequency_tau_s: float = 0.2
+    growth_tau_s: float = 0.5
+    hysteresis: float = 0.3
+    max_gap_s: Optional[float] = None
+    amplitude_floor: float = 0.0
+    relative_floor: float = 1e-12
+
+    def __post_init__(self) -> None:
+        def bad(name, value, rng):
+            raise ValueError(f"EstimatorConfig.{name} = {value!r} out of range: must be {rng}")
+
+        fs = self.sample_rate_Hz
+        if not (math.isfinite(fs) and fs > 0):
+            bad("sample_rate_Hz", fs, "> 0")
+        if not (0 < self.freq_min_Hz < self.freq_max_Hz < fs / 2):
+            bad("freq_min_Hz/freq_max_Hz", (self.freq_min_Hz, self.freq_max_Hz),
+                f"0 < freq_min_Hz < freq_max_Hz < fs/2 = {fs / 2}")
+        hp, lp = self.highpass_hz_eff, self.lowpass_hz_eff
+        if not (0 < hp < self.freq_min_Hz):
+            bad("highpass_Hz", hp, f"0 < highpass_Hz < freq_min_Hz = {self.freq_min_Hz}")
+        if not (self.freq_max_Hz < lp < fs / 2):
+            bad("lowpass_Hz", lp, f"freq_max_Hz = {self.freq_max_Hz} < lowpass_Hz < fs/2")
+        if self.filter_order not in (1, 2, 3, 4):
+            bad("filter_order", self.filter_order, "1..4")
+        for name in ("envelope_tau_s", "frequency_tau_s", "growth_tau_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 2.0 / fs):
+                bad(name, v, f"> 2 sample periods ({2.0 / fs} s)")
+        if not (0 <= self.hysteresis < 1):
+            bad("hysteresis", self.hysteresis, "in [0, 1)")
+        if not (self.max_gap_s_eff > 1.0 / fs):
+            bad("max_gap_s", self.max_gap_s, f"> one sample period ({1.0 / fs} s)")
+        if not (math.isfinite(self.amplitude_floor) and self.amplitude_floor >= 0):
+            bad("amplitude_floor", self.amplitude_floor, ">= 0")
+        if not (0 <= self.relative_floor < 1e-3):
+            bad("relative_floor", self.relative_floor, "in [0, 1e-3)")
+
+    @property
+    def highpass_hz_eff(self) -> float:
+        return self.freq_min_Hz / 2 if self.highpass_Hz is None else float(self.highpass_Hz)
+
+    @property
+    def lowpass_hz_eff(self) -> float:
+        if self.lowpass_Hz is not None:
+            return float(self.lowpass_Hz)
+        return min(2 * self.freq_max_Hz, 0.45 * self.sample_rate_Hz)
+
+    @property
+    def max_gap_s_eff(self) -> float:
+        return 10.0 / self.sample_rate_Hz if self.max_gap_s is None else float(self.max_gap_s)
+
+
+@dataclass(frozen=True)
+class VibrationEstimate:
+    """Snapshot of the estimates after the last accepted sample.
+
+    amplitude: peak amplitude of the oscillating part (signal units), NaN before the envelope
+        starts; ``amplitude_valid`` after warm-up.
+    frequency_Hz: dominant frequency (Hz), NaN before the first two committed crossings.
+    growth_rate_per_s: slope sigma of log-amplitude (1/s), NaN before the regression starts.
+    samples_seen: accepted samples (all time); samples_nonfinite, samples_out_of_order:
+        skipped samples; samples_missing: samples never received inside bridged gaps (a
+        step of k = round(dt·fs) > 1 periods, dt ≤ ``max_gap_s``, counts k − 1 less the
+        non-finite samples received inside it); resets: restarts caused by longer gaps; last_time: timestamp (s) of the last
+        accepted sample (NaN if none); time_since_start_s: elapsed since the last (re)start;
+        mean_sample_rate_Hz: (samples - 1)/elapsed since the last (re)start (NaN below two
+        samples) -- compare with the configured rate to detect a misconfiguration.
+    below_floor: the envelope is at or below the floor (``EstimatorConfig.relative_floor``,
+        ``amplitude_floor``): no measurable vibration; the growth fit is cleared meanwhile.
+    """
+
+    amplitude: float
+    amplitude_valid: bool
+    frequency_Hz: float
+    frequency_valid: bool
+    growth_rate_per_s: float
+    growth_rate_valid: bool
+    samples_seen: int
+    samples_nonfinite: int
+    samples_out_of_order: int
+    resets: int
+    last_time: float
+    time_since_start_s: float
+    mean_sample_rate_Hz: float
+    below_floor: bool = False
+    samples_missing: int = 0
+
+    @property
+    def valid(self) -> bool:
+        """All three estimates valid."""
+        return self.amplitude_valid and self.frequency_valid and self.growth_rate_valid
+
+
+@dataclass(frozen=True)
+class EstimateTrace:
+    """Per-accepted-sample history returned by ``update_block(..., trace=True)``: element i
+    equals what ``estimate()`` would have returned right after accepted sample i."""
+
+    t: np.ndarray
+    amplitude: np.ndarray
+    amplitude_valid: np.ndarray
+    frequency_Hz: np.ndarray
+    frequency_valid: np.ndarray
+    growth_rate_per_s: np.ndarray
+    growth_rate_valid: np.ndarray
+
+    @staticmethod
+    def concatenate(parts) -> "EstimateTrace":
+        names = ("t", "amplitude", "amplitude_valid", "frequency_Hz", "frequency_valid",
+                 "growth_rate_per_s", "growth_rate_valid")
+        if not parts:
+            return EstimateTrace(*[np.zeros(0, dtype=bool if n.endswith("valid") else float)
+                                   for n in names])
+        return EstimateTrace(*[np.concatenate([getattr(p, n) for p in parts]) for n in names])

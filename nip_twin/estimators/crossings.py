@@ -1,0 +1,138 @@
+"""Stage 3 of the estimators: dominant frequency by zero crossings with hysteresis.
+
+An upward crossing ``y[n-1] <= 0 < y[n]`` of the band-passed signal is located by linear
+interpolation ``tc = t[n-1] + (t[n]-t[n-1]) * (-y[n-1]) / (y[n]-y[n-1])`` (real timestamps, s);
+it is committed when ``y`` next exceeds ``+kappa*A_raw`` after having been below
+``-kappa*A_raw`` (so noise cannot produce extra crossings). Periods ``P_k = tc_k - tc_(k-1)``
+inside ``[0.5/f_max, 2/f_min]`` are averaged with a normalised exponential forgetting of time
+constant ``tau_f`` (``beta_k = 1 - exp(-P_k/tau_f)``)::
+
+    num_k = (1-beta_k) num_(k-1) + beta_k P_k ;  den_k = (1-beta_k) den_(k-1) + beta_k
+    f = den_k / num_k
+
+(the mean period, not the mean of 1/P: the sum of periods telescopes, so bounded crossing-time
+errors do not bias it). The frequency is valid once at least 3 periods and ``2 tau_f`` of
+period time have been averaged, and while the last committed crossing is not older than
+``stale_s`` (the estimator uses ``3/f_hp``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class CrossingFrequency:
+    """Hysteresis crossing detector and period average (Hz); constant state."""
+
+    def __init__(self, hysteresis: float, freq_min_Hz: float, freq_max_Hz: float,
+                 tau_s: float, stale_s: float):
+        self.kappa = float(hysteresis)
+        self.p_min = 0.5 / freq_max_Hz
+        self.p_max = 2.0 / freq_min_Hz
+        self.tau_s = tau_s
+        self.stale_s = stale_s
+        self.acc_min = 2 * tau_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.yprev = math.nan
+        self.tprev = math.nan
+        self.armed = False
+        self.pending = math.nan
+        self.num = 0.0
+        self.den = 0.0
+        self.acc = 0.0
+        self.nper = 0
+        self.last_tc = math.nan
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def frequency_Hz(self) -> float:
+        return self.den / self.num if self.nper else math.nan
+
+    @property
+    def settled(self) -> bool:
+        """Enough periods averaged (validity before the staleness test)."""
+        return self.nper >= 3 and self.acc >= self.acc_min
+
+    def valid_at(self, t: float) -> bool:
+        """Frequency valid at time t (s): settled and the last crossing not stale."""
+        return bool(self.settled and (t - self.last_tc) <= self.stale_s)
+
+    # ------------------------------------------------------------------ sample path
+    def commit(self, tc: float) -> None:
+        """Period average update at a committed upward crossing time tc (s)."""
+        last = self.last_tc
+        self.last_tc = tc
+        if last != last:  # NaN: first crossing
+            return
+        p = tc - last
+        if not (self.p_min <= p <= self.p_max):
+            return
+        beta = 1.0 - math.exp(-p / self.tau_s)
+        self.num = (1.0 - beta) * self.num + beta * p
+        self.den = (1.0 - beta) * self.den + beta
+        self.acc += p
+        self.nper += 1
+
+    def step(self, t: float, y: float, a_raw: float) -> None:
+        """One band-passed sample y at time t (s) with the current envelope a_raw."""
+        yp, tp = self.yprev, self.tprev
+        if yp <= 0.0 and y > 0.0:
+            self.pending = tp + (t - tp) * (-yp) / (y - yp)
+        thr = self.kappa * a_raw
+        if y < -thr:
+            self.armed = True
+        elif y > thr and self.armed:
+            self.armed = False
+            self.commit(self.pending)
+        self.yprev, self.tprev = y, t
+
+    # ------------------------------------------------------------------ block path
+    def crossings_block(self, y: np.ndarray, t: np.ndarray, a_raw: np.ndarray):
+        """Vectorised detector: (sample indices, times) of the committed crossings; updates
+        the carried detector state (not the average: see :meth:`block`)."""
+        n = y.size
+        yp = np.concatenate([[self.yprev], y[:-1]])
+        tp = np.concatenate([[self.tprev], t[:-1]])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            zc = (yp <= 0.0) & (y > 0.0)
+            tcand = tp + (t - tp) * (-yp) / (y - yp)
+        thr = self.kappa * a_raw
+        ev = np.where(y < -thr, -1, np.where(y > thr, 1, 0))
+        idx = np.arange(n)
+        last_nz = np.maximum.accumulate(np.where(ev != 0, idx, -1))
+        prev_nz = np.concatenate([[-1], last_nz[:-1]])
+        carried_ev = -1 if self.armed else 1
+        prev_ev = np.where(prev_nz >= 0, ev[np.maximum(prev_nz, 0)], carried_ev)
+        commit = (ev == 1) & (prev_ev == -1)
+        last_zc = np.maximum.accumulate(np.where(zc, idx, -1))
+        ci = np.flatnonzero(commit)
+        lz = last_zc[ci]
+        ct = np.where(lz >= 0, tcand[np.maximum(lz, 0)], self.pending)
+        if last_nz[-1] >= 0:
+            self.armed = bool(ev[last_nz[-1]] == -1)
+        if last_zc[-1] >= 0:
+            self.pending = float(tcand[last_zc[-1]])
+        self.yprev, self.tprev = float(y[-1]), float(t[-1])
+        return ci, ct
+
+    def block(self, y: np.ndarray, t: np.ndarray, a_raw: np.ndarray, trace: bool):
+        """Many samples: detector (vectorised) and the few period updates (a short loop).
+        Returns (frequency_Hz, valid) per sample if trace, else None."""
+        ci, ct = self.crossings_block(y, t, a_raw)
+        nc = len(ct)
+        f_after = np.empty(nc + 1)
+        ok_after = np.zeros(nc + 1, dtype=bool)
+        tc_after = np.empty(nc + 1)
+        f_after[0], ok_after[0], tc_after[0] = self.frequency_Hz, self.settled, self.last_tc
+        for k, tc in enumerate(ct.tolist()):
+            self.commit(tc)
+            f_after[k + 1], ok_after[k + 1] = self.frequency_Hz, self.settled
+            tc_after[k + 1] = self.last_tc
+        if not trace:
+            return None
+        j = np.searchsorted(ci, np.arange(y.size), side="right")
+        return f_after[j], ok_after[j] & ((t - tc_after[j]) <= self.stale_s)

@@ -1,0 +1,301 @@
+"""The online estimator: the stages wired together, warm-up, amplitude correction, outputs.
+
+Input: a scalar signal ``x[n]`` (any unit; every estimate is *scale-free*) with strictly
+increasing timestamps ``t[n]`` in seconds, sampled near the nominal rate ``fs = 1/h``. Each
+sample is admitted by :mod:`.accounting`, then goes through :mod:`.bandpass` (``y``),
+:mod:`.envelope` (``A_raw``), :mod:`.crossings` (frequency) and :mod:`.regression` (growth
+rate, fed ``log A_raw`` only while ``A_raw`` is above the floor); the reported amplitude
+divides out the envelope's and the band-pass's gains (formula in :mod:`.envelope`).
+
+Warm-up (elapsed time since the first sample after a (re)start, ``T_bp`` = time for the slowest
+band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
+
+* envelope and crossing detection start at ``T_bp``; the envelope is warmed up at
+  ``T_bp + 4 tau_A``;
+* the regression starts ``6 tau_A`` after the envelope is (again) above the floor, i.e. at
+  ``T_bp + 6 tau_A`` on a live signal (after the envelope's start-up drift); an envelope at or
+  below the floor (see ``EstimatorConfig.relative_floor``) clears it;
+* the growth rate is valid ``2 tau_s`` after the regression (re)started:
+  ``T_bp + 6 tau_A + 2 tau_s``;
+* the regression's ``sigma`` corrects the amplitude ``4 tau_A`` after the regression
+  started; the amplitude is valid when the envelope is warmed up and either that correction
+  is available (``T_bp + 10 tau_A``) or the envelope is at/below the floor (no vibration);
+* frequency valid once at least 3 periods and ``2 tau_f`` of period time have been averaged,
+  and while the last committed crossing is not older than ``3/f_hp`` (stale otherwise).
+
+``update_block`` gives the same result as calling ``update`` sample by sample (same
+recursions; ``scipy.signal.sosfilt`` with carried ``zi`` for the linear parts, the same scalar
+operations in the same order in the sample path), for any split of the data into blocks.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+from .accounting import CONTINUE, SKIP, InputAccounting
+from .bandpass import BandPass
+from .config import EstimateTrace, EstimatorConfig, VibrationEstimate
+from .crossings import CrossingFrequency
+from .envelope import Envelope
+from .regression import LogEnvelopeRegression
+
+
+class OnlineVibrationEstimator(InputAccounting):
+    """Online amplitude / frequency / growth-rate estimator (see the package and stage
+    docstrings for the recursions, time constants and warm-up). Constant memory, constant
+    cost per sample.
+
+    Usage::
+
+        est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1000.0))
+        est.update(t_s, force_N)                  # one sample
+        est.update_block(t_array, force_array)    # many; same result as a loop of update()
+        e = est.estimate()                        # VibrationEstimate (frozen dataclass)
+        if e.amplitude_valid: ...
+
+    The sample path calls each stage's scalar ``step``; the block path each stage's
+    vectorised ``block``. The two agree to rounding (tested to 1e-12 relative). Blocks of at
+    most ``SMALL_BLOCK`` samples without a trace are run through the sample path (less call
+    overhead).
+    """
+
+    #: update_block without trace runs blocks up to this size through the sample path
+    SMALL_BLOCK = 200
+
+    def __init__(self, config: EstimatorConfig):
+        self.config = c = config
+        fs = c.sample_rate_Hz
+        super().__init__(fs, c.max_gap_s_eff)
+        self.bandpass = BandPass(fs, c.highpass_hz_eff, c.lowpass_hz_eff, c.filter_order)
+        self.envelope = Envelope(fs, c.envelope_tau_s)
+        self.frequency = CrossingFrequency(c.hysteresis, c.freq_min_Hz, c.freq_max_Hz,
+                                           c.frequency_tau_s, 3.0 / c.highpass_hz_eff)
+        self.regression = LogEnvelopeRegression(fs, c.growth_tau_s)
+        # bound once: the sample path runs at up to 10 kHz
+        self._bp_step = self.bandpass.step
+        self._env_step = self.envelope.step
+        self._freq_step = self.frequency.step
+        self._reg_step = self.regression.step
+        self.t_bp = self.bandpass.settle_s
+        # elapsed-time thresholds after a (re)start
+        self.t_env = self.t_bp
+        self.t_env_warm = self.t_bp + 4 * c.envelope_tau_s  # envelope warmed up
+        self.reg_delay = 6 * c.envelope_tau_s  # above the floor this long -> regression runs
+        self.corr_delay = 4 * c.envelope_tau_s  # regression this long -> sigma corrects A
+        self.growth_delay = 2 * c.growth_tau_s  # regression this long -> sigma valid
+        self.sigma_clip = 0.4 / c.envelope_tau_s
+        self._init_run_state()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Forget all signal state (counters kept); the next sample starts a new run."""
+        self.forget_stream()
+        self._init_run_state()
+
+    def _init_run_state(self) -> None:
+        self.t0 = math.nan
+        self.n_run = 0
+        self.floor2 = 1e-300
+        self.above_since = math.nan
+        self.env_started = False
+        self.envelope.reset()
+        self.frequency.reset()
+        self.regression.clear()
+
+    def _start(self, t: float, x: float) -> None:
+        self._init_run_state()
+        self.t0 = t
+        c = self.config
+        self.floor2 = max(c.amplitude_floor, c.relative_floor * abs(x), 1e-150) ** 2
+        self.bandpass.start(x)
+
+    # ------------------------------------------------------------------ sample path
+    def update(self, t: float, value: float) -> None:
+        """Process one sample: ``t`` timestamp (s), ``value`` in signal units. Constant cost,
+        no allocation that grows.
+
+        * ``t`` or ``value`` NaN/inf, or ``|value| > MAX_ABS_VALUE`` (1e150, its square would
+          overflow): sample skipped, ``samples_nonfinite += 1``;
+        * ``t <= last accepted t`` (duplicate or out of order): skipped,
+          ``samples_out_of_order += 1``;
+        * ``t - last accepted t > max_gap_s``: the estimator restarts at this sample
+          (``resets += 1``; every ``*_valid`` flag false until the warm-up has passed again);
+        * otherwise the sample is accepted (``samples_seen += 1``, ``last_time = t``), and a
+          step of k = round((t − last t)·fs) > 1 periods adds to ``samples_missing`` the k − 1
+          samples it spans, less those received in it and skipped as non-finite.
+
+        (:meth:`~.accounting.InputAccounting.admit`.) The recursions are in the stage modules.
+        """
+        t = float(t)
+        x = float(value)
+        verdict = self.admit(t, x)
+        if verdict != CONTINUE:
+            if verdict == SKIP:
+                return
+            self._start(t, x)
+        self.n_run += 1
+        y = self._bp_step(x)
+        if t - self.t0 < self.t_env:
+            return
+        self.env_started = True
+        a2x = self._env_step(y)
+        self._freq_step(t, y, math.sqrt(a2x))
+        if a2x > self.floor2:
+            if self.above_since != self.above_since:  # NaN: just rose above the floor
+                self.above_since = t
+            if t - self.above_since < self.reg_delay:
+                return
+        else:
+            self.above_since = math.nan
+            if self.regression.started:
+                self.regression.clear()
+            return
+        self._reg_step(t, 0.5 * math.log(a2x))
+
+    # ------------------------------------------------------------------ block path
+    def update_block(self, t, values, trace: bool = False) -> Optional[EstimateTrace]:
+        """Process arrays of timestamps (s) and values (1-D, equal length): the same result
+        as ``update`` called on each pair in order (same skipping, counting and restarts;
+        agreement to rounding, tested to 1e-12 relative), for any split into blocks. Linear
+        parts run in ``scipy.signal.sosfilt`` with carried ``zi``; the crossing detector is
+        vectorised; the few period updates per block are a short Python loop.
+
+        With ``trace=True`` returns an :class:`EstimateTrace` over the accepted samples
+        (element i equals ``estimate()`` right after accepted sample i); otherwise None.
+        """
+        t = np.asarray(t, dtype=float).ravel()
+        x = np.asarray(values, dtype=float).ravel()
+        if t.shape != x.shape:
+            raise ValueError(f"t and values differ in length: {t.size} vs {x.size}")
+        if not trace and t.size <= self.SMALL_BLOCK:
+            # per-call overhead of the vectorised path exceeds the scalar loop here
+            up = self.update
+            for ti, xi in zip(t.tolist(), x.tolist()):
+                up(ti, xi)
+            return None
+        accepted, starts = self.admit_block(t, x)
+        if not accepted.all():
+            pos = np.cumsum(accepted) - 1
+            starts = [int(pos[i]) for i in starts]
+            t, x = t[accepted], x[accepted]
+        bounds = sorted(set([0, t.size] + starts))
+        parts = []
+        for i0, i1 in zip(bounds[:-1], bounds[1:]):
+            if i0 in starts:
+                self._start(float(t[i0]), float(x[i0]))
+            tr = self._run(t[i0:i1], x[i0:i1], trace)
+            if trace:
+                parts.append(tr)
+        return EstimateTrace.concatenate(parts) if trace else None
+
+    def _run(self, t: np.ndarray, x: np.ndarray, trace: bool) -> Optional[EstimateTrace]:
+        """Process a gap-free run of accepted samples (estimator already started)."""
+        n = t.size
+        self.n_run += n
+        y = self.bandpass.block(x)
+        el = t - self.t0
+        amp_raw2 = np.full(n, np.nan)
+        f_tr = np.full(n, np.nan)
+        f_val = np.zeros(n, dtype=bool)
+        sig_tr = np.full(n, np.nan)
+        treg_tr = np.full(n, np.nan)
+        i_env = int(np.argmax(el >= self.t_env)) if el[-1] >= self.t_env else n
+        if i_env < n:
+            self.env_started = True
+            ye, te = y[i_env:], t[i_env:]
+            a2x = self.envelope.block(ye)
+            amp_raw2[i_env:] = a2x
+            fr = self.frequency.block(ye, te, np.sqrt(a2x), trace)
+            if trace:
+                f_tr[i_env:], f_val[i_env:] = fr
+            # regression over the stretches above the floor (usually one per block)
+            reg = self.regression
+            above = a2x > self.floor2
+            edges = np.flatnonzero(above[1:] != above[:-1]) + 1
+            bounds = np.concatenate([[0], edges, [ye.size]])
+            for k in range(bounds.size - 1):
+                i, j = int(bounds[k]), int(bounds[k + 1])
+                if not above[i]:
+                    self.above_since = math.nan
+                    if reg.started:
+                        reg.clear()
+                    continue
+                if self.above_since != self.above_since:
+                    self.above_since = float(te[i])
+                ok = (te[i:j] - self.above_since) >= self.reg_delay
+                if not ok[-1]:
+                    continue
+                k0 = i + int(np.argmax(ok))
+                sig_reg = reg.block(te[k0:j], 0.5 * np.log(a2x[k0:j]), trace)
+                if trace:
+                    sig_tr[i_env + k0:i_env + j] = sig_reg
+                    treg_tr[i_env + k0:i_env + j] = reg.t_start
+        if not trace:
+            return None
+        return self._make_trace(t, el, amp_raw2, f_tr, f_val, sig_tr, treg_tr)
+
+    # ------------------------------------------------------------------ outputs
+    def _correct_scalar(self, a2x, sigma, use_sigma, f, f_ok):
+        """Scalar twin of :meth:`_correct` (used by :meth:`estimate`)."""
+        sc = min(max(sigma, -self.sigma_clip), self.sigma_clip) if use_sigma else 0.0
+        gbp = self.bandpass.gain(sc, f) if f_ok else 1.0
+        return math.sqrt(a2x / self.envelope.growth_gain(sc)) / gbp
+
+    def _correct(self, a2x, sigma, sig_ok, f, f_ok):
+        """Amplitude from A_raw^2 = 2m/g with the exponential-growth gain H_A(e^(2 sigma h))
+        and the band-pass gain |H_BP(e^((sigma + j 2 pi f) h))| divided out (vectorised; see
+        :mod:`.envelope`). sigma is used where sig_ok, f where f_ok."""
+        sc = np.where(sig_ok, np.clip(np.nan_to_num(sigma), -self.sigma_clip, self.sigma_clip),
+                      0.0)
+        hA = self.envelope.growth_gain_array(sc)
+        gbp = np.where(f_ok, self.bandpass.gain_array(sc, np.where(f_ok, f, 0.0)), 1.0)
+        return np.sqrt(a2x / hA) / gbp
+
+    def _make_trace(self, t, el, amp_raw2, f, f_ok, sig, treg):
+        with np.errstate(invalid="ignore"):
+            dreg = t - treg  # NaN where the regression is not running
+            fin = np.isfinite(sig)
+            sig_ok = (dreg >= self.growth_delay) & fin
+            use_sig = (dreg >= self.corr_delay) & fin
+            amp_ok = ((el >= self.t_env_warm) & np.isfinite(amp_raw2)
+                      & (use_sig | (amp_raw2 <= self.floor2)))
+        amp = self._correct(amp_raw2, sig, use_sig, f, f_ok)
+        return EstimateTrace(t=t.copy(), amplitude=amp, amplitude_valid=amp_ok,
+                             frequency_Hz=f, frequency_valid=f_ok, growth_rate_per_s=sig,
+                             growth_rate_valid=sig_ok)
+
+    def estimate(self) -> VibrationEstimate:
+        """Current estimates (see :class:`VibrationEstimate`); O(1), does not change state."""
+        el = self.t_last - self.t0 if self._started else math.nan
+        started = self._started and self.env_started
+        env, fr, reg = self.envelope, self.frequency, self.regression
+        a2x = 2.0 * env.m / env.g if started else math.nan
+        sigma = reg.sigma() if reg.started else math.nan
+        dreg = self.t_last - reg.t_start if reg.started else math.nan
+        fin = math.isfinite(sigma)
+        sig_ok = bool(fin and dreg >= self.growth_delay)
+        use_sig = bool(fin and dreg >= self.corr_delay)
+        f = fr.frequency_Hz
+        f_ok = fr.valid_at(self.t_last)
+        amp_ok = bool(started and el >= self.t_env_warm and (use_sig or a2x <= self.floor2))
+        amp = self._correct_scalar(a2x, sigma, use_sig, f, f_ok) if started else math.nan
+        return VibrationEstimate(
+            amplitude=amp,
+            amplitude_valid=amp_ok,
+            frequency_Hz=float(f),
+            frequency_valid=f_ok,
+            growth_rate_per_s=float(sigma),
+            growth_rate_valid=sig_ok,
+            samples_seen=self.samples_seen,
+            samples_nonfinite=self.samples_nonfinite,
+            samples_out_of_order=self.samples_out_of_order,
+            samples_missing=self.samples_missing,
+            resets=self.resets,
+            last_time=self.t_last if self._started else math.nan,
+            time_since_start_s=el,
+            mean_sample_rate_Hz=(self.n_run - 1) / el if self.n_run >= 2 else math.nan,
+            below_floor=bool(started and a2x <= self.floor2),
+        )
