@@ -39,18 +39,23 @@ class BandPass:
         poles = np.concatenate([np.roots(np.r_[1.0, s[4:]]) for s in self.sos])
         rate = -math.log(float(np.max(np.abs(poles)))) * fs  # slowest decay rate, 1/s
         self.settle_s = math.log(1e3) / rate
-        self.zi = [[0.0, 0.0] for _ in self._sections]
+        self.zi = [[0.0, 0.0] for _ in self._sections]  # updated in place
+        # (b0, b1, b2, a1, a2) and the state of each section, for step()
+        self._step_sections = [((b0, b1, b2, a1, a2), z)
+                               for (b0, b1, b2, _, a1, a2), z in zip(self._sections, self.zi)]
 
     def start(self, x0: float) -> None:
         """State at the steady state of a constant input ``x0`` (no start-up transient)."""
         zu = self._zi_unit
-        self.zi = [[float(zu[s, 0] * x0), float(zu[s, 1] * x0)] for s in range(zu.shape[0])]
+        for s, z in enumerate(self.zi):
+            z[:] = [float(zu[s, 0] * x0), float(zu[s, 1] * x0)]
 
     def step(self, x: float) -> float:
         """One sample through the filter (same operation order as scipy's sosfilt)."""
-        for (b0, b1, b2, _, a1, a2), z in zip(self._sections, self.zi):
-            y = b0 * x + z[0]
-            z[0] = b1 * x - a1 * y + z[1]
+        for (b0, b1, b2, a1, a2), z in self._step_sections:
+            z0, z1 = z
+            y = b0 * x + z0
+            z[0] = b1 * x - a1 * y + z1
             z[1] = b2 * x - a2 * y
             x = y
         return x
@@ -58,7 +63,8 @@ class BandPass:
     def block(self, x: np.ndarray) -> np.ndarray:
         """Many samples through the filter (sosfilt with the carried state)."""
         y, zi = signal.sosfilt(self.sos, x, zi=np.array(self.zi))
-        self.zi = zi.tolist()
+        for z, new in zip(self.zi, zi.tolist()):
+            z[:] = new
         return y
 
     def gain(self, sigma: float, f: float) -> float:

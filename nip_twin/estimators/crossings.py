@@ -91,7 +91,7 @@ class CrossingFrequency:
         self.yprev, self.tprev = y, t
 
     # ------------------------------------------------------------------ block path
-    def crossings_block(self, y: np.ndarray, t: np.ndarray, a_raw: np.ndarray):
+    def crossings_block(self, t: np.ndarray, y: np.ndarray, a_raw: np.ndarray):
         """Vectorised detector: (sample indices, times) of the committed crossings; updates
         the carried detector state (not the average: see :meth:`block`)."""
         n = y.size
@@ -119,10 +119,10 @@ class CrossingFrequency:
         self.yprev, self.tprev = float(y[-1]), float(t[-1])
         return ci, ct
 
-    def block(self, y: np.ndarray, t: np.ndarray, a_raw: np.ndarray, trace: bool):
+    def block(self, t: np.ndarray, y: np.ndarray, a_raw: np.ndarray, trace: bool):
         """Many samples: detector (vectorised) and the few period updates (a short loop).
         Returns (frequency_Hz, valid) per sample if trace, else None."""
-        ci, ct = self.crossings_block(y, t, a_raw)
+        ci, ct = self.crossings_block(t, y, a_raw)
         nc = len(ct)
         f_after = np.empty(nc + 1)
         ok_after = np.zeros(nc + 1, dtype=bool)

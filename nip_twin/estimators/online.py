@@ -208,7 +208,7 @@ class OnlineVibrationEstimator(InputAccounting):
             ye, te = y[i_env:], t[i_env:]
             a2x = self.envelope.block(ye)
             amp_raw2[i_env:] = a2x
-            fr = self.frequency.block(ye, te, np.sqrt(a2x), trace)
+            fr = self.frequency.block(te, ye, np.sqrt(a2x), trace)
             if trace:
                 f_tr[i_env:], f_val[i_env:] = fr
             # regression over the stretches above the floor (usually one per block)
