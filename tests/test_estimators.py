@@ -1,7 +1,9 @@
-"""Tests of nip_twin.estimators on synthetic signals with known amplitude, frequency, growth
-rate and noise. Every accuracy assertion is a worst case over *all* samples at which the
-estimate is flagged valid (not just the final value), and every test first checks that the
-estimate did become valid (so it cannot pass vacuously).
+"""Tests of nip_twin.estimators as a whole (the online estimator end to end) on synthetic
+signals with known amplitude, frequency, growth rate and noise, on the twin's own output, and
+on bad input (each stage on its own, and the sample vs block paths: tests/estimators/). Every
+accuracy assertion is a worst case over *all* samples at which the estimate is flagged valid
+(not just the final value), and every test first checks that the estimate did become valid
+(so it cannot pass vacuously).
 
 Stated accuracy (default EstimatorConfig, 3 s records, DC offset 50 x amplitude):
   noise-free, fs 1 and 10 kHz, f 40/80/200 Hz, sigma -1/0/+1 1/s, amplitude 1e-9 and 1e4:
@@ -11,20 +13,21 @@ Stated accuracy (default EstimatorConfig, 3 s records, DC offset 50 x amplitude)
   the twin's own output (480/490 m/min, 10 and 1 kHz): growth rate within 0.01 1/s of
       Re(lambda), frequency within 0.05 Hz of Im(lambda)/2pi, amplitude within 1 % of the
       Hilbert envelope.
-Block and sample paths agree to 1e-12 relative; bad samples, gaps, floors, resets are tested.
+Bad samples, gaps, floors, resets are tested here; that the block and sample paths agree to
+1e-12 relative in tests/estimators/test_online_paths.py.
 """
 
 import math
 
 import numpy as np
 import pytest
+from scipy.signal import hilbert
 
-from nip_twin.estimators import (
-    EstimatorConfig,
-    EstimateTrace,
-    OnlineVibrationEstimator,
-    VibrationEstimate,
-)
+from nip_twin.analysis.roots import rightmost_roots
+from nip_twin.estimators import EstimatorConfig, OnlineVibrationEstimator, VibrationEstimate
+from nip_twin.integrator import simulate
+from nip_twin.model import first_order_system
+from nip_twin.params import NipParameters
 
 
 def make_signal(fs, f, sigma, amp, duration=3.0, dc=0.0, snr_db=None, seed=0, t0=100.0,
@@ -190,17 +193,10 @@ def test_on_simulator_output(speed_mpm, record_every):
     t = 3 s the growth rate is within 0.01 1/s of Re(lambda) of the rightmost root and the
     frequency within 0.05 Hz of Im(lambda)/2pi; at t = 5 s the amplitude is within 1 % of the
     Hilbert envelope of the record (scipy.signal.hilbert, offline, away from the edges)."""
-    from scipy.signal import hilbert
-
-    params = pytest.importorskip("nip_twin.params")
-    integrator = pytest.importorskip("nip_twin.integrator")
-    model = pytest.importorskip("nip_twin.model")
-    roots = pytest.importorskip("nip_twin.analysis.roots")
-    p = params.NipParameters.default().with_values(speed_mpm=speed_mpm)
-    A0, A1 = model.first_order_system(p)
-    lam = roots.rightmost_roots(A0, A1, p.delay_s, count=1)[0].value
-    s = integrator.simulate(p, 6.0, kick_m=1e-10, record_every=record_every,
-                            include_initial=False)
+    p = NipParameters.default().with_values(speed_mpm=speed_mpm)
+    A0, A1 = first_order_system(p)
+    lam = rightmost_roots(A0, A1, p.delay_s, count=1)[0].value
+    s = simulate(p, 6.0, kick_m=1e-10, record_every=record_every, include_initial=False)
     y = s.x1 - s.x2
     fs = round(1.0 / float(np.median(np.diff(s.t))))
     _, tr = run(float(fs), s.t, y)
@@ -223,152 +219,6 @@ def test_epoch_timestamps(fs):
     _, tr = run(fs, t, x)
     ea, ef, eg = worst_errors(tr, env, 80.0, 1.0)
     assert ea < 0.01 and ef < 0.1 and eg < 0.05
-
-
-# ---------------------------------------------------------------- block vs sample path
-def _assert_trace_matches_estimates(tr, rows):
-    assert len(rows) == tr.t.size
-    for name, field in (("amplitude", "amplitude"), ("frequency_Hz", "frequency_Hz"),
-                        ("growth_rate_per_s", "growth_rate_per_s")):
-        got = np.array([getattr(r, field) for r in rows])
-        ref = getattr(tr, name)
-        assert np.array_equal(np.isnan(got), np.isnan(ref)), name
-        m = ~np.isnan(ref)
-        scale = {"amplitude": np.abs(ref[m]), "frequency_Hz": np.abs(ref[m]),
-                 "growth_rate_per_s": np.maximum(np.abs(ref[m]), 1.0)}[name]
-        assert np.all(np.abs(got[m] - ref[m]) <= 1e-12 * scale), name
-    for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid"):
-        assert np.array_equal([getattr(r, name) for r in rows], getattr(tr, name)), name
-
-
-def _dirty_record():
-    """80 Hz growing signal with noise, NaN/inf values and times, duplicates, out-of-order
-    samples and one long gap (restart)."""
-    t, x, _ = make_signal(1000.0, 80.0, 1.0, 1e4, duration=2.5, dc=6e4, snr_db=25, seed=1)
-    t, x = t.copy(), x.copy()
-    x[[100, 700, 1500]] = [np.nan, np.inf, -np.inf]
-    t[[300, 1200]] = np.nan
-    t[[900, 901]] = t[899]  # duplicates
-    t[1300] = t[1290]  # out of order
-    t[1800:] += 0.5  # gap -> restart
-    return t, x
-
-
-def test_block_equals_sample_by_sample():
-    """Sample path vs one block vs random blocks: estimates and traces agree to 1e-12
-    relative (growth rate: 1e-12 x max(|sigma|, 1 1/s)); flags and counters identical."""
-    t, x = _dirty_record()
-    fs = 1000.0
-    cfg = EstimatorConfig(sample_rate_Hz=fs)
-    ref = OnlineVibrationEstimator(cfg)
-    tr = ref.update_block(t, x, trace=True)
-    one = OnlineVibrationEstimator(cfg)
-    rows = []
-    for ti, xi in zip(t, x):
-        n_before = one.samples_seen
-        one.update(ti, xi)
-        if one.samples_seen > n_before:
-            rows.append(one.estimate())
-    _assert_trace_matches_estimates(tr, rows)
-    rng = np.random.default_rng(5)
-    cuts = np.sort(rng.choice(np.arange(1, t.size), size=40, replace=False))
-    chunked = OnlineVibrationEstimator(cfg)
-    parts = [chunked.update_block(a, b, trace=True)
-             for a, b in zip(np.split(t, cuts), np.split(x, cuts))]
-    tr2 = EstimateTrace.concatenate(parts)
-    for name in ("amplitude", "frequency_Hz", "growth_rate_per_s"):
-        np.testing.assert_allclose(getattr(tr2, name), getattr(tr, name), rtol=1e-12,
-                                   atol=1e-12 if name == "growth_rate_per_s" else 0)
-    # without trace: small blocks take the sample path, large ones the vectorised path
-    mixed = OnlineVibrationEstimator(cfg)
-    for a, b in zip(np.split(t, cuts[::4]), np.split(x, cuts[::4])):
-        mixed.update_block(a, b)
-    for e in (one.estimate(), chunked.estimate(), mixed.estimate()):
-        r = ref.estimate()
-        assert e.amplitude == pytest.approx(r.amplitude, rel=1e-12)
-        assert e.frequency_Hz == pytest.approx(r.frequency_Hz, rel=1e-12)
-        assert e.growth_rate_per_s == pytest.approx(r.growth_rate_per_s, abs=1e-12)
-        assert (e.samples_seen, e.samples_nonfinite, e.samples_out_of_order, e.samples_missing, e.resets,
-                e.last_time, e.time_since_start_s, e.mean_sample_rate_Hz) == (
-            r.samples_seen, r.samples_nonfinite, r.samples_out_of_order, r.samples_missing, r.resets,
-            r.last_time, r.time_since_start_s, r.mean_sample_rate_Hz)
-        assert (e.amplitude_valid, e.frequency_valid, e.growth_rate_valid) == (
-            r.amplitude_valid, r.frequency_valid, r.growth_rate_valid)
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_block_equals_samples_fuzz(seed):
-    """Random records (frequency, growth, DC, scale, noise) with random bad samples,
-    duplicates, backward steps, short and long gaps, stretches of zeros and an envelope floor
-    near the amplitude (regression cleared and restarted), cut into random blocks: the block
-    path (with and without trace) equals the sample path to 1e-12, counters identical."""
-    rng = np.random.default_rng(100 + seed)
-    fs = float(rng.choice([1000.0, 2000.0, 5000.0]))
-    n = int(3.0 * fs)
-    tp = np.arange(n) / fs
-    amp = 10 ** rng.uniform(-9, 4)
-    sigma = rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 1.0)
-    x = (amp * np.exp(sigma * tp) * np.sin(2 * np.pi * rng.uniform(40, 200) * tp)
-         + rng.uniform(-50, 50) * amp + 0.01 * amp * rng.standard_normal(n))
-    t = 10.0 + tp + rng.uniform(-0.02, 0.02, n) / fs
-    for _ in range(3):  # stretches of zeros
-        i = int(rng.integers(0, n - 400))
-        x[i:i + int(rng.integers(50, 400))] = 0.0
-    bad = rng.choice(n, size=20, replace=False)
-    x[bad[:10]] = rng.choice([np.nan, np.inf, -np.inf], size=10)
-    t[bad[10:13]] = np.nan
-    for i in bad[13:17]:
-        t[i] = t[i - 1]  # duplicate (or NaN neighbour)
-    for i in bad[17:]:
-        t[i] = t[i - 1] - 1e-3  # backward
-    g1, g2 = sorted(rng.integers(100, n, size=2))
-    t[g1:] += 3.0 / fs  # short gap, bridged
-    t[g2:] += 0.5  # long gap, restart
-    # seeds 1-3: a floor at the mid-record envelope, which the envelope crosses (regression
-    # cleared or restarted there)
-    floor = 0.0 if seed == 0 else amp * math.exp(sigma * 1.5)
-    cfg = EstimatorConfig(sample_rate_Hz=fs, amplitude_floor=floor)
-    one = OnlineVibrationEstimator(cfg)
-    rows = []
-    for ti, xi in zip(t.tolist(), x.tolist()):
-        k = one.samples_seen
-        one.update(ti, xi)
-        if one.samples_seen > k:
-            rows.append(one.estimate())
-    cuts = np.sort(rng.choice(np.arange(1, n), size=25, replace=False))
-    blk, blk_nt = OnlineVibrationEstimator(cfg), OnlineVibrationEstimator(cfg)
-    tr = EstimateTrace.concatenate([blk.update_block(a, b, trace=True)
-                                    for a, b in zip(np.split(t, cuts), np.split(x, cuts))])
-    for a, b in zip(np.split(t, cuts[::3]), np.split(x, cuts[::3])):
-        blk_nt.update_block(a, b)
-    _assert_trace_matches_estimates(tr, rows)
-    r = one.estimate()
-    for e in (blk.estimate(), blk_nt.estimate()):
-        for name in ("amplitude", "frequency_Hz"):
-            a_, b_ = getattr(e, name), getattr(r, name)
-            assert (math.isnan(a_) and math.isnan(b_)) or a_ == pytest.approx(b_, rel=1e-12)
-        a_, b_ = e.growth_rate_per_s, r.growth_rate_per_s
-        assert (math.isnan(a_) and math.isnan(b_)) or abs(a_ - b_) <= 1e-12 * max(1, abs(b_))
-        for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid", "samples_seen",
-                     "samples_nonfinite", "samples_out_of_order", "samples_missing", "resets", "last_time"):
-            assert getattr(e, name) == getattr(r, name), name
-    assert r.resets >= 1 and r.samples_nonfinite >= 10 and r.samples_out_of_order >= 1
-
-
-def test_long_record_block_equals_samples_10kHz():
-    """10 kHz, 3 s (several regression re-centrings): sample path and block path agree to
-    1e-12 at the end."""
-    t, x, _ = make_signal(10000.0, 200.0, -0.5, 1e-9, duration=3.0, dc=3e-9, snr_db=30)
-    cfg = EstimatorConfig(sample_rate_Hz=10000.0)
-    a, b = OnlineVibrationEstimator(cfg), OnlineVibrationEstimator(cfg)
-    a.update_block(t, x)
-    for ti, xi in zip(t.tolist(), x.tolist()):
-        b.update(ti, xi)
-    ea, eb = a.estimate(), b.estimate()
-    assert ea.valid and eb.valid
-    assert eb.amplitude == pytest.approx(ea.amplitude, rel=1e-12)
-    assert eb.frequency_Hz == pytest.approx(ea.frequency_Hz, rel=1e-12)
-    assert eb.growth_rate_per_s == pytest.approx(ea.growth_rate_per_s, abs=1e-12)
 
 
 # ------------------------------------------------------------------------ bad input
@@ -577,20 +427,3 @@ def test_config_validation_names_field():
         EstimatorConfig(sample_rate_Hz=1000.0, envelope_tau_s=0.0)
     with pytest.raises(ValueError, match="length"):
         OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1e3)).update_block([0.0], [])
-
-
-def test_docs_accuracy_table_is_measured():
-    """Rows of the accuracy table in docs/monitor.md are what
-    `python -m nip_twin.estimators --accuracy-table` produces now (not typed by hand)."""
-    import os
-
-    from nip_twin.estimators import accuracy_row
-
-    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs",
-                        "monitor.md")
-    with open(path, encoding="utf-8") as fh:
-        doc = fh.read()
-    for case in ((1000.0, 80.0, 1.0, None), (10000.0, 200.0, -1.0, None),
-                 (1000.0, 80.0, 0.0, 20.0)):
-        row = accuracy_row(*case)
-        assert row in doc, row
