@@ -6,7 +6,8 @@ Measures, on a synthetic 80 Hz growing sinusoid with noise and a DC offset:
   * sample path: ``update(t, x)`` per sample (estimate() not called);
   * sample path + ``estimate()`` after every sample (what a naive per-message node does);
   * block path: ``update_block`` on blocks of 100, 1000 and all samples;
-  * block path with ``trace=True`` on the whole record.
+  * block path with ``trace=True`` on the whole record;
+  * block path on blocks of 1000 with 1 % of the values NaN (the input accounting's slow path).
 Prints a markdown table. Numbers depend on the machine; the record length is the signal
 duration in seconds at the given rate.
 """
@@ -15,6 +16,8 @@ import argparse
 import os
 import sys
 import time
+
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -70,12 +73,21 @@ def main(argv=None):
     def whole_trace():
         OnlineVibrationEstimator(cfg).update_block(t, x, trace=True)
 
+    x_bad = x.copy()
+    x_bad[np.random.default_rng(0).choice(n, n // 100, replace=False)] = np.nan
+
+    def dirty_blocks():
+        e = OnlineVibrationEstimator(cfg)
+        for i in range(0, n, 1000):
+            e.update_block(t[i:i + 1000], x_bad[i:i + 1000])
+
     rows = [("update() per sample", per_sample),
             ("update() + estimate() per sample", per_sample_estimate),
             ("update_block, blocks of 100", blocks(100)),
             ("update_block, blocks of 1000", blocks(1000)),
             (f"update_block, one block of {n}", blocks(n)),
-            (f"update_block(trace=True), one block of {n}", whole_trace)]
+            (f"update_block(trace=True), one block of {n}", whole_trace),
+            ("update_block, blocks of 1000, 1 % NaN values", dirty_blocks)]
     print(f"fs = {fs:g} Hz, {n} samples, best of {args.repeat}:\n")
     print("| path | samples/s | x real time |")
     print("|---|---:|---:|")
