@@ -104,26 +104,30 @@ class InputAccounting:
         starts = []
         todo = np.flatnonzero(~fast).tolist()
         if todo:
+            # element access: lists are faster where many samples need admit()
+            tl, xl = (t.tolist(), x.tolist()) if 50 * len(todo) > n else (t, x)
             admit = self.admit
-            i, j, prev_done = todo[0], 1, -1
+            done, verdicts = [], []  # the samples given to admit() and its verdicts
+            i, k, m = todo[0], 1, len(todo)
             while True:
-                if i > 0 and i - 1 != prev_done:  # i - 1 was an ordinary sample
-                    self.t_last = float(t[i - 1])
+                if i > 0 and (not done or done[-1] != i - 1):  # i - 1 was ordinary
+                    self.t_last = float(tl[i - 1])
                     self._skipped_inside = 0
-                fast[i] = False
-                verdict = admit(float(t[i]), float(x[i]))
-                accepted[i] = verdict != SKIP
-                if verdict == START:
-                    starts.append(i)
-                prev_done = i
-                while j < len(todo) and todo[j] <= i:
-                    j += 1
+                verdict = admit(float(tl[i]), float(xl[i]))
+                done.append(i)
+                verdicts.append(verdict)
                 if verdict == SKIP and i + 1 < n:  # the next one's test assumed i accepted
                     i += 1
-                elif j < len(todo):
-                    i = todo[j]
-                else:
+                    continue
+                while k < m and todo[k] <= i:
+                    k += 1
+                if k == m:
                     break
+                i = todo[k]
+            v = np.array(verdicts)
+            fast[done] = False
+            accepted[done] = v != SKIP
+            starts = np.array(done)[v == START].tolist()
         if n and fast[-1]:
             self.t_last = float(t[-1])
             self._skipped_inside = 0
