@@ -15,6 +15,18 @@ from nip_twin.estimators import (
 )
 
 
+def sample_path(cfg, t, x):
+    """update() per sample; returns the estimator and estimate() after each accepted one."""
+    one = OnlineVibrationEstimator(cfg)
+    rows = []
+    for ti, xi in zip(t.tolist(), x.tolist()):
+        k = one.samples_seen
+        one.update(ti, xi)
+        if one.samples_seen > k:
+            rows.append(one.estimate())
+    return one, rows
+
+
 def _assert_trace_matches_estimates(tr, rows):
     assert len(rows) == tr.t.size
     for name, field in (("amplitude", "amplitude"), ("frequency_Hz", "frequency_Hz"),
@@ -51,13 +63,7 @@ def test_block_equals_sample_by_sample():
     cfg = EstimatorConfig(sample_rate_Hz=fs)
     ref = OnlineVibrationEstimator(cfg)
     tr = ref.update_block(t, x, trace=True)
-    one = OnlineVibrationEstimator(cfg)
-    rows = []
-    for ti, xi in zip(t, x):
-        n_before = one.samples_seen
-        one.update(ti, xi)
-        if one.samples_seen > n_before:
-            rows.append(one.estimate())
+    one, rows = sample_path(cfg, t, x)
     _assert_trace_matches_estimates(tr, rows)
     rng = np.random.default_rng(5)
     cuts = np.sort(rng.choice(np.arange(1, t.size), size=40, replace=False))
@@ -117,13 +123,7 @@ def test_block_equals_samples_fuzz(seed):
     # cleared or restarted there)
     floor = 0.0 if seed == 0 else amp * math.exp(sigma * 1.5)
     cfg = EstimatorConfig(sample_rate_Hz=fs, amplitude_floor=floor)
-    one = OnlineVibrationEstimator(cfg)
-    rows = []
-    for ti, xi in zip(t.tolist(), x.tolist()):
-        k = one.samples_seen
-        one.update(ti, xi)
-        if one.samples_seen > k:
-            rows.append(one.estimate())
+    one, rows = sample_path(cfg, t, x)
     cuts = np.sort(rng.choice(np.arange(1, n), size=25, replace=False))
     blk, blk_nt = OnlineVibrationEstimator(cfg), OnlineVibrationEstimator(cfg)
     tr = EstimateTrace.concatenate([blk.update_block(a, b, trace=True)
@@ -180,13 +180,7 @@ def test_block_equals_samples_with_holes_at_block_edges(seed):
     x[holes[:20] + 8] = np.nan       # received right after (or inside) a hole
     t, x = t[keep], x[keep]
     cfg = EstimatorConfig(sample_rate_Hz=fs)
-    one = OnlineVibrationEstimator(cfg)
-    rows = []
-    for ti, xi in zip(t.tolist(), x.tolist()):
-        k = one.samples_seen
-        one.update(ti, xi)
-        if one.samples_seen > k:
-            rows.append(one.estimate())
+    one, rows = sample_path(cfg, t, x)
     nan_at = np.flatnonzero(np.isnan(x))
     gap_at = np.flatnonzero(np.diff(t) > 1.5 / fs) + 1
     cuts = np.unique(np.concatenate([gap_at[::2], nan_at[::2] + 1,
