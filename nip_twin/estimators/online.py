@@ -115,19 +115,11 @@ class OnlineVibrationEstimator(InputAccounting):
     # ------------------------------------------------------------------ sample path
     def update(self, t: float, value: float) -> None:
         """Process one sample: ``t`` timestamp (s), ``value`` in signal units. Constant cost,
-        no allocation that grows.
-
-        * ``t`` or ``value`` NaN/inf, or ``|value| > MAX_ABS_VALUE`` (1e150, its square would
-          overflow): sample skipped, ``samples_nonfinite += 1``;
-        * ``t <= last accepted t`` (duplicate or out of order): skipped,
-          ``samples_out_of_order += 1``;
-        * ``t - last accepted t > max_gap_s``: the estimator restarts at this sample
-          (``resets += 1``; every ``*_valid`` flag false until the warm-up has passed again);
-        * otherwise the sample is accepted (``samples_seen += 1``, ``last_time = t``), and a
-          step of k = round((t − last t)·fs) > 1 periods adds to ``samples_missing`` the k − 1
-          samples it spans, less those received in it and skipped as non-finite.
-
-        (:meth:`~.accounting.InputAccounting.admit`.) The recursions are in the stage modules.
+        no allocation that grows. The sample is admitted by
+        :meth:`~.accounting.InputAccounting.admit` (skipped and counted if non-finite or out
+        of order, a restart after a step longer than ``max_gap_s``, the samples missing in a
+        shorter step counted; see :mod:`.accounting`), then goes through the stages (their
+        recursions are in their modules).
         """
         t = float(t)
         x = float(value)
