@@ -1,0 +1,55 @@
+"""RMS error / Cramér–Rao bound of the batch estimator on synthetic records (docs/monitor.md,
+"Estimation at the noise limit", issue 14 item 4).
+
+    .venv/bin/python docs/scripts/crb_table.py [--seeds 20] [--quick]
+
+Grid: (growth rate, frequency) ∈ {(−2, 40), (−1, 83), (0, 200), (+0.5, 120)} (1/s, Hz) ×
+SNR {10, 40} dB × fs {1, 2.5, 10} kHz × length {0.5, 5} s × one mode or two (the second:
+half the amplitude, growth rate 1 1/s lower, 0.55× the frequency). Record: A = 1 at t = 0,
+phase 0.3 (second mode 1.0), white Gaussian noise of std s with A²/(2s²) = SNR; offset
+estimated. Ratio = RMS over the seeds / the CRB of the first (dominant) mode with all
+parameters of all modes and the offset unknown. Prints a markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import os
+import sys
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+
+from nip_twin.batch_estimator import estimate_modes  # noqa: E402
+from nip_twin.crb import rms_over_crb  # noqa: E402
+
+POINTS = [(-2.0, 40.0), (-1.0, 83.0), (0.0, 200.0), (0.5, 120.0)]
+
+
+def _batch(t, x):
+    m = estimate_modes(t, x).dominant_mode
+    return None if m is None else (m.amplitude, m.growth_rate_per_s, m.frequency_Hz)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20, help="records per row (default 20)")
+    ap.add_argument("--quick", action="store_true", help="one point, 1 kHz only, 5 seeds")
+    args = ap.parse_args(argv)
+    points, rates, seeds = POINTS, (1000.0, 2500.0, 10000.0), args.seeds
+    if args.quick:
+        points, rates, seeds = POINTS[1:2], (1000.0,), 5
+    print(f"RMS error / CRB, batch estimator, {seeds} seeds per row\n")
+    print("| σ (1/s) | f (Hz) | SNR (dB) | fs (kHz) | length (s) | modes | amplitude | growth rate | frequency | missed |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for (sig, f), snr, fs, dur, n_modes in itertools.product(points, (10.0, 40.0), rates, (0.5, 5.0), (1, 2)):
+        modes = [(1.0, sig, f, 0.3)] + ([(0.5, sig - 1.0, 0.55 * f, 1.0)] if n_modes == 2 else [])
+        r = rms_over_crb(_batch, fs, dur, modes, snr, range(seeds))
+        print(f"| {sig:+g} | {f:g} | {snr:g} | {fs / 1e3:g} | {dur:g} | {n_modes} | {r['amplitude']:.2f} | "
+              f"{r['growth_rate_per_s']:.2f} | {r['frequency_Hz']:.2f} | {r['missed']} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
