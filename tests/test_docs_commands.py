@@ -1,0 +1,127 @@
+"""The commands and Python snippets of README.md and docs/*.md, as a reader would use them.
+
+* Every ``nip-twin ...`` line of a bash block parses with the real argument parser (flags,
+  choices, ranges, input files); a synopsis line (placeholders in CAPITALS or ``[...]``)
+  names only existing sub-commands and flags. Lines whose sub-command is cheap also run,
+  in a scratch folder that holds the repository's ``bags/`` and ``config/``, and exit 0.
+* Every ``python docs/scripts/X.py ...`` line names an existing script whose ``--help``
+  lists each flag the line uses.
+* Every ``python`` block runs as written (a block right after a line ``<!-- illustration -->``
+  is only compiled: an API listing with placeholders).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nip_twin import cli
+
+REPO = Path(__file__).resolve().parents[1]
+DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+#: Sub-commands whose documented lines take minutes (a report, simulated bifurcation
+#: diagrams): parsed, not run. Everything else documented runs here.
+SLOW = {"report", "bifurcation", "check-normal-form"}
+
+
+def _blocks():
+    for doc in DOCS:
+        text = doc.read_text()
+        for m in re.finditer(r"^```(\w*)\n(.*?)^```", text, re.S | re.M):
+            before = text[:m.start()].rstrip().splitlines()[-1:] or [""]
+            yield doc, m.group(1), m.group(2), before[0].strip() == "<!-- illustration -->"
+
+
+def _lines(prefix):
+    for doc, lang, body, _ in _blocks():
+        if lang not in ("bash", "sh", ""):
+            continue
+        for line in body.splitlines():
+            code = line.split("  #")[0].split(" # ")[0].strip()
+            if code.startswith(prefix):
+                yield pytest.param(code, id=f"{doc.name}:{code[:60]}")
+
+
+def _synopsis(words) -> bool:
+    return any(w.startswith("[") or w.endswith("]") or (w.isupper() and len(w) > 1) or "|" in w or w == "..."
+               for w in words)
+
+
+def _subparser(words):
+    ap = cli.build_parser()
+    sp, used = ap, 0
+    while True:
+        subs = [a for a in sp._actions if a.__class__.__name__ == "_SubParsersAction"]
+        if not subs or used >= len(words) or words[used] not in subs[0].choices:
+            return sp, used
+        sp = subs[0].choices[words[used]]
+        used += 1
+
+
+@pytest.fixture
+def scratch(tmp_path, monkeypatch):
+    """A working folder as a reader has it: the repository's bags/ and config/, and a
+    killed recording (runs/killed: an MCAP without metadata) for the recover example."""
+    for name in ("bags", "config"):
+        (tmp_path / name).symlink_to(REPO / name)
+    killed = tmp_path / "runs" / "killed"
+    killed.mkdir(parents=True)
+    shutil.copy(next((REPO / "bags" / "stable_490mpm_1mm").glob("*.mcap")), killed / "k.mcap")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+@pytest.mark.parametrize("line", list(_lines("nip-twin ")))
+def test_documented_nip_twin_line(line, scratch):
+    words = shlex.split(line)[1:]
+    sp, used = _subparser(words)
+    assert used > 0, f"{line}: no such sub-command"
+    if _synopsis(words):
+        known = {o for a in sp._actions for o in a.option_strings}
+        flags = {w.strip("[]").split("=")[0] for w in words[used:] if w.strip("[]").startswith("--")}
+        assert flags <= known, f"{line}: unknown flag(s) {sorted(flags - known)}"
+        return
+    args = cli.build_parser().parse_args(words)          # SystemExit(2) on any bad flag or value
+    assert args.func is not None
+    if words[0] in SLOW:
+        return
+    r = subprocess.run([sys.executable, "-m", "nip_twin.cli", *words], capture_output=True, text=True,
+                       timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert r.returncode == 0, f"{line}\n{r.stderr}"
+
+
+@pytest.mark.parametrize("line", list(_lines("python docs/scripts/")))
+def test_documented_script_line(line):
+    words = shlex.split(line)
+    script = REPO / words[1]
+    assert script.is_file(), f"{line}: no script {words[1]}"
+    r = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    for w in words[2:]:
+        flag = w.strip("[]").split("=")[0]
+        if flag.startswith("--"):
+            assert flag in r.stdout, f"{line}: {script.name} --help does not list {flag}"
+
+
+PY_BLOCKS = [pytest.param(body, illustration, id=f"{doc.name}:{i}")
+             for i, (doc, lang, body, illustration) in enumerate(_blocks()) if lang == "python"]
+
+
+@pytest.mark.parametrize("body,illustration", PY_BLOCKS)
+def test_documented_python_block(body, illustration, scratch):
+    code = compile(body, "<doc block>", "exec")
+    if not illustration:
+        exec(code, {"__name__": "__doc_block__"})
+
+
+def test_the_docs_have_commands_to_check():
+    """The collection itself works: the README's lines are found."""
+    lines = [p.values[0] for p in _lines("nip-twin ")]
+    assert any(x.startswith("nip-twin replay bags/") for x in lines) and len(lines) > 10
