@@ -1,0 +1,674 @@
+"""Periodic orbits of the delayed nip (harmonic balance) and their Floquet multipliers.
+
+The full nonlinear model (docs/model.md, :mod:`nip_twin.model`): the contact force depends
+on the state only through y = x1 − x2 (δ = δ0 + y), so with P_i(σ) = m_i σ² + c_i σ + k_i the
+two roll equations m_i x_i'' + c_i x_i' + k_i x_i = ∓(N − N0) give, harmonic by harmonic
+(σ_k = i k ω, ω = 2π/T)::
+
+    X1_k = −F_k / P1(σ_k),   X2_k = F_k / P2(σ_k),   F_k = harmonic k of N(t) − N0
+    R_k := D(σ_k) Y_k + F_k = 0,          D = P1 P2 / (P1 + P2)           k = 0 … K
+
+with N(t) = contact_force(δ0 + y(t), δ0 + y(t − τ), y'(t)) the project's force law (δ^(3/2),
+delayed term, nip damping, contact loss δ ≤ 0 and the clip N ≥ 0). For a T-periodic orbit the
+delayed state is the orbit itself shifted: harmonic k of y(t − τ) is Y_k e^{−ikωτ}, exactly.
+
+Harmonic balance with alternating frequency–time (AFT): y = y_ref u, u(θ) = c_0 + Σ_k
+(a_k cos kθ + b_k sin kθ), θ = ωt; u, u(θ − ωτ) and u_θ are sampled on M_t equidistant points,
+the force is evaluated there and projected back (numpy.fft.rfft). Phase condition b_1 = 0
+(y's fundamental is a cosine, a_1 ≥ 0 its amplitude). Unknowns (c without b_1, ω, parameter),
+equations R/N_ref = 0 (2K + 1 real); the Jacobian is analytic (the force's partial
+derivatives, zero where contact is lost) except the parameter column (central difference).
+Convergence in K is geometric while the contact holds and algebraic once it is lost (the
+force then has kinks): docs/analysis.md "Periodic orbits".
+
+Floquet multipliers (:func:`floquet_multipliers`): the monodromy operator of the variational
+equation w' = A(t) w + b(t) e_v η(t − τ), w = (ξ1, ν1, ξ2, ν2), η = ξ1 − ξ2, around the orbit,
+discretised on M steps per period (RK4, delayed values by Lagrange interpolation on the
+history grid, as :mod:`nip_twin.integrator` does for the model itself); its dominant
+eigenvalues by ARPACK (scipy.sparse.linalg.eigs). The multiplier nearest 1 is the trivial
+one (the orbit's own phase); the orbit is stable when every other |μ| < 1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import root
+from scipy.sparse.linalg import LinearOperator, eigs
+
+from ..model import CE, DAMP, FSCALE, TWO_R, contact_force, pack
+from ..params import NipParameters
+
+__all__ = ["PARAMETERS", "Orbit", "Balance", "Hill", "periodic_orbit", "orbit_at_amplitude", "floquet_exponents",
+           "floquet_multipliers", "monodromy_multipliers", "orbit_start", "DEFAULT_HARMONICS"]
+
+#: Continuation parameters: name -> SI attribute of NipParameters.
+PARAMETERS = {"thickness": "thickness_m", "speed": "speed_mps"}
+#: Default number of harmonics K (docs/analysis.md "Periodic orbits": convergence table).
+DEFAULT_HARMONICS = 32
+
+
+def _grid_size(harmonics: int) -> int:
+    """AFT grid M_t: a power of two ≥ 8 K (aliasing of the force's harmonics above K)."""
+    return max(256, 1 << int(math.ceil(math.log2(8 * harmonics))))
+
+
+def _force_partials(delta, delta_tau, pv, active):
+    """(∂N/∂δ, ∂N/∂δ_τ, ∂N/∂δ') [N/m, N/m, N s/m]; 0 where the contact carries no load."""
+    g = 1.5 * pv[FSCALE] * pv[TWO_R] * active
+    return (g * np.sqrt(pv[TWO_R] * np.maximum(delta, 0.0)),
+            -pv[CE] * g * np.sqrt(pv[TWO_R] * np.maximum(delta_tau, 0.0)),
+            pv[DAMP] * active)
+
+
+def _roll_polys(p: NipParameters):
+    return ((p.mass1_kg, p.damping1_Ns_per_m, p.stiffness1_N_per_m),
+            (p.mass2_kg, p.damping2_Ns_per_m, p.stiffness2_N_per_m))
+
+
+class Balance:
+    """The harmonic-balance equations of one parameter family (see the module docstring).
+
+    ``base``: parameters; ``parameter``: "thickness" or "speed" (the free one), scaled by
+    ``p_ref`` [m or m/s]; ``y_ref`` [m] and ``n_ref`` [N] scale y and the residual.
+    Coefficient vector c (length 2K + 1): [c_0, a_1, b_1, …, a_K, b_K] of u = y/y_ref.
+    """
+
+    def __init__(self, base: NipParameters, parameter: str, harmonics: int, y_ref: float, n_ref: float,
+                 p_ref: float):
+        if parameter not in PARAMETERS:
+            raise ValueError(f"parameter = {parameter!r} must be one of {', '.join(PARAMETERS)}")
+        if not (isinstance(harmonics, int) and 2 <= harmonics <= 2000):
+            raise ValueError(f"harmonics = {harmonics!r} must be an integer in [2, 2000]")
+        self.base, self.parameter, self.attr = base, parameter, PARAMETERS[parameter]
+        self.K, self.y_ref, self.n_ref, self.p_ref = harmonics, y_ref, n_ref, p_ref
+        self.nt = _grid_size(harmonics)
+        k = np.arange(1, harmonics + 1)
+        th = 2 * np.pi * np.arange(self.nt) / self.nt
+        self.kk = np.repeat(k, 2)                                 # harmonic of each a/b entry
+        e = np.empty((self.nt, 2 * harmonics + 1))
+        e[:, 0] = 1.0
+        e[:, 1::2] = np.cos(np.outer(th, k))
+        e[:, 2::2] = np.sin(np.outer(th, k))
+        self.E = e
+        self.proj = e.T * np.r_[1.0, np.full(2 * harmonics, 2.0)][:, None] / self.nt
+        self._cache: dict[float, tuple] = {}
+
+    # ------------------------------------------------------------ coefficient algebra
+    def rotate(self, c, phi):
+        """Coefficients of u(θ − φ)."""
+        a, b = c[1::2], c[2::2]
+        cs, sn = np.cos(self.kk[::2] * phi), np.sin(self.kk[::2] * phi)
+        out = np.empty_like(c)
+        out[0] = c[0]
+        out[1::2], out[2::2] = a * cs - b * sn, a * sn + b * cs
+        return out
+
+    def dtheta(self, c):
+        """Coefficients of du/dθ."""
+        out = np.zeros_like(c)
+        k = self.kk[::2]
+        out[1::2], out[2::2] = k * c[2::2], -k * c[1::2]
+        return out
+
+    def params_at(self, value: float) -> NipParameters:
+        return self.base.replace(**{self.attr: float(value)})
+
+    def constants(self, value: float):
+        """(params, pv, δ0, N0, τ, D_k) at parameter ``value`` [SI]; cached."""
+        hit = self._cache.get(value)
+        if hit is None:
+            p = self.params_at(value)
+            if len(self._cache) > 64:
+                self._cache.clear()
+            hit = (p, pack(p), p.penetration_m, p.static_force_N, p.delay_s, _roll_polys(p))
+            self._cache[value] = hit
+        return hit
+
+    def dynamic_stiffness(self, omega, polys):
+        """(D(i k ω), dD/dω) for k = 0 … K (complex arrays) [N/m, N s/m]."""
+        sig = 1j * omega * np.arange(self.K + 1)
+        (m1, c1, k1), (m2, c2, k2) = polys
+        p1, p2 = m1 * sig**2 + c1 * sig + k1, m2 * sig**2 + c2 * sig + k2
+        d1, d2 = 2 * m1 * sig + c1, 2 * m2 * sig + c2
+        dd = (d1 * p2**2 + d2 * p1**2) / (p1 + p2) ** 2 * 1j * np.arange(self.K + 1)
+        return p1 * p2 / (p1 + p2), dd
+
+    def _linear(self, dk, c):
+        """Real form of D_k Y_k (Y = (a − i b)/2) on the coefficient vector c."""
+        out = np.empty_like(c)
+        out[0] = dk[0].real * c[0]
+        al, be = dk[1:].real, dk[1:].imag
+        a, b = c[1::2], c[2::2]
+        out[1::2], out[2::2] = al * a + be * b, al * b - be * a
+        return out
+
+    def _linear_matrix(self, dk):
+        n = 2 * self.K + 1
+        m = np.zeros((n, n))
+        m[0, 0] = dk[0].real
+        i = np.arange(1, n, 2)
+        m[i, i] = m[i + 1, i + 1] = dk[1:].real
+        m[i, i + 1], m[i + 1, i] = dk[1:].imag, -dk[1:].imag
+        return m
+
+    # ------------------------------------------------------------ the equations
+    def samples(self, c, omega, value):
+        """(δ, δ_τ, δ', N) on the AFT grid [m, m, m/s, N]."""
+        _, pv, d0, _, tau, _ = self.constants(value)
+        ys = self.y_ref
+        delta = d0 + ys * (self.E @ c)
+        delta_tau = d0 + ys * (self.E @ self.rotate(c, omega * tau))
+        rate = ys * omega * (self.E @ self.dtheta(c))
+        return delta, delta_tau, rate, contact_force(delta, delta_tau, rate, pv)
+
+    def residual(self, c, omega, value, jacobian=False):
+        """R/N_ref (length 2K + 1); with ``jacobian``: also ∂R/∂c (matrix) and ∂R/∂ω (vector)."""
+        _, pv, d0, n0, tau, polys = self.constants(value)
+        delta, delta_tau, rate, force = self.samples(c, omega, value)
+        dk, ddk = self.dynamic_stiffness(omega, polys)
+        fk = self.proj @ force
+        fk[0] -= n0
+        r = (self.y_ref * self._linear(dk, c) + fk) / self.n_ref
+        if not jacobian:
+            return r
+        ga, gb, gc = _force_partials(delta, delta_tau, pv, force > 0.0)
+        ys = self.y_ref
+        ctau = self.rotate(c, omega * tau)
+        e_tau = np.empty_like(self.E)             # basis sampled at θ − ωτ
+        e_tau[:, 0] = 1.0
+        phi = omega * tau * self.kk[::2]
+        cs, sn = np.cos(phi), np.sin(phi)
+        e_tau[:, 1::2] = self.E[:, 1::2] * cs + self.E[:, 2::2] * sn
+        e_tau[:, 2::2] = self.E[:, 2::2] * cs - self.E[:, 1::2] * sn
+        e_th = np.zeros_like(self.E)
+        k = self.kk[::2]
+        e_th[:, 1::2], e_th[:, 2::2] = -k * self.E[:, 2::2], k * self.E[:, 1::2]
+        dn_dc = ys * (ga[:, None] * self.E + gb[:, None] * e_tau + (gc * omega)[:, None] * e_th)
+        jc = (ys * self._linear_matrix(dk) + self.proj @ dn_dc) / self.n_ref
+        dn_dw = ys * (gb * (self.E @ (-tau * self.dtheta(ctau))) + gc * (self.E @ self.dtheta(c)))
+        jw = (ys * self._linear(ddk, c) + self.proj @ dn_dw) / self.n_ref
+        return r, jc, jw
+
+    def residual_dp(self, c, omega, value, rel=1e-7):
+        """∂R/∂(value/p_ref) by a central difference."""
+        h = rel * self.p_ref
+        return (self.residual(c, omega, value + h) - self.residual(c, omega, value - h)) * self.p_ref / (2 * h)
+
+    # ------------------------------------------------------------ packing of unknowns
+    # x = [c without b_1 (2K), ω/ω_ref, value/p_ref]
+    def unpack(self, x, omega_ref):
+        c = np.insert(x[:-2], 2, 0.0)
+        return c, x[-2] * omega_ref, x[-1] * self.p_ref
+
+    def pack_x(self, c, omega, value, omega_ref):
+        return np.r_[np.delete(c, 2), omega / omega_ref, value / self.p_ref]
+
+    def full(self, x, omega_ref):
+        """(R, J) with J = ∂R/∂x, shape (2K + 1, 2K + 2)."""
+        c, omega, value = self.unpack(x, omega_ref)
+        r, jc, jw = self.residual(c, omega, value, jacobian=True)
+        jac = np.column_stack([np.delete(jc, 2, axis=1), jw * omega_ref, self.residual_dp(c, omega, value)])
+        return r, jac
+
+
+# ---------------------------------------------------------------------------- the orbit
+@dataclass
+class Orbit:
+    """One periodic orbit (SI). ``coefficients``: [c_0, a_1, b_1, …] of y/y_ref with y = x1 − x2;
+    x1 and x2 follow harmonic by harmonic (module docstring). Amplitudes are half peak-to-peak
+    over the period (as :func:`nip_twin.analysis.bifurcation.settled_amplitude` measures x1);
+    ``contact_loss_fraction`` is the fraction of the period with N = 0. ``multipliers``: the
+    nontrivial Floquet multipliers found (largest |μ| first), ``trivial_multiplier`` the one
+    of the phase (its distance from 1 measures the discretisation error); ``exponents`` the
+    nontrivial Floquet exponents λ [1/s] (μ = e^{λT}, Im λ in (−ω/2, ω/2])."""
+
+    params: NipParameters
+    parameter: str
+    coefficients: np.ndarray
+    y_ref_m: float
+    omega: float
+    residual: float
+    harmonics: int
+    amplitude_x1_m: float = math.nan
+    amplitude_x2_m: float = math.nan
+    amplitude_y_m: float = math.nan
+    amplitude_force_N: float = math.nan
+    mean_y_m: float = math.nan
+    contact_loss_fraction: float = math.nan
+    multipliers: np.ndarray = field(default_factory=lambda: np.array([], dtype=complex))
+    trivial_multiplier: complex = complex("nan")
+    exponents: np.ndarray = field(default_factory=lambda: np.array([], dtype=complex))
+
+    @property
+    def thickness_m(self) -> float:
+        return self.params.thickness_m
+
+    @property
+    def speed_mps(self) -> float:
+        return self.params.speed_mps
+
+    @property
+    def period_s(self) -> float:
+        return 2 * math.pi / self.omega
+
+    @property
+    def frequency_Hz(self) -> float:
+        return self.omega / (2 * math.pi)
+
+    @property
+    def max_multiplier(self) -> float:
+        """Largest nontrivial |μ| (NaN if not computed)."""
+        return float(np.max(np.abs(self.multipliers))) if len(self.multipliers) else math.nan
+
+    @property
+    def stable(self) -> bool | None:
+        """Every nontrivial |μ| < 1 (None if the multipliers were not computed)."""
+        return None if not len(self.multipliers) else bool(self.max_multiplier < 1.0)
+
+    def _harmonics_xy(self):
+        """Complex harmonics k = 0 … K (x = Re Σ_k Z_k e^{ikωt}, one-sided) of x1, x2, y [m]."""
+        c = self.coefficients
+        yk = np.r_[c[0], c[1::2] - 1j * c[2::2]] * self.y_ref_m
+        sig = 1j * self.omega * np.arange(self.harmonics + 1)
+        (m1, c1, k1), (m2, c2, k2) = _roll_polys(self.params)
+        p1, p2 = m1 * sig**2 + c1 * sig + k1, m2 * sig**2 + c2 * sig + k2
+        return yk * p2 / (p1 + p2), -yk * p1 / (p1 + p2), yk
+
+    def evaluate(self, t_s) -> dict[str, np.ndarray]:
+        """x1, v1, x2, v2, y [m, m/s] at times ``t_s`` [s] (the orbit, t = 0 at the y-maximum phase)."""
+        t = np.asarray(t_s, dtype=float)
+        k = np.arange(self.harmonics + 1)
+        ph = np.exp(1j * self.omega * np.multiply.outer(t, k))
+        out = {}
+        for name, z in zip(("x1", "x2", "y"), self._harmonics_xy()):
+            out[name] = np.real(ph @ z)
+            if name != "y":
+                out["v" + name[1]] = np.real(ph @ (1j * self.omega * k * z))
+        out["y_rate"] = out["v1"] - out["v2"]
+        return out
+
+    def force(self, t_s) -> np.ndarray:
+        """Contact force N(t) [N] on the orbit."""
+        t = np.asarray(t_s, dtype=float)
+        p = self.params
+        now, past = self.evaluate(t), self.evaluate(t - p.delay_s)
+        d0 = p.penetration_m
+        return contact_force(d0 + now["y"], d0 + past["y"], now["y_rate"], pack(p))
+
+    def sampled(self, samples: int = 2048) -> dict[str, np.ndarray]:
+        """x1, v1, x2, v2, y, y_rate and the force N on ``samples`` equidistant points of one
+        period (t_n = n T/samples), by inverse FFT."""
+        k = np.arange(self.harmonics + 1)
+        out = {}
+        for name, z in zip(("x1", "x2", "y"), self._harmonics_xy()):
+            for key, zz in ((name, z), ("v" + name[1] if name != "y" else "y_rate", 1j * self.omega * k * z)):
+                spec = np.zeros(samples // 2 + 1, dtype=complex)
+                spec[:len(zz)] = zz * samples / 2
+                spec[0] *= 2
+                out[key] = np.fft.irfft(spec, samples)
+        # y(t − τ): the same harmonics rotated by e^{−ikωτ}
+        zy = self._harmonics_xy()[2] * np.exp(-1j * k * self.omega * self.params.delay_s)
+        spec = np.zeros(samples // 2 + 1, dtype=complex)
+        spec[:len(zy)] = zy * samples / 2
+        spec[0] *= 2
+        y_tau = np.fft.irfft(spec, samples)
+        d0 = self.params.penetration_m
+        out["force"] = contact_force(d0 + out["y"], d0 + y_tau, out["y_rate"], pack(self.params))
+        return out
+
+    def measure(self, samples: int = 2048) -> None:
+        """Fill the amplitudes, mean and contact-loss fraction from ``samples`` points per period."""
+        v = self.sampled(samples)
+        half = lambda a: 0.5 * float(np.max(a) - np.min(a))  # noqa: E731
+        self.amplitude_x1_m, self.amplitude_x2_m, self.amplitude_y_m = half(v["x1"]), half(v["x2"]), half(v["y"])
+        self.amplitude_force_N = half(v["force"])
+        self.mean_y_m = float(np.mean(v["y"]))
+        self.contact_loss_fraction = float(np.mean(~(v["force"] > 0.0)))
+
+    def as_dict(self) -> dict:
+        return {"thickness_m": self.thickness_m, "speed_mps": self.speed_mps, "hold": self.params.hold,
+                "frequency_Hz": self.frequency_Hz, "period_s": self.period_s,
+                "amplitude_x1_m": self.amplitude_x1_m, "amplitude_x2_m": self.amplitude_x2_m,
+                "amplitude_y_m": self.amplitude_y_m, "amplitude_force_N": self.amplitude_force_N,
+                "mean_y_m": self.mean_y_m, "contact_loss_fraction": self.contact_loss_fraction,
+                "max_multiplier": self.max_multiplier, "stable": self.stable,
+                "multipliers": [[float(m.real), float(m.imag)] for m in self.multipliers],
+                "harmonics": self.harmonics, "residual": self.residual}
+
+
+def _make_orbit(bal: Balance, c, omega, value, res, floquet: bool, guesses=None) -> Orbit:
+    orb = Orbit(bal.constants(value)[0], bal.parameter, np.array(c, dtype=float), bal.y_ref, float(omega),
+                float(res), bal.K)
+    orb.measure()
+    if floquet:
+        mult, triv, lams = floquet_multipliers(orb, guesses)
+        orb.multipliers, orb.trivial_multiplier, orb.exponents = mult, triv, lams
+    return orb
+
+
+def _resize(c, harmonics):
+    out = np.zeros(2 * harmonics + 1)
+    n = min(len(c), len(out))
+    out[:n] = c[:n]
+    return out
+
+
+def periodic_orbit(params: NipParameters, guess: Orbit, *, harmonics: int | None = None, floquet: bool = True,
+                   tol: float = 1e-12) -> Orbit:
+    """The periodic orbit at fixed ``params`` nearest ``guess`` (an Orbit, e.g. of a nearby
+    parameter), solving R(c, ω) = 0 (module docstring) with scipy.optimize.root. ``harmonics``:
+    K (default: the guess's); ``floquet``: also the Floquet multipliers (Newton from the guess's
+    exponents, :func:`floquet_multipliers`).
+    Raises RuntimeError if Newton does not converge."""
+    k = guess.harmonics if harmonics is None else harmonics
+    bal = Balance(params, guess.parameter, k, guess.y_ref_m, params.static_force_N,
+                  getattr(params, PARAMETERS[guess.parameter]))
+    value = getattr(params, bal.attr)
+    omega_ref = guess.omega
+    x0 = np.r_[np.delete(_resize(guess.coefficients, k), 2), 1.0]
+
+    def fun(x):
+        c = np.insert(x[:-1], 2, 0.0)
+        r, jc, jw = bal.residual(c, x[-1] * omega_ref, value, jacobian=True)
+        return r, np.column_stack([np.delete(jc, 2, axis=1), jw * omega_ref])
+
+    sol = root(fun, x0, jac=True, method="hybr", options={"xtol": tol})
+    res = float(np.max(np.abs(fun(sol.x)[0])))
+    if not (sol.success or res < 1e-10):
+        raise RuntimeError(f"periodic orbit did not converge at {bal.attr} = {value:g}: {sol.message}")
+    return _make_orbit(bal, np.insert(sol.x[:-1], 2, 0.0), sol.x[-1] * omega_ref, value, res, floquet, guesses)
+
+
+def orbit_at_amplitude(params: NipParameters, hopf, amplitude_y_ref: float, parameter: str = "thickness",
+                       harmonics: int = DEFAULT_HARMONICS, floquet: bool = True, tol: float = 1e-12) -> tuple[Orbit, Balance]:
+    """The orbit of the branch born at ``hopf`` (a :class:`~.normal_form.HopfPoint`) whose
+    fundamental of y has amplitude ``amplitude_y_ref`` × δ0(h_c), solving for ω and the free
+    parameter (start: the normal form, r = a/ratio_y_to_x1, h from r² = −g1 (h − h_c)/g2, or
+    for speed the same distance in τ-phase). Returns (orbit, the Balance used)."""
+    pc = params.replace(thickness_m=hopf.critical_thickness_m, speed_mps=hopf.speed_mps)
+    y_ref, n_ref = pc.penetration_m, pc.static_force_N
+    attr = PARAMETERS.get(parameter)
+    if attr is None:
+        raise ValueError(f"parameter = {parameter!r} must be one of {', '.join(PARAMETERS)}")
+    p_ref = getattr(pc, attr)
+    bal = Balance(pc, parameter, harmonics, y_ref, n_ref, p_ref)
+    omega_c = 2 * math.pi * hopf.chatter_frequency_Hz
+    r = amplitude_y_ref * y_ref / hopf.ratio_y_to_x1
+    dh = -hopf.g2 * r**2 / hopf.g1                   # h − h_c on the normal-form branch
+    h = hopf.critical_inverse_thickness_per_m + dh
+    value0 = 1.0 / h if parameter == "thickness" else p_ref
+    omega0 = omega_c + hopf.g4 * r**2
+    c0 = np.zeros(2 * harmonics + 1)
+    c0[1] = amplitude_y_ref
+
+    def fun(z):                                      # z = [c without b_1 and a_1, ω/ω_c, value/p_ref]
+        c = np.insert(np.insert(z[:-2], 1, amplitude_y_ref), 2, 0.0)
+        r_, jc, jw = bal.residual(c, z[-2] * omega_c, z[-1] * p_ref, jacobian=True)
+        jp = bal.residual_dp(c, z[-2] * omega_c, z[-1] * p_ref)
+        return r_, np.column_stack([np.delete(jc, [1, 2], axis=1), jw * omega_c, jp])
+
+    z0 = np.r_[np.delete(c0, [1, 2]), omega0 / omega_c, value0 / p_ref]
+    if parameter == "speed":
+        # no closed form for the speed distance: one Newton pass from the Hopf speed
+        z0[-1] = 1.0
+    sol = root(fun, z0, jac=True, method="hybr", options={"xtol": tol})
+    res = float(np.max(np.abs(fun(sol.x)[0])))
+    if not (sol.success or res < 1e-10):
+        raise RuntimeError(f"no orbit of amplitude {amplitude_y_ref:g} δ0 near the Hopf point: {sol.message}")
+    c = np.insert(np.insert(sol.x[:-2], 1, amplitude_y_ref), 2, 0.0)
+    guesses = hopf_guesses(pc, hopf, r) if floquet else None
+    return _make_orbit(bal, c, sol.x[-2] * omega_c, sol.x[-1] * p_ref, res, floquet, guesses), bal
+
+
+def hopf_guesses(pc: NipParameters, hopf, amplitude_x1_m: float, count: int = 8) -> list[complex]:
+    """Floquet-exponent guesses for a small orbit born at ``hopf``: the rightmost characteristic
+    roots of the equilibrium at the Hopf point (the orbit's exponents at zero amplitude, mod iω),
+    with the critical pair replaced by the normal form's nontrivial exponent 2 g2 r²."""
+    from ..model import first_order_system
+    from .roots import rightmost_roots
+
+    a0, a1 = first_order_system(pc)
+    omega_c = 2 * math.pi * hopf.chatter_frequency_Hz
+    roots = [r.value for r in rightmost_roots(a0, a1, pc.delay_s, count=count)]
+    return [2 * hopf.g2 * amplitude_x1_m**2] + [r for r in roots if abs(r - 1j * omega_c) > 1e-6 * omega_c]
+
+
+# ---------------------------------------------------------------------------- Floquet
+def _lagrange_weights(frac: float, q: int) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets (−q/2+1 … q/2) and weights of q-point Lagrange interpolation at ``frac`` ∈ [0, 1)."""
+    nodes = np.arange(-q // 2 + 1, q // 2 + 1, dtype=float)
+    w = np.ones(q)
+    for j in range(q):
+        for m in range(q):
+            if m != j:
+                w[j] *= (frac - nodes[m]) / (nodes[j] - nodes[m])
+    return nodes.astype(int), w
+
+
+def _toeplitz_coeffs(values, n):
+    """Two-sided Fourier coefficients g(m), m = −n … n (index m + n), of samples on the grid."""
+    f = np.fft.fft(values) / len(values)
+    return np.r_[f[-n:], f[:n + 1]]
+
+
+class Hill:
+    """Floquet exponents of an orbit from its Hill matrix (the harmonic form of the
+    variational equation): with z(t) = e^{λt} p(t), p T-periodic with harmonics p_k (k = −K … K),
+    σ_k = λ + i k ω, and the force's partials a, b, c on the orbit (Fourier coefficients â, b̂, ĉ)::
+
+        T(λ) = diag(P1 P2)(σ_k) + diag(P1 + P2)(σ_k) Q(λ),
+        Q_kj = â(k − j) + b̂(k − j) e^{−σ_j τ} + ĉ(k − j) σ_j
+
+    det T(λ) = 0 are the exponents of the full 4-dimensional problem (the 2-DOF Hill matrix
+    reduced by its Schur complement: no root is lost, for identical rolls the symmetric mode is
+    the factor P). μ = e^{λT}; λ is defined mod iω. Newton on det T: λ ← λ − 1/tr(T⁻¹T′),
+    deflated by the roots already found (and their images ± iω)."""
+
+    def __init__(self, orbit: Orbit):
+        p = orbit.params
+        bal = Balance(p, orbit.parameter, orbit.harmonics, orbit.y_ref_m, 1.0, 1.0)
+        value = getattr(p, bal.attr)
+        _, pv, _, _, tau, polys = bal.constants(value)
+        delta, delta_tau, rate, force = bal.samples(orbit.coefficients, orbit.omega, value)
+        ga, gb, gc = _force_partials(delta, delta_tau, pv, force > 0.0)
+        k = orbit.harmonics
+        idx = np.subtract.outer(np.arange(2 * k + 1), np.arange(2 * k + 1)) + 2 * k
+        self.qa, self.qb, self.qc = (_toeplitz_coeffs(g, 2 * k)[idx] for g in (ga, gb, gc))
+        self.kw = 1j * orbit.omega * np.arange(-k, k + 1)
+        self.tau, self.polys, self.omega, self.period = tau, polys, orbit.omega, orbit.period_s
+
+    def matrices(self, lam):
+        sig = lam + self.kw
+        (m1, c1, k1), (m2, c2, k2) = self.polys
+        p1, p2 = m1 * sig**2 + c1 * sig + k1, m2 * sig**2 + c2 * sig + k2
+        d1, d2 = 2 * m1 * sig + c1, 2 * m2 * sig + c2
+        ed = np.exp(-sig * self.tau)
+        q = self.qa + self.qb * ed + self.qc * sig
+        dq = self.qb * (-self.tau * ed) + self.qc
+        s, ds = p1 + p2, d1 + d2
+        t = np.diag(p1 * p2) + s[:, None] * q
+        dt = np.diag(d1 * p2 + p1 * d2) + ds[:, None] * q + s[:, None] * dq
+        return t, dt
+
+    def newton(self, lam0, deflate=(), tol=1e-12, maxiter=60, images=3):
+        """Root of det T near ``lam0`` (Im in (−ω/2, ω/2]), deflated by ``deflate`` and their
+        images ± j iω (j ≤ ``images``); NaN if Newton does not converge."""
+        lam = complex(lam0)
+        shifts = 1j * self.omega * np.arange(-images, images + 1)
+        poles = np.array([d + s for d in deflate for s in shifts], dtype=complex)
+        for _ in range(maxiter):
+            t, dt = self.matrices(lam)
+            try:
+                g = np.trace(np.linalg.solve(t, dt))
+            except np.linalg.LinAlgError:
+                break
+            if len(poles):
+                g -= np.sum(1.0 / (lam - poles))
+            step = 1.0 / g
+            lam -= step
+            if abs(step) <= tol * (1.0 + abs(lam)):
+                n = math.floor(lam.imag / self.omega + 0.5)
+                return lam - 1j * n * self.omega
+        return complex("nan")
+
+
+def _collect(lams, period):
+    """Multipliers e^{λT} of the exponents and their conjugates, largest |μ| first, deduplicated."""
+    out = []
+    for lam in lams:
+        if not np.isfinite(lam):
+            continue
+        mu = np.exp(lam * period)
+        cands = [mu] if abs(mu.imag) <= 1e-9 * abs(mu) else [mu, np.conj(mu)]
+        for c in cands:
+            if all(abs(c - o) > 1e-7 * max(1.0, abs(c)) for o in out):
+                out.append(c)
+    out = np.array(out, dtype=complex)
+    return out[np.argsort(-np.abs(out))]
+
+
+def floquet_exponents(orbit: Orbit, guesses) -> tuple[np.ndarray, complex]:
+    """(nontrivial exponents λ [1/s] found by Newton from ``guesses``, trivial exponent ≈ 0).
+
+    Each guess is polished on the Hill matrix (:class:`Hill`), deflated by the trivial root and
+    those already found, so two guesses cannot land on one root."""
+    hill = Hill(orbit)
+    trivial = hill.newton(0.0)
+    found: list[complex] = []
+    same = 1e-8 * (1.0 + orbit.omega)
+    for g in guesses:
+        known = [trivial] + found + [np.conj(f) for f in found]
+        lam = hill.newton(g, deflate=known)
+        if np.isfinite(lam) and min(abs(lam - k) for k in known) > same:
+            found.append(lam)
+    return np.array(found, dtype=complex), trivial
+
+
+def floquet_multipliers(orbit: Orbit, guesses=None, count: int = 8) -> tuple[np.ndarray, complex, np.ndarray]:
+    """(nontrivial multipliers, largest |μ| first; trivial multiplier; exponents λ [1/s]).
+
+    ``guesses``: exponents to start Newton from (e.g. the previous point of a branch); default
+    the ``count`` rightmost characteristic roots of the equilibrium at the same parameters
+    (exact at the Hopf point, where the orbit's exponents are those roots mod iω). Tracking
+    from the equilibrium cannot see a multiplier that overtakes from the bulk (|μ| ≲ 0.85 here):
+    :func:`monodromy_multipliers` computes the dominant ones globally (slower), and the tests
+    compare the two along branches."""
+    if guesses is None:
+        from ..model import first_order_system
+        from .roots import rightmost_roots
+
+        a0, a1 = first_order_system(orbit.params)
+        guesses = [r.value for r in rightmost_roots(a0, a1, orbit.params.delay_s, count=count)]
+        guesses += [-0.01 / orbit.period_s, 0.01 / orbit.period_s]   # a real exponent near the trivial one
+    lams, trivial = floquet_exponents(orbit, guesses)
+    return _collect(lams, orbit.period_s), complex(np.exp(trivial * orbit.period_s)), lams
+
+
+def monodromy_multipliers(orbit: Orbit, steps: int | None = None, count: int = 12, stencil: int = 6
+                          ) -> tuple[np.ndarray, complex]:
+    """(nontrivial multipliers sorted by |μ| descending, trivial multiplier) of ``orbit``.
+
+    The variational equation (4-dimensional, only η = ξ1 − ξ2 delayed) is integrated over one
+    period with ``steps`` RK4 steps (default 96) from the initial data Z = (w(0), η on the
+    history grid t_j = j T/steps, j = −L … −1, covering [−τ, 0]); η(t − τ) at the stage times by
+    ``stencil``-point Lagrange interpolation. The monodromy U maps Z to Z(T) (the history shifts
+    by one period, the newest period comes from the integration) — a sparse operator of size
+    4 + L whose ``count`` largest eigenvalues ARPACK finds. Requires τ > T (always the case for
+    the nip: τ ≈ 17 T).
+    """
+    m_steps = 96 if steps is None else int(steps)
+    p = orbit.params
+    tau, period = p.delay_s, orbit.period_s
+    dt = period / m_steps
+    q = stencil
+    shift = tau / dt                               # τ in steps
+    # coefficients at t_i and t_i + dt/2 (i = 0 … M): a = ∂N/∂δ, b = ∂N/∂δ_τ, c = ∂N/∂δ'
+    ts = np.arange(2 * m_steps + 1) * dt / 2
+    now, past = orbit.evaluate(ts), orbit.evaluate(ts - tau)
+    d0 = p.penetration_m
+    pv = pack(p)
+    force = contact_force(d0 + now["y"], d0 + past["y"], now["y_rate"], pv)
+    ga, gb, gc = _force_partials(d0 + now["y"], d0 + past["y"], pv, force > 0.0)
+    # delayed-value rows: stage offsets 0, 1/2, 1 (in steps) minus τ
+    bases, weights = [], []
+    for cst in (0.0, 0.5, 1.0):
+        x = cst - shift
+        base = math.floor(x)
+        offs, w = _lagrange_weights(x - base, q)
+        bases.append(base + offs)
+        weights.append(w)
+    jmin = min(int(b[0]) for b in bases)
+    jmax = m_steps - 1 + max(int(b[-1]) for b in bases)
+    if jmax > 0:
+        raise ValueError(f"delay τ = {tau:g} s must exceed the period T = {period:g} s plus the stencil")
+    n_hist = -jmin                                  # history η_j, j = −L … −1
+    n_win = 4 + n_hist
+    # column of η_j in Z: j <= −1 -> 4 + (j + L); η_0 = w(0)[0] − w(0)[2]
+    delayed = np.zeros((3, m_steps, n_win))
+    for s, (bj, w) in enumerate(zip(bases, weights)):
+        for i in range(m_steps):
+            for jj, ww in zip(bj + i, w):
+                if jj == 0:
+                    delayed[s, i, 0] += ww
+                    delayed[s, i, 2] -= ww
+                else:
+                    delayed[s, i, 4 + jj + n_hist] += ww
+    # the window actually touched (the rest of the history only shifts)
+    used = np.flatnonzero(np.any(delayed != 0, axis=(0, 1)))
+    cols = np.union1d(np.arange(4), used)
+    dl = delayed[:, :, cols]
+    (m1, c1, k1), (m2, c2, k2) = _roll_polys(p)
+
+    def deriv(w, a, b, cc, dly):
+        eta, etad = w[0] - w[2], w[1] - w[3]
+        dn = a * eta + b * dly + cc * etad
+        return np.array([w[1], (-c1 * w[1] - k1 * w[0] - dn) / m1, w[3], (-c2 * w[3] - k2 * w[2] + dn) / m2])
+
+    w = np.zeros((4, len(cols)))
+    w[:, :4] = np.eye(4)
+    eta_rows = np.empty((m_steps, len(cols)))
+    for i in range(m_steps):
+        j0, jh, j1 = 2 * i, 2 * i + 1, 2 * i + 2
+        k1_ = deriv(w, ga[j0], gb[j0], gc[j0], dl[0, i])
+        k2_ = deriv(w + 0.5 * dt * k1_, ga[jh], gb[jh], gc[jh], dl[1, i])
+        k3_ = deriv(w + 0.5 * dt * k2_, ga[jh], gb[jh], gc[jh], dl[1, i])
+        k4_ = deriv(w + dt * k3_, ga[j1], gb[j1], gc[j1], dl[2, i])
+        w = w + dt / 6 * (k1_ + 2 * k2_ + 2 * k3_ + k4_)
+        eta_rows[i] = w[0] - w[2]
+    n = n_win
+
+    def matvec(z):
+        z = np.asarray(z).ravel()
+        zc = z[cols]
+        out = np.empty(n, dtype=z.dtype)
+        out[:4] = w @ zc
+        hist = z[4:]
+        # new η'_j = η(T + j dt): old η_{j+M} (j + M ≤ −1), η_0 (j = −M), new (j + M ≥ 1)
+        out[4:4 + n_hist - m_steps] = hist[m_steps:]
+        out[4 + n_hist - m_steps] = z[0] - z[2]
+        out[4 + n_hist - m_steps + 1:] = eta_rows[:-1] @ zc
+        return out
+
+    op = LinearOperator((n, n), matvec=matvec, dtype=float)
+    k = min(count + 1, n - 2)
+    vals = eigs(op, k=k, which="LM", v0=np.ones(n), return_eigenvectors=False, tol=1e-12, maxiter=20 * n)
+    vals = vals[np.argsort(-np.abs(vals))]
+    it = int(np.argmin(np.abs(vals - 1.0)))
+    return np.delete(vals, it), complex(vals[it])
+
+
+def orbit_start(orbit: Orbit, scale: float = 1.0):
+    """(initial state, past function) for :class:`nip_twin.integrator.NipIntegrator` that puts
+    the nip on ``scale`` × the orbit (deviation from the equilibrium scaled): 1 starts on the
+    orbit, 0.9 just inside it, 1.1 just outside."""
+    s0 = orbit.evaluate(np.array([0.0]))
+    initial = tuple(scale * float(s0[k][0]) for k in ("x1", "v1", "x2", "v2"))
+
+    def past(theta):
+        v = orbit.evaluate(theta)
+        return scale * v["y"], scale * v["y_rate"]
+
+    return initial, past
