@@ -152,7 +152,7 @@ class _Stepper:
 def continue_branch(params: NipParameters, hopf, parameter: str = "thickness", range_=None, max_points: int = 50,
                     harmonics: int = DEFAULT_HARMONICS, step: float = 0.05, max_step: float = 0.15,
                     start_amplitude: float = 0.05, max_amplitude: float = 3.0, floquet: bool = True,
-                    tol: float = 1e-12, locate_folds: bool = True) -> Branch:
+                    tol: float = 1e-12, locate_folds: bool = True, grid: int | None = None) -> Branch:
     """The branch of periodic orbits born at ``hopf`` (a :class:`~.normal_form.HopfPoint` of
     ``params``' speed and hold), continued in ``parameter`` ("thickness" at the Hopf point's
     speed, or "speed" at its critical thickness).
@@ -160,15 +160,18 @@ def continue_branch(params: NipParameters, hopf, parameter: str = "thickness", r
     range_: (lo, hi) of the parameter [m or m/s] (default ± 30 % of the Hopf value); the branch
     stops when it leaves it, after ``max_points`` orbits, or when y's amplitude exceeds
     ``max_amplitude`` × δ0. step / max_step: arclength steps (the amplitude of y is in units of
-    δ0, ω and p relative to their Hopf values); start_amplitude: the first orbit's fundamental
-    of y [δ0]. folds are located to the corrector tolerance (``locate_folds``)."""
+    δ0, ω relative to its Hopf value, p relative to 10 % of its Hopf value); start_amplitude: the first orbit's fundamental
+    of y [δ0]; grid: AFT points per period (:class:`.orbits.Balance`). Folds are located to the
+    corrector tolerance (``locate_folds``)."""
     if parameter not in PARAMETERS:
         raise ValueError(f"parameter = {parameter!r} must be one of {', '.join(PARAMETERS)}")
     if not (isinstance(max_points, int) and max_points >= 1):
         raise ValueError(f"max_points = {max_points!r} must be an integer >= 1")
-    first, bal = orbit_at_amplitude(params, hopf, start_amplitude, parameter, harmonics, floquet=floquet, tol=tol)
+    first, bal = orbit_at_amplitude(params, hopf, start_amplitude, parameter, harmonics, floquet=floquet, tol=tol,
+                                    grid=grid)
     p_ref = bal.p_ref
-    lo, hi = (0.7 * p_ref, 1.3 * p_ref) if range_ is None else (float(range_[0]), float(range_[1]))
+    p_hopf = getattr(bal.base, bal.attr)
+    lo, hi = (0.7 * p_hopf, 1.3 * p_hopf) if range_ is None else (float(range_[0]), float(range_[1]))
     if not lo < hi:
         raise ValueError(f"range_ = {range_!r} must be (lo, hi) with lo < hi")
     branch = Branch(parameter, hopf, [first])
@@ -212,7 +215,7 @@ def continue_branch(params: NipParameters, hopf, parameter: str = "thickness", r
             branch.stop_reason = f"amplitude of y above {max_amplitude:g} δ0"
             break
         x, t = x_new, t_new
-        ds = min(max_step, ds * (1.4 if nfev <= 6 else 1.0 if nfev <= 12 else 0.6))
+        ds = min(max_step, ds * (1.4 if nfev <= 8 else 1.15 if nfev <= 14 else 0.7))
     else:
         branch.stop_reason = f"{max_points} points"
     return branch

@@ -46,13 +46,16 @@ __all__ = ["PARAMETERS", "Orbit", "Balance", "Hill", "periodic_orbit", "orbit_at
 
 #: Continuation parameters: name -> SI attribute of NipParameters.
 PARAMETERS = {"thickness": "thickness_m", "speed": "speed_mps"}
+#: Scale of the free parameter among the unknowns: p/(PARAMETER_WEIGHT p_c), so that a 10 %
+#: change of the parameter weighs like an amplitude change of δ0 in the arclength.
+PARAMETER_WEIGHT = 0.1
 #: Default number of harmonics K (docs/analysis.md "Periodic orbits": convergence table).
 DEFAULT_HARMONICS = 32
 
 
 def _grid_size(harmonics: int) -> int:
-    """AFT grid M_t: a power of two ≥ 8 K (aliasing of the force's harmonics above K)."""
-    return max(256, 1 << int(math.ceil(math.log2(8 * harmonics))))
+    """AFT grid M_t: a power of two ≥ 16 K (the force has harmonics above K; their aliases)."""
+    return max(512, 1 << int(math.ceil(math.log2(16 * harmonics))))
 
 
 def _force_partials(delta, delta_tau, pv, active):
@@ -72,19 +75,22 @@ class Balance:
     """The harmonic-balance equations of one parameter family (see the module docstring).
 
     ``base``: parameters; ``parameter``: "thickness" or "speed" (the free one), scaled by
-    ``p_ref`` [m or m/s]; ``y_ref`` [m] and ``n_ref`` [N] scale y and the residual.
+    ``p_ref`` [m or m/s]; ``y_ref`` [m] and ``n_ref`` [N] scale y and the residual; ``grid``:
+    AFT points per period M_t (default a power of two ≥ 16 K, at least 512).
     Coefficient vector c (length 2K + 1): [c_0, a_1, b_1, …, a_K, b_K] of u = y/y_ref.
     """
 
     def __init__(self, base: NipParameters, parameter: str, harmonics: int, y_ref: float, n_ref: float,
-                 p_ref: float):
+                 p_ref: float, grid: int | None = None):
         if parameter not in PARAMETERS:
             raise ValueError(f"parameter = {parameter!r} must be one of {', '.join(PARAMETERS)}")
         if not (isinstance(harmonics, int) and 2 <= harmonics <= 2000):
             raise ValueError(f"harmonics = {harmonics!r} must be an integer in [2, 2000]")
         self.base, self.parameter, self.attr = base, parameter, PARAMETERS[parameter]
         self.K, self.y_ref, self.n_ref, self.p_ref = harmonics, y_ref, n_ref, p_ref
-        self.nt = _grid_size(harmonics)
+        self.nt = _grid_size(harmonics) if grid is None else int(grid)
+        if self.nt < 4 * harmonics + 2:
+            raise ValueError(f"grid = {grid!r} must be at least 4 K + 2 = {4 * harmonics + 2} points")
         k = np.arange(1, harmonics + 1)
         th = 2 * np.pi * np.arange(self.nt) / self.nt
         self.kk = np.repeat(k, 2)                                 # harmonic of each a/b entry
@@ -232,6 +238,7 @@ class Orbit:
     omega: float
     residual: float
     harmonics: int
+    grid: int = 512
     amplitude_x1_m: float = math.nan
     amplitude_x2_m: float = math.nan
     amplitude_y_m: float = math.nan
@@ -341,7 +348,7 @@ class Orbit:
 
 def _make_orbit(bal: Balance, c, omega, value, res, floquet: bool, guesses=None) -> Orbit:
     orb = Orbit(bal.constants(value)[0], bal.parameter, np.array(c, dtype=float), bal.y_ref, float(omega),
-                float(res), bal.K)
+                float(res), bal.K, bal.nt)
     orb.measure()
     if floquet:
         mult, triv, lams = floquet_multipliers(orb, guesses)
@@ -365,7 +372,7 @@ def periodic_orbit(params: NipParameters, guess: Orbit, *, harmonics: int | None
     Raises RuntimeError if Newton does not converge."""
     k = guess.harmonics if harmonics is None else harmonics
     bal = Balance(params, guess.parameter, k, guess.y_ref_m, params.static_force_N,
-                  getattr(params, PARAMETERS[guess.parameter]))
+                  getattr(params, PARAMETERS[guess.parameter]), grid=None if harmonics else guess.grid)
     value = getattr(params, bal.attr)
     omega_ref = guess.omega
     x0 = np.r_[np.delete(_resize(guess.coefficients, k), 2), 1.0]
@@ -379,11 +386,13 @@ def periodic_orbit(params: NipParameters, guess: Orbit, *, harmonics: int | None
     res = float(np.max(np.abs(fun(sol.x)[0])))
     if not (sol.success or res < 1e-10):
         raise RuntimeError(f"periodic orbit did not converge at {bal.attr} = {value:g}: {sol.message}")
+    guesses = guess.exponents if len(guess.exponents) else None
     return _make_orbit(bal, np.insert(sol.x[:-1], 2, 0.0), sol.x[-1] * omega_ref, value, res, floquet, guesses)
 
 
 def orbit_at_amplitude(params: NipParameters, hopf, amplitude_y_ref: float, parameter: str = "thickness",
-                       harmonics: int = DEFAULT_HARMONICS, floquet: bool = True, tol: float = 1e-12) -> tuple[Orbit, Balance]:
+                       harmonics: int = DEFAULT_HARMONICS, floquet: bool = True, tol: float = 1e-12,
+                       grid: int | None = None) -> tuple[Orbit, Balance]:
     """The orbit of the branch born at ``hopf`` (a :class:`~.normal_form.HopfPoint`) whose
     fundamental of y has amplitude ``amplitude_y_ref`` × δ0(h_c), solving for ω and the free
     parameter (start: the normal form, r = a/ratio_y_to_x1, h from r² = −g1 (h − h_c)/g2, or
@@ -393,13 +402,13 @@ def orbit_at_amplitude(params: NipParameters, hopf, amplitude_y_ref: float, para
     attr = PARAMETERS.get(parameter)
     if attr is None:
         raise ValueError(f"parameter = {parameter!r} must be one of {', '.join(PARAMETERS)}")
-    p_ref = getattr(pc, attr)
-    bal = Balance(pc, parameter, harmonics, y_ref, n_ref, p_ref)
+    p_ref = PARAMETER_WEIGHT * getattr(pc, attr)
+    bal = Balance(pc, parameter, harmonics, y_ref, n_ref, p_ref, grid)
     omega_c = 2 * math.pi * hopf.chatter_frequency_Hz
     r = amplitude_y_ref * y_ref / hopf.ratio_y_to_x1
     dh = -hopf.g2 * r**2 / hopf.g1                   # h − h_c on the normal-form branch
     h = hopf.critical_inverse_thickness_per_m + dh
-    value0 = 1.0 / h if parameter == "thickness" else p_ref
+    value0 = 1.0 / h if parameter == "thickness" else getattr(pc, attr)
     omega0 = omega_c + hopf.g4 * r**2
     c0 = np.zeros(2 * harmonics + 1)
     c0[1] = amplitude_y_ref
@@ -411,9 +420,7 @@ def orbit_at_amplitude(params: NipParameters, hopf, amplitude_y_ref: float, para
         return r_, np.column_stack([np.delete(jc, [1, 2], axis=1), jw * omega_c, jp])
 
     z0 = np.r_[np.delete(c0, [1, 2]), omega0 / omega_c, value0 / p_ref]
-    if parameter == "speed":
-        # no closed form for the speed distance: one Newton pass from the Hopf speed
-        z0[-1] = 1.0
+    # (speed: no closed form for the distance; Newton starts from the Hopf speed)
     sol = root(fun, z0, jac=True, method="hybr", options={"xtol": tol})
     res = float(np.max(np.abs(fun(sol.x)[0])))
     if not (sol.success or res < 1e-10):
@@ -469,7 +476,7 @@ class Hill:
 
     def __init__(self, orbit: Orbit):
         p = orbit.params
-        bal = Balance(p, orbit.parameter, orbit.harmonics, orbit.y_ref_m, 1.0, 1.0)
+        bal = Balance(p, orbit.parameter, orbit.harmonics, orbit.y_ref_m, 1.0, 1.0, orbit.grid)
         value = getattr(p, bal.attr)
         _, pv, _, _, tau, polys = bal.constants(value)
         delta, delta_tau, rate, force = bal.samples(orbit.coefficients, orbit.omega, value)
@@ -564,6 +571,11 @@ def floquet_multipliers(orbit: Orbit, guesses=None, count: int = 8) -> tuple[np.
         guesses = [r.value for r in rightmost_roots(a0, a1, orbit.params.delay_s, count=count)]
         guesses += [-0.01 / orbit.period_s, 0.01 / orbit.period_s]   # a real exponent near the trivial one
     lams, trivial = floquet_exponents(orbit, guesses)
+    if not np.isfinite(trivial) or len(lams) == 0:
+        # degenerate Hill problem (at a fold the trivial root is double): the global method
+        mult, triv = monodromy_multipliers(orbit)
+        lams = np.log(mult.astype(complex)) / orbit.period_s
+        return mult, triv, lams
     return _collect(lams, orbit.period_s), complex(np.exp(trivial * orbit.period_s)), lams
 
 
