@@ -151,7 +151,7 @@ def test_speed_fold_located():
     assert hp.kind == "subcritical"
     folds = []
     for grid in (2048, 4096):
-        br = continue_branch(p, hp, parameter="speed", max_points=24, range_=(7.3, 9.3), grid=grid)
+        br = continue_branch(p, hp, parameter="speed", max_points=30, range_=(7.3, 9.3), grid=grid)
         assert len(br.folds) == 1
         folds.append(br.folds[0])
     v1, v2 = folds[0].value, folds[1].value
@@ -163,10 +163,15 @@ def test_speed_fold_located():
     assert not st[:k - 1].any() and st[k + 1:].all()
     before = min(br.orbits[:k], key=lambda o: abs(o.speed_mps * 60 - 470.0))
     assert _end_ratio(before, 0.9) < 0.9 and _end_ratio(before, 1.1) > 1.0
+    # the stable side: started 0.2 % inside or 2 % outside the orbit's shape, the nip returns
+    # to it (2 % inside decays: the unstable orbit is only 0.4 % below, so near the fold; a
+    # cosine start of the same amplitude decays too: the shape, 38 % contact loss, matters)
     after = br.orbits[-1]
-    assert after.speed_mps < v2 * 1.05
-    sim, _ = settled_amplitude(after.params, after.amplitude_x1_m, 40.0, tail_s=2.0, dt_s=1e-4, omega=after.omega)
-    assert after.amplitude_x1_m == pytest.approx(sim, rel=5e-3)
+    assert after.stable and after.max_multiplier < 0.98
+    mono, _ = monodromy_multipliers(after)
+    assert np.abs(mono[0]) == pytest.approx(after.max_multiplier, abs=1e-3)
+    assert _end_ratio(after, 0.998) == pytest.approx(1.0, abs=1e-3)
+    assert _end_ratio(after, 1.02) == pytest.approx(1.0, abs=1e-3)
 
 
 def test_bad_input():
