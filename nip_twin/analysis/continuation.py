@@ -132,19 +132,25 @@ class _Stepper:
         self.bal, self.omega_ref, self.tol = bal, omega_ref, tol
 
     def correct(self, x, t, ds):
-        """Corrected point from x along t by ds; (x_new, J(x_new), nfev) or None."""
+        """Corrected point from x along t by ds; (x_new, J(x_new), nfev, max |R|) or None."""
         pred = x + ds * t
+        bal, om = self.bal, self.omega_ref
 
         def fun(z):
-            r, j = self.bal.full(z, self.omega_ref)
-            return np.r_[r, t @ (z - pred)], np.vstack([j, t])
+            c, omega, value = bal.unpack(z, om)
+            return np.r_[bal.residual(c, omega, value), t @ (z - pred)]
+
+        def jac(z):
+            return np.vstack([bal.full(z, om)[1], t])
 
         try:
-            sol = root(fun, pred, jac=True, method="hybr", options={"xtol": self.tol})
-        except (ValueError, FloatingPointError):
+            sol = root(fun, pred, jac=jac, method="hybr", options={"xtol": self.tol})
+        except (ValueError, FloatingPointError, np.linalg.LinAlgError):
             return None
-        r, j = self.bal.full(sol.x, self.omega_ref)
-        if not np.all(np.isfinite(sol.x)) or np.max(np.abs(r)) > 1e-9:
+        if not np.all(np.isfinite(sol.x)):
+            return None
+        r, j = bal.full(sol.x, om)
+        if np.max(np.abs(r)) > 1e-9:
             return None
         return sol.x, j, sol.nfev, float(np.max(np.abs(r)))
 

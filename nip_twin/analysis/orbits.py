@@ -49,6 +49,9 @@ PARAMETERS = {"thickness": "thickness_m", "speed": "speed_mps"}
 #: Scale of the free parameter among the unknowns: p/(PARAMETER_WEIGHT p_c), so that a 10 %
 #: change of the parameter weighs like an amplitude change of δ0 in the arclength.
 PARAMETER_WEIGHT = 0.1
+#: Harmonics of the perturbation in the Hill matrix (docs/analysis.md: multipliers converge
+#: to 1e-6 at 16 in contact; with contact loss the AFT grid limits them, not this).
+HILL_HARMONICS = 16
 #: Default number of harmonics K (docs/analysis.md "Periodic orbits": convergence table).
 DEFAULT_HARMONICS = 32
 
@@ -430,7 +433,7 @@ def orbit_at_amplitude(params: NipParameters, hopf, amplitude_y_ref: float, para
     return _make_orbit(bal, c, sol.x[-2] * omega_c, sol.x[-1] * p_ref, res, floquet, guesses), bal
 
 
-def hopf_guesses(pc: NipParameters, hopf, amplitude_x1_m: float, count: int = 8) -> list[complex]:
+def hopf_guesses(pc: NipParameters, hopf, amplitude_x1_m: float, count: int = 6) -> list[complex]:
     """Floquet-exponent guesses for a small orbit born at ``hopf``: the rightmost characteristic
     roots of the equilibrium at the Hopf point (the orbit's exponents at zero amplitude, mod iω),
     with the critical pair replaced by the normal form's nontrivial exponent 2 g2 r²."""
@@ -472,16 +475,16 @@ class Hill:
     det T(λ) = 0 are the exponents of the full 4-dimensional problem (the 2-DOF Hill matrix
     reduced by its Schur complement: no root is lost, for identical rolls the symmetric mode is
     the factor P). μ = e^{λT}; λ is defined mod iω. Newton on det T: λ ← λ − 1/tr(T⁻¹T′),
-    deflated by the roots already found (and their images ± iω)."""
+    deflated by the roots already found and their images ± iω."""
 
-    def __init__(self, orbit: Orbit):
+    def __init__(self, orbit: Orbit, harmonics: int | None = None):
         p = orbit.params
         bal = Balance(p, orbit.parameter, orbit.harmonics, orbit.y_ref_m, 1.0, 1.0, orbit.grid)
         value = getattr(p, bal.attr)
         _, pv, _, _, tau, polys = bal.constants(value)
         delta, delta_tau, rate, force = bal.samples(orbit.coefficients, orbit.omega, value)
         ga, gb, gc = _force_partials(delta, delta_tau, pv, force > 0.0)
-        k = orbit.harmonics
+        k = min(orbit.harmonics, HILL_HARMONICS) if harmonics is None else int(harmonics)
         idx = np.subtract.outer(np.arange(2 * k + 1), np.arange(2 * k + 1)) + 2 * k
         self.qa, self.qb, self.qc = (_toeplitz_coeffs(g, 2 * k)[idx] for g in (ga, gb, gc))
         self.kw = 1j * orbit.omega * np.arange(-k, k + 1)
@@ -500,9 +503,10 @@ class Hill:
         dt = np.diag(d1 * p2 + p1 * d2) + ds[:, None] * q + s[:, None] * dq
         return t, dt
 
-    def newton(self, lam0, deflate=(), tol=1e-12, maxiter=60, images=3):
-        """Root of det T near ``lam0`` (Im in (−ω/2, ω/2]), deflated by ``deflate`` and their
-        images ± j iω (j ≤ ``images``); NaN if Newton does not converge."""
+    def newton(self, lam0, deflate=(), tol=1e-10, maxiter=40, images=3):
+        """Root of det T near ``lam0`` (Im in (−ω/2, ω/2]) by Newton, λ ← λ − 1/(tr(T⁻¹T′) −
+        Σ 1/(λ − d)), deflated by ``deflate`` and their images ± j iω (j ≤ ``images``); NaN if
+        it does not converge."""
         lam = complex(lam0)
         shifts = 1j * self.omega * np.arange(-images, images + 1)
         poles = np.array([d + s for d in deflate for s in shifts], dtype=complex)
@@ -512,9 +516,12 @@ class Hill:
                 g = np.trace(np.linalg.solve(t, dt))
             except np.linalg.LinAlgError:
                 break
-            if len(poles):
-                g -= np.sum(1.0 / (lam - poles))
-            step = 1.0 / g
+            with np.errstate(divide="ignore", invalid="ignore"):
+                if len(poles):
+                    g -= np.sum(1.0 / (lam - poles))
+                step = 1.0 / g
+            if not np.isfinite(step):
+                break
             lam -= step
             if abs(step) <= tol * (1.0 + abs(lam)):
                 n = math.floor(lam.imag / self.omega + 0.5)
