@@ -115,6 +115,30 @@ def tables():
             print(f"| {k} | {g} | {60 * f.value:.7f} | {1e6 * f.orbit.amplitude_x1_m:.3f} | "
                   f"{100 * f.orbit.contact_loss_fraction:.1f} | {f.orbit.max_multiplier:.5f} |")
 
+    print("\n### Folds in the default parameters' range (hold load; 490 m/min in 0.7–1.4 mm, 1 mm in "
+          "480–540 m/min)\n")
+    print("| parameter | Hopf point | kind | orbits | end of branch | folds | stability changes |")
+    print("|---|---|---|---|---|---|---|")
+    from nip_twin.analysis.stability import thickness_crossings
+
+    for c in thickness_crossings(p, 0.7e-3, 1.4e-3):
+        h = normal_form(p, c.value)
+        br = continue_branch(p, h, max_points=80, range_=(0.7e-3, 1.4e-3))
+        _scan_row("thickness", f"{1e3 * h.critical_thickness_m:.5f} mm", h, br, 1e3, "mm")
+    at_default = []
+    for c in speed_crossings(p, 8.0, 9.0):
+        h = normal_form(p.replace(speed_mps=c.value), 1e-3)
+        br = continue_branch(p, h, parameter="speed", max_points=80, range_=(7.3, 9.3))
+        _scan_row("speed", f"{60 * c.value:.4f} m/min", h, br, 60.0, "m/min")
+        at_default += [(60 * c.value, r) for r in br.at(p.speed_mps)]
+    print(f"\nOrbits at the default operating point ({60 * p.speed_mps:g} m/min, 1 mm; Branch.at):\n")
+    print("| branch from [m/min] | x1 [µm] | force swing [kN] | f [Hz] | contact lost [%] | |μ|max | stable |")
+    print("|---|---|---|---|---|---|---|")
+    for v, r in at_default:
+        print(f"| {v:.4f} | {1e6 * r['amplitude_x1_m']:.1f} | {1e-3 * r['amplitude_force_N']:.1f} | "
+              f"{r['frequency_Hz']:.3f} | {100 * r['contact_loss_fraction']:.1f} | {r['max_multiplier']:.4f} | "
+              f"{r['stable']} |")
+
     print("\n### The orbit beside the normal form and the simulation (480 m/min)\n")
     print("| hold | edge s_c [mm] | kind | μ | s [mm] | normal form x1 [µm] | orbit x1 [µm] | simulation x1 [µm] "
           "| orbit/sim − 1 | normal form/sim − 1 | orbit |μ|max | stable | contact lost [%] |")
@@ -146,6 +170,17 @@ def tables():
                 print(f"| {hold} | {1e3 * h.critical_thickness_m:.5f} | {h.kind} | {mu:.2f} | {1e3 * s:.5f} | "
                       f"{1e6 * nf:.4f} | {1e6 * o.amplitude_x1_m:.4f} | {simtxt} | {rel} | {nfrel} | "
                       f"{o.max_multiplier:.5f} | {o.stable} | {100 * o.contact_loss_fraction:.1f} |")
+
+
+def _scan_row(name, where, h, br, scale, unit):
+    st = br.stable
+    changes = [f"{scale * br.values[i]:.4f} → {'stable' if st[i] else 'unstable'}"
+               for i in range(1, len(st)) if st[i] != st[i - 1]]
+    folds = [f"{scale * f.value:.6f} {unit} (x1 {1e6 * f.orbit.amplitude_x1_m:.1f} µm, contact lost "
+             f"{100 * f.orbit.contact_loss_fraction:.0f} %)" for f in br.folds]
+    print(f"| {name} | {where} | {h.kind} | {len(br.orbits)} | {scale * br.values[-1]:.4f} {unit}, x1 "
+          f"{1e6 * br.amplitude_x1_m[-1]:.0f} µm ({br.stop_reason}) | {'; '.join(folds) or 'none'} | "
+          f"{', '.join(changes) or 'none'} |")
 
 
 if __name__ == "__main__":

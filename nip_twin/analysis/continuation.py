@@ -17,7 +17,7 @@ shown in docs/analysis.md).
 
 The branch starts from the Hopf normal form: the first orbit has a small fixed amplitude of
 y's fundamental (:func:`.orbits.orbit_at_amplitude`), the first tangent points to growing
-amplitude. Floquet exponents are tracked point to point (Newton on the Hill matrix from the
+amplitude. A branch that returns to zero amplitude ends there (it joins two Hopf points). Floquet exponents are tracked point to point (Newton on the Hill matrix from the
 previous point's exponents, :func:`.orbits.floquet_exponents`), which makes every point's
 stability cost a few milliseconds.
 """
@@ -207,6 +207,10 @@ def continue_branch(params: NipParameters, hopf, parameter: str = "thickness", r
         x_new, jac_new, nfev, res = step_out
         t_new = _tangent(jac_new, t)
         value = x_new[-1] * p_ref
+        if x_new[1] <= 0.0:
+            # the fundamental passed through zero: the branch ended on another Hopf point
+            branch.stop_reason = f"reached a Hopf point (zero amplitude) near {parameter} = {value:.6g}"
+            break
         if not lo <= value <= hi:
             branch.stop_reason = f"left the range at {parameter} = {value:.6g}"
             break
