@@ -45,7 +45,7 @@ def main(argv=None):
     if args.table:
         tables()
         return
-    from nip_twin.analysis.orbits import monodromy_multipliers
+    from nip_twin.analysis.floquet import monodromy_multipliers
     from nip_twin.integrator import simulate
     from nip_twin.params import NipParameters
 

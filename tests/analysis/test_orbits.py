@@ -14,8 +14,8 @@ import pytest
 from nip_twin.analysis.bifurcation import settled_amplitude
 from nip_twin.analysis.continuation import continue_branch
 from nip_twin.analysis.normal_form import normal_form
-from nip_twin.analysis.orbits import (floquet_multipliers, monodromy_multipliers, orbit_at_amplitude,
-                                      orbit_start, periodic_orbit)
+from nip_twin.analysis.floquet import floquet_multipliers, monodromy_multipliers
+from nip_twin.analysis.orbits import orbit_at_amplitude, orbit_start, periodic_orbit
 from nip_twin.analysis.stability import speed_crossings
 from nip_twin.integrator import NipIntegrator
 from nip_twin.params import NipParameters
