@@ -140,7 +140,6 @@ def test_harmonic_convergence_in_contact():
     assert e8 < 1e-7 and e8 < e4 / 100
 
 
-@pytest.mark.slow
 def test_speed_fold_located():
     # default parameters (hold load, 1 mm): the subcritical branch born at 502.46 m/min turns
     # back at a fold near 462.30 m/min (in contact loss, 38 % of the period) and returns
