@@ -180,3 +180,28 @@ def test_bag_info_and_recover(tmp_path):
     r = run("bag", "info", str(bad), check=False)
     assert r.returncode == 2 and "bad.mcap" in r.stderr and "not an MCAP file" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_orbits_branch_in_thickness_and_in_speed(tmp_path):
+    """`nip-twin orbits`: the supercritical branch at 480 m/min is stable and below the normal
+    form away from the crossing; the subcritical branch in speed at 1 mm turns at a fold
+    (462.30 m/min, docs/analysis.md) and comes back stable."""
+    plot = tmp_path / "b.png"
+    out = json.loads(run("orbits", "--speed-mpm", "480", "--hold", "penetration", "--near-mm", "1.03",
+                         "--range-mm", "0.95", "1.1", "--points", "12", "--json", "--plot", str(plot)).stdout)
+    rows = out["points"]
+    assert out["hopf_point"]["kind"] == "supercritical" and len(rows) >= 5
+    assert all(r["stable"] for r in rows) and out["folds"] == []
+    s = [r["thickness_m"] for r in rows]
+    a = [r["amplitude_x1_m"] for r in rows]
+    assert s == sorted(s, reverse=True) and a == sorted(a)              # grows towards thinner covers
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    sp = json.loads(run("orbits", "--near-mpm", "502", "--range-mpm", "440", "560", "--points", "80",
+                        "--json").stdout)
+    assert sp["hopf_point"]["kind"] == "subcritical" and not sp["points"][0]["stable"]
+    assert len(sp["folds"]) == 1 and abs(sp["folds"][0]["value"] * 60 - 462.30) < 0.02
+    assert sp["points"][-1]["stable"] and "Hopf point" in sp["stop_reason"]
+    text = run("orbits", "--near-mpm", "502", "--range-mpm", "440", "560", "--points", "80").stdout
+    assert "fold at 462.30" in text and "| yes |" in text and "| no |" in text
+    r = run("orbits", "--speed-mpm", "480", "--near-mm", "1.05", "--range-mm", "1.1", "1.2", check=False)
+    assert r.returncode == 2 and "does not contain the crossing" in r.stderr

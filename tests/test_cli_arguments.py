@@ -36,6 +36,7 @@ MINIMAL = {
     "report": ["--out", "{tmp}/report"],
     "replay": ["{bag}"],
     "predict": [],
+    "orbits": [],
     "bag info": ["{bag}"],
     "bag recover": ["{bag}", "{tmp}/recovered"],
 }

@@ -10,6 +10,8 @@ Sub-commands (``nip-twin CMD --help`` for each; optional flags in brackets)::
     nip-twin stability [--speed-mpm V] [--thickness-mm S] [--range-mm LOW HIGH] [--json]
     nip-twin check-normal-form --near-mm S [--speed-mpm V] [--distances 0.01 0.02 0.05]
     nip-twin predict [--speed-mpm V] [--thickness-mm S] [--json]   # the monitor's prediction
+    nip-twin orbits [--speed-mpm V] [--near-mm S] [--range-mm LOW HIGH] [--json] [--plot F.png]
+    nip-twin orbits --near-mpm V [--thickness-mm S] [--range-mpm LOW HIGH]   # a branch in speed
     nip-twin chart --out chart.png [--n N]
     nip-twin bifurcation --out fig.png [--speed-mpm V]
     nip-twin report --out DIR
@@ -29,7 +31,7 @@ import os
 import sys
 
 from ..params import ParameterError
-from . import analysis, figures, recordings
+from . import analysis, figures, orbits, recordings
 from .args import ArgumentParser
 
 __all__ = ["build_parser", "main"]
@@ -38,7 +40,7 @@ __all__ = ["build_parser", "main"]
 def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog="nip-twin", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (analysis, figures, recordings):
+    for module in (analysis, orbits, figures, recordings):
         module.register(sub)
     return ap
 
