@@ -31,16 +31,12 @@ import numpy as np
 from .estimators import EstimatorConfig, OnlineVibrationEstimator, VibrationEstimate
 from .params import NipParameters
 from .prediction_worker import PredictionWorker
+from .signals import SIGNAL_TEXT, SIGNAL_UNITS, SIGNALS  # measured quantities, units, names in text
 
 __all__ = ["SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
            "cycle_extrapolation", "CHECKED_RELATIVE_DISTANCE", "PredictionWorker", "Thresholds",
            "MonitorStatus", "VibrationMonitor", "classify",
            "format_summary"]
-
-#: Measured quantities the monitor understands, their units and their names in text.
-SIGNALS = ("x1", "x1_minus_x2", "force")
-SIGNAL_UNITS = {"x1": "m", "x1_minus_x2": "m", "force": "N"}
-SIGNAL_TEXT = {"x1": "x1", "x1_minus_x2": "x1 - x2", "force": "contact force"}
 
 
 class Regime:

@@ -4,8 +4,8 @@ The nip parameters' descriptors come from the library's spec table
 (:data:`nip_twin.params.SPECS`: description with units, allowed range), so a node and the
 library never disagree on what is allowed; the library still validates every value.
 
-A node's own parameters are tables ``name -> (default, description, (low, high) or None)``,
-declared and checked at start by :func:`declare_node_parameters`: the descriptor carries the
+A node's own parameters are tables ``name -> (default, description, (low, high) or None)``
+(:mod:`nip_twin.nodes._parameters` holds them all), declared and checked at start by :func:`declare_node_parameters`: the descriptor carries the
 range (rclpy refuses values outside it, NaN included, before any callback) and
 ``additional_constraints`` states what is allowed in words (``ros2 param describe`` shows it);
 the check after declaring catches what a closed rclpy range lets through (an open lower
@@ -29,10 +29,11 @@ from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from nip_twin.nodes._parameters import INT_MAX, all_node_parameter_names
 from nip_twin.params import ParameterError
 
-#: Largest integer range bound (rclpy's IntegerRange is int64).
-INT_MAX = 2**63 - 1
+__all__ = ["INT_MAX", "nip_parameter_descriptor", "node_parameter_descriptor", "check_node_parameter",
+           "declare_node_parameters", "allowed_text", "CheckedNode"]
 
 
 def _interval(low, high, low_open=False) -> str:
@@ -141,15 +142,6 @@ def _command_line_parameter_names(argv) -> set:
         elif in_ros and arg in ("-p", "--param") and i + 1 < len(argv):
             names.add(argv[i + 1].split(":=", 1)[0].rsplit(":", 1)[-1])
     return names
-
-
-def all_node_parameter_names() -> set:
-    """Every parameter name some nip_twin node declares (its own tables and the nip parameters)."""
-    from nip_twin.nodes import monitor, recorder, replay, simulator
-    from nip_twin.params import SPECS
-
-    return ({s.name for s in SPECS} | set(simulator.NODE_PARAMETERS) | set(monitor.NODE_PARAMETERS)
-            | set(monitor.THRESHOLD_PARAMETERS) | set(recorder.NODE_PARAMETERS) | set(replay.NODE_PARAMETERS))
 
 
 class CheckedNode(Node):

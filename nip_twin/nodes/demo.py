@@ -61,11 +61,11 @@ def _bag_counts(path: str) -> dict:
 def run(duration_s: float, params_file: str, overrides: dict, bag: str, out=sys.stdout) -> int:
     from nip_twin.params import SPECS, NipParameters, ParameterError
 
-    from nip_twin.nodes import monitor, simulator
+    from nip_twin.nodes._parameters import monitor_parameters, simulator_parameters, threshold_table
 
     nip_names = {s.name for s in SPECS}
-    sim_names = nip_names | set(simulator.NODE_PARAMETERS)
-    mon_names = nip_names | set(monitor.NODE_PARAMETERS) | set(monitor.THRESHOLD_PARAMETERS)
+    sim_names = nip_names | set(simulator_parameters())
+    mon_names = nip_names | set(monitor_parameters()) | set(threshold_table())
     unknown = sorted(set(overrides) - sim_names - mon_names)
     if unknown:
         print(f"demo: unknown parameter(s) {', '.join(map(repr, unknown))}: -p takes the simulator's "

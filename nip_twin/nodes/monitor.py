@@ -18,8 +18,8 @@ topic                  type                                        used when
 ``/diagnostics``       ``diagnostic_msgs/DiagnosticArray`` (out)   at ``status_rate_Hz``
 =====================  ==========================================  ===============================
 
-(``input_topic`` overrides the input topic name.) Sample timestamps come from the message
-headers; staleness is measured in wall time (a stopped /clock cannot hide a stopped input).
+(``input_topic`` overrides the input topic name; :mod:`nip_twin.signals` reads each message:
+field, unit, stamp, contact-lost rule.) Sample timestamps come from the message headers; staleness is measured in wall time (a stopped /clock cannot hide a stopped input).
 
 The sample callback only updates the estimators (constant cost). The prediction for an
 operating point is computed in a worker process and cached (``nip_twin.monitor.PredictionWorker``);
@@ -27,7 +27,10 @@ until it is ready the status says ``prediction_state: pending``. The status time
 steady clock.
 
 Operating point: from the ``operating_point`` topic (speed, thickness, hold, load or
-penetration; the other nip parameters are this node's own parameters) or, with
+penetration; the other nip parameters are this node's own parameters; when the message's
+delay, or the nominal force or penetration it does not hold, differs from what this node's
+parameters give there — its sender runs on another parameter file — the node warns once per
+change, and the status and diagnostics say so at level WARN or above) or, with
 ``operating_point_source:=parameters``, from the node's nip parameters (the names of
 ``NipParameters`` SPECS; changeable at run time; a bad value is rejected with the library's
 message and the previous one is kept).
@@ -39,6 +42,7 @@ prediction still pending) the node prints one summary line,
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -53,79 +57,28 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from nip_twin.estimators import EstimatorConfig
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters, nip_parameter_descriptor
+from nip_twin.nodes._parameters import (MONITOR_CHOICES, MONITOR_OPEN_LOW, check_monitor_rates,
+                                        monitor_parameters, threshold_open_low, threshold_table)
 from nip_twin.nodes._startup import create_node
-from nip_twin.monitor import (PredictionWorker, Thresholds, VibrationMonitor,
+from nip_twin.monitor import (Level, PredictionWorker, Thresholds, VibrationMonitor,
                               format_summary)
 from nip_twin.params import SPECS, NipParameters, ParameterError
+from nip_twin.signals import STANDARD_INPUTS, SignalSelector, input_spec
 from nip_twin_msgs.msg import NipState, OperatingPoint, VibrationStatus
 
 __all__ = ["MonitorNode", "main", "NODE_PARAMETERS", "THRESHOLD_PARAMETERS"]
 
 _NIP_NAMES = {s.name for s in SPECS}
-INPUTS = {"state": "state", "displacement": "displacement", "force": "contact_force"}
+#: input kind -> default topic (how each is read: nip_twin.signals.STANDARD_INPUTS)
+INPUTS = {kind: k.topic for kind, k in STANDARD_INPUTS.items()}
+_MSG_CLASSES = {"state": NipState, "displacement": PointStamped, "force": WrenchStamped}
 
-#: Read-only node parameters: name -> (default, description, (low, high) or None).
-NODE_PARAMETERS = {
-    "nip_name": ("nip", "name of the nip: diagnostics hardware_id and status nip_name", None),
-    "input": ("state", "input kind: 'state' (NipState), 'displacement' (PointStamped, point.x [m]) "
-              "or 'force' (WrenchStamped, force.x [N])", None),
-    "signal": ("x1_minus_x2", "measured quantity for input state/displacement: 'x1' or "
-               "'x1_minus_x2' (input force: always the force)", None),
-    "input_topic": ("", "input topic; empty: 'state', 'displacement' or 'contact_force' by input", None),
-    "operating_point_source": ("topic", "'topic' (operating_point messages) or 'parameters' "
-                               "(this node's nip parameters)", None),
-    "sample_rate_Hz": (1000.0, "nominal rate of the input samples [Hz]", (1.0, 100000.0)),
-    "freq_min_Hz": (20.0, "lower edge of the expected vibration band [Hz]", (0.1, 10000.0)),
-    "freq_max_Hz": (300.0, "upper edge of the expected vibration band [Hz]", (0.2, 50000.0)),
-    "status_rate_Hz": (10.0, "rate of vibration_status and /diagnostics [Hz]", (0.1, 1000.0)),
-    "queue_depth": (2000, "input subscription depth (samples buffered while the executor is busy)",
-                    (10, 1000000)),
-    "duration_s": (0.0, "stop after this much input time, print the summary, exit 0; 0 = run until "
-                   "shut down [s]", (0.0, 1.0e7)),
-    "log_period_s": (5.0, "period of the comparison log line; 0 = only the final summary [s]",
-                     (0.0, 3600.0)),
-    "prediction_worker": ("process", "where predictions are computed: 'process' or 'thread'", None),
-    "executor": ("events", "rclpy executor: 'events' (rclpy.experimental.EventsExecutor, C++: far less "
-                 "CPU per sample) or 'single_threaded'", None),
-}
-_CHOICES = {"input": tuple(INPUTS), "signal": ("x1", "x1_minus_x2"),
-            "operating_point_source": ("topic", "parameters"), "prediction_worker": ("process", "thread"),
-            "executor": ("events", "single_threaded")}
-
-#: Run-time changeable thresholds (nip_twin.monitor.Thresholds fields).
-THRESHOLD_PARAMETERS = {name: getattr(Thresholds(), name) for name in Thresholds.RANGES}
-_THRESHOLD_DOC = {
-    "growth_threshold_per_s": "growth rate above which the vibration counts as growing (below minus it: decaying) [1/s]",
-    "near_cycle_fraction": "fraction of the subcritical cycle amplitude at which a stable nip is STABLE_NEAR_CYCLE (WARN) [1]",
-    "growth_mismatch_per_s": "|measured growth - Re lambda| above which the model disagrees (WARN) [1/s]",
-    "min_amplitude": "amplitude at or below which there is no vibration (sensor noise; signal units)",
-    "stale_timeout_s": "no accepted sample for this long (wall time): STALE [s]",
-    "contact_lost_hold_s": "CONTACT_LOST held this long after the last contact-lost sample [s]",
-    "settle_s": "after a new prediction, wait this long before comparing growth rates [s]",
-    "rate_tolerance": "relative deviation of the measured sample rate that warns [1]",
-}
-
-
-def _refuses(name: str, value: float) -> bool:
-    try:
-        Thresholds(**{name: value})
-    except ValueError:
-        return True
-    return False
-
-
-#: Thresholds whose lower bound itself is not allowed (as Thresholds checks them).
-_THRESHOLD_OPEN_LOW = frozenset(n for n, (lo, _, _) in Thresholds.RANGES.items() if _refuses(n, lo))
-#: The thresholds as a node-parameter table (an infinite upper bound as 1e300: rclpy's range
-#: check lets a value equal to the bound through, so +inf would reach the callback).
-_THRESHOLD_TABLE = {name: (float(default), _THRESHOLD_DOC[name],
-                           (Thresholds.RANGES[name][0], min(Thresholds.RANGES[name][1], 1e300)))
-                    for name, default in THRESHOLD_PARAMETERS.items()}
-
-
-def _stamp_s(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
+#: Read-only node parameters (the tables: nip_twin.nodes._parameters).
+NODE_PARAMETERS = monitor_parameters()
+#: Run-time changeable thresholds (nip_twin.monitor.Thresholds fields) -> default.
+THRESHOLD_PARAMETERS = {name: default for name, (default, _, _) in threshold_table().items()}
+#: Relative difference at which the operating point's derived values disagree with this node's.
+OPERATING_POINT_RTOL = 1e-6
 
 _NAN = float("nan")
 
@@ -138,12 +91,13 @@ class MonitorNode(CheckedNode):
         defaults = NipParameters.default().to_mapping()
         for spec in SPECS:
             self.declare_parameter(spec.name, defaults[spec.name], nip_parameter_descriptor(spec))
-        declare_node_parameters(self, NODE_PARAMETERS, _CHOICES)
-        declare_node_parameters(self, _THRESHOLD_TABLE, read_only=False, open_low=_THRESHOLD_OPEN_LOW)
+        declare_node_parameters(self, NODE_PARAMETERS, MONITOR_CHOICES, open_low=MONITOR_OPEN_LOW)
+        declare_node_parameters(self, threshold_table(), read_only=False, open_low=threshold_open_low())
         self.refuse_unknown_overrides()
 
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self._own = NipParameters.from_mapping({s.name: g(s.name) for s in SPECS})
+        check_monitor_rates(float(g("sample_rate_Hz")), float(g("freq_min_Hz")), float(g("freq_max_Hz")))
         try:
             thresholds = Thresholds(**{n: float(g(n)) for n in THRESHOLD_PARAMETERS})
             est_cfg = EstimatorConfig(sample_rate_Hz=float(g("sample_rate_Hz")),
@@ -157,7 +111,10 @@ class MonitorNode(CheckedNode):
         self._op_source = str(g("operating_point_source"))
         self._duration = float(g("duration_s"))
         self._log_period = float(g("log_period_s"))
-        topic = str(g("input_topic")) or INPUTS[self._input]
+        self._selector = SignalSelector(input_spec(self._input, self._signal, str(g("input_topic"))))
+        topic = self._selector.spec.topic
+        self._op_msg = None          # the last operating point received (topic source)
+        self._op_mismatch = ""       # how it disagrees with this node's parameters ("": it does not)
 
         self.worker = PredictionWorker(str(g("prediction_worker")), on_ready=self._on_prediction)
         self.core = VibrationMonitor(self._signal, est_cfg.sample_rate_Hz, thresholds,
@@ -172,13 +129,8 @@ class MonitorNode(CheckedNode):
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        if self._input == "state":
-            cb = self._on_state_x1 if self._signal == "x1" else self._on_state_y
-            self.create_subscription(NipState, topic, cb, qos)
-        elif self._input == "displacement":
-            self.create_subscription(PointStamped, topic, self._on_displacement, qos)
-        else:
-            self.create_subscription(WrenchStamped, topic, self._on_force, qos)
+        cb = self._on_sample_delta0 if self._selector.needs_penetration else self._on_sample
+        self.create_subscription(_MSG_CLASSES[self._input], topic, cb, qos)
         if self._op_source == "topic":
             self.create_subscription(OperatingPoint, "operating_point", self._on_operating_point, latched)
         else:
@@ -196,22 +148,13 @@ class MonitorNode(CheckedNode):
             f"status at {g('status_rate_Hz'):g} Hz; prediction worker: {self.worker.mode}")
 
     # ------------------------------------------------------------------ sample path
-    def _on_state_y(self, msg: NipState) -> None:
-        self.core.add_sample(_stamp_s(msg.header.stamp), msg.x1 - msg.x2, msg.contact_lost)
+    def _on_sample(self, msg) -> None:
+        self.core.add_sample(*self._selector.sample(msg))
 
-    def _on_state_x1(self, msg: NipState) -> None:
-        self.core.add_sample(_stamp_s(msg.header.stamp), msg.x1, msg.contact_lost)
-
-    def _on_displacement(self, msg: PointStamped) -> None:
-        v = msg.point.x
-        # x1 − x2 ≤ −δ0 means zero penetration (δ = δ0 + x1 − x2); x1 alone cannot tell.
+    def _on_sample_delta0(self, msg) -> None:
+        # x1 − x2 alone: contact lost at x1 − x2 ≤ −δ0 of the current operating point
         p = self.core.params
-        lost = self._signal == "x1_minus_x2" and p is not None and v <= -p.penetration_m
-        self.core.add_sample(_stamp_s(msg.header.stamp), v, lost)
-
-    def _on_force(self, msg: WrenchStamped) -> None:
-        f = msg.wrench.force.x
-        self.core.add_sample(_stamp_s(msg.header.stamp), f, f <= 0.0)   # a contact cannot pull
+        self.core.add_sample(*self._selector.sample(msg, penetration_m=None if p is None else p.penetration_m))
 
     # ------------------------------------------------------------------ operating point
     def _on_operating_point(self, msg: OperatingPoint) -> None:
@@ -231,6 +174,34 @@ class MonitorNode(CheckedNode):
             self.get_logger().info(f"operating point {params.speed_mps * 60:g} m/min, "
                                    f"{params.thickness_m * 1e3:g} mm (hold {params.hold}): prediction requested")
             self.core.set_operating_point(params)
+        self._op_msg = msg
+        self._check_operating_point()
+
+    def _check_operating_point(self) -> None:
+        """Warn (once per change) when the received operating point's derived values (delay,
+        the nominal force or penetration not held) differ from what this node's parameters
+        give there: its sender runs on other parameters, so the prediction may not be its nip's."""
+        msg, p = self._op_msg, self.core.params
+        if msg is None or p is None:
+            return
+        checks = [("delay", msg.delay, p.delay_s, "s", "cover_circumference_m / speed")]
+        if p.hold == "load":
+            checks.append(("nominal_penetration", msg.nominal_penetration, p.penetration_m, "m",
+                           "the contact law at nominal_force"))
+        else:
+            checks.append(("nominal_force", msg.nominal_force, p.static_force_N, "N",
+                           "the contact law at nominal_penetration"))
+        bad = [f"{name} {got:.6g} {unit} received vs {own:.6g} {unit} from this node's parameters ({how})"
+               for name, got, own, unit, how in checks
+               if not abs(got - own) <= OPERATING_POINT_RTOL * abs(own)]
+        text = ("operating point does not match this node's parameters (its sender runs on other "
+                "parameters?): " + "; ".join(bad)) if bad else ""
+        if text != self._op_mismatch:
+            if text:
+                self.get_logger().warning(text)
+            else:
+                self.get_logger().info("operating point matches this node's parameters again")
+            self._op_mismatch = text
 
     def _on_prediction(self, params, pred, err) -> None:   # worker's thread
         if pred is not None:
@@ -265,11 +236,15 @@ class MonitorNode(CheckedNode):
                 self.core.set_operating_point(new.replace(
                     speed_mps=old_op.speed_mps, thickness_m=old_op.thickness_m, hold=old_op.hold,
                     nominal_force_N=old_op.nominal_force_N, nominal_penetration_m=old_op.nominal_penetration_m))
+                self._check_operating_point()
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ outputs
     def _on_timer(self) -> None:
         st = self.core.status()
+        if self._op_mismatch:
+            st = dataclasses.replace(st, level=max(st.level, Level.WARN),
+                                     message="; ".join(m for m in (st.message, self._op_mismatch) if m))
         self._last_status = st
         self.status_pub.publish(self._status_msg(st))
         self.diag_pub.publish(self._diagnostics(st))
@@ -342,7 +317,7 @@ class MonitorNode(CheckedNode):
         d.hardware_id = self._name
         d.message = st.message
         fmt = lambda v, f=".6g": format(v, f) if isinstance(v, float) else str(v)  # noqa: E731
-        kv = [("regime", st.regime_name), ("signal", f"{st.signal} [{st.signal_unit}]"),
+        kv = [("regime", st.regime_name), ("operating_point_mismatch", self._op_mismatch or "none"), ("signal", f"{st.signal} [{st.signal_unit}]"),
               ("measured_amplitude", fmt(e.amplitude)), ("amplitude_valid", str(e.amplitude_valid)),
               ("measured_frequency_Hz", fmt(e.frequency_Hz)),
               ("measured_growth_rate_per_s", fmt(e.growth_rate_per_s)),

@@ -51,8 +51,9 @@ from rclpy.exceptions import NameValidationException
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from nip_twin.bags import NIP_TOPICS, BagWriter, msgdef_for
-from nip_twin.nodes._descriptors import INT_MAX, CheckedNode, declare_node_parameters
+from nip_twin.bags import BagWriter, msgdef_for
+from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters
+from nip_twin.nodes._parameters import RECORDER_CHOICES, recorder_parameters
 from nip_twin.nodes._startup import create_node
 from nip_twin.params import ParameterError
 
@@ -63,20 +64,10 @@ except ImportError:  # pragma: no cover
 
 __all__ = ["RecorderNode", "main", "NODE_PARAMETERS"]
 
-#: Read-only parameters: name -> (default, description, (low, high) or None); the default
-#: bag name is made at start (nip_twin_<UTC time>).
-NODE_PARAMETERS = {
-    "bag": ("", "bag directory to create (default nip_twin_<UTC time>); must not exist", None),
-    "topics": (list(NIP_TOPICS), "topics to record (relative: in the node's namespace)", None),
-    "flush_interval_s": (1.0, "at most this much data is lost if the process is killed [s]", (0.01, 3600.0)),
-    "fsync": (True, "fsync at each flush", None),
-    "split_size_bytes": (0, "start a new bag part at this size; 0: never [bytes]", (0, INT_MAX)),
-    "split_duration_s": (0.0, "start a new bag part after this span of receive time; 0: never [s]",
-                         (0.0, 1.0e7)),
-    "compression": ("none", "MCAP chunk compression", None),
-    "discovery_period_s": (0.2, "how often the graph is polled for the recorded topics [s]", (0.01, 60.0)),
-}
-_CHOICES = {"compression": ("none", "zstd")}
+#: Read-only parameters (the table: nip_twin.nodes._parameters); the default bag name is
+#: made at start (nip_twin_<UTC time>).
+NODE_PARAMETERS = recorder_parameters()
+_CHOICES = RECORDER_CHOICES
 
 _INF_NS = 9223372036854775807
 

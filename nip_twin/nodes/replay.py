@@ -48,25 +48,14 @@ from rosgraph_msgs.msg import Clock
 
 from nip_twin.bags import BagError, BagReader
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters
+from nip_twin.nodes._parameters import replay_parameters
 from nip_twin.nodes._startup import LoopThread, create_node, wait_for_subscribers
 from nip_twin.params import ParameterError
 
 __all__ = ["ReplayNode", "main", "NODE_PARAMETERS"]
 
-#: Read-only parameters: name -> (default, description, (low, high) or None).
-NODE_PARAMETERS = {
-    "bag": ("", "recording to play (bag directory, unfinished bag or .mcap file); required", None),
-    "rate": (1.0, "playback speed factor (2.0: twice as fast) [1]", (0.001, 1000.0)),
-    "loop": (False, "start over at the end", None),
-    "publish_clock": (False, "publish /clock with the recorded time of each message", None),
-    "topics": ([""], "topics to play (default: all in the recording)", None),
-    "remap_namespace": ("", "replace the recording's namespace prefix, e.g. /live (default: as recorded)",
-                        None),
-    "wait_for_subscribers": (0, "before starting, wait until this many subscribers match each played "
-                             "topic (0: start at once)", (0, 1000)),
-    "wait_timeout_s": (10.0, "longest wait for the subscribers [s]", (0.0, 3600.0)),
-    "start_delay_s": (0.5, "pause after the publishers are created (discovery) [s]", (0.0, 3600.0)),
-}
+#: Read-only parameters (the table: nip_twin.nodes._parameters).
+NODE_PARAMETERS = replay_parameters()
 
 
 def _msg_class(msgtype: str):

@@ -70,8 +70,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
-from nip_twin.integrator import DEFAULT_DT_S, NipIntegrator
+from nip_twin.integrator import NipIntegrator
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters, nip_parameter_descriptor
+from nip_twin.nodes._parameters import simulator_parameters
 from nip_twin.nodes._startup import LoopThread, create_node, wait_for_subscribers
 from nip_twin.params import SPECS, NipParameters, ParameterError
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint
@@ -81,30 +82,8 @@ __all__ = ["SimulatorNode", "main", "NODE_PARAMETERS"]
 
 _NIP_NAMES = {s.name for s in SPECS}
 
-#: Node parameters besides the nip parameters: name -> (default, description, (low, high) or None).
-#: All are read-only after start (they shape the schedule and the topics).
-NODE_PARAMETERS = {
-    "sample_rate_Hz": (1000.0, "rate fs of published state samples; 1/fs must be a whole number "
-                       "of integration steps [Hz]", (1.0, 20000.0)),
-    "integration_step_s": (DEFAULT_DT_S, "fixed RK4 step of the integrator [s]", (1.0e-6, 1.0e-2)),
-    "block_duration_s": (0.01, "samples computed ahead per integrator call; kicks and parameter "
-                         "changes reach the published samples within this time [s]", (1.0e-3, 1.0)),
-    "real_time_factor": (1.0, "simulation seconds per wall second; 0 = as fast as possible "
-                         "(only with publish_clock) [1]", (0.0, 1000.0)),
-    "publish_clock": (False, "publish /clock with the simulation time (from 0) and stamp with it; "
-                      "other nodes then run with use_sim_time:=true", None),
-    "publish_samples": (True, "publish each sample on 'state' and 'contact_force'", None),
-    "publish_batch": (False, "publish each computed block on 'state_batch' (NipStateBatch)", None),
-    "frame_id": ("nip", "frame_id of the stamped messages; also the diagnostics hardware id", None),
-    "initial_x1_m": (1.0e-6, "initial displacement of roll 1 from equilibrium (constant past) [m]",
-                     (-1.0e-3, 1.0e-3)),
-    "report_period_s": (10.0, "period of the timing report (log line and /diagnostics) [s]",
-                        (0.1, 3600.0)),
-    "wait_for_subscribers": (0, "before the first sample, wait until this many subscribers match "
-                             "'state' (0: start at once), so a recorder started first gets sample 0", (0, 1000)),
-    "wait_timeout_s": (10.0, "longest wait for the subscribers, then start anyway (warning) [s]",
-                       (0.0, 3600.0)),
-}
+#: Node parameters besides the nip parameters (the table: nip_twin.nodes._parameters).
+NODE_PARAMETERS = simulator_parameters()
 
 
 #: Upper edges [s] of the lateness histogram (constant memory; gives the percentiles reported).
