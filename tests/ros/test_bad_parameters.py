@@ -385,6 +385,8 @@ PROCESS_CASES = [
      ("growth_threshold_per_s", "0.0", "(0, 100]")),
     ("monitor", "yaml own section", ("monitor", {"stale_timout_s": 1.0}), ("stale_timout_s", "stale_timeout_s")),
     ("monitor", "command line", ("-p", "status_rate_Hz:=fast"), ("status_rate_Hz", "fast", "DOUBLE")),
+    ("monitor", "command line", ("-p", "sample_rate_Hz:=500.0"),
+     ("'sample_rate_Hz' = 500", "freq_max_Hz = 300", "sample_rate_Hz > 666.7 Hz")),
     ("recorder", "yaml own section", ("recorder", {"compression": "gzip"}), ("compression", "gzip", "zstd")),
     ("recorder", "command line", ("-p", "flush_interval_s:=-1.0"), ("flush_interval_s", "-1.0", "0.01", "3600")),
     ("recorder", "command line", ("-p", "speed_mpm:=480.0"), ("speed_mpm", "unknown", "flush_interval_s")),
@@ -424,3 +426,48 @@ def test_a_shared_yaml_with_other_nodes_parameters_is_accepted(tmp_path):
                           capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL, cwd=REPO_ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "replay: sent" in proc.stderr, proc.stderr
+
+
+# ---------------------------------------------------------------------------- cross-parameter limits
+def test_monitor_rate_limits_are_the_estimators_in_node_parameter_terms():
+    """The monitor refuses exactly the sample rate / band combinations the estimators refuse,
+    naming only node parameters, and its stated bounds are the real ones."""
+    import re
+
+    from nip_twin.estimators import EstimatorConfig
+    from nip_twin.nodes._parameters import MONITOR_OPEN_LOW, check_monitor_rates, min_sample_rate_Hz, monitor_parameters
+    from nip_twin.params import ParameterError
+
+    def accepted(fs, fmin, fmax):
+        try:
+            EstimatorConfig(sample_rate_Hz=fs, freq_min_Hz=fmin, freq_max_Hz=fmax)
+        except ValueError:
+            return False
+        return True
+
+    table = monitor_parameters()
+    names = set(table)
+    n_refused = 0
+    for fs in (30.0, 40.0, 41.0, 100.0, 500.0, 666.0, 667.0, 1000.0, 5000.0):
+        for fmin in (0.1, 5.0, 20.0, 100.0, 400.0):
+            for fmax in (0.2, 10.0, 50.0, 225.0, 300.0, 450.0, 2000.0):
+                try:
+                    check_monitor_rates(fs, fmin, fmax)
+                    refused = None
+                except ParameterError as exc:
+                    refused = str(exc)
+                assert (refused is None) == accepted(fs, fmin, fmax), (fs, fmin, fmax, refused)
+                if refused:
+                    n_refused += 1
+                    quoted = set(re.findall(r"\b[A-Za-z_.]+_Hz\b", refused))
+                    assert quoted <= names and "EstimatorConfig" not in refused, refused
+    assert n_refused > 50
+    need = min_sample_rate_Hz(20.0, 300.0)
+    assert need == pytest.approx(2000.0 / 3.0, rel=1e-8)
+    assert accepted(need * (1 + 1e-6), 20.0, 300.0) and not accepted(need * (1 - 1e-6), 20.0, 300.0)
+    # the descriptor's lower bound (excluded): the lowest rate at the narrowest band
+    low = table["sample_rate_Hz"][2][0]
+    f_lo, f_hi = table["freq_min_Hz"][2][0], table["freq_max_Hz"][2][0]
+    assert "sample_rate_Hz" in MONITOR_OPEN_LOW and low == 40.0
+    assert not accepted(low, f_lo, f_hi) and accepted(low * (1 + 1e-6), f_lo, f_hi)
+    assert "666.7 Hz at freq_max_Hz = 300" in table["sample_rate_Hz"][1]

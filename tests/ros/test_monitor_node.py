@@ -364,15 +364,23 @@ def test_timed_run_prints_the_comparison_and_exits(launch, probe):
     assert "vs predicted 2.885e-04 m" in line[0], line[0]     # the subcritical cycle of x1 - x2
 
 
-@pytest.mark.parametrize("arg,text", [("input:=bogus", "parameter 'input' = 'bogus' is not allowed"),
-                                      ("sample_rate_Hz:=0.5", "sample_rate_Hz out of range"),
-                                      ("freq_max_Hz:=600.0", "freq_min_Hz/freq_max_Hz")])
-def test_bad_start_parameters_are_refused_with_a_message(launch, arg, text):
-    mon = launch("monitor", "-p", arg, name="mon_bad")
+@pytest.mark.parametrize("args,text", [
+    (("input:=bogus",), "parameter 'input' = 'bogus' is not allowed"),
+    (("sample_rate_Hz:=0.5",), "sample_rate_Hz out of range"),
+    # the estimators' limits, in node-parameter terms
+    (("freq_max_Hz:=600.0",), "parameter 'sample_rate_Hz' = 1000 is too low for freq_max_Hz = 600: need "
+                              "sample_rate_Hz > 1333 Hz, or freq_max_Hz < 450 Hz"),
+    (("sample_rate_Hz:=500.0",), "parameter 'sample_rate_Hz' = 500 is too low for freq_max_Hz = 300: need "
+                                 "sample_rate_Hz > 666.7 Hz, or freq_max_Hz < 225 Hz"),
+    (("freq_min_Hz:=400.0",), "parameter 'freq_min_Hz' = 400 is not allowed with freq_max_Hz = 300: "
+                              "freq_min_Hz must be below freq_max_Hz")])
+def test_bad_start_parameters_are_refused_with_a_message(launch, args, text):
+    mon = launch("monitor", *(a for arg in args for a in ("-p", arg)), name="mon_bad")
     assert mon.proc.wait(60) == 2
     with open(mon.log_path) as f:
         out = f.read()
     assert text in out and "Traceback" not in out, out
+    assert "EstimatorConfig" not in out and "lowpass_Hz" not in out, out     # not node parameters
 
 
 def test_force_input_end_to_end(launch, probe):
@@ -507,3 +515,66 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
     # and STALE once it stops, then still alive
     chk.wait_for(lambda s: s.level == STALE, 10.0, "STALE after the input stopped")
     assert mon.alive(), mon.output()
+
+
+def test_an_operating_point_from_other_parameters_is_warned_about(launch, probe):
+    """An operating point whose delay (another cover circumference) or nominal penetration
+    (another contact law) is not what this monitor's parameters give there: one WARN log line
+    per change, the status message and level (OK raised to WARN) and the diagnostics say so; a
+    matching one clears it. The samples come from a simulator at the stable 490 m/min (level
+    OK); the wrong operating points are published from this process on the same topic."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from nip_twin.params import NipParameters
+    from nip_twin_msgs.msg import OperatingPoint
+
+    ns = unique_namespace("opm")
+    name = ns.strip("/")
+    chk = Checker(probe, ns, states=False)
+    sim, mon, _ = start_pair(launch, chk, ns, 490.0, x1_0="1e-6")
+    chk.wait_for(lambda s: ready(s) and s.level == OK, 60.0, "level OK at 490 m/min")
+    assert "does not match this node's parameters" not in mon.output()
+    op_pub = probe.node.create_publisher(OperatingPoint, f"{ns}/operating_point", QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    probe.spin_until(lambda: op_pub.get_subscription_count() > 0, 30.0, "the monitor's operating_point subscription")
+    p = NipParameters.from_yaml(CONFIG).with_values(speed_mpm=490.0)
+
+    def op(**changes):
+        m = OperatingPoint(speed=p.speed_mps, speed_mpm=p.speed_mps * 60.0, thickness=p.thickness_m,
+                           thickness_mm=p.thickness_m * 1e3, nominal_force=p.static_force_N,
+                           nominal_penetration=p.penetration_m, delay=p.delay_s, held=p.hold)
+        for k, v in changes.items():
+            setattr(m, k, v)
+        return m
+
+    def warnings():
+        return mon.output().count("does not match this node's parameters")
+
+    # another cover circumference: the delay differs
+    wrong_delay = p.delay_s * 1.1
+    op_pub.publish(op(delay=wrong_delay))
+    st = chk.wait_for(lambda s: "does not match this node's parameters" in s.message, 10.0, "the mismatch in the status")
+    assert st.level == WARN and st.prediction_state == "ready" and st.regime == VibrationStatus.REGIME_STABLE, st
+    assert f"delay {wrong_delay:.6g} s received vs {p.delay_s:.6g} s" in st.message, st.message
+    probe.spin_until(lambda: any(d.hardware_id == name and _level(d.level) == WARN and any(
+        kv.key == "operating_point_mismatch" and "delay" in kv.value for kv in d.values) for d in chk.diags[-5:]),
+        10.0, "the mismatch on /diagnostics")
+    probe.spin_until(lambda: warnings() == 1, 10.0, "the WARN log line")
+    op_pub.publish(op(delay=wrong_delay))           # the same again: no second log line
+    probe.spin_for(1.0)
+    assert warnings() == 1, mon.output()[-3000:]
+
+    # another contact law: the nominal penetration at this load differs (held: load)
+    op_pub.publish(op(nominal_penetration=p.penetration_m * 1.2))
+    st = chk.wait_for(lambda s: "nominal_penetration" in s.message and "delay" not in s.message, 10.0,
+                      "the penetration mismatch")
+    assert st.level == WARN
+    probe.spin_until(lambda: warnings() == 2, 10.0, "a second WARN line for the change")
+
+    # matching again: cleared, level OK
+    op_pub.publish(op())
+    chk.wait_for(lambda s: "does not match" not in s.message and s.level == OK, 10.0, "the mismatch cleared")
+    probe.spin_until(lambda: "matches this node's parameters again" in mon.output(), 10.0, "the log line")
+    probe.spin_until(lambda: any(d.hardware_id == name and {kv.key: kv.value for kv in d.values}.get(
+        "operating_point_mismatch") == "none" for d in chk.diags[-5:]), 10.0, "the diagnostics cleared")
+    assert sim.alive() and mon.alive(), mon.output()

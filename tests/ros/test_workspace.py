@@ -11,15 +11,12 @@ from ament_index_python.packages import get_package_prefix, get_package_share_di
 
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-# console script -> module file; an executable is expected where its module exists
-_EXECUTABLES = {
-    "simulator": "nip_twin/nodes/simulator.py",
-    "monitor": "nip_twin/nodes/monitor.py",
-    "recorder": "nip_twin/nodes/recorder.py",
-    "replay": "nip_twin/nodes/replay.py",
-    "nip-twin": "nip_twin/cli.py",
-}
-EXPECTED = sorted(n for n, f in _EXECUTABLES.items() if os.path.isfile(os.path.join(REPO_ROOT, f)))
+# the executables the package promises (README: `ros2 run nip_twin EXE`); a node missing from
+# the sources fails here, it does not drop out of the list
+EXPECTED = ["monitor", "nip-twin", "recorder", "replay", "simulator"]
+NODE_MODULES = ["nip_twin.nodes._descriptors", "nip_twin.nodes._parameters", "nip_twin.nodes._process",
+                "nip_twin.nodes._startup", "nip_twin.nodes.demo", "nip_twin.nodes.monitor",
+                "nip_twin.nodes.recorder", "nip_twin.nodes.replay", "nip_twin.nodes.simulator"]
 
 
 def test_interfaces_import_with_fields_and_constants():
@@ -52,8 +49,16 @@ def test_packages_resolve_through_the_ament_index():
             assert os.path.isfile(installed), f"{yaml_file} not installed to {installed}"
 
 
-@pytest.mark.parametrize("exe", EXPECTED or [pytest.param(None, marks=pytest.mark.skip(
-    reason="no node module in this checkout yet"))])
+def test_the_readme_documents_the_promised_executables():
+    with open(os.path.join(REPO_ROOT, "README.md")) as f:
+        readme = f.read()
+    nodes = readme[readme.index("## Nodes"):]
+    table = nodes[:nodes.index("###")]        # the README's table of executables
+    for exe in EXPECTED:
+        assert f"`{exe}`" in (readme if exe == "nip-twin" else table), exe
+
+
+@pytest.mark.parametrize("exe", EXPECTED)
 def test_executable_resolves_like_ros2_run(exe):
     # `ros2 run nip_twin EXE` runs get_package_prefix('nip_twin')/lib/nip_twin/EXE
     path = os.path.join(get_package_prefix("nip_twin"), "lib", "nip_twin", exe)
@@ -102,3 +107,57 @@ def test_installed_cli_runs_like_a_user_runs_it():
     assert derived["static_force_N"] == pytest.approx(60_000.0)
     bad = subprocess.run([exe, "params", "--thickness-mm", "-1"], capture_output=True, text=True, cwd="/")
     assert bad.returncode == 2 and "thickness_mm" in bad.stderr
+
+
+@pytest.mark.parametrize("module", NODE_MODULES)
+def test_each_node_module_imports_first_in_a_fresh_interpreter(module):
+    """No import circle: each module of nip_twin/nodes imports on its own, before any other."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-3000:]
+
+
+def _imports_of(path: str, module: str) -> set:
+    """The nip_twin.nodes modules ``module`` imports anywhere (function-level imports too)."""
+    import ast
+
+    package = module.rsplit(".", 1)[0]
+    with open(path) as f:
+        tree = ast.parse(f.read(), path)
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([base] if base else []))
+            names.add(base)
+            names |= {f"{base}.{a.name}" for a in node.names}   # from package import module
+    return {n for n in names if n.startswith("nip_twin.nodes.")}
+
+
+def test_no_import_cycle_in_the_nodes_package():
+    folder = os.path.join(REPO_ROOT, "nip_twin", "nodes")
+    modules = {f"nip_twin.nodes.{f[:-3]}": os.path.join(folder, f) for f in os.listdir(folder)
+               if f.endswith(".py") and f != "__init__.py"}
+    assert set(NODE_MODULES) <= set(modules)
+    graph = {m: _imports_of(p, m) & set(modules) for m, p in modules.items()}
+    assert "nip_twin.nodes._descriptors" in graph["nip_twin.nodes.monitor"]    # the scan sees imports
+
+    def cycle_from(start):
+        stack = [(start, [start])]
+        while stack:
+            node, path = stack.pop()
+            for nxt in graph[node]:
+                if nxt == start:
+                    return path + [start]
+                if nxt not in path:
+                    stack.append((nxt, path + [nxt]))
+        return None
+
+    cycles = [c for c in map(cycle_from, sorted(graph)) if c]
+    assert not cycles, "import cycles: " + "; ".join(" -> ".join(c) for c in cycles)
