@@ -19,7 +19,8 @@ topic                  type                                        used when
 =====================  ==========================================  ===============================
 
 (``input_topic`` overrides the input topic name; :mod:`nip_twin.signals` reads each message:
-field, unit, stamp, contact-lost rule.) Sample timestamps come from the message headers; staleness is measured in wall time (a stopped /clock cannot hide a stopped input).
+field, unit, stamp, contact-lost rule.) Sample timestamps come from the message headers;
+staleness is measured in wall time (a stopped /clock cannot hide a stopped input).
 
 The sample callback only updates the estimators (constant cost). The prediction for an
 operating point is computed in a worker process and cached (``nip_twin.monitor.PredictionWorker``);
@@ -63,14 +64,13 @@ from nip_twin.nodes._startup import create_node
 from nip_twin.monitor import (Level, PredictionWorker, Thresholds, VibrationMonitor,
                               format_summary)
 from nip_twin.params import SPECS, NipParameters, ParameterError
-from nip_twin.signals import STANDARD_INPUTS, SignalSelector, input_spec
+from nip_twin.signals import SignalSelector, input_spec
 from nip_twin_msgs.msg import NipState, OperatingPoint, VibrationStatus
 
 __all__ = ["MonitorNode", "main", "NODE_PARAMETERS", "THRESHOLD_PARAMETERS"]
 
 _NIP_NAMES = {s.name for s in SPECS}
-#: input kind -> default topic (how each is read: nip_twin.signals.STANDARD_INPUTS)
-INPUTS = {kind: k.topic for kind, k in STANDARD_INPUTS.items()}
+#: input kind -> message class (topic and fields: nip_twin.signals.STANDARD_INPUTS)
 _MSG_CLASSES = {"state": NipState, "displacement": PointStamped, "force": WrenchStamped}
 
 #: Read-only node parameters (the tables: nip_twin.nodes._parameters).

@@ -59,3 +59,12 @@ def test_a_wrong_path_names_the_type_and_its_numeric_fields():
     with pytest.raises(SignalError, match="nip_twin_msgs/msg/NipState message; its numeric fields: "
                                           "header.stamp.sec, header.stamp.nanosec, x1, x2, v1, v2"):
         SignalSelector(SignalSpec("x1", "x3")).sample(NipState())
+
+
+def test_the_monitor_node_subscribes_the_standard_input_types():
+    from nip_twin.nodes.monitor import _MSG_CLASSES
+    from nip_twin.signals import STANDARD_INPUTS
+
+    assert set(_MSG_CLASSES) == set(STANDARD_INPUTS)
+    for kind, cls in _MSG_CLASSES.items():
+        assert f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}" == STANDARD_INPUTS[kind].msgtype
