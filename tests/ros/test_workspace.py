@@ -106,7 +106,7 @@ def test_installed_cli_runs_like_a_user_runs_it():
     derived = json.loads(out.stdout)["derived"]
     assert derived["static_force_N"] == pytest.approx(60_000.0)
     bad = subprocess.run([exe, "params", "--thickness-mm", "-1"], capture_output=True, text=True, cwd="/")
-    assert bad.returncode == 2 and "thickness_mm" in bad.stderr
+    assert bad.returncode == 2 and "--thickness-mm" in bad.stderr and "-1" in bad.stderr and "[0.05, 50]" in bad.stderr, bad.stderr
 
 
 @pytest.mark.parametrize("module", NODE_MODULES)
