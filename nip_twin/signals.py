@@ -24,7 +24,11 @@ Pieces:
   (``wrench.force.x``, ``x[3]``, ``points[0].x``), compiled once; a path that does not fit
   the message raises :class:`SignalError` listing the numeric fields it does have
   (:func:`numeric_fields`);
-* :data:`UNIT_SCALE` / :func:`unit_scale` — factors to SI (N, kN, m, mm, um);
+* :data:`UNIT_SCALE` / :func:`unit_scale` — factors to SI (N, kN; m, mm, um; m/s, mm/s,
+  m/min; m/s^2, g). A displacement signal may be measured by its velocity or acceleration
+  (an accelerometer on a bearing housing): :func:`derivative_of` says which, and
+  :func:`displacement_amplitude` turns the estimated amplitude back into a displacement with
+  the tracked frequency and growth rate;
 * :func:`stamp_ns` / :func:`stamp_s` — ``builtin_interfaces/Time`` (``sec``, ``nanosec``) to
   integer ns (exact) and to float s (resolves ~0.2 µs at epoch times);
 * :func:`contact_lost` — the rule of each signal (table above);
@@ -59,13 +63,15 @@ or from a user's text: ``SignalSpec.parse("/plant/nip/force:wrench.force.z", "fo
 from __future__ import annotations
 
 import dataclasses
+import math
 import numbers
 import operator
 import re
 from dataclasses import dataclass
 from typing import NamedTuple, Optional
 
-__all__ = ["SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "UNIT_SCALE", "TIME_SOURCES", "STANDARD_INPUTS",
+__all__ = ["SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "UNIT_SCALE", "G0", "TIME_SOURCES", "STANDARD_INPUTS",
+           "derivative_of", "displacement_amplitude",
            "SignalError", "FieldPath", "numeric_fields", "unit_scale", "stamp_ns", "stamp_s",
            "contact_lost", "SignalSpec", "InputKind", "input_spec", "SignalSelector"]
 
@@ -74,9 +80,16 @@ SIGNALS = ("x1", "x1_minus_x2", "force")
 SIGNAL_UNITS = {"x1": "m", "x1_minus_x2": "m", "force": "N"}
 SIGNAL_TEXT = {"x1": "x1", "x1_minus_x2": "x1 - x2", "force": "contact force"}
 
+#: Standard gravity [m/s²]: an accelerometer's "g".
+G0 = 9.80665
 #: unit -> (factor to SI, SI unit).
 UNIT_SCALE = {"N": (1.0, "N"), "kN": (1.0e3, "N"),
-              "m": (1.0, "m"), "mm": (1.0e-3, "m"), "um": (1.0e-6, "m"), "µm": (1.0e-6, "m")}
+              "m": (1.0, "m"), "mm": (1.0e-3, "m"), "um": (1.0e-6, "m"), "µm": (1.0e-6, "m"),
+              "m/s": (1.0, "m/s"), "mm/s": (1.0e-3, "m/s"), "m/min": (1.0 / 60.0, "m/s"),
+              "m/s^2": (1.0, "m/s^2"), "g": (G0, "m/s^2")}
+#: Time derivative of the displacement a unit measures (a velocity or an accelerometer on
+#: a roll's bearing housing measures x' or x'' of that roll).
+DERIVATIVE_OF_UNIT = {"m": 0, "m/s": 1, "m/s^2": 2}
 TIME_SOURCES = ("header", "receive", "auto")
 
 
@@ -90,11 +103,39 @@ def unit_scale(unit: str, signal: Optional[str] = None) -> float:
     if unit not in UNIT_SCALE:
         raise SignalError(f"unit {unit!r} is not allowed: one of {', '.join(UNIT_SCALE)}")
     factor, si = UNIT_SCALE[unit]
-    if signal is not None and si != SIGNAL_UNITS[signal]:
-        fits = [u for u, (_, s) in UNIT_SCALE.items() if s == SIGNAL_UNITS[signal]]
+    if signal is not None and si not in _SI_OF_SIGNAL[signal]:
+        fits = [u for u, (_, s) in UNIT_SCALE.items() if s in _SI_OF_SIGNAL[signal]]
         raise SignalError(f"unit {unit!r} does not fit signal {signal!r} [{SIGNAL_UNITS[signal]}]: "
                           f"one of {', '.join(fits)}")
     return factor
+
+
+#: SI units a signal may be measured in: a displacement also by its velocity or acceleration.
+_SI_OF_SIGNAL = {"x1": ("m", "m/s", "m/s^2"), "x1_minus_x2": ("m", "m/s", "m/s^2"), "force": ("N",)}
+
+
+def derivative_of(unit: str) -> int:
+    """How many times the displacement is differentiated in what ``unit`` measures: 0 (m,
+    mm, µm; or a force), 1 (m/s, mm/s), 2 (m/s², g)."""
+    if unit not in UNIT_SCALE:
+        raise SignalError(f"unit {unit!r} is not allowed: one of {', '.join(UNIT_SCALE)}")
+    return DERIVATIVE_OF_UNIT.get(UNIT_SCALE[unit][1], 0)
+
+
+def displacement_amplitude(amplitude: float, frequency_Hz: float, growth_rate_per_s: float,
+                           derivative: int) -> float:
+    """Amplitude of x from the amplitude of its ``derivative``-th time derivative.
+
+    For x = A e^(σt) cos(ωt + φ), x^(n) = A |λ|^n e^(σt) cos(ωt + φ + n arg λ) with
+    λ = σ + iω: the n-th derivative's amplitude is A |λ|^n, so A = amplitude / |λ|^n, with
+    the tracked frequency ω = 2π f and growth rate σ (NaN where the frequency is not known).
+    Frequency and growth rate are the same for x and its derivatives."""
+    if derivative == 0:
+        return amplitude
+    lam2 = growth_rate_per_s ** 2 + (2.0 * math.pi * frequency_Hz) ** 2
+    if not (math.isfinite(lam2) and lam2 > 0):
+        return math.nan
+    return amplitude / lam2 ** (0.5 * derivative)
 
 
 def stamp_ns(stamp) -> int:

@@ -43,20 +43,18 @@ from typing import Iterable, Optional
 import numpy as np
 
 from .params import NipParameters
+from .signals import UNIT_SCALE as SIGNAL_UNIT_SCALE
 
 __all__ = ["Channel", "UNIT_SCALE", "QUANTITY_UNIT", "write_plant_recording", "standard_layout",
            "far_parameters"]
 
-G0 = 9.80665
-#: SI value = channel value × scale.
-UNIT_SCALE = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "N": 1.0, "kN": 1e3, "m/s": 1.0,
-              "mm/s": 1e-3, "m/min": 1.0 / 60.0, "m/s^2": 1.0, "g": G0}
+#: SI value = channel value × scale (the units of nip_twin.signals).
+UNIT_SCALE = {u: f for u, (f, _) in SIGNAL_UNIT_SCALE.items()}
 #: SI unit of each quantity.
 QUANTITY_UNIT = {"x1": "m", "x2": "m", "y": "m", "v1": "m/s", "v2": "m/s", "a1": "m/s^2",
                  "a2": "m/s^2", "force": "N", "speed": "m/s", "load": "N"}
-_DIMENSION = {"m": "length", "mm": "length", "um": "length", "µm": "length", "N": "force", "kN": "force",
-              "m/s": "velocity", "mm/s": "velocity", "m/min": "velocity", "m/s^2": "acceleration",
-              "g": "acceleration"}
+#: A unit's dimension: its SI unit (nip_twin.signals.UNIT_SCALE).
+_DIMENSION = {u: si for u, (_, si) in SIGNAL_UNIT_SCALE.items()}
 
 
 @dataclass(frozen=True)

@@ -279,3 +279,24 @@ def test_the_sample_path_stays_cheap():
     t_sel, t_direct = best(sel.sample), best(direct)
     print(f"\nselector {t_sel * 1e9:.0f} ns per sample, direct {t_direct * 1e9:.0f} ns")
     assert t_sel < 5e-6 and t_sel < 4 * t_direct + 5e-7, (t_sel, t_direct)
+
+
+def test_acceleration_and_velocity_units_measure_a_displacement():
+    """An accelerometer (g, m/s²) or a velocity probe measures a displacement signal's
+    derivative: the unit says which, and the amplitude converts back exactly for
+    x = A e^(σt) cos(ωt): |x''| = A |λ|², |x'| = A |λ|, λ = σ + iω."""
+    import math
+
+    from nip_twin.signals import G0, derivative_of, displacement_amplitude, unit_scale
+
+    assert unit_scale("g", "x1") == G0 and unit_scale("m/s^2", "x1_minus_x2") == 1.0
+    assert unit_scale("mm/s", "x1") == 1e-3
+    with pytest.raises(SignalError, match="does not fit signal 'force'"):
+        unit_scale("g", "force")
+    assert [derivative_of(u) for u in ("um", "mm/s", "g", "m/s^2", "kN")] == [0, 1, 2, 2, 0]
+    A, sigma, f = 2.0e-5, -1.5, 82.0
+    lam = complex(sigma, 2 * math.pi * f)
+    assert displacement_amplitude(A * abs(lam) ** 2, f, sigma, 2) == pytest.approx(A, rel=1e-14)
+    assert displacement_amplitude(A * abs(lam), f, sigma, 1) == pytest.approx(A, rel=1e-14)
+    assert displacement_amplitude(A, f, sigma, 0) == A
+    assert math.isnan(displacement_amplitude(1.0, math.nan, sigma, 2))
