@@ -51,7 +51,13 @@ def _draw_diagram(ax, d: Diagram, color, label):
     ax.plot(s_mm, d.amplitude_small_start_m * 1e3, "o", ms=3, color=color, label=f"{label}: sim, small start")
     ax.plot(s_mm, d.amplitude_large_start_m * 1e3, "x", ms=4, color=color, label=f"{label}: sim, large start")
     for (ss, amp), hp in zip(d.branches, d.hopf):
-        ax.plot(ss * 1e3, amp * 1e3, "-" if hp.kind == "supercritical" else "--", color=color, lw=1)
+        ax.plot(ss * 1e3, amp * 1e3, ":", color=color, lw=0.8)
+    for rows in d.orbits or []:
+        for a, b in zip(rows[:-1], rows[1:]):
+            stable = a["stable"] and b["stable"]
+            ax.plot([a["thickness_m"] * 1e3, b["thickness_m"] * 1e3],
+                    [a["amplitude_x1_m"] * 1e3, b["amplitude_x1_m"] * 1e3],
+                    "-" if stable else "--", color=color, lw=1.6 if stable else 1.0)
 
 
 def diagrams_for(params: NipParameters, speeds_mpm, thickness_mm=(0.7, 1.4), n=29, duration_s=60.0,
@@ -64,7 +70,8 @@ def diagrams_for(params: NipParameters, speeds_mpm, thickness_mm=(0.7, 1.4), n=2
 
 def bifurcation_figure(diagrams: dict, out: Path, title: str = "") -> dict:
     """Amplitude of x1 vs s at each speed: simulation (dots: small start; crosses: large
-    start) and normal form (solid: supercritical, dashed: subcritical)."""
+    start), the exact periodic orbits (solid: stable, dashed: unstable) and the normal form
+    (dotted)."""
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
     for color, (v, d) in zip(("C0", "C1", "C2", "C3", "C4"), diagrams.items()):
         _draw_diagram(ax, d, color, f"{v:g} m/min, τ = {d.delay_s:.4f} s")
@@ -72,7 +79,7 @@ def bifurcation_figure(diagrams: dict, out: Path, title: str = "") -> dict:
     ax.set_ylabel("amplitude of x1 [mm]")
     ax.set_ylim(0, None)
     ax.legend(fontsize=6, ncol=2)
-    ax.set_title(title or "Bifurcation diagram (lines: normal form; solid super-, dashed subcritical)",
+    ax.set_title(title or "Bifurcation diagram (orbits: solid stable, dashed unstable; dotted: normal form)",
                  fontsize=9)
     fig.tight_layout()
     fig.savefig(out)

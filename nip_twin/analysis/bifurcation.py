@@ -60,7 +60,8 @@ class Diagram:
     amplitude_large_start_m: np.ndarray
     contact_lost_fraction: np.ndarray
     hopf: list            # HopfPoint per crossing
-    branches: list        # (thickness array, amplitude array) per Hopf point
+    branches: list        # (thickness array, amplitude array) per Hopf point: the normal form
+    orbits: list = None   # per Hopf point: the exact branch (continuation.Branch.table() rows), or []
 
     def as_dict(self) -> dict:
         return {
@@ -72,12 +73,15 @@ class Diagram:
             "contact_lost_fraction": self.contact_lost_fraction.tolist(),
             "hopf_points": [h.as_dict() for h in self.hopf],
             "branches": [{"thickness_m": s.tolist(), "amplitude_x1_m": a.tolist()} for s, a in self.branches],
+            "orbits": [{"points": rows} for rows in (self.orbits or [])],
         }
 
 
 def bifurcation_diagram(params: NipParameters, thicknesses_m, duration_s: float = 60.0,
-                        progress=None) -> Diagram:
-    """Simulated and normal-form amplitude of x1 vs thickness at ``params``' speed.
+                        progress=None, exact: bool = True) -> Diagram:
+    """Simulated and normal-form amplitude of x1 vs thickness at ``params``' speed, and
+    (``exact``) the exact branch of periodic orbits from each Hopf point, stable and
+    unstable (:func:`.continuation.continue_branch` over the thickness range).
 
     progress: optional callable advanced once per simulated thickness (e.g. tqdm.update).
     """
@@ -106,7 +110,21 @@ def bifurcation_diagram(params: NipParameters, thicknesses_m, duration_s: float 
         ss = np.linspace(a_, b_, 80)
         amp = hp.amplitude_x1_m(ss)
         branches.append((ss, amp))
-    return Diagram(params.speed_mps, params.delay_s, params.hold, s_arr, small, large, lost, hopf, branches)
+    orbits = [_exact_branch(params, hp, lo, hi) for hp in hopf] if exact else []
+    return Diagram(params.speed_mps, params.delay_s, params.hold, s_arr, small, large, lost, hopf, branches,
+                   orbits)
+
+
+def _exact_branch(params: NipParameters, hp, lo: float, hi: float) -> list:
+    """The exact branch from ``hp`` inside [lo, hi] as table rows ([] where the start fails)."""
+    from .continuation import continue_branch
+
+    if not lo < hp.critical_thickness_m < hi:
+        return []
+    try:
+        return continue_branch(params, hp, parameter="thickness", range_=(lo, hi), max_points=80).table()
+    except (ValueError, RuntimeError, np.linalg.LinAlgError):
+        return []
 
 
 def _mode_start(params: NipParameters, amplitude: float, omega: float, duration_s: float) -> float:

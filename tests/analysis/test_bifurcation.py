@@ -29,6 +29,16 @@ def test_diagram_hysteresis_and_supercritical_branch():
     sup = [h for h in d.hopf if h.kind == "supercritical"][0]
     mu = 1e3 / sup.critical_inverse_thickness_per_m - 1
     assert float(sup.amplitude_x1_m(1.0e-3)) == pytest.approx(small[1], rel=3 * mu)
+    # the exact branch (periodic orbits) beside them: at 1.0 mm the stable orbit of the
+    # supercritical branch is the settled simulation (docs/analysis.md "Periodic orbits"),
+    # and the subcritical branch leaves its Hopf point unstable
+    by_kind = dict(zip((h.kind for h in d.hopf), d.orbits))
+    rows = by_kind["supercritical"]
+    s_b = np.array([r["thickness_m"] for r in rows])
+    a_b = np.array([r["amplitude_x1_m"] for r in rows])
+    assert np.all(np.diff(s_b) < 0) and all(r["stable"] for r in rows if r["thickness_m"] > 0.99e-3)
+    assert float(np.interp(1.0e-3, s_b[::-1], a_b[::-1])) == pytest.approx(small[1], rel=5e-3)
+    assert not by_kind["subcritical"][0]["stable"]
     json.dumps(d.as_dict())
 
 
