@@ -9,7 +9,8 @@ import math
 import numpy as np
 
 from ..params import NipParameters, ParameterError
-from .args import Number, OutputPath, add_parameter_flags, check_range_pair, load_parameters, spec_number
+from .args import (Number, OutputPath, add_json_flag, add_parameter_flags, add_range_flag,
+                   check_range_pair, load_parameters, spec_number)
 
 PAPER_SPEEDS_MPM = (480.0, 490.0, 510.0, 520.0, 540.0)
 CALIBRATION_THICKNESSES_MM = (0.9, 1.0, 1.1)
@@ -231,7 +232,7 @@ def register(sub) -> None:
 
     sp = sub.add_parser("params", help="print all parameters and derived quantities")
     add_parameter_flags(sp)
-    sp.add_argument("--json", action="store_true", help="JSON output")
+    add_json_flag(sp)
     sp.set_defaults(func=cmd_params)
 
     sp = sub.add_parser("simulate", help="integrate the nonlinear model from a small perturbation")
@@ -251,16 +252,16 @@ def register(sub) -> None:
 
     sp = sub.add_parser("calibration", help="rightmost roots at the paper's speeds, s = 0.9/1.0/1.1 mm")
     add_parameter_flags(sp, flags=("hold",), ignores=("speed_mpm", "thickness_mm"))
-    sp.add_argument("--json", action="store_true", help="JSON output (SI)")
+    add_json_flag(sp)
     sp.set_defaults(func=cmd_calibration)
 
     sp = sub.add_parser("normal-form", help="Hopf point nearest a thickness and its normal form")
     add_parameter_flags(sp)
     sp.add_argument("--near-mm", dest="near_mm", type=thickness,
                     help="look for the crossing nearest this thickness [mm] (default: --thickness-mm)")
-    sp.add_argument("--range-mm", dest="range_mm", type=thickness, nargs=2, metavar=("LOW", "HIGH"),
-                    help="instead: every crossing in this range, at --speed-mpm or at the paper's five speeds")
-    sp.add_argument("--json", action="store_true", help="JSON output (SI)")
+    add_range_flag(sp, "--range-mm", thickness,
+                   "instead: every crossing in this range, at --speed-mpm or at the paper's five speeds")
+    add_json_flag(sp)
     sp.set_defaults(func=cmd_normal_form)
 
     sp = sub.add_parser("check-normal-form", help="normal-form cycle amplitude vs direct simulation")
@@ -268,18 +269,18 @@ def register(sub) -> None:
     sp.add_argument("--near-mm", dest="near_mm", type=thickness, required=True, help="crossing nearest this [mm]")
     sp.add_argument("--distances", type=Number(0.0, 0.5, low_open=True), nargs="+", default=[0.01, 0.02, 0.05],
                     help="relative distances (h − h_c)/h_c on the cycle's side, in (0, 0.5]")
-    sp.add_argument("--json", action="store_true", help="JSON output (SI)")
+    add_json_flag(sp)
     sp.set_defaults(func=cmd_check_normal_form)
 
     sp = sub.add_parser("stability", help="rightmost roots, all critical thicknesses, stable speeds")
     add_parameter_flags(sp)
-    sp.add_argument("--range-mm", dest="range_mm", type=thickness, nargs=2, metavar=("LOW", "HIGH"),
-                    help="thickness range searched for crossings [mm] (default 0.5 s .. 1.5 s)")
-    sp.add_argument("--json", action="store_true", help="JSON output (SI)")
+    add_range_flag(sp, "--range-mm", thickness,
+                   "thickness range searched for crossings [mm] (default 0.5 s .. 1.5 s)")
+    add_json_flag(sp)
     sp.set_defaults(func=cmd_stability)
 
     sp = sub.add_parser("predict", help="the monitor's prediction: stability, margins, limit cycle")
     add_parameter_flags(sp)
-    sp.add_argument("--json", action="store_true", help="JSON output (SI)")
+    add_json_flag(sp)
     sp.set_defaults(func=cmd_predict)
 

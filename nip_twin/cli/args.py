@@ -21,7 +21,7 @@ from pathlib import Path
 from ..params import SPECS, NipParameters, ParameterError
 
 __all__ = ["ArgumentParser", "Number", "InputPath", "OutputPath", "SetItem", "TopicName", "spec_number",
-           "add_parameter_flags", "load_parameters", "check_range_pair"]
+           "add_parameter_flags", "load_parameters", "check_range_pair", "add_range_flag", "add_json_flag"]
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -239,6 +239,17 @@ def add_parameter_flags(sp: argparse.ArgumentParser, flags: tuple[str, ...] = _O
     sp.add_argument("--set", action="append", type=SetItem(), metavar="NAME=VALUE",
                     help="override any parameter by its file name (repeatable)")
     sp.set_defaults(ignored_parameters=tuple(ignores))
+
+
+def add_range_flag(sp: argparse.ArgumentParser, flag: str, number: "Number", help: str, default=None) -> None:
+    """A two-value ``flag LOW HIGH`` of ``number``s (LOW < HIGH is checked by the command:
+    :func:`check_range_pair`)."""
+    sp.add_argument(flag, dest=flag.lstrip("-").replace("-", "_"), type=number, nargs=2,
+                    metavar=("LOW", "HIGH"), default=default, help=help)
+
+
+def add_json_flag(sp: argparse.ArgumentParser) -> None:
+    sp.add_argument("--json", action="store_true", help="JSON output (SI)")
 
 
 def load_parameters(args) -> NipParameters:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .args import Number, OutputPath, add_parameter_flags, check_range_pair, load_parameters, spec_number
+from .args import (Number, OutputPath, add_parameter_flags, add_range_flag,
+                   check_range_pair, load_parameters, spec_number)
 from .analysis import PAPER_SPEEDS_MPM
 
 
@@ -72,18 +73,18 @@ def register(sub) -> None:
     add_parameter_flags(sp, flags=("thickness_mm", "hold"), ignores=("speed_mpm",))
     sp.add_argument("--out", type=OutputPath((".png",)), required=True, help="PNG file (JSON beside it)")
     sp.add_argument("--n", type=Number(2, 2000, integer=True), default=200, help="grid points per axis (default 200)")
-    sp.add_argument("--speed-range-mpm", nargs=2, type=speed, default=[450.0, 570.0], metavar=("LOW", "HIGH"),
-                    help="speed axis [m/min] (default 450 570)")
-    sp.add_argument("--thickness-range-mm", nargs=2, type=thickness, default=[0.7, 1.4], metavar=("LOW", "HIGH"),
-                    help="thickness axis [mm] (default 0.7 1.4)")
+    add_range_flag(sp, "--speed-range-mpm", speed,
+                   "speed axis [m/min] (default 450 570)", default=[450.0, 570.0])
+    add_range_flag(sp, "--thickness-range-mm", thickness,
+                   "thickness axis [mm] (default 0.7 1.4)", default=[0.7, 1.4])
     sp.set_defaults(func=cmd_chart)
 
     sp = sub.add_parser("bifurcation", help="amplitude vs thickness: simulation and normal form (PNG + JSON)")
     add_parameter_flags(sp, flags=("speed_mpm", "hold"), ignores=("thickness_mm",))
     sp.add_argument("--out", type=OutputPath((".png",)), required=True, help="PNG file (JSON beside it)")
     sp.add_argument("--n", type=Number(2, 500, integer=True), default=29, help="thicknesses simulated (default 29)")
-    sp.add_argument("--thickness-range-mm", nargs=2, type=thickness, default=[0.7, 1.4], metavar=("LOW", "HIGH"),
-                    help="thickness axis [mm] (default 0.7 1.4)")
+    add_range_flag(sp, "--thickness-range-mm", thickness,
+                   "thickness axis [mm] (default 0.7 1.4)", default=[0.7, 1.4])
     sp.add_argument("--duration-s", dest="duration_s", type=duration, default=60.0,
                     help="simulated time per run [s] (default 60)")
     sp.set_defaults(func=cmd_bifurcation)

@@ -7,7 +7,8 @@ from __future__ import annotations
 import json
 
 from ..params import ParameterError
-from .args import Number, OutputPath, add_parameter_flags, check_range_pair, load_parameters, spec_number
+from .args import (Number, OutputPath, add_json_flag, add_parameter_flags, add_range_flag,
+                   check_range_pair, load_parameters, spec_number)
 
 
 def _branch(args, p):
@@ -115,16 +116,16 @@ def register(sub) -> None:
     add_parameter_flags(sp)
     sp.add_argument("--near-mm", dest="near_mm", type=thickness,
                     help="branch in thickness from the crossing nearest this [mm] (default: --thickness-mm)")
-    sp.add_argument("--range-mm", dest="range_mm", type=thickness, nargs=2, metavar=("LOW", "HIGH"),
-                    help="thickness range of the branch [mm] (default ±30 %% of the crossing)")
+    add_range_flag(sp, "--range-mm", thickness,
+                   "thickness range of the branch [mm] (default ±30 %% of the crossing)")
     sp.add_argument("--near-mpm", dest="near_mpm", type=speed,
                     help="instead: branch in speed from the crossing nearest this speed [m/min], at --thickness-mm")
-    sp.add_argument("--range-mpm", dest="range_mpm", type=speed, nargs=2, metavar=("LOW", "HIGH"),
-                    help="speed range of the branch [m/min] (default ±15 %% of --near-mpm)")
+    add_range_flag(sp, "--range-mpm", speed,
+                   "speed range of the branch [m/min] (default ±15 %% of --near-mpm)")
     sp.add_argument("--points", type=Number(1, 1000, integer=True), default=50, help="most orbits (default 50)")
     sp.add_argument("--harmonics", type=Number(4, 128, integer=True), default=32,
                     help="harmonics of the balance (default 32)")
-    sp.add_argument("--json", action="store_true", help="JSON output (SI)")
+    add_json_flag(sp)
     sp.add_argument("--plot", type=OutputPath((".png",)), help="write the branch as a figure (PNG)")
     sp.set_defaults(func=cmd_orbits)
 
