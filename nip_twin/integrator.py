@@ -393,15 +393,16 @@ def _wrap(i, cap):
 
 
 @jit
-def _ensemble_member(x1_0, pv, m, phi, cap, n_steps, record_every, dt, rec):
+def _ensemble_member(z0, pv, m, phi, cap, n_steps, record_every, dt, rec):
     """One member of :func:`simulate_ensemble` as a scalar loop (the "numba" back end).
 
     Same arithmetic as the vectorised numpy loop, element by element: ring buffer of
-    capacity ``cap``, delayed lookup at the fixed offset τ = (m + φ) dt. Writes
-    (x1, v1, x2, v2, y(t − τ)) at t = 0 and every ``record_every``-th step into ``rec``.
+    capacity ``cap``, delayed lookup at the fixed offset τ = (m + φ) dt, starting from the
+    state z0 = (x1, v1, x2, v2) held over the past. Writes (x1, v1, x2, v2, y(t − τ)) at
+    t = 0 and every ``record_every``-th step into ``rec``.
     """
-    hy = np.full(cap, x1_0)
-    hp = np.zeros(cap)
+    hy = np.full(cap, z0[0] - z0[2])
+    hp = np.full(cap, z0[1] - z0[3])
     # Interpolation offsets at the stage times t_k + c dt, c = 0, 1/2, 1 (as in the numpy loop).
     off0 = 0.0 - phi
     offh = 0.5 - phi
@@ -409,7 +410,7 @@ def _ensemble_member(x1_0, pv, m, phi, cap, n_steps, record_every, dt, rec):
     fl0, flh, fl1 = math.floor(off0), math.floor(offh), math.floor(off1)
     th0, thh, th1 = off0 - fl0, offh - flh, off1 - fl1
     sh0, shh, sh1 = int(fl0) - m, int(flh) - m, int(fl1) - m
-    x1, v1, x2, v2 = x1_0, 0.0, 0.0, 0.0
+    x1, v1, x2, v2 = z0[0], z0[1], z0[2], z0[3]
     # Ring indices of the left interpolation points at step k: (k + sh) mod cap, advanced by
     # compare-and-wrap; the write index is (k + 1) mod cap.
     l0, lh, l1 = sh0 % cap, shh % cap, sh1 % cap
@@ -437,23 +438,25 @@ def _ensemble_member(x1_0, pv, m, phi, cap, n_steps, record_every, dt, rec):
 
 
 @jit
-def _ensemble_serial(x1_0, pvt, m, phi, cap, n_steps, record_every, dt, rec):
-    for i in range(x1_0.shape[0]):
-        _ensemble_member(x1_0[i], pvt[i], m[i], phi[i], cap, n_steps, record_every, dt, rec[i])
+def _ensemble_serial(z0, pvt, m, phi, cap, n_steps, record_every, dt, rec):
+    for i in range(z0.shape[0]):
+        _ensemble_member(z0[i], pvt[i], m[i], phi[i], cap, n_steps, record_every, dt, rec[i])
 
 
 @_jit_parallel
-def _ensemble_parallel(x1_0, pvt, m, phi, cap, n_steps, record_every, dt, rec):
-    for i in _prange(x1_0.shape[0]):
-        _ensemble_member(x1_0[i], pvt[i], m[i], phi[i], cap, n_steps, record_every, dt, rec[i])
+def _ensemble_parallel(z0, pvt, m, phi, cap, n_steps, record_every, dt, rec):
+    for i in _prange(z0.shape[0]):
+        _ensemble_member(z0[i], pvt[i], m[i], phi[i], cap, n_steps, record_every, dt, rec[i])
 
 
 def simulate_ensemble(params_list, duration_s: float, kick_m=1e-6, dt_s: float = DEFAULT_DT_S,
-                      record_every: int = 1, backend: str = "auto") -> Samples:
+                      record_every: int = 1, backend: str = "auto", initial=None) -> Samples:
     """Integrate many parameter points at once.
 
     Each member starts from roll 1 displaced by ``kick_m`` (scalar or one per member) with a
-    constant past and runs at constant parameters. Returns Samples whose arrays have shape
+    constant past and runs at constant parameters. ``initial`` (shape (4,) or (n_members, 4)),
+    if given, replaces the kick: the state (x1 [m], v1 [m/s], x2 [m], v2 [m/s]) at t = 0, held
+    over the past as :class:`NipIntegrator`'s ``past="constant"``. Returns Samples whose arrays have shape
     (n_members, n_samples), including t = 0. Uses the same RK4 and contact kernels as
     :class:`NipIntegrator`; the delayed lookup uses each member's fixed offset τ = (m + φ) dt.
 
@@ -480,14 +483,20 @@ def simulate_ensemble(params_list, duration_s: float, kick_m=1e-6, dt_s: float =
     phi = tau / dt_s - m
     n_steps = int(math.floor(duration_s / dt_s + 1e-9))
     cap = int(m.max()) + 3
-    kick = np.broadcast_to(np.asarray(kick_m, dtype=float), (n,))
+    if initial is None:
+        z0 = np.zeros((n, 4))
+        z0[:, 0] = np.broadcast_to(np.asarray(kick_m, dtype=float), (n,))
+    else:
+        z0 = np.array(np.broadcast_to(np.asarray(initial, dtype=float), (n, 4)))
+        if not np.all(np.isfinite(z0)):
+            raise ValueError("initial states must be finite (x1, v1, x2, v2)")
     n_rec = n_steps // record_every + 1
     rec = np.empty((n, n_rec, 5))
     if backend == "numpy":
-        _ensemble_numpy(pv, m, phi, cap, kick, n_steps, record_every, dt_s, rec)
+        _ensemble_numpy(pv, m, phi, cap, z0, n_steps, record_every, dt_s, rec)
     else:
         run = _ensemble_parallel if backend == "numba-parallel" else _ensemble_serial
-        run(np.ascontiguousarray(kick), np.ascontiguousarray(pv.T), m, phi, cap, n_steps,
+        run(z0, np.ascontiguousarray(pv.T), m, phi, cap, n_steps,
             record_every, float(dt_s), rec)
     t = np.arange(n_rec) * record_every * dt_s
     # Per-member force etc. with each member's own parameters.
@@ -495,12 +504,12 @@ def simulate_ensemble(params_list, duration_s: float, kick_m=1e-6, dt_s: float =
     return Samples(*(np.stack([getattr(s, f) for s in parts]) for f in Samples.__dataclass_fields__))
 
 
-def _ensemble_numpy(pv, m, phi, cap, kick, n_steps, record_every, dt_s, rec):
+def _ensemble_numpy(pv, m, phi, cap, z0, n_steps, record_every, dt_s, rec):
     """The "numpy" back end: vectorised over the members, a Python loop over the steps."""
     n = pv.shape[1]
-    x1, v1, x2, v2 = kick.copy(), np.zeros(n), np.zeros(n), np.zeros(n)
+    x1, v1, x2, v2 = (z0[:, i].copy() for i in range(4))
     hy = np.repeat((x1 - x2)[:, None], cap, axis=1)            # ring buffer, row per member
-    hp = np.zeros((n, cap))
+    hp = np.repeat((v1 - v2)[:, None], cap, axis=1)
     rows = np.arange(n)
 
     def lookup(k, c):

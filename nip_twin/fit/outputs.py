@@ -1,0 +1,63 @@
+"""The twin's response at a record's samples, for many candidates at once.
+
+A candidate is a parameter set (at the record's operating point) and an initial state
+(x1, v1, x2, v2) held over the past revolution. All candidates of a record run in one
+:func:`nip_twin.integrator.simulate_ensemble` call, on a step that divides the sample
+period (``record_every`` steps per sample), so the model is read at the record's own
+sample times. Quantities (docs/model.md): x1, x2, y = x1 − x2, v1, v2, the total contact
+force N (eqs. (7)-(8)) and the accelerations from the equations of motion (11)-(12),
+a1 = (−c1 v1 − k1 x1 − (N − N0)) / m1, a2 = (−c2 v2 − k2 x2 + (N − N0)) / m2.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..integrator import DEFAULT_DT_S, simulate_ensemble
+from ..params import NipParameters
+
+__all__ = ["model_step", "rest_value", "responses"]
+
+
+def model_step(sample_period_s: float, max_step_s: float = DEFAULT_DT_S) -> tuple[float, int]:
+    """(dt [s], steps per sample): the largest step ≤ max_step_s that divides the sample period."""
+    every = max(1, int(math.ceil(sample_period_s / max_step_s - 1e-9)))
+    return sample_period_s / every, every
+
+
+def rest_value(quantity: str, params: NipParameters) -> float:
+    """The quantity at the static equilibrium (N0 for the force, 0 for the deviations)."""
+    return params.static_force_N if quantity == "force" else 0.0
+
+
+def responses(params_list, initial, n_samples: int, sample_period_s: float, quantities,
+              max_step_s: float = DEFAULT_DT_S, backend: str = "auto") -> dict:
+    """Simulated quantities at n_samples samples (t = k · sample period, k = 0 .. n − 1).
+
+    params_list: one NipParameters per candidate; initial: (n_candidates, 4) states.
+    Returns quantity -> array (n_candidates, n_samples)."""
+    dt, every = model_step(sample_period_s, max_step_s)
+    s = simulate_ensemble(params_list, (n_samples - 1) * sample_period_s + 0.5 * dt, dt_s=dt,
+                          record_every=every, backend=backend, initial=initial)
+    out = {}
+    for q in quantities:
+        if q in ("x1", "x2", "v1", "v2"):
+            out[q] = getattr(s, q)[:, :n_samples]
+        elif q == "y":
+            out[q] = (s.x1 - s.x2)[:, :n_samples]
+        elif q == "force":
+            out[q] = s.force[:, :n_samples]
+        elif q in ("a1", "a2"):
+            i = q[1]
+            m = np.array([getattr(p, f"mass{i}_kg") for p in params_list])[:, None]
+            k = np.array([getattr(p, f"stiffness{i}_N_per_m") for p in params_list])[:, None]
+            c = np.array([getattr(p, f"damping{i}_Ns_per_m") for p in params_list])[:, None]
+            dn = s.force - np.array([p.static_force_N for p in params_list])[:, None]
+            x, v = getattr(s, "x" + i), getattr(s, "v" + i)
+            sign = -1.0 if i == "1" else 1.0
+            out[q] = ((-c * v - k * x + sign * dn) / m)[:, :n_samples]
+        else:  # pragma: no cover - guarded by Dataset
+            raise ValueError(q)
+    return out
