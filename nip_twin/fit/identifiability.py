@@ -89,8 +89,8 @@ def _reason(names, d, ratio, signals, max_y_over_delta0) -> str:
         if "force" not in signals:
             known.append("without a force signal only ratios of masses, stiffnesses and damping are fixed: "
                          "scaling all of them (and the contact coefficient by the power 3/2) leaves the linear "
-                         "response unchanged; only the contact nonlinearity fixes the scale, in a limit cycle "
-                         f"(the records reach |y|/δ0 = {max_y_over_delta0:.2g})")
+                         "response unchanged; only the contact nonlinearity fixes the scale, the better the larger "
+                         f"|y|/δ0 (a limit cycle; the records reach |y|/δ0 = {max_y_over_delta0:.2g})")
         else:
             known.append("the mass scale (all masses, stiffnesses and damping together) is fixed only by the "
                          "force signal, which here carries too little of it")
@@ -155,21 +155,19 @@ def structural_problems(free, base, signals) -> dict:
     return out
 
 
-def default_free(signals, contact_law: str = "coefficient") -> list[str]:
+def default_free(signals, contact_law: str = "coefficient", large_amplitude: bool = False) -> list[str]:
     """The free parameters the given signals can determine (the union over the records).
 
-    Every signal set fixes the stiffnesses, damping, c_e and the contact law's modulus
-    relative to the masses; the ratio of the masses needs displacements of both rolls or
-    the force; the absolute scale (mass1) needs the force (module docstring). The nip damping
-    is left at its start value: it shifts the damping of the nip mode, which the roll
-    damping also does (the damping split)."""
+    Any displacement, acceleration or force signal fixes the masses' ratio, the stiffnesses,
+    the roll damping, c_e and the contact law's modulus relative to one mass (with x1 alone
+    some only weakly: the verdicts say which); the absolute scale (mass1) needs the force, or
+    a record whose vibration is a fair part of δ0 (``large_amplitude``: |y|/δ0 ≥ 0.3, a limit
+    cycle), module docstring. The nip damping is left at its start value: it shifts the
+    damping of the nip mode, which the roll damping also does (the damping split)."""
     signals = set(signals)
     modulus = "contact_coefficient_N_per_m3" if contact_law == "coefficient" else "elastic_modulus_Pa"
-    free = ["stiffness1_N_per_m", "stiffness2_N_per_m", "damping1_Ns_per_m", "damping2_Ns_per_m",
+    free = ["mass2_kg", "stiffness1_N_per_m", "stiffness2_N_per_m", "damping1_Ns_per_m", "damping2_Ns_per_m",
             "relaxation_fraction", modulus]
-    roll2 = any(q in signals for q in ROLL2_SIGNALS)
-    if roll2 or "force" in signals:
-        free.insert(0, "mass2_kg")
-    if "force" in signals and (roll2 or "x1" in signals or "a1" in signals):
+    if "force" in signals or large_amplitude:
         free.insert(0, "mass1_kg")
     return free

@@ -47,6 +47,10 @@ _FD_STEP = 1e-6
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
 _TAIL_S = 0.5
 _PENALTY = 1e3
+#: |y|/δ0 from which a record shows the contact nonlinearity well (the default free list
+#: then includes the mass scale); below NO_SCALE a fit without force refuses the scale.
+LARGE_AMPLITUDE = 0.3
+NO_SCALE = 0.02
 
 
 class _Problem:
@@ -211,7 +215,7 @@ def _check_free(datasets, base, free, signals):
     scale = [n for n in _SCALE if n != unused and getattr(base, n) > 0]
     if "force" not in signals and all(n in free for n in scale):
         ratio = _max_y_over_delta0(datasets, [d.operating_point(base) for d in datasets])
-        if ratio < 0.05:
+        if ratio < NO_SCALE:
             raise FitError(
                 "not determined: the mass scale — without a force signal only ratios of masses, stiffnesses and "
                 "damping are fixed, and the contact nonlinearity that would fix the scale does not show (the "
@@ -241,7 +245,10 @@ def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS
     if undetermined not in ("raise", "warn"):
         raise FitError(f"undetermined = {undetermined!r} must be 'raise' or 'warn'")
     signals = sorted({q for d in datasets for q in d.quantities})
-    free = list(default_free(signals, base.contact_law) if free is None else free)
+    if free is None:
+        large = _max_y_over_delta0(datasets, [d.operating_point(base) for d in datasets]) >= LARGE_AMPLITUDE
+        free = default_free(signals, base.contact_law, large)
+    free = list(free)
     _check_free(datasets, base, free, signals)
     noise = [{q: d.noise_estimate(q) for q in d.quantities} for d in datasets]
     noise_given = [set(d.noise) for d in datasets]
