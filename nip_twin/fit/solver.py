@@ -211,8 +211,11 @@ def _check_free(datasets, base, free, signals):
     problems = structural_problems(free, base, signals)
     if problems:
         raise FitError("not determined by any record: " + "; ".join(f"'{n}' {w}" for n, w in problems.items()))
-    unused = "elastic_modulus_Pa" if base.contact_law == "coefficient" else "contact_coefficient_N_per_m3"
-    scale = [n for n in _SCALE if n != unused and getattr(base, n) > 0]
+    # The nip damping, held, pins the scale only through its small share of the damping: it
+    # does not count as fixing the scale.
+    unused = ("elastic_modulus_Pa" if base.contact_law == "coefficient" else "contact_coefficient_N_per_m3",
+              "nip_damping_Ns_per_m")
+    scale = [n for n in _SCALE if n not in unused and getattr(base, n) > 0]
     if "force" not in signals and all(n in free for n in scale):
         ratio = _max_y_over_delta0(datasets, [d.operating_point(base) for d in datasets])
         if ratio < NO_SCALE:

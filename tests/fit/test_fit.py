@@ -1,0 +1,134 @@
+"""The calibration core recovers a nip far from the defaults from noisy records.
+
+Two records (490 m/min: stable, decays; 480 m/min: unstable, grows into a limit cycle) of
+x1, x2 and the force with white noise; the fit starts from the packaged defaults (only the
+load, 45 kN, is the plant's) and frees the default list for these signals (eight
+parameters). Checked: every parameter inside its reported 95 % interval, every verdict
+"determined", residuals at the noise level, the fitted twin's critical thickness at the
+records' speeds within 1 % of the generator's and its chatter frequency within 0.1 Hz,
+the predicted intervals, and the parameter file round trip.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from nip_twin.analysis.stability import assess, rightmost
+from nip_twin.fit import FitError, fit, predict_with_uncertainty, unstable_probability
+from nip_twin.params import DEFAULT_CONFIG, NipParameters
+
+from fit_records import NOISE, SCALE8, STABLE_MPM, TRUTH, UNSTABLE_MPM, pair
+
+BASE = NipParameters.default().with_values(nominal_force_N=TRUTH.nominal_force_N)
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    return fit(pair(3.0, ("x1", "x2", "force"), seed=0), BASE)
+
+
+def test_operating_points_are_one_stable_one_unstable():
+    assert rightmost(TRUTH.with_values(speed_mpm=STABLE_MPM), 1)[0].real < -1.0
+    assert rightmost(TRUTH.with_values(speed_mpm=UNSTABLE_MPM), 1)[0].real > 0.5
+
+
+def test_recovers_every_parameter_within_its_interval(fitted):
+    assert set(fitted.free) == set(SCALE8)          # the default list with a force signal
+    iv = fitted.intervals()
+    for name in fitted.free:
+        true = getattr(TRUTH, name)
+        start = getattr(BASE, name)
+        assert iv[name][0] <= true <= iv[name][1], (name, fitted.values[name], true, iv[name])
+        assert abs(fitted.values[name] / true - 1) < 0.02, name
+        assert abs(start / true - 1) > 0.09 or name == "contact_coefficient_N_per_m3", name  # far start
+        assert fitted.verdicts[name].status == "determined", (name, fitted.verdicts[name])
+    assert fitted.correlation.shape == (8, 8)
+    assert np.allclose(np.diag(fitted.correlation), 1.0)
+    assert np.all(np.abs(fitted.correlation) <= 1 + 1e-9)
+    assert fitted.singular_values.shape == (8,) and fitted.relative_singular_values[0] == 1.0
+
+
+def test_residuals_at_the_noise_level(fitted):
+    for rms in fitted.residual_rms:
+        for q, value in rms.items():
+            assert value == pytest.approx(NOISE[q], rel=0.05), q
+    assert fitted.time_s < 30
+
+
+def test_critical_thickness_and_chatter_frequency_at_the_records_speeds(fitted):
+    for r, v in enumerate((STABLE_MPM, UNSTABLE_MPM)):
+        true = assess(TRUTH.with_values(speed_mpm=v))
+        got = assess(fitted.operating_points[r])
+        assert math.isfinite(true.critical_thickness_m)
+        assert got.critical_thickness_m == pytest.approx(true.critical_thickness_m, rel=0.01)
+        assert abs(got.chatter_frequency_Hz - true.chatter_frequency_Hz) < 0.1
+        assert got.stable == true.stable
+
+
+def test_prediction_with_uncertainty(fitted):
+    at = fitted.operating_points[0]
+    pr = predict_with_uncertainty(fitted, n_samples=10, at=at)
+    true = assess(TRUTH.with_values(speed_mpm=STABLE_MPM))
+    sc = pr.critical_thickness_m
+    assert sc["low"] <= sc["value"] <= sc["high"]
+    assert sc["value"] == pytest.approx(true.critical_thickness_m, rel=0.01)
+    assert sc["high"] - sc["low"] < 0.01 * sc["value"]
+    assert abs(pr.chatter_frequency_Hz["value"] - true.chatter_frequency_Hz) < 0.1
+    assert len(pr.critical_thicknesses) == len(true.thickness_crossings)
+    assert all(c["found_fraction"] == 1.0 for c in pr.critical_thicknesses)
+    assert pr.probability_stable == 1.0
+    assert pr.rightmost_root_real_per_s["high"] < 0
+    assert pr.nearest_stable_speed_mps["value"] == at.speed_mps
+    assert len(pr.stable_speed_windows_mps) == len(true.stable_speed_windows_mps)
+    for w, (a, b) in zip(pr.stable_speed_windows_mps, true.stable_speed_windows_mps):
+        assert w["low"]["value"] == pytest.approx(a, rel=1e-3) and w["high"]["value"] == pytest.approx(b, rel=1e-3)
+        assert w["low"]["low"] <= w["low"]["value"] <= w["low"]["high"]
+    unstable = predict_with_uncertainty(fitted, n_samples=4, at=fitted.operating_points[1])
+    assert unstable.probability_stable == 0.0
+    assert unstable.nearest_stable_speed_mps["value"] != unstable.speed_mps
+
+
+def test_unstable_probability_grid(fitted):
+    speeds = np.array([STABLE_MPM, UNSTABLE_MPM]) / 60.0
+    prob = unstable_probability(fitted, speeds, [TRUTH.thickness_m, 0.7e-3], n_samples=10,
+                                at=fitted.operating_points[0])
+    assert prob.shape == (2, 2)
+    assert prob[0, 0] == 0.0 and prob[0, 1] == 1.0
+
+
+def test_parameter_file_round_trip(fitted, tmp_path):
+    path = fitted.to_parameter_file(tmp_path / "fitted.yaml")
+    back = NipParameters.from_yaml(path)
+    assert back.to_mapping() == fitted.params.to_mapping()
+    for name, value in fitted.values.items():
+        assert getattr(back, name) == pytest.approx(value, rel=1e-12)
+    doc = yaml.safe_load(path.read_text())
+    names = set(doc["/**"]["ros__parameters"])
+    packaged = set(yaml.safe_load(DEFAULT_CONFIG.read_text())["/**"]["ros__parameters"])
+    assert names == packaged
+    assert "95 % interval" in path.read_text()
+    at = fitted.operating_points[1]
+    other = NipParameters.from_yaml(fitted.to_parameter_file(tmp_path / "at480.yaml", at=at))
+    assert other.speed_mps == at.speed_mps
+
+
+def test_summary_is_json_able(fitted):
+    import json
+
+    s = json.loads(json.dumps(fitted.summary()))
+    assert set(s["values"]) == set(fitted.free)
+    assert all(v["status"] == "determined" for v in s["verdicts"].values())
+
+
+def test_bad_free_names_are_refused():
+    ds = pair(0.5, ("x1",), seed=3)
+    with pytest.raises(FitError, match="cannot free 'speed_mpm'"):
+        fit(ds, TRUTH, free=["speed_mpm"])
+    with pytest.raises(FitError, match="elastic_modulus_Pa.*no effect"):
+        fit(ds, TRUTH, free=["elastic_modulus_Pa"])
+    with pytest.raises(FitError, match="twice"):
+        fit(ds, TRUTH, free=["mass1_kg", "mass1_kg"])
+    with pytest.raises(FitError, match="undetermined"):
+        fit(ds, TRUTH, free=["mass1_kg"], undetermined="ignore")

@@ -1,0 +1,74 @@
+"""The fit on recordings made outside the recorder path: rosbag2/MCAP files with standard
+types in plant units (nip_twin.synthetic_plant: force in kN in a WrenchStamped, both
+displacements in µm in a Vector3Stamped, white noise, stamps ≠ log times), read back with
+rosbags' AnyReader by header stamp. The bag/topic/field selection of the plant-data issue
+is not used here: the fields are picked by hand, as the lead's `nip-twin fit` will."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from nip_twin.analysis.stability import assess
+from nip_twin.fit import Dataset, fit
+from nip_twin.params import NipParameters
+from nip_twin.synthetic_plant import Channel, UNIT_SCALE, far_parameters, write_plant_recording
+
+LAYOUT = [Channel("/mill/force", "geometry_msgs/msg/WrenchStamped", {"wrench.force.z": "force"}, "kN", noise=0.05),
+          Channel("/mill/displacement", "geometry_msgs/msg/Vector3Stamped", {"vector.x": "x1", "vector.y": "x2"},
+                  "um", noise=0.2)]
+FIELDS = {"/mill/force": {"force": ("wrench", "force", "z")},
+          "/mill/displacement": {"x1": ("vector", "x"), "x2": ("vector", "y")}}
+
+
+def _read(path) -> Dataset:
+    truth_speed = None
+    cols = {}
+    with AnyReader([Path(path)]) as r:
+        for c, _, raw in r.messages():
+            msg = r.deserialize(raw, c.msgtype)
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            for q, fp in FIELDS[c.topic].items():
+                v = msg
+                for part in fp:
+                    v = getattr(v, part)
+                cols.setdefault(q, []).append((stamp, v))
+    t = None
+    signals, noise = {}, {}
+    for ch in LAYOUT:
+        for q in ch.fields.values():
+            arr = np.array(sorted(cols[q]))
+            t = arr[:, 0] - arr[0, 0] if t is None else t
+            signals[q] = arr[:, 1] * UNIT_SCALE[ch.unit] * ch.sign
+            noise[q] = ch.noise * UNIT_SCALE[ch.unit]
+    import json
+    truth = json.loads((Path(path) / "truth.json").read_text())
+    truth_speed = truth["operating_points"][0]["speed_mpm"] / 60.0
+    return Dataset(t, signals, speed_mps=truth_speed, noise=noise, name=Path(path).name)
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bags")
+    out = []
+    for i, v in enumerate((490.0, 480.0)):
+        write_plant_recording(root / f"v{v:.0f}", far_parameters(speed_mpm=v), LAYOUT, 2.0, 2500.0, seed=11 + i)
+        out.append(_read(root / f"v{v:.0f}"))
+    return out
+
+
+def test_fit_from_plant_bags(recordings):
+    truth = far_parameters()
+    base = NipParameters.default().with_values(nominal_force_N=truth.nominal_force_N)
+    r = fit(recordings, base)
+    assert len(r.free) == 8
+    iv = r.intervals(0.999)
+    for n in r.free:
+        assert iv[n][0] <= getattr(truth, n) <= iv[n][1], (n, r.values[n], getattr(truth, n))
+        assert r.verdicts[n].status == "determined"
+    for k, v in enumerate((490.0, 480.0)):
+        a_true = assess(truth.with_values(speed_mpm=v))
+        a_fit = assess(r.operating_points[k])
+        assert a_fit.critical_thickness_m == pytest.approx(a_true.critical_thickness_m, rel=0.01)
+        assert abs(a_fit.chatter_frequency_Hz - a_true.chatter_frequency_Hz) < 0.1
