@@ -6,8 +6,9 @@ The cost is the sum of squared whitened residuals of every signal of every recor
 
 m the twin's simulated signal (outputs.py) from the record's initial state z_r at the
 record's operating point, u the free parameters in fit coordinates (coordinates.py), σ each
-signal's white-noise std. Minimised by ``scipy.optimize.least_squares`` (trust-region
-reflective, bounds from the parameters' ranges) with the Jacobian by forward differences:
+signal's white-noise std. Minimised by ``scipy.optimize.least_squares`` (Levenberg–Marquardt, or
+trust-region reflective with the parameters' ranges as bounds) with the Jacobian by forward
+differences:
 all perturbed candidates of a record (one per free parameter and per component of its own
 initial state) run as one :func:`nip_twin.integrator.simulate_ensemble` call.
 
@@ -42,7 +43,7 @@ from .start import estimate_initial_state, modal_start
 
 __all__ = ["fit", "DEFAULT_HORIZONS_S"]
 
-DEFAULT_HORIZONS_S = (1.0, 4.0, None)
+DEFAULT_HORIZONS_S = (1.0, 4.0)
 _FD_STEP = 1e-6
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
 _TAIL_S = 0.5
@@ -127,7 +128,7 @@ class _Problem:
     def jac(self, x):
         u = x[:self.p]
         base = self.fun(x) if self._cache is None or not np.array_equal(self._cache[0], x) else self._cache[1]
-        cols = np.zeros((base.size, x.size))
+        cols = np.zeros((base.size, x.size), order="F")       # column writes are contiguous
         row = 0
         for r in range(len(self.ds)):
             size = self._size(r)
@@ -228,7 +229,7 @@ def _check_free(datasets, base, free, signals):
 
 def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS_S, max_step_s: float = DEFAULT_DT_S,
         coarse_step_s: float = 4e-4, undetermined: str = "raise", modal_window_s: float = 1.0,
-        max_nfev: int = 40, backend: str = "auto") -> FitResult:
+        max_nfev: int = 40, method: str = "lm", backend: str = "auto") -> FitResult:
     """Estimate the ``free`` parameters (parameter-file names) from records.
 
     datasets: :class:`Dataset` s (each at its own operating point); base: the parameters
@@ -239,12 +240,18 @@ def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS
     the sample period); coarse_step_s: that of the earlier stages. undetermined: "raise"
     (default: a :class:`FitError` naming each parameter the records do not determine and
     why, with the result as its ``result`` attribute), or "warn". Weakly determined
-    parameters give a warning either way.
+    parameters give a warning either way. method: "lm" (default; Levenberg–Marquardt,
+    MINPACK through ``least_squares``: a QR of the Jacobian per iteration) or "trf"
+    (trust-region reflective with the parameters' ranges as bounds: an SVD per iteration,
+    about 15 % slower on the benchmark); max_nfev: residual evaluations per stage;
+    backend: of :func:`simulate_ensemble`.
     """
     t_start = time.perf_counter()
     datasets = list(datasets)
     if not datasets or not all(isinstance(d, Dataset) for d in datasets):
         raise FitError("datasets must be a non-empty list of nip_twin.fit.Dataset")
+    if method not in ("lm", "trf"):
+        raise FitError(f"method = {method!r} must be 'lm' or 'trf'")
     if undetermined not in ("raise", "warn"):
         raise FitError(f"undetermined = {undetermined!r} must be 'raise' or 'warn'")
     signals = sorted({q for d in datasets for q in d.quantities})
@@ -276,8 +283,11 @@ def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS
     log = []
     for horizon, step in stages:
         prob.set_stage(horizon, step, x)
-        sol = optimize.least_squares(prob.fun, x, jac=prob.jac, bounds=(lo, hi), method="trf",
-                                     x_scale="jac", max_nfev=max_nfev)
+        if method == "lm":
+            sol = optimize.least_squares(prob.fun, x, jac=prob.jac, method="lm", x_scale="jac", max_nfev=max_nfev)
+        else:
+            sol = optimize.least_squares(prob.fun, x, jac=prob.jac, bounds=(lo, hi), method="trf",
+                                         x_scale="jac", max_nfev=max_nfev)
         x = sol.x
         nfev += sol.nfev
         njev += sol.njev or 0
