@@ -84,8 +84,13 @@ def _direction_text(names, d) -> str:
 def _reason(names, d, ratio, signals, max_y_over_delta0) -> str:
     names = list(names)
     known = []
-    s = np.array([_SCALE.get(n, 0.0) for n in names])
-    if np.linalg.norm(s) > 0 and abs(d @ s) / np.linalg.norm(s) > 0.9:
+    # The scale direction, compared on the masses, stiffnesses and modulus only: with the nip
+    # damping held, the roll damping absorbs part of the scaling (the damping split).
+    core = np.array([n in _SCALE and n not in _DAMPING for n in names])
+    s = np.array([_SCALE.get(n, 0.0) for n in names]) * core
+    dc = d * core
+    if (np.linalg.norm(s) > 0 and np.linalg.norm(dc) ** 2 >= 0.3
+            and abs(dc @ s) / (np.linalg.norm(s) * np.linalg.norm(dc)) > 0.9):
         if "force" not in signals:
             known.append("without a force signal only ratios of masses, stiffnesses and damping are fixed: "
                          "scaling all of them (and the contact coefficient by the power 3/2) leaves the linear "
