@@ -127,6 +127,7 @@ class ReplayNode(LoopThread, CheckedNode):
         self.messages = [(m.log_time_ns, m.topic, m.data) for m in reader.iter_messages(self.pubs.keys())]
         self.messages.sort(key=lambda m: m[0])
         self.sent = 0
+        self.failed = False            # the publishing loop ended in an error (exit status 1)
         self.finished = threading.Event()
         self._init_loop("nip_twin_replay")
         span = (self.messages[-1][0] - self.messages[0][0]) * 1e-9 if self.messages else 0.0
@@ -166,8 +167,9 @@ class ReplayNode(LoopThread, CheckedNode):
                     self.sent += 1
                 if not self.loop:
                     break
-        except Exception as exc:  # pragma: no cover - reported, then the process ends
+        except Exception as exc:  # reported, then the process ends with status 1
             if not self._stop.is_set():
+                self.failed = True
                 self.get_logger().fatal(f"replay failed: {type(exc).__name__}: {exc}")
         finally:
             self.finished.set()
@@ -196,10 +198,11 @@ def main(args=None) -> int:
         pass
     finally:
         node.stop()
-        print(f"replay: sent {node.sent} messages", file=sys.stderr, flush=True)
+        print(f"replay: sent {node.sent} messages" + (" (failed)" if node.failed else ""),
+              file=sys.stderr, flush=True)
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return 1 if node.failed else 0
 
 
 if __name__ == "__main__":
