@@ -30,7 +30,8 @@ Pieces:
   :func:`displacement_amplitude` turns the estimated amplitude back into a displacement with
   the tracked frequency and growth rate;
 * :func:`stamp_ns` / :func:`stamp_s` — ``builtin_interfaces/Time`` (``sec``, ``nanosec``) to
-  integer ns (exact) and to float s (resolves ~0.2 µs at epoch times);
+  integer ns (exact) and to float s (resolves ~0.2 µs at epoch times); :func:`time_ns` — a
+  message's time by a time source (below), :func:`has_stamp`;
 * :func:`contact_lost` — the rule of each signal (table above);
 * :class:`SignalSpec` — what to read: signal kind, field path (and a path to subtract:
   ``x1`` minus ``x2`` of one message), unit, sign (±1), time source, topic;
@@ -72,7 +73,7 @@ from typing import NamedTuple, Optional
 
 __all__ = ["SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "UNIT_SCALE", "G0", "TIME_SOURCES", "STANDARD_INPUTS",
            "derivative_of", "displacement_amplitude",
-           "SignalError", "FieldPath", "numeric_fields", "unit_scale", "stamp_ns", "stamp_s",
+           "SignalError", "FieldPath", "numeric_fields", "unit_scale", "stamp_ns", "stamp_s", "has_stamp", "time_ns",
            "contact_lost", "SignalSpec", "InputKind", "input_spec", "SignalSelector"]
 
 #: Measured quantities the monitor understands, and their SI units.
@@ -146,6 +147,27 @@ def stamp_ns(stamp) -> int:
 def stamp_s(stamp) -> float:
     """``builtin_interfaces/Time`` in s (float: ~0.2 µs resolution at epoch times)."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def has_stamp(msg) -> bool:
+    """The message has a ``header.stamp`` that is not zero (what time source ``auto`` uses)."""
+    h = getattr(msg, "header", None)
+    s = getattr(h, "stamp", None)
+    return s is not None and bool(s.sec or s.nanosec)
+
+
+def time_ns(msg, time: str, receive_ns: Optional[int] = None) -> int:
+    """The time [ns] of ``msg`` by time source ``time`` (:data:`TIME_SOURCES`): its
+    ``header.stamp``, the ``receive_ns`` given (a node's receive time, a recording's log
+    time), or (``auto``) the stamp where it is non-zero, else ``receive_ns``."""
+    if time == "header":
+        return stamp_ns(msg.header.stamp)
+    if time == "auto" and has_stamp(msg):
+        return stamp_ns(msg.header.stamp)
+    if receive_ns is None:
+        raise SignalError(f"a {_type_name(msg)} message without a header stamp needs the receive "
+                          "time (receive_ns)")
+    return int(receive_ns)
 
 
 def contact_lost(signal: str, value: float, penetration_m: Optional[float] = None) -> bool:
@@ -399,16 +421,7 @@ class SignalSelector:
         return False
 
     def _stamp_ns(self, msg, receive_ns) -> int:
-        if self._time == "header":
-            return stamp_ns(msg.header.stamp)
-        if self._time == "auto":
-            h = getattr(msg, "header", None)
-            if h is not None and (h.stamp.sec or h.stamp.nanosec):
-                return stamp_ns(h.stamp)
-        if receive_ns is None:
-            raise SignalError(f"a {_type_name(msg)} message without a header stamp needs the receive "
-                              "time (receive_ns)")
-        return int(receive_ns)
+        return time_ns(msg, self._time, receive_ns)
 
     def sample(self, msg, receive_ns: Optional[int] = None,
                penetration_m: Optional[float] = None) -> tuple[float, float, bool]:
