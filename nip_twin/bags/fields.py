@@ -19,7 +19,7 @@ import numpy as np
 from ..signals import FieldPath, has_stamp, numeric_fields, stamp_ns
 from .errors import BagError
 
-__all__ = ["BAND_HZ", "BAND_WINDOW", "OSCILLATES_SHARE", "TopicArrays", "read_topic", "band_share",
+__all__ = ["BAND_HZ", "BAND_WINDOW", "OSCILLATES_SHARE", "TopicArrays", "collect", "read_topic", "band_share",
            "field_stats", "varying_fields"]
 
 #: The nip-mode band [Hz] (the estimators' default band).
@@ -52,13 +52,25 @@ class TopicArrays:
         return float(1e9 / np.median(d)) if d.size else math.nan
 
 
-def read_topic(reader, decoder, topic: str, limit: Optional[int] = None) -> TopicArrays:
+def collect(reader, topics=None, types=()) -> dict:
+    """The raw messages of ``topics`` (None: all) and of any topic of the message ``types``
+    in one pass over the recording (topic -> list); the reader's channels are then known."""
+    out = {t: [] for t in topics or ()}
+    types = set(types)
+    for m in reader.iter_messages():
+        if topics is None or m.topic in out or m.msgtype in types:
+            out.setdefault(m.topic, []).append(m)
+    return out
+
+
+def read_topic(reader, decoder, topic: str, limit: Optional[int] = None, messages=None) -> TopicArrays:
     """Decode ``topic`` of an open :class:`~nip_twin.bags.BagReader` (channels scanned) and
-    gather its numeric fields; ``limit``: at most this many messages (the first ones)."""
+    gather its numeric fields; ``limit``: at most this many messages (the first ones);
+    ``messages``: its raw messages (:func:`collect`), else read from ``reader``."""
     ch = decoder.check(topic)
     raw_t, log_t, rows, paths, getters = [], [], [], None, None
     stamped = None
-    for m in reader.iter_messages([topic]):
+    for m in (reader.iter_messages([topic]) if messages is None else messages):
         msg = decoder.decode(m)
         if paths is None:
             paths = [p for p in numeric_fields(msg) if not p.startswith("header.stamp.")]

@@ -4,12 +4,14 @@ found by message type so any namespace works."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Iterable, Optional
 
 import numpy as np
 
+from ..signals import FieldPath, SignalError, SignalSelector, input_spec, stamp_ns
 from .errors import BagError
+from .fields import varying_fields
 from .reader import BagReader
 from .schema import Decoder
 from .topics import BATCH_TYPE, FORCE_TYPE, OP_TYPE, STATE_TYPE, STATUS_TYPE
@@ -45,11 +47,13 @@ class Recording:
     stamp_origin_ns: int       # header stamp [ns] that all t above count from
     topics: dict
     problems: list
+    chosen: list = field(default_factory=list)   # what the choice by type read, in sentences
 
 
-def _stamp(h) -> int:
-    """Header stamp in integer ns (a float of epoch seconds resolves only ~0.2 us)."""
-    return int(h.stamp.sec) * 1_000_000_000 + int(h.stamp.nanosec)
+#: The state's other fields, read by path (x1 and its stamp by the selector).
+_STATE_FIELDS = [FieldPath(p) for p in ("v1", "x2", "v2", "contact_force")]
+#: The field the automatic choice reads the force from (the monitor's standard input).
+_FORCE_FIELD = input_spec("force", "force").field
 
 
 def _require_fields(path, topic, msg, names):
@@ -90,6 +94,9 @@ def load_recording(path, topics: Optional[Iterable[str]] = None) -> Recording:
     st = {k: [] for k in ("t", "x1", "v1", "x2", "v2", "f")}
     ft, fv, ops, status = [], [], [], []
     checked = set()
+    # every sample through nip_twin.signals: the monitor's standard inputs
+    state_sel = SignalSelector(input_spec("state", "x1"))
+    force_sel = SignalSelector(input_spec("force", "force"))
     have_state = STATE_TYPE in use.values()
     for m in reader.iter_messages(use.keys()):
         typ = use[m.topic]
@@ -102,32 +109,33 @@ def load_recording(path, topics: Optional[Iterable[str]] = None) -> Recording:
             _require_fields(path, m.topic, msg, need)
             checked.add(m.topic)
         if typ == STATE_TYPE:
-            st["t"].append(_stamp(msg.header))
-            st["x1"].append(msg.x1)
-            st["v1"].append(msg.v1)
-            st["x2"].append(msg.x2)
-            st["v2"].append(msg.v2)
-            st["f"].append(msg.contact_force)
+            t_ns, x1, _ = _sample(path, m.topic, state_sel, msg)
+            st["t"].append(t_ns)
+            st["x1"].append(x1)
+            for k, fp in zip(("v1", "x2", "v2", "f"), _STATE_FIELDS):
+                st[k].append(fp(msg))
         elif typ == BATCH_TYPE and not have_state:
             n = len(msg.x1)
             if not all(len(getattr(msg, k)) == n for k in ("v1", "x2", "v2", "contact_force")):
                 raise BagError(path, f"topic {m.topic!r}: batch arrays differ in length")
-            t0 = _stamp(msg.header)
+            t0 = stamp_ns(msg.header.stamp)
             st["t"].extend((t0 + np.rint(np.arange(n) * float(msg.sample_period) * 1e9)).astype(np.int64).tolist())
             for k, a in (("x1", "x1"), ("v1", "v1"), ("x2", "x2"), ("v2", "v2"), ("f", "contact_force")):
                 st[k].extend(np.asarray(getattr(msg, a), dtype=float).tolist())
         elif typ == FORCE_TYPE:
-            ft.append(_stamp(msg.header))
-            fv.append(msg.wrench.force.x)
+            t_ns, f, _ = _sample(path, m.topic, force_sel, msg)
+            ft.append(t_ns)
+            fv.append(f)
         elif typ == OP_TYPE:
-            ops.append(OperatingPointRecord(_stamp(msg.header), msg.speed, msg.thickness,
+            ops.append(OperatingPointRecord(stamp_ns(msg.header.stamp), msg.speed, msg.thickness,
                                             msg.nominal_force, msg.delay, msg.held))
         elif typ == STATUS_TYPE:
-            status.append({"t": _stamp(msg.header), "regime": int(msg.regime),
+            status.append({"t": stamp_ns(msg.header.stamp), "regime": int(msg.regime),
                            "measured_amplitude": getattr(msg, "measured_amplitude", math.nan),
                            "measured_frequency": getattr(msg, "measured_frequency", math.nan),
                            "measured_growth_rate": getattr(msg, "measured_growth_rate", math.nan)})
     a = {k: np.asarray(v, dtype=float) for k, v in st.items() if k != "t"}
+    chosen = _check_chosen(path, reader, dec, use, a, np.asarray(fv, dtype=float))
     # times in s from the earliest stamp of any nip signal (exact: integer ns first)
     ts_ns = np.asarray(st["t"], dtype=np.int64)
     tf_ns = np.asarray(ft, dtype=np.int64)
@@ -140,5 +148,40 @@ def load_recording(path, topics: Optional[Iterable[str]] = None) -> Recording:
     return Recording(str(path), (ts_ns - origin) * 1e-9, a["x1"], a["v1"], a["x2"], a["v2"], a["f"],
                      (tf_ns - origin) * 1e-9, np.asarray(fv, dtype=float), ops, status, origin,
                      {k: v.as_dict() for k, v in reader.channels.items()},
-                     list(dict.fromkeys(reader.problems)))
+                     list(dict.fromkeys(reader.problems)), chosen)
+
+
+def _sample(path, topic, sel: SignalSelector, msg):
+    try:
+        return sel.sample_ns(msg)
+    except SignalError as exc:
+        raise BagError(path, f"topic {topic!r}: {exc}") from None
+
+
+def _check_chosen(path, reader, dec, use: dict, state: dict, force: np.ndarray) -> list[str]:
+    """What the automatic choice (by type) read, in sentences; a constant analysed signal
+    (x1 - x2 of the state, else the force) is refused naming topic, field and the fields
+    that vary (a plant's WrenchStamped with its force in another axis reads 0 here)."""
+    by_type = {typ: name for name, typ in use.items()}
+    out = []
+    if STATE_TYPE in by_type or BATCH_TYPE in by_type:
+        topic = by_type.get(STATE_TYPE) or by_type[BATCH_TYPE]
+        out.append(f"signal x1 - x2 from {topic} ({use[topic]}: fields x1, x2), header stamps (chosen by type)")
+        y = state["x1"] - state["x2"]
+        if y.size and np.ptp(y) == 0:
+            raise BagError(path, f"topic {topic!r} fields 'x1' - 'x2': constant {y[0]:g} over {y.size} "
+                           "samples: not a vibration signal")
+    if FORCE_TYPE in by_type:
+        topic = by_type[FORCE_TYPE]
+        field = _FORCE_FIELD
+        out.append(f"force from {topic} ({FORCE_TYPE}: field {field}), header stamps (chosen by type)")
+        if not out[:-1] and force.size and np.ptp(force) == 0:
+            v = [p for p in varying_fields(reader, dec, topic) if p != field]
+            raise BagError(path, f"topic {topic!r} field {field!r}: constant {force[0]:g} over {force.size} "
+                           "messages: not a vibration signal (the project's own recordings carry the force "
+                           f"there); fields that vary: {', '.join(v) or 'none'}; choose one with "
+                           f"--force {topic}:FIELD (nip-twin inspect {path} shows the fields)")
+    op = by_type.get(OP_TYPE)
+    out.append(f"operating point from {op} ({OP_TYPE})" if op else "operating point: no OperatingPoint topic")
+    return out
 

@@ -41,7 +41,7 @@ import numpy as np
 
 from ..signals import (DERIVATIVE_OF_UNIT, UNIT_SCALE, FieldPath, SignalError, has_stamp, stamp_ns)
 from .errors import BagError
-from .fields import varying_fields
+from .fields import collect, varying_fields
 from .reader import BagReader
 from .schema import Decoder
 from .topics import OP_TYPE
@@ -200,17 +200,6 @@ class PlantSignals:
 
 def _fail(path, ref: FieldRef, problem: str) -> BagError:
     return BagError(path, f"topic {ref.topic!r} field {ref.field!r}: {problem}")
-
-
-def collect(reader: BagReader, topics, types=()) -> dict:
-    """The raw messages of ``topics`` and of any topic of the message ``types`` in one pass
-    over the recording (topic -> list); the reader's channels are then known."""
-    out = {t: [] for t in topics}
-    types = set(types)
-    for m in reader.iter_messages():
-        if m.topic in out or m.msgtype in types:
-            out.setdefault(m.topic, []).append(m)
-    return out
 
 
 def read_channel(reader: BagReader, decoder: Decoder, path, ref: FieldRef, role: str, unit: str,
