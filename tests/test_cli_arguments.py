@@ -38,6 +38,7 @@ MINIMAL = {
     "predict": [],
     "orbits": [],
     "bag info": ["{bag}"],
+    "inspect": ["{bag}"],
     "bag recover": ["{bag}", "{tmp}/recovered"],
 }
 

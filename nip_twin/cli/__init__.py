@@ -17,6 +17,9 @@ Sub-commands (``nip-twin CMD --help`` for each; optional flags in brackets)::
     nip-twin report --out DIR
     nip-twin replay BAG [--json] [--plot out.png]    # recording vs twin (docs/bags.md)
     nip-twin replay --table BAG [BAG ...]            # markdown table of the residuals
+    nip-twin replay BAG --x1 T:F [--x2 T:F] [--unit U] [--force T:F --force-unit kN]
+                    [--speed T:F --speed-unit m/min] [--thickness-mm S]   # a plant recording
+    nip-twin inspect BAG [--json]                    # topics, rates, numeric fields, a suggestion
     nip-twin bag info BAG [--json]                   # topics, types, counts, QoS, problems
     nip-twin bag recover SRC [DST]                   # unfinished/truncated bag -> complete bag
 

@@ -6,29 +6,104 @@ import json
 import sys
 
 from ..params import NipParameters, ParameterError
-from .args import InputPath, Number, OutputPath, TopicName
+from .args import InputPath, Number, OutputPath, TopicName, add_parameter_flags, load_parameters
+
+
+class SignalSelection(TopicName):
+    """``TOPIC:FIELD`` (``TOPIC:-FIELD`` negated): a topic name and a field path
+    (nip_twin.bags.selection.FieldRef)."""
+
+    __name__ = "TOPIC:FIELD"
+
+    def __call__(self, text: str) -> str:
+        import argparse
+
+        from ..signals import SignalError
+        from ..bags.selection import FieldRef
+
+        topic, sep, _ = text.partition(":")
+        try:
+            if not sep:
+                raise SignalError(f"{text!r} is not TOPIC:FIELD (e.g. /plant/nip/force:wrench.force.z)")
+            super().__call__(topic)
+            FieldRef.parse(text)
+        except (SignalError, argparse.ArgumentTypeError) as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+
+    def bad_values(self) -> list[str]:
+        return ["", "/plant/nip/force", "/plant/nip/force:", ":wrench.force.z", "/9lives:data",
+                "/plant/nip/force:wrench..z", "/plant/nip/force:--x"]
+
+
+#: The plant-selection flags of ``replay`` (dest names), and what they are given to.
+_SELECTION = ("signal", "x1", "x2", "force", "unit", "sign", "force_unit", "force_sign", "speed",
+              "speed_unit", "load", "load_unit", "time", "sample_rate_Hz")
+
+
+def _selection(args):
+    """The plant selection of the command line, or None (the choice by type)."""
+    from ..bags.selection import Selection
+
+    given = {k: getattr(args, k) for k in _SELECTION if getattr(args, k, None) is not None}
+    if not (given.keys() & {"signal", "x1", "force"}):
+        if given:
+            raise ParameterError(f"--{sorted(given)[0].replace('_', '-')} needs a signal: --signal, --x1 or --force "
+                                 "(without any, the signals are chosen by type)")
+        return None
+    for k in ("sign", "force_sign"):
+        if k in given:
+            given[k] = float(given[k])
+    return Selection(**given)
 
 
 def cmd_replay(args) -> int:
-    """Offline replay of a recording against the twin (nip_twin.twin_replay)."""
+    """Offline replay of a recording against the twin (nip_twin.twin_replay; a plant
+    recording with a selection: nip_twin.plant_replay)."""
     from ..twin_replay import format_report, plot_replay, replay_against_twin, residuals_table
 
-    base = NipParameters.from_yaml(args.config) if args.config else None
+    sel = _selection(args)
+    changes = {k: getattr(args, k) for k in ("speed_mpm", "thickness_mm", "hold") if getattr(args, k) is not None}
+    if sel is not None and sel.speed and "speed_mpm" in changes:
+        raise ParameterError("--speed-mpm and --speed both given: the speed comes from one of them")
+    base = load_parameters(args) if (args.config or args.set or changes) else None
+    if sel is not None:
+        if args.table or args.plot or args.topics or args.kick_m is not None:
+            raise ParameterError("a plant selection (--signal/--x1/--force) takes no --table, --plot, --topics "
+                                 "or --kick-m")
+        from ..plant_replay import replay_plant
+
+        rep = replay_plant(args.path[0] if len(args.path) == 1 else _one(args.path), sel, base_params=base)
+        print(json.dumps(rep.as_dict(), indent=2) if args.json else format_report(rep))
+        return 0
     if args.table:
         if args.json or args.plot or args.topics or args.kick_m is not None:
             raise ParameterError("--table takes only BAG paths (and --config), not --json, --plot, "
                                  "--topics or --kick-m")
         print(residuals_table(args.path, base_params=base))
         return 0
-    if len(args.path) != 1:
-        raise ParameterError(f"{len(args.path)} recordings given: replay takes one BAG (or --table for several)")
-    rep, traces = replay_against_twin(args.path[0], base_params=base, topics=args.topics,
+    rep, traces = replay_against_twin(_one(args.path), base_params=base, topics=args.topics,
                                       kick_m=args.kick_m, keep_traces=True)
     if args.plot:
         plot_replay(rep, traces, args.plot)
     print(json.dumps(rep.as_dict(), indent=2) if args.json else format_report(rep))
     if args.plot and not args.json:
         print(f"wrote {args.plot}")
+    return 0
+
+
+def _one(paths):
+    if len(paths) != 1:
+        raise ParameterError(f"{len(paths)} recordings given: replay takes one BAG (or --table for several)")
+    return paths[0]
+
+
+def cmd_inspect(args) -> int:
+    """Topics, types, counts, rates, numeric fields (range, nip-band share), a suggestion."""
+    from ..bags.inspect import format_inspection, inspect_recording
+
+    info = inspect_recording(args.path, band_Hz=tuple(args.band_hz) if args.band_hz else (20.0, 300.0))
+    print(json.dumps(info, indent=2) if args.json else format_inspection(info))
     return 0
 
 
@@ -62,6 +137,33 @@ def cmd_bag_recover(args) -> int:
     return 0
 
 
+def _selection_flags(sp) -> None:
+    """The plant selection of ``replay`` (nip_twin.bags.selection; docs/bags.md)."""
+    from ..bags.selection import ROLE_UNITS, TIME_CHOICES
+
+    g = sp.add_argument_group("plant selection (any message type: TOPIC:FIELD, TOPIC:-FIELD negated; "
+                              "without --signal/--x1/--force the signals are chosen by type)")
+    sel = SignalSelection()
+    g.add_argument("--signal", type=sel, help="the one signal: a force (--unit N/kN) or roll 1's displacement, "
+                   "velocity or acceleration (--unit m ... g)")
+    g.add_argument("--x1", type=sel, help="roll 1's displacement (velocity, acceleration) in --unit")
+    g.add_argument("--x2", type=sel, help="roll 2's, same unit: the replay analyses x1 - x2")
+    g.add_argument("--unit", choices=ROLE_UNITS["signal"], help="unit of --signal/--x1/--x2 (default m; N for a "
+                   "--signal whose field or type says force)")
+    g.add_argument("--sign", choices=("1", "-1"), help="multiplies --signal/--x1/--x2 (default 1)")
+    g.add_argument("--force", type=sel, help="the contact force")
+    g.add_argument("--force-unit", dest="force_unit", choices=ROLE_UNITS["force"], help="default N")
+    g.add_argument("--force-sign", dest="force_sign", choices=("1", "-1"), help="default 1")
+    g.add_argument("--speed", type=sel, help="the surface speed (a change applies from its stamp)")
+    g.add_argument("--speed-unit", dest="speed_unit", choices=ROLE_UNITS["speed"], help="default m/s")
+    g.add_argument("--load", type=sel, help="the nominal nip force N0 (a change applies from its stamp)")
+    g.add_argument("--load-unit", dest="load_unit", choices=ROLE_UNITS["load"], help="default N")
+    g.add_argument("--time", choices=TIME_CHOICES, help="header: header.stamp; log: the recording's log time; "
+                   "auto (default): the stamp where the messages have one")
+    g.add_argument("--sample-rate-hz", dest="sample_rate_Hz", type=Number(0.0, 1e6, low_open=True, unit="Hz"),
+                   help="the configured rate; the measured one must be within 2 %%")
+
+
 def register(sub) -> None:
     bag_path = InputPath("any")
 
@@ -70,15 +172,22 @@ def register(sub) -> None:
                     help="rosbag2 directory (MCAP) or .mcap file (several with --table)")
     sp.add_argument("--table", action="store_true",
                     help="markdown table of the residuals of each BAG, all topics and force only (docs/bags.md)")
-    sp.add_argument("--config", type=InputPath("file"), help="twin parameters (default: packaged); the "
-                    "operating point comes from the recording's operating_point messages when present")
+    add_parameter_flags(sp)
     sp.add_argument("--topics", nargs="+", type=TopicName(), help="use only these topics (e.g. a force topic)")
     sp.add_argument("--kick-m", dest="kick_m", type=Number(-0.05, 0.05, low_open=True, high_open=True, unit="m"),
                     help="force-only recordings: initial x1 of the twin [m] (default: the x1 whose contact "
                     "force equals the first recorded force)")
     sp.add_argument("--json", action="store_true", help="JSON output (SI)")
     sp.add_argument("--plot", type=OutputPath((".png",)), help="write a figure (PNG)")
+    _selection_flags(sp)
     sp.set_defaults(func=cmd_replay)
+
+    sp = sub.add_parser("inspect", help="what is in a recording: topics, rates, numeric fields, a suggested selection")
+    sp.add_argument("path", type=bag_path, help="rosbag2 directory (MCAP) or .mcap file")
+    sp.add_argument("--band-hz", dest="band_hz", nargs=2, type=Number(0.0, 1e5, low_open=True, unit="Hz"),
+                    metavar=("LOW", "HIGH"), help="the nip-mode band (default 20 300 Hz)")
+    sp.add_argument("--json", action="store_true", help="JSON output")
+    sp.set_defaults(func=cmd_inspect)
 
     bag = sub.add_parser("bag", help="recordings: info, recovery").add_subparsers(dest="bag_command",
                                                                                   required=True)
