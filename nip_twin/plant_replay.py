@@ -13,7 +13,8 @@ frequency and growth rate (:func:`nip_twin.signals.displacement_amplitude`).
 
 The twin runs at the recorded operating points (speed, load from their topics; thickness and
 hold from the parameters), from the first recorded state where both displacements exist
-(velocities by a local cubic fit, Savitzky–Golay, over the first :data:`START_WINDOW_S`), else
+(x and its velocity by a sinusoid fit at the measured frequency over the first
+:data:`START_PERIODS` periods), else
 from the x1 whose contact force equals the first recorded force, else (accelerations only)
 not at all, which the report says. Prediction and regime are the monitor's
 (:func:`nip_twin.monitor.predict`, :func:`nip_twin.monitor.classify`).
@@ -38,15 +39,15 @@ from .params import NipParameters
 from .signals import displacement_amplitude
 from .twin_replay import _CYCLE_TEXT, ReplayReport, _kick_from_force, _rms
 
-__all__ = ["CLUSTER_HZ", "MAX_MODES", "START_WINDOW_S", "replay_plant", "measure"]
+__all__ = ["CLUSTER_HZ", "MAX_MODES", "START_PERIODS", "replay_plant", "measure"]
 
 #: Fitted modes this close to the dominant one [Hz] count as one vibration.
 CLUSTER_HZ = 1.0
 #: Modes the batch fit may use: the nip mode and its nearest neighbours (6 cost ~5x the
 #: time; on the test recordings the dominant mode's growth rate moved by < 0.005 1/s).
 MAX_MODES = 3
-#: Span of the start of the record the twin's initial state is fitted on [s].
-START_WINDOW_S = 0.004
+#: Periods of the measured frequency the twin's initial state is fitted on.
+START_PERIODS = 2.0
 _SIGNAL_NAME = {"x1_minus_x2": "y", "x1": "x1", "force": "force"}
 
 
@@ -91,15 +92,24 @@ def measure(t_s, x, sample_rate_Hz: float, band_Hz=(20.0, 300.0)) -> dict:
     return out
 
 
-def _start_state(ps, fs):
-    """(x1, v1, x2, v2) at t = 0 from a cubic fit to the first START_WINDOW_S of both."""
+def _start_state(ps, fs, frequency_Hz):
+    """(x1, v1, x2, v2) at t = 0: each displacement fitted over the first
+    :data:`START_PERIODS` periods of the measured frequency by c + a cos ωt + b sin ωt + d t
+    (x(0) = c + a, v(0) = ωb + d); without a frequency, a cubic (Savitzky–Golay) over 4 ms."""
     from scipy.signal import savgol_filter
 
-    n = max(7, int(round(START_WINDOW_S * fs)) | 1)
-    if ps.t_s.size < n:
-        return float(ps.x1[0]), 0.0, float(ps.x2[0]), 0.0
-    h = float(np.median(np.diff(ps.t_s[:n])))
     st = []
+    if math.isfinite(frequency_Hz) and frequency_Hz > 0:
+        w = 2 * math.pi * frequency_Hz
+        keep = ps.t_s <= START_PERIODS / frequency_Hz
+        u = ps.t_s[keep]
+        basis = np.column_stack([np.ones_like(u), np.cos(w * u), np.sin(w * u), u])
+        for x in (ps.x1[keep], ps.x2[keep]):
+            c, a, b, d = np.linalg.lstsq(basis, x, rcond=None)[0]
+            st += [float(c + a), float(w * b + d)]
+        return tuple(st)
+    n = max(7, int(round(0.004 * fs)) | 1)
+    h = float(np.median(np.diff(ps.t_s[:n])))
     for x in (ps.x1[:n], ps.x2[:n]):
         st += [float(savgol_filter(x, n, 3, mode="interp")[0]),
                float(savgol_filter(x, n, 3, deriv=1, delta=h, mode="interp")[0])]
@@ -163,9 +173,9 @@ def replay_plant(path, selection: Selection, base_params: Optional[NipParameters
     dt = 1.0 / (fs * every)
     integ, tw = None, None
     if ps.x1 is not None and ps.x2 is not None:
-        initial = _start_state(ps, fs)
-        start = ("twin from the first recorded state: x1, x2 and their velocities by a cubic fit over the "
-                 f"first {START_WINDOW_S * 1e3:g} ms, held over the past revolution; t = 0 at the first sample")
+        initial = _start_state(ps, fs, meas["frequency_Hz"])
+        start = ("twin from the first recorded state: x1, x2 and their velocities fitted over the first "
+                 f"{START_PERIODS:g} periods, held over the past revolution; t = 0 at the first sample")
     elif ps.force is not None and ps.derivative == 0:
         k = _kick_from_force(params0, float(ps.force[0]), dt, every)
         initial = (k, 0.0, 0.0, 0.0)

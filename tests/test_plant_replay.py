@@ -74,7 +74,7 @@ def test_growing_displacements_one_topic(growing):
     _check(rep, tr, truth, "y", path)
     assert rep.signal == "y" and rep.operating_point_source == "recording" and rep.speed_mpm == pytest.approx(GROW)
     assert rep.predicted_regime == "unstable" and rep.regime_agreement
-    assert np.isfinite(rep.rms_x1_residual_m) and np.isfinite(rep.rms_force_residual_N)
+    assert rep.rms_x1_residual_m < 0.3 * rep.rms_x1_m and rep.rms_force_residual_N < 0.3 * rep.rms_force_dev_N
     text = format_report(rep)
     assert "x1 from /plant/nip/displacement:vector.x" in text and "header stamps" in text
     assert "speed from /plant/nip/speed:data" in text and "log times" in text

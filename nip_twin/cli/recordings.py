@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 import sys
 
-from ..params import NipParameters, ParameterError
-from .args import InputPath, Number, OutputPath, TopicName, add_parameter_flags, load_parameters
+from ..params import ParameterError
+from .args import (InputPath, Number, OutputPath, TopicName, add_json_flag, add_parameter_flags, add_range_flag,
+                   check_range_pair, load_parameters)
 
 
 class SignalSelection(TopicName):
@@ -102,7 +103,8 @@ def cmd_inspect(args) -> int:
     """Topics, types, counts, rates, numeric fields (range, nip-band share), a suggestion."""
     from ..bags.inspect import format_inspection, inspect_recording
 
-    info = inspect_recording(args.path, band_Hz=tuple(args.band_hz) if args.band_hz else (20.0, 300.0))
+    band = check_range_pair("--band-hz", args.band_hz) if args.band_hz else (20.0, 300.0)
+    info = inspect_recording(args.path, band_Hz=band)
     print(json.dumps(info, indent=2) if args.json else format_inspection(info))
     return 0
 
@@ -184,9 +186,8 @@ def register(sub) -> None:
 
     sp = sub.add_parser("inspect", help="what is in a recording: topics, rates, numeric fields, a suggested selection")
     sp.add_argument("path", type=bag_path, help="rosbag2 directory (MCAP) or .mcap file")
-    sp.add_argument("--band-hz", dest="band_hz", nargs=2, type=Number(0.0, 1e5, low_open=True, unit="Hz"),
-                    metavar=("LOW", "HIGH"), help="the nip-mode band (default 20 300 Hz)")
-    sp.add_argument("--json", action="store_true", help="JSON output")
+    add_range_flag(sp, "--band-hz", Number(0.0, 1e5, low_open=True, unit="Hz"), "the nip-mode band (default 20 300 Hz)")
+    add_json_flag(sp)
     sp.set_defaults(func=cmd_inspect)
 
     bag = sub.add_parser("bag", help="recordings: info, recovery").add_subparsers(dest="bag_command",
