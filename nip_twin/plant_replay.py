@@ -14,7 +14,7 @@ frequency and growth rate (:func:`nip_twin.signals.displacement_amplitude`).
 The twin runs at the recorded operating points (speed, load from their topics; thickness and
 hold from the parameters), from the first recorded state where both displacements exist
 (x and its velocity by a sinusoid fit at the measured frequency over the first
-:data:`START_PERIODS` periods), else
+:data:`START_PERIODS` periods, or a cubic over 4 ms where the start holds several modes), else
 from the x1 whose contact force equals the first recorded force, else (accelerations only)
 not at all, which the report says. Prediction and regime are the monitor's
 (:func:`nip_twin.monitor.predict`, :func:`nip_twin.monitor.classify`).
@@ -92,28 +92,34 @@ def measure(t_s, x, sample_rate_Hz: float, band_Hz=(20.0, 300.0)) -> dict:
     return out
 
 
-def _start_state(ps, fs, frequency_Hz):
-    """(x1, v1, x2, v2) at t = 0: each displacement fitted over the first
-    :data:`START_PERIODS` periods of the measured frequency by c + a cos ωt + b sin ωt + d t
-    (x(0) = c + a, v(0) = ωb + d); without a frequency, a cubic (Savitzky–Golay) over 4 ms."""
+def _start_state(ps, fs, frequency_Hz, noise_std):
+    """(x1, v1, x2, v2) at t = 0 and how they were found. Small starts in noise: each
+    displacement fitted over the first :data:`START_PERIODS` periods of the measured
+    frequency by c + a cos ωt + b sin ωt + d t (x(0) = c + a, v(0) = ωb + d), kept while its
+    residual stays within twice the fit's noise ``noise_std``; a start made of several modes
+    (a kick) fits no single sinusoid: then a cubic (Savitzky–Golay) over the first 4 ms."""
     from scipy.signal import savgol_filter
 
-    st = []
     if math.isfinite(frequency_Hz) and frequency_Hz > 0:
         w = 2 * math.pi * frequency_Hz
         keep = ps.t_s <= START_PERIODS / frequency_Hz
         u = ps.t_s[keep]
         basis = np.column_stack([np.ones_like(u), np.cos(w * u), np.sin(w * u), u])
+        st, res = [], []
         for x in (ps.x1[keep], ps.x2[keep]):
-            c, a, b, d = np.linalg.lstsq(basis, x, rcond=None)[0]
+            coef, *_ = np.linalg.lstsq(basis, x, rcond=None)
+            c, a, b, d = coef
             st += [float(c + a), float(w * b + d)]
-        return tuple(st)
+            res.append(float(np.std(x - basis @ coef)))
+        if max(res) <= 2.0 * noise_std:
+            return tuple(st), f"fitted by a sinusoid at the measured frequency over the first {START_PERIODS:g} periods"
     n = max(7, int(round(0.004 * fs)) | 1)
     h = float(np.median(np.diff(ps.t_s[:n])))
+    st = []
     for x in (ps.x1[:n], ps.x2[:n]):
         st += [float(savgol_filter(x, n, 3, mode="interp")[0]),
                float(savgol_filter(x, n, 3, deriv=1, delta=h, mode="interp")[0])]
-    return tuple(st)
+    return tuple(st), f"fitted by a cubic over the first {n} samples (several modes at the start)"
 
 
 def _check_force_level(path, ps, params: NipParameters) -> None:
@@ -173,9 +179,10 @@ def replay_plant(path, selection: Selection, base_params: Optional[NipParameters
     dt = 1.0 / (fs * every)
     integ, tw = None, None
     if ps.x1 is not None and ps.x2 is not None:
-        initial = _start_state(ps, fs, meas["frequency_Hz"])
-        start = ("twin from the first recorded state: x1, x2 and their velocities fitted over the first "
-                 f"{START_PERIODS:g} periods, held over the past revolution; t = 0 at the first sample")
+        est = meas["estimate"]
+        initial, how = _start_state(ps, fs, meas["frequency_Hz"], est.noise_std if est is not None else 0.0)
+        start = (f"twin from the first recorded state: x1, x2 and their velocities {how}, held over the past "
+                 "revolution; t = 0 at the first sample")
     elif ps.force is not None and ps.derivative == 0:
         k = _kick_from_force(params0, float(ps.force[0]), dt, every)
         initial = (k, 0.0, 0.0, 0.0)
