@@ -14,6 +14,10 @@ Modules (docs/bags.md):
   stored in the bag (:class:`Decoder`);
 * :mod:`.recovery`: :func:`recover`, an unfinished recording rewritten as a complete bag;
 * :mod:`.recording`: :func:`load_recording`, the nip signals as arrays (:class:`Recording`);
+* :mod:`.selection`: :func:`~.selection.load_selection`, a plant recording's signals chosen
+  by topic and field (any type, stated units), every bad selection a named error;
+* :mod:`.fields`: a topic's numeric fields as arrays, their range and nip-band share;
+* :mod:`.inspect`: :func:`~.inspect.inspect_recording` (``nip-twin inspect``), a suggested selection;
 * :mod:`.topics`: the default nip topics and the message types decoded;
 * :mod:`.errors`: :class:`BagError`, naming the file and the problem.
 """
