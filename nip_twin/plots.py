@@ -24,26 +24,42 @@ PAPER_SPEEDS_MPM = (480.0, 490.0, 510.0, 520.0, 540.0)
 
 
 def chart_figure(params: NipParameters, out: Path, speeds_mpm=(450.0, 570.0), thickness_mm=(0.7, 1.4),
-                 n=200, progress=None) -> dict:
-    """Stability lobes over speed × thickness; stable side shaded, paper speeds marked."""
+                 n=200, progress=None, draws=None) -> dict:
+    """Stability lobes over speed × thickness; stable side shaded, paper speeds marked.
+
+    ``draws``: parameter sets sampled from a fit's distribution (nip_twin.fit): the fraction
+    of them unstable at each point is drawn as the uncertain boundary (dashed: 5 % and 95 %
+    unstable) and returned as ``unstable_probability``."""
     v = np.linspace(*speeds_mpm, n)
     s = np.linspace(*thickness_mm, n)
     counts = stability_chart(params, v / 60, s * 1e-3, progress=progress)
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
     ax.contourf(v, s, (counts == 0).astype(float), levels=[-0.5, 0.5, 1.5], colors=["#f4b6b6", "#cfe8cf"])
     ax.contour(v, s, (counts == 0).astype(float), levels=[0.5], colors="k", linewidths=0.7)
+    prob = None
+    if draws:
+        from .fit.predict import unstable_fraction
+
+        prob = unstable_fraction(draws, v / 60, s * 1e-3)
+        ax.contour(v, s, prob, levels=[0.05, 0.95], colors=["#1a5e1a", "#8b0000"], linewidths=0.8,
+                   linestyles="--")
     for sp in PAPER_SPEEDS_MPM:
         ax.axvline(sp, color="#335", lw=0.8, ls="--")
         ax.text(sp, thickness_mm[1], f"{sp:g}", ha="center", va="bottom", fontsize=7)
     ax.axhline(params.thickness_m * 1e3, color="#777", lw=0.6)
     ax.set_xlabel("speed [m/min]")
     ax.set_ylabel("cover thickness s [mm]")
-    ax.set_title(f"Stability chart (green: stable; hold {params.hold})", fontsize=9)
+    ax.set_title(f"Stability chart (green: stable; hold {params.hold})"
+                 + (f"; dashed: 5 % / 95 % of {len(draws)} fitted draws unstable" if draws else ""), fontsize=9)
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)
-    return {"speed_mpm": v.tolist(), "thickness_mm": s.tolist(), "unstable_roots": counts.tolist(),
-            "hold": params.hold}
+    out = {"speed_mpm": v.tolist(), "thickness_mm": s.tolist(), "unstable_roots": counts.tolist(),
+           "hold": params.hold}
+    if prob is not None:
+        out["unstable_probability"] = prob.tolist()
+        out["draws"] = len(draws)
+    return out
 
 
 def _draw_diagram(ax, d: Diagram, color, label):

@@ -22,6 +22,7 @@ Sub-commands (``nip-twin CMD --help`` for each; optional flags in brackets)::
     nip-twin inspect BAG [--json]                    # topics, rates, numeric fields, a suggestion
     nip-twin bag info BAG [--json]                   # topics, types, counts, QoS, problems
     nip-twin bag recover SRC [DST]                   # unfinished/truncated bag -> complete bag
+    nip-twin fit BAG[@NAME=VALUE,...] [BAG ...] [selection as replay] [--free NAME ...] --out F.yaml
 
 Every value is checked where it is parsed (nip_twin/cli/args.py): a bad one, an unreadable
 input or an unwritable output prints one line naming the flag, the value and what is
@@ -33,8 +34,12 @@ from __future__ import annotations
 import os
 import sys
 
+# The core's eigenproblems and fits are small: threaded OpenBLAS only adds contention
+# (measured: a fit 5x slower with two threads on a loaded 2-core machine). A user's setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from ..params import ParameterError
-from . import analysis, figures, orbits, recordings
+from . import analysis, figures, fit, orbits, recordings
 from .args import ArgumentParser
 
 __all__ = ["build_parser", "main"]
@@ -43,7 +48,7 @@ __all__ = ["build_parser", "main"]
 def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog="nip-twin", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (analysis, orbits, figures, recordings):
+    for module in (analysis, orbits, figures, recordings, fit):
         module.register(sub)
     return ap
 

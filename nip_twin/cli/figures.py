@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .args import (Number, OutputPath, add_parameter_flags, add_range_flag,
+from ..params import NipParameters, ParameterError
+from .args import (InputPath, Number, OutputPath, add_parameter_flags, add_range_flag,
                    check_range_pair, load_parameters, spec_number)
 from .analysis import PAPER_SPEEDS_MPM
 
@@ -17,14 +18,38 @@ def progress_bar(total: int, desc: str):
     return tqdm(total=total, desc=desc, unit="run", disable=None, file=sys.stderr)
 
 
+def _saved_fit(path) -> dict:
+    """A saved fit (``nip-twin fit``'s OUT.fit.json): free names, u, covariance, fitted values."""
+    import json
+
+    try:
+        saved = json.loads(Path(path).read_text())
+        for key in ("free", "u", "covariance", "fitted"):
+            saved[key]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ParameterError(f"--fit {path}: not a saved fit (nip-twin fit's OUT.fit.json): {exc}") from None
+    return saved
+
+
 def cmd_chart(args) -> int:
     from .. import plots
+    from ..fit.result import sample_params
 
+    saved = _saved_fit(args.fit) if args.fit else None
     p = load_parameters(args)
+    if saved and not args.config:    # the fitted plant; --set and the flags still apply
+        changes = dict(args.set or []) | {k: getattr(args, k) for k in ("thickness_mm", "hold")
+                                          if getattr(args, k, None) is not None}
+        p = NipParameters.from_mapping(saved["fitted"]).with_values(**changes)
     speeds = check_range_pair("--speed-range-mpm", args.speed_range_mpm)
     thicknesses = check_range_pair("--thickness-range-mm", args.thickness_range_mm)
+    draws = None
+    if saved:
+        at = p.replace(**{n: saved["fitted"][n] for n in saved["free"]})
+        draws = sample_params(saved["free"], saved["u"], saved["covariance"], at, args.fit_samples)
     with progress_bar(args.n, "chart rows") as bar:
-        data = plots.chart_figure(p, Path(args.out), speeds, thicknesses, n=args.n, progress=bar.update)
+        data = plots.chart_figure(p, Path(args.out), speeds, thicknesses, n=args.n, progress=bar.update,
+                                  draws=draws)
     plots.write_json(Path(args.out).with_suffix(".json"), data)
     print(f"wrote {args.out} and {Path(args.out).with_suffix('.json')}")
     return 0
@@ -77,6 +102,10 @@ def register(sub) -> None:
                    "speed axis [m/min] (default 450 570)", default=[450.0, 570.0])
     add_range_flag(sp, "--thickness-range-mm", thickness,
                    "thickness axis [mm] (default 0.7 1.4)", default=[0.7, 1.4])
+    sp.add_argument("--fit", type=InputPath("file"), help="a saved fit (nip-twin fit's OUT.fit.json): the fitted "
+                    "plant's chart with its uncertain boundary (5 %% / 95 %% of the draws unstable)")
+    sp.add_argument("--fit-samples", dest="fit_samples", type=Number(2, 1000, integer=True), default=50,
+                    help="draws from the fit for --fit (default 50)")
     sp.set_defaults(func=cmd_chart)
 
     sp = sub.add_parser("bifurcation", help="amplitude vs thickness: simulation and normal form (PNG + JSON)")

@@ -23,7 +23,7 @@ import numpy as np
 from ..analysis.stability import rightmost, speed_crossings, stability_chart, thickness_crossings
 from ..params import NipParameters
 
-__all__ = ["UncertainPrediction", "predict_with_uncertainty", "unstable_probability"]
+__all__ = ["UncertainPrediction", "predict_with_uncertainty", "unstable_probability", "unstable_fraction"]
 
 
 @dataclass(frozen=True)
@@ -179,8 +179,12 @@ def unstable_probability(result, speeds_mps, thicknesses_m, n_samples: int = 50,
     0.95 contours beside the fitted chart's 0/1 edge). Exact root counts of
     :func:`stability_chart` per draw."""
     p = result.params if at is None else at.replace(**result.values)
+    return unstable_fraction(result.sample_params(n_samples, seed, at=p), speeds_mps, thicknesses_m)
+
+
+def unstable_fraction(draws, speeds_mps, thicknesses_m) -> np.ndarray:
+    """Fraction of the parameter sets ``draws`` unstable on the grid (exact root counts)."""
     total = np.zeros((len(thicknesses_m), len(speeds_mps)))
-    draws = result.sample_params(n_samples, seed, at=p)
     for q in draws:
         total += np.asarray(stability_chart(q, speeds_mps, thicknesses_m)) > 0
     return total / len(draws)

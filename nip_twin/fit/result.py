@@ -12,9 +12,35 @@ import yaml
 from ..params import NipParameters
 from . import coordinates
 
-__all__ = ["FitResult"]
+__all__ = ["FitResult", "sample_u", "sample_params"]
 
 _Z95 = 1.959963984540054
+
+
+def sample_u(u, covariance, n: int, seed: int = 0) -> np.ndarray:
+    """n draws (n, p) of fit coordinates from the normal N(u, covariance)."""
+    rng = np.random.default_rng(seed)
+    cov = np.asarray(covariance, dtype=float)
+    w, v = np.linalg.eigh(0.5 * (cov + cov.T))
+    a = v * np.sqrt(np.clip(w, 0.0, None))
+    return np.asarray(u, dtype=float) + rng.standard_normal((n, len(u))) @ a.T
+
+
+def sample_params(free, u, covariance, at: NipParameters, n: int, seed: int = 0) -> list:
+    """n parameter sets: ``at`` with the ``free`` parameters drawn from N(u, covariance) in
+    fit coordinates; draws outside the parameters' ranges are redrawn. Also what a saved
+    fit (``nip-twin fit``'s OUT.fit.json: free, u, covariance) is sampled with."""
+    out, k = [], 0
+    while len(out) < n and k < 20:
+        for ui in sample_u(u, covariance, 2 * (n - len(out)) + 4, seed + 7919 * k):
+            try:
+                out.append(coordinates.apply(at, free, ui))
+            except ValueError:
+                continue
+            if len(out) == n:
+                break
+        k += 1
+    return out
 
 
 @dataclass
@@ -95,26 +121,12 @@ class FitResult:
     # ------------------------------------------------------------------ sampling
     def sample_u(self, n: int, seed: int = 0) -> np.ndarray:
         """n draws (n, p) of the fit coordinates from the normal N(u, covariance)."""
-        rng = np.random.default_rng(seed)
-        w, v = np.linalg.eigh(0.5 * (self.covariance + self.covariance.T))
-        a = v * np.sqrt(np.clip(w, 0.0, None))
-        return self.u + rng.standard_normal((n, len(self.free))) @ a.T
+        return sample_u(self.u, self.covariance, n, seed)
 
     def sample_params(self, n: int, seed: int = 0, at: NipParameters | None = None) -> list:
         """n parameter sets drawn from the fit's distribution, at the operating point of
         ``at`` (default: the base's); draws outside the parameters' ranges are redrawn."""
-        at = self.params if at is None else at
-        out, k = [], 0
-        while len(out) < n and k < 20:
-            for u in self.sample_u(2 * (n - len(out)) + 4, seed + 7919 * k):
-                try:
-                    out.append(coordinates.apply(at, self.free, u))
-                except ValueError:
-                    continue
-                if len(out) == n:
-                    break
-            k += 1
-        return out
+        return sample_params(self.free, self.u, self.covariance, self.params if at is None else at, n, seed)
 
     # ------------------------------------------------------------------ output
     def summary(self) -> dict:

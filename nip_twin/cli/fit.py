@@ -1,0 +1,118 @@
+"""``nip-twin fit``: calibrate the twin to a plant's recordings (nip_twin.fit;
+docs/calibration.md) and write the fitted parameters as a ROS 2 parameter file, with the
+fit's uncertainty beside it (``<out>.fit.json``) for ``nip-twin chart --fit``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .args import InputPath, OutputPath, add_json_flag, add_parameter_flags, load_parameters
+from .recordings import _selection, _selection_flags
+
+
+class RecordArg(InputPath):
+    """``BAG`` or ``BAG@NAME=VALUE[,NAME=VALUE]``: a recording and, where it differs from
+    the flags, its own operating point (thickness_mm, hold, nominal_force_N, ...)."""
+
+    def __init__(self) -> None:
+        super().__init__("any")
+        self.__name__ = "recording"
+
+    def __call__(self, text: str):
+        import argparse
+
+        from .args import SetItem
+
+        path, _, rest = text.partition("@")
+        p = super().__call__(path)
+        changes = {}
+        for item in filter(None, rest.split(",")):
+            try:
+                name, value = SetItem()(item)
+            except argparse.ArgumentTypeError as exc:
+                raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
+            changes[name] = value
+        return p, changes
+
+
+def _fit_json(result, datasets, notes) -> dict:
+    from ..fit.coordinates import COORDINATE
+
+    out = result.summary()
+    out.update({"base": result.base.to_mapping(), "fitted": result.params.to_mapping(),
+                "u": [float(x) for x in result.u], "covariance": np.asarray(result.covariance).tolist(),
+                "coordinates": {n: COORDINATE[n] for n in result.free},
+                "records": [{"name": d.name, "speed_mps": d.speed_mps, "samples": int(d.t_s.size),
+                             "signals": list(d.quantities)} for d in datasets],
+                "notes": notes})
+    return out
+
+
+def cmd_fit(args) -> int:
+    from ..fit import fit
+    from ..fit.records import dataset_from_recording
+
+    base = load_parameters(args)
+    sel = _selection(args)
+    datasets, notes = [], []
+    for path, changes in args.path:
+        d, n = dataset_from_recording(path, base.with_values(**changes) if changes else base, sel)
+        datasets.append(d)
+        notes.extend(n)
+    result = fit(datasets, base, free=args.free, undetermined=args.undetermined)
+    out = Path(args.out)
+    result.to_parameter_file(out)
+    side = out.with_suffix(".fit.json")
+    summary = _fit_json(result, datasets, notes)
+    side.write_text(json.dumps(summary, indent=1, default=float))
+    if args.json:
+        print(json.dumps(summary, indent=2, default=float))
+        return 0
+    for n in notes:
+        print(f"note: {n}")
+    iv = result.intervals()
+    print(f"fitted {len(result.free)} parameter(s) to {len(datasets)} record(s) in {result.time_s:.1f} s "
+          f"({result.nfev} model runs):")
+    print("| parameter | value | standard error | 95 % interval | verdict |")
+    print("|---|---|---|---|---|")
+    se = result.standard_errors
+    for name, v in result.values.items():
+        verdict = result.verdicts.get(name)
+        print(f"| {name} | {v:.6g} | {se[name]:.3g} | [{iv[name][0]:.6g}, {iv[name][1]:.6g}] | "
+              f"{verdict.status if verdict else ''} |")
+    for name, verdict in result.verdicts.items():
+        if verdict.status != "determined":
+            print(f"{name}: {verdict.status}: {verdict.reason}")
+    corr = result.correlation
+    strong = [(result.free[i], result.free[j], corr[i, j]) for i in range(len(result.free))
+              for j in range(i) if abs(corr[i, j]) > 0.9]
+    for a, b, c in strong:
+        print(f"correlated: {a} and {b} ({c:+.3f}): the records fix a combination of them better than each")
+    for w in result.warnings:
+        print(f"warning: {w}")
+    print(f"wrote {out} (a parameter file for the simulator, the monitor and the replay) and {side}")
+    return 0
+
+
+def register(sub) -> None:
+    from ..fit.coordinates import FITTABLE
+
+    sp = sub.add_parser("fit", help="calibrate the twin to recordings: fitted parameter file with intervals")
+    sp.add_argument("path", nargs="+", type=RecordArg(), metavar="BAG[@NAME=VALUE,...]",
+                    help="recordings, each at its own operating point (speed and load from the recording; "
+                    "thickness, hold from the flags or after '@', e.g. runs/a@thickness_mm=0.95)")
+    add_parameter_flags(sp)
+    _selection_flags(sp)
+    sp.add_argument("--free", nargs="+", choices=FITTABLE, metavar="NAME",
+                    help="parameters to fit (default: what the given signals determine); one of "
+                    + ", ".join(FITTABLE))
+    sp.add_argument("--undetermined", choices=("raise", "warn"), default="raise",
+                    help="a free parameter the records do not determine: refuse (default) or warn")
+    sp.add_argument("--out", type=OutputPath((".yaml", ".yml")), required=True,
+                    help="the fitted ROS 2 parameter file (and OUT.fit.json: the fit's uncertainty)")
+    add_json_flag(sp)
+    sp.set_defaults(func=cmd_fit)
+

@@ -1,0 +1,99 @@
+"""``nip-twin fit`` on plant recordings written with rosbags (nip_twin.synthetic_plant: standard
+types, a mill's names and units, noise on every signal, the twin far from the defaults), and
+``nip-twin chart --fit``: the fitted plant's uncertain boundary."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from nip_twin.analysis.normal_form import normal_form
+from nip_twin.params import NipParameters
+from nip_twin.synthetic_plant import far_parameters, standard_layout, write_plant_recording
+
+SPEEDS = (480.0, 486.0)          # unstable and stable for far_parameters() (rightmost root +0.89 / -0.63 1/s)
+SELECTION = ["--x1", "/plant/nip/displacement:vector.x", "--x2", "/plant/nip/displacement:vector.y",
+             "--unit", "um", "--force", "/plant/nip/force:wrench.force.z", "--force-unit", "kN",
+             "--speed", "/plant/nip/speed:data", "--speed-unit", "m/min"]
+LOAD = ["--load", "/plant/nip/load:data", "--load-unit", "kN"]
+
+
+def run(*args, check=True):
+    r = subprocess.run([sys.executable, "-m", "nip_twin.cli", *args], capture_output=True, text=True, timeout=600)
+    if check and r.returncode != 0:
+        raise AssertionError(r.stderr)
+    return r
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    root = tmp_path_factory.mktemp("rig")
+    bags = [root / f"rig_{v:g}" for v in SPEEDS]
+    for v, b in zip(SPEEDS, bags):
+        write_plant_recording(b, far_parameters(speed_mpm=v), standard_layout(), 3.0, 2500.0, seed=int(v))
+    out = root / "fitted.yaml"
+    r = run("fit", *map(str, bags), *SELECTION, *LOAD, "--out", str(out))
+    return root, bags, out, r.stdout
+
+
+def test_fit_recovers_the_plant_within_its_intervals(rig):
+    root, _, out, text = rig
+    saved = json.loads(out.with_suffix(".fit.json").read_text())
+    truth = far_parameters().to_mapping()
+    assert set(saved["free"]) == {"mass1_kg", "mass2_kg", "stiffness1_N_per_m", "stiffness2_N_per_m",
+                                  "damping1_Ns_per_m", "damping2_Ns_per_m", "relaxation_fraction",
+                                  "contact_coefficient_N_per_m3"}   # the default free set with a force
+    for name in saved["free"]:
+        lo, hi = saved["intervals_95"][name]
+        assert lo <= truth[name] <= hi, (name, truth[name], lo, hi)
+        assert saved["verdicts"][name]["status"] == "determined"
+    assert "| mass1_kg |" in text and "wrote" in text
+    # the parameter file: read back as it is written (a ROS 2 parameter file), the fitted values in it
+    fitted = NipParameters.from_yaml(out)
+    doc = yaml.safe_load(out.read_text())
+    assert list(doc) == ["/**"] and set(doc["/**"]["ros__parameters"]) == set(truth)
+    for name in saved["free"]:
+        assert getattr(fitted, name) == pytest.approx(saved["values"][name], rel=1e-12)
+
+
+def test_fitted_twin_predicts_the_generators_stability(rig):
+    """The fitted twin's critical thickness at the recordings' speeds within 1 % of the
+    generator's, its chatter frequency within 0.1 Hz (issue 15, item 7)."""
+    _, _, out, _ = rig
+    fitted = NipParameters.from_yaml(out).with_values(nominal_force_N=far_parameters().nominal_force_N)
+    for v in SPEEDS:
+        true = normal_form(far_parameters(speed_mpm=v), 1.05e-3)
+        got = normal_form(fitted.with_values(speed_mpm=v), 1.05e-3)
+        assert got.critical_thickness_m == pytest.approx(true.critical_thickness_m, rel=0.01)
+        assert abs(got.chatter_frequency_Hz - true.chatter_frequency_Hz) < 0.1
+
+
+def test_a_load_the_recording_does_not_carry_is_refused(rig):
+    """Without the load topic the fit would run at the default N0 (60 kN, the plant has 45 kN)
+    and bias every parameter: refused, naming the recorded mean and the fix."""
+    _, bags, out, _ = rig
+    r = run("fit", str(bags[0]), *SELECTION, "--out", str(out.with_name("x.yaml")), check=False)
+    assert r.returncode == 2 and "averages 45.1" in r.stderr and "--load" in r.stderr, r.stderr
+    assert not out.with_name("x.yaml").exists()
+
+
+def test_chart_draws_the_fitted_uncertain_boundary(rig):
+    root, _, out, _ = rig
+    png = root / "chart.png"
+    run("chart", "--fit", str(out.with_suffix(".fit.json")), "--out", str(png), "--n", "40",
+        "--fit-samples", "20", "--set", "nominal_force_N=45000")
+    data = json.loads(png.with_suffix(".json").read_text())
+    p = np.array(data["unstable_probability"])
+    counts = np.array(data["unstable_roots"])
+    assert p.shape == counts.shape == (40, 40) and data["draws"] == 20
+    assert np.all((p >= 0) & (p <= 1))
+    # far from the boundary the draws agree with the fitted chart; near it some do not
+    assert np.mean((p == 0) == (counts == 0)) > 0.9 and np.mean((p == 1) == (counts > 0)) > 0.9
+    assert 0 < np.count_nonzero((p > 0) & (p < 1)) < 0.2 * p.size
+    r = run("chart", "--fit", str(out), "--out", str(png), check=False)    # the yaml, not the fit
+    assert r.returncode == 2 and "not a saved fit" in r.stderr
