@@ -28,8 +28,8 @@ def main(argv=None):
     import numpy as np
     from scipy import signal
 
-    from nip_twin.batch_estimator import estimate_modes
-    from nip_twin.crb import model
+    from nip_twin.estimators.batch import estimate_modes
+    from nip_twin.estimators.crb import model
 
     fs, dur = 10000.0, 30.0
     t = np.arange(int(fs * dur)) / fs

@@ -22,8 +22,8 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
-from nip_twin.batch_estimator import estimate_modes  # noqa: E402
-from nip_twin.crb import rms_over_crb  # noqa: E402
+from nip_twin.estimators.batch import estimate_modes  # noqa: E402
+from nip_twin.estimators.crb import rms_over_crb  # noqa: E402
 
 POINTS = [(-2.0, 40.0), (-1.0, 83.0), (0.0, 200.0), (0.5, 120.0)]
 

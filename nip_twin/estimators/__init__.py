@@ -22,9 +22,15 @@ one module per stage, each with its equations:
 wired in :mod:`.online` (:class:`OnlineVibrationEstimator`: warm-up, validity, outputs), with
 the tuning and outputs in :mod:`.config` and test signals in :mod:`.synthetic`. The docs'
 accuracy and simulator tables are produced by ``docs/scripts/estimator_tables.py``.
+
+Offline, for a window of samples (recordings, the replay): :mod:`.batch`
+(:func:`estimate_modes`, a multi-mode damped-sinusoid fit with standard errors) and
+:mod:`.crb` (the Cramér–Rao bound it is measured against, :func:`rms_over_crb`).
 """
 
+from .batch import BatchEstimate, Mode, estimate_modes
 from .config import EstimateTrace, EstimatorConfig, VibrationEstimate
+from .crb import crb, rms_over_crb
 from .online import OnlineVibrationEstimator
 from .synthetic import measure_accuracy, synthetic_signal
 
@@ -35,4 +41,9 @@ __all__ = [
     "OnlineVibrationEstimator",
     "synthetic_signal",
     "measure_accuracy",
+    "estimate_modes",
+    "BatchEstimate",
+    "Mode",
+    "crb",
+    "rms_over_crb",
 ]

@@ -24,7 +24,7 @@ Steps:
    therefore yields no mode ("no mode above the noise"), with probability ≈ 1 − p_fa.
 4. **Uncertainty.** s² from the residuals (in-band periodogram level where decimated), the
    Gauss–Newton covariance s² (JᵀJ)⁻¹ with J the analytic Jacobian in (A, σ, f, φ, c)
-   (:func:`nip_twin.crb.jacobian`): standard errors of every mode parameter. At the true
+   (:func:`nip_twin.estimators.crb.jacobian`): standard errors of every mode parameter. At the true
    parameters this matrix is the Cramér–Rao bound.
 
 The dominant mode is the in-band (freq_min ≤ f ≤ freq_max) mode with the largest amplitude

@@ -1,10 +1,10 @@
-"""Cramér–Rao bound of damped sinusoids (nip_twin.crb): closed forms and Monte-Carlo."""
+"""Cramér–Rao bound of damped sinusoids (nip_twin.estimators.crb): closed forms and Monte-Carlo."""
 
 import numpy as np
 import pytest
 from scipy import optimize
 
-from nip_twin.crb import (covariance, crb, jacobian, model, rms_over_crb, synthetic_record,
+from nip_twin.estimators.crb import (covariance, crb, jacobian, model, rms_over_crb, synthetic_record,
                           undamped_crb)
 
 

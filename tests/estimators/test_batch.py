@@ -1,12 +1,12 @@
-"""Batch estimator of damped sinusoids (nip_twin.batch_estimator): accuracy against the
+"""Batch estimator of damped sinusoids (nip_twin.estimators.batch): accuracy against the
 Cramér–Rao bound, interval coverage, detection against the noise, the simulator's own decay."""
 
 import numpy as np
 import pytest
 
 from nip_twin.analysis.stability import rightmost
-from nip_twin.batch_estimator import estimate_modes, matrix_pencil
-from nip_twin.crb import model, rms_over_crb, synthetic_record
+from nip_twin.estimators.batch import estimate_modes, matrix_pencil
+from nip_twin.estimators.crb import model, rms_over_crb, synthetic_record
 from nip_twin.integrator import simulate
 from nip_twin.params import NipParameters
 

@@ -9,7 +9,7 @@ Parameters per mode (in this order): amplitude A [signal units] at the reference
 rate σ [1/s], frequency f [Hz], phase φ [rad] at the reference time; then the offset c (if
 ``dc``). The Fisher information is exact for this model: F = JᵀJ / s², J the analytic Jacobian
 (∂x_n/∂θ) — no large-N approximation — and the bound is diag(F⁻¹). The same Jacobian gives the
-batch estimator's Gauss–Newton covariance (:mod:`nip_twin.batch_estimator`).
+batch estimator's Gauss–Newton covariance (:mod:`nip_twin.estimators.batch`).
 """
 
 from __future__ import annotations
