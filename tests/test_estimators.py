@@ -352,14 +352,16 @@ def test_empty_and_zero_input():
     est.update_block(t, np.full(t.size, 42.0))
     e = est.estimate()
     # a constant is removed to the rounding level of the DC value (eps x 42 ~ 1e-14), below
-    # the relative floor 1e-12 x 42: "no vibration" -- amplitude valid, no frequency/growth
-    assert e.amplitude_valid and e.amplitude < 1e-12 * 42.0 and e.below_floor
+    # the relative floor 1e-12 x 42: "no vibration above the noise" -- below_floor, and no
+    # estimate valid (issue 14: valid only above the floor)
+    assert not e.amplitude_valid and e.amplitude < 1e-12 * 42.0 and e.below_floor
+    assert e.noise_floor == pytest.approx(1e-12 * 42.0) and e.snr_dB == -math.inf
     assert not e.frequency_valid
     assert not e.growth_rate_valid and math.isnan(e.growth_rate_per_s)
     z = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=1000.0))
     z.update_block(t, np.zeros(t.size))
     e = z.estimate()
-    assert e.amplitude == 0.0 and e.amplitude_valid and not e.growth_rate_valid and e.below_floor
+    assert e.amplitude == 0.0 and not e.amplitude_valid and not e.growth_rate_valid and e.below_floor
 
 
 @pytest.mark.parametrize("dc", [0.0, 60e3])

@@ -24,21 +24,16 @@ import numpy as np
 from scipy import signal
 
 
-class BandPass:
-    """Butterworth high-pass + low-pass in second-order sections, nominal step h = 1/fs (s)."""
+class Sections:
+    """A cascade of second-order sections ``sos`` (scipy layout) with a carried state: the
+    sample path :meth:`step` (plain Python, the operations of sosfilt's transposed direct form
+    II in its order) and the block path :meth:`block` (sosfilt with the carried ``zi``) agree
+    to rounding; :meth:`start` sets the steady state of a constant input."""
 
-    def __init__(self, sample_rate_Hz: float, highpass_Hz: float, lowpass_Hz: float,
-                 order: int):
-        fs = sample_rate_Hz
-        self.h = 1.0 / fs
-        sos_hp = signal.butter(order, highpass_Hz, "highpass", fs=fs, output="sos")
-        sos_lp = signal.butter(order, lowpass_Hz, "lowpass", fs=fs, output="sos")
-        self.sos = np.vstack([sos_hp, sos_lp])
+    def __init__(self, sos: np.ndarray):
+        self.sos = np.asarray(sos, dtype=float)
         self._sections = [tuple(float(v) for v in row) for row in self.sos]
         self._zi_unit = signal.sosfilt_zi(self.sos)  # steady state for unit DC input
-        poles = np.concatenate([np.roots(np.r_[1.0, s[4:]]) for s in self.sos])
-        rate = -math.log(float(np.max(np.abs(poles)))) * fs  # slowest decay rate, 1/s
-        self.settle_s = math.log(1e3) / rate
         self.zi = [[0.0, 0.0] for _ in self._sections]  # updated in place
         # (b0, b1, b2, a1, a2) and the state of each section, for step()
         self._step_sections = [((b0, b1, b2, a1, a2), z)
@@ -66,6 +61,21 @@ class BandPass:
         for z, new in zip(self.zi, zi.tolist()):
             z[:] = new
         return y
+
+
+class BandPass(Sections):
+    """Butterworth high-pass + low-pass in second-order sections, nominal step h = 1/fs (s)."""
+
+    def __init__(self, sample_rate_Hz: float, highpass_Hz: float, lowpass_Hz: float,
+                 order: int):
+        fs = sample_rate_Hz
+        self.h = 1.0 / fs
+        sos_hp = signal.butter(order, highpass_Hz, "highpass", fs=fs, output="sos")
+        sos_lp = signal.butter(order, lowpass_Hz, "lowpass", fs=fs, output="sos")
+        super().__init__(np.vstack([sos_hp, sos_lp]))
+        poles = np.concatenate([np.roots(np.r_[1.0, s[4:]]) for s in self.sos])
+        rate = -math.log(float(np.max(np.abs(poles)))) * fs  # slowest decay rate, 1/s
+        self.settle_s = math.log(1e3) / rate
 
     def gain(self, sigma: float, f: float) -> float:
         """``|H_BP(e^((sigma + j 2 pi f) h))|`` for scalars (sigma 1/s, f Hz)."""

@@ -25,12 +25,19 @@ class EstimatorConfig:
     growth_tau_s: tau_s, forgetting time of the log-envelope regression (default 0.5 s).
     hysteresis: kappa, crossing hysteresis as a fraction of the envelope (default 0.3).
     max_gap_s: a timestamp step above this restarts the estimator (default 10/fs).
-    amplitude_floor, relative_floor: an envelope A_raw at or below
-        ``floor = max(amplitude_floor, relative_floor * |x0|, 1e-150)`` (``x0`` the first sample
-        of the run, i.e. about the DC level) counts as *no vibration*: the growth regression is
-        cleared and restarts ``6 tau_A`` after the envelope rises above the floor again (so an
-        exactly-still signal, or the rounding residue ~1e-14 |DC| of removing a constant,
-        followed by a kick does not poison the log-envelope fit). Defaults 0 and 1e-12.
+    noise_tau_s: tau_n, forgetting time of the online noise-floor estimate (default 1 s;
+        :mod:`.noise`).
+    snr_margin_dB: the signal stands *above the noise floor* where its in-band SNR
+        ``(A_raw^2 - floor^2) / floor^2`` is at least this (default 6 dB: A_raw >= 2.24 floor);
+        only there are estimates valid (:mod:`.online`).
+    amplitude_floor, relative_floor: the noise floor (in-band noise amplitude, signal units) is
+        ``max(F, relative_floor * |x0|, 1e-150)`` with ``F`` the online estimate of
+        :mod:`.noise`, or ``amplitude_floor`` instead of it when that is > 0 (an override: a
+        noise the out-of-band estimate cannot see, or a disturbance above the band it would
+        count as noise); ``x0`` is the first sample of the run (about the DC level), so the
+        rounding residue ~1e-14 |DC| of removing a constant is never a vibration. Below the
+        margin the growth regression and the period average are cleared and restart when the
+        signal rises above it again. Defaults 0 and 1e-12.
     """
 
     sample_rate_Hz: float
@@ -46,6 +53,8 @@ class EstimatorConfig:
     max_gap_s: Optional[float] = None
     amplitude_floor: float = 0.0
     relative_floor: float = 1e-12
+    noise_tau_s: float = 1.0
+    snr_margin_dB: float = 6.0
 
     def __post_init__(self) -> None:
         def bad(name, value, rng):
@@ -64,7 +73,7 @@ class EstimatorConfig:
             bad("lowpass_Hz", lp, f"freq_max_Hz = {self.freq_max_Hz} < lowpass_Hz < fs/2")
         if self.filter_order not in (1, 2, 3, 4):
             bad("filter_order", self.filter_order, "1..4")
-        for name in ("envelope_tau_s", "frequency_tau_s", "growth_tau_s"):
+        for name in ("envelope_tau_s", "frequency_tau_s", "growth_tau_s", "noise_tau_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 2.0 / fs):
                 bad(name, v, f"> 2 sample periods ({2.0 / fs} s)")
@@ -76,6 +85,8 @@ class EstimatorConfig:
             bad("amplitude_floor", self.amplitude_floor, ">= 0")
         if not (0 <= self.relative_floor < 1e-3):
             bad("relative_floor", self.relative_floor, "in [0, 1e-3)")
+        if not (math.isfinite(self.snr_margin_dB) and 0 <= self.snr_margin_dB <= 40):
+            bad("snr_margin_dB", self.snr_margin_dB, "in [0, 40] dB")
 
     @property
     def highpass_hz_eff(self) -> float:
@@ -86,6 +97,12 @@ class EstimatorConfig:
         if self.lowpass_Hz is not None:
             return float(self.lowpass_Hz)
         return min(2 * self.freq_max_Hz, 0.45 * self.sample_rate_Hz)
+
+    @property
+    def noise_highpass_hz_eff(self) -> float:
+        """Edge of the noise floor's out-of-band high-pass (Hz): the band-pass's upper edge,
+        at least ``min(2 freq_max_Hz, 0.45 fs)``."""
+        return max(self.lowpass_hz_eff, min(2 * self.freq_max_Hz, 0.45 * self.sample_rate_Hz))
 
     @property
     def max_gap_s_eff(self) -> float:
@@ -107,8 +124,18 @@ class VibrationEstimate:
         accepted sample (NaN if none); time_since_start_s: elapsed since the last (re)start;
         mean_sample_rate_Hz: (samples - 1)/elapsed since the last (re)start (NaN below two
         samples) -- compare with the configured rate to detect a misconfiguration.
-    below_floor: the envelope is at or below the floor (``EstimatorConfig.relative_floor``,
-        ``amplitude_floor``): no measurable vibration; the growth fit is cleared meanwhile.
+    below_floor: after the envelope's warm-up, the signal does not stand above the noise floor
+        by ``EstimatorConfig.snr_margin_dB``: no vibration above the noise (a statement, not an
+        unknown); no estimate is valid meanwhile and the growth fit and the period average are
+        cleared.
+    noise_floor: in-band noise amplitude (signal units): the envelope noise alone reads
+        (:mod:`.noise`; ``amplitude_floor`` if set), NaN before the envelope starts.
+    snr_dB: in-band signal-to-noise ratio ``10 log10((A_raw^2 - floor^2) / floor^2)`` (dB;
+        -inf when the envelope is at or below the floor).
+    amplitude_se, frequency_se_Hz, growth_rate_se_per_s: standard errors of the three
+        estimates (their units), from the noise floor and the stages' weights
+        (:mod:`.uncertainty`); NaN where not defined. ``estimate +- 1.96 se`` is a 95 %
+        interval (calibration tested over 200 seeds).
     """
 
     amplitude: float
@@ -126,6 +153,11 @@ class VibrationEstimate:
     mean_sample_rate_Hz: float
     below_floor: bool = False
     samples_missing: int = 0
+    noise_floor: float = math.nan
+    snr_dB: float = math.nan
+    amplitude_se: float = math.nan
+    frequency_se_Hz: float = math.nan
+    growth_rate_se_per_s: float = math.nan
 
     @property
     def valid(self) -> bool:
@@ -136,7 +168,8 @@ class VibrationEstimate:
 @dataclass(frozen=True)
 class EstimateTrace:
     """Per-accepted-sample history returned by ``update_block(..., trace=True)``: element i
-    equals what ``estimate()`` would have returned right after accepted sample i."""
+    equals what ``estimate()`` would have returned right after accepted sample i (the
+    fields of :class:`VibrationEstimate` of the same names)."""
 
     t: np.ndarray
     amplitude: np.ndarray
@@ -145,12 +178,22 @@ class EstimateTrace:
     frequency_valid: np.ndarray
     growth_rate_per_s: np.ndarray
     growth_rate_valid: np.ndarray
+    below_floor: np.ndarray
+    noise_floor: np.ndarray
+    snr_dB: np.ndarray
+    amplitude_se: np.ndarray
+    frequency_se_Hz: np.ndarray
+    growth_rate_se_per_s: np.ndarray
+
+    NAMES = ("t", "amplitude", "amplitude_valid", "frequency_Hz", "frequency_valid",
+             "growth_rate_per_s", "growth_rate_valid", "below_floor", "noise_floor", "snr_dB",
+             "amplitude_se", "frequency_se_Hz", "growth_rate_se_per_s")
+    FLAGS = ("amplitude_valid", "frequency_valid", "growth_rate_valid", "below_floor")
 
     @staticmethod
     def concatenate(parts) -> "EstimateTrace":
-        names = ("t", "amplitude", "amplitude_valid", "frequency_Hz", "frequency_valid",
-                 "growth_rate_per_s", "growth_rate_valid")
+        names = EstimateTrace.NAMES
         if not parts:
-            return EstimateTrace(*[np.zeros(0, dtype=bool if n.endswith("valid") else float)
+            return EstimateTrace(*[np.zeros(0, dtype=bool if n in EstimateTrace.FLAGS else float)
                                    for n in names])
         return EstimateTrace(*[np.concatenate([getattr(p, n) for p in parts]) for n in names])

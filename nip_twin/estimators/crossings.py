@@ -5,7 +5,9 @@ interpolation ``tc = t[n-1] + (t[n]-t[n-1]) * (-y[n-1]) / (y[n]-y[n-1])`` (real 
 it is committed when ``y`` next exceeds ``+kappa*A_raw`` after having been below
 ``-kappa*A_raw`` (so noise cannot produce extra crossings). Periods ``P_k = tc_k - tc_(k-1)``
 inside ``[0.5/f_max, 2/f_min]`` are averaged with a normalised exponential forgetting of time
-constant ``tau_f`` (``beta_k = 1 - exp(-P_k/tau_f)``)::
+constant ``tau_f`` (``beta_k = 1 - exp(-Pbar_(k-1)/tau_f)``, ``Pbar = num/den`` the mean period so
+far, ``P_1`` for the first: a weight that grew with ``P_k`` itself would favour the periods
+noise lengthens, a bias ``+var(P)/P`` of the mean)::
 
     num_k = (1-beta_k) num_(k-1) + beta_k P_k ;  den_k = (1-beta_k) den_(k-1) + beta_k
     f = den_k / num_k
@@ -14,11 +16,23 @@ constant ``tau_f`` (``beta_k = 1 - exp(-P_k/tau_f)``)::
 errors do not bias it). The frequency is valid once at least 3 periods and ``2 tau_f`` of
 period time have been averaged, and while the last committed crossing is not older than
 ``stale_s`` (the estimator uses ``3/f_hp``).
+
+A crossing committed while the signal is not above the noise floor (``above`` false) clears
+the average: a frequency is never averaged from noise. For the standard error
+(:mod:`.uncertainty`) the stage also keeps ``num2_k = (1-beta_k) num2_(k-1) + beta_k P_k^2``
+(weighted period variance ``num2/den - (num/den)^2``) and ``Q = sum_j c_j^2``, the squared
+coefficients of the crossing times in ``num`` (a new period ``P = tc_k - tc_(k-1)`` scales the
+old ones by ``1-beta``, turns the last one ``w`` into ``(1-beta) w - beta`` and adds ``beta``)::
+
+    Q_k = (1-beta)^2 (Q_(k-1) - w^2) + ((1-beta) w - beta)^2 + beta^2,   w <- beta
+
+(``w = 0`` when the previous period was rejected: the chain of shared crossings is broken).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -41,11 +55,18 @@ class CrossingFrequency:
         self.tprev = math.nan
         self.armed = False
         self.pending = math.nan
+        self.last_tc = math.nan
+        self.clear_average()
+
+    def clear_average(self) -> None:
+        """Forget the period average (the detector state is kept)."""
         self.num = 0.0
         self.den = 0.0
+        self.num2 = 0.0
+        self.q = 0.0
+        self.w_last = 0.0
         self.acc = 0.0
         self.nper = 0
-        self.last_tc = math.nan
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -57,28 +78,51 @@ class CrossingFrequency:
         """Enough periods averaged (validity before the staleness test)."""
         return self.nper >= 3 and self.acc >= self.acc_min
 
+    def spread(self):
+        """(weighted variance of the averaged periods [s^2], Q / den^2) -- NaN without a period."""
+        if not self.nper:
+            return math.nan, math.nan
+        mean = self.num / self.den
+        return max(self.num2 / self.den - mean * mean, 0.0), self.q / (self.den * self.den)
+
     def valid_at(self, t: float) -> bool:
         """Frequency valid at time t (s): settled and the last crossing not stale."""
         return bool(self.settled and (t - self.last_tc) <= self.stale_s)
 
     # ------------------------------------------------------------------ sample path
-    def commit(self, tc: float) -> None:
-        """Period average update at a committed upward crossing time tc (s)."""
+    def commit(self, tc: float, above: bool = True) -> None:
+        """Period average update at a committed upward crossing time tc (s); ``above``: the
+        signal stands above the noise floor (else the average is cleared)."""
         last = self.last_tc
         self.last_tc = tc
+        if not above:
+            if self.nper:
+                self.clear_average()
+            self.w_last = 0.0
+            return
         if last != last:  # NaN: first crossing
             return
         p = tc - last
         if not (self.p_min <= p <= self.p_max):
+            self.w_last = 0.0
             return
-        beta = 1.0 - math.exp(-p / self.tau_s)
-        self.num = (1.0 - beta) * self.num + beta * p
-        self.den = (1.0 - beta) * self.den + beta
+        # weight from the mean period so far, not from p: a weight growing with p would
+        # favour the periods lengthened by noise (bias +var(P)/P in the mean)
+        beta = 1.0 - math.exp(-(self.num / self.den if self.nper else p) / self.tau_s)
+        keep = 1.0 - beta
+        self.num = keep * self.num + beta * p
+        self.den = keep * self.den + beta
+        self.num2 = keep * self.num2 + beta * (p * p)
+        w = self.w_last
+        c = keep * w - beta
+        self.q = keep * keep * (self.q - w * w) + c * c + beta * beta
+        self.w_last = beta
         self.acc += p
         self.nper += 1
 
-    def step(self, t: float, y: float, a_raw: float) -> None:
-        """One band-passed sample y at time t (s) with the current envelope a_raw."""
+    def step(self, t: float, y: float, a_raw: float, above: bool = True) -> None:
+        """One band-passed sample y at time t (s) with the current envelope a_raw; ``above``:
+        the signal stands above the noise floor."""
         yp, tp = self.yprev, self.tprev
         if yp <= 0.0 and y > 0.0:
             self.pending = tp + (t - tp) * (-yp) / (y - yp)
@@ -87,7 +131,7 @@ class CrossingFrequency:
             self.armed = True
         elif y > thr and self.armed:
             self.armed = False
-            self.commit(self.pending)
+            self.commit(self.pending, above)
         self.yprev, self.tprev = y, t
 
     # ------------------------------------------------------------------ block path
@@ -119,20 +163,19 @@ class CrossingFrequency:
         self.yprev, self.tprev = float(y[-1]), float(t[-1])
         return ci, ct
 
-    def block(self, t: np.ndarray, y: np.ndarray, a_raw: np.ndarray, trace: bool):
-        """Many samples: detector (vectorised) and the few period updates (a short loop).
-        Returns (frequency_Hz, valid) per sample if trace, else None."""
+    def block(self, t: np.ndarray, y: np.ndarray, a_raw: np.ndarray, trace: bool,
+              above: Optional[np.ndarray] = None):
+        """Many samples: detector (vectorised) and the few period updates (a short loop);
+        ``above`` per sample (the signal above the noise floor; None: everywhere). Returns (frequency_Hz, valid
+        before the floor test, period variance, Q/den^2) per sample if trace, else None."""
         ci, ct = self.crossings_block(t, y, a_raw)
         nc = len(ct)
-        f_after = np.empty(nc + 1)
-        ok_after = np.zeros(nc + 1, dtype=bool)
-        tc_after = np.empty(nc + 1)
-        f_after[0], ok_after[0], tc_after[0] = self.frequency_Hz, self.settled, self.last_tc
-        for k, tc in enumerate(ct.tolist()):
-            self.commit(tc)
-            f_after[k + 1], ok_after[k + 1] = self.frequency_Hz, self.settled
-            tc_after[k + 1] = self.last_tc
+        after = np.empty((nc + 1, 5))  # f, settled, last_tc, period variance, Q/den^2
+        after[0] = (self.frequency_Hz, self.settled, self.last_tc) + self.spread()
+        for k, (i, tc) in enumerate(zip(ci.tolist(), ct.tolist())):
+            self.commit(tc, True if above is None else bool(above[i]))
+            after[k + 1] = (self.frequency_Hz, self.settled, self.last_tc) + self.spread()
         if not trace:
             return None
-        j = np.searchsorted(ci, np.arange(y.size), side="right")
-        return f_after[j], ok_after[j] & ((t - tc_after[j]) <= self.stale_s)
+        a = after[np.searchsorted(ci, np.arange(y.size), side="right")]
+        return a[:, 0], (a[:, 1] > 0) & ((t - a[:, 2]) <= self.stale_s), a[:, 3], a[:, 4]

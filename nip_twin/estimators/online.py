@@ -2,26 +2,36 @@
 
 Input: a scalar signal ``x[n]`` (any unit; every estimate is *scale-free*) with strictly
 increasing timestamps ``t[n]`` in seconds, sampled near the nominal rate ``fs = 1/h``. Each
-sample is admitted by :mod:`.accounting`, then goes through :mod:`.bandpass` (``y``),
-:mod:`.envelope` (``A_raw``), :mod:`.crossings` (frequency) and :mod:`.regression` (growth
-rate, fed ``log A_raw`` only while ``A_raw`` is above the floor); the reported amplitude
-divides out the envelope's and the band-pass's gains (formula in :mod:`.envelope`).
+sample is admitted by :mod:`.accounting`, then goes through :mod:`.bandpass` (``y``) and
+:mod:`.noise` (the noise floor ``F`` from the out-of-band residual), :mod:`.envelope`
+(``A_raw``), :mod:`.crossings` (frequency) and :mod:`.regression` (growth rate, fed
+``L = log A_y``, ``A_y^2 = A_raw^2 - F^2``, only while the signal is above the floor); the
+reported amplitude is ``A_y`` with the envelope's and the band-pass's gains divided out
+(formula in :mod:`.envelope`); standard errors from :mod:`.uncertainty`.
+
+Above the noise floor: ``SNR = A_y^2 / F^2 >= 10^(snr_margin_dB/10)`` (default 6 dB). Every
+estimate is valid only there: the amplitude (besides its warm-up), the frequency (and only
+from crossings committed there: a crossing below clears the period average), the growth rate
+(its regression is cleared below and restarts when the signal rises above again, so all its
+samples are above). Below it, after the envelope's warm-up, ``below_floor`` is set: no
+vibration above the noise, a statement the monitor reports with the floor.
 
 Warm-up (elapsed time since the first sample after a (re)start, ``T_bp`` = time for the slowest
 band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
 
 * envelope and crossing detection start at ``T_bp``; the envelope is warmed up at
   ``T_bp + 4 tau_A``;
-* the regression starts ``6 tau_A`` after the envelope is (again) above the floor, i.e. at
-  ``T_bp + 6 tau_A`` on a live signal (after the envelope's start-up drift); an envelope at or
-  below the floor (see ``EstimatorConfig.relative_floor``) clears it;
+* the regression starts ``6 tau_A`` after the signal is (again) above the noise floor, i.e.
+  at ``T_bp + 6 tau_A`` on a live signal (after the envelope's start-up drift); a signal
+  below the floor clears it;
 * the growth rate is valid ``2 tau_s`` after the regression (re)started:
   ``T_bp + 6 tau_A + 2 tau_s``;
 * the regression's ``sigma`` corrects the amplitude ``4 tau_A`` after the regression
-  started; the amplitude is valid when the envelope is warmed up and either that correction
-  is available (``T_bp + 10 tau_A``) or the envelope is at/below the floor (no vibration);
-* frequency valid once at least 3 periods and ``2 tau_f`` of period time have been averaged,
-  and while the last committed crossing is not older than ``3/f_hp`` (stale otherwise).
+  started; the amplitude is valid when the envelope is warmed up, the signal is above the
+  floor and that correction is available (``T_bp + 10 tau_A``);
+* frequency valid once at least 3 periods and ``2 tau_f`` of period time have been averaged
+  above the floor, while the last committed crossing is not older than ``3/f_hp`` (stale
+  otherwise) and the signal is above the floor.
 
 ``update_block`` gives the same result as calling ``update`` sample by sample (same
 recursions; ``scipy.signal.sosfilt`` with carried ``zi`` for the linear parts, the same scalar
@@ -40,7 +50,9 @@ from .bandpass import BandPass
 from .config import EstimateTrace, EstimatorConfig, VibrationEstimate
 from .crossings import CrossingFrequency
 from .envelope import Envelope
+from .noise import NoiseFloor
 from .regression import LogEnvelopeRegression
+from .uncertainty import StandardErrors
 
 
 class OnlineVibrationEstimator(InputAccounting):
@@ -74,8 +86,14 @@ class OnlineVibrationEstimator(InputAccounting):
         self.frequency = CrossingFrequency(c.hysteresis, c.freq_min_Hz, c.freq_max_Hz,
                                            c.frequency_tau_s, 3.0 / c.highpass_hz_eff)
         self.regression = LogEnvelopeRegression(fs, c.growth_tau_s)
+        self.noise = NoiseFloor(fs, c.noise_highpass_hz_eff, c.noise_tau_s, self.bandpass.sos)
+        self.errors = StandardErrors(fs, self.envelope, self.noise, c.growth_tau_s)
+        self.snr_min = 10.0 ** (c.snr_margin_dB / 10.0)
+        self.override2 = c.amplitude_floor ** 2
         # bound once: the sample path runs at up to 10 kHz
         self._bp_step = self.bandpass.step
+        self._hp_step = self.noise.highpass.step
+        self._noise_step = self.noise.step
         self._env_step = self.envelope.step
         self._freq_step = self.frequency.step
         self._reg_step = self.regression.step
@@ -98,10 +116,12 @@ class OnlineVibrationEstimator(InputAccounting):
     def _init_run_state(self) -> None:
         self.t0 = math.nan
         self.n_run = 0
-        self.floor2 = 1e-300
+        self.floor_fixed2 = 1e-300
+        self.floor2 = math.nan  # current floor^2 (after the envelope started)
         self.above_since = math.nan
         self.env_started = False
         self.envelope.reset()
+        self.noise.reset()
         self.frequency.reset()
         self.regression.clear()
 
@@ -109,8 +129,9 @@ class OnlineVibrationEstimator(InputAccounting):
         self._init_run_state()
         self.t0 = t
         c = self.config
-        self.floor2 = max(c.amplitude_floor, c.relative_floor * abs(x), 1e-150) ** 2
+        self.floor_fixed2 = max(c.relative_floor * abs(x), 1e-150) ** 2
         self.bandpass.start(x)
+        self.noise.start(x)
 
     # ------------------------------------------------------------------ sample path
     def update(self, t: float, value: float) -> None:
@@ -130,12 +151,18 @@ class OnlineVibrationEstimator(InputAccounting):
             self._start(t, x)
         self.n_run += 1
         y = self._bp_step(x)
+        v = self._hp_step(x)
         if t - self.t0 < self.t_env:
             return
         self.env_started = True
         a2x = self._env_step(y)
-        self._freq_step(t, y, math.sqrt(a2x))
-        if a2x > self.floor2:
+        f2 = self._noise_step(v)
+        f2 = max(self.override2 if self.override2 > 0 else f2, self.floor_fixed2)
+        self.floor2 = f2
+        ay2 = a2x - f2
+        above = ay2 >= self.snr_min * f2
+        self._freq_step(t, y, math.sqrt(a2x), above)
+        if above:
             if self.above_since != self.above_since:  # NaN: just rose above the floor
                 self.above_since = t
             if t - self.above_since < self.reg_delay:
@@ -145,7 +172,7 @@ class OnlineVibrationEstimator(InputAccounting):
             if self.regression.started:
                 self.regression.clear()
             return
-        self._reg_step(t, 0.5 * math.log(a2x))
+        self._reg_step(t, 0.5 * math.log(ay2))
 
     # ------------------------------------------------------------------ block path
     def update_block(self, t, values, trace: bool = False) -> Optional[EstimateTrace]:
@@ -188,10 +215,15 @@ class OnlineVibrationEstimator(InputAccounting):
         n = t.size
         self.n_run += n
         y = self.bandpass.block(x)
+        v = self.noise.highpass.block(x)
         el = t - self.t0
         amp_raw2 = np.full(n, np.nan)
+        floor2 = np.full(n, np.nan)
+        above_tr = np.zeros(n, dtype=bool)
         f_tr = np.full(n, np.nan)
         f_val = np.zeros(n, dtype=bool)
+        pvar_tr = np.full(n, np.nan)
+        qd_tr = np.full(n, np.nan)
         sig_tr = np.full(n, np.nan)
         treg_tr = np.full(n, np.nan)
         i_env = int(np.argmax(el >= self.t_env)) if el[-1] >= self.t_env else n
@@ -199,13 +231,19 @@ class OnlineVibrationEstimator(InputAccounting):
             self.env_started = True
             ye, te = y[i_env:], t[i_env:]
             a2x = self.envelope.block(ye)
-            amp_raw2[i_env:] = a2x
-            fr = self.frequency.block(te, ye, np.sqrt(a2x), trace)
+            f2 = self.noise.block(v[i_env:])
+            if self.override2 > 0:
+                f2 = np.full(f2.size, self.override2)
+            f2 = np.maximum(f2, self.floor_fixed2)
+            self.floor2 = float(f2[-1])
+            ay2 = a2x - f2
+            above = ay2 >= self.snr_min * f2
+            amp_raw2[i_env:], floor2[i_env:], above_tr[i_env:] = a2x, f2, above
+            fr = self.frequency.block(te, ye, np.sqrt(a2x), trace, above)
             if trace:
-                f_tr[i_env:], f_val[i_env:] = fr
+                f_tr[i_env:], f_val[i_env:], pvar_tr[i_env:], qd_tr[i_env:] = fr
             # regression over the stretches above the floor (usually one per block)
             reg = self.regression
-            above = a2x > self.floor2
             edges = np.flatnonzero(above[1:] != above[:-1]) + 1
             bounds = np.concatenate([[0], edges, [ye.size]])
             for k in range(bounds.size - 1):
@@ -221,59 +259,84 @@ class OnlineVibrationEstimator(InputAccounting):
                 if not ok[-1]:
                     continue
                 k0 = i + int(np.argmax(ok))
-                sig_reg = reg.block(te[k0:j], 0.5 * np.log(a2x[k0:j]), trace)
+                sig_reg = reg.block(te[k0:j], 0.5 * np.log(ay2[k0:j]), trace)
                 if trace:
                     sig_tr[i_env + k0:i_env + j] = sig_reg
                     treg_tr[i_env + k0:i_env + j] = reg.t_start
         if not trace:
             return None
-        return self._make_trace(t, el, amp_raw2, f_tr, f_val, sig_tr, treg_tr)
+        return self._make_trace(t, el, amp_raw2, floor2, above_tr, f_tr, f_val, pvar_tr, qd_tr,
+                                sig_tr, treg_tr)
 
     # ------------------------------------------------------------------ outputs
-    def _correct_scalar(self, a2x, sigma, use_sigma, f, f_ok):
+    def _correct_scalar(self, ay2, sigma, use_sigma, f, f_ok):
         """Scalar twin of :meth:`_correct` (used by :meth:`estimate`)."""
         sc = min(max(sigma, -self.sigma_clip), self.sigma_clip) if use_sigma else 0.0
         gbp = self.bandpass.gain(sc, f) if f_ok else 1.0
-        return math.sqrt(a2x / self.envelope.growth_gain(sc)) / gbp
+        return math.sqrt(max(ay2, 0.0) / self.envelope.growth_gain(sc)) / gbp
 
-    def _correct(self, a2x, sigma, sig_ok, f, f_ok):
-        """Amplitude from A_raw^2 = 2m/g with the exponential-growth gain H_A(e^(2 sigma h))
-        and the band-pass gain |H_BP(e^((sigma + j 2 pi f) h))| divided out (vectorised; see
-        :mod:`.envelope`). sigma is used where sig_ok, f where f_ok."""
+    def _correct(self, ay2, sigma, sig_ok, f, f_ok):
+        """Amplitude from A_y^2 = A_raw^2 - F^2 with the exponential-growth gain
+        H_A(e^(2 sigma h)) and the band-pass gain |H_BP(e^((sigma + j 2 pi f) h))| divided out
+        (vectorised; see :mod:`.envelope`). sigma is used where sig_ok, f where f_ok."""
         sc = np.where(sig_ok, np.clip(np.nan_to_num(sigma), -self.sigma_clip, self.sigma_clip),
                       0.0)
         hA = self.envelope.growth_gain_array(sc)
         gbp = np.where(f_ok, self.bandpass.gain_array(sc, np.where(f_ok, f, 0.0)), 1.0)
-        return np.sqrt(a2x / hA) / gbp
+        return np.sqrt(np.maximum(ay2, 0.0) / hA) / gbp
 
-    def _make_trace(self, t, el, amp_raw2, f, f_ok, sig, treg):
+    def _errors(self, amp, ay2, f2, f, pvar, qd, sigma, dreg):
+        """(amplitude_se, frequency_se_Hz, growth_rate_se_per_s), see :mod:`.uncertainty`."""
+        e = self.errors
+        return (e.amplitude(amp, ay2, f2), e.frequency(f, ay2, f2, pvar, qd),
+                e.growth(ay2, f2, sigma, dreg))
+
+    @staticmethod
+    def _snr_dB(ay2, f2):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(ay2 > 0, 10.0 * np.log10(ay2 / f2),
+                            np.where(np.isnan(ay2), np.nan, -np.inf))
+
+    def _make_trace(self, t, el, amp_raw2, f2, above, f, f_ok, pvar, qd, sig, treg):
         with np.errstate(invalid="ignore"):
             dreg = t - treg  # NaN where the regression is not running
             fin = np.isfinite(sig)
             sig_ok = (dreg >= self.growth_delay) & fin
             use_sig = (dreg >= self.corr_delay) & fin
-            amp_ok = ((el >= self.t_env_warm) & np.isfinite(amp_raw2)
-                      & (use_sig | (amp_raw2 <= self.floor2)))
-        amp = self._correct(amp_raw2, sig, use_sig, f, f_ok)
+            warm = (el >= self.t_env_warm) & np.isfinite(amp_raw2)
+        f_ok = f_ok & above
+        amp_ok = warm & above & use_sig
+        ay2 = amp_raw2 - f2
+        amp = self._correct(ay2, sig, use_sig, f, f_ok)
+        se_a, se_f, se_g = self._errors(amp, ay2, f2, f, pvar, qd, sig, dreg)
         return EstimateTrace(t=t.copy(), amplitude=amp, amplitude_valid=amp_ok,
                              frequency_Hz=f, frequency_valid=f_ok, growth_rate_per_s=sig,
-                             growth_rate_valid=sig_ok)
+                             growth_rate_valid=sig_ok, below_floor=warm & ~above,
+                             noise_floor=np.sqrt(f2), snr_dB=self._snr_dB(ay2, f2),
+                             amplitude_se=se_a, frequency_se_Hz=se_f, growth_rate_se_per_s=se_g)
 
     def estimate(self) -> VibrationEstimate:
         """Current estimates (see :class:`VibrationEstimate`); O(1), does not change state."""
         el = self.t_last - self.t0 if self._started else math.nan
         started = self._started and self.env_started
         env, fr, reg = self.envelope, self.frequency, self.regression
-        a2x = 2.0 * env.m / env.g if started else math.nan
-        sigma = reg.sigma() if reg.started else math.nan
-        dreg = self.t_last - reg.t_start if reg.started else math.nan
+        nan = math.nan
+        a2x = 2.0 * env.m / env.g if started else nan
+        f2 = self.floor2 if started else nan
+        ay2 = a2x - f2
+        above = bool(started and ay2 >= self.snr_min * f2)
+        warm = bool(started and el >= self.t_env_warm)
+        sigma = reg.sigma() if reg.started else nan
+        dreg = self.t_last - reg.t_start if reg.started else nan
         fin = math.isfinite(sigma)
         sig_ok = bool(fin and dreg >= self.growth_delay)
         use_sig = bool(fin and dreg >= self.corr_delay)
         f = fr.frequency_Hz
-        f_ok = fr.valid_at(self.t_last)
-        amp_ok = bool(started and el >= self.t_env_warm and (use_sig or a2x <= self.floor2))
-        amp = self._correct_scalar(a2x, sigma, use_sig, f, f_ok) if started else math.nan
+        f_ok = fr.valid_at(self.t_last) and above
+        amp_ok = warm and above and use_sig
+        amp = self._correct_scalar(ay2, sigma, use_sig, f, f_ok) if started else nan
+        pvar, qd = fr.spread()
+        se = [float(v) for v in self._errors(amp, ay2, f2, f, pvar, qd, sigma, dreg)]
         return VibrationEstimate(
             amplitude=amp,
             amplitude_valid=amp_ok,
@@ -286,8 +349,11 @@ class OnlineVibrationEstimator(InputAccounting):
             samples_out_of_order=self.samples_out_of_order,
             samples_missing=self.samples_missing,
             resets=self.resets,
-            last_time=self.t_last if self._started else math.nan,
+            last_time=self.t_last if self._started else nan,
             time_since_start_s=el,
-            mean_sample_rate_Hz=(self.n_run - 1) / el if self.n_run >= 2 else math.nan,
-            below_floor=bool(started and a2x <= self.floor2),
+            mean_sample_rate_Hz=(self.n_run - 1) / el if self.n_run >= 2 else nan,
+            below_floor=warm and not above,
+            noise_floor=math.sqrt(f2) if started else nan,
+            snr_dB=float(self._snr_dB(ay2, f2)),
+            amplitude_se=se[0], frequency_se_Hz=se[1], growth_rate_se_per_s=se[2],
         )
