@@ -273,22 +273,28 @@ def classify(est: VibrationEstimate, pred: Optional[Prediction], signal: str,
              contact_lost: bool, th: Thresholds) -> tuple[int, str]:
     """(regime, reason) from the estimates and the prediction (docs/monitor.md, "Thresholds").
 
-    Order: CONTACT_LOST (seen within ``contact_lost_hold_s``); UNKNOWN while the amplitude
-    is not valid; no vibration (amplitude ≤ min_amplitude, or the envelope at the
-    estimator's floor) -> STABLE if predicted stable;
-    GROWING if σ̂ > growth_threshold (needs no prediction); without a prediction UNKNOWN;
-    predicted stable: amplitude ≥ the subcritical cycle and steady -> LIMIT_CYCLE (the nip
-    has jumped), ≥ near_cycle_fraction of it -> STABLE_NEAR_CYCLE, else STABLE; predicted
-    unstable and steady -> LIMIT_CYCLE, decaying -> UNKNOWN (disagrees with the prediction
-    or still settling).
+    Order: CONTACT_LOST (seen within ``contact_lost_hold_s``); at the noise floor (the
+    estimator's ``below_floor``: no vibration above the noise, reason "at the noise floor (≈ X
+    unit)") -> STABLE if predicted stable, else UNKNOWN (a growth from under the noise cannot
+    be seen yet); UNKNOWN while the amplitude is not valid; no vibration (amplitude ≤
+    min_amplitude) -> STABLE if predicted stable; GROWING if σ̂ > growth_threshold (needs no
+    prediction); without a prediction UNKNOWN; predicted stable: amplitude ≥ the subcritical
+    cycle and steady -> LIMIT_CYCLE (the nip has jumped), ≥ near_cycle_fraction of it ->
+    STABLE_NEAR_CYCLE, else STABLE; predicted unstable and steady -> LIMIT_CYCLE, decaying ->
+    UNKNOWN (disagrees with the prediction or still settling).
     """
     if contact_lost:
         return Regime.CONTACT_LOST, "contact lost (rolls separated)"
+    if est.below_floor:
+        what = f"at the noise floor (≈ {est.noise_floor:.2g} {SIGNAL_UNITS.get(signal, '')})"
+        if pred is not None and pred.stable:
+            return Regime.STABLE, what
+        return Regime.UNKNOWN, what + ("; predicted unstable" if pred is not None else "; no prediction")
     if not est.amplitude_valid:
         return Regime.UNKNOWN, "estimates warming up"
     amp = est.amplitude
-    if not amp > th.min_amplitude or est.below_floor:
-        what = "no vibration above " + ("the estimator's floor" if est.below_floor else "min_amplitude")
+    if not amp > th.min_amplitude:
+        what = "no vibration above min_amplitude"
         if pred is not None and pred.stable:
             return Regime.STABLE, what
         return Regime.UNKNOWN, what + ("; predicted unstable" if pred is not None else "; no prediction")
@@ -539,7 +545,8 @@ def format_summary(st: MonitorStatus, params: Optional[NipParameters] = None, na
     e, p, u = st.estimate, st.prediction, st.signal_unit
     where = (f" at {params.speed_mps * 60:g} m/min, {params.thickness_m * 1e3:g} mm"
              if params is not None else "")
-    amp = f"{e.amplitude:.3e} {u}" if e.amplitude_valid else "n/a (not valid)"
+    amp = (f"{e.amplitude:.3e} {u}" if e.amplitude_valid else
+           f"at the noise floor (≈ {e.noise_floor:.3e} {u})" if e.below_floor else "n/a (not valid)")
     gr = f"{e.growth_rate_per_s:+.3f} 1/s" if e.growth_rate_valid else "n/a"
     fr = f"{e.frequency_Hz:.2f} Hz" if e.frequency_valid else "n/a"
     out = (f"nip '{name}'{where}: regime {st.regime_name} ({st.level_name}); measured "

@@ -323,10 +323,15 @@ TH = Thresholds()
     (estimate(), fake_prediction(), True, Regime.CONTACT_LOST, "contact lost (rolls separated)"),
     (estimate(amp_ok=False), fake_prediction(), False, Regime.UNKNOWN, "estimates warming up"),
     (estimate(sig_ok=False), fake_prediction(), False, Regime.UNKNOWN, "growth rate warming up"),
-    (estimate(amp=1e-18, sig_ok=False, below_floor=True), fake_prediction(), False, Regime.STABLE,
-     "no vibration above the estimator's floor"),
-    (estimate(amp=1e-18, sig_ok=False, below_floor=True), fake_prediction(stable=False), False, Regime.UNKNOWN,
-     "no vibration above the estimator's floor; predicted unstable"),
+    # at the noise floor (issue 14): a statement, not "warming up", whatever the validity flags
+    (estimate(amp=1e-18, amp_ok=False, sig_ok=False, f_ok=False, below_floor=True, noise_floor=1.94e-7),
+     fake_prediction(), False, Regime.STABLE, "at the noise floor (≈ 1.9e-07 m)"),
+    (estimate(amp=1e-18, amp_ok=False, sig_ok=False, below_floor=True, noise_floor=1.94e-7),
+     fake_prediction(stable=False), False, Regime.UNKNOWN, "at the noise floor (≈ 1.9e-07 m); predicted unstable"),
+    (estimate(amp=1e-18, amp_ok=False, sig_ok=False, below_floor=True, noise_floor=1.94e-7), None, False,
+     Regime.UNKNOWN, "at the noise floor (≈ 1.9e-07 m); no prediction"),
+    (estimate(amp=1e-18, below_floor=True, noise_floor=1.94e-7), fake_prediction(), True, Regime.CONTACT_LOST,
+     "contact lost (rolls separated)"),
     (estimate(sigma=0.5), None, False, Regime.GROWING, "growing at +0.500 1/s"),   # needs no prediction
     (estimate(sigma=0.0), None, False, Regime.UNKNOWN, "no prediction"),
     (estimate(sigma=0.5), fake_prediction(), False, Regime.GROWING, "growing at +0.500 1/s"),  # at a stable point
@@ -395,8 +400,9 @@ def run_twin(params, seconds, mon, clock, signal="x1_minus_x2", x1_0=1e-8, block
 
 def test_a_decay_into_the_estimators_floor_stays_stable(pred490):
     """The soak's finding: at the stable point the 1 µm start decays below the estimator's
-    relative floor (1e-12 of the first sample) after ~35 s; that is 'no vibration', so the
-    regime stays STABLE (it read UNKNOWN "growth rate warming up" for the rest of the run)."""
+    relative floor (1e-12 of the first sample) after ~35 s; that is 'no vibration' (at the
+    noise floor), so the regime stays STABLE (it read UNKNOWN "growth rate warming up" for the
+    rest of the run)."""
     clock = FakeClock()
     mon = VibrationMonitor("x1_minus_x2", 1000.0, worker=PredictionWorker("inline", predict_fn=lambda p: pred490),
                            clock=clock)
@@ -412,7 +418,47 @@ def test_a_decay_into_the_estimators_floor_stays_stable(pred490):
             regimes.append((round(b.t[-1], 1), st.regime, st.estimate.below_floor))
     assert {r for _, r, _ in regimes} == {Regime.STABLE}, [x for x in regimes if x[1] != Regime.STABLE][:5]
     assert regimes[0][2] is False and regimes[-1][2] is True
-    assert "no vibration above the estimator's floor" in mon.status().regime_reason
+    assert "at the noise floor (≈ " in mon.status().regime_reason
+
+
+@pytest.mark.parametrize("signal", ["x1", "x1_minus_x2"])
+def test_the_issues_decay_into_sensor_noise_is_stable_at_the_noise_floor(signal, pred490):
+    """Issue 14: the stable nip at 490 m/min from a 20 µm displacement, 6 s at 2.5 kHz, 0.2 µm
+    white noise on the displacements. Before the fix every estimate stayed valid after the
+    vibration fell under the noise (~2.5 s): a steady 2e-7 m at ~190 Hz. Now from 3 s on no
+    estimate is valid, the regime is STABLE "at the noise floor (≈ 1.9e-07 m)" (OK), and the
+    floor is the in-band noise 0.2 µm · sqrt(2 B_bp / 1250 Hz) = 1.94e-7 m within 10 %."""
+    from nip_twin.integrator import simulate
+
+    s = simulate(P490, 6.0, kick_m=20e-6, record_every=4)
+    rng = np.random.default_rng(4)
+    x1 = s.x1 + 0.2e-6 * rng.standard_normal(s.t.size)
+    x2 = s.x2 + 0.2e-6 * rng.standard_normal(s.t.size)
+    vals = x1 if signal == "x1" else x1 - x2
+    floor_true = 0.2e-6 * (1.0 if signal == "x1" else math.sqrt(2.0))
+    clock = FakeClock()
+    mon = VibrationMonitor(signal, 2500.0, worker=PredictionWorker("inline", predict_fn=lambda p: pred490),
+                           clock=clock)
+    mon.set_operating_point(P490)
+    bp = mon.estimator.noise.bandwidth_bp_Hz
+    late = []
+    for i in range(0, s.t.size, 250):                     # 0.1 s blocks, a status after each
+        clock.t += 0.1
+        mon.add_block(s.t[i:i + 250], vals[i:i + 250])
+        st = mon.status()
+        if s.t[i] >= 3.0:
+            late.append(st)
+        elif 1.5 <= s.t[i] < 2.0:                         # warmed up, still above the noise
+            assert st.regime == Regime.STABLE and st.estimate.valid, (s.t[i], st.message)
+    assert late
+    for st in late:
+        e = st.estimate
+        assert not (e.amplitude_valid or e.frequency_valid or e.growth_rate_valid), e
+        assert e.below_floor and e.snr_dB < 6.0
+        assert e.noise_floor == pytest.approx(floor_true * math.sqrt(2 * bp / 1250.0), rel=0.1)
+        assert st.regime == Regime.STABLE and st.level == Level.OK, st.message
+        assert st.regime_reason == f"at the noise floor (≈ {e.noise_floor:.2g} m)"
+    assert "at the noise floor (≈ " in format_summary(late[-1], P490)
 
 
 @pytest.mark.parametrize("params,regime,level", [(P480, Regime.GROWING, Level.ERROR),
