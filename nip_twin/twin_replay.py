@@ -5,23 +5,27 @@ The recording is read through :mod:`nip_twin.bags` (:func:`~nip_twin.bags.load_r
 the online estimators run over it (block path), the twin is re-simulated at the recorded
 operating point(s) from the first recorded state, and the residuals (recorded − twin, x1 [m]
 and contact force [N]) are reported beside measured vs twin vs predicted amplitude, frequency
-[Hz] and growth rate [1/s]. The prediction and the regime are the monitor's own
-(:func:`nip_twin.monitor.predict`, :func:`nip_twin.monitor.classify`), so the replay and the
-live monitor answer the same way at the same point.
+[Hz] and growth rate [1/s]. The measured growth rate and frequency are the batch estimator's
+(:func:`nip_twin.estimators.estimate_modes`, a damped-sinusoid fit with standard errors) over
+the linear phase of the record, and the report says which mode it followed (frequency, growth,
+amplitude, SNR, whether it is the twin's nip mode); the amplitude at the end and the regime
+are the online estimator's, as the live monitor sees them. The prediction and the regime are
+the monitor's own (:func:`nip_twin.monitor.predict`, :func:`nip_twin.monitor.classify`), so the
+replay and the live monitor answer the same way at the same point.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Iterable, Optional
 
 import numpy as np
 
 from .bags import FORCE_TYPE, OP_TYPE, BagError, BagReader, OperatingPointRecord, load_recording
-from .estimators import EstimatorConfig, OnlineVibrationEstimator
+from .estimators import EstimatorConfig, OnlineVibrationEstimator, estimate_modes
 from .integrator import DEFAULT_DT_S, NipIntegrator
 from .monitor import Regime, Thresholds, classify, predict
 from .params import NipParameters
@@ -56,9 +60,9 @@ class ReplayReport:
     twin_amplitude: float
     measured_frequency_Hz: float      # final valid online frequency
     twin_frequency_Hz: float
-    measured_frequency_linear_Hz: float   # median valid frequency in the linear phase
-    measured_growth_rate_per_s: float  # median valid growth rate in the linear phase
-    twin_growth_rate_per_s: float
+    measured_frequency_linear_Hz: float   # batch fit's dominant mode over the linear phase
+    measured_growth_rate_per_s: float  # the same mode's growth rate (batch fit, linear phase)
+    twin_growth_rate_per_s: float      # the batch fit on the twin's signal over the same window
     predicted_growth_rate_per_s: float   # Re λ
     predicted_frequency_Hz: float        # Im λ / 2π
     predicted_limit_cycle_amplitude: float   # in signal units; NaN where no cycle
@@ -72,6 +76,9 @@ class ReplayReport:
     monitor_regime: str               # last regime the recorded monitor reported (Regime name), '' if none
     estimator_seconds: float          # wall time of the estimator pass
     notes: list
+    measured_frequency_se_Hz: float = math.nan       # standard errors of the batch fit
+    measured_growth_rate_se_per_s: float = math.nan
+    mode: dict = field(default_factory=dict)   # the mode followed: see _mode_report
 
     def as_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -264,27 +271,23 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
         v = getattr(tr, attr)[getattr(tr, valid)]
         return float(v[-1]) if v.size else math.nan
 
-    def linear_phase(tr, valid):
-        """Samples where the estimate is valid and the vibration still small (below 30 % of
-        a predicted stable cycle): where the linearisation (λ) applies."""
-        ok = valid & tr.amplitude_valid
-        if math.isfinite(cyc_amp) and cyc_kind.startswith("stable"):
-            ok &= tr.amplitude < 0.3 * cyc_amp
-        return ok
-
-    def linear_growth(tr):
-        v = tr.growth_rate_per_s[linear_phase(tr, tr.growth_rate_valid)]
-        return float(np.median(v)) if v.size else math.nan
-
-    def linear_freq(tr):
-        v = tr.frequency_Hz[linear_phase(tr, tr.frequency_valid)]
-        return float(np.median(v)) if v.size else math.nan
-
     m_amp, m_f = final(tr_m, "amplitude", "amplitude_valid"), final(tr_m, "frequency_Hz", "frequency_valid")
-    m_lin = linear_growth(tr_m)
     if not tr_m.growth_rate_valid.any():
-        notes.append("the growth rate never became valid (recording shorter than the estimator's "
-                     "warm-up, about 1.5 s?)")
+        notes.append("the online growth rate never became valid (recording shorter than the "
+                     "estimator's warm-up, about 1.5 s, or under the noise)")
+    # batch fit over the linear phase (where the linearisation, λ, applies): up to where the
+    # online amplitude first reaches LINEAR_FRACTION of a predicted stable cycle (else the
+    # whole record)
+    j = t_sorted.size
+    if math.isfinite(cyc_amp) and cyc_kind.startswith("stable"):
+        big = tr_m.amplitude_valid & (tr_m.amplitude >= LINEAR_FRACTION * cyc_amp)
+        if big.any():
+            j = int(np.argmax(big))
+    fit_m = _batch_fit(t_sorted[:j] - t0, meas_sig[:j], cfg, notes, "recorded")
+    fit_t = _batch_fit(tw["t"][:j], twin_sig[:j], cfg, [], "twin")
+    mode = _mode_report(fit_m, f_l, re_l)
+    dm = fit_m.dominant_mode if fit_m is not None else None
+    tm = fit_t.dominant_mode if fit_t is not None else None
     # the monitor's question at the end of the recording
     est_end = est_m.estimate()
     lost_t = (t_sorted - t0)[f_rec[order] <= 0.0]
@@ -304,8 +307,11 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
         max_abs_force_residual_N=float(np.max(np.abs(f_res))) if f_res.size else math.nan,
         measured_amplitude=m_amp, twin_amplitude=final(tr_t, "amplitude", "amplitude_valid"),
         measured_frequency_Hz=m_f, twin_frequency_Hz=final(tr_t, "frequency_Hz", "frequency_valid"),
-        measured_frequency_linear_Hz=linear_freq(tr_m),
-        measured_growth_rate_per_s=m_lin, twin_growth_rate_per_s=linear_growth(tr_t),
+        measured_frequency_linear_Hz=dm.frequency_Hz if dm else nan,
+        measured_growth_rate_per_s=dm.growth_rate_per_s if dm else nan,
+        twin_growth_rate_per_s=tm.growth_rate_per_s if tm else nan,
+        measured_frequency_se_Hz=dm.frequency_se_Hz if dm else nan,
+        measured_growth_rate_se_per_s=dm.growth_rate_se_per_s if dm else nan, mode=mode,
         predicted_growth_rate_per_s=re_l, predicted_frequency_Hz=f_l,
         predicted_limit_cycle_amplitude=cyc_amp, limit_cycle=cyc_kind,
         limit_cycle_x1_m=pred.cycle_amplitude_x1_m if pred else nan,
@@ -320,6 +326,63 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
                   "force_meas": f_rec, "force_twin_t": tw["t"], "force_twin": tw["force"]}
         return rep, traces
     return rep
+
+
+def _batch_fit(t, x, cfg: EstimatorConfig, notes: list, what: str):
+    """:func:`~nip_twin.estimators.estimate_modes` of a window in the estimators' band, or None
+    (with a note) where the window cannot be fitted."""
+    if t.size < 32:
+        notes.append(f"no batch fit of the {what} signal: {t.size} samples in the linear phase")
+        return None
+    try:
+        return estimate_modes(t, x, sample_rate_Hz=cfg.sample_rate_Hz, freq_min_Hz=cfg.freq_min_Hz,
+                              freq_max_Hz=cfg.freq_max_Hz)
+    except ValueError as exc:
+        notes.append(f"no batch fit of the {what} signal: {exc}")
+        return None
+
+
+#: The batch fit's window ends where the amplitude reaches this fraction of a predicted stable
+#: cycle: the normal form's saturation dA/dt = σA(1 − A²/A_c²) slows the growth by ≤ 1 % there
+#: (at 0.3 already by 9 %, which a fit weighting the largest samples most would read).
+LINEAR_FRACTION = 0.1
+
+#: A followed mode is the twin's nip mode when its frequency is within this of Im λ/2π [Hz]
+NIP_MODE_TOLERANCE_HZ = 1.0
+
+
+def _mode_report(fit, f_pred_Hz: float, re_pred_per_s: float) -> dict:
+    """The mode the replay followed (the batch fit's dominant mode) as a JSON-ready dict (SI;
+    None for what is not defined): frequency_Hz, growth_rate_per_s, amplitude (at the window's
+    start) and their standard errors, snr_dB, above_noise_s, the window, modes_found, noise_std,
+    and nip_mode: the mode is the one of the fit nearest Im λ/2π and within
+    NIP_MODE_TOLERANCE_HZ of it (the twin's rightmost root; NaN prediction: None)."""
+    def num(v):
+        return float(v) if v is not None and math.isfinite(v) else None
+
+    if fit is None:
+        return {}
+    out = {"window_s": [num(fit.t_start_s), num(fit.t_end_s)], "modes_found": len(fit.modes),
+           "noise_std": num(fit.noise_std)}
+    m = fit.dominant_mode
+    if m is None:
+        out["nip_mode"] = False
+        out["text"] = "no mode above the noise"
+        return out
+    nearest = min(fit.modes, key=lambda k: abs(k.frequency_Hz - f_pred_Hz)) if math.isfinite(f_pred_Hz) else None
+    nip = None if nearest is None else bool(nearest is m and abs(m.frequency_Hz - f_pred_Hz)
+                                            <= NIP_MODE_TOLERANCE_HZ)
+    out.update(frequency_Hz=num(m.frequency_Hz), frequency_se_Hz=num(m.frequency_se_Hz),
+               growth_rate_per_s=num(m.growth_rate_per_s), growth_rate_se_per_s=num(m.growth_rate_se_per_s),
+               amplitude=num(m.amplitude), amplitude_se=num(m.amplitude_se), snr_dB=num(m.snr_dB),
+               above_noise_s=[num(v) for v in m.above_noise_s], nip_mode=nip)
+    what = {True: "the twin's nip mode", False: "NOT the twin's nip mode", None: "no prediction to compare"}[nip]
+    out["text"] = (f"{m.frequency_Hz:.4f} ± {m.frequency_se_Hz:.2g} Hz, {m.growth_rate_per_s:+.4f} ± "
+                   f"{m.growth_rate_se_per_s:.2g} 1/s, amplitude {m.amplitude:.4g} ± {m.amplitude_se:.2g}, "
+                   f"SNR {m.snr_dB:.1f} dB: {what}"
+                   + (f" (Im λ/2π {f_pred_Hz:.4f} Hz, Re λ {re_pred_per_s:+.4f} 1/s)" if nip is not None else "")
+                   + f"; {len(fit.modes)} mode(s) found")
+    return out
 
 
 def format_report(r: ReplayReport) -> str:
@@ -342,8 +405,12 @@ def format_report(r: ReplayReport) -> str:
         f"frequency (Hz): measured {g(r.measured_frequency_Hz, '.3f')} at the end, "
         f"{g(r.measured_frequency_linear_Hz, '.3f')} in the linear phase; twin {g(r.twin_frequency_Hz, '.3f')} "
         f"at the end; Im λ/2π {g(r.predicted_frequency_Hz, '.3f')}",
-        f"growth rate (1/s, linear phase): measured {g(r.measured_growth_rate_per_s, '+.4f')}, twin "
+        f"growth rate (1/s, linear phase): measured {g(r.measured_growth_rate_per_s, '+.4f')} ± "
+        f"{g(r.measured_growth_rate_se_per_s, '.2g')}, twin "
         f"{g(r.twin_growth_rate_per_s, '+.4f')}, Re λ {g(r.predicted_growth_rate_per_s, '+.4f')}",
+        "mode followed (batch fit over t = "
+        + (f"{g(r.mode['window_s'][0], '.3f')} … {g(r.mode['window_s'][1], '.3f')} s): {r.mode['text']}"
+           if r.mode else "none): no batch fit"),
         f"regime: predicted {r.predicted_regime}, measured {r.measured_regime} "
         f"({r.measured_regime_reason}) -> "
         f"{'agree' if r.regime_agreement else 'DISAGREE'}"

@@ -42,7 +42,18 @@ def test_sample_replay_against_twin(bag, regime, speed):
     assert r.measured_frequency_linear_Hz == pytest.approx(r.predicted_frequency_Hz, abs=0.1)
     assert r.measured_frequency_Hz == pytest.approx(r.twin_frequency_Hz, rel=1e-9)
     assert math.copysign(1, r.measured_growth_rate_per_s) == math.copysign(1, r.predicted_growth_rate_per_s)
+    # the measured growth rate and frequency are the batch fit's, with standard errors, and
+    # the report names the mode it followed: the twin's nip mode (issue 14)
+    m = r.mode
+    assert m["nip_mode"] is True and m["modes_found"] >= 1
+    assert m["frequency_Hz"] == r.measured_frequency_linear_Hz and m["growth_rate_per_s"] == r.measured_growth_rate_per_s
+    assert abs(m["frequency_Hz"] - r.predicted_frequency_Hz) < 0.01
+    assert 0 < r.measured_growth_rate_se_per_s < 0.01 and 0 < r.measured_frequency_se_Hz < 0.01
+    assert m["snr_dB"] > 20 and m["amplitude"] > 0 and m["amplitude_se"] > 0
+    assert "the twin's nip mode" in m["text"]
     if regime == "unstable":
+        # the fit ends before the saturation (10 % of the stable cycle)
+        assert m["window_s"][1] < 0.5 * r.duration_s
         assert r.limit_cycle == "stable cycle (attractor)"
         assert math.isfinite(r.predicted_limit_cycle_amplitude)
         assert r.measured_regime in ("LIMIT_CYCLE", "CONTACT_LOST")

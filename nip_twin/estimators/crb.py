@@ -138,14 +138,18 @@ def synthetic_record(fs_Hz: float, duration_s: float, modes, snr_dB: float, seed
 
 
 def rms_over_crb(fit, fs_Hz: float, duration_s: float, modes, snr_dB: float, seeds,
-                 dc: float = 0.0) -> dict:
+                 dc: float = 0.0, amplitude_at_s: float = 0.0) -> dict:
     """RMS error / CRB of the first mode's amplitude, growth rate and frequency over ``seeds``.
 
-    fit(t, x) returns that mode's (A at t = 0, σ, f) or None (no estimate: counted in
-    ``missed``, left out of the RMS). The bound is for all modes' parameters and the offset
-    estimated jointly (:func:`crb`). Returns the three ratios (keys as :class:`ModeBound`),
-    ``missed`` and ``n``."""
+    fit(t, x) returns that mode's (A at t = ``amplitude_at_s``, σ, f) or None (no estimate:
+    counted in ``missed``, left out of the RMS); ``amplitude_at_s`` = 0 (the batch fit's
+    reference, the default) or e.g. the last sample's time (an online estimator's amplitude
+    "now"; the bound is then the CRB of the amplitude at that time). The bound is for all
+    modes' parameters and the offset estimated jointly (:func:`crb`). Returns the three ratios
+    (keys as :class:`ModeBound`), ``missed`` and ``n``."""
     m = _modes_array(modes)
+    truth = m[0, :3].copy()
+    truth[0] *= np.exp(m[0, 1] * amplitude_at_s)
     err = []
     missed = 0
     for seed in seeds:
@@ -154,9 +158,15 @@ def rms_over_crb(fit, fs_Hz: float, duration_s: float, modes, snr_dB: float, see
         if got is None:
             missed += 1
             continue
-        err.append(np.subtract(got, m[0, :3]))
+        err.append(np.subtract(got, truth))
     t = np.arange(int(round(duration_s * fs_Hz))) / fs_Hz
     b = crb(t, m, s)[0]
+    if amplitude_at_s:
+        at = m.copy()      # the same modes with amplitude and phase at amplitude_at_s
+        at[:, 0] *= np.exp(m[:, 1] * amplitude_at_s)
+        at[:, 3] += 2.0 * np.pi * m[:, 2] * amplitude_at_s
+        b_at = crb(t, at, s, t_ref_s=amplitude_at_s)[0]
+        b = ModeBound(b_at.amplitude, b.growth_rate_per_s, b.frequency_Hz, b.phase_rad)
     out = {"missed": missed, "n": len(err)}
     rms = np.sqrt(np.mean(np.square(err), axis=0)) if err else np.full(3, np.nan)
     for key, r, bound in zip(("amplitude", "growth_rate_per_s", "frequency_Hz"), rms,
