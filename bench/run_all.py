@@ -83,6 +83,8 @@ def main(argv=None):
         rows += an["rows"]
         ld, _, walls["bench_long_decay"] = _run("bench_long_decay.py", [], tmp)
         rows += ld["rows"]
+        be, _, walls["bench_batch_estimator"] = _run("bench_batch_estimator.py", q, tmp)
+        rows += be["rows"]
     t0 = time.perf_counter()
     est = subprocess.run([sys.executable, os.path.join(HERE, "bench_estimators.py"), "--seconds",
                           "1" if args.quick else "3", "--repeat", "2"], capture_output=True, text=True)

@@ -1,7 +1,13 @@
-"""RMS error / Cramér–Rao bound of the batch estimator on synthetic records (docs/monitor.md,
-"Estimation at the noise limit", issue 14 item 4).
+"""RMS error / Cramér–Rao bound of the batch and the online estimator on synthetic records
+(docs/monitor.md, "Estimation at the noise limit", issue 14 item 4).
 
-    .venv/bin/python docs/scripts/crb_table.py [--seeds 20] [--quick]
+    .venv/bin/python docs/scripts/crb_table.py [--seeds 20] [--quick]          # batch
+    .venv/bin/python docs/scripts/crb_table.py --online [--seeds 20]           # online
+
+Online table: one mode at the same (growth rate, frequency) points × SNR {10, 40} dB × fs
+{1, 2.5, 10} kHz × record {2.5, 5} s; the estimate at the record's end (amplitude there, so
+the bound is the CRB of the amplitude at that time); "missed": records whose last estimate is
+not valid -- a decay that has fallen under the noise floor by then (the right answer).
 
 Grid: (growth rate, frequency) ∈ {(−2, 40), (−1, 83), (0, 200), (+0.5, 120)} (1/s, Hz) ×
 SNR {10, 40} dB × fs {1, 2.5, 10} kHz × length {0.5, 5} s × one mode or two (the second:
@@ -22,6 +28,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
+from nip_twin.estimators import EstimatorConfig, OnlineVibrationEstimator  # noqa: E402
 from nip_twin.estimators.batch import estimate_modes  # noqa: E402
 from nip_twin.estimators.crb import rms_over_crb  # noqa: E402
 
@@ -33,11 +40,37 @@ def _batch(t, x):
     return None if m is None else (m.amplitude, m.growth_rate_per_s, m.frequency_Hz)
 
 
+def _online(t, x):
+    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=round(1.0 / (t[1] - t[0]))))
+    est.update_block(t, x)
+    e = est.estimate()
+    return (e.amplitude, e.growth_rate_per_s, e.frequency_Hz) if e.valid else None
+
+
+def online_table(seeds: int) -> None:
+    print(f"RMS error / CRB, online estimator (default time constants τ_A 0.05 s, τ_f 0.2 s, "
+          f"τ_σ 0.5 s), {seeds} seeds per row\n")
+    print("| σ (1/s) | f (Hz) | SNR (dB) | fs (kHz) | length (s) | amplitude | growth rate | frequency | missed |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for (sig, f), snr, fs, dur in itertools.product(POINTS, (10.0, 40.0), (1000.0, 2500.0, 10000.0),
+                                                    (2.5, 5.0)):
+        end = (int(round(dur * fs)) - 1) / fs
+        r = rms_over_crb(_online, fs, dur, [(1.0, sig, f, 0.3)], snr, range(seeds), amplitude_at_s=end)
+        cells = " | ".join("—" if r["n"] == 0 else f"{r[k]:.2f}"
+                           for k in ("amplitude", "growth_rate_per_s", "frequency_Hz"))
+        print(f"| {sig:+g} | {f:g} | {snr:g} | {fs / 1e3:g} | {dur:g} | {cells} | {r['missed']} |",
+              flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=20, help="records per row (default 20)")
     ap.add_argument("--quick", action="store_true", help="one point, 1 kHz only, 5 seeds")
+    ap.add_argument("--online", action="store_true", help="the online estimator's table instead")
     args = ap.parse_args(argv)
+    if args.online:
+        online_table(args.seeds)
+        return
     points, rates, seeds = POINTS, (1000.0, 2500.0, 10000.0), args.seeds
     if args.quick:
         points, rates, seeds = POINTS[1:2], (1000.0,), 5

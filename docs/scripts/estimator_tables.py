@@ -26,17 +26,30 @@ from nip_twin.integrator import simulate
 from nip_twin.model import first_order_system
 from nip_twin.params import NipParameters
 
-ACCURACY_HEADER = ("| fs (kHz) | f (Hz) | sigma (1/s) | noise | amplitude err (%) | "
-                   "frequency err (Hz) | growth err (1/s) |\n|---:|---:|---:|---|---:|---:|---:|")
+ACCURACY_HEADER = ("| fs (kHz) | f (Hz) | sigma (1/s) | noise | in-band SNR (dB) | record (s) | "
+                   "amplitude err (%) | frequency err (Hz) | growth err (1/s) |\n"
+                   "|---:|---:|---:|---|---:|---:|---:|---:|---:|")
+
+#: length of the accuracy table's records (s)
+RECORD_S = 3.0
+
+
+def in_band_snr_dB(fs_Hz, snr_dB) -> float:
+    """In-band SNR at the record's smallest amplitude: the full-band ``snr_dB`` of
+    :func:`nip_twin.estimators.synthetic_signal` times (fs/2) / B_bp, B_bp the default
+    band-pass's noise bandwidth (what the estimator's noise floor measures)."""
+    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs_Hz))
+    return snr_dB + 10 * np.log10(0.5 * fs_Hz / est.noise.bandwidth_bp_Hz)
 
 
 def accuracy_row(fs_Hz, f_Hz, sigma_per_s, snr_dB=None, seeds=(0, 1, 2)) -> str:
     """One markdown row of :func:`accuracy_table` (worst over ``seeds`` when noisy)."""
-    runs = [measure_accuracy(fs_Hz, f_Hz, sigma_per_s, snr_dB=snr_dB, seed=s)
+    runs = [measure_accuracy(fs_Hz, f_Hz, sigma_per_s, snr_dB=snr_dB, seed=s, duration_s=RECORD_S)
             for s in (seeds if snr_dB is not None else (0,))]
     a, fr, g = (max(r[i] for r in runs) for i in range(3))
     noise = "none" if snr_dB is None else f"{snr_dB:g} dB"
-    return (f"| {fs_Hz / 1000:g} | {f_Hz:g} | {sigma_per_s:+g} | {noise} | "
+    inband = "—" if snr_dB is None else f"{in_band_snr_dB(fs_Hz, snr_dB):.1f}"
+    return (f"| {fs_Hz / 1000:g} | {f_Hz:g} | {sigma_per_s:+g} | {noise} | {inband} | {RECORD_S:g} | "
             f"{100 * a:.3f} | {fr:.4f} | {g:.4f} |")
 
 

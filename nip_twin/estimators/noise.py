@@ -38,6 +38,7 @@ with the default ``tau_n = 1 s``).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -50,6 +51,20 @@ from .envelope import ema_sos
 ORDER = 6
 
 
+@functools.lru_cache(maxsize=32)
+def _bandwidths(fs: float, bandpass_sos: tuple, highpass_sos: tuple):
+    """The integrals of :class:`NoiseFloor` on a 2^15-point grid (cached: estimators are
+    created often, the filters are few)."""
+    n = 2 ** 15
+    df = 0.5 * fs / n
+    f = (np.arange(n) + 0.5) * df
+    p_bp = np.abs(signal.sosfreqz(np.reshape(bandpass_sos, (-1, 6)), worN=f, fs=fs)[1]) ** 2
+    p_hp = np.abs(signal.sosfreqz(np.reshape(highpass_sos, (-1, 6)), worN=f, fs=fs)[1]) ** 2
+    return (float(np.sum(p_bp) * df), float(np.sum(p_hp) * df),
+            float(np.sum(p_bp * p_bp) / np.sum(p_bp)),
+            float(np.sum(p_hp) ** 2 / np.sum(p_hp * p_hp) * df))
+
+
 class NoiseFloor:
     """The high-pass ``v = HP{x}`` (:attr:`highpass`, run on every sample) and the normalised
     mean square of ``v`` scaled to the in-band floor; :meth:`step` and :meth:`block` return
@@ -58,25 +73,29 @@ class NoiseFloor:
     def __init__(self, sample_rate_Hz: float, edge_Hz: float, tau_s: float,
                  bandpass_sos: np.ndarray):
         fs = float(sample_rate_Hz)
+        self.fs = fs
         self.highpass = Sections(signal.butter(ORDER, edge_Hz, "highpass", fs=fs, output="sos"))
-        n = 2 ** 15
-        df = 0.5 * fs / n
-        f = (np.arange(n) + 0.5) * df
-        p_bp = np.abs(signal.sosfreqz(bandpass_sos, worN=f, fs=fs)[1]) ** 2
-        p_hp = np.abs(signal.sosfreqz(self.highpass.sos, worN=f, fs=fs)[1]) ** 2
-        #: noise bandwidths (Hz): int |H|^2 df of the band-pass and of the high-pass
-        self.bandwidth_bp_Hz = float(np.sum(p_bp) * df)
-        self.bandwidth_hp_Hz = float(np.sum(p_hp) * df)
-        #: int |H_bp|^4 df / int |H_bp|^2 df (the chi-square bandwidth ratio of y^2)
-        self.bp_fourth_ratio = float(np.sum(p_bp * p_bp) / np.sum(p_bp))
+        #: noise bandwidths (Hz): int |H|^2 df of the band-pass and of the high-pass;
+        #: int |H_bp|^4 df / int |H_bp|^2 df (the chi-square bandwidth ratio of y^2);
+        #: (int |H_hp|^2)^2 / int |H_hp|^4 (the degrees of freedom of v^2 per second / 2)
+        (self.bandwidth_bp_Hz, self.bandwidth_hp_Hz, self.bp_fourth_ratio,
+         self.dof_bandwidth_Hz) = _bandwidths(fs, tuple(np.ravel(bandpass_sos)),
+                                              tuple(np.ravel(self.highpass.sos)))
         self.scale = 2.0 * self.bandwidth_bp_Hz / self.bandwidth_hp_Hz
+        self.tau_s = tau_s
         self.lam = math.exp(-1.0 / (fs * tau_s))
         self.b = 1.0 - self.lam
         self.sos = ema_sos(self.lam)
-        dof_bw = float(np.sum(p_hp) ** 2 / np.sum(p_hp * p_hp) * df)
         #: steady-state relative variance of floor^2 (white noise)
-        self.relative_variance = 2.0 * (fs * self.b / (2.0 * (1.0 + self.lam))) / dof_bw
+        self.relative_variance = self.relative_variance_at(math.inf)
         self.reset()
+
+    def relative_variance_at(self, age_s):
+        """Relative variance of floor^2 ``age_s`` seconds after the forgetting started (the
+        normalised weights ``w_k = b lam^k / g``: ``fs sum w^2 / B_dof``, ``g = 1 - lam^K``)."""
+        g = -np.expm1(-(np.asarray(age_s, dtype=float) + 1.0 / self.fs) / self.tau_s)
+        return self.fs * self.b / (1.0 + self.lam) * (1.0 - (1.0 - g) ** 2) / (
+            g * g * self.dof_bandwidth_Hz)
 
     def reset(self) -> None:
         self.z = [0.0, 0.0]  # states of the two columns (v^2, ones): lam * output

@@ -285,11 +285,14 @@ class OnlineVibrationEstimator(InputAccounting):
         gbp = np.where(f_ok, self.bandpass.gain_array(sc, np.where(f_ok, f, 0.0)), 1.0)
         return np.sqrt(np.maximum(ay2, 0.0) / hA) / gbp
 
-    def _errors(self, amp, ay2, f2, f, pvar, qd, sigma, dreg):
+    def _errors(self, amp, ay2, f2, el, f, pvar, qd, sigma, dreg, use_sig):
         """(amplitude_se, frequency_se_Hz, growth_rate_se_per_s), see :mod:`.uncertainty`."""
         e = self.errors
-        return (e.amplitude(amp, ay2, f2), e.frequency(f, ay2, f2, pvar, qd),
-                e.growth(ay2, f2, sigma, dreg))
+        se_g = e.growth(ay2, f2, sigma, dreg)
+        se_a = e.amplitude(amp, ay2, f2, el - self.t_env)
+        sc = np.clip(np.nan_to_num(sigma), -self.sigma_clip, self.sigma_clip)
+        se_a = np.where(use_sig, e.amplitude_with_growth(se_a, amp, sc, se_g), se_a)
+        return se_a, e.frequency(f, ay2, f2, pvar, qd), se_g
 
     @staticmethod
     def _snr_dB(ay2, f2):
@@ -308,7 +311,7 @@ class OnlineVibrationEstimator(InputAccounting):
         amp_ok = warm & above & use_sig
         ay2 = amp_raw2 - f2
         amp = self._correct(ay2, sig, use_sig, f, f_ok)
-        se_a, se_f, se_g = self._errors(amp, ay2, f2, f, pvar, qd, sig, dreg)
+        se_a, se_f, se_g = self._errors(amp, ay2, f2, el, f, pvar, qd, sig, dreg, use_sig)
         return EstimateTrace(t=t.copy(), amplitude=amp, amplitude_valid=amp_ok,
                              frequency_Hz=f, frequency_valid=f_ok, growth_rate_per_s=sig,
                              growth_rate_valid=sig_ok, below_floor=warm & ~above,
@@ -336,7 +339,8 @@ class OnlineVibrationEstimator(InputAccounting):
         amp_ok = warm and above and use_sig
         amp = self._correct_scalar(ay2, sigma, use_sig, f, f_ok) if started else nan
         pvar, qd = fr.spread()
-        se = [float(v) for v in self._errors(amp, ay2, f2, f, pvar, qd, sigma, dreg)]
+        se = [float(v) for v in self._errors(amp, ay2, f2, el, f, pvar, qd, sigma, dreg,
+                                              use_sig)]
         return VibrationEstimate(
             amplitude=amp,
             amplitude_valid=amp_ok,

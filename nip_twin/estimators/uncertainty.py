@@ -11,9 +11,11 @@ chi-square). The envelope cascade passes it with its noise bandwidth
     var(A_raw^2) = 8 N0 (A_y^2 + P_chi) B_A + floor^4 rv_n
 
 (the second term: the floor estimate's own error, relative variance ``rv_n`` of
-:attr:`.noise.NoiseFloor.relative_variance`) and ``se(A) = A sd(A_raw^2) / (2 A_y^2)``.
+:meth:`.noise.NoiseFloor.relative_variance_at`, larger in its first ``tau_n``) and ``se(A) = A sd(A_raw^2) / (2 A_y^2)``.
 High SNR: ``se(A) ~ floor / sqrt(8 B_bp 4 tau_A)`` -- the floor over the square root of the
-envelope's effective number of independent samples ``2 B_bp 4 tau_A``.
+envelope's effective number of independent samples ``2 B_bp 4 tau_A``. Where the growth rate
+corrects the amplitude (:mod:`.envelope`), its error adds ``A k se(sigma)``, ``k ~ 2 tau_A``
+(:meth:`StandardErrors.amplitude_with_growth`).
 
 Frequency. A crossing of ``y`` is displaced by the noise there, ``dt = -n / (A_y 2 pi f)``:
 ``se_t^2 = P_n / (A_y 2 pi f)^2`` (independent between crossings a period apart), or half
@@ -76,25 +78,37 @@ class StandardErrors:
 
     def __init__(self, sample_rate_Hz: float, envelope, noise, growth_tau_s: float):
         lam, b = envelope.lam, envelope.b
+        self.lam_h = (lam, envelope.h)
         self.envelope_bandwidth_Hz = 0.5 * sample_rate_Hz * b ** 4 * (1 + lam * lam) / (
             1 - lam * lam) ** 3
         self.inv_bandwidth = 1.0 / noise.bandwidth_bp_Hz
         self.fourth_ratio = noise.bp_fourth_ratio
-        self.floor_relative_variance = noise.relative_variance
+        self.floor_relative_variance = noise.relative_variance_at
         self.growth_tau_s = growth_tau_s
 
     def _density_terms(self, ay2, floor2):
         n0 = 0.5 * np.asarray(floor2, dtype=float) * self.inv_bandwidth
         return n0, ay2 + n0 * self.fourth_ratio
 
-    def amplitude(self, amplitude, ay2, floor2):
-        """se of the reported amplitude (its units)."""
+    def amplitude(self, amplitude, ay2, floor2, noise_age_s):
+        """se of the reported amplitude (its units); ``noise_age_s``: time since the floor's
+        forgetting started (its start-up variance)."""
         amplitude, ay2, floor2 = _arrays(amplitude, ay2, floor2)
         n0, tot = self._density_terms(ay2, floor2)
-        var = 8.0 * n0 * tot * self.envelope_bandwidth_Hz + floor2 * floor2 * \
-            self.floor_relative_variance
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rv = self.floor_relative_variance(noise_age_s)
+        var = 8.0 * n0 * tot * self.envelope_bandwidth_Hz + floor2 * floor2 * rv
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(ay2 > 0, amplitude * np.sqrt(var) / (2.0 * ay2), np.nan)
+
+    def amplitude_with_growth(self, se_amplitude, amplitude, sigma_c, se_growth):
+        """Add the growth correction's share: the amplitude divides by ``sqrt(H_A(e^(2 sigma
+        h)))``, whose log derivative is ``k = 2 h lam e^(-2 sigma h) / (1 - lam e^(-2 sigma h))``
+        (~ 2 tau_A), so ``se^2 += (A k se(sigma))^2``."""
+        lam, h = self.lam_h
+        e = lam * np.exp(-2.0 * np.asarray(sigma_c, dtype=float) * h)
+        k = 2.0 * h * e / (1.0 - e)
+        return np.sqrt(se_amplitude ** 2 + (amplitude * k * se_growth) ** 2)
 
     def frequency(self, f_Hz, ay2, floor2, period_var_s2, q_over_den2):
         """se of the frequency (Hz); ``period_var_s2`` and ``q_over_den2`` from

@@ -38,8 +38,13 @@ def _assert_trace_matches_estimates(tr, rows):
         scale = {"amplitude": np.abs(ref[m]), "frequency_Hz": np.abs(ref[m]),
                  "growth_rate_per_s": np.maximum(np.abs(ref[m]), 1.0)}[name]
         assert np.all(np.abs(got[m] - ref[m]) <= 1e-12 * scale), name
-    for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid"):
+    for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid", "below_floor"):
         assert np.array_equal([getattr(r, name) for r in rows], getattr(tr, name)), name
+    # the noise floor, SNR and standard errors (issue 14) agree likewise
+    for name in ("noise_floor", "snr_dB", "amplitude_se", "frequency_se_Hz", "growth_rate_se_per_s"):
+        got = np.array([getattr(r, name) for r in rows])
+        np.testing.assert_allclose(got, getattr(tr, name), rtol=1e-9, atol=1e-9 if name == "snr_dB" else 0,
+                                   err_msg=name)
 
 
 def _dirty_record():
