@@ -31,7 +31,7 @@ import numpy as np
 from scipy import linalg, optimize
 from scipy import signal as sps
 
-from ..batch_estimator import matrix_pencil
+from ..estimators.batch import matrix_pencil
 from ..model import linear_system
 from . import coordinates
 from .outputs import responses
@@ -50,7 +50,7 @@ def measured_modes(ds, window_s: float = 1.0, freq_min_Hz: float = 20.0, freq_ma
     """Modes of a record's first ``window_s``: list of (λ [1/s], w_re, w_im, signal), at most 4.
 
     The window is low-passed and decimated to about 5 freq_max (``scipy.signal.decimate``,
-    zero-phase FIR), the matrix pencil of :mod:`nip_twin.batch_estimator` proposes ``rank``
+    zero-phase FIR), the matrix pencil of :mod:`nip_twin.estimators.batch` proposes ``rank``
     poles, linear least squares gives each in-band pole's amplitude, and a pole is kept if
     that amplitude stands 5σ above the noise. The weights w are 0.05 1/s and 2π·0.01 rad/s
     times √(A_max/A) (a weaker mode counts less). (The full batch estimator, with its
