@@ -3,7 +3,7 @@ docs/bags.md, "A plant recording, from inspection to report").
 
 The signals come from :func:`nip_twin.bags.selection.load_selection` (any message type, by
 topic and field, in stated units). Measured amplitude, frequency and growth rate come from
-the batch damped-sinusoid fit (:func:`nip_twin.batch_estimator.estimate_modes`) of the
+the batch damped-sinusoid fit (:func:`nip_twin.estimators.batch.estimate_modes`) of the
 analysed signal over the record, or, where its dominant mode decays into the noise, over the
 part where that mode stands above the noise (refitted there). The amplitude is the envelope
 of the dominant mode's cluster (the fitted modes within :data:`CLUSTER_HZ` of it: one
@@ -31,7 +31,7 @@ import numpy as np
 
 from .bags import BagError
 from .bags.selection import Selection, load_selection
-from .batch_estimator import estimate_modes
+from .estimators.batch import estimate_modes
 from .estimators import EstimatorConfig, OnlineVibrationEstimator
 from .integrator import DEFAULT_DT_S, NipIntegrator
 from .monitor import Regime, Thresholds, classify, predict
