@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from ..params import ParameterError
+from ..params import NipParameters, ParameterError
 from .args import (InputPath, Number, OutputPath, TopicName, add_json_flag, add_parameter_flags, add_range_flag,
                    check_range_pair, load_parameters)
 
@@ -61,7 +61,7 @@ def _selection(args):
 def cmd_replay(args) -> int:
     """Offline replay of a recording against the twin (nip_twin.twin_replay; a plant
     recording with a selection: nip_twin.plant_replay)."""
-    from ..twin_replay import format_report, plot_replay, replay_against_twin, residuals_table
+    from ..twin_replay import plot_replay, replay_against_twin, residuals_table
 
     sel = _selection(args)
     changes = {k: getattr(args, k) for k in ("speed_mpm", "thickness_mm", "hold") if getattr(args, k) is not None}
@@ -74,8 +74,9 @@ def cmd_replay(args) -> int:
                                  "or --kick-m")
         from ..plant_replay import replay_plant
 
-        rep = replay_plant(args.path[0] if len(args.path) == 1 else _one(args.path), sel, base_params=base)
-        print(json.dumps(rep.as_dict(), indent=2) if args.json else format_report(rep))
+        rep = replay_plant(_one(args.path), sel, base_params=base)
+        other = _compare(args, lambda q: replay_plant(_one(args.path), sel, base_params=q))
+        _print_replay(args, rep, other)
         return 0
     if args.table:
         if args.json or args.plot or args.topics or args.kick_m is not None:
@@ -87,10 +88,45 @@ def cmd_replay(args) -> int:
                                       kick_m=args.kick_m, keep_traces=True)
     if args.plot:
         plot_replay(rep, traces, args.plot)
-    print(json.dumps(rep.as_dict(), indent=2) if args.json else format_report(rep))
+    other = _compare(args, lambda q: replay_against_twin(_one(args.path), base_params=q, topics=args.topics,
+                                                         kick_m=args.kick_m))
+    _print_replay(args, rep, other)
     if args.plot and not args.json:
         print(f"wrote {args.plot}")
     return 0
+
+
+def _compare(args, replay):
+    """The same replay with the --compare parameters (e.g. the default twin beside a fitted
+    one): (label, report), or None."""
+    if args.compare is None:
+        return None
+    if args.compare == "default":
+        return "the default parameters", replay(NipParameters.default())
+    return str(args.compare), replay(NipParameters.from_yaml(args.compare))
+
+
+_RESIDUALS = ("rms_x1_residual_m", "rms_force_residual_N", "twin_amplitude", "twin_growth_rate_per_s",
+              "predicted_growth_rate_per_s")
+
+
+def _print_replay(args, rep, other) -> None:
+    from ..twin_replay import format_report
+
+    if args.json:
+        out = rep.as_dict()
+        if other is not None:
+            out["compared_with"] = {"parameters": other[0], **{k: getattr(other[1], k, None) for k in _RESIDUALS}}
+        print(json.dumps(out, indent=2, default=float))
+        return
+    print(format_report(rep))
+    if other is not None:
+        label, o = other
+        print(f"beside the twin of {label}:")
+        for k in _RESIDUALS:
+            a, b = getattr(rep, k, None), getattr(o, k, None)
+            if a is not None and b is not None:
+                print(f"  {k:30s} {a:12.5g}  (this twin)   {b:12.5g}  ({label})")
 
 
 def _one(paths):
@@ -166,6 +202,17 @@ def _selection_flags(sp) -> None:
                    help="the configured rate; the measured one must be within 2 %%")
 
 
+class _CompareArg(InputPath):
+    """A parameter file, or ``default`` (the packaged parameters)."""
+
+    def __init__(self) -> None:
+        super().__init__("file")
+        self.__name__ = "parameter file or 'default'"
+
+    def __call__(self, text: str):
+        return "default" if text == "default" else super().__call__(text)
+
+
 def register(sub) -> None:
     bag_path = InputPath("any")
 
@@ -181,6 +228,9 @@ def register(sub) -> None:
                     "force equals the first recorded force)")
     sp.add_argument("--json", action="store_true", help="JSON output (SI)")
     sp.add_argument("--plot", type=OutputPath((".png",)), help="write a figure (PNG)")
+    sp.add_argument("--compare", type=_CompareArg(), metavar="FILE|default",
+                    help="also replay against the twin of these parameters (a parameter file, or 'default') "
+                    "and print its residuals beside (e.g. a fitted twin against the default one)")
     _selection_flags(sp)
     sp.set_defaults(func=cmd_replay)
 

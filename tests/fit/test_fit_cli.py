@@ -97,3 +97,19 @@ def test_chart_draws_the_fitted_uncertain_boundary(rig):
     assert 0 < np.count_nonzero((p > 0) & (p < 1)) < 0.2 * p.size
     r = run("chart", "--fit", str(out), "--out", str(png), check=False)    # the yaml, not the fit
     assert r.returncode == 2 and "not a saved fit" in r.stderr
+
+
+def test_replay_reports_the_fitted_twin_beside_the_default_twin(rig):
+    """The twin follows the plant: replayed against the fitted file, the residuals are a
+    fraction of the default twin's (issue 15, item 6)."""
+    _, bags, out, _ = rig
+    r = run("replay", str(bags[1]), *SELECTION, *LOAD, "--config", str(out), "--compare", "default", "--json")
+    rep = json.loads(r.stdout)
+    other = rep["compared_with"]
+    assert other["parameters"] == "the default parameters"
+    assert rep["rms_x1_residual_m"] < 0.2 * other["rms_x1_residual_m"]
+    assert rep["rms_force_residual_N"] < 0.2 * other["rms_force_residual_N"]
+    truth = json.loads((bags[1] / "truth.json").read_text())["operating_points"][0]["growth_rate_per_s"]
+    assert abs(rep["predicted_growth_rate_per_s"] - truth) < 0.05 < abs(other["predicted_growth_rate_per_s"] - truth)
+    text = run("replay", str(bags[1]), *SELECTION, *LOAD, "--config", str(out), "--compare", "default").stdout
+    assert "beside the twin of the default parameters:" in text
