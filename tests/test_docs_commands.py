@@ -1,6 +1,7 @@
 """The commands and Python snippets of README.md and docs/*.md, as a reader would use them.
 
-* Every ``nip-twin ...`` line of a bash block parses with the real argument parser (flags,
+* Each doc's ``nip-twin ...`` lines run in order in one scratch folder (a later line uses what
+  an earlier one wrote). Each parses with the real argument parser (flags,
   choices, ranges, input files); a synopsis line (placeholders in CAPITALS or ``[...]``)
   names only existing sub-commands and flags. Lines whose sub-command is cheap also run,
   in a scratch folder that holds the repository's ``bags/`` and ``config/``, and exit 0.
@@ -39,14 +40,22 @@ def _blocks():
             yield doc, m.group(1), m.group(2), before[0].strip() == "<!-- illustration -->"
 
 
-def _lines(prefix):
-    for doc, lang, body, _ in _blocks():
-        if lang not in ("bash", "sh", ""):
+def _commands(doc):
+    """The ``nip-twin ...`` and ``python docs/scripts/...`` lines of a doc's bash blocks, in order."""
+    text = doc.read_text()
+    for m in re.finditer(r"^```(\w*)\n(.*?)^```", text, re.S | re.M):
+        if m.group(1) not in ("bash", "sh", ""):
             continue
-        for line in body.splitlines():
+        for line in m.group(2).splitlines():
             code = line.split("  #")[0].split(" # ")[0].strip()
-            if code.startswith(prefix):
-                yield pytest.param(code, id=f"{doc.name}:{code[:60]}")
+            if code.startswith(("nip-twin ", "python docs/scripts/")):
+                yield code
+
+
+#: Scripts whose documented lines are cheap and make what later lines use: run, not only
+#: checked against their --help.
+RUN_SCRIPTS = {"make_plant_recordings.py"}
+DOCS_WITH_COMMANDS = [d for d in DOCS if any(True for _ in _commands(d))]
 
 
 def _synopsis(words) -> bool:
@@ -78,8 +87,7 @@ def scratch(tmp_path, monkeypatch):
     return tmp_path
 
 
-@pytest.mark.parametrize("line", list(_lines("nip-twin ")))
-def test_documented_nip_twin_line(line, scratch):
+def _run_nip_twin(line):
     words = shlex.split(line)[1:]
     sp, used = _subparser(words)
     assert used > 0, f"{line}: no such sub-command"
@@ -88,7 +96,10 @@ def test_documented_nip_twin_line(line, scratch):
         flags = {w.strip("[]").split("=")[0] for w in words[used:] if w.strip("[]").startswith("--")}
         assert flags <= known, f"{line}: unknown flag(s) {sorted(flags - known)}"
         return
-    args = cli.build_parser().parse_args(words)          # SystemExit(2) on any bad flag or value
+    try:
+        args = cli.build_parser().parse_args(words)
+    except SystemExit as exc:                                  # a bad flag or value
+        raise AssertionError(f"{line}: refused by the parser (exit {exc.code})") from None
     assert args.func is not None
     if words[0] in SLOW:
         return
@@ -97,8 +108,7 @@ def test_documented_nip_twin_line(line, scratch):
     assert r.returncode == 0, f"{line}\n{r.stderr}"
 
 
-@pytest.mark.parametrize("line", list(_lines("python docs/scripts/")))
-def test_documented_script_line(line):
+def _run_script(line):
     words = shlex.split(line)
     script = REPO / words[1]
     assert script.is_file(), f"{line}: no script {words[1]}"
@@ -108,6 +118,16 @@ def test_documented_script_line(line):
         flag = w.strip("[]").split("=")[0]
         if flag.startswith("--"):
             assert flag in r.stdout, f"{line}: {script.name} --help does not list {flag}"
+    if script.name in RUN_SCRIPTS:
+        r = subprocess.run([sys.executable, str(script), *words[2:]], capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, f"{line}\n{r.stderr}"
+
+
+@pytest.mark.parametrize("doc", DOCS_WITH_COMMANDS, ids=lambda d: d.name)
+def test_documented_command_lines(doc, scratch):
+    """Each doc's lines in order, in one folder (a later line uses what an earlier one wrote)."""
+    for line in _commands(doc):
+        (_run_script if line.startswith("python ") else _run_nip_twin)(line)
 
 
 PY_BLOCKS = [pytest.param(body, illustration, id=f"{doc.name}:{i}")
@@ -123,5 +143,5 @@ def test_documented_python_block(body, illustration, scratch):
 
 def test_the_docs_have_commands_to_check():
     """The collection itself works: the README's lines are found."""
-    lines = [p.values[0] for p in _lines("nip-twin ")]
+    lines = list(_commands(REPO / "README.md"))
     assert any(x.startswith("nip-twin replay bags/") for x in lines) and len(lines) > 10

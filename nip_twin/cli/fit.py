@@ -39,10 +39,11 @@ class RecordArg(InputPath):
 
 
 def _fit_json(result, datasets, notes) -> dict:
-    from ..fit.coordinates import COORDINATE
+    from ..fit.coordinates import COORDINATE, apply
 
     out = result.summary()
-    out.update({"base": result.base.to_mapping(), "fitted": result.params.to_mapping(),
+    at = datasets[0].operating_point(result.base)
+    out.update({"base": result.base.to_mapping(), "fitted": apply(at, result.free, result.u).to_mapping(),
                 "u": [float(x) for x in result.u], "covariance": np.asarray(result.covariance).tolist(),
                 "coordinates": {n: COORDINATE[n] for n in result.free},
                 "records": [{"name": d.name, "speed_mps": d.speed_mps, "samples": int(d.t_s.size),
@@ -64,7 +65,8 @@ def cmd_fit(args) -> int:
         notes.extend(n)
     result = fit(datasets, base, free=args.free, undetermined=args.undetermined)
     out = Path(args.out)
-    result.to_parameter_file(out)
+    at = datasets[0].operating_point(base)     # the plant as first recorded: its speed and load
+    result.to_parameter_file(out, at=at)
     side = out.with_suffix(".fit.json")
     summary = _fit_json(result, datasets, notes)
     side.write_text(json.dumps(summary, indent=1, default=float))

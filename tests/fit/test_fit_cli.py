@@ -65,7 +65,9 @@ def test_fitted_twin_predicts_the_generators_stability(rig):
     """The fitted twin's critical thickness at the recordings' speeds within 1 % of the
     generator's, its chatter frequency within 0.1 Hz (issue 15, item 7)."""
     _, _, out, _ = rig
-    fitted = NipParameters.from_yaml(out).with_values(nominal_force_N=far_parameters().nominal_force_N)
+    fitted = NipParameters.from_yaml(out)
+    assert fitted.nominal_force_N == pytest.approx(far_parameters().nominal_force_N, rel=1e-9)   # the load topic
+    assert fitted.speed_mps * 60 == pytest.approx(SPEEDS[0])                  # the first record's speed
     for v in SPEEDS:
         true = normal_form(far_parameters(speed_mpm=v), 1.05e-3)
         got = normal_form(fitted.with_values(speed_mpm=v), 1.05e-3)
@@ -86,7 +88,7 @@ def test_chart_draws_the_fitted_uncertain_boundary(rig):
     root, _, out, _ = rig
     png = root / "chart.png"
     run("chart", "--fit", str(out.with_suffix(".fit.json")), "--out", str(png), "--n", "40",
-        "--fit-samples", "20", "--set", "nominal_force_N=45000")
+        "--fit-samples", "20")
     data = json.loads(png.with_suffix(".json").read_text())
     p = np.array(data["unstable_probability"])
     counts = np.array(data["unstable_roots"])
