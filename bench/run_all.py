@@ -85,6 +85,10 @@ def main(argv=None):
         rows += ld["rows"]
         be, _, walls["bench_batch_estimator"] = _run("bench_batch_estimator.py", q, tmp)
         rows += be["rows"]
+        orb, _, walls["bench_orbits"] = _run("bench_orbits.py", q, tmp)
+        rows += orb["rows"]
+        ft, _, walls["bench_fit"] = _run("bench_fit.py", q, tmp)
+        rows += ft["rows"]
     t0 = time.perf_counter()
     est = subprocess.run([sys.executable, os.path.join(HERE, "bench_estimators.py"), "--seconds",
                           "1" if args.quick else "3", "--repeat", "2"], capture_output=True, text=True)

@@ -1,0 +1,90 @@
+"""Documented values against the code: the default-parameter table of docs/parameters.md
+against config/nip.yaml (what NipParameters.default() reads), and its recorder/replay table
+against the nodes' own parameter tables (nip_twin/nodes/_parameters.py, no ROS needed)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from nip_twin.nodes import _parameters as tables
+from nip_twin.params import SPECS, NipParameters
+
+REPO = Path(__file__).resolve().parents[1]
+DOC = (REPO / "docs" / "parameters.md").read_text()
+NAMES = [s.name for s in SPECS]
+
+
+def _rows(header: str):
+    """Cells of the markdown table whose header line starts with ``header``."""
+    lines = DOC.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.startswith(header))
+    for ln in lines[start + 2:]:
+        if not ln.startswith("|"):
+            return
+        yield [c.strip() for c in ln.strip().strip("|").split("|")]
+
+
+def _number(text: str):
+    t = text.replace(" ", "").replace("−", "-")
+    try:
+        return float(t)
+    except ValueError:
+        return None
+
+
+def _expand(cell: str) -> list[str]:
+    out = []
+    for name in re.findall(r"`([A-Za-z0-9_*]+)`", cell):
+        pattern = re.compile("^" + name.replace("*", "[0-9]") + "$")
+        out += [n for n in NAMES if pattern.match(n)]
+    return out
+
+
+DEFAULT_ROWS = [r for r in _rows("| parameter | value |")]
+
+
+@pytest.mark.parametrize("row", DEFAULT_ROWS, ids=lambda r: r[0][:40])
+def test_default_parameter_table_matches_the_packaged_file(row):
+    names = _expand(row[0])
+    assert names, f"{row[0]}: names no parameter of SPECS"
+    values = [v.strip() for v in row[1].split(",")]
+    defaults = NipParameters.default().to_mapping()
+    if len(values) == 1:
+        values = values * len(names)
+    for name, text in zip(names, values):
+        want = _number(text)
+        if want is None:              # a word (`load`) or a value with its unit (5 MPa): as text
+            word = text.strip("`").split()[0]
+            assert str(defaults[name]).startswith(word) or _number(word) is not None, (name, text)
+            continue
+        assert defaults[name] == pytest.approx(want, rel=1e-12), f"{name}: docs {text}, config {defaults[name]}"
+
+
+NODE_TABLES = {"recorder": tables.recorder_parameters(), "replay": tables.replay_parameters()}
+NODE_ROWS = [r for r in _rows("| node | parameter | default | allowed |")]
+
+
+@pytest.mark.parametrize("row", NODE_ROWS, ids=lambda r: f"{r[0]}:{r[1]}")
+def test_node_parameter_table_matches_the_nodes(row):
+    node, cell, default, allowed = row
+    table = NODE_TABLES[node]
+    for name in re.findall(r"`([a-z0-9_]+)`", cell):
+        assert name in table, f"{node} has no parameter {name!r}"
+        value = table[name][0]
+        want = _number(default.split()[0])
+        if want is not None:
+            assert float(value) == pytest.approx(want), f"{node}.{name}: docs {default}, node {value!r}"
+        elif default in ("true", "false"):
+            assert value is (default == "true"), f"{node}.{name}: docs {default}, node {value!r}"
+        rng = table[name][2]
+        m = re.match(r"\[([-0-9.e]+), ([-0-9.e^ −]+)\]", allowed)
+        if m and rng is not None and "^" not in m.group(2):
+            assert (float(m.group(1)), float(m.group(2))) == pytest.approx(tuple(map(float, rng))), \
+                f"{node}.{name}: docs {allowed}, node {rng}"
+
+
+def test_the_tables_are_found():
+    assert len(DEFAULT_ROWS) >= 8 and len(NODE_ROWS) >= 10
