@@ -29,7 +29,8 @@ from nip_twin.bags import BagError, BagReader, load_recording
 REPO = Path(__file__).resolve().parents[2]
 
 SAMPLES = (
-    # (bag name, speed m/min, thickness mm, initial x1 m, duration s)
+    # (bag name, speed m/min, thickness mm, initial x1 m, least duration s: the recorder stops once
+    # its flushed part holds that much, so the bags hold more: 7.49 s and 14.91 s, docs/bags.md)
     ("stable_490mpm_1mm", 490.0, 1.0, 2.0e-5, 5.0),
     ("unstable_480mpm_1mm", 480.0, 1.0, 1.0e-5, 10.0),
 )
