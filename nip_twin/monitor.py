@@ -30,6 +30,8 @@ import numpy as np
 
 from .estimators import EstimatorConfig, OnlineVibrationEstimator, VibrationEstimate
 from .params import NipParameters
+from .prediction import (CHECKED_RELATIVE_DISTANCE, Prediction, cycle_extrapolation,  # noqa: F401 - re-exported
+                         limit_cycle_at, predict)
 from .prediction_worker import PredictionWorker
 from .signals import SIGNAL_TEXT, SIGNAL_UNITS, SIGNALS  # measured quantities, units, names in text
 
@@ -62,152 +64,6 @@ class Level:
     ERROR = 2
     STALE = 3
     NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
-
-
-# ---------------------------------------------------------------------- prediction
-@dataclass(frozen=True)
-class Prediction:
-    """What the twin predicts at one operating point (SI).
-
-    cycle_*: the limit cycle of the normal form at the current thickness (see
-    :func:`limit_cycle_at`); ``cycle_kind`` "subcritical", "supercritical" or "none";
-    ``cycle_amplitude_x1_m`` NaN when there is none. ``cycle_meaning`` says what the number
-    means here: for a subcritical cycle at a stable point, the disturbance amplitude the nip
-    absorbs before it jumps to large vibration; for a supercritical cycle at an unstable
-    point, the expected settled amplitude. ``cycle_relative_distance``: |s − s_c|/s_c of the
-    crossing used (the normal form's error grows with it: −9.5 % supercritical, −12.1 %
-    subcritical at 5 % from s_c, ``nip-twin check-normal-form``). ``cycle_extrapolated``:
-    the number is outside what the normal form can vouch for (:func:`cycle_extrapolation`).
-    """
-
-    speed_mps: float
-    thickness_m: float
-    hold: str
-    stable: bool
-    growth_rate_per_s: float          # Re λ of the rightmost root
-    angular_frequency_rad_per_s: float  # Im λ (≥ 0)
-    critical_thickness_m: float       # nearest crossing in thickness (NaN if none in range)
-    chatter_frequency_Hz: float       # at that crossing
-    nearest_stable_speed_mps: float
-    cycle_kind: str
-    cycle_meaning: str
-    cycle_crossing_m: float
-    cycle_relative_distance: float
-    cycle_amplitude_x1_m: float
-    ratio_y_to_x1: float
-    force_per_x1_N_per_m: float
-    compute_time_s: float = math.nan
-    cycle_extrapolated: bool = False
-
-    @property
-    def frequency_Hz(self) -> float:
-        return self.angular_frequency_rad_per_s / (2.0 * math.pi)
-
-    def signal_per_x1(self, signal: str) -> float:
-        """Factor from an x1 amplitude to the amplitude of ``signal`` (first harmonic)."""
-        if signal == "x1":
-            return 1.0
-        if signal == "x1_minus_x2":
-            return self.ratio_y_to_x1
-        if signal == "force":
-            return self.force_per_x1_N_per_m
-        raise ValueError(f"signal = {signal!r} is not allowed: one of {', '.join(SIGNALS)}")
-
-    def cycle_amplitude(self, signal: str) -> float:
-        """Predicted limit-cycle amplitude in the units of ``signal`` (NaN if none)."""
-        return self.cycle_amplitude_x1_m * self.signal_per_x1(signal)
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-#: Largest |s − s_c|/s_c at which the normal form's amplitude was checked against simulation
-#: (docs/analysis.md: errors −9.5 % / −12.1 % there); beyond it the number is extrapolated.
-CHECKED_RELATIVE_DISTANCE = 0.05
-
-
-def cycle_extrapolation(relative_distance: float, amplitude_x1_m: float, ratio_y_to_x1: float,
-                        penetration_m: float) -> str:
-    """Why a normal-form cycle amplitude is an extrapolation, or "" if it is not.
-
-    Two limits: the distance from the crossing beyond :data:`CHECKED_RELATIVE_DISTANCE`
-    (the truncated normal form's error grows linearly with it), and a penetration amplitude
-    |x1 − x2| (docs/model.md eq. (2): δ = δ0 + x1 − x2) at or above the static penetration δ0, where the
-    rolls would separate: the Taylor expansion of (1 + u)^{3/2}, u = (x1 − x2)/δ0, behind the
-    normal form only holds for |u| < 1, and the real motion loses contact first.
-    """
-    why = []
-    if math.isfinite(relative_distance) and relative_distance > CHECKED_RELATIVE_DISTANCE:
-        why.append(f"{100 * relative_distance:.1f} % from the crossing, beyond the "
-                   f"{100 * CHECKED_RELATIVE_DISTANCE:g} % checked by simulation")
-    y = abs(amplitude_x1_m * ratio_y_to_x1)
-    if math.isfinite(y) and y >= penetration_m:
-        why.append(f"x1 - x2 amplitude {y:.3e} m >= static penetration {penetration_m:.3e} m: "
-                   f"contact would be lost first")
-    return "; ".join(why)
-
-
-def limit_cycle_at(params: NipParameters, crossings, normal_form_fn=None):
-    """The normal-form branch that lives at the current thickness s, or None.
-
-    ``crossings``: thickness values [m] of the stability-boundary crossings at this speed
-    (e.g. ``[c["value"] for c in assess(params).thickness_crossings]``). A branch starts at
-    its crossing and lives on one side of it, up to the neighbouring crossing; so only the
-    two crossings bracketing s can carry a branch at s. Of those, the nearest one whose
-    branch exists at s (finite ``amplitude_x1_m(s)``) is returned as (HopfPoint, amplitude
-    of x1 [m]).
-    """
-    if normal_form_fn is None:
-        from .analysis.normal_form import normal_form as normal_form_fn
-    s = params.thickness_m
-    values = sorted(float(c) for c in crossings)
-    below = [c for c in values if c <= s]
-    above = [c for c in values if c > s]
-    cands = ([below[-1]] if below else []) + ([above[0]] if above else [])
-    best = None
-    for c in sorted(cands, key=lambda c: abs(c - s)):
-        hp = normal_form_fn(params, c)
-        amp = float(hp.amplitude_x1_m(s))
-        if math.isfinite(amp):
-            best = (hp, amp)
-            break
-    return best
-
-
-def predict(params: NipParameters) -> Prediction:
-    """Prediction at ``params`` (about 1-2 s: the stability assessment dominates)."""
-    from .analysis.stability import assess
-
-    t0 = time.perf_counter()
-    a = assess(params)
-    found = limit_cycle_at(params, [c["value"] for c in a.thickness_crossings])
-    nan = math.nan
-    if found is None:
-        kind, meaning, sc, amp, ry, fx = "none", "no limit-cycle branch at this thickness", nan, nan, nan, nan
-    else:
-        hp, amp = found
-        kind, sc, ry, fx = hp.kind, hp.critical_thickness_m, hp.ratio_y_to_x1, hp.force_per_x1_N_per_m
-        if kind == "subcritical" and a.stable:
-            meaning = ("unstable cycle: the disturbance amplitude the stable nip absorbs before "
-                       "jumping to large vibration")
-        elif kind == "supercritical" and not a.stable:
-            meaning = "stable cycle: the expected settled vibration amplitude"
-        else:
-            meaning = f"{kind} cycle of the crossing at {sc * 1e3:.4f} mm"
-    dist = abs(params.thickness_m - sc) / sc if math.isfinite(sc) else nan
-    extrapolated = cycle_extrapolation(dist, amp, ry, params.penetration_m) if found else ""
-    if extrapolated:
-        meaning += f" (EXTRAPOLATED: {extrapolated})"
-    return Prediction(
-        speed_mps=params.speed_mps, thickness_m=params.thickness_m, hold=params.hold,
-        stable=a.stable, growth_rate_per_s=a.rightmost_root_real_per_s,
-        angular_frequency_rad_per_s=a.rightmost_root_imag_rad_per_s,
-        critical_thickness_m=a.critical_thickness_m, chatter_frequency_Hz=a.chatter_frequency_Hz,
-        nearest_stable_speed_mps=a.nearest_stable_speed_mps, cycle_kind=kind,
-        cycle_meaning=meaning, cycle_crossing_m=sc,
-        cycle_relative_distance=dist,
-        cycle_amplitude_x1_m=amp, ratio_y_to_x1=ry, force_per_x1_N_per_m=fx,
-        compute_time_s=time.perf_counter() - t0, cycle_extrapolated=bool(extrapolated))
 
 
 # ---------------------------------------------------------------------- classification
@@ -309,7 +165,7 @@ def classify(est: VibrationEstimate, pred: Optional[Prediction], signal: str,
     steady = sigma >= -thr
     cyc = pred.cycle_amplitude(signal)
     if pred.stable:
-        if math.isfinite(cyc) and pred.cycle_kind == "subcritical":
+        if pred.cycle_is_threshold:
             if amp >= cyc and steady:
                 return Regime.LIMIT_CYCLE, "amplitude above the subcritical cycle: jumped to large vibration"
             if amp >= th.near_cycle_fraction * cyc:

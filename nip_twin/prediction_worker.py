@@ -1,6 +1,6 @@
 """The monitor's predictions computed off the sample path, and their cache.
 
-:class:`PredictionWorker` runs :func:`nip_twin.monitor.predict` (about 1-2 s) in a worker
+:class:`PredictionWorker` runs :func:`nip_twin.prediction.predict` (about 1-2 s) in a worker
 process by default, so the sample path never waits for the GIL (or a thread, or inline for
 tests); the latest request wins; results are kept per operating point in a least-recently
 used cache; a failed prediction is retried (docs/monitor.md, "Prediction").
@@ -11,6 +11,7 @@ from __future__ import annotations
 import concurrent.futures
 import concurrent.futures.process
 import multiprocessing
+import os
 import threading
 import time
 from collections import OrderedDict
@@ -32,20 +33,20 @@ def _worker_init() -> None:
 def _warm_up() -> bool:
     """First task of a worker process: the imports (scipy, numba-compiled model) take seconds
     on a loaded machine; doing them at start keeps the first prediction fast."""
-    from .analysis import normal_form, stability  # noqa: F401
+    from .analysis import continuation, floquet, normal_form, orbits, stability  # noqa: F401
 
     return True
 
 
 def _predict_from_mapping(values: dict):
     """Worker-process entry point (a mapping pickles without the derived state)."""
-    from .monitor import predict
+    from .prediction import predict
 
     return predict(NipParameters.from_mapping(values, base=None))
 
 
 class PredictionWorker:
-    """Computes :func:`nip_twin.monitor.predict` off the caller's thread, one at a time,
+    """Computes :func:`nip_twin.prediction.predict` off the caller's thread, one at a time,
     latest request wins.
 
     Cache: the last ``cache_size`` operating points answered, least recently used evicted
@@ -58,7 +59,7 @@ class PredictionWorker:
 
     mode: "process" (default: a spawned worker process, so the computation never holds the
     caller's GIL), "thread", or "inline" (``request`` computes before returning; tests).
-    ``predict_fn`` replaces :func:`~nip_twin.monitor.predict` (thread/inline only).
+    ``predict_fn`` replaces :func:`~nip_twin.prediction.predict` (thread/inline only).
     ``on_ready(params, prediction or None, error or None)`` is called from the worker's
     completion thread.
     """
@@ -75,7 +76,7 @@ class PredictionWorker:
         if not (retry_after_s >= 0.0):
             raise ValueError(f"retry_after_s = {retry_after_s!r} is out of range: allowed >= 0 s")
         if predict_fn is None:
-            from .monitor import predict as predict_fn
+            from .prediction import predict as predict_fn
         self.mode = mode
         self._fn = predict_fn
         self._on_ready = on_ready
@@ -100,6 +101,10 @@ class PredictionWorker:
 
     @staticmethod
     def _new_process_pool():
+        # The spawned worker inherits the environment: its harmonic-balance matrices are small,
+        # and threaded OpenBLAS made a branch 3-7x slower on the loaded 2-core machine (measured
+        # in the worker's place; a user's setting wins). The CLI sets the same default.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         ctx = multiprocessing.get_context("spawn")   # never fork a process with DDS threads
         pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_init)
         pool.submit(_warm_up)

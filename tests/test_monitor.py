@@ -5,8 +5,9 @@ tests/ros/test_monitor_node.py.
 
 Accuracy claims checked here: on the twin's own output (default parameters, y = x1 − x2,
 1 kHz) the monitor's growth rate is within 0.01 1/s of the predicted Re λ (the estimator's
-tested accuracy on simulator output, docs/monitor.md); the limit-cycle prediction at
-480 m/min / 1 mm is the 1.0513 mm supercritical crossing's 8.97e-5 m for x1.
+tested accuracy on simulator output, docs/monitor.md); the predicted limit cycle is the
+model's periodic orbit (nip_twin/prediction.py): the settled simulation to 0.2 % at
+480 m/min 1-10 % from the 1.0338 mm edge, both coexisting orbits at the default point.
 """
 from __future__ import annotations
 
@@ -23,6 +24,11 @@ from nip_twin.estimators import EstimatorConfig, VibrationEstimate
 from nip_twin.integrator import NipIntegrator
 from nip_twin.monitor import (Level, Prediction, PredictionWorker, Regime, Thresholds, VibrationMonitor,
                               classify, cycle_extrapolation, format_summary, limit_cycle_at, predict)
+from nip_twin import prediction
+from nip_twin.analysis.bifurcation import settled_amplitude
+from nip_twin.analysis.continuation import continue_branch
+from nip_twin.analysis.normal_form import normal_form
+from nip_twin.analysis.orbits import orbit_start, periodic_orbit
 from nip_twin.params import NipParameters
 
 BASE = NipParameters.default()
@@ -60,6 +66,24 @@ def estimate(amp=1e-5, sigma=0.0, amp_ok=True, sig_ok=True, f=82.0, f_ok=True, *
 
 
 # ---------------------------------------------------------------------- prediction
+def _exact_orbit(params, crossing_m):
+    """The orbit at params' thickness on the branch of the Hopf point near ``crossing_m``,
+    computed independently of the monitor (K = 32, the analysis' default branch settings)."""
+    hp = normal_form(params, crossing_m)
+    s, sc = params.thickness_m, hp.critical_thickness_m
+    br = continue_branch(params, hp, "thickness", (min(s, sc) * 0.9, max(s, sc) * 1.1), max_points=80)
+    i = int(np.argmin(np.abs(br.thickness_m - s)))
+    return periodic_orbit(params, br.orbits[i])
+
+
+def _end_ratio(orbit, scale, duration_s=30.0):
+    """x1's half range over the last second of a run started on scale × the orbit, / the orbit's."""
+    initial, past = orbit_start(orbit, scale)
+    s = NipIntegrator(orbit.params, 1e-4, initial=initial, past=past).advance(duration_s)
+    tail = s.t > duration_s - 1.0
+    return 0.5 * (s.x1[tail].max() - s.x1[tail].min()) / orbit.amplitude_x1_m
+
+
 def test_prediction_at_the_unstable_point(pred480):
     p = pred480
     assert not p.stable
@@ -67,35 +91,91 @@ def test_prediction_at_the_unstable_point(pred480):
     assert p.frequency_Hz == pytest.approx(82.18, abs=0.01)
     # s = 1.0 mm lies between the 0.9500 mm (subcritical) and 1.0513 mm (supercritical)
     # crossings; the subcritical branch lives on the thinner side, so the cycle is the
-    # supercritical one: the expected settled amplitude.
-    assert p.cycle_kind == "supercritical"
+    # supercritical branch's stable orbit: the expected settled amplitude.
+    assert p.cycle_kind == "supercritical" and p.cycle_source == "orbit" and p.cycle_orbit_stable
     assert p.cycle_crossing_m == pytest.approx(1.0513e-3, rel=1e-4)
-    assert p.cycle_amplitude_x1_m == pytest.approx(8.97e-5, rel=2e-3)
     assert "settled" in p.cycle_meaning
-    # 4.9 % from s_c and x1 - x2 of 1.8e-4 m < delta0 = 2.46e-4 m: inside the checked range
     assert p.cycle_relative_distance == pytest.approx(0.0488, abs=2e-4)
-    assert not p.cycle_extrapolated and "EXTRAPOLATED" not in p.cycle_meaning
-    assert p.cycle_amplitude("x1_minus_x2") == pytest.approx(2 * p.cycle_amplitude_x1_m, rel=1e-6)
-    assert p.cycle_amplitude("force") == pytest.approx(p.cycle_amplitude_x1_m * p.force_per_x1_N_per_m)
+    assert not p.cycle_extrapolated and "EXTRAPOLATED" not in p.cycle_meaning and p.cycle_extrapolation == ""
+    orb = _exact_orbit(P480, 1.0513e-3)
+    assert p.cycle_amplitude_x1_m == pytest.approx(orb.amplitude_x1_m, rel=1e-5)
+    assert p.cycle_amplitude("x1_minus_x2") == pytest.approx(orb.amplitude_y_m, rel=1e-5)
+    assert p.cycle_amplitude("force") == pytest.approx(orb.amplitude_force_N, rel=1e-5)
+    assert p.cycle_frequency_Hz == pytest.approx(orb.frequency_Hz, rel=1e-7)
+    assert p.cycle_max_multiplier == pytest.approx(orb.max_multiplier, abs=1e-4) and p.cycle_max_multiplier < 1
+    assert p.cycle_contact_loss_fraction == orb.contact_loss_fraction == 0.0
+    # the stable cycle it grows to is the cycle itself; the old normal form said 8.97e-5 m
+    assert p.stable_cycle_amplitude_x1_m == p.cycle_amplitude_x1_m
+    assert p.stable_cycle_amplitude("force") == p.cycle_amplitude("force")
+    assert abs(p.cycle_amplitude_x1_m / 8.97e-5 - 1) > 0.05
     assert p.nearest_stable_speed_mps != p.speed_mps
 
 
+@pytest.mark.parametrize("mu", [0.01, 0.02, 0.05, 0.10])
+def test_predicted_amplitude_is_the_settled_simulation(mu):
+    """480 m/min, hold penetration, μ = 1-10 % thinner than the supercritical edge 1.0338 mm:
+    the nip (started at the normal form's amplitude) settles on the predicted stable cycle to
+    0.2 %, where the normal form is 2-27 % off. At 10 % the point is already beyond the
+    subcritical edge 0.9662 mm: a stable equilibrium, and the settled cycle is the coexisting
+    stable one (the threshold orbit between is reported as the cycle)."""
+    base = BASE.with_values(speed_mpm=480.0, hold="penetration")
+    hp = normal_form(base, 1.0338e-3)
+    params = base.replace(thickness_m=1.0 / (hp.critical_inverse_thickness_per_m * (1 + mu)))
+    p = predict(params)
+    assert not p.cycle_extrapolated and p.cycle_source == "orbit"
+    nf = float(hp.amplitude_x1_m(params.thickness_m))
+    sim, lost = settled_amplitude(params, nf, 60.0, tail_s=2.0, dt_s=1e-4, omega=2 * math.pi * hp.chatter_frequency_Hz)
+    assert p.stable_cycle_amplitude_x1_m == pytest.approx(sim, rel=2e-3)
+    assert abs(nf / sim - 1) > 0.015                 # the normal form misses by 2-27 %
+    assert p.stable_cycle_crossing_m == pytest.approx(hp.critical_thickness_m, rel=1e-9)
+    if mu < 0.1:
+        assert not p.stable and p.cycle_amplitude_x1_m == p.stable_cycle_amplitude_x1_m and p.cycle_orbit_stable
+    else:
+        assert p.stable and p.cycle_is_threshold and p.cycle_amplitude_x1_m < p.stable_cycle_amplitude_x1_m
+        assert p.stable_cycle_contact_loss_fraction > 0.1 and lost > 0.0
+
+
 def test_prediction_at_the_stable_point(pred490):
+    """The default point (490 m/min, 1 mm, hold load) is bistable: the threshold orbit of the
+    1.1171 mm subcritical branch and the stable large cycle of the 1.2378 mm supercritical
+    branch coexist with the stable equilibrium; both are the model's orbits (not extrapolated)."""
     p = pred490
     assert p.stable
     assert p.growth_rate_per_s == pytest.approx(-1.3216, abs=2e-4)
-    # between the 0.9636 mm (supercritical, unstable thinner) and 1.1171 mm (subcritical)
-    # crossings: the unstable cycle of the latter is the disturbance the nip absorbs
-    assert p.cycle_kind == "subcritical"
+    assert p.cycle_kind == "subcritical" and p.cycle_source == "orbit"
     assert p.cycle_crossing_m == pytest.approx(1.1171e-3, rel=1e-4)
-    assert p.cycle_amplitude_x1_m == pytest.approx(1.442e-4, rel=2e-3)
-    assert "absorbs" in p.cycle_meaning
-    # 10.5 % from s_c, and x1 - x2 = 2.9e-4 m exceeds delta0: flagged, with both reasons
-    assert p.cycle_extrapolated
-    assert "10.5 % from the crossing" in p.cycle_meaning and "contact would be lost first" in p.cycle_meaning
+    assert p.cycle_orbit_stable is False and p.cycle_is_threshold and p.cycle_max_multiplier > 1
+    assert "absorbs" in p.cycle_meaning and "bistable" in p.cycle_meaning
+    assert not p.cycle_extrapolated and "EXTRAPOLATED" not in p.cycle_meaning
+    thr = _exact_orbit(P490, 1.1171e-3)
+    assert thr.stable is False
+    assert p.cycle_amplitude_x1_m == pytest.approx(thr.amplitude_x1_m, rel=1e-5)
+    assert p.cycle_amplitude("force") == pytest.approx(thr.amplitude_force_N, rel=1e-5)
+    # the threshold: started 3 % inside it the nip decays, 3 % outside it grows
+    assert _end_ratio(thr, 0.97) < 0.97 and _end_ratio(thr, 1.03) > 1.03
+    # the coexisting large cycle: the simulation started 5 % above it settles on it
+    assert p.stable_cycle_crossing_m == pytest.approx(1.2378e-3, rel=1e-4)
+    sim, lost = settled_amplitude(P490, 1.05 * p.stable_cycle_amplitude_x1_m, 40.0, tail_s=2.0, dt_s=1e-4,
+                                  omega=2 * math.pi * p.stable_cycle_frequency_Hz)
+    assert p.stable_cycle_amplitude_x1_m == pytest.approx(sim, rel=2e-3)
+    assert p.stable_cycle_amplitude_x1_m > p.cycle_amplitude_x1_m and p.stable_cycle_contact_loss_fraction > 0.1
+    assert [o["stable"] for o in p.orbits] == [False, True] and len(p.branches) == 2
     assert p.nearest_stable_speed_mps == p.speed_mps
     with pytest.raises(ValueError, match="signal = 'y' is not allowed"):
         p.cycle_amplitude("y")
+
+
+def test_beyond_the_computed_branch_is_extrapolated(monkeypatch):
+    # branches capped at 3 orbits do not reach s: the normal form answers, flagged, with why
+    monkeypatch.setattr(prediction, "BRANCH_MAX_POINTS", 3)
+    p = predict(P490)
+    assert p.cycle_extrapolated and p.cycle_source == "normal form" and not p.orbits
+    assert p.cycle_kind == "subcritical" and p.cycle_crossing_m == pytest.approx(1.1171e-3, rel=1e-4)
+    assert p.cycle_amplitude_x1_m == pytest.approx(1.442e-4, rel=2e-3)         # the normal form's
+    assert "no computed branch reaches this thickness" in p.cycle_extrapolation
+    assert "before reaching 1.0000 mm (3 points)" in p.cycle_extrapolation
+    assert "10.5 % from the crossing" in p.cycle_extrapolation and "EXTRAPOLATED" in p.cycle_meaning
+    assert math.isnan(p.stable_cycle_amplitude_x1_m) and p.cycle_is_threshold
 
 
 @pytest.mark.parametrize("dist,amp,expect", [
@@ -107,39 +187,23 @@ def test_cycle_extrapolation_limits(dist, amp, expect):
     assert bool(why) == bool(expect) and all(w in why for w in expect), why
 
 
-class _HP:
-    """Stand-in HopfPoint: branch r² = k (s − s_c) on the side given by sign(k)."""
-
-    def __init__(self, sc, k):
-        self.sc, self.k = sc, k
-
-    def amplitude_x1_m(self, s):
-        r2 = self.k * (s - self.sc)
-        return math.sqrt(r2) if r2 >= 0 else math.nan
+def test_no_crossing_with_a_cycle_at_s_is_no_cycle():
+    found = limit_cycle_at(P490, [], True)
+    assert found.orbits == [] and found.normal_form is None and found.branches == []
+    # only the 0.9636 mm crossing: its branch lives on the thinner side, none reaches 1 mm
+    found = limit_cycle_at(P490, [0.9636e-3], True)
+    assert found.orbits == [] and found.normal_form is None
 
 
-def test_limit_cycle_only_from_the_bracketing_crossings():
-    p = BASE.with_values(thickness_mm=1.0)
-    calls = []
-    branches = {0.8e-3: 1.0, 0.95e-3: -1.0, 1.05e-3: 1.0, 1.3e-3: -1.0}
-
-    def nf(params, guess):
-        calls.append(guess)
-        return _HP(guess, branches[guess])
-
-    # nearest (0.95, branch on the thinner side) has no branch at 1.0; the other bracketing
-    # crossing (1.05, thinner... k=+1 means s > s_c) has none either; 0.8 and 1.3 would
-    # (their branches reach 1.0 on paper) but they are beyond a neighbouring crossing.
-    assert limit_cycle_at(p, list(branches), nf) is None
-    assert sorted(calls) == [0.95e-3, 1.05e-3]
-    # a branch that exists at s from the nearer bracketing crossing wins
-    branches = {0.95e-3: 1.0, 1.02e-3: -1.0}
-    hp, amp = limit_cycle_at(p, list(branches), lambda q, g: _HP(g, branches[g]))
-    assert hp.sc == 1.02e-3 and amp == pytest.approx(math.sqrt(0.02e-3))
-    # no crossings, or only on one side
-    assert limit_cycle_at(p, [], nf) is None
-    hp, _ = limit_cycle_at(p, [0.9e-3], lambda q, g: _HP(g, 1.0))
-    assert hp.sc == 0.9e-3
+def test_the_threshold_is_the_unstable_orbit_whatever_its_branch():
+    est = estimate(amp=1.5e-4, sigma=0.0)
+    th = Thresholds()
+    # an unstable orbit from a supercritical branch (past a fold) is the threshold
+    pred = fake_prediction(kind="supercritical", cycle_orbit_stable=False)
+    assert classify(est, pred, "x1", False, th)[0] == Regime.LIMIT_CYCLE
+    # a stable orbit at a stable point is no threshold, whatever the Hopf point's kind
+    pred = fake_prediction(kind="subcritical", cycle_orbit_stable=True)
+    assert classify(est, pred, "x1", False, th)[0] == Regime.STABLE
 
 
 # ---------------------------------------------------------------------- worker
