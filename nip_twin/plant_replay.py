@@ -37,7 +37,7 @@ from .integrator import DEFAULT_DT_S, NipIntegrator
 from .monitor import Regime, Thresholds, classify, predict
 from .params import NipParameters
 from .signals import displacement_amplitude
-from .twin_replay import _CYCLE_TEXT, ReplayReport, _kick_from_force, _rms
+from .twin_replay import ReplayReport, _kick_from_force, _rms, prediction_fields
 
 __all__ = ["CLUSTER_HZ", "MAX_MODES", "START_PERIODS", "replay_plant", "measure"]
 
@@ -240,8 +240,6 @@ def replay_plant(path, selection: Selection, base_params: Optional[NipParameters
     except Exception as exc:  # noqa: BLE001 - reported; the measurement still stands
         pred = None
         notes.append(f"no prediction at this operating point: {type(exc).__name__}: {exc}")
-    cyc_amp = pred.cycle_amplitude(signal) if pred else nan
-    cyc_kind = _CYCLE_TEXT.get(pred.cycle_kind, "none") if pred and math.isfinite(cyc_amp) else "none"
     online = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
     online.update_block(t, sig)
     est_end = online.estimate()
@@ -269,11 +267,7 @@ def replay_plant(path, selection: Selection, base_params: Optional[NipParameters
         measured_frequency_Hz=meas["frequency_Hz"], twin_frequency_Hz=twin_meas["frequency_Hz"],
         measured_frequency_linear_Hz=meas["frequency_Hz"],
         measured_growth_rate_per_s=meas["growth_rate_per_s"], twin_growth_rate_per_s=twin_meas["growth_rate_per_s"],
-        predicted_growth_rate_per_s=pred.growth_rate_per_s if pred else nan,
-        predicted_frequency_Hz=pred.frequency_Hz if pred else nan,
-        predicted_limit_cycle_amplitude=cyc_amp, limit_cycle=cyc_kind,
-        limit_cycle_x1_m=pred.cycle_amplitude_x1_m if pred else nan,
-        limit_cycle_extrapolated=bool(pred and pred.cycle_extrapolated),
+        **prediction_fields(pred, signal),
         predicted_regime=p_regime, measured_regime=Regime.NAMES[m_regime], measured_regime_reason=m_reason,
         regime_agreement=bool(agree), monitor_regime="", estimator_seconds=est_s, notes=notes)
     if not keep_traces:

@@ -30,10 +30,27 @@ from .integrator import DEFAULT_DT_S, NipIntegrator
 from .monitor import Regime, Thresholds, classify, predict
 from .params import NipParameters
 
-__all__ = ["ReplayReport", "replay_against_twin", "format_report", "plot_replay", "residuals_table"]
+__all__ = ["ReplayReport", "replay_against_twin", "format_report", "plot_replay", "residuals_table",
+           "prediction_fields"]
 
-#: What a normal-form cycle is to the replay's reader, by the monitor's cycle kind.
-_CYCLE_TEXT = {"supercritical": "stable cycle (attractor)", "subcritical": "unstable cycle (threshold)"}
+
+def prediction_fields(pred, signal: str) -> dict:
+    """The :class:`ReplayReport` fields taken from the monitor's prediction (None: failed),
+    amplitudes in the units of ``signal``. ``limit_cycle`` says what the predicted cycle is to
+    the reader: 'stable cycle (attractor)', 'unstable cycle (threshold)' or 'none'."""
+    nan = math.nan
+    if pred is None:
+        return dict(predicted_growth_rate_per_s=nan, predicted_frequency_Hz=nan, predicted_limit_cycle_amplitude=nan,
+                    limit_cycle="none", limit_cycle_x1_m=nan, limit_cycle_extrapolated=False,
+                    limit_cycle_source="none", stable_limit_cycle_amplitude=nan)
+    cyc = pred.cycle_amplitude(signal)
+    attractor = pred.cycle_orbit_stable if pred.cycle_orbit_stable is not None else pred.cycle_kind == "supercritical"
+    text = "none" if not math.isfinite(cyc) else ("stable cycle (attractor)" if attractor
+                                                  else "unstable cycle (threshold)")
+    return dict(predicted_growth_rate_per_s=pred.growth_rate_per_s, predicted_frequency_Hz=pred.frequency_Hz,
+                predicted_limit_cycle_amplitude=cyc, limit_cycle=text, limit_cycle_x1_m=pred.cycle_amplitude_x1_m,
+                limit_cycle_extrapolated=bool(pred.cycle_extrapolated), limit_cycle_source=pred.cycle_source,
+                stable_limit_cycle_amplitude=pred.stable_cycle_amplitude(signal))
 
 
 @dataclass
@@ -65,10 +82,10 @@ class ReplayReport:
     twin_growth_rate_per_s: float      # the batch fit on the twin's signal over the same window
     predicted_growth_rate_per_s: float   # Re λ
     predicted_frequency_Hz: float        # Im λ / 2π
-    predicted_limit_cycle_amplitude: float   # in signal units; NaN where no cycle
+    predicted_limit_cycle_amplitude: float   # in signal units; NaN where no cycle (Prediction.cycle_amplitude)
     limit_cycle: str                  # 'stable cycle (attractor)', 'unstable cycle (threshold)' or 'none'
     limit_cycle_x1_m: float           # the same cycle as an x1 amplitude (Prediction.cycle_amplitude_x1_m)
-    limit_cycle_extrapolated: bool    # outside what the normal form vouches for (monitor.cycle_extrapolation)
+    limit_cycle_extrapolated: bool    # no computed branch reaches the point (Prediction.cycle_extrapolated)
     predicted_regime: str             # 'stable' / 'unstable' ('unknown' if the prediction failed)
     measured_regime: str              # monitor.classify at the end of the recording: a Regime name
     measured_regime_reason: str       # classify's reason
@@ -79,6 +96,8 @@ class ReplayReport:
     measured_frequency_se_Hz: float = math.nan       # standard errors of the batch fit
     measured_growth_rate_se_per_s: float = math.nan
     mode: dict = field(default_factory=dict)   # the mode followed: see _mode_report
+    limit_cycle_source: str = ""      # 'orbit', 'normal form' or 'none' (Prediction.cycle_source)
+    stable_limit_cycle_amplitude: float = math.nan   # signal units: the stable cycle (bistable at a stable point)
 
     def as_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -260,10 +279,9 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
         pred = None
         notes.append(f"no prediction at this operating point: {type(exc).__name__}: {exc}")
     nan = math.nan
-    re_l = pred.growth_rate_per_s if pred else nan
-    f_l = pred.frequency_Hz if pred else nan
-    cyc_amp = pred.cycle_amplitude(signal) if pred else nan
-    cyc_kind = _CYCLE_TEXT.get(pred.cycle_kind, "none") if pred and math.isfinite(cyc_amp) else "none"
+    pf = prediction_fields(pred, signal)
+    re_l, f_l = pf["predicted_growth_rate_per_s"], pf["predicted_frequency_Hz"]
+    cyc_amp, cyc_kind = pf["predicted_limit_cycle_amplitude"], pf["limit_cycle"]
     if pred is not None and pred.cycle_extrapolated:
         notes.append(f"limit cycle: {pred.cycle_meaning}")
 
@@ -311,11 +329,7 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
         measured_growth_rate_per_s=dm.growth_rate_per_s if dm else nan,
         twin_growth_rate_per_s=tm.growth_rate_per_s if tm else nan,
         measured_frequency_se_Hz=dm.frequency_se_Hz if dm else nan,
-        measured_growth_rate_se_per_s=dm.growth_rate_se_per_s if dm else nan, mode=mode,
-        predicted_growth_rate_per_s=re_l, predicted_frequency_Hz=f_l,
-        predicted_limit_cycle_amplitude=cyc_amp, limit_cycle=cyc_kind,
-        limit_cycle_x1_m=pred.cycle_amplitude_x1_m if pred else nan,
-        limit_cycle_extrapolated=bool(pred and pred.cycle_extrapolated),
+        measured_growth_rate_se_per_s=dm.growth_rate_se_per_s if dm else nan, mode=mode, **pf,
         predicted_regime=p_regime, measured_regime=Regime.NAMES[m_regime],
         measured_regime_reason=m_reason, regime_agreement=bool(agree),
         monitor_regime=mon, estimator_seconds=est_s, notes=notes)
@@ -399,9 +413,12 @@ def format_report(r: ReplayReport) -> str:
         f"residual RMS force: {g(r.rms_force_residual_N)} N (recorded force deviation RMS "
         f"{g(r.rms_force_dev_N)} N; max |res| {g(r.max_abs_force_residual_N)} N)",
         f"amplitude ({u}): measured {g(r.measured_amplitude)}, twin {g(r.twin_amplitude)}, "
-        f"normal form {g(r.predicted_limit_cycle_amplitude)} ({r.limit_cycle}"
+        f"predicted cycle {g(r.predicted_limit_cycle_amplitude)} ({r.limit_cycle}"
         + (f", x1 {g(r.limit_cycle_x1_m)} m" if math.isfinite(r.limit_cycle_x1_m) else "")
-        + f"{', extrapolated' if r.limit_cycle_extrapolated else ''})",
+        + (f", {r.limit_cycle_source}" if r.limit_cycle_source not in ("", "none") else "")
+        + f"{', extrapolated' if r.limit_cycle_extrapolated else ''})"
+        + (f", coexisting stable cycle {g(r.stable_limit_cycle_amplitude)}"
+           if r.limit_cycle.startswith("unstable") and math.isfinite(r.stable_limit_cycle_amplitude) else ""),
         f"frequency (Hz): measured {g(r.measured_frequency_Hz, '.3f')} at the end, "
         f"{g(r.measured_frequency_linear_Hz, '.3f')} in the linear phase; twin {g(r.twin_frequency_Hz, '.3f')} "
         f"at the end; Im λ/2π {g(r.predicted_frequency_Hz, '.3f')}",
@@ -424,7 +441,7 @@ def format_report(r: ReplayReport) -> str:
 
 def plot_replay(report: ReplayReport, traces: dict, path) -> None:
     """Figure: recorded vs twin signal, their difference, and the online amplitude of both
-    beside the prediction ``A e^(Re λ t)`` and the normal-form cycle amplitude."""
+    beside the prediction ``A e^(Re λ t)`` and the predicted cycle amplitudes (the orbits)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -454,7 +471,10 @@ def plot_replay(report: ReplayReport, traces: dict, path) -> None:
                        label=f"e^(Re λ t), Re λ = {report.predicted_growth_rate_per_s:+.3f} 1/s")
     if math.isfinite(report.predicted_limit_cycle_amplitude):
         ax[2].axhline(report.predicted_limit_cycle_amplitude, color="C2", ls="--",
-                      label=f"normal form: {report.limit_cycle}")
+                      label=f"predicted ({report.limit_cycle_source}): {report.limit_cycle}")
+    big = report.stable_limit_cycle_amplitude
+    if math.isfinite(big) and big != report.predicted_limit_cycle_amplitude:
+        ax[2].axhline(big, color="C4", ls="--", label="predicted: coexisting stable cycle")
     tops = [np.nanmax(tr.amplitude[tr.amplitude_valid]) for tr in (traces["trace_meas"], traces["trace_twin"])
             if tr.amplitude_valid.any()]
     if math.isfinite(report.predicted_limit_cycle_amplitude):
@@ -474,7 +494,7 @@ def residuals_table(paths, base_params: Optional[NipParameters] = None) -> str:
     """Markdown table of :func:`replay_against_twin` on the given bags, each with all its nip
     topics (signal y) and with its force and operating-point topics only (docs/bags.md)."""
     rows = ["| bag | signal | samples | RMS x1 res. (m) | RMS x1 (m) | RMS force res. (N) | "
-            "amplitude meas./twin/normal form | f meas. end/linear, Im λ/2π (Hz) | σ meas./twin/Re λ (1/s) | "
+            "amplitude meas./twin/predicted cycle | f meas. end/linear, Im λ/2π (Hz) | σ meas./twin/Re λ (1/s) | "
             "regime pred./meas. |",
             "|---|---|---:|---:|---:|---:|---|---|---|---|"]
     for p in paths:

@@ -122,8 +122,11 @@ def test_normal_form_table_lists_every_crossing():
 
 def test_predict_prints_the_monitors_prediction():
     out = json.loads(run("predict", "--speed-mpm", "490", "--json").stdout)
-    assert out["stable"] is True and out["cycle_kind"] == "subcritical" and out["cycle_extrapolated"] is True
-    assert abs(out["cycle_amplitude_x1_m"] - 1.442e-4) < 3e-7
+    assert out["stable"] is True and out["cycle_kind"] == "subcritical" and out["cycle_extrapolated"] is False
+    assert out["cycle_source"] == "orbit" and out["cycle_orbit_stable"] is False
+    assert abs(out["cycle_amplitude_x1_m"] - 1.1389e-4) < 3e-7          # the threshold orbit
+    assert abs(out["stable_cycle_amplitude_x1_m"] - 1.3286e-4) < 3e-7   # the coexisting stable cycle
+    assert [o["stable"] for o in out["orbits"]] == [False, True]
     text = run("predict", "--speed-mpm", "480").stdout
     assert "cycle_kind: supercritical" in text and "stable: False" in text
     r = run("predict", "--speed-mpm", "-5", check=False)
@@ -138,7 +141,8 @@ def test_predict_and_replay_agree_at_the_default_point():
     assert rep["predicted_growth_rate_per_s"] == pred["growth_rate_per_s"]
     assert rep["limit_cycle_x1_m"] == pred["cycle_amplitude_x1_m"]
     assert rep["predicted_limit_cycle_amplitude"] == pred["cycle_amplitude_x1_m"] * pred["ratio_y_to_x1"]
-    assert rep["limit_cycle_extrapolated"] == pred["cycle_extrapolated"] is True
+    assert rep["limit_cycle_extrapolated"] == pred["cycle_extrapolated"] is False
+    assert rep["stable_limit_cycle_amplitude"] == pred["stable_cycle_amplitude_y_m"]
     assert rep["limit_cycle"] == "unstable cycle (threshold)"
 
 

@@ -566,9 +566,8 @@ def test_monitor_force_input_at_the_unstable_point(pred480):
 
 def test_limit_cycle_reached_is_error_and_near_the_prediction(pred480):
     """From 1e-5 m the 480 m/min nip settles on its supercritical cycle within ~10 s; the
-    monitor reports LIMIT_CYCLE with the amplitude within 12 % of the normal form (which
-    is 7 % off at this 5 % distance from s_c, MODEL check, and the estimator's RMS-based
-    amplitude reads a distorted cycle by its crest factor, a few % low)."""
+    monitor reports LIMIT_CYCLE with the amplitude within 1 % of the predicted orbit's
+    (measured 1.0005; the normal form's cycle was 10 % off here)."""
     clock = FakeClock()
     mon = VibrationMonitor("x1_minus_x2", 1000.0, worker=PredictionWorker("inline", predict_fn=lambda p: pred480),
                            clock=clock)
@@ -577,7 +576,7 @@ def test_limit_cycle_reached_is_error_and_near_the_prediction(pred480):
     st = mon.status()
     assert st.regime == Regime.LIMIT_CYCLE, st.message
     assert st.level == Level.ERROR
-    assert st.amplitude_ratio == pytest.approx(1.0, abs=0.12)
+    assert st.amplitude_ratio == pytest.approx(1.0, abs=0.01)
 
 
 def test_stale_and_bad_samples():

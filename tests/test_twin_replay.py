@@ -65,8 +65,9 @@ def test_sample_replay_against_twin(bag, regime, speed):
 @pytest.mark.parametrize("bag,speed", [(STABLE, 490.0), (UNSTABLE, 480.0)])
 def test_the_replay_predicts_what_the_monitor_predicts(bag, speed):
     """One prediction: the replay's Re λ, Im λ and limit cycle are monitor.predict's at the
-    recorded point (at 490 m/min: the subcritical cycle of the 1.117 mm crossing, x1 =
-    1.44e-4 m, extrapolated; the replay used to report none there)."""
+    recorded point (at 490 m/min: the threshold orbit of the 1.117 mm crossing's branch, x1 =
+    1.139e-4 m, beside the coexisting stable cycle of the 1.238 mm one, 1.329e-4 m; both the
+    model's orbits, not extrapolated (the normal form's 1.44e-4 m was))."""
     r = replay_against_twin(bag)
     p = predict(NipParameters.default().with_values(speed_mpm=speed, thickness_mm=1.0))
     assert r.predicted_growth_rate_per_s == p.growth_rate_per_s
@@ -74,15 +75,20 @@ def test_the_replay_predicts_what_the_monitor_predicts(bag, speed):
     assert r.limit_cycle_x1_m == p.cycle_amplitude_x1_m
     assert r.predicted_limit_cycle_amplitude == p.cycle_amplitude("x1_minus_x2")
     assert r.limit_cycle_extrapolated == p.cycle_extrapolated
+    assert r.limit_cycle_source == p.cycle_source == "orbit"
+    assert r.stable_limit_cycle_amplitude == p.stable_cycle_amplitude("x1_minus_x2")
     assert r.predicted_regime == ("stable" if p.stable else "unstable")
     if speed == 490.0:
         assert p.cycle_kind == "subcritical" and r.limit_cycle == "unstable cycle (threshold)"
-        assert r.limit_cycle_x1_m == pytest.approx(1.442e-4, rel=2e-3) and r.limit_cycle_extrapolated
+        assert r.limit_cycle_x1_m == pytest.approx(1.1389e-4, rel=1e-3) and not r.limit_cycle_extrapolated
+        assert p.stable_cycle_amplitude_x1_m == pytest.approx(1.3286e-4, rel=1e-3)
         # a threshold cycle does not bound the linear phase: the growth rate is the median
         # over the whole decay, as before
         assert r.measured_growth_rate_per_s == pytest.approx(p.growth_rate_per_s, abs=0.002)
     else:
         assert p.cycle_kind == "supercritical" and not r.limit_cycle_extrapolated
+        assert r.limit_cycle == "stable cycle (attractor)"
+        assert r.stable_limit_cycle_amplitude == r.predicted_limit_cycle_amplitude
 
 
 @needs_samples
@@ -122,7 +128,8 @@ def test_cli_replay_json_plot_and_errors(tmp_path):
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     assert d["regime_agreement"] is True and d["predicted_regime"] == "stable"
-    assert d["measured_regime"] == "STABLE" and d["limit_cycle_extrapolated"] is True
+    assert d["measured_regime"] == "STABLE" and d["limit_cycle_extrapolated"] is False
+    assert d["limit_cycle_source"] == "orbit" and d["stable_limit_cycle_amplitude"] > d["predicted_limit_cycle_amplitude"]
     assert png.stat().st_size > 10_000
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(b"not a bag at all")

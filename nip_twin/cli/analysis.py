@@ -223,7 +223,10 @@ def cmd_predict(args) -> int:
         print(json.dumps(out, indent=2))
     else:
         for k, v in out.items():
-            print(f"{k}: {v}")
+            if isinstance(v, tuple):     # orbits at the point, branches tried: one per line
+                print(f"{k}:" + "".join(f"\n  {item}" for item in v))
+            else:
+                print(f"{k}: {v}")
     return 0
 
 
