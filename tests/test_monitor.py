@@ -325,7 +325,7 @@ def test_worker_thread_latest_request_wins():
         w.close()
 
 
-def test_worker_process_runs_predict():
+def test_worker_process_runs_predict(pred490):
     w = PredictionWorker("process")
     try:
         w.request(P490)
@@ -334,6 +334,9 @@ def test_worker_process_runs_predict():
         pred, state, err = w.lookup()
         assert state == "ready", err
         assert pred.stable and pred.growth_rate_per_s == pytest.approx(-1.3216, abs=2e-4)
+        # the same Prediction as in this process, orbits and all (only the compute time differs)
+        assert replace(pred, compute_time_s=0.0) == replace(pred490, compute_time_s=0.0)
+        assert pred.cycle_source == "orbit" and math.isfinite(pred.stable_cycle_amplitude_x1_m)
     finally:
         w.close()
     with pytest.raises(ValueError, match="mode = 'fork' is not allowed"):
