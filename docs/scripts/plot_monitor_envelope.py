@@ -66,7 +66,7 @@ def plot_envelope(path, speed_mpm: float = 480.0, thickness_mm: float = 1.0, dur
     ax.semilogy(t, line, "C3--", lw=1, label=f"prediction e^(Re λ t), Re λ = {pred.growth_rate_per_s:+.3f} 1/s")
     if math.isfinite(cyc):
         ax.axhline(cyc, color="C2", ls=":", lw=1.5,
-                   label=f"predicted {pred.cycle_kind} cycle {cyc:.3g} {unit} (normal form, "
+                   label=f"predicted {pred.cycle_kind} cycle {cyc:.3g} {unit} ({pred.cycle_source}, "
                          f"s_c = {pred.cycle_crossing_m * 1e3:.4f} mm)")
     ax.set_ylim(*lim)
     ax.set_xlabel("t (s)")

@@ -231,9 +231,9 @@ def test_regime_amplitude_and_growth_end_to_end(launch, probe, speed_mpm, stable
     assert last.limit_cycle_kind == (VibrationStatus.CYCLE_SUBCRITICAL if stable else VibrationStatus.CYCLE_SUPERCRITICAL)
     assert last.amplitude_ratio == pytest.approx(last.measured_amplitude / last.limit_cycle_amplitude)
     assert last.limit_cycle_amplitude == pytest.approx(2.0 * last.limit_cycle_amplitude_x1, rel=1e-6)
-    # 490: 10.5 % from its crossing and above delta0 (flagged); 480: 4.9 % away (checked range)
-    assert last.limit_cycle_extrapolated == stable
-    assert ("EXTRAPOLATED" in last.limit_cycle_meaning) == stable
+    # both the model's periodic orbits (nip_twin/prediction.py): not extrapolated
+    assert not last.limit_cycle_extrapolated
+    assert "EXTRAPOLATED" not in last.limit_cycle_meaning
     t_rec, _ = chk.true_segments()[0]
     print(f"\n{speed_mpm:g} m/min: first valid status {first.last_sample_time - t_rec[0]:.2f} s into the "
           f"received record; {len(window)} statuses; max |growth - Re λ| {np.max(np.abs(growth_err)):.2e} 1/s; "
@@ -361,7 +361,7 @@ def test_timed_run_prints_the_comparison_and_exits(launch, probe):
     line = [ln for ln in out.splitlines() if ln.startswith("monitor: nip ")]
     assert line, out[-2000:]
     assert "at 490 m/min, 1 mm" in line[0] and "measured amplitude 2.0" in line[0], line[0]
-    assert "vs predicted 2.885e-04 m" in line[0], line[0]     # the subcritical cycle of x1 - x2
+    assert "vs predicted 2.278e-04 m" in line[0], line[0]     # the threshold orbit's x1 - x2
 
 
 @pytest.mark.parametrize("args,text", [
