@@ -4,9 +4,9 @@ classification of the measured vibration against it (issue 5). No rclpy here: th
 
 Pieces
 ------
-* :func:`predict` (slow, ~1-2 s): stability of the operating point (:func:`.analysis.stability.assess`)
-  and the predicted limit cycle at the current thickness (:func:`limit_cycle_at`) ->
-  :class:`Prediction`.
+* :func:`predict` (slow, ~1-2 s; :mod:`nip_twin.prediction`, re-exported here): stability of
+  the operating point (:func:`.analysis.stability.assess`) and the periodic orbits at the
+  current thickness from the exact branches (:func:`limit_cycle_at`) -> :class:`Prediction`.
 * :class:`~nip_twin.prediction_worker.PredictionWorker` (its own module, importable from
   here): computes predictions off the sample path, latest request wins, an LRU cache per
   operating point, failures retried.
