@@ -45,11 +45,11 @@ string prediction_state           # "none" (no operating point), "pending", "rea
 float64 operating_speed           # m/s, operating point the prediction is for
 float64 operating_thickness       # m
 uint8 limit_cycle_kind            # one of the CYCLE_* constants
-float64 limit_cycle_amplitude_x1  # m, predicted cycle as an amplitude of x1 (NaN if none)
-float64 limit_cycle_thickness     # m, crossing whose normal-form branch gives the cycle
+float64 limit_cycle_amplitude_x1  # m, predicted cycle (the periodic orbit at this point) as an amplitude of x1 (NaN if none)
+float64 limit_cycle_thickness     # m, the Hopf point (crossing) whose orbit branch gives the cycle
 string limit_cycle_meaning        # what the predicted cycle amplitude means at this point
-bool limit_cycle_extrapolated     # outside the normal form's checked range: > 5 % from the crossing,
-                                  # or an x1 - x2 amplitude >= the static penetration (contact lost first)
+bool limit_cycle_extrapolated     # no computed periodic-orbit branch reaches the point: the normal
+                                  # form's cycle as a fallback (the reason in limit_cycle_meaning)
 float64 growth_rate_error         # 1/s, measured_growth_rate - rightmost_root_real
 float64 nearest_stable_speed      # m/s, the current speed if stable, else the nearest stable one
 
