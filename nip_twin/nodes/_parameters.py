@@ -18,7 +18,7 @@ import functools
 import math
 
 from nip_twin.params import SPECS, ParameterError
-from nip_twin.signals import STANDARD_INPUTS
+from nip_twin.signals import SIGNALS, STANDARD_INPUTS, TIME_SOURCES, UNIT_SCALE
 
 __all__ = ["INT_MAX", "simulator_parameters", "monitor_parameters", "MONITOR_CHOICES",
            "MONITOR_OPEN_LOW", "threshold_table", "threshold_open_low", "recorder_parameters",
@@ -137,13 +137,43 @@ def monitor_parameters() -> dict:
     per_max = min_sample_rate_Hz(20.0, 300.0) / 300.0
     return {
         "nip_name": ("nip", "name of the nip: diagnostics hardware_id and status nip_name", None),
-        "input": ("state", "input kind: 'state' (NipState), 'displacement' (PointStamped, point.x [m]) "
-                  "or 'force' (WrenchStamped, force.x [N])", None),
-        "signal": ("x1_minus_x2", "measured quantity for input state/displacement: 'x1' or "
-                   "'x1_minus_x2' (input force: always the force)", None),
-        "input_topic": ("", "input topic; empty: 'state', 'displacement' or 'contact_force' by input", None),
+        "input": ("state", "input kind: 'state' (NipState), 'displacement' (PointStamped, point.x [m]), "
+                  "'force' (WrenchStamped, force.x [N]), 'state_batch' (NipStateBatch blocks) or 'generic' "
+                  "(any topic and field: input_topic, signal_field, signal_unit; the type from the ROS graph)",
+                  None),
+        "signal": ("x1_minus_x2", "measured quantity: 'x1' or 'x1_minus_x2' (input state, displacement, "
+                   "state_batch, generic) or 'force' (state_batch, generic; input force: always the force)",
+                   None),
+        "input_topic": ("", "input topic; empty: 'state', 'displacement', 'contact_force' or 'state_batch' by "
+                        "input; required with input generic", None),
+        "signal_field": ("", "input generic: field path of the signal, a number or an array (a block), "
+                         "e.g. wrench.force.z, vector.x, data", None),
+        "signal_unit": ("SI", "input generic: unit of signal_field (and x2_field); 'SI' = m or N; "
+                        "m/s, mm/s, m/s^2 or g: a velocity or accelerometer signal (the status reports the "
+                        "displacement amplitude from it with the tracked frequency)", None),
+        "signal_sign": (1, "input generic: +1 or -1 (a sensor mounted the other way round)", (-1, 1)),
+        "x2_field": ("", "input generic, signal x1_minus_x2: field of x2, subtracted (of the same message, "
+                     "or of x2_topic)", None),
+        "x2_topic": ("", "input generic: topic of x2_field when x2 comes from another topic (paired with "
+                     "the signal by stamp); empty: the same message", None),
+        "x2_sign": (1, "input generic: +1 or -1 for x2_field from x2_topic", (-1, 1)),
+        "sample_period_field": ("", "input generic, array fields: field holding the sample period [s]; "
+                                "empty: 1 / sample_rate_Hz", None),
+        "time_source": ("auto", "sample stamps: 'header' (header.stamp), 'receive' (node clock at the "
+                        "callback) or 'auto' (header.stamp where the message has a non-zero one)", None),
         "operating_point_source": ("topic", "'topic' (operating_point messages) or 'parameters' "
-                                   "(this node's nip parameters)", None),
+                                   "(this node's nip parameters; speed_topic and load_topic override theirs)",
+                                   None),
+        "speed_topic": ("", "topic of the measured speed (any numeric field; needs operating_point_source "
+                        "parameters); empty: the speed_mpm parameter", None),
+        "speed_field": ("data", "field path of the speed in speed_topic", None),
+        "speed_unit": ("m/min", "unit of speed_field: 'm/min' or 'm/s'", None),
+        "load_topic": ("", "topic of the measured nip load (hold load; needs operating_point_source "
+                       "parameters); empty: the nominal_force_N parameter", None),
+        "load_field": ("data", "field path of the load in load_topic", None),
+        "load_unit": ("kN", "unit of load_field: 'kN' or 'N'", None),
+        "operating_point_tolerance": (0.001, "relative change of the measured speed or load that makes a "
+                                      "new operating point (a new prediction) [1]", (0.0, 1.0)),
         "sample_rate_Hz": (1000.0, f"nominal rate of the input samples; must also exceed about "
                            f"{per_max:.4g} x freq_max_Hz ({per_max * 300.0:.4g} Hz at freq_max_Hz = 300) [Hz]",
                            (low, _SAMPLE_RATE_MAX_HZ)),
@@ -163,7 +193,9 @@ def monitor_parameters() -> dict:
     }
 
 
-MONITOR_CHOICES = {"input": tuple(STANDARD_INPUTS), "signal": tuple(STANDARD_INPUTS["state"].fields),
+MONITOR_CHOICES = {"input": tuple(STANDARD_INPUTS) + ("state_batch", "generic"), "signal": SIGNALS,
+                   "signal_unit": ("SI",) + tuple(u for u in UNIT_SCALE if u != "m/min"),
+                   "time_source": TIME_SOURCES, "speed_unit": ("m/min", "m/s"), "load_unit": ("kN", "N"),
                    "operating_point_source": ("topic", "parameters"), "prediction_worker": ("process", "thread"),
                    "executor": ("events", "single_threaded")}
 #: Monitor parameters whose lower bound itself is not allowed.

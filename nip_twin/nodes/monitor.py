@@ -58,20 +58,22 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from nip_twin.estimators import EstimatorConfig
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters, nip_parameter_descriptor
+from nip_twin.nodes._inputs import PlantInput, ScalarInput, input_config as _input_config
 from nip_twin.nodes._parameters import (MONITOR_CHOICES, MONITOR_OPEN_LOW, check_monitor_rates,
                                         monitor_parameters, threshold_open_low, threshold_table)
 from nip_twin.nodes._startup import create_node
 from nip_twin.monitor import (Level, PredictionWorker, Thresholds, VibrationMonitor,
                               format_summary)
 from nip_twin.params import SPECS, NipParameters, ParameterError
-from nip_twin.signals import SignalSelector, input_spec
-from nip_twin_msgs.msg import NipState, OperatingPoint, VibrationStatus
+from nip_twin.plant_inputs import CONVERSION_TEXT, DerivativeEstimator
+from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint, VibrationStatus
 
 __all__ = ["MonitorNode", "main", "NODE_PARAMETERS", "THRESHOLD_PARAMETERS"]
 
 _NIP_NAMES = {s.name for s in SPECS}
 #: input kind -> message class (topic and fields: nip_twin.signals.STANDARD_INPUTS)
 _MSG_CLASSES = {"state": NipState, "displacement": PointStamped, "force": WrenchStamped}
+_KNOWN_CLASSES = dict(_MSG_CLASSES, state_batch=NipStateBatch)   # input generic: from the graph
 
 #: Read-only node parameters (the tables: nip_twin.nodes._parameters).
 NODE_PARAMETERS = monitor_parameters()
@@ -111,30 +113,43 @@ class MonitorNode(CheckedNode):
         self._op_source = str(g("operating_point_source"))
         self._duration = float(g("duration_s"))
         self._log_period = float(g("log_period_s"))
-        self._selector = SignalSelector(input_spec(self._input, self._signal, str(g("input_topic"))))
-        topic = self._selector.spec.topic
+        self._plant_cfg = _input_config(g, self._input, self._signal)
         self._op_msg = None          # the last operating point received (topic source)
         self._op_mismatch = ""       # how it disagrees with this node's parameters ("": it does not)
+        self._op_tol = float(g("operating_point_tolerance"))
+        self._measured = {}          # speed_mps / nominal_force_N from speed_topic / load_topic
 
         self.worker = PredictionWorker(str(g("prediction_worker")), on_ready=self._on_prediction)
         self.core = VibrationMonitor(self._signal, est_cfg.sample_rate_Hz, thresholds,
                                      estimator_config=est_cfg, worker=self.worker)
+        n = self._plant_cfg.derivative
+        self._conversion = CONVERSION_TEXT.get(n, "")
+        if n:   # a velocity or accelerometer signal: the status reports the displacement amplitude
+            self.core.estimator = DerivativeEstimator(est_cfg, n)
         self.done = False
         self.failed = False
         self.bad_operating_points = 0
         self._first_t = _NAN
         self._last_status = None
+        self._problems_said = set()
 
         depth = int(g("queue_depth"))
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        cb = self._on_sample_delta0 if self._selector.needs_penetration else self._on_sample
-        self.create_subscription(_MSG_CLASSES[self._input], topic, cb, qos)
+        self.plant = PlantInput(self, self.core, self._plant_cfg, depth, thresholds.rate_tolerance,
+                                lambda: None if self.core.params is None else self.core.params.penetration_m,
+                                known_class=_KNOWN_CLASSES.get(self._input))
+        self._scalars = []
+        for what, attr in (("speed", "speed_mps"), ("load", "nominal_force_N")):
+            if g(f"{what}_topic"):
+                self._scalars.append(ScalarInput(
+                    self, what, str(g(f"{what}_topic")), str(g(f"{what}_field")), str(g(f"{what}_unit")),
+                    lambda v, attr=attr: self._on_measured(attr, v), nominal=lambda: self._own.static_force_N))
         if self._op_source == "topic":
             self.create_subscription(OperatingPoint, "operating_point", self._on_operating_point, latched)
-        else:
+        elif not self._scalars:
             self.core.set_operating_point(self._own)
+        self._set_expected_force()
         self.status_pub = self.create_publisher(VibrationStatus, "vibration_status", 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -142,19 +157,10 @@ class MonitorNode(CheckedNode):
         self._log_due = time.monotonic() + self._log_period
         self.create_timer(1.0 / float(g("status_rate_Hz")), self._on_timer, clock=self._steady)
         self.get_logger().info(
-            f"monitoring {self._signal} from '{self.resolve_topic_name(topic)}' ({self._input}) at "
+            f"monitoring {self._signal} from '{self._plant_cfg.name}' [{self._plant_cfg.unit}] ({self._input}) at "
             f"{est_cfg.sample_rate_Hz:g} Hz; operating point from "
             f"{'topic ' + self.resolve_topic_name('operating_point') if self._op_source == 'topic' else 'parameters'}; "
             f"status at {g('status_rate_Hz'):g} Hz; prediction worker: {self.worker.mode}")
-
-    # ------------------------------------------------------------------ sample path
-    def _on_sample(self, msg) -> None:
-        self.core.add_sample(*self._selector.sample(msg))
-
-    def _on_sample_delta0(self, msg) -> None:
-        # x1 − x2 alone: contact lost at x1 − x2 ≤ −δ0 of the current operating point
-        p = self.core.params
-        self.core.add_sample(*self._selector.sample(msg, penetration_m=None if p is None else p.penetration_m))
 
     # ------------------------------------------------------------------ operating point
     def _on_operating_point(self, msg: OperatingPoint) -> None:
@@ -174,6 +180,7 @@ class MonitorNode(CheckedNode):
             self.get_logger().info(f"operating point {params.speed_mps * 60:g} m/min, "
                                    f"{params.thickness_m * 1e3:g} mm (hold {params.hold}): prediction requested")
             self.core.set_operating_point(params)
+            self._set_expected_force()
         self._op_msg = msg
         self._check_operating_point()
 
@@ -203,6 +210,40 @@ class MonitorNode(CheckedNode):
                 self.get_logger().info("operating point matches this node's parameters again")
             self._op_mismatch = text
 
+    def _on_measured(self, attr: str, value: float) -> None:
+        """A speed [m/s] or load [N] from speed_topic / load_topic: a new operating point when it
+        moved by more than operating_point_tolerance (relative) from the current one."""
+        old = self._measured.get(attr)
+        if old is not None and abs(value - old) <= self._op_tol * abs(old):
+            return
+        self._measured[attr] = value
+        self._apply_measured()
+
+    def _apply_measured(self) -> None:
+        if len(self._measured) < len(self._scalars):   # every measured quantity needed first
+            return
+        changes = dict(self._measured)
+        if "nominal_force_N" in changes:
+            changes["hold"] = "load"
+        try:
+            params = self._own.replace(**changes)
+            params.penetration_m   # noqa: B018 - the contact law at this load (may refuse)
+        except (ParameterError, ValueError) as exc:
+            self.bad_operating_points += 1
+            self.get_logger().warning(f"ignored measured operating point {changes}: {exc}")
+            return
+        if params != self.core.params:
+            self.get_logger().info(f"operating point from the plant: {params.speed_mps * 60:g} m/min, "
+                                   f"load {params.static_force_N:g} N, {params.thickness_m * 1e3:g} mm: "
+                                   "prediction requested")
+            self.core.set_operating_point(params)
+            self._set_expected_force()
+
+    def _set_expected_force(self) -> None:
+        p = self.core.params or self._own
+        if self._signal == "force":
+            self.plant.set_expected_force(p.static_force_N)
+
     def _on_prediction(self, params, pred, err) -> None:   # worker's thread
         if pred is not None:
             self.get_logger().info(
@@ -230,7 +271,9 @@ class MonitorNode(CheckedNode):
         if nip:
             old_op = self.core.params
             self._own = new
-            if self._op_source == "parameters":
+            if self._op_source == "parameters" and self._scalars:
+                self._apply_measured()       # the measured speed / load stay
+            elif self._op_source == "parameters":
                 self.core.set_operating_point(new)
             elif old_op is not None:   # keep the topic's operating point, new structure
                 self.core.set_operating_point(new.replace(
@@ -242,9 +285,15 @@ class MonitorNode(CheckedNode):
     # ------------------------------------------------------------------ outputs
     def _on_timer(self) -> None:
         st = self.core.status()
-        if self._op_mismatch:
+        problems = self.input_problems()
+        warn = [self._op_mismatch] if self._op_mismatch else []
+        warn += problems
+        if warn:
             st = dataclasses.replace(st, level=max(st.level, Level.WARN),
-                                     message="; ".join(m for m in (st.message, self._op_mismatch) if m))
+                                     message="; ".join(m for m in (st.message, *warn) if m))
+        if self._conversion:
+            st = dataclasses.replace(st, message=f"{st.message}; {self._conversion}")
+        self._log_problem_changes(problems)
         self._last_status = st
         self.status_pub.publish(self._status_msg(st))
         self.diag_pub.publish(self._diagnostics(st))
@@ -258,6 +307,28 @@ class MonitorNode(CheckedNode):
         if (self._duration > 0 and math.isfinite(self._first_t)
                 and e.last_time - self._first_t >= self._duration and not self.done):
             self.done = True
+
+    def input_problems(self) -> list[str]:
+        """The input's current problems (item 4 of issue 13), each naming topic and field."""
+        out = self.plant.problems()
+        out += [f"waiting for a publisher on {self.resolve_topic_name(t)}" for t in self.plant.waiting_for()]
+        for sc in self._scalars:
+            if sc.problem:
+                out.append(f"{sc.what}: {sc.problem}")
+            elif not math.isfinite(sc.value):
+                out.append(f"{sc.what}: waiting for {sc.name} (no operating point before it)")
+        return out
+
+    def _log_problem_changes(self, problems) -> None:
+        """One log line per input problem that appears, one when it clears."""
+        now = set(problems)
+        for text in sorted(now - self._problems_said):
+            if not text.startswith("waiting for"):
+                self.get_logger().warning(f"input: {text}")
+        for text in sorted(self._problems_said - now):
+            if not text.startswith("waiting for"):
+                self.get_logger().info(f"input problem cleared: {text}")
+        self._problems_said = now
 
     def _status_msg(self, st) -> VibrationStatus:
         e, p = st.estimate, st.prediction
@@ -337,6 +408,10 @@ class MonitorNode(CheckedNode):
               ("samples_accepted", str(e.samples_seen)), ("samples_nonfinite", str(e.samples_nonfinite)),
               ("samples_out_of_order", str(e.samples_out_of_order)), ("input_resets", str(e.resets + self.core.restarts)),
               ("samples_missing", str(e.samples_missing))]
+        kv += [("input", f"{self._plant_cfg.name} [{self._plant_cfg.unit}] ({self._input})"),
+               ("time_source", self.plant.time_text),
+               ("input_problems", " | ".join(self._problems_said) or "none"),
+               ("amplitude_conversion", self._conversion or "none (the signal is the displacement or force)")]
         d.values = [KeyValue(key=k, value=v) for k, v in kv]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -33,7 +33,6 @@ again). Exits 0 at the end (unless ``loop``), printing the count of messages sen
 
 from __future__ import annotations
 
-import importlib
 import sys
 import threading
 import time
@@ -48,6 +47,7 @@ from rosgraph_msgs.msg import Clock
 
 from nip_twin.bags import BagError, BagReader
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters
+from nip_twin.nodes._inputs import msg_class
 from nip_twin.nodes._parameters import replay_parameters
 from nip_twin.nodes._startup import LoopThread, create_node, wait_for_subscribers
 from nip_twin.params import ParameterError
@@ -56,14 +56,6 @@ __all__ = ["ReplayNode", "main", "NODE_PARAMETERS"]
 
 #: Read-only parameters (the table: nip_twin.nodes._parameters).
 NODE_PARAMETERS = replay_parameters()
-
-
-def _msg_class(msgtype: str):
-    pkg, _, name = msgtype.partition("/msg/")
-    try:
-        return getattr(importlib.import_module(pkg + ".msg"), name)
-    except (ImportError, AttributeError):
-        return None
 
 
 def _qos(offered: list) -> QoSProfile:
@@ -111,7 +103,7 @@ class ReplayNode(LoopThread, CheckedNode):
         self.out_names = {}
         for name in play:
             ch = chans[name]
-            cls = _msg_class(ch.msgtype)
+            cls = msg_class(ch.msgtype)
             if cls is None:
                 self.get_logger().error(f"topic {name}: type {ch.msgtype!r} is not installed here; not played")
                 continue

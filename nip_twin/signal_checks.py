@@ -1,0 +1,235 @@
+"""Checks of a plant signal: never a silent wrong number (issue 13, item 4). No ROS import.
+
+A plant records its nip under its own topics, fields and units; a selection that does not
+fit gives numbers that look fine and are wrong. :class:`StreamChecks` watches one selected
+stream (``name`` = ``TOPIC:FIELD``) sample by sample (or block by block) and says, naming
+the stream, what is wrong with the samples of the last window (at least ``window_s`` of
+stamps):
+
+=====================  ===============================================================
+problem                when
+=====================  ===============================================================
+constant / zero        every finite value of the window is the same (0: "zero")
+non-finite             NaN or ±inf values
+duplicated stamps      a stamp equal to the previous one
+stamps out of order    a stamp below the previous one
+rate                   the rate measured from the stamps, (n − 1) / span, differs from
+                       the configured one by more than ``rate_tolerance`` (relative)
+magnitude              the peak-to-peak value [SI] is implausible for the quantity in
+                       the stated unit (:data:`PLAUSIBLE_PEAK_TO_PEAK`): a displacement
+                       of centimetres ("is the unit mm or um?"), or a mean force far
+                       from the nominal load (:func:`force_unit_problem`)
+=====================  ===============================================================
+
+A missing field is found by :class:`nip_twin.signals.FieldPath` at the first message (its
+error lists the numeric fields the message does have). The operating-point inputs (speed,
+load) are checked value by value: :func:`speed_unit_problem`, :func:`force_unit_problem`.
+
+Both the monitor node (live) and an offline loader call these; texts are one line each.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+from .params import SPECS
+
+__all__ = ["PLAUSIBLE_PEAK_TO_PEAK", "quantity_of_unit", "StreamChecks", "speed_unit_problem",
+           "force_unit_problem"]
+
+#: SI dimension -> (smallest, largest) plausible peak-to-peak of a nip vibration signal. A
+#: roll displacement of a calender vibrates by nm to hundreds of µm; a vibration of mm is
+#: already destructive, so centimetres mean a unit mix-up. The lower bound catches values
+#: in m declared as µm (1e-6 too small).
+PLAUSIBLE_PEAK_TO_PEAK = {"m": (1e-11, 2e-3), "m/s": (1e-9, 5.0), "m/s^2": (1e-7, 2000.0),
+                          "N": (1e-3, 1e7)}
+#: Where a value too large or too small in a unit most likely comes from.
+_UNIT_HINTS = {("m", "large"): "is the unit mm or um?", ("mm", "large"): "is the unit um?",
+               ("um", "small"): "is the unit m or mm?", ("µm", "small"): "is the unit m or mm?",
+               ("mm", "small"): "is the unit m?", ("m/s^2", "large"): "is the unit mm/s^2?",
+               ("g", "large"): "is the unit m/s^2 or mm/s^2?", ("kN", "large"): "is the unit N?",
+               ("N", "small"): "is the unit kN?", ("m/s", "large"): "is the unit mm/s?",
+               ("mm/s", "small"): "is the unit m/s?"}
+
+
+def quantity_of_unit(unit: str) -> str:
+    """The SI dimension of ``unit`` (m, m/s, m/s^2, N), from :data:`nip_twin.signals.UNIT_SCALE`."""
+    from .signals import UNIT_SCALE
+
+    return UNIT_SCALE[unit][1]
+
+
+def _fmt(v: float, si: str) -> str:
+    if si == "m":
+        return f"{v * 1e6:.4g} µm" if abs(v) < 1e-3 else f"{v * 1e3:.4g} mm"
+    return f"{v:.4g} {si}"
+
+
+class StreamChecks:
+    """Per-window checks of one stream (module docstring). ``unit``: the stated unit of the
+    raw values (the checks take SI values; the unit names the hints); ``sample_rate_Hz``: the
+    configured rate (0: not checked); ``window_s``: least span of stamps per verdict.
+
+    ``add(t, v)`` / ``add_block(t, v)`` per sample or block (t [s], v [SI]); ``problems()``:
+    the verdicts of the last complete window (a list of one-line texts, empty when fine);
+    ``expected_mean``: a force's nominal value [N] (the mean is then compared)."""
+
+    def __init__(self, name: str, unit: str, sample_rate_Hz: float = 0.0, rate_tolerance: float = 0.1,
+                 window_s: float = 1.0):
+        self.name = name
+        self.unit = unit
+        self.si = quantity_of_unit(unit)
+        self.fs = float(sample_rate_Hz)
+        self.rate_tolerance = float(rate_tolerance)
+        self.window_s = float(window_s)
+        self.expected_mean: Optional[float] = None
+        self._verdict: list[str] = []
+        self.windows = 0
+        self._t_prev = -math.inf
+        self._clear()
+
+    def _clear(self) -> None:
+        self._n = 0              # samples with a finite stamp (any value)
+        self._nonfinite = 0
+        self._dup = 0
+        self._ooo = 0
+        self._t_first = math.nan
+        self._n_rate = 0         # in-order stamps since _t_first
+        self._vmin = math.inf
+        self._vmax = -math.inf
+        self._sum = 0.0
+        self._n_fin = 0
+
+    # ---------------------------------------------------------------- input
+    def add(self, t: float, v: float) -> None:
+        """One sample: stamp ``t`` [s], SI value ``v``."""
+        self._n += 1
+        if v - v != 0.0:                       # NaN or inf
+            self._nonfinite += 1
+        else:
+            self._n_fin += 1
+            self._sum += v
+            if v < self._vmin:
+                self._vmin = v
+            if v > self._vmax:
+                self._vmax = v
+        tp = self._t_prev
+        if t > tp:
+            self._t_prev = t
+            if self._t_first != self._t_first:  # NaN: the window's first stamp
+                self._t_first = t
+                self._n_rate = 1
+            else:
+                self._n_rate += 1
+                if t - self._t_first >= self.window_s:
+                    self._close(t)
+        elif t == tp:
+            self._dup += 1
+        elif t == t:
+            self._ooo += 1
+
+    def add_block(self, t, v) -> None:
+        """Many samples (arrays, in order)."""
+        t = np.asarray(t, dtype=float).ravel()
+        v = np.asarray(v, dtype=float).ravel()
+        if t.size == 0:
+            return
+        fin = np.isfinite(v)
+        tp = np.concatenate([[self._t_prev], t[:-1]])
+        steps = t - tp
+        if not (np.all(steps > 0) and self._t_first == self._t_first
+                and t[-1] - self._t_first < self.window_s):
+            for ti, vi in zip(t.tolist(), v.tolist()):   # window closes or stamps are irregular
+                self.add(ti, vi)
+            return
+        self._n += t.size
+        self._nonfinite += int(t.size - np.count_nonzero(fin))
+        if fin.any():
+            vf = v[fin]
+            self._n_fin += vf.size
+            self._sum += float(vf.sum())
+            self._vmin = min(self._vmin, float(vf.min()))
+            self._vmax = max(self._vmax, float(vf.max()))
+        self._n_rate += t.size
+        self._t_prev = float(t[-1])
+
+    # ---------------------------------------------------------------- verdicts
+    def _close(self, t_last: float) -> None:
+        out = []
+        name = self.name
+        if self._nonfinite:
+            out.append(f"{name}: {self._nonfinite} non-finite values (NaN/inf) of {self._n}")
+        if self._dup:
+            out.append(f"{name}: {self._dup} duplicated stamps (a stamp equal to the previous one)")
+        if self._ooo:
+            out.append(f"{name}: {self._ooo} stamps out of order (below the previous one)")
+        span = t_last - self._t_first
+        if self.fs > 0 and self._n_rate >= 2 and span > 0:
+            rate = (self._n_rate - 1) / span
+            if abs(rate / self.fs - 1.0) > self.rate_tolerance:
+                out.append(f"{name}: measured rate {rate:.4g} Hz from the stamps, configured "
+                           f"sample_rate_Hz {self.fs:g} Hz")
+        if self._n_fin:
+            p2p = self._vmax - self._vmin
+            mean = self._sum / self._n_fin
+            if p2p == 0.0:
+                out.append(f"{name}: zero over {self._n_fin} samples (sensor not connected or wrong field?)"
+                           if mean == 0.0 else
+                           f"{name}: constant at {_fmt(mean, self.si)} over {self._n_fin} samples "
+                           "(sensor stuck or wrong field?)")
+            else:
+                out += self._magnitude(p2p, mean)
+        self._verdict = out
+        self.windows += 1
+        self._clear()
+        self._t_first = t_last
+        self._n_rate = 1
+
+    def _magnitude(self, p2p: float, mean: float) -> list[str]:
+        lo, hi = PLAUSIBLE_PEAK_TO_PEAK[self.si]
+        out = []
+        if p2p > hi or p2p < lo:
+            side = "large" if p2p > hi else "small"
+            hint = _UNIT_HINTS.get((self.unit, side), "is the unit right?")
+            out.append(f"{self.name}: peak-to-peak {_fmt(p2p, self.si)} is implausibly {side} for a "
+                       f"nip vibration in {self.unit} (plausible {_fmt(lo, self.si)} .. {_fmt(hi, self.si)}): {hint}")
+        if self.si == "N" and self.expected_mean:
+            text = force_unit_problem(self.name, mean, self.unit, self.expected_mean)
+            if text:
+                out.append(text)
+        return out
+
+    def problems(self) -> list[str]:
+        """The verdicts of the last complete window (empty: none yet, or all fine)."""
+        return list(self._verdict)
+
+
+def speed_unit_problem(name: str, speed_mps: float, unit: str) -> str:
+    """"" if ``speed_mps`` [m/s] (read from ``name`` in ``unit``) lies in the nip parameters'
+    speed range, else why not, with the likely unit."""
+    spec = next(s for s in SPECS if s.name == "speed_mpm")
+    lo, hi = spec.low / 60.0, spec.high / 60.0
+    if not math.isfinite(speed_mps):
+        return f"{name}: speed {speed_mps!r} is not finite"
+    if lo <= speed_mps <= hi:
+        return ""
+    hint = {"m/s": "is the unit m/min?", "m/min": "is the unit m/s?"}.get(unit, "is the unit right?")
+    return (f"{name}: speed {speed_mps * 60.0:.4g} m/min (read as {unit}) is outside the nip's "
+            f"{spec.low:g} .. {spec.high:g} m/min: {hint}")
+
+
+def force_unit_problem(name: str, force_N: float, unit: str, nominal_N: float) -> str:
+    """"" if a mean force ``force_N`` [N] is within a factor 20 of ``nominal_N`` [N], else
+    why not (a factor 1000 away: N and kN mixed up)."""
+    if not (math.isfinite(force_N) and nominal_N > 0):
+        return "" if math.isfinite(force_N) else f"{name}: force {force_N!r} is not finite"
+    r = abs(force_N) / nominal_N
+    if 1.0 / 20.0 <= r <= 20.0:
+        return ""
+    hint = {"N": "is the unit kN?", "kN": "is the unit N?"}.get(unit, "is the unit right?") \
+        if (r > 200 or r < 1 / 200) else "is the unit or the field right?"
+    return (f"{name}: mean force {force_N:.4g} N (read as {unit}) is {r:.3g} x the nominal load "
+            f"{nominal_N:.4g} N: {hint}")
