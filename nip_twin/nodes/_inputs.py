@@ -343,6 +343,8 @@ class PlantInput:
         lost = None
         if self._lost_path is not None:
             lost = np.asarray(self._lost_path(msg), dtype=bool)
+            if lost.shape != v.shape:      # a flag array not filled in: no flag
+                lost = None
         elif self.cfg.derivative == 0 and sp.signal == "force":
             lost = v <= 0.0
         elif self.cfg.derivative == 0 and sp.signal == "x1_minus_x2":

@@ -13,21 +13,32 @@ topic                  type                                        used when
                        (``point.x`` = displacement [m])            ``signal`` says which (x1, x1 − x2)
 ``contact_force``      ``geometry_msgs/WrenchStamped``             ``input:=force``
                        (``wrench.force.x`` = contact force [N])
+``state_batch``        ``nip_twin_msgs/NipStateBatch`` (blocks)    ``input:=state_batch``
+``input_topic``        any type (from the ROS graph), the field    ``input:=generic``
+                       ``signal_field`` (a number or an array)
 ``operating_point``    ``nip_twin_msgs/OperatingPoint`` (latched)  ``operating_point_source:=topic``
 ``vibration_status``   ``nip_twin_msgs/VibrationStatus`` (out)     at ``status_rate_Hz``
 ``/diagnostics``       ``diagnostic_msgs/DiagnosticArray`` (out)   at ``status_rate_Hz``
 =====================  ==========================================  ===============================
 
 (``input_topic`` overrides the input topic name; :mod:`nip_twin.signals` reads each message:
-field, unit, stamp, contact-lost rule.) Sample timestamps come from the message headers;
-staleness is measured in wall time (a stopped /clock cannot hide a stopped input).
+field, unit, stamp, contact-lost rule; :mod:`nip_twin.nodes._inputs` subscribes, pairs x1 and
+x2 of two topics, turns arrays into blocks and checks every stream with
+:mod:`nip_twin.signal_checks`, whose problems name topic and field in the status, on
+/diagnostics and in one log line per change; docs/parameters.md, "Monitor node: plant
+inputs".) Sample timestamps come from ``time_source`` (header.stamp, the receive time, or
+auto); staleness is measured in wall time (a stopped /clock cannot hide a stopped input).
+A velocity or acceleration ``signal_unit`` runs the estimator on that derivative and reports
+the displacement amplitude (:class:`nip_twin.plant_inputs.DerivativeEstimator`).
 
 The sample callback only updates the estimators (constant cost). The prediction for an
 operating point is computed in a worker process and cached (``nip_twin.monitor.PredictionWorker``);
 until it is ready the status says ``prediction_state: pending``. The status timer runs on the
 steady clock.
 
-Operating point: from the ``operating_point`` topic (speed, thickness, hold, load or
+Operating point: ``speed_topic`` / ``load_topic`` (any numeric field, with
+``operating_point_source:=parameters``) replace the speed / load of the node's parameters
+as they arrive; otherwise from the ``operating_point`` topic (speed, thickness, hold, load or
 penetration; the other nip parameters are this node's own parameters; when the message's
 delay, or the nominal force or penetration it does not hold, differs from what this node's
 parameters give there — its sender runs on another parameter file — the node warns once per

@@ -1,0 +1,253 @@
+"""g. Plant monitors: batched input at 10 kHz, and N nips at 2.5 kHz each on this machine.
+
+Needs the ROS environment (``eval "$(./dev env)"``); without rclpy the rows say so.
+
+Design: one monitor *process* per nip (``ros2 run nip_twin monitor`` in its own namespace),
+not one process with N inputs: a Python process runs its callbacks on one core (the GIL),
+so N inputs in one process would share one core, while N processes use every core the
+machine has, and one nip's failure does not stop the others. The cost per nip is then the
+monitor process's CPU time (from /proc) over the wall time of the run.
+
+* Inputs, published from this process (rclpy, EventsExecutor thread for the statuses) on the
+  wall schedule, stamps on the exact grid: ``per_sample`` — one ``WrenchStamped`` per
+  sample (``input:=generic``, ``signal_field:=wrench.force.z``); ``batch`` —
+  ``NipStateBatch`` blocks of 10 ms (``input:=state_batch``); ``array`` — a foreign DAQ
+  block, ``std_msgs/Float64MultiArray`` ``data`` of 10 ms, no header (``input:=generic``,
+  time from the receive time, the block's spacing kept). Signal: an 80 Hz sine.
+* Monitors: ``sample_rate_Hz`` = the input rate, status at the default 10 Hz (the status
+  latency is one status period: ``status_rate_Hz``), no operating point (no prediction: the
+  input path and the status timer only), ``prediction_worker:=thread``.
+* Baseline (same run): an idle monitor (no input) over the same wall time; ratio = CPU per
+  nip / idle CPU. At 10 kHz, the per-sample input is the baseline of the batched ones.
+* Loss: a nip holds when its last status counts every published sample accepted and none
+  missing, and the publisher kept its schedule (within 10 %). "Largest N without loss": the
+  largest N tried at which every nip held.
+
+ROS isolation: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to LOCALHOST and ``ROS_DOMAIN_ID``
+to a value from the pid if unset. Child processes are stopped by their PID.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+from _common import ROOT, cli, cpu_seconds, finish, node_executable, row, stop_process  # noqa: E402
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 70))
+
+BENCH = "g. plant monitors"
+BLOCK_S = 0.01
+MONITOR_ARGS = {"per_sample": ["-p", "input:=generic", "-p", "input_topic:=load_cell", "-p", "signal_field:=wrench.force.z",
+                               "-p", "signal:=force"],
+                "batch": ["-p", "input:=state_batch", "-p", "signal:=x1"],
+                "array": ["-p", "input:=generic", "-p", "input_topic:=daq", "-p", "signal_field:=data",
+                          "-p", "signal:=x1", "-p", "time_source:=receive"]}
+TOPIC = {"per_sample": "load_cell", "batch": "state_batch", "array": "daq"}
+
+
+class Feeder:
+    """Publishers and status subscriptions of N namespaces, in this process."""
+
+    def __init__(self, namespaces, mode):
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        from nip_twin_msgs.msg import VibrationStatus
+
+        self.ctx = rclpy.context.Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node(f"bench_plant_{os.getpid()}", context=self.ctx)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.cls = self._msg_class(mode)
+        self.pubs = [self.node.create_publisher(self.cls, f"{ns}/{TOPIC[mode]}", qos) for ns in namespaces]
+        self.last = {ns: None for ns in namespaces}
+        for ns in namespaces:
+            self.node.create_subscription(VibrationStatus, f"{ns}/vibration_status",
+                                          lambda m, ns=ns: self.last.__setitem__(ns, m), 10)
+        self.ex = EventsExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    @staticmethod
+    def _msg_class(mode):
+        if mode == "per_sample":
+            from geometry_msgs.msg import WrenchStamped
+            return WrenchStamped
+        if mode == "batch":
+            from nip_twin_msgs.msg import NipStateBatch
+            return NipStateBatch
+        from std_msgs.msg import Float64MultiArray
+        return Float64MultiArray
+
+    def _spin(self):
+        while not self._stop:
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def wait(self, pred, timeout, what):
+        end = time.monotonic() + timeout
+        while not pred():
+            if time.monotonic() > end:
+                raise RuntimeError(f"timed out after {timeout:g} s waiting for {what}")
+            time.sleep(0.05)
+
+    def stream(self, mode, fs, seconds):
+        """Publish ``seconds`` of an 80 Hz sine at ``fs`` on every topic; returns (samples per
+        topic, wall s)."""
+        import numpy as np
+
+        per = int(round(fs * BLOCK_S)) if mode != "per_sample" else max(1, int(round(fs * 0.004)))
+        h_ns = int(round(1e9 / fs))
+        n_ticks = int(round(seconds * fs / per))
+        msg = self.cls()
+        t0_ns = time.time_ns()
+        p0 = time.perf_counter()
+        k = 0
+        for tick in range(n_ticks):
+            d = p0 + tick * per / fs - time.perf_counter()
+            if d > 0:
+                time.sleep(d)
+            ts = t0_ns + (k + np.arange(per)) * h_ns
+            x = 1e-5 * np.sin(2 * math.pi * 80.0 * (ts - t0_ns) * 1e-9)
+            if mode == "per_sample":
+                for s, v in zip(ts.tolist(), x.tolist()):
+                    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(s, 1_000_000_000)
+                    msg.wrench.force.z = 45000.0 + 1e8 * v
+                    for pub in self.pubs:
+                        pub.publish(msg)
+            elif mode == "batch":
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(ts[0]), 1_000_000_000)
+                msg.sample_period = h_ns * 1e-9
+                msg.x1 = x.tolist()
+                for pub in self.pubs:
+                    pub.publish(msg)
+            else:
+                msg.data = x.tolist()
+                for pub in self.pubs:
+                    pub.publish(msg)
+            k += per
+        return k, time.perf_counter() - p0
+
+    def close(self):
+        self._stop = True
+        self.thread.join(2)
+        self.ex.shutdown()
+        self.node.destroy_node()
+        import rclpy
+
+        rclpy.shutdown(context=self.ctx)
+
+
+def run(mode, n, fs, seconds, logdir, idle=False):
+    """N monitors fed at fs each (or idle); per-nip CPU share, loss, publisher rate."""
+    tag = f"{mode}_{n}_{int(fs)}{'_idle' if idle else ''}"
+    namespaces = [f"/bpm{os.getpid()}_{tag}_{i}" for i in range(n)]
+    procs = []
+    for i, ns in enumerate(namespaces):
+        log = open(os.path.join(logdir, f"{tag}_{i}.log"), "w")
+        p = subprocess.Popen([node_executable("monitor"), "--ros-args", "-r", f"__ns:={ns}",
+                              "-p", f"sample_rate_Hz:={fs}", "-p", "log_period_s:=0.0", "-p", "prediction_worker:=thread",
+                              "-p", "queue_depth:=20000", *MONITOR_ARGS[mode]],
+                             stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT)
+        p._log = log
+        procs.append(p)
+    f = Feeder(namespaces, mode)
+    try:
+        f.wait(lambda: all(p.get_subscription_count() >= 1 for p in f.pubs) and all(f.last.values()), 180,
+               f"{n} monitors subscribed and reporting")
+        time.sleep(1.0)
+        cpu0 = [cpu_seconds(p.pid) for p in procs]
+        w0 = time.perf_counter()
+        if idle:
+            time.sleep(seconds)
+            sent, wall = 0, seconds
+        else:
+            sent, wall = f.stream(mode, fs, seconds)
+            end = time.monotonic() + 20.0     # the last samples (lost ones never come)
+            while time.monotonic() < end and not all(m.samples_accepted >= sent for m in f.last.values()):
+                time.sleep(0.05)
+        cpu = [(cpu_seconds(p.pid) - c) / (time.perf_counter() - w0) for p, c in zip(procs, cpu0)]
+        time.sleep(0.3)
+        last = list(f.last.values())
+    except RuntimeError as exc:
+        last, cpu, sent, wall = list(f.last.values()), [math.nan] * n, -1, seconds
+        print(f"{tag}: {exc}", file=sys.stderr)
+    finally:
+        f.close()
+        for p in procs:
+            stop_process(p)
+    held = [m is not None and m.samples_accepted == sent and m.samples_missing == 0 for m in last]
+    on_time = sent > 0 and wall <= 1.1 * seconds
+    return {"cpu": sum(cpu) / n, "cpu_total": sum(cpu), "held": sum(held), "n": n, "sent": sent,
+            "wall": wall, "on_time": on_time, "ok": all(held) and (idle or on_time),
+            "accepted": [m.samples_accepted if m else 0 for m in last]}
+
+
+def main(argv=None):
+    ap = cli(__doc__.splitlines()[0], lambda a: a.add_argument("--seconds", type=float, default=10.0,
+                                                               help="input seconds per run (default 10)"))
+    args = ap.parse_args(argv)
+    secs = 4.0 if args.quick else args.seconds
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    try:
+        import rclpy  # noqa: F401
+        from nip_twin_msgs.msg import VibrationStatus  # noqa: F401
+    except ImportError as exc:
+        finish(args, [row(BENCH, "plant monitors", "not measured", "", note=f"no ROS environment ({exc})")])
+        return
+    rows, extra = [], {}
+    with tempfile.TemporaryDirectory() as logdir:
+        idle = run("batch", 1, 2500.0, secs, logdir, idle=True)
+        base = idle["cpu"]
+        extra["idle"] = idle
+        rows.append(row(BENCH, "baseline: an idle monitor process (no input, status at 10 Hz)", 100 * base,
+                        "% of a core", note=f"load at start {load}"))
+        r10 = {m: run(m, 1, 10000.0, secs, logdir) for m in ("per_sample", "batch", "array")}
+        extra["10kHz"] = r10
+        for m, label in (("batch", "NipStateBatch blocks of 10 ms"),
+                         ("array", "Float64MultiArray data blocks of 10 ms, receive time")):
+            r = r10[m]
+            rows.append(row(BENCH, f"monitor CPU at 10 kHz, batched input ({label})", 100 * r["cpu"], "% of a core",
+                            baseline="the same at 10 kHz, one WrenchStamped per sample",
+                            baseline_value=100 * r10["per_sample"]["cpu"], goal="≤ 10 %",
+                            note=f"{r['accepted'][0]} of {r['sent']} samples accepted, publisher "
+                                 f"{r['sent'] / r['wall']:.0f}/s; per-sample run accepted "
+                                 f"{r10['per_sample']['accepted'][0]} of {r10['per_sample']['sent']}"))
+        for mode, ns_list in (("batch", (1, 4, 8, 12)), ("per_sample", (1, 2, 4, 6))):
+            results = []
+            for n in ([1, 2] if args.quick else ns_list):
+                r = run(mode, n, 2500.0, secs, logdir)
+                results.append(r)
+                print(f"{mode} N={n}: {100 * r['cpu']:.1f} % per nip, held {r['held']}/{n}, publisher "
+                      f"{r['sent'] / max(r['wall'], 1e-9):.0f}/s per topic", file=sys.stderr, flush=True)
+                if not r["ok"]:
+                    break
+            extra[f"N_{mode}"] = results
+            good = [r["n"] for r in results if r["ok"]]
+            table = ", ".join(f"N={r['n']}: {100 * r['cpu']:.1f} %/nip, {r['held']}/{r['n']} held"
+                              f"{'' if r['on_time'] else ', publisher late'}" for r in results)
+            label = "NipStateBatch 10 ms blocks" if mode == "batch" else "one WrenchStamped per sample"
+            best = max(good) if good else 0
+            r_best = next((r for r in results if r["n"] == best), results[0])
+            rows.append(row(BENCH, f"nips at 2.5 kHz each without loss on this machine ({label}), one monitor "
+                            "process per nip", best, "nips", baseline="idle monitor CPU", baseline_value=100 * base,
+                            ratio=(r_best["cpu"] / base) if base > 0 else None,
+                            note=f"{table}; ratio: CPU per nip at the largest N / idle; largest N tried "
+                                 f"{results[-1]['n']}; load at start {load}"))
+    finish(args, rows, extra)
+
+
+if __name__ == "__main__":
+    main()
