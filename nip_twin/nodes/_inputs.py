@@ -61,7 +61,6 @@ class TopicWaiter:
         self.msgtype = ""
         self._said = ""
         self._timer = node.create_timer(period_s, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._poll()
 
     def _problem(self, text: str) -> None:
         if text != self._said:
@@ -368,7 +367,8 @@ class PlantInput:
         st.checks.add(t_ns * 1e-9, v)
         d0 = self._penetration()
         for t, y in self.pairer.add(side, t_ns, v):
-            self.core.add_sample(t * 1e-9, y, d0 is not None and y <= -d0)
+            sec, nsec = divmod(t, 1_000_000_000)      # as header.stamp sec + nanosec·1e-9 (one float)
+            self.core.add_sample(sec + nsec * 1e-9, y, d0 is not None and y <= -d0)
 
     # ---------------------------------------------------------------- report
     def set_expected_force(self, nominal_N: float) -> None:
@@ -403,6 +403,7 @@ class ScalarInput:
                  nominal: Callable[[], float] = lambda: math.nan):
         self.node, self.what, self.unit = node, what, unit
         self.name = f"{topic}:{field}"
+        self.topic = node.resolve_topic_name(topic)
         self.path = FieldPath(field)
         self.scale = unit_scale(unit)
         self.on_value, self.nominal = on_value, nominal
@@ -418,7 +419,7 @@ class ScalarInput:
 
     def _subscribe(self, cls, qos) -> None:
         self._set_problem("")
-        self.sub = self.node.create_subscription(cls, self.waiter.topic, self._on_msg, qos)
+        self.sub = self.node.create_subscription(cls, self.topic, self._on_msg, qos)
 
     def _on_msg(self, msg) -> None:
         try:

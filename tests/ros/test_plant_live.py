@@ -11,11 +11,11 @@ What is compared, and the tolerances:
   +0.887 1/s) and a decaying (486 m/min, −0.626 1/s) point of ``far_parameters()``, for
   three selections (x1 − x2 from the displacement probes; the force; x1 − x2 from the two
   accelerometers on two topics, the displacement amplitude from the acceleration): each
-  status with all estimates valid whose last sample lies from 1.5 s to 0.5 s before the end
-  of the record and where the true amplitude is at least 20 × the signal's noise (in the
-  signal's displacement terms): amplitude within 2 % of the Hilbert envelope of the
-  noise-free signal, frequency within 0.1 Hz and growth rate within 0.1 1/s of the
-  linearised root (the issue's figures);
+  status with all estimates valid whose last sample lies from 2 s (``T_FROM_S``) to 0.5 s
+  before the end of the record and where the true amplitude is at least 20 × the signal's
+  noise (in the signal's displacement terms): amplitude within 2 % of the Hilbert envelope
+  of the noise-free signal band-limited to [f/2, 3f/2] (:func:`band_envelope`), frequency
+  within 0.1 Hz and growth rate within 0.1 1/s of the linearised root (the issue's figures);
 * against the offline estimator over the same decoded samples (rosbags' reader, the same
   stamps and SI arithmetic; ``OnlineVibrationEstimator.update_block``, trace): each status whose
   accepted-sample count equals the samples up to its last stamp agrees within 1e-9 relative
@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from scipy.signal import butter, sosfiltfilt
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -53,6 +54,10 @@ POINTS = {"growing": (480.0, 1e-6, 5.0), "decaying": (486.0, 5e-5, 5.0)}
 AMPLITUDE_REL_TOL, FREQUENCY_ABS_TOL, GROWTH_ABS_TOL = 0.02, 0.1, 0.1
 OFFLINE_REL_TOL = 1e-9
 SNR_MIN = 20.0
+#: statuses compared with the truth from this time into the record on: the constant initial
+#: history excites every characteristic root (77 ± k/τ Hz); the ones beside the rightmost
+#: beat in the envelope (±2.5 % at 1.5 s, ±1 % at 2 s in the noise-free force), and decay
+T_FROM_S = 2.0
 G0 = 9.80665
 P = "/plant/nip"
 
@@ -99,23 +104,33 @@ class Statuses:
         return {kv.key: kv.value for kv in self.diags[-1].values} if self.diags else {}
 
 
-def start_monitor(launch, probe, params_file, tag, args, extra=(), speed_topic=True):
+def start_monitor(launch, probe, params_file, tag, args, extra=(), speed_topic=True, worker="process"):
     ns = unique_namespace(tag)
     col = Statuses(probe, ns)
     proc = launch("monitor", "--params-file", params_file, "-r", f"__ns:={ns}", "-p", f"nip_name:={ns.strip('/')}",
                   "-p", "input:=generic", "-p", f"sample_rate_Hz:={FS}", "-p", "operating_point_source:=parameters",
                   *(("-p", f"speed_topic:={P}/speed") if speed_topic else ()), "-p", "queue_depth:=20000",
+                  "-p", "status_rate_Hz:=20.0", "-p", f"prediction_worker:={worker}",
                   *(a for arg in (*args, *extra) for a in ("-p", arg)), name=f"mon_{tag}")
     return proc, col
 
 
-def play(launch, bag, topics, name="replay", rate=0.5):
-    return launch("replay", "-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", "wait_for_subscribers:=1",
+def play(launch, bag, topics, name="replay", rate=0.25, subscribers=1):
+    return launch("replay", "-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", f"wait_for_subscribers:={subscribers}",
                   "-p", "wait_timeout_s:=120.0", "-p", "topics:=[" + ",".join(topics) + "]", name=name)
 
 
 def _topics_of(args):
     return [a.split(":=", 1)[1] for a in args if a.startswith(("input_topic:=", "x2_topic:="))]
+
+
+def band_envelope(t, y, f0):
+    """The true amplitude of the vibration in ``y`` (noise-free): the Hilbert envelope
+    (exponential trend divided out, tests/ros/test_monitor_node.py) of ``y`` band-limited
+    without phase shift to [f0/2, 3 f0/2] — without the mean and the harmonics of the contact
+    law's nonlinearity (2 f0, ...), which the estimator's band-pass also removes."""
+    sos = butter(4, [0.5 * f0, 1.5 * f0], btype="band", fs=FS, output="sos")
+    return true_envelope(t, sosfiltfilt(sos, y - np.mean(y)))
 
 
 # ---------------------------------------------------------------------------- offline twin
@@ -167,6 +182,14 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
     op = truth["operating_points"][0]
     mons = {sel: start_monitor(launch, probe, params_file, sel[:4], args)
             for sel, (args, _, _) in SELECTIONS.items()}
+    # the speed alone first: each monitor's prediction (worker start-up, numba, the stability
+    # assessment: tens of seconds of CPU for three monitors on a loaded 2-core machine) is
+    # ready and cached before the samples come, so no monitor starves while they stream
+    prime = play(launch, bag, [P + "/speed"], name=f"prime_{point}", rate=100.0, subscribers=len(mons))
+    for sel, (_, col) in mons.items():
+        probe.spin_until(lambda: col.statuses and col.statuses[-1].prediction_state == "ready", 240.0,
+                         f"{sel}: the prediction at the recorded speed")
+    assert prime.proc.wait(60) == 0, prime.output()
     topics = sorted({t for args, _, _ in SELECTIONS.values() for t in _topics_of(args)} | {P + "/speed"})
     rep = play(launch, bag, topics, name=f"replay_{point}")
     t_end = truth["epoch_s"] + truth["duration_s"]
@@ -175,7 +198,12 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         return all(c.statuses and c.statuses[-1].last_sample_time >= t_end - 1e-6 for _, c in mons.values())
 
     probe.spin_until(lambda: done() or not rep.alive(), 300.0, "the whole record played")
-    probe.spin_until(done, 30.0, "every monitor at the end of the record")
+    try:
+        probe.spin_until(done, 30.0, "every monitor at the end of the record")
+    except AssertionError:
+        where = {sel: (c.statuses[-1].last_sample_time - truth["epoch_s"], c.statuses[-1].samples_accepted,
+                       c.statuses[-1].message) if c.statuses else None for sel, (_, c) in mons.items()}
+        raise AssertionError(f"not every monitor reached the end: {where}; {rep.output()[-2000:]}") from None
     assert rep.proc.wait(60) == 0, rep.output()
 
     clean = np.load(Path(bag) / "truth.npz")
@@ -184,15 +212,14 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
     for sel, (proc, col) in mons.items():
         assert proc.alive(), proc.output()
         _, quantity, noise = SELECTIONS[sel]
-        y = clean[quantity] - (np.mean(clean[quantity]) if quantity == "force" else 0.0)
-        env = true_envelope(t_rel, y)
+        env = band_envelope(t_rel, clean[quantity], op["frequency_Hz"])
         if sel == "accelerometers":   # the noise in displacement terms: / |λ|²
             noise /= (op["growth_rate_per_s"] ** 2 + (2 * math.pi * op["frequency_Hz"]) ** 2)
         checked = []
         for s in col.statuses:
             tr = s.last_sample_time - truth["epoch_s"]
             if not (s.amplitude_valid and s.frequency_valid and s.growth_rate_valid
-                    and 1.5 <= tr <= truth["duration_s"] - 0.5):
+                    and T_FROM_S <= tr <= truth["duration_s"] - 0.5):
                 continue
             i = int(round(tr * FS))
             assert abs(t_rel[i] - tr) < 1e-6
@@ -200,7 +227,9 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
                 continue
             checked.append((s.measured_amplitude / env[i] - 1.0, s.measured_frequency - op["frequency_Hz"],
                             s.measured_growth_rate - op["growth_rate_per_s"]))
-        assert len(checked) >= 5, (sel, len(checked), proc.output()[-3000:])
+        assert len(checked) >= 5, (sel, len(checked), [
+            (round(s.last_sample_time - truth["epoch_s"], 2), s.amplitude_valid, s.frequency_valid, s.growth_rate_valid)
+            for s in col.statuses][::5], noise)
         err = np.array(checked)
         worst = np.max(np.abs(err), axis=0)
         assert worst[0] < AMPLITUDE_REL_TOL, (sel, err[:, 0])
@@ -232,7 +261,9 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
             rel = max(abs(a - b) / abs(b) for a, b in zip(live, off))
             dev = max(dev, rel)
             same += 1
-        assert same >= 5, (sel, same, "statuses with every sample delivered")
+        assert same >= 5, (sel, same, "statuses with every sample delivered", [
+            (s.samples_accepted, int(np.searchsorted(t, s.last_sample_time)) + 1, s.samples_out_of_order,
+             s.samples_missing) for s in col.statuses][::10])
         assert dev < OFFLINE_REL_TOL, (sel, dev)
         report.append(f"{sel}: {len(checked)} statuses vs truth, max |amp err| {worst[0] * 100:.2f} %, "
                       f"|f err| {worst[1]:.3f} Hz, |σ err| {worst[2]:.3f} 1/s; {same} vs offline, max rel {dev:.1e}")
@@ -249,7 +280,8 @@ BAD_SELECTIONS = {
              (P + "/force:wrench.force.x", "zero over")),
     "um_as_m": (["input_topic:=" + P + "/displacement", "signal_field:=vector.x", "signal:=x1", "signal_unit:=m"],
                 (P + "/displacement:vector.x", "implausibly large", "is the unit mm or um?")),
-    "kN_as_N": (["input_topic:=" + P + "/force", "signal_field:=wrench.force.z", "signal:=force", "signal_unit:=N"],
+    # 'N' quoted: unquoted, ROS reads N as YAML's boolean false
+    "kN_as_N": (["input_topic:=" + P + "/force", "signal_field:=wrench.force.z", "signal:=force", "signal_unit:='N'"],
                 (P + "/force:wrench.force.z", "mean force", "is the unit kN?")),
     "rate": (["input_topic:=" + P + "/force", "signal_field:=wrench.force.z", "signal:=force", "signal_unit:=kN",
               "sample_rate_Hz:=5000.0"], (P + "/force:wrench.force.z", "measured rate 2500 Hz from the stamps",
@@ -267,7 +299,7 @@ def _has(col, words):
 def test_each_bad_selection_gives_its_message(plant, launch, probe):
     recordings, params_file = plant
     bag, _ = recordings["decaying"]
-    mons = {name: start_monitor(launch, probe, params_file, "bad" + name[:3], args,
+    mons = {name: start_monitor(launch, probe, params_file, "bad" + name[:3], args, worker="thread",
                                 extra=["speed_unit:=m/s"] if name == "rate" else ())
             for name, (args, _) in BAD_SELECTIONS.items()}
     rep = play(launch, bag, [P + "/force", P + "/displacement", P + "/speed"], name="replay_bad")
@@ -293,7 +325,7 @@ def test_nonfinite_duplicated_and_out_of_order_stamps_are_named(launch, probe, p
     topic = unique_namespace("raw") + "/load_cell"
     proc, col = start_monitor(launch, probe, params_file, "raw", [f"input_topic:={topic}", "signal_field:=wrench.force.z",
                                                                  "signal:=force", "signal_unit:=kN"],
-                              speed_topic=False)
+                              speed_topic=False, worker="thread")
     pub = probe.node.create_publisher(WrenchStamped, topic, 1000)
     probe.spin_until(lambda: pub.get_subscription_count() > 0, 60.0, "the monitor's subscription (from the graph)")
     msg = WrenchStamped()
