@@ -230,3 +230,19 @@ def cpu_seconds(pid: int) -> float:
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
     except OSError:
         return float("nan")
+
+
+def ros_bench_start(doc: str, default_seconds: float, argv=None):
+    """The start of a ROS benchmark: ``(args, seconds, load average text, why not)`` from
+    its docstring's first line and a ``--seconds`` option; ``why not`` is None when rclpy and
+    nip_twin_msgs import, else the reason to put in the rows."""
+    ap = cli(doc.splitlines()[0], lambda a: a.add_argument("--seconds", type=float, default=default_seconds,
+                                                           help=f"input seconds per run (default {default_seconds:g})"))
+    args = ap.parse_args(argv)
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    try:
+        import rclpy  # noqa: F401
+        from nip_twin_msgs.msg import VibrationStatus  # noqa: F401
+    except ImportError as exc:
+        return args, args.seconds, load, f"not measured: no ROS environment ({exc}); run after eval \"$(./dev env)\""
+    return args, (4.0 if args.quick else args.seconds), load, None

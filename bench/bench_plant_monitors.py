@@ -40,13 +40,14 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from _common import ROOT, cli, cpu_seconds, finish, node_executable, row, stop_process  # noqa: E402
+from _common import ROOT, cpu_seconds, finish, node_executable, ros_bench_start, row, stop_process  # noqa: E402
+from bench_monitor_latency import Bench  # noqa: E402
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 70))
 
 BENCH = "g. plant monitors"
-BLOCK_S = 0.01
+BLOCK_S = 0.01         # s of samples per block message (10 kHz rows: also 0.05)
 MONITOR_ARGS = {"per_sample": ["-p", "input:=generic", "-p", "input_topic:=load_cell", "-p", "signal_field:=wrench.force.z",
                                "-p", "signal:=force"],
                 "batch": ["-p", "input:=state_batch", "-p", "signal:=x1"],
@@ -55,8 +56,9 @@ MONITOR_ARGS = {"per_sample": ["-p", "input:=generic", "-p", "input_topic:=load_
 TOPIC = {"per_sample": "load_cell", "batch": "state_batch", "array": "daq"}
 
 
-class Feeder:
-    """Publishers and status subscriptions of N namespaces, in this process."""
+class Feeder(Bench):
+    """Publishers and status subscriptions of N namespaces, in this process (the spin
+    thread, ``wait`` and ``close``: bench_monitor_latency's)."""
 
     def __init__(self, namespaces, mode):
         import rclpy
@@ -92,23 +94,12 @@ class Feeder:
         from std_msgs.msg import Float64MultiArray
         return Float64MultiArray
 
-    def _spin(self):
-        while not self._stop:
-            self.ex.spin_once(timeout_sec=0.05)
-
-    def wait(self, pred, timeout, what):
-        end = time.monotonic() + timeout
-        while not pred():
-            if time.monotonic() > end:
-                raise RuntimeError(f"timed out after {timeout:g} s waiting for {what}")
-            time.sleep(0.05)
-
-    def stream(self, mode, fs, seconds):
-        """Publish ``seconds`` of an 80 Hz sine at ``fs`` on every topic; returns (samples per
-        topic, wall s)."""
+    def stream(self, mode, fs, seconds, block_s=BLOCK_S):
+        """Publish ``seconds`` of an 80 Hz sine at ``fs`` on every topic, blocks of ``block_s``;
+        returns (samples per topic, wall s)."""
         import numpy as np
 
-        per = int(round(fs * BLOCK_S)) if mode != "per_sample" else max(1, int(round(fs * 0.004)))
+        per = int(round(fs * block_s)) if mode != "per_sample" else max(1, int(round(fs * 0.004)))
         h_ns = int(round(1e9 / fs))
         n_ticks = int(round(seconds * fs / per))
         msg = self.cls()
@@ -140,19 +131,10 @@ class Feeder:
             k += per
         return k, time.perf_counter() - p0
 
-    def close(self):
-        self._stop = True
-        self.thread.join(2)
-        self.ex.shutdown()
-        self.node.destroy_node()
-        import rclpy
 
-        rclpy.shutdown(context=self.ctx)
-
-
-def run(mode, n, fs, seconds, logdir, idle=False):
+def run(mode, n, fs, seconds, logdir, idle=False, block_s=BLOCK_S):
     """N monitors fed at fs each (or idle); per-nip CPU share, loss, publisher rate."""
-    tag = f"{mode}_{n}_{int(fs)}{'_idle' if idle else ''}"
+    tag = f"{mode}_{n}_{int(fs)}_{int(block_s * 1e3)}ms{'_idle' if idle else ''}"
     namespaces = [f"/bpm{os.getpid()}_{tag}_{i}" for i in range(n)]
     procs = []
     for i, ns in enumerate(namespaces):
@@ -174,7 +156,7 @@ def run(mode, n, fs, seconds, logdir, idle=False):
             time.sleep(seconds)
             sent, wall = 0, seconds
         else:
-            sent, wall = f.stream(mode, fs, seconds)
+            sent, wall = f.stream(mode, fs, seconds, block_s)
             end = time.monotonic() + 20.0     # the last samples (lost ones never come)
             while time.monotonic() < end and not all(m.samples_accepted >= sent for m in f.last.values()):
                 time.sleep(0.05)
@@ -196,16 +178,9 @@ def run(mode, n, fs, seconds, logdir, idle=False):
 
 
 def main(argv=None):
-    ap = cli(__doc__.splitlines()[0], lambda a: a.add_argument("--seconds", type=float, default=10.0,
-                                                               help="input seconds per run (default 10)"))
-    args = ap.parse_args(argv)
-    secs = 4.0 if args.quick else args.seconds
-    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    try:
-        import rclpy  # noqa: F401
-        from nip_twin_msgs.msg import VibrationStatus  # noqa: F401
-    except ImportError as exc:
-        finish(args, [row(BENCH, "plant monitors", "not measured", "", note=f"no ROS environment ({exc})")])
+    args, secs, load, why_not = ros_bench_start(__doc__, 10.0, argv)
+    if why_not:
+        finish(args, [row(BENCH, "plant monitors", "not measured", "", note=why_not)])
         return
     rows, extra = [], {}
     with tempfile.TemporaryDirectory() as logdir:
@@ -215,8 +190,9 @@ def main(argv=None):
         rows.append(row(BENCH, "baseline: an idle monitor process (no input, status at 10 Hz)", 100 * base,
                         "% of a core", note=f"load at start {load}"))
         r10 = {m: run(m, 1, 10000.0, secs, logdir) for m in ("per_sample", "batch", "array")}
+        r10["batch_50ms"] = run("batch", 1, 10000.0, secs, logdir, block_s=0.05)
         extra["10kHz"] = r10
-        for m, label in (("batch", "NipStateBatch blocks of 10 ms"),
+        for m, label in (("batch", "NipStateBatch blocks of 10 ms"), ("batch_50ms", "NipStateBatch blocks of 50 ms"),
                          ("array", "Float64MultiArray data blocks of 10 ms, receive time")):
             r = r10[m]
             rows.append(row(BENCH, f"monitor CPU at 10 kHz, batched input ({label})", 100 * r["cpu"], "% of a core",

@@ -232,6 +232,7 @@ class PlantInput:
         self._period = 1.0 / cfg.sample_rate_Hz
         self._period_path = FieldPath(cfg.period_field) if cfg.period_field else None
         self._lost_path = FieldPath(cfg.lost_field) if cfg.lost_field else None
+        self._block_paths = (FieldPath(cfg.field), FieldPath(cfg.minus) if cfg.minus else None)
         self._clock = node.get_clock()
         self._next_t0 = math.nan      # receive-time blocks: where the next one continues
         self.waiters = []
@@ -311,10 +312,10 @@ class PlantInput:
     def _block_of(self, st: _Stream, msg, check: bool = False):
         """(t [s], value [SI], contact_lost or None) of an array-valued message."""
         sp = st.selector.spec
-        get = FieldPath(sp.field)
-        v = np.asarray(get(msg), dtype=float) * sp.scale
-        if sp.minus:
-            m = np.asarray(FieldPath(sp.minus)(msg), dtype=float) * sp.scale
+        get, minus = self._block_paths
+        v = np.asarray(get._get(msg), dtype=float) * sp.scale
+        if minus is not None:
+            m = np.asarray(minus._get(msg), dtype=float) * sp.scale
             if check and m.shape != v.shape:
                 raise SignalError(f"fields {sp.field!r} ({v.size}) and {sp.minus!r} ({m.size}) differ in length")
             v = v - m
