@@ -32,7 +32,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from nip_twin.params import ParameterError
 from nip_twin.signal_checks import StreamChecks, force_unit_problem, speed_unit_problem
 from nip_twin.signals import (SIGNAL_UNITS, STANDARD_INPUTS, FieldPath, SignalError, SignalSelector,
-                              SignalSpec, derivative_of, input_spec, stamp_ns, unit_scale)
+                              SignalSpec, derivative_of, has_stamp, input_spec, stamp_ns, unit_scale)
 
 __all__ = ["msg_class", "TopicWaiter", "PlantConfig", "input_config", "PlantInput", "ScalarInput", "BATCH_FIELDS"]
 
@@ -283,8 +283,7 @@ class PlantInput:
             self._log.error(f"input {st.failed}; this input is not used")
             return False
         if sel.spec.time == "auto":   # decided once, at the first message of the stream
-            h = getattr(msg, "header", None)
-            stamped = h is not None and bool(h.stamp.sec or h.stamp.nanosec)
+            stamped = has_stamp(msg)
             st.selector = SignalSelector(dataclasses.replace(sel.spec, time="header" if stamped else "receive"))
             self.time_text = ("auto: header.stamp" if stamped
                               else "auto: receive time (the message has no header stamp)")
@@ -327,7 +326,7 @@ class PlantInput:
             if check and not (math.isfinite(h) and h > 0):
                 raise SignalError(f"sample period field {self._period_path.path!r} = {h!r}: must be > 0 s")
         hdr = getattr(msg, "header", None)
-        stamped = hdr is not None and bool(hdr.stamp.sec or hdr.stamp.nanosec)
+        stamped = has_stamp(msg)
         if sp.time == "header" or (sp.time == "auto" and stamped):
             if check and hdr is None:
                 raise SignalError(f"a message of {sp.topic} has no header.stamp: use time_source 'receive' or 'auto'")
