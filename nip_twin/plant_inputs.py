@@ -77,6 +77,8 @@ class DerivativeEstimator(OnlineVibrationEstimator):
         e = super().estimate()
         sigma = e.growth_rate_per_s if e.growth_rate_valid else 0.0
         amp = displacement_amplitude(e.amplitude, e.frequency_Hz, sigma, self.derivative)
-        return dataclasses.replace(e, amplitude=amp,
+        # the noise floor and the amplitude's standard error convert by the same factor
+        k = displacement_amplitude(1.0, e.frequency_Hz, sigma, self.derivative)
+        return dataclasses.replace(e, amplitude=amp, noise_floor=e.noise_floor * k, amplitude_se=e.amplitude_se * k,
                                    amplitude_valid=bool(e.amplitude_valid and e.frequency_valid
                                                         and math.isfinite(amp)))

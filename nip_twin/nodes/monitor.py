@@ -385,6 +385,8 @@ class MonitorNode(CheckedNode):
         m.samples_out_of_order = e.samples_out_of_order
         m.input_resets = e.resets + self.core.restarts
         m.samples_missing = e.samples_missing
+        m.noise_floor, m.snr_db = e.noise_floor, e.snr_dB
+        m.amplitude_se, m.frequency_se, m.growth_rate_se = e.amplitude_se, e.frequency_se_Hz, e.growth_rate_se_per_s
         m.contact_lost = st.contact_lost
         m.regime = st.regime
         m.level = st.level
@@ -403,18 +405,21 @@ class MonitorNode(CheckedNode):
               ("measured_amplitude", fmt(e.amplitude)), ("amplitude_valid", str(e.amplitude_valid)),
               ("measured_frequency_Hz", fmt(e.frequency_Hz)),
               ("measured_growth_rate_per_s", fmt(e.growth_rate_per_s)),
+              ("noise_floor", fmt(e.noise_floor)), ("snr_dB", fmt(e.snr_dB, ".3g")),
+              ("amplitude_se", fmt(e.amplitude_se)), ("frequency_se_Hz", fmt(e.frequency_se_Hz)),
+              ("growth_rate_se_per_s", fmt(e.growth_rate_se_per_s)),
               ("prediction", st.prediction_state + (f": {st.prediction_error}" if st.prediction_error else "")),
               ("predicted_stable", str(p.stable) if p else "n/a"),
               ("predicted_growth_rate_per_s", fmt(p.growth_rate_per_s) if p else "n/a"),
               ("predicted_frequency_Hz", fmt(p.frequency_Hz) if p else "n/a"),
-              ("critical_thickness_mm", fmt(p.critical_thickness_m * 1e3) if p else "n/a"),
+              ("critical_thickness_m", fmt(p.critical_thickness_m) if p else "n/a"),
               ("limit_cycle", (p.cycle_kind + ": " + p.cycle_meaning) if p else "n/a"),
               ("limit_cycle_amplitude", fmt(st.limit_cycle_amplitude)),
               ("limit_cycle_extrapolated", str(p.cycle_extrapolated) if p else "n/a"),
               ("amplitude_ratio", fmt(st.amplitude_ratio)),
               ("stability_margin_per_s", fmt(st.stability_margin_per_s)),
               ("growth_rate_error_per_s", fmt(st.growth_rate_error_per_s)),
-              ("nearest_stable_speed_mpm", fmt(p.nearest_stable_speed_mps * 60) if p else "n/a"),
+              ("nearest_stable_speed_mps", fmt(p.nearest_stable_speed_mps) if p else "n/a"),
               ("input_age_s", fmt(st.input_age_s, ".3f")),
               ("samples_accepted", str(e.samples_seen)), ("samples_nonfinite", str(e.samples_nonfinite)),
               ("samples_out_of_order", str(e.samples_out_of_order)), ("input_resets", str(e.resets + self.core.restarts)),

@@ -59,6 +59,12 @@ uint64 samples_nonfinite          # skipped: NaN/inf stamp or value
 uint64 samples_out_of_order       # skipped: duplicate or earlier stamp
 uint64 input_resets               # estimator restarts after input gaps
 uint64 samples_missing            # samples never received, inside short (bridged) input gaps
+# Noise and uncertainty of the measured estimates (nip_twin.estimators: noise.py, uncertainty.py)
+float64 noise_floor               # signal_unit, in-band noise amplitude the estimator measures online (NaN until known)
+float64 snr_db                    # dB, in-band signal-to-noise ratio of the measured amplitude (estimates valid from 6 dB)
+float64 amplitude_se              # signal_unit, standard error of measured_amplitude
+float64 frequency_se              # Hz, standard error of measured_frequency
+float64 growth_rate_se            # 1/s, standard error of measured_growth_rate
 bool contact_lost                 # contact loss seen within contact_lost_hold_s
 
 uint8 level                       # diagnostic level: 0 OK, 1 WARN, 2 ERROR, 3 STALE (diagnostic_msgs/DiagnosticStatus)

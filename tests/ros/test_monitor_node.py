@@ -578,3 +578,37 @@ def test_an_operating_point_from_other_parameters_is_warned_about(launch, probe)
     probe.spin_until(lambda: any(d.hardware_id == name and {kv.key: kv.value for kv in d.values}.get(
         "operating_point_mismatch") == "none" for d in chk.diags[-5:]), 10.0, "the diagnostics cleared")
     assert sim.alive() and mon.alive(), mon.output()
+
+
+def test_noise_alone_gives_no_valid_estimate_and_the_status_carries_the_floor(launch, probe):
+    """White sensor noise only (0.2 µm at 1 kHz), over DDS: no valid frequency or growth rate
+    in any status, and VibrationStatus / /diagnostics carry the noise floor, the SNR and the
+    standard errors (issue 14)."""
+    ns = unique_namespace("noise")
+    mon = launch("monitor", "--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", "input:=displacement",
+                 "-p", "signal:=x1", "-p", "operating_point_source:=parameters", name="mon_noise")
+    got, diags = [], []
+    probe.node.create_subscription(VibrationStatus, f"{ns}/vibration_status", got.append, 100)
+    probe.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 100)
+    pub = probe.node.create_publisher(PointStamped, f"{ns}/displacement", 1000)
+    probe.spin_until(lambda: pub.get_subscription_count() > 0, 30.0, "the monitor's subscription")
+    rng = np.random.default_rng(7)
+    msg, k, sigma = PointStamped(), 0, 2e-7
+    while k < 6000 and mon.alive():
+        for _ in range(100):
+            t = 100.0 + k * 1e-3
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t - int(t)) * 1e9))
+            msg.point.x = float(rng.normal(0.0, sigma))
+            pub.publish(msg)
+            k += 1
+        probe.spin_for(0.1)
+    probe.spin_for(1.0)
+    late = [s for s in got if s.last_sample_time > 102.0]
+    assert len(late) >= 5, (len(got), mon.output()[-2000:])
+    assert not any(s.frequency_valid or s.growth_rate_valid for s in late)
+    last = late[-1]
+    assert 0.3 * sigma < last.noise_floor < 3 * sigma and last.snr_db < 6.0, (last.noise_floor, last.snr_db)
+    assert "noise floor" in last.message
+    mine = [kv for a in diags for st in a.status if st.hardware_id == "nip" and ns in st.name for kv in st.values]
+    keys = {kv.key for kv in mine}
+    assert {"noise_floor", "snr_dB", "amplitude_se", "frequency_se_Hz", "growth_rate_se_per_s"} <= keys, keys
