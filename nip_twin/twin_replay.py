@@ -163,7 +163,7 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
     Returns a :class:`ReplayReport` (and the traces for plotting if ``keep_traces``)."""
     rec = load_recording(path, topics)
     base = base_params or NipParameters.default()
-    notes = list(rec.problems)
+    notes = list(rec.chosen) + list(rec.problems)     # what the choice by type read, then problems
     has_x = rec.t_state.size > 0
     if has_x:
         t_meas = rec.t_state

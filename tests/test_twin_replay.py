@@ -31,6 +31,9 @@ from tests.bags.bag_helpers import REPO, STABLE, UNSTABLE, needs_samples
 def test_sample_replay_against_twin(bag, regime, speed):
     r = replay_against_twin(bag)
     assert r.operating_point_source == "recording" and r.speed_mpm == pytest.approx(speed)
+    # the report says what the automatic choice read (issue 13: never a silent choice)
+    assert any("x1 - x2 from /nip/state" in n and "chosen by type" in n for n in r.notes), r.notes
+    assert any("force from /nip/contact_force" in n for n in r.notes), r.notes
     assert r.sample_rate_Hz == 1000.0
     # the recording starts with the simulator's first sample: the twin reproduces it
     assert r.rms_x1_residual_m <= 1e-9 * r.rms_x1_m
