@@ -602,13 +602,15 @@ def test_noise_alone_gives_no_valid_estimate_and_the_status_carries_the_floor(la
             pub.publish(msg)
             k += 1
         probe.spin_for(0.1)
-    probe.spin_for(1.0)
+    probe.spin_for(0.3)
     late = [s for s in got if s.last_sample_time > 102.0]
     assert len(late) >= 5, (len(got), mon.output()[-2000:])
     assert not any(s.frequency_valid or s.growth_rate_valid for s in late)
-    last = late[-1]
+    fed = [s for s in late if "no input" not in s.message]     # before the stream ends (STALE after 1 s)
+    assert fed, [s.message for s in late]
+    last = fed[-1]
     assert 0.3 * sigma < last.noise_floor < 3 * sigma and last.snr_db < 6.0, (last.noise_floor, last.snr_db)
-    assert "noise floor" in last.message
+    assert "noise floor" in last.message, last.message
     mine = [kv for a in diags for st in a.status if st.hardware_id == "nip" and ns in st.name for kv in st.values]
     keys = {kv.key for kv in mine}
     assert {"noise_floor", "snr_dB", "amplitude_se", "frequency_se_Hz", "growth_rate_se_per_s"} <= keys, keys
