@@ -37,6 +37,7 @@ MINIMAL = {
     "replay": ["{bag}"],
     "predict": [],
     "orbits": [],
+    "fit": ["{bag}", "--out", "{tmp}/fitted.yaml"],
     "bag info": ["{bag}"],
     "inspect": ["{bag}"],
     "bag recover": ["{bag}", "{tmp}/recovered"],
@@ -61,7 +62,8 @@ FLAGS = [(" ".join(n), a) for n, sp in LEAVES for a in sp._actions if not isinst
 
 
 def _flag(action) -> str:
-    return action.option_strings[0] if action.option_strings else action.dest
+    # a positional is named by its metavar where it has one (argparse's own messages do so)
+    return action.option_strings[0] if action.option_strings else (action.metavar or action.dest)
 
 
 def test_minimal_command_lines_cover_every_subcommand():
