@@ -36,6 +36,7 @@ from .estimators import EstimatorConfig, OnlineVibrationEstimator
 from .integrator import DEFAULT_DT_S, NipIntegrator
 from .monitor import Regime, Thresholds, classify, predict
 from .params import NipParameters
+from .signal_checks import force_unit_problem
 from .signals import displacement_amplitude
 from .twin_replay import ReplayReport, _kick_from_force, _rms, prediction_fields
 
@@ -123,16 +124,15 @@ def _start_state(ps, fs, frequency_Hz, noise_std):
 
 
 def _check_force_level(path, ps, params: NipParameters) -> None:
-    """A recorded force whose mean is ~1000× off the twin's static force: a unit mistake."""
+    """The recorded force's mean against the twin's static force: far off is a unit or
+    field mistake (:func:`nip_twin.signal_checks.force_unit_problem`, as the live monitor)."""
     if ps.force is None:
         return
-    mean, n0 = float(np.mean(ps.force)), params.static_force_N
     c = next(c for c in ps.channels if c.role == "force")
-    for ratio, hint in ((n0 / mean if mean else 0.0, "kN, not N"), (mean / n0, "N, not kN")):
-        if 300.0 <= ratio <= 3000.0:
-            raise BagError(path, f"topic {c.ref.topic!r} field {c.ref.field!r}: mean force {mean:.4g} N read as "
-                           f"{c.unit} is {ratio:.0f} times off the twin's static force {n0:.4g} N: is this in "
-                           f"{hint}? (--force-unit / --unit)")
+    problem = force_unit_problem(f"topic {c.ref.topic!r} field {c.ref.field!r}", float(np.mean(ps.force)),
+                                 c.unit, params.static_force_N)
+    if problem:
+        raise BagError(path, problem + " (--force-unit / --unit)")
 
 
 def replay_plant(path, selection: Selection, base_params: Optional[NipParameters] = None,

@@ -25,7 +25,8 @@ A missing field is found by :class:`nip_twin.signals.FieldPath` at the first mes
 error lists the numeric fields the message does have). The operating-point inputs (speed,
 load) are checked value by value: :func:`speed_unit_problem`, :func:`force_unit_problem`.
 
-Both the monitor node (live) and an offline loader call these; texts are one line each.
+The monitor node (live, per window) and the recording loader :mod:`nip_twin.bags.selection`
+(offline, on the whole record) call the same functions; texts are one line each.
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ import numpy as np
 
 from .params import SPECS
 
-__all__ = ["PLAUSIBLE_PEAK_TO_PEAK", "quantity_of_unit", "StreamChecks", "speed_unit_problem",
-           "force_unit_problem"]
+__all__ = ["PLAUSIBLE_PEAK_TO_PEAK", "quantity_of_unit", "StreamChecks", "magnitude_problem",
+           "speed_unit_problem", "load_unit_problem", "force_unit_problem"]
 
 #: SI dimension -> (smallest, largest) plausible peak-to-peak of a nip vibration signal. A
 #: roll displacement of a calender vibrates by nm to hundreds of µm; a vibration of mm is
@@ -189,13 +190,8 @@ class StreamChecks:
         self._n_rate = 1
 
     def _magnitude(self, p2p: float, mean: float) -> list[str]:
-        lo, hi = PLAUSIBLE_PEAK_TO_PEAK[self.si]
-        out = []
-        if p2p > hi or p2p < lo:
-            side = "large" if p2p > hi else "small"
-            hint = _UNIT_HINTS.get((self.unit, side), "is the unit right?")
-            out.append(f"{self.name}: peak-to-peak {_fmt(p2p, self.si)} is implausibly {side} for a "
-                       f"nip vibration in {self.unit} (plausible {_fmt(lo, self.si)} .. {_fmt(hi, self.si)}): {hint}")
+        text = magnitude_problem(self.name, p2p, self.unit)
+        out = [text] if text else []
         if self.si == "N" and self.expected_mean:
             text = force_unit_problem(self.name, mean, self.unit, self.expected_mean)
             if text:
@@ -205,6 +201,32 @@ class StreamChecks:
     def problems(self) -> list[str]:
         """The verdicts of the last complete window (empty: none yet, or all fine)."""
         return list(self._verdict)
+
+
+def magnitude_problem(name: str, peak_to_peak: float, unit: str) -> str:
+    """"" if a signal's peak-to-peak value [SI] (read from ``name`` in ``unit``) is plausible
+    for a nip vibration (:data:`PLAUSIBLE_PEAK_TO_PEAK`), else why not, with the likely unit."""
+    si = quantity_of_unit(unit)
+    lo, hi = PLAUSIBLE_PEAK_TO_PEAK[si]
+    if lo <= peak_to_peak <= hi:
+        return ""
+    side = "large" if peak_to_peak > hi else "small"
+    hint = _UNIT_HINTS.get((unit, side), "is the unit right?")
+    return (f"{name}: peak-to-peak {_fmt(peak_to_peak, si)} is implausibly {side} for a nip vibration in "
+            f"{unit} (plausible {_fmt(lo, si)} .. {_fmt(hi, si)}): {hint}")
+
+
+def load_unit_problem(name: str, load_N: float, unit: str) -> str:
+    """"" if a nominal load [N] (read from ``name`` in ``unit``) lies in the nip parameters'
+    range of ``nominal_force_N``, else why not, with the likely unit."""
+    spec = next(s for s in SPECS if s.name == "nominal_force_N")
+    if not math.isfinite(load_N):
+        return f"{name}: load {load_N!r} is not finite"
+    if spec.low < load_N <= spec.high:
+        return ""
+    hint = {"N": "is the unit kN?", "kN": "is the unit N?"}.get(unit, "is the unit right?")
+    return (f"{name}: load {load_N:.4g} N (read as {unit}) is outside the nip's ({spec.low:g}, "
+            f"{spec.high:g}] N: {hint}")
 
 
 def speed_unit_problem(name: str, speed_mps: float, unit: str) -> str:

@@ -21,6 +21,7 @@ import pytest
 
 from nip_twin import cli
 from nip_twin.analysis.stability import rightmost
+from nip_twin.bags import BagError
 from nip_twin.bags.selection import Selection
 from nip_twin.plant_replay import measure, replay_plant
 from nip_twin.twin_replay import format_report
@@ -123,3 +124,15 @@ def _far_yaml(folder):
     if not p.exists():
         far_parameters().to_yaml(p)
     return p
+
+
+def test_a_force_in_kN_read_as_N_is_refused(growing):
+    """The recorded force's mean against the twin's static force (the live monitor's check,
+    nip_twin.signal_checks.force_unit_problem): 45 kN read as 45 N is named, with the unit."""
+    path, _ = growing
+    with pytest.raises(BagError) as e:
+        replay_plant(path, Selection(**STD, force="/plant/nip/force:wrench.force.z", force_unit="N",
+                                     speed="/plant/nip/speed:data", speed_unit="m/min"),
+                     base_params=far_parameters())
+    msg = str(e.value)
+    assert "'/plant/nip/force' field 'wrench.force.z'" in msg and "is the unit kN?" in msg, msg

@@ -28,7 +28,8 @@ topic and field — a missing topic (lists the topics), a field that does not ex
 message's numeric fields), a constant or zero signal (lists the fields that vary), non-finite
 values (more than :data:`MAX_NON_FINITE` of them; fewer are dropped with a note), stamps out of
 order or repeated, a measured rate off the configured one by more than :data:`RATE_TOLERANCE`,
-a magnitude implausible for the stated unit (:data:`PLAUSIBLE`: "is this mm?").
+a magnitude implausible for the stated unit ("is the unit mm or um?"): the checks of
+:mod:`nip_twin.signal_checks`, the same as the live monitor's.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..signal_checks import load_unit_problem, magnitude_problem, speed_unit_problem
 from ..signals import (DERIVATIVE_OF_UNIT, UNIT_SCALE, FieldPath, SignalError, has_stamp, stamp_ns)
 from .errors import BagError
 from .fields import collect, varying_fields
@@ -46,7 +48,7 @@ from .reader import BagReader
 from .schema import Decoder
 from .topics import OP_TYPE
 
-__all__ = ["ROLE_UNITS", "TIME_CHOICES", "MAX_NON_FINITE", "RATE_TOLERANCE", "PLAUSIBLE",
+__all__ = ["ROLE_UNITS", "TIME_CHOICES", "MAX_NON_FINITE", "RATE_TOLERANCE", "OPERATING_ROLES",
            "FieldRef", "Selection", "Channel", "PlantSignals", "load_selection", "read_channel"]
 
 #: Units allowed per role (factors in nip_twin.signals.UNIT_SCALE).
@@ -58,13 +60,6 @@ TIME_CHOICES = ("auto", "header", "log")
 MAX_NON_FINITE = 0.01
 #: Largest relative difference of the measured from the configured sample rate.
 RATE_TOLERANCE = 0.02
-#: SI ranges a quantity's spread (std) or level (|mean|) must lie in: (what, low, high, hint).
-PLAUSIBLE = {"m": ("std", 0.0, 1e-3, "a roll vibration of more than a millimetre"),
-             "m/s": ("std", 0.0, 1.0, "a roll vibration velocity of more than 1 m/s"),
-             "m/s^2": ("std", 0.0, 1e4, "a bearing acceleration of more than 1000 g"),
-             "N": ("mean", 0.0, 1e8, "a nip force of more than 100 MN"),
-             "speed": ("mean", 10.0 / 60.0, 3000.0 / 60.0, "a speed outside 10..3000 m/min")}
-_HINT_UNITS = {"m": "mm, um", "m/s": "mm/s", "m/s^2": "g", "N": "kN", "speed": "m/min or m/s"}
 
 
 @dataclass(frozen=True)
@@ -239,11 +234,15 @@ def read_channel(reader: BagReader, decoder: Decoder, path, ref: FieldRef, role:
                    np.asarray(vs, dtype=float) * k)
 
 
-def check_channel(path, c: Channel, measured: bool, sample_rate_Hz: Optional[float] = None,
-                  varying=lambda: []) -> list[str]:
-    """The checks of the module docstring on one channel; returns notes (values dropped),
-    raises BagError for the rest. ``measured``: a nip signal (constancy, rate, magnitude
-    checked), not a speed or load channel. ``varying()``: the fields that vary, for the message."""
+#: Roles read as operating-point values (checked against the parameters' ranges), not as a
+#: vibration signal (checked for constancy, rate and magnitude).
+OPERATING_ROLES = ("speed", "load")
+
+
+def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, varying=lambda: []) -> list[str]:
+    """The checks of the module docstring on one channel (by its role: a nip signal, or a
+    speed or load, :data:`OPERATING_ROLES`); returns notes (values dropped), raises
+    BagError for the rest. ``varying()``: the fields that vary, for the message."""
     notes = []
     ref, n = c.ref, c.value.size
     bad = ~np.isfinite(c.value)
@@ -261,10 +260,12 @@ def check_channel(path, c: Channel, measured: bool, sample_rate_Hz: Optional[flo
             i = int(np.flatnonzero(mask)[0]) + 1
             raise _fail(path, ref, f"{int(mask.sum())} {c.time_source}s are {what} (first: message {i} at "
                         f"{c.t_ns[i]} ns after {c.t_ns[i - 1]} ns){hint}")
-    if not measured:
-        si = "speed" if c.role == "speed" else UNIT_SCALE[c.unit][1]
+    name = f"topic {ref.topic!r} field {ref.field!r}"
+    if c.role == "speed":
+        problem = speed_unit_problem(name, float(np.mean(c.value)), c.unit)
+    elif c.role == "load":
+        problem = load_unit_problem(name, float(np.mean(c.value)), c.unit)
     else:
-        si = UNIT_SCALE[c.unit][1]
         if np.ptp(c.value) == 0:
             v = varying()
             raise _fail(path, ref, f"constant {c.value[0]:g} over {n} messages"
@@ -276,14 +277,9 @@ def check_channel(path, c: Channel, measured: bool, sample_rate_Hz: Optional[flo
             if not abs(fs / sample_rate_Hz - 1.0) <= RATE_TOLERANCE:
                 raise _fail(path, ref, f"measured sample rate {fs:.6g} Hz ({c.time_source}s) is off the "
                             f"configured {sample_rate_Hz:g} Hz by more than {RATE_TOLERANCE:.0%}")
-    if si in PLAUSIBLE:
-        stat, lo, hi, what = PLAUSIBLE[si]
-        v = float(np.std(c.value)) if stat == "std" else float(abs(np.mean(c.value)))
-        if not lo <= v <= hi:
-            shown = v * 60.0 if si == "speed" else v
-            su = "m/min" if si == "speed" else si
-            raise _fail(path, ref, f"{'spread (std)' if stat == 'std' else 'mean'} {shown:.4g} {su} read "
-                        f"as {c.unit}: {what}; is this in another unit ({_HINT_UNITS[si]})?")
+        problem = magnitude_problem(name, float(np.ptp(c.value)), c.unit)
+    if problem:
+        raise BagError(path, problem)
     return notes
 
 
@@ -339,21 +335,21 @@ def load_selection(path, sel: Selection) -> PlantSignals:
         notes.append(f"--signal {sel.signal}: no --unit given, read as {'a force' if is_force else 'x1'} in "
                      f"{disp_unit} (from its {'field/type' if is_force else 'default'})")
 
-    def read(role, text, unit, sign, measured):
+    def read(role, text, unit, sign):
         ref = FieldRef.parse(text, role)
         c = read_channel(reader, dec, path, ref, role, unit, sign, sel.time, raw[ref.topic])
-        notes.extend(check_channel(path, c, measured, sel.sample_rate_Hz if measured else None,
-                                   lambda: varying_fields(reader, dec, ref.topic)))
+        rate = None if role in OPERATING_ROLES else sel.sample_rate_Hz
+        notes.extend(check_channel(path, c, rate, lambda: varying_fields(reader, dec, ref.topic)))
         return c
 
     force = None
     if is_force:
-        force = read("force", sel.signal, disp_unit, sel.sign, True)
+        force = read("force", sel.signal, disp_unit, sel.sign)
     elif sel.force:
-        force = read("force", sel.force, sel.force_unit, sel.force_sign, True)
-    x1 = read("x1", sel.signal or sel.x1, disp_unit, sel.sign, True) if (sel.signal and not is_force) \
+        force = read("force", sel.force, sel.force_unit, sel.force_sign)
+    x1 = read("x1", sel.signal or sel.x1, disp_unit, sel.sign) if (sel.signal and not is_force) \
         or sel.x1 else None
-    x2 = read("x2", sel.x2, disp_unit, sel.sign, True) if sel.x2 else None
+    x2 = read("x2", sel.x2, disp_unit, sel.sign) if sel.x2 else None
     derivative = DERIVATIVE_OF_UNIT.get(UNIT_SCALE[disp_unit][1], 0) if x1 is not None else 0
     chosen = [c.describe() for c in (x1, x2, force) if c is not None]
     xa = xb = None
@@ -387,7 +383,7 @@ def load_selection(path, sel: Selection) -> PlantSignals:
     if t_ns.size < 10:
         raise BagError(path, f"only {t_ns.size} samples of the analysed signal: too few")
     origin = int(t_ns[0])
-    ops = [read(r, getattr(sel, r), getattr(sel, f"{r}_unit"), 1.0, False) for r in ("speed", "load")
+    ops = [read(r, getattr(sel, r), getattr(sel, f"{r}_unit"), 1.0) for r in ("speed", "load")
            if getattr(sel, r)]
     if ops:
         changes, op_source = _op_changes(ops, origin), "; ".join(c.describe() for c in ops)

@@ -82,9 +82,10 @@ def test_rate_far_from_configured(rig):
 
 def test_magnitude_implausible_for_the_unit(rig):
     msg = _err(rig[0], x1=X1)                                  # µm read as m
-    assert "vector.x" in msg and "is this in another unit (mm, um)?" in msg
+    # the same checks and texts as the live monitor (nip_twin.signal_checks)
+    assert "vector.x" in msg and "implausibly large" in msg and "is the unit mm or um?" in msg
     msg = _err(rig[0], x1=X1, unit="um", speed="/plant/nip/speed:data")   # m/min read as m/s
-    assert "/plant/nip/speed" in msg and "m/min or m/s" in msg
+    assert "/plant/nip/speed" in msg and "(read as m/s) is outside the nip's 10 .. 3000 m/min: is the unit m/min?" in msg
 
 
 def test_bad_selections_are_refused_before_reading():

@@ -1,0 +1,77 @@
+"""The input checks shared by the live monitor and the recording loader (nip_twin/signal_checks.py),
+on arrays, without ROS: each problem named once per window, the sample and block paths alike."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from nip_twin.signal_checks import (StreamChecks, force_unit_problem, load_unit_problem, magnitude_problem,
+                                    speed_unit_problem)
+
+FS = 2500.0
+T = np.arange(int(1.2 * FS)) / FS                       # one window of 1 s closes, with margin
+GOOD = 2e-5 * np.sin(2 * np.pi * 80.0 * T)             # a 20 µm vibration [m]
+
+
+def _verdict(t, v, unit="um", fs=FS, block=False):
+    c = StreamChecks("/rig:vector.x", unit, sample_rate_Hz=fs)
+    if block:
+        for i in range(0, t.size, 250):
+            c.add_block(t[i:i + 250], v[i:i + 250])
+    else:
+        for ti, vi in zip(t.tolist(), v.tolist()):
+            c.add(ti, vi)
+    return c.problems()
+
+
+@pytest.mark.parametrize("block", [False, True])
+def test_a_good_stream_has_no_problem(block):
+    assert _verdict(T, GOOD, block=block) == []
+
+
+@pytest.mark.parametrize("block", [False, True])
+@pytest.mark.parametrize("case,words", [
+    ("zero", ("zero over",)),
+    ("constant", ("constant at 3 µm",)),
+    ("nonfinite", ("5 non-finite values",)),
+    ("duplicate", ("3 duplicated stamps",)),
+    ("order", ("stamps out of order",)),
+    ("rate", ("measured rate 2500 Hz", "configured sample_rate_Hz 5000 Hz")),
+    ("large", ("implausibly large", "is the unit mm or um?")),
+])
+def test_each_problem_is_named_with_the_stream(block, case, words):
+    t, v, fs = T.copy(), GOOD.copy(), FS
+    if case == "zero":
+        v[:] = 0.0
+    elif case == "constant":
+        v[:] = 3e-6
+    elif case == "nonfinite":
+        v[100:105] = np.nan
+    elif case == "duplicate":
+        t = np.insert(t, [10, 20, 30], t[[9, 19, 29]])
+        v = np.insert(v, [10, 20, 30], v[[9, 19, 29]])
+    elif case == "order":
+        t[50], t[51] = t[51], t[50]
+    elif case == "rate":
+        fs = 5000.0
+    elif case == "large":
+        v = v * 1e3                                  # µm values read as m: 4 cm peak to peak
+    out = _verdict(t, v, unit="m" if case == "large" else "um", fs=fs, block=block)
+    assert len(out) == 1, out
+    assert out[0].startswith("/rig:vector.x: ") and all(w in out[0] for w in words), out
+
+
+def test_the_shared_one_line_checks():
+    assert magnitude_problem("a", 4e-5, "um") == ""
+    assert "implausibly small" in magnitude_problem("a", 4e-12, "um") and "is the unit m or mm?" in \
+        magnitude_problem("a", 4e-12, "um")
+    assert speed_unit_problem("s", 8.0, "m/s") == ""
+    assert "is the unit m/min?" in speed_unit_problem("s", 480.0, "m/s")          # m/min read as m/s
+    assert load_unit_problem("l", 45e3, "N") == "" and "is the unit N?" in load_unit_problem("l", 4.5e10, "kN")
+    assert "not finite" in load_unit_problem("l", math.nan, "N")
+    assert force_unit_problem("f", 45e3, "N", 45e3) == ""
+    assert "is the unit kN?" in force_unit_problem("f", 45.0, "N", 45e3)         # kN read as N
+    assert "is the unit N?" in force_unit_problem("f", 45e6, "kN", 45e3)
