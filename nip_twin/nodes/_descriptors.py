@@ -20,6 +20,7 @@ name with the parameter's name, value and what is allowed.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import sys
 
@@ -144,8 +145,42 @@ def _command_line_parameter_names(argv) -> set:
     return names
 
 
+def _destroy_refused(node: Node) -> None:
+    """Destroy a node whose constructor raised; one refused inside rclpy's own ``Node.__init__``
+    lacks some of its parts, so then only its rcl node is destroyed."""
+    try:
+        node.destroy_node()
+    except AttributeError:
+        node.handle.destroy_when_not_in_use()
+
+
 class CheckedNode(Node):
-    """rclpy Node with the parameter checks described in the module docstring."""
+    """rclpy Node with the parameter checks described in the module docstring.
+
+    A node whose construction is refused (a bad parameter raises in ``__init__``) destroys
+    its rcl node before the exception leaves the constructor. Left to the garbage collector,
+    the half-built node's DDS participant would be finalised at some later moment while the
+    finalising thread holds the GIL; Fast DDS then waits for its listener thread, which waits
+    for the GIL: a livelock (seen in a test run that constructs hundreds of refused nodes)."""
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        init = cls.__dict__.get("__init__")
+        if init is None:
+            return
+
+        @functools.wraps(init)
+        def checked_init(self, *args, **kw):
+            try:
+                init(self, *args, **kw)
+            except BaseException:
+                built = getattr(self, "_Node__node", None) is not None      # rclpy's rcl node exists
+                if built and not getattr(self, "_CheckedNode__refused", False):
+                    self.__refused = True          # outermost wrapper of a subclass chain only once
+                    _destroy_refused(self)
+                raise
+
+        cls.__init__ = checked_init
 
     def refuse_unknown_overrides(self, argv=None) -> None:
         """Raise :class:`ParameterError` for a parameter override this node does not declare.

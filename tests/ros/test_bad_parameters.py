@@ -286,6 +286,12 @@ def _construct(kind, overrides: dict):
             Parameter(k, value=v) for k, v in overrides.items()])
     except (ValueError, ParameterException, BagError) as e:   # ParameterError is a ValueError
         exc = e
+        # the refused node destroyed its rcl node itself (CheckedNode): none left for the
+        # garbage collector to finalise later (a Fast DDS livelock, nip_twin/nodes/_descriptors.py)
+        for obj in gc.get_referrers(NODE_CLASSES[kind]):
+            if isinstance(obj, NODE_CLASSES[kind]) and obj.context is ctx:
+                with pytest.raises(Exception):
+                    obj.get_name()
     finally:
         if node is not None:
             for close in ("close", "stop"):
