@@ -53,7 +53,8 @@ else:  # pragma: no cover
     _prange = range
     _jit_parallel = jit
 
-__all__ = ["DEFAULT_DT_S", "Samples", "NipIntegrator", "simulate", "simulate_ensemble", "ENSEMBLE_BACKENDS"]
+__all__ = ["DEFAULT_DT_S", "Samples", "NipIntegrator", "simulate", "simulate_sampled", "sample_step",
+           "simulate_ensemble", "ENSEMBLE_BACKENDS"]
 
 #: Default step [s]: 1/10 000 s gives ≈ 120 steps per period at the ≈ 82 Hz nip mode
 #: (ω dt ≈ 0.05); see docs/parameters.md for the measured error against jitcdde.
@@ -384,6 +385,39 @@ def simulate(params: NipParameters, duration_s: float, kick_m: float = 1e-6,
     if first is None:
         return run
     return Samples(*(np.concatenate([getattr(first, f), getattr(run, f)]) for f in Samples.__dataclass_fields__))
+
+
+def sample_step(sample_period_s: float, max_step_s: float = DEFAULT_DT_S) -> tuple[float, int]:
+    """(dt [s], steps per sample): the largest step ≤ ``max_step_s`` that divides the sample
+    period (a record's samples then fall on the integrator's grid exactly)."""
+    every = max(1, int(math.ceil(sample_period_s / max_step_s - 1e-9)))
+    return sample_period_s / every, every
+
+
+def simulate_sampled(params: NipParameters, sample_rate_Hz: float, n_samples: int, initial,
+                     changes=(), max_step_s: float = DEFAULT_DT_S) -> tuple[Samples, NipParameters, list[str]]:
+    """``n_samples`` samples at ``sample_rate_Hz`` from the state ``initial`` (x1, v1, x2, v2)
+    held over the past revolution (sample 0 is that state), switching parameters at sample
+    indices: ``changes`` = ``[(k, NipParameters)]`` in any order, each applied from sample k on
+    (:meth:`NipIntegrator.set_parameters`). The run of a recording against the twin, and of
+    the recording generator. Returns the samples, the parameters in force at the end, and a
+    note per change that could not be applied (e.g. a step too coarse for the new delay),
+    which is then skipped."""
+    dt, every = sample_step(1.0 / sample_rate_Hz, max_step_s)
+    integ = NipIntegrator(params, dt_s=dt, initial=initial, record_every=every)
+    parts, done, notes = [integ.current_sample()], 1, []
+    for k, q in sorted(changes, key=lambda c: c[0]) + [(n_samples, None)]:
+        k = min(max(int(k), done), n_samples)
+        if k > done:
+            parts.append(integ.advance_steps((k - done) * every))
+            done = k
+        if q is not None:
+            try:
+                integ.set_parameters(q)
+            except ValueError as exc:
+                notes.append(f"operating point at t = {k / sample_rate_Hz:.3f} s not applied: {exc}")
+    samples = Samples(*(np.concatenate([getattr(p, f) for p in parts]) for f in Samples.__dataclass_fields__))
+    return samples, integ.params, notes
 
 
 @jit

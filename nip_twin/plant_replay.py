@@ -33,7 +33,7 @@ from .bags import BagError
 from .bags.selection import Selection, load_selection
 from .estimators.batch import estimate_modes
 from .estimators import EstimatorConfig, OnlineVibrationEstimator
-from .integrator import DEFAULT_DT_S, NipIntegrator
+from .integrator import sample_step, simulate_sampled
 from .monitor import Regime, Thresholds, classify, predict
 from .params import NipParameters
 from .signal_checks import force_unit_problem
@@ -175,9 +175,8 @@ def replay_plant(path, selection: Selection, base_params: Optional[NipParameters
                      f"amplitude at t = {meas['t_amplitude_s']:.3f} s)")
 
     # the twin at the recorded operating points
-    every = max(1, int(round(1.0 / (fs * DEFAULT_DT_S))))
-    dt = 1.0 / (fs * every)
-    integ, tw = None, None
+    dt, every = sample_step(1.0 / fs)
+    tw = None
     if ps.x1 is not None and ps.x2 is not None:
         est = meas["estimate"]
         initial, how = _start_state(ps, fs, meas["frequency_Hz"], est.noise_std if est is not None else 0.0)
@@ -193,21 +192,18 @@ def replay_plant(path, selection: Selection, base_params: Optional[NipParameters
         start = ("twin not re-simulated: no recorded state (a single displacement or accelerations only); "
                  "residuals not compared")
     if initial is not None:
-        integ = NipIntegrator(params0, dt_s=dt, initial=initial, record_every=every)
-        n_twin = int(round(dur * fs)) + 1
-        parts, done = [integ.current_sample()], 1
-        for ts, c in [e for e in ps.op_changes if e[0] > 0.0] + [(math.inf, None)]:
-            k = n_twin if c is None else min(max(int(round(ts * fs)), done), n_twin)
-            if k > done:
-                parts.append(integ.advance_steps((k - done) * every))
-                done = k
-            if c is not None:
-                try:
-                    integ.set_parameters(integ.params.with_values(**c))
-                except ValueError as exc:
-                    notes.append(f"operating point at t = {ts:.3f} s not applied: {exc}")
-        tw = {f: np.concatenate([getattr(p, f) for p in parts]) for f in ("t", "x1", "x2", "force")}
-    p_last = integ.params if integ is not None else params0.with_values(
+        changes, q = [], params0
+        for ts, c in (e for e in ps.op_changes if e[0] > 0.0):    # each change on top of the last
+            try:
+                q = q.with_values(**c)
+            except ValueError as exc:
+                notes.append(f"operating point at t = {ts:.3f} s not applied: {exc}")
+                continue
+            changes.append((int(round(ts * fs)), q))
+        run, p_end, not_applied = simulate_sampled(params0, fs, int(round(dur * fs)) + 1, initial, changes)
+        notes += not_applied
+        tw = {f: getattr(run, f) for f in ("t", "x1", "x2", "force")}
+    p_last = p_end if tw is not None else params0.with_values(
         **{k: v for _, c in ps.op_changes for k, v in c.items()}) if ps.op_changes else params0
 
     nan = math.nan

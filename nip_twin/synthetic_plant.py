@@ -165,22 +165,14 @@ def _has_header(ts, msgtype: str) -> bool:
 
 # ------------------------------------------------------------------ the run
 def _simulate(params: NipParameters, duration_s: float, fs_Hz: float, initial, schedule):
-    """Samples of the twin at fs_Hz (dt = 1/(fs·every) ≤ 1e-4 s) with parameter changes."""
-    from .integrator import DEFAULT_DT_S, NipIntegrator
+    """Samples of the twin at fs_Hz with parameter changes ``schedule`` = [(t_s, params)]."""
+    from .integrator import simulate_sampled
 
-    every = max(1, int(math.ceil(1.0 / (fs_Hz * DEFAULT_DT_S) - 1e-9)))
-    integ = NipIntegrator(params, dt_s=1.0 / (fs_Hz * every), initial=initial, record_every=every)
-    n = int(round(duration_s * fs_Hz)) + 1
-    parts, done = [integ.current_sample()], 1
-    for t_change, q in list(schedule) + [(math.inf, None)]:
-        k = n if q is None else min(n, max(done, int(round(t_change * fs_Hz))))
-        if k > done:
-            parts.append(integ.advance_steps((k - done) * every))
-            done = k
-        if q is not None:
-            integ.set_parameters(q)
-    cols = {f: np.concatenate([getattr(p, f) for p in parts]) for f in ("t", "x1", "v1", "x2", "v2", "force")}
-    return cols
+    run, _, not_applied = simulate_sampled(params, fs_Hz, int(round(duration_s * fs_Hz)) + 1, initial,
+                                        [(int(round(t * fs_Hz)), q) for t, q in schedule])
+    if not_applied:
+        raise ValueError("; ".join(not_applied))
+    return {f: getattr(run, f) for f in ("t", "x1", "v1", "x2", "v2", "force")}
 
 
 def _accelerations(cols, params_at):

@@ -26,7 +26,7 @@ import numpy as np
 
 from .bags import FORCE_TYPE, OP_TYPE, BagError, BagReader, OperatingPointRecord, load_recording
 from .estimators import EstimatorConfig, OnlineVibrationEstimator, estimate_modes
-from .integrator import DEFAULT_DT_S, NipIntegrator
+from .integrator import NipIntegrator, sample_step, simulate_sampled
 from .monitor import Regime, Thresholds, classify, predict
 from .params import NipParameters
 
@@ -204,8 +204,7 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
                      f"({base.speed_mps * 60:g} m/min, {base.thickness_m * 1e3:g} mm)")
 
     # twin
-    every = max(1, int(round(1.0 / (fs * DEFAULT_DT_S))))
-    dt = 1.0 / (fs * every)
+    dt, every = sample_step(1.0 / fs)
     if has_x:
         i0 = order[0]
         initial = (float(rec.x1[i0]), float(rec.v1[i0]), float(rec.x2[i0]), float(rec.v2[i0]))
@@ -220,22 +219,15 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
         initial = (k, 0.0, 0.0, 0.0)
         start = (f"force-only recording: twin from x1 = {k:.4g} m ({how}) at rest with that state "
                  "held over the past revolution; t = 0 at the first sample's stamp")
-    integ = NipIntegrator(params0, dt_s=dt, initial=initial, record_every=every)
-    n_twin = int(round(dur * fs)) + 1
-    parts = [integ.current_sample()]
-    done = 1
-    changes = [(int(round((o.t_s - t0) * fs)), o) for o in ops[1:]]
-    for k_change, o in changes + [(n_twin, None)]:
-        k_change = min(max(k_change, done), n_twin)
-        if k_change > done:
-            parts.append(integ.advance_steps((k_change - done) * every))
-            done = k_change
-        if o is not None:
-            try:
-                integ.set_parameters(_params_for(o, base))
-            except ValueError as exc:
-                notes.append(f"operating point at t = {o.t_s - t0:.3f} s not applied: {exc}")
-    tw = {f: np.concatenate([getattr(p, f) for p in parts]) for f in ("t", "x1", "x2", "force")}
+    changes = []
+    for o in ops[1:]:
+        try:
+            changes.append((int(round((o.t_s - t0) * fs)), _params_for(o, base)))
+        except ValueError as exc:
+            notes.append(f"operating point at t = {o.t_s - t0:.3f} s not applied: {exc}")
+    run, p_end, not_applied = simulate_sampled(params0, fs, int(round(dur * fs)) + 1, initial, changes)
+    notes += not_applied
+    tw = {f: getattr(run, f) for f in ("t", "x1", "x2", "force")}
     n_twin = tw["t"].size
 
     def twin_at(t):
@@ -272,7 +264,7 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
 
     # the monitor's prediction at the (last) operating point
     signal = "x1_minus_x2" if has_x else "force"
-    p_last = integ.params
+    p_last = p_end
     try:
         pred = predict(p_last)
     except Exception as exc:  # noqa: BLE001 - reported, the residuals still stand

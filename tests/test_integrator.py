@@ -289,3 +289,29 @@ def test_pure_python_path_matches_compiled():
     # Same operations in the same order; LLVM may fuse or reorder floating point slightly.
     assert len(pure) == len(compiled)
     assert np.allclose(pure, compiled, rtol=0, atol=1e-12 * 1e-6)
+
+
+def test_simulate_sampled_is_the_streaming_run_with_its_changes():
+    """simulate_sampled (the twin run of the replays and of the recording generator): sample 0
+    is the start state, samples fall on the step grid, a change applies from its sample on,
+    and a change that cannot be applied is reported and skipped."""
+    from nip_twin.integrator import NipIntegrator, sample_step, simulate_sampled
+
+    p = NipParameters.default()
+    q = p.with_values(speed_mpm=480.0)
+    assert sample_step(1 / 2500.0) == (pytest.approx(1e-4), 4)
+    assert sample_step(1 / 3000.0)[1] == 4                      # never coarser than the default step
+    start = (2e-5, 0.0, 0.0, 0.0)
+    run, p_end, notes = simulate_sampled(p, 2500.0, 2501, start, [(1000, q)])
+    integ = NipIntegrator(p, 1e-4, initial=start, record_every=4)
+    first, a = integ.current_sample(), integ.advance_steps(999 * 4)
+    integ.set_parameters(q)
+    b = integ.advance_steps(1501 * 4)
+    for f in ("t", "x1", "v1", "x2", "v2", "force"):
+        ref = np.concatenate([getattr(first, f), getattr(a, f), getattr(b, f)])
+        assert np.array_equal(getattr(run, f), ref), f
+    assert run.t[0] == 0.0 and run.x1[0] == 2e-5 and p_end == q and notes == []
+    bad = p.with_values(cover_circumference_m=2.0)
+    run2, p_end2, notes2 = simulate_sampled(p, 2500.0, 100, start, [(50, bad)])
+    assert len(run2.t) == 100 and p_end2 == p
+    assert len(notes2) == 1 and "t = 0.020 s not applied" in notes2[0] and "cover_circumference_m" in notes2[0]

@@ -11,20 +11,12 @@ a1 = (−c1 v1 − k1 x1 − (N − N0)) / m1, a2 = (−c2 v2 − k2 x2 + (N −
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ..integrator import DEFAULT_DT_S, simulate_ensemble
+from ..integrator import DEFAULT_DT_S, sample_step, simulate_ensemble
 from ..params import NipParameters
 
-__all__ = ["model_step", "rest_value", "responses"]
-
-
-def model_step(sample_period_s: float, max_step_s: float = DEFAULT_DT_S) -> tuple[float, int]:
-    """(dt [s], steps per sample): the largest step ≤ max_step_s that divides the sample period."""
-    every = max(1, int(math.ceil(sample_period_s / max_step_s - 1e-9)))
-    return sample_period_s / every, every
+__all__ = ["rest_value", "responses"]
 
 
 def rest_value(quantity: str, params: NipParameters) -> float:
@@ -38,7 +30,7 @@ def responses(params_list, initial, n_samples: int, sample_period_s: float, quan
 
     params_list: one NipParameters per candidate; initial: (n_candidates, 4) states.
     Returns quantity -> array (n_candidates, n_samples)."""
-    dt, every = model_step(sample_period_s, max_step_s)
+    dt, every = sample_step(sample_period_s, max_step_s)
     s = simulate_ensemble(params_list, (n_samples - 1) * sample_period_s + 0.5 * dt, dt_s=dt,
                           record_every=every, backend=backend, initial=initial)
     out = {}
