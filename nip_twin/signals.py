@@ -171,8 +171,8 @@ def time_ns(msg, time: str, receive_ns: Optional[int] = None) -> int:
 
 
 def contact_lost(signal: str, value: float, penetration_m: Optional[float] = None) -> bool:
-    """The contact-lost rule of ``signal`` for one SI value: force ≤ 0; x1 − x2 ≤ −δ0
-    (``penetration_m`` = δ0; unknown δ0: not lost); x1: never."""
+    """The contact-lost rule of ``signal`` for one SI value (or elementwise for an array of
+    them): force ≤ 0; x1 − x2 ≤ −δ0 (``penetration_m`` = δ0; unknown δ0: not lost); x1: never."""
     if signal == "force":
         return value <= 0.0
     if signal == "x1_minus_x2":

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .args import InputPath, OutputPath, add_json_flag, add_parameter_flags, load_parameters
-from .recordings import _selection, _selection_flags
+from .recordings import add_selection_flags, selection_from_args
 
 
 class RecordArg(InputPath):
@@ -57,7 +57,7 @@ def cmd_fit(args) -> int:
     from ..fit.records import dataset_from_recording
 
     base = load_parameters(args)
-    sel = _selection(args)
+    sel = selection_from_args(args)
     datasets, notes = [], []
     for path, changes in args.path:
         d, n = dataset_from_recording(path, base.with_values(**changes) if changes else base, sel)
@@ -107,7 +107,7 @@ def register(sub) -> None:
                     help="recordings, each at its own operating point (speed and load from the recording; "
                     "thickness, hold from the flags or after '@', e.g. runs/a@thickness_mm=0.95)")
     add_parameter_flags(sp)
-    _selection_flags(sp)
+    add_selection_flags(sp)
     sp.add_argument("--free", nargs="+", choices=FITTABLE, metavar="NAME",
                     help="parameters to fit (default: what the given signals determine); one of "
                     + ", ".join(FITTABLE))

@@ -42,7 +42,7 @@ _SELECTION = ("signal", "x1", "x2", "force", "unit", "sign", "force_unit", "forc
               "speed_unit", "load", "load_unit", "time", "sample_rate_Hz")
 
 
-def _selection(args):
+def selection_from_args(args):
     """The plant selection of the command line, or None (the choice by type)."""
     from ..bags.selection import Selection
 
@@ -63,7 +63,7 @@ def cmd_replay(args) -> int:
     recording with a selection: nip_twin.plant_replay)."""
     from ..twin_replay import plot_replay, replay_against_twin, residuals_table
 
-    sel = _selection(args)
+    sel = selection_from_args(args)
     changes = {k: getattr(args, k) for k in ("speed_mpm", "thickness_mm", "hold") if getattr(args, k) is not None}
     if sel is not None and sel.speed and "speed_mpm" in changes:
         raise ParameterError("--speed-mpm and --speed both given: the speed comes from one of them")
@@ -175,7 +175,7 @@ def cmd_bag_recover(args) -> int:
     return 0
 
 
-def _selection_flags(sp) -> None:
+def add_selection_flags(sp) -> None:
     """The plant selection of ``replay`` (nip_twin.bags.selection; docs/bags.md)."""
     from ..bags.selection import ROLE_UNITS, TIME_CHOICES
 
@@ -231,7 +231,7 @@ def register(sub) -> None:
     sp.add_argument("--compare", type=_CompareArg(), metavar="FILE|default",
                     help="also replay against the twin of these parameters (a parameter file, or 'default') "
                     "and print its residuals beside (e.g. a fitted twin against the default one)")
-    _selection_flags(sp)
+    add_selection_flags(sp)
     sp.set_defaults(func=cmd_replay)
 
     sp = sub.add_parser("inspect", help="what is in a recording: topics, rates, numeric fields, a suggested selection")

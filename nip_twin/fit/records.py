@@ -43,7 +43,7 @@ def _operating_point(base: NipParameters, start: dict) -> dict:
             "nominal_penetration_m": q.nominal_penetration_m if q.hold == "penetration" else None}
 
 
-def _own(path, base):
+def _own(path):
     from ..bags import load_recording
 
     rec = load_recording(path)
@@ -103,7 +103,7 @@ def _check_force_level(path, force, q: NipParameters) -> None:
 def dataset_from_recording(path, base: NipParameters, selection=None) -> tuple[Dataset, list[str]]:
     """The :class:`Dataset` of one recording at ``base``'s thickness and hold (its speed and
     load from the recording where it has them) and the notes on what was read."""
-    t, signals, changes, notes = _own(path, base) if selection is None else _plant(path, selection)
+    t, signals, changes, notes = _own(path) if selection is None else _plant(path, selection)
     keep, start = _cut(np.asarray(t, dtype=float), changes, notes, path)
     start = {k: v for k, v in start.items() if k in ("speed_mpm", "nominal_force_N")}   # the rest: flags
     if not changes:

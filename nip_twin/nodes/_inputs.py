@@ -31,8 +31,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from nip_twin.params import ParameterError
 from nip_twin.signal_checks import StreamChecks, force_unit_problem, speed_unit_problem
-from nip_twin.signals import (SIGNAL_UNITS, STANDARD_INPUTS, FieldPath, SignalError, SignalSelector,
-                              SignalSpec, derivative_of, has_stamp, input_spec, stamp_ns, unit_scale)
+from nip_twin.signals import (SIGNAL_UNITS, STANDARD_INPUTS, FieldPath, SignalError, SignalSelector, SignalSpec,
+                              contact_lost, derivative_of, has_stamp, input_spec, stamp_ns, unit_scale)
 
 __all__ = ["msg_class", "TopicWaiter", "PlantConfig", "input_config", "PlantInput", "ScalarInput", "BATCH_FIELDS"]
 
@@ -344,11 +344,10 @@ class PlantInput:
             lost = np.asarray(self._lost_path(msg), dtype=bool)
             if lost.shape != v.shape:      # a flag array not filled in: no flag
                 lost = None
-        elif self.cfg.derivative == 0 and sp.signal == "force":
-            lost = v <= 0.0
-        elif self.cfg.derivative == 0 and sp.signal == "x1_minus_x2":
+        elif self.cfg.derivative == 0 and sp.signal in ("force", "x1_minus_x2"):
             d0 = self._penetration()
-            lost = None if d0 is None else v <= -d0
+            # the signal's rule (nip_twin.signals.contact_lost), elementwise; unknown δ0: no flag
+            lost = None if sp.signal == "x1_minus_x2" and d0 is None else contact_lost(sp.signal, v, d0)
         return t, v, lost
 
     # ---------------------------------------------------------------- two topics
@@ -368,7 +367,7 @@ class PlantInput:
         d0 = self._penetration()
         for t, y in self.pairer.add(side, t_ns, v):
             sec, nsec = divmod(t, 1_000_000_000)      # as header.stamp sec + nanosec·1e-9 (one float)
-            self.core.add_sample(sec + nsec * 1e-9, y, d0 is not None and y <= -d0)
+            self.core.add_sample(sec + nsec * 1e-9, y, contact_lost("x1_minus_x2", y, d0))
 
     # ---------------------------------------------------------------- report
     def set_expected_force(self, nominal_N: float) -> None:

@@ -53,6 +53,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from nip_twin.bags import BagWriter, msgdef_for
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters
+from nip_twin.nodes._inputs import msg_class
 from nip_twin.nodes._parameters import RECORDER_CHOICES, recorder_parameters
 from nip_twin.nodes._startup import create_node
 from nip_twin.params import ParameterError
@@ -91,13 +92,6 @@ def _find_msg_file(msgtype: str):
     except (PackageNotFoundError, ValueError):
         return None
     return path if os.path.isfile(path) else None
-
-
-def _msg_class(msgtype: str):
-    import importlib
-
-    pkg, _, name = msgtype.partition("/msg/")
-    return getattr(importlib.import_module(pkg + ".msg"), name)
 
 
 def _duration(d) -> tuple[int, int]:
@@ -177,7 +171,9 @@ class RecorderNode(CheckedNode):
                 continue
             try:
                 msgdef, rihs01 = msgdef_for(msgtype, _find_msg_file)
-                cls = _msg_class(msgtype)
+                cls = msg_class(msgtype)
+                if cls is None:
+                    raise ImportError(f"the message type {msgtype} is not installed here")
             except (KeyError, ImportError, AttributeError, OSError) as exc:
                 self.get_logger().error(f"topic {name} ({msgtype}) not recorded: {exc}")
                 self._skipped.add(name)
@@ -190,7 +186,7 @@ class RecorderNode(CheckedNode):
     def _subscribe(self, name, msgtype, latched, offered, reliable=True, msgdef=None, rihs01=None,
                    cls=None) -> None:
         if cls is None:
-            cls = _msg_class(msgtype)
+            cls = msg_class(msgtype)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                          reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
