@@ -35,7 +35,7 @@ from .prediction import (CHECKED_RELATIVE_DISTANCE, Prediction, cycle_extrapolat
 from .prediction_worker import PredictionWorker
 from .signals import SIGNAL_TEXT, SIGNAL_UNITS, SIGNALS  # measured quantities, units, names in text
 
-__all__ = ["SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
+__all__ = ["OPERATING_POINT_RTOL", "operating_point_mismatch", "SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
            "cycle_extrapolation", "CHECKED_RELATIVE_DISTANCE", "PredictionWorker", "Thresholds",
            "MonitorStatus", "VibrationMonitor", "classify",
            "format_summary"]
@@ -175,6 +175,27 @@ def classify(est: VibrationEstimate, pred: Optional[Prediction], signal: str,
     if steady:
         return Regime.LIMIT_CYCLE, "settled vibration at a predicted-unstable point"
     return Regime.UNKNOWN, f"decaying at {sigma:+.3f} 1/s although predicted unstable"
+
+
+#: Relative difference above which a received operating point's derived value (delay,
+#: nominal force or penetration) disagrees with the receiver's own parameters.
+OPERATING_POINT_RTOL = 1e-6
+
+
+def operating_point_mismatch(params: NipParameters, delay_s: float, nominal_force_N: Optional[float] = None,
+                             nominal_penetration_m: Optional[float] = None,
+                             rtol: float = OPERATING_POINT_RTOL) -> list[str]:
+    """What a received operating point (``OperatingPoint`` message, a recording's) states that
+    ``params`` — the receiver's parameters at that point — do not give: the delay
+    (cover_circumference_m / speed), the static force and the penetration (the contact law).
+    A sender on other parameters (another parameter file) shows here; the prediction would
+    then be for another nip. One text per disagreement (empty list: consistent)."""
+    checks = [("delay", delay_s, params.delay_s, "s", "cover_circumference_m / speed"),
+              ("nominal_force", nominal_force_N, params.static_force_N, "N", "the contact law at that point"),
+              ("nominal_penetration", nominal_penetration_m, params.penetration_m, "m", "the contact law at that point")]
+    return [f"{name} {got:.6g} {unit} received vs {own:.6g} {unit} from the parameters ({how})"
+            for name, got, own, unit, how in checks
+            if got is not None and not abs(got - own) <= rtol * abs(own)]
 
 
 @dataclass(frozen=True)

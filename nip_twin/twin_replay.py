@@ -27,7 +27,7 @@ import numpy as np
 from .bags import FORCE_TYPE, OP_TYPE, BagError, BagReader, OperatingPointRecord, load_recording
 from .estimators import EstimatorConfig, OnlineVibrationEstimator, estimate_modes
 from .integrator import NipIntegrator, sample_step, simulate_sampled
-from .monitor import Regime, Thresholds, classify, predict
+from .monitor import Regime, Thresholds, classify, operating_point_mismatch, predict
 from .params import NipParameters
 
 __all__ = ["ReplayReport", "replay_against_twin", "format_report", "plot_replay", "residuals_table",
@@ -190,13 +190,10 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
     if ops:
         src = "recording"
         params0 = _params_for(ops[0], base)
-        for o in ops[:1]:
-            if abs(params0.static_force_N - o.nominal_force_N) > 1e-6 * abs(o.nominal_force_N) + 1e-9 \
-                    or abs(params0.delay_s - o.delay_s) > 1e-9 * o.delay_s + 1e-12:
-                notes.append(f"the recorded operating point states N0 = {o.nominal_force_N:.6g} N, "
-                             f"tau = {o.delay_s:.6g} s but the twin's parameters give "
-                             f"{params0.static_force_N:.6g} N, {params0.delay_s:.6g} s: pass the "
-                             f"plant's parameters (--config)")
+        bad = operating_point_mismatch(params0, ops[0].delay_s, ops[0].nominal_force_N)
+        if bad:
+            notes.append("the recorded operating point does not match the twin's parameters: "
+                         + "; ".join(bad) + ": pass the plant's parameters (--config)")
     else:
         src = "parameters"
         params0 = base

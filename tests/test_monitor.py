@@ -694,3 +694,17 @@ def test_config_errors_name_the_value():
     with pytest.raises(ValueError, match="near_cycle_fraction"):
         replace(Thresholds(), near_cycle_fraction=0.0)
     assert EstimatorConfig(sample_rate_Hz=1000.0)
+
+
+def test_operating_point_mismatch_names_each_derived_value():
+    """A received operating point from a sender on other parameters (the monitor node and the
+    offline replay ask the same function)."""
+    from nip_twin.monitor import operating_point_mismatch
+
+    p = NipParameters.default()
+    assert operating_point_mismatch(p, p.delay_s, p.static_force_N, p.penetration_m) == []
+    other = p.with_values(cover_circumference_m=1.8, contact_coefficient_N_per_m3=3.0e7)
+    bad = operating_point_mismatch(p, other.delay_s, other.static_force_N, other.penetration_m)
+    assert [b.split()[0] for b in bad] == ["delay", "nominal_penetration"]      # N0 is held (hold: load)
+    assert f"delay {other.delay_s:.6g} s received vs {p.delay_s:.6g} s" in bad[0]
+    assert operating_point_mismatch(p, p.delay_s * (1 + 1e-7)) == []           # rounding of a message

@@ -141,3 +141,14 @@ def test_cli_replay_json_plot_and_errors(tmp_path):
     assert out.returncode == 2
     assert "bad.mcap" in out.stderr and "not an MCAP file" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+@needs_samples
+def test_a_recording_from_other_parameters_is_said():
+    """The recorded OperatingPoint's delay against the twin's (nip_twin.monitor.operating_point_mismatch,
+    as the live monitor): a twin on another cover circumference says so."""
+    other = NipParameters.default().with_values(cover_circumference_m=1.8)
+    r = replay_against_twin(STABLE, base_params=other)
+    note = [n for n in r.notes if "does not match the twin's parameters" in n]
+    assert note and "delay 0.211592 s received vs 0.220408 s" in note[0] and "--config" in note[0], r.notes
+    assert not any("does not match" in n for n in replay_against_twin(STABLE).notes)

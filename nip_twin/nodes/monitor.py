@@ -74,7 +74,7 @@ from nip_twin.nodes._parameters import (MONITOR_CHOICES, MONITOR_OPEN_LOW, check
                                         monitor_parameters, threshold_open_low, threshold_table)
 from nip_twin.nodes._startup import create_node
 from nip_twin.monitor import (Level, PredictionWorker, Thresholds, VibrationMonitor,
-                              format_summary)
+                              format_summary, operating_point_mismatch)
 from nip_twin.params import SPECS, NipParameters, ParameterError
 from nip_twin.plant_inputs import CONVERSION_TEXT, DerivativeEstimator
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint, VibrationStatus
@@ -90,8 +90,6 @@ _KNOWN_CLASSES = dict(_MSG_CLASSES, state_batch=NipStateBatch)   # input generic
 NODE_PARAMETERS = monitor_parameters()
 #: Run-time changeable thresholds (nip_twin.monitor.Thresholds fields) -> default.
 THRESHOLD_PARAMETERS = {name: default for name, (default, _, _) in threshold_table().items()}
-#: Relative difference at which the operating point's derived values disagree with this node's.
-OPERATING_POINT_RTOL = 1e-6
 
 _NAN = float("nan")
 
@@ -202,16 +200,7 @@ class MonitorNode(CheckedNode):
         msg, p = self._op_msg, self.core.params
         if msg is None or p is None:
             return
-        checks = [("delay", msg.delay, p.delay_s, "s", "cover_circumference_m / speed")]
-        if p.hold == "load":
-            checks.append(("nominal_penetration", msg.nominal_penetration, p.penetration_m, "m",
-                           "the contact law at nominal_force"))
-        else:
-            checks.append(("nominal_force", msg.nominal_force, p.static_force_N, "N",
-                           "the contact law at nominal_penetration"))
-        bad = [f"{name} {got:.6g} {unit} received vs {own:.6g} {unit} from this node's parameters ({how})"
-               for name, got, own, unit, how in checks
-               if not abs(got - own) <= OPERATING_POINT_RTOL * abs(own)]
+        bad = operating_point_mismatch(p, msg.delay, msg.nominal_force, msg.nominal_penetration)
         text = ("operating point does not match this node's parameters (its sender runs on other "
                 "parameters?): " + "; ".join(bad)) if bad else ""
         if text != self._op_mismatch:
