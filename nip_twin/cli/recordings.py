@@ -148,6 +148,7 @@ def cmd_inspect(args) -> int:
 def cmd_bag_info(args) -> int:
     """Topics, types, message counts, offered QoS and problems of a recording."""
     from ..bags import BagReader
+    from ..bags.gaps import format_gaps
 
     info = BagReader(args.path).info()
     if args.json:
@@ -159,6 +160,7 @@ def cmd_bag_info(args) -> int:
         qos = ", ".join(f"{q.get('reliability', '?')}/{q.get('durability', '?')}" for q in t["offered_qos"])
         print(f"  {name:32s} {t['msgtype']:40s} {t['count']:8d} messages"
               + (f"  (QoS {qos})" if qos else ""))
+    print("\n".join(format_gaps(args.path)))
     for p in info["problems"]:
         print(f"problem: {p}")
     return 0
