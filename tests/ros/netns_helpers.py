@@ -119,9 +119,9 @@ class TwoHosts:
         i.e. ./dev's) with discovery as a plant configures it (module docstring)."""
         env = dict(os.environ if base is None else base)
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
-        env["ROS_STATIC_PEERS"] = self.addresses[1 - host]
         env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
-        env.pop("ROS_LOCALHOST_ONLY", None)
+        for name in ("ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS"):
+            env.pop(name, None)
         return env
 
 

@@ -248,7 +248,6 @@ def test_a_broken_link_goes_stale_recovers_and_leaves_exactly_one_gap(plant, cap
     gap_end = t0_ns * 1e-9 + (b + 1) / FS
     p.figures.update(gap_s=gap_s, samples_lost_outside_gap=0.0, gap_start_after_down_s=gap_start - t_down,
                      gap_end_before_up_s=t_up - gap_end, samples_in_bag=float(len(k)))
-    print("broken link: " + ", ".join(f"{k_} {v:.3f}" for k_, v in p.figures.items()))
     # the gap lies inside the outage (loose: the clocks are one machine's, the load is not known)
     assert t_down - 1.0 <= gap_start and gap_end <= t_up + 1.0, (gap_start - t_down, t_up - gap_end)
     assert 0 < gap_s <= down_s + 1.0
@@ -260,7 +259,7 @@ def test_a_broken_link_goes_stale_recovers_and_leaves_exactly_one_gap(plant, cap
     assert main(["bag", "info", str(p.bag)]) == 0
     out = capsys.readouterr().out
     assert f"gaps: 1 in {p.ns}/state" in out and f"{len(missing)} samples missing" in out, out
-    print(out)
+    print(out + "broken link: " + ", ".join(f"{k_} {v:.3f}" for k_, v in p.figures.items()))
     p.last_k, p.t0_ns = k[-1], t0_ns
     p.done.add("gap")
 
@@ -270,9 +269,11 @@ def test_the_monitor_host_restarted_finds_the_simulator_again(plant):
     _require(p, "gap")
     for proc in p.side_b:                              # the host goes down: no clean exit
         proc.stop(10.0, sig=signal.SIGKILL)
+    t_restart = time.time()
     p.start_side_b(2)
-    wait_for(lambda: [r for r in _settled(p.status()) if r["regime"] == p.regime], 120,
-             f"the restarted monitor to report regime {p.regime}", p.all_procs())
+    again = lambda: [r for r in _settled(p.status()) if r["regime"] == p.regime]  # noqa: E731
+    wait_for(again, 120, f"the restarted monitor to report regime {p.regime}", p.all_procs())
+    p.figures["restart_to_report_s"] = again()[0]["wall_time"] - t_restart
     wait_for(lambda: _flushed_count(p.bag) > 1000, 60, "the restarted recorder to record", p.all_procs(),
              period=0.5)
     assert p.sim.alive()
@@ -284,5 +285,6 @@ def test_the_monitor_host_restarted_finds_the_simulator_again(plant):
     assert first > p.last_k                           # the simulator went on: later samples
     assert k2 == list(range(len(k2)))                 # from the first one delivered, none missing
     assert first + k2[-1] < published
-    print(f"monitor host restarted: new bag from sample {first} ({len(k2)} samples); "
-          f"the simulator published {published}")
+    print(f"monitor host restarted: reports regime {p.regime} again {p.figures['restart_to_report_s']:.2f} s "
+          f"after the restart; new bag from sample {first} ({len(k2)} samples); the simulator published "
+          f"{published}")
