@@ -6,13 +6,14 @@ touched and no traffic leaves them) and removes them again. Names carry the test
 pid and a counter, so concurrent runs do not collide (each pair is its own isolated network,
 so the same /30 in two pairs does not clash either).
 
-Discovery is configured as on a plant network (see :func:`plant_env`): the default ROS 2
-automatic discovery over the link (``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``: Fast DDS's
-SPDP multicast, 239.255.0.1) plus the other host's address as a static peer
-(``ROS_STATIC_PEERS``, unicast SPDP), and the UDPv4 transport only
-(``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``): two namespaces share /dev/shm, and Fast DDS's
-shared-memory transport would otherwise carry the data past the veth link, which two real
-hosts cannot do.
+Discovery is configured as on a plant network (see :meth:`TwoHosts.plant_env`): ROS 2's
+default automatic discovery over the link, ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` (Fast
+DDS's SPDP multicast to 239.255.0.1 on every interface; ``lo`` up and a multicast route on
+the veth, as a plant host has on its plant interface), no static peers, and the UDPv4
+transport only (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``): the two namespaces share /dev/shm
+and the machine, and Fast DDS's shared-memory transport is for participants on one host;
+two real hosts have only the network. (Static peers, ``ROS_STATIC_PEERS`` = the other
+host's address, are the choice where a plant network blocks multicast; not exercised here.)
 
 Run as a script, the module is the small monitor-side reader of the monitor's output::
 
@@ -118,7 +119,7 @@ class TwoHosts:
         """The environment of a process on host ``host``: ``base`` (default: this process's,
         i.e. ./dev's) with discovery as a plant configures it (module docstring)."""
         env = dict(os.environ if base is None else base)
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"     # not ./dev test's LOCALHOST
         env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
         for name in ("ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS"):
             env.pop(name, None)

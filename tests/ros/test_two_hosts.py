@@ -1,7 +1,7 @@
 """Two hosts for real: the simulator on host A, the monitor and the recorder on host B, two
 network namespaces joined by a veth link (tests/ros/netns_helpers.py), discovery as on a plant
-network (automatic discovery over the link, SUBNET, plus the other host as a static peer; no
-LOCALHOST; UDP only), then the link broken for 5 s and the monitor host restarted.
+network (ROS 2's automatic discovery, SUBNET: multicast on the link; not LOCALHOST; UDP
+only), then the link broken for 5 s and the monitor host restarted.
 
 One namespace pair and one set of node processes for the whole module (:func:`plant`); the
 tests run in file order on it:
@@ -20,6 +20,7 @@ The measured figures (gap vs link-down time, time to STALE, time to recovery) ar
 """
 from __future__ import annotations
 
+import os
 import re
 import signal
 import struct
@@ -38,7 +39,12 @@ from ros_helpers import REPO_ROOT, executable, unique_namespace  # noqa: E402
 #: vibration from the initial 10 µm lasts the whole run (at the default 490 m/min, Re λ =
 #: -1.32 1/s, it decays into the numerical floor within a minute: "implausibly small").
 SPEED = ["-p", "speed_mpm:=486.5"]
-LINK_DOWN_S = 5.0
+#: The outage [s]; NIP_TWIN_LINK_DOWN_S measures others (docs/RELIABILITY.md, "Two hosts"):
+#: at least 2 s (the writer's 1 s history must not cover it; STALE needs 1 s), at most 15 s
+#: (below Fast DDS's 20 s participant lease: the participants are not forgotten).
+LINK_DOWN_S = float(os.environ.get("NIP_TWIN_LINK_DOWN_S", "5"))
+if not 2.0 <= LINK_DOWN_S <= 15.0:
+    raise ValueError(f"NIP_TWIN_LINK_DOWN_S = {LINK_DOWN_S:g} is out of range: allowed [2, 15] s")
 STALE_TIMEOUT_S = 1.0            # the monitor's default (docs/monitor.md)
 FS = 1000.0                      # the simulator's default sample rate
 LISTENER = str(Path(__file__).with_name("netns_helpers.py"))
@@ -240,7 +246,7 @@ def test_a_broken_link_goes_stale_recovers_and_leaves_exactly_one_gap(plant, cap
     k, t0_ns = sample_numbers(p.bag)
     assert k == sorted(set(k))                       # none twice, in order
     missing = sorted(set(range(k[-1] + 1)) - set(k))
-    assert missing, "no sample lost in a 5 s outage: the traffic did not cross the link"
+    assert missing, f"no sample lost in a {down_s:.1f} s outage: the traffic did not cross the link"
     a, b = missing[0], missing[-1]
     assert missing == list(range(a, b + 1))          # one gap; every sample outside it is there
     gap_s = len(missing) / FS
@@ -250,7 +256,8 @@ def test_a_broken_link_goes_stale_recovers_and_leaves_exactly_one_gap(plant, cap
                      gap_end_before_up_s=t_up - gap_end, samples_in_bag=float(len(k)))
     # the gap lies inside the outage (loose: the clocks are one machine's, the load is not known)
     assert t_down - 1.0 <= gap_start and gap_end <= t_up + 1.0, (gap_start - t_down, t_up - gap_end)
-    assert 0 < gap_s <= down_s + 1.0
+    # at least the outage less what the 1000-sample writer history (1 s) can resend is lost
+    assert down_s - 1.5 <= gap_s <= down_s + 1.0, gap_s
     assert stale["wall_time"] - t_down <= STALE_TIMEOUT_S + 10.0
     # nip-twin bag info lists it
     from nip_twin.cli import main
