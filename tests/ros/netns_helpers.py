@@ -27,12 +27,12 @@ import itertools
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
 
-SUBNET = "10.213.77.0/30"
+from nip_twin.nodes._process import NodeProcess   # no ROS import (the skip check needs none)
+
 ADDRESSES = ("10.213.77.1", "10.213.77.2")
 _counter = itertools.count()
 
@@ -126,37 +126,19 @@ class TwoHosts:
         return env
 
 
-class HostProcess:
+class HostProcess(NodeProcess):
     """``argv`` run on host ``host`` of ``hosts`` (``ip netns exec NS argv``, which execs:
-    the pid is the program's own, so signals reach it); output to ``log_path``."""
+    the pid is the program's own, so signals reach it) with that host's environment; output
+    to ``log_path``. ``alive``, ``output``, ``lines``, ``stop``: as NodeProcess."""
 
     def __init__(self, hosts: TwoHosts, host: int, argv: list[str], log_path: str, cwd: str | None = None):
-        self.name = os.path.basename(argv[0]) if argv[0] != sys.executable else argv[1]
+        # not NodeProcess.__init__: the command is prefixed and the environment is the host's
+        self.name = os.path.basename(argv[0]) if argv[0] != sys.executable else os.path.basename(argv[1])
         self.log_path = str(log_path)
+        self.cmd = ["ip", "netns", "exec", hosts.ns[host], *argv]
         self._log = open(self.log_path, "w")
-        self.proc = subprocess.Popen(["ip", "netns", "exec", hosts.ns[host], *argv], stdout=self._log,
-                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=cwd,
-                                     env=hosts.plant_env(host))
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-    def output(self) -> str:
-        if not self._log.closed:
-            self._log.flush()
-        with open(self.log_path) as f:
-            return f.read()
-
-    def stop(self, timeout: float = 10.0, sig: int = signal.SIGINT) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout)
-        self._log.close()
-        return self.proc.returncode
+        self.proc = subprocess.Popen(self.cmd, stdout=self._log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, cwd=cwd, env=hosts.plant_env(host))
 
 
 def read_jsonl(path) -> list[dict]:

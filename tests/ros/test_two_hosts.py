@@ -244,6 +244,8 @@ def test_a_broken_link_goes_stale_recovers_and_leaves_exactly_one_gap(plant, cap
              "the monitor to get 2 s of samples after the link returned", p.all_procs())
     assert p.rec.stop(20.0) == 0, p.rec.output()
     k, t0_ns = sample_numbers(p.bag)
+    taken = re.search(rf"recorder: closed .*{re.escape(p.ns)}/state (\d+)", p.rec.output())
+    assert taken and int(taken.group(1)) == len(k), p.rec.output()[-2000:]   # all it took is in the bag
     assert k == sorted(set(k))                       # none twice, in order
     missing = sorted(set(range(k[-1] + 1)) - set(k))
     assert missing, f"no sample lost in a {down_s:.1f} s outage: the traffic did not cross the link"
