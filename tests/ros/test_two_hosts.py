@@ -7,8 +7,9 @@ One namespace pair and one set of node processes for the whole module (:func:`pl
 tests run in file order on it:
 
 1. over the link: the monitor's estimates, read on host B by a small rclpy listener, are
-   those of the core estimator fed the samples the recorder wrote (as on one host), and the
-   bag holds every sample from the simulator's sample 0 (stamps T0 + k / fs: no k missing);
+   those of the core estimator fed the samples the recorder wrote (as on one host: the
+   monitor took exactly those samples), and the bag holds every sample from its first on
+   (stamps T0 + k / fs: no k missing; the simulator starts once both have matched);
 2. the link down for 5 s (``ip link set VETH down``, then up): the monitor says STALE within
    its stale timeout (+ margin) and comes back to the same regime without a restart; the bag
    has exactly one gap, every sample outside it, none twice, and `nip-twin bag info` lists it;
@@ -102,8 +103,8 @@ class Plant:
         self.status_file = self.tmp / f"status{run}.jsonl"
         rec = self.start("recorder", HOST_B, "-p", f"bag:={self.bag}", "-p", "topics:=[state, operating_point]",
                          "-p", "flush_interval_s:=0.25", name=f"recorder{run}")
-        mon = self.start("monitor", HOST_B, *SPEED, "-p", f"stale_timeout_s:={STALE_TIMEOUT_S}", "-p", "log_period_s:=0.0",
-                         name=f"monitor{run}")
+        mon = self.start("monitor", HOST_B, *SPEED, "-p", f"stale_timeout_s:={STALE_TIMEOUT_S}",
+                         "-p", "log_period_s:=0.0", name=f"monitor{run}")
         lis = HostProcess(self.hosts, HOST_B, [sys.executable, LISTENER, "listen", f"{self.ns}/vibration_status",
                                                str(self.status_file)], self.tmp / f"listener{run}.log")
         self.rec, self.mon, self.lis = rec, mon, lis
@@ -132,8 +133,9 @@ def plant(tmp_path_factory):
             p.start_side_b(1)
             wait_for(lambda: "recording [" in p.rec.output(), 60, "recorder start", p.side_b)
             # the schedule starts once the recorder and the monitor (on the other host) match
-            p.sim = p.start("simulator", HOST_A, *SPEED, "-p", "initial_x1_m:=1.0e-5", "-p", "wait_for_subscribers:=2",
-                            "-p", "wait_timeout_s:=120.0", "-p", "report_period_s:=2.0", name="simulator")
+            p.sim = p.start("simulator", HOST_A, *SPEED, "-p", "initial_x1_m:=1.0e-5",
+                            "-p", "wait_for_subscribers:=2", "-p", "wait_timeout_s:=120.0",
+                            "-p", "report_period_s:=2.0", name="simulator")
             yield p
         finally:
             p.stop_all()
@@ -185,7 +187,7 @@ def test_over_the_link_the_estimates_and_the_bag_are_those_of_one_host(plant):
     if last["frequency_valid"]:
         assert last["measured_frequency"] == pytest.approx(e.frequency_Hz, rel=1e-9)
     k = [round(t * FS) for t in rec.t_state]
-    assert k[:n] == list(range(n))            # from the simulator's sample 0, none missing, none twice
+    assert k[:n] == list(range(n))            # from the first sample on, none missing, none twice
     p.regime = last["regime"]
     p.done.add("link")
 
