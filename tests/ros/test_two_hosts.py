@@ -299,3 +299,14 @@ def test_the_monitor_host_restarted_finds_the_simulator_again(plant):
     print(f"monitor host restarted: reports regime {p.regime} again {p.figures['restart_to_report_s']:.2f} s "
           f"after the restart; new bag from sample {first} ({len(k2)} samples); the simulator published "
           f"{published}")
+
+
+def test_where_namespaces_cannot_be_made_the_reason_is_named(monkeypatch):
+    """What the module fixture skips with (not root, no `ip`), checked without giving up root."""
+    import netns_helpers
+
+    monkeypatch.setattr(netns_helpers.os, "geteuid", lambda: 1000)
+    assert netns_helpers.netns_unavailable_reason() == (
+        "making network namespaces needs root (CAP_SYS_ADMIN, CAP_NET_ADMIN); euid is 1000")
+    monkeypatch.setattr(netns_helpers.shutil, "which", lambda name: None)
+    assert netns_helpers.netns_unavailable_reason() == "the `ip` command (iproute2) is not installed"
