@@ -18,8 +18,10 @@ _ENTRY_POINTS = [
     ("monitor", "nip_twin.nodes.monitor", "main"),
     ("recorder", "nip_twin.nodes.recorder", "main"),
     ("replay", "nip_twin.nodes.replay", "main"),
-    ("nip-twin", "nip_twin.cli", "main"),
 ]
+# `nip-twin` is a plain script (scripts/nip-twin): a console-script entry point's wrapper
+# searches the installed distributions' metadata before every run (bench/bench_startup.py).
+_SCRIPTS = ["scripts/nip-twin"]
 
 
 def _module_exists(module: str) -> bool:
@@ -47,4 +49,5 @@ setup(
     description="Digital twin and vibration monitor of a calender soft nip (ROS 2 nodes + core).",
     license="Apache-2.0",
     entry_points={"console_scripts": console_scripts},
+    scripts=_SCRIPTS,
 )

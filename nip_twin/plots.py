@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .analysis.bifurcation import Diagram, bifurcation_diagram  # noqa: E402
+from .atomic import save_figure, write_text  # noqa: E402
 from .analysis.stability import stability_chart  # noqa: E402
 from .integrator import simulate  # noqa: E402
 from .params import NipParameters  # noqa: E402
@@ -52,8 +53,10 @@ def chart_figure(params: NipParameters, out: Path, speeds_mpm=(450.0, 570.0), th
     ax.set_title(f"Stability chart (green: stable; hold {params.hold})"
                  + (f"; dashed: 5 % / 95 % of {len(draws)} fitted draws unstable" if draws else ""), fontsize=9)
     fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
+    try:
+        save_figure(fig, out)
+    finally:
+        plt.close(fig)
     out = {"speed_mpm": v.tolist(), "thickness_mm": s.tolist(), "unstable_roots": counts.tolist(),
            "hold": params.hold}
     if prob is not None:
@@ -98,8 +101,10 @@ def bifurcation_figure(diagrams: dict, out: Path, title: str = "") -> dict:
     ax.set_title(title or "Bifurcation diagram (orbits: solid stable, dashed unstable; dotted: normal form)",
                  fontsize=9)
     fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
+    try:
+        save_figure(fig, out)
+    finally:
+        plt.close(fig)
     return {"diagrams": [d.as_dict() for d in diagrams.values()]}
 
 
@@ -132,10 +137,12 @@ def time_history_figure(params: NipParameters, out: Path, speeds_mpm=PAPER_SPEED
     np.atleast_2d(axes)[-1][2].set_xlabel("contact half-width a [mm] (last 2 s, or all if decayed)")
     fig.suptitle(f"Time histories at s = {params.thickness_m * 1e3:g} mm from a {kick_m:g} m kick", fontsize=9)
     fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
+    try:
+        save_figure(fig, out)
+    finally:
+        plt.close(fig)
     return {"thickness_m": params.thickness_m, "duration_s": duration_s, "runs": data}
 
 
 def write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(data, indent=1, default=float))
+    write_text(path, json.dumps(data, indent=1, default=float))

@@ -154,11 +154,36 @@ def test_bad_value_is_one_line_exit_2(cmd, action, bad, tmp_path, bag, capsys):
     assert sorted(tmp_path.rglob("*")) == before, "something was written"
 
 
-def test_closed_stdout_is_one_line_exit_2():
-    """``nip-twin params | head -0``: no BrokenPipeError traceback."""
+def _good_cases():
+    for cmd, action in FLAGS:
+        if isinstance(action.type, Number):
+            for good in action.type.good_values():
+                yield cmd, action, good
+
+
+GOOD = list(_good_cases())
+
+
+@pytest.mark.parametrize("cmd,action,good", GOOD, ids=[f"{c}:{_flag(a)}={g}" for c, a, g in GOOD])
+def test_value_just_inside_the_range_is_accepted(cmd, action, good, tmp_path, bag):
+    """Beside each refusal: the value just inside the same bound (or the bound itself where
+    it is allowed) parses to that number, so the declared range is the one enforced, not a
+    narrower one. Parsing only: running e.g. simulate for 3600 s is not a unit test (the
+    commands at extreme but allowed inputs run in tests/test_cli_extremes.py)."""
+    argv = _with(cmd, action, good, tmp_path, bag)
+    args = cli.build_parser(cmd.split()[0]).parse_args(argv)
+    value = getattr(args, action.dest)
+    value = value[-1] if isinstance(value, list) else value
+    assert value == action.type(good), argv
+
+
+def test_closed_stdout_is_a_normal_end():
+    """``nip-twin params | head -0``: the reader went away; exit 0 (not 141, not 2: a
+    `set -o pipefail` script goes on, as after `head` closing any pipe early), nothing on
+    stderr, no BrokenPipeError traceback."""
     proc = subprocess.Popen([sys.executable, "-m", "nip_twin.cli", "params"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
     proc.stdout.close()                # the reader goes away before anything is written
     err = proc.stderr.read().decode()
-    assert proc.wait(timeout=60) == 2, err
-    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert proc.wait(timeout=60) == 0, err
+    assert err == "", err

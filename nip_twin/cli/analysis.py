@@ -6,8 +6,7 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
-
+from ..atomic import output_file
 from ..params import NipParameters, ParameterError
 from .args import (Number, OutputPath, add_json_flag, add_parameter_flags, add_range_flag,
                    check_range_pair, load_parameters, spec_number)
@@ -48,6 +47,8 @@ def _record_every(sample_rate_hz: float, dt: float) -> int:
 
 
 def cmd_simulate(args) -> int:
+    import numpy as np
+
     from ..integrator import DEFAULT_DT_S, simulate
 
     p = load_parameters(args)
@@ -60,11 +61,12 @@ def cmd_simulate(args) -> int:
     cols = dict(zip(SIMULATE_COLUMNS, (s.t, s.x1, s.x2, s.v1, s.v2, s.delta, s.force,
                                        s.contact_lost.astype(np.int8))))
     out = args.out
-    if out.suffix.lower() == ".npz":
-        np.savez(out, **cols, parameters=json.dumps(p.to_mapping()))
-    else:
-        np.savetxt(out, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols),
-                   comments="", fmt=["%.6f"] + ["%.10e"] * 6 + ["%d"])
+    with output_file(out) as tmp:
+        if out.suffix.lower() == ".npz":
+            np.savez(tmp, **cols, parameters=json.dumps(p.to_mapping()))
+        else:
+            np.savetxt(tmp, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols),
+                       comments="", fmt=["%.6f"] + ["%.10e"] * 6 + ["%d"])
     amp = float(np.max(np.abs(s.x1[s.t >= s.t[-1] - min(1.0, s.t[-1] / 2)])))
     print(f"wrote {out}: {len(s.t)} samples at {1.0 / (every * dt):g} Hz over {s.t[-1]:g} s at "
           f"{p.speed_mps * 60:g} m/min, s = {p.thickness_m * 1e3:g} mm; max |x1| over the last second "
@@ -109,6 +111,8 @@ def cmd_calibration(args) -> int:
 
 
 def _normal_form_dict(hp) -> dict:
+    import numpy as np
+
     out = {k: (float(v) if isinstance(v, (np.floating, float)) else v) for k, v in hp.as_dict().items()}
     out["amplitude_x1_coefficient_m"] = math.sqrt(abs(hp.g1 / hp.g2))  # r = coeff * sqrt(|h − h_c|)
     return out
@@ -233,12 +237,12 @@ def cmd_predict(args) -> int:
 def register(sub) -> None:
     thickness = spec_number("thickness_mm")
 
-    sp = sub.add_parser("params", help="print all parameters and derived quantities")
+    sp = sub.add_parser("params")
     add_parameter_flags(sp)
     add_json_flag(sp)
     sp.set_defaults(func=cmd_params)
 
-    sp = sub.add_parser("simulate", help="integrate the nonlinear model from a small perturbation")
+    sp = sub.add_parser("simulate")
     add_parameter_flags(sp)
     sp.add_argument("--duration-s", dest="duration_s", type=Number(0.0, 3600.0, low_open=True, unit="s"),
                     required=True, help="simulated time [s]")
@@ -253,12 +257,12 @@ def register(sub) -> None:
                     help="output file, .npz or .csv (columns " + ", ".join(SIMULATE_COLUMNS) + ")")
     sp.set_defaults(func=cmd_simulate)
 
-    sp = sub.add_parser("calibration", help="rightmost roots at the paper's speeds, s = 0.9/1.0/1.1 mm")
+    sp = sub.add_parser("calibration")
     add_parameter_flags(sp, flags=("hold",), ignores=("speed_mpm", "thickness_mm"))
     add_json_flag(sp)
     sp.set_defaults(func=cmd_calibration)
 
-    sp = sub.add_parser("normal-form", help="Hopf point nearest a thickness and its normal form")
+    sp = sub.add_parser("normal-form")
     add_parameter_flags(sp)
     sp.add_argument("--near-mm", dest="near_mm", type=thickness,
                     help="look for the crossing nearest this thickness [mm] (default: --thickness-mm)")
@@ -267,7 +271,7 @@ def register(sub) -> None:
     add_json_flag(sp)
     sp.set_defaults(func=cmd_normal_form)
 
-    sp = sub.add_parser("check-normal-form", help="normal-form cycle amplitude vs direct simulation")
+    sp = sub.add_parser("check-normal-form")
     add_parameter_flags(sp)
     sp.add_argument("--near-mm", dest="near_mm", type=thickness, required=True, help="crossing nearest this [mm]")
     sp.add_argument("--distances", type=Number(0.0, 0.5, low_open=True), nargs="+", default=[0.01, 0.02, 0.05],
@@ -275,14 +279,14 @@ def register(sub) -> None:
     add_json_flag(sp)
     sp.set_defaults(func=cmd_check_normal_form)
 
-    sp = sub.add_parser("stability", help="rightmost roots, all critical thicknesses, stable speeds")
+    sp = sub.add_parser("stability")
     add_parameter_flags(sp)
     add_range_flag(sp, "--range-mm", thickness,
                    "thickness range searched for crossings [mm] (default 0.5 s .. 1.5 s)")
     add_json_flag(sp)
     sp.set_defaults(func=cmd_stability)
 
-    sp = sub.add_parser("predict", help="the monitor's prediction: stability, margins, limit cycle")
+    sp = sub.add_parser("predict")
     add_parameter_flags(sp)
     add_json_flag(sp)
     sp.set_defaults(func=cmd_predict)

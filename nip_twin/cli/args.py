@@ -84,6 +84,17 @@ class Number:
             out.append("1e308")
         return out
 
+    def good_values(self) -> list[str]:
+        """Texts just inside each bound (the bound itself where it is allowed): this type
+        must accept them (tests/test_cli_arguments.py, beside :meth:`bad_values`)."""
+        step = 1 if self.integer else None
+        out = []
+        if self.low is not None:
+            out.append(_fmt(_above(self.low, step)) if self.low_open else _fmt(self.low))
+        if self.high is not None:
+            out.append(_fmt(_below(self.high, step)) if self.high_open else _fmt(self.high))
+        return out or ["0"]
+
 
 def _below(x: float, step):
     return x - step if step else (x - max(abs(x) * 1e-6, 1e-12))

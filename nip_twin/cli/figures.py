@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..atomic import output_files, output_folder
 from ..params import NipParameters, ParameterError
 from .args import (InputPath, Number, OutputPath, add_parameter_flags, add_range_flag,
                    check_range_pair, load_parameters, spec_number)
@@ -47,10 +48,9 @@ def cmd_chart(args) -> int:
     if saved:
         at = p.replace(**{n: saved["fitted"][n] for n in saved["free"]})
         draws = sample_params(saved["free"], saved["u"], saved["covariance"], at, args.fit_samples)
-    with progress_bar(args.n, "chart rows") as bar:
-        data = plots.chart_figure(p, Path(args.out), speeds, thicknesses, n=args.n, progress=bar.update,
-                                  draws=draws)
-    plots.write_json(Path(args.out).with_suffix(".json"), data)
+    with progress_bar(args.n, "chart rows") as bar, output_files(args.out, args.out.with_suffix(".json")) as tmp:
+        data = plots.chart_figure(p, tmp[0], speeds, thicknesses, n=args.n, progress=bar.update, draws=draws)
+        plots.write_json(tmp[1], data)
     print(f"wrote {args.out} and {Path(args.out).with_suffix('.json')}")
     return 0
 
@@ -63,8 +63,8 @@ def cmd_bifurcation(args) -> int:
     with progress_bar(args.n, "thicknesses") as bar:
         diagrams = plots.diagrams_for(p, [p.speed_mps * 60], thicknesses, n=args.n,
                                       duration_s=args.duration_s, progress=bar.update)
-    data = plots.bifurcation_figure(diagrams, Path(args.out))
-    plots.write_json(Path(args.out).with_suffix(".json"), data)
+    with output_files(args.out, args.out.with_suffix(".json")) as tmp:
+        plots.write_json(tmp[1], plots.bifurcation_figure(diagrams, tmp[0]))
     print(f"wrote {args.out} and {Path(args.out).with_suffix('.json')}")
     return 0
 
@@ -73,10 +73,10 @@ def cmd_report(args) -> int:
     from .. import plots
 
     p = load_parameters(args)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     speeds = PAPER_SPEEDS_MPM
-    with progress_bar(len(speeds) * args.n + len(speeds) + args.n_chart, "report") as bar:
+    # written into a temporary folder, moved into --out when every figure is done
+    with progress_bar(len(speeds) * args.n + len(speeds) + args.n_chart, "report") as bar, \
+            output_folder(args.out, merge=True) as out:
         data = plots.chart_figure(p, out / "chart.png", n=args.n_chart, progress=bar.update)
         plots.write_json(out / "chart.json", data)
         diagrams = plots.diagrams_for(p, speeds, n=args.n, duration_s=args.duration_s, progress=bar.update)
@@ -86,7 +86,7 @@ def cmd_report(args) -> int:
             plots.write_json(out / f"{name}_bifurcation.json", data)
         data = plots.time_history_figure(p, out / "fig5_time_histories.png", speeds, progress=bar.update)
         plots.write_json(out / "fig5_time_histories.json", data)
-    print(f"wrote {out}/chart.png, fig3_bifurcation.png, fig4_bifurcation.png, fig5_time_histories.png (+ .json)")
+    print(f"wrote {args.out}/chart.png, fig3_bifurcation.png, fig4_bifurcation.png, fig5_time_histories.png (+ .json)")
     return 0
 
 
@@ -94,7 +94,7 @@ def register(sub) -> None:
     speed, thickness = spec_number("speed_mpm"), spec_number("thickness_mm")
     duration = Number(0.0, 3600.0, low_open=True, unit="s")
 
-    sp = sub.add_parser("chart", help="stability lobes over speed x thickness (PNG + JSON)")
+    sp = sub.add_parser("chart")
     add_parameter_flags(sp, flags=("thickness_mm", "hold"), ignores=("speed_mpm",))
     sp.add_argument("--out", type=OutputPath((".png",)), required=True, help="PNG file (JSON beside it)")
     sp.add_argument("--n", type=Number(2, 2000, integer=True), default=200, help="grid points per axis (default 200)")
@@ -108,7 +108,7 @@ def register(sub) -> None:
                     help="draws from the fit for --fit (default 50)")
     sp.set_defaults(func=cmd_chart)
 
-    sp = sub.add_parser("bifurcation", help="amplitude vs thickness: simulation and normal form (PNG + JSON)")
+    sp = sub.add_parser("bifurcation")
     add_parameter_flags(sp, flags=("speed_mpm", "hold"), ignores=("thickness_mm",))
     sp.add_argument("--out", type=OutputPath((".png",)), required=True, help="PNG file (JSON beside it)")
     sp.add_argument("--n", type=Number(2, 500, integer=True), default=29, help="thicknesses simulated (default 29)")
@@ -118,7 +118,7 @@ def register(sub) -> None:
                     help="simulated time per run [s] (default 60)")
     sp.set_defaults(func=cmd_bifurcation)
 
-    sp = sub.add_parser("report", help="the paper's Figs. 3-5 and the chart (PNG + JSON) into a folder")
+    sp = sub.add_parser("report")
     add_parameter_flags(sp, flags=("thickness_mm", "hold"), ignores=("speed_mpm",))
     sp.add_argument("--out", type=OutputPath(folder=True), required=True, help="output folder (made if missing)")
     sp.add_argument("--n", type=Number(2, 500, integer=True), default=29,

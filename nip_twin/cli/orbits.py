@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 
+from ..atomic import save_figure
 from ..params import ParameterError
 from .args import (Number, OutputPath, add_json_flag, add_parameter_flags, add_range_flag,
                    check_range_pair, load_parameters, spec_number)
@@ -76,8 +77,10 @@ def _plot(branch, hopf, path) -> None:
     ax.set_title(f"periodic orbits from the Hopf point ({hopf.kind})", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        save_figure(fig, path)
+    finally:
+        plt.close(fig)
 
 
 def cmd_orbits(args) -> int:
@@ -112,7 +115,7 @@ def cmd_orbits(args) -> int:
 
 def register(sub) -> None:
     thickness, speed = spec_number("thickness_mm"), spec_number("speed_mpm")
-    sp = sub.add_parser("orbits", help="periodic orbits (limit cycles) from a Hopf point: stable, unstable, folds")
+    sp = sub.add_parser("orbits")
     add_parameter_flags(sp)
     sp.add_argument("--near-mm", dest="near_mm", type=thickness,
                     help="branch in thickness from the crossing nearest this [mm] (default: --thickness-mm)")

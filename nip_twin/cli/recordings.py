@@ -149,7 +149,10 @@ def cmd_bag_info(args) -> int:
     """Topics, types, message counts, offered QoS and problems of a recording."""
     from ..bags import BagReader
 
-    info = BagReader(args.path).info()
+    reader = BagReader(args.path)
+    info = reader.info()
+    info["complete"], why = completeness(reader, info)
+    info["incomplete_because"] = why
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
@@ -159,9 +162,32 @@ def cmd_bag_info(args) -> int:
         qos = ", ".join(f"{q.get('reliability', '?')}/{q.get('durability', '?')}" for q in t["offered_qos"])
         print(f"  {name:32s} {t['msgtype']:40s} {t['count']:8d} messages"
               + (f"  (QoS {qos})" if qos else ""))
+    for w in why:
+        print(f"incomplete: {w}")
     for p in info["problems"]:
         print(f"problem: {p}")
     return 0
+
+
+def completeness(reader, info: dict) -> tuple[bool, list[str]]:
+    """Whether a recording read is a complete bag, and why not: a metadata.yaml (closed by
+    its writer), no problem while reading (a truncated or damaged .mcap), and as many
+    messages of each topic as metadata.yaml states (an .mcap cut short or swapped keeps its
+    metadata.yaml)."""
+    why = []
+    if not reader.complete:
+        why.append("no metadata.yaml: the recording was not closed" if reader.path.is_dir()
+                   else "a bare .mcap file (no metadata.yaml)")
+    if info["problems"]:
+        why.append(f"{len(info['problems'])} problem(s) while reading (below)")
+    meta = (reader.metadata or {}).get("rosbag2_bagfile_information", {})
+    stated = {t.get("topic_metadata", {}).get("name"): t.get("message_count")
+              for t in meta.get("topics_with_message_count") or [] if isinstance(t, dict)}
+    for name, count in sorted(stated.items()):
+        got = info["topics"].get(name, {}).get("count", 0)
+        if isinstance(count, int) and count != got:
+            why.append(f"{name}: {got} messages read, metadata.yaml states {count}")
+    return not why, why
 
 
 def cmd_bag_recover(args) -> int:
@@ -216,7 +242,7 @@ class _CompareArg(InputPath):
 def register(sub) -> None:
     bag_path = InputPath("any")
 
-    sp = sub.add_parser("replay", help="replay a recording (bag) against the twin: residuals, regime")
+    sp = sub.add_parser("replay")
     sp.add_argument("path", nargs="+", type=bag_path,
                     help="rosbag2 directory (MCAP) or .mcap file (several with --table)")
     sp.add_argument("--table", action="store_true",
@@ -234,13 +260,13 @@ def register(sub) -> None:
     add_selection_flags(sp)
     sp.set_defaults(func=cmd_replay)
 
-    sp = sub.add_parser("inspect", help="what is in a recording: topics, rates, numeric fields, a suggested selection")
+    sp = sub.add_parser("inspect")
     sp.add_argument("path", type=bag_path, help="rosbag2 directory (MCAP) or .mcap file")
     add_range_flag(sp, "--band-hz", Number(0.0, 1e5, low_open=True, unit="Hz"), "the nip-mode band (default 20 300 Hz)")
     add_json_flag(sp)
     sp.set_defaults(func=cmd_inspect)
 
-    bag = sub.add_parser("bag", help="recordings: info, recovery").add_subparsers(dest="bag_command",
+    bag = sub.add_parser("bag").add_subparsers(dest="bag_command",
                                                                                   required=True)
     sp = bag.add_parser("info", help="topics, types, counts, QoS and problems of a recording")
     sp.add_argument("path", type=bag_path, help="rosbag2 directory (MCAP) or .mcap file")
