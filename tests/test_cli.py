@@ -63,7 +63,7 @@ def test_simulate_writes_columns(tmp_path, fmt):
     (["simulate", "--duration-s", "1", "--out", "x.npz", "--dt-s", "0"], "argument --dt-s: 0 is out of range"),
     (["calibration", "--set", "speed_mpm=600"], "--set speed_mpm: this sub-command does not use it"),
     (["stability", "--thickness-mm", "0.05", "--speed-mpm", "480"], None),
-    (["normal-form", "--near-mm", "40"], "no crossing (Hopf point) found near s = 40 mm"),
+    (["normal-form", "--near-mm", "40"], "--near-mm 40: no crossing (Hopf point) in [20, 50] mm"),
 ])
 def test_bad_input_exits_2_with_a_clear_message(tmp_path, args, needle):
     r = run(*args, check=False)
@@ -124,11 +124,21 @@ def test_predict_prints_the_monitors_prediction():
     out = json.loads(run("predict", "--speed-mpm", "490", "--json").stdout)
     assert out["stable"] is True and out["cycle_kind"] == "subcritical" and out["cycle_extrapolated"] is False
     assert out["cycle_source"] == "orbit" and out["cycle_orbit_stable"] is False
-    assert abs(out["cycle_amplitude_x1_m"] - 1.1389e-4) < 3e-7          # the threshold orbit
-    assert abs(out["stable_cycle_amplitude_x1_m"] - 1.3286e-4) < 3e-7   # the coexisting stable cycle
+    # Regression values, not an outside reference: the orbits of the project's own harmonic
+    # balance as docs/analysis.md ("The monitor's prediction from the orbits") states them from
+    # `nip-twin predict --speed-mpm 490 --json`: x1 113.89 µm (threshold orbit of the 1.1171 mm
+    # branch) and 132.86 µm (the coexisting stable orbit of the 1.2378 mm branch), printed to
+    # 0.01 µm; so within half that last digit. (Their accuracy against simulation: the table
+    # there, at 480 m/min, agrees to 1.2e-4 relative.)
+    assert abs(out["cycle_amplitude_x1_m"] - 113.89e-6) <= 0.005e-6          # the threshold orbit
+    assert abs(out["stable_cycle_amplitude_x1_m"] - 132.86e-6) <= 0.005e-6   # the coexisting stable cycle
     assert [o["stable"] for o in out["orbits"]] == [False, True]
-    text = run("predict", "--speed-mpm", "480").stdout
-    assert "cycle_kind: supercritical" in text and "stable: False" in text
+    text = run("predict", "--speed-mpm", "480").stdout.splitlines()
+    # the human form: one quantity per line, in the user's units
+    assert "cycle kind: supercritical" in [" ".join(t.split()) for t in text]
+    assert "linearly stable: no" in [" ".join(t.split()) for t in text]
+    assert [" ".join(t.split()) for t in text if t.startswith("speed:")] == ["speed: 480 m/min"]
+    assert not any("e-0" in t or "_m:" in t or "{" in t for t in text), text
     r = run("predict", "--speed-mpm", "-5", check=False)
     assert r.returncode == 2 and "argument --speed-mpm: -5 is out of range" in r.stderr
 

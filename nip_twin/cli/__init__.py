@@ -115,7 +115,8 @@ def _user_error_types() -> tuple[type, ...]:
     imported cannot have been raised)."""
     kinds = [ParameterError, ValueError, OutputError]
     for module, name in (("nip_twin.bags.errors", "BagError"),
-                         ("nip_twin.analysis.normal_form", "HopfPointNotFound")):
+                         ("nip_twin.analysis.normal_form", "HopfPointNotFound"),
+                         ("nip_twin.analysis.roots", "NotConvergedError")):
         cls = getattr(sys.modules.get(module), name, None)
         if cls is not None:
             kinds.append(cls)

@@ -10,6 +10,7 @@ from ..atomic import output_file
 from ..params import NipParameters, ParameterError
 from .args import (Number, OutputPath, add_json_flag, add_parameter_flags, add_range_flag,
                    check_range_pair, load_parameters, spec_number)
+from .output import AMPLITUDE, dumps, human, number, print_human
 
 PAPER_SPEEDS_MPM = (480.0, 490.0, 510.0, 520.0, 540.0)
 CALIBRATION_THICKNESSES_MM = (0.9, 1.0, 1.1)
@@ -26,7 +27,7 @@ def cmd_params(args) -> int:
     p = load_parameters(args)
     out = {"parameters": p.to_mapping(), "derived": p.derived()}
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out))
         return 0
     for section, values in out.items():
         print(f"[{section}]")
@@ -67,10 +68,14 @@ def cmd_simulate(args) -> int:
         else:
             np.savetxt(tmp, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols),
                        comments="", fmt=["%.6f"] + ["%.10e"] * 6 + ["%d"])
-    amp = float(np.max(np.abs(s.x1[s.t >= s.t[-1] - min(1.0, s.t[-1] / 2)])))
-    print(f"wrote {out}: {len(s.t)} samples at {1.0 / (every * dt):g} Hz over {s.t[-1]:g} s at "
-          f"{p.speed_mps * 60:g} m/min, s = {p.thickness_m * 1e3:g} mm; max |x1| over the last second "
-          f"{amp:.4g} m; contact lost in {int(s.contact_lost.sum())} samples")
+    tail = s.x1[s.t >= s.t[-1] - min(1.0, s.t[-1] / 2)]
+    amp = 0.5 * float(np.ptp(tail))          # the amplitude measure of every output
+    print(f"wrote {out}: {len(s.t)} samples at {number(1.0 / (every * dt))} Hz over {number(s.t[-1])} s")
+    print(f"speed: {number(p.speed_mps * 60)} m/min")
+    print(f"cover thickness: {number(p.thickness_m * 1e3)} mm")
+    print(f"amplitude of x1 over the last {number(min(1.0, s.t[-1] / 2))} s: {number(amp * 1e6)} µm "
+          "(half peak-to-peak)")
+    print(f"contact lost: {int(s.contact_lost.sum())} of {len(s.t)} samples")
     return 0
 
 
@@ -97,7 +102,7 @@ def cmd_calibration(args) -> int:
     p = load_parameters(args)
     rows = calibration_table(p)
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(dumps(rows))
         return 0
     print(f"Rightmost characteristic root Re λ [1/s] / frequency [Hz]; hold = {p.hold}, "
           f"N0 = {p.static_force_N / 1e3:.1f} kN at {p.thickness_m * 1e3:g} mm")
@@ -118,6 +123,73 @@ def _normal_form_dict(hp) -> dict:
     return out
 
 
+#: Most Chebyshev nodes a command's rightmost-root computations may need here: the
+#: eigenproblem is 4N x 4N (N = 400: a few seconds; 954 at 30 m/min: minutes per point).
+ROOT_NODES_BUDGET = 400
+
+
+def _nodes_needed(p) -> int:
+    from ..analysis.roots import nodes_required, spectral_bound
+    from ..model import first_order_system
+
+    a0, a1 = first_order_system(p)
+    return nodes_required(spectral_bound(a0, a1, p.delay_s, 0.0), p.delay_s)
+
+
+def check_root_budget(p, flag: str = "--speed-mpm", given_mpm: float | None = None) -> None:
+    """Refuse, in one line and at once, a speed whose delay τ = L/v is too long for the
+    spectral rightmost roots (nip_twin.analysis.roots: N grows with |λ| τ) within
+    :data:`ROOT_NODES_BUDGET`; names the lowest speed that fits (bisection on the speed).
+
+    ``p``: the parameters at the slowest speed the command computes; ``given_mpm``: the
+    user's value of ``flag`` where that slowest speed is a fixed fraction of it (a search
+    down to 85 % of it), so the lowest value of ``flag`` that fits is scaled alike."""
+    n = _nodes_needed(p)
+    if n <= ROOT_NODES_BUDGET:
+        return
+    v = p.speed_mps * 60
+    given = v if given_mpm is None else given_mpm
+    lowest = math.ceil(lowest_speed_mpm(p) * given / v)
+    searched = "" if given_mpm is None else f" (searched down to {number(v)} m/min)"
+    raise ParameterError(
+        f"{flag} {number(given)}{searched}: the delay τ = {number(p.delay_s)} s at {number(v)} m/min needs {n} "
+        f"Chebyshev nodes for verified rightmost roots (at most {ROOT_NODES_BUDGET} here: minutes per point "
+        f"beyond); this runs from {flag} {lowest} up at these parameters; `nip-twin chart --speed-range-mpm "
+        f"10 {lowest}` draws the stability at lower speeds (closed form)")
+
+
+def lowest_speed_mpm(p) -> float:
+    """The lowest speed [m/min] (at ``p``'s other parameters) whose rightmost roots fit
+    :data:`ROOT_NODES_BUDGET` (N falls with the speed: bisection to 1e-9 of the range)."""
+    spec = spec_number("speed_mpm")
+    lo, hi = spec.low, spec.high
+    if _nodes_needed(p.with_values(speed_mpm=lo)) <= ROOT_NODES_BUDGET:
+        return lo
+    for _ in range(32):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _nodes_needed(p.with_values(speed_mpm=mid)) > ROOT_NODES_BUDGET else (lo, mid)
+    return hi
+
+
+def stepped_outside(p, exc: ParameterError) -> ParameterError:
+    """A parameter refused inside the core's computation at an allowed point (a Newton or
+    finite-difference step past the end of a range): the point and the refusal, in one line."""
+    return ParameterError(f"at {number(p.speed_mps * 60)} m/min, s = {number(p.thickness_m * 1e3)} mm the "
+                          f"computation stepped outside the allowed parameters ({exc}); a point further "
+                          "inside the range works")
+
+
+def _speed_window(p) -> tuple[float, float]:
+    """The stable-speed search range [m/s]: ±15 % of the speed, inside the allowed speeds."""
+    spec = spec_number("speed_mpm")
+    v = p.speed_mps * 60
+    return max(0.85 * v, spec.low) / 60.0, min(1.15 * v, spec.high) / 60.0
+
+
+def _crossings_text(lo_mm, hi_mm, where) -> str:
+    return f"no crossing (Hopf point) in [{number(lo_mm)}, {number(hi_mm)}] mm {where}"
+
+
 def _normal_form_table(args, p) -> int:
     from ..analysis.normal_form import normal_form
     from ..analysis.stability import thickness_crossings
@@ -127,15 +199,20 @@ def _normal_form_table(args, p) -> int:
     speeds = [p.speed_mps * 60] if args.speed_mpm is not None else list(PAPER_SPEEDS_MPM)
     for v in speeds:
         q = p.with_values(speed_mpm=v)
+        check_root_budget(q)
         for c in thickness_crossings(q, lo * 1e-3, hi * 1e-3):
             d = _normal_form_dict(normal_form(q, c.value))
             d["speed_mps"] = v / 60.0
             rows.append(d)
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(dumps(rows))
+        return 0
+    where = "at " + ", ".join(f"{v:g}" for v in speeds) + " m/min"
+    if not rows:
+        print(_crossings_text(lo, hi, where) + f" (hold {p.hold})")
         return 0
     print(f"Hopf points for s in [{lo:g}, {hi:g}] mm (hold {p.hold}); r = amplitude of x1, "
-          "r' = g1 (h − h_c) r + g2 r³")
+          "r' = g1 (h − h_c) r + g2 r³ with h = 1/s")
     print("| speed [m/min] | s_c [mm] | f_c [Hz] | g1 [(1/s) m] | g2 [1/(s m²)] | kind | unstable side |")
     print("|---|---|---|---|---|---|---|")
     for d in rows:
@@ -144,57 +221,113 @@ def _normal_form_table(args, p) -> int:
     return 0
 
 
-def cmd_normal_form(args) -> int:
-    from ..analysis.normal_form import normal_form
+def _print_hopf_point(d: dict) -> None:
+    """A Hopf point and its normal form, one quantity per line in the user's units."""
+    print(f"speed:                      {number(d['speed_mps'] * 60)} m/min")
+    print(f"critical thickness s_c:     {d['critical_thickness_m'] * 1e3:.5f} mm")
+    print(f"chatter frequency f_c:      {number(d['chatter_frequency_Hz'])} Hz")
+    print(f"kind:                       {d['kind']} (unstable on the {d['unstable_side']} side)")
+    print(f"hold:                       {d['hold']}")
+    print("normal form r' = g1 (h − h_c) r + g2 r³, θ' = ω_c + g4 r² (r: amplitude of x1 [m], h = 1/s):")
+    print(f"  g1 = Re dλ/dh:            {number(d['g1'], 5)} (1/s)·m")
+    print(f"  g2 = Re c1:               {number(d['g2'], 5)} 1/(s·m²)")
+    print(f"  g4 = Im c1:               {number(d['g4'], 5)} 1/(s·m²) (the cycle's frequency shift with amplitude)")
+    print(f"  amplitude of x1:          {number(d['amplitude_x1_coefficient_m'] * 1e6)} µm × sqrt(|h − h_c| [1/m]) "
+          "(half peak-to-peak)")
+    print(f"ratio |x1 − x2| / |x1|:     {number(d['ratio_y_to_x1'])}")
+    print(f"ratio |x2| / |x1|:          {number(d['ratio_x2_to_x1'])}")
+    print(f"force per x1:               {number(d['force_per_x1_N_per_m'] * 1e-6)} N/µm")
+    print(f"residual of the crossing:   {d['residual']:.1e}")
 
+
+def _hopf_point_near(p, near_m, flag: str):
+    """The Hopf point nearest ``near_m`` [m], or a one-line reason naming the crossings there."""
+    from ..analysis.normal_form import HopfPointNotFound, normal_form
+    from ..analysis.stability import thickness_crossings
+
+    spec = spec_number("thickness_mm")
+    try:
+        return normal_form(p, near_m)
+    except HopfPointNotFound:
+        lo, hi = max(0.5 * near_m * 1e3, spec.low), min(1.5 * near_m * 1e3, spec.high)
+        cross = thickness_crossings(p, lo * 1e-3, hi * 1e-3)
+        where = f"at {number(p.speed_mps * 60)} m/min"
+        if not cross:
+            raise ParameterError(f"{flag} {number(near_m * 1e3)}: " + _crossings_text(lo, hi, where)) from None
+        near = sorted(cross, key=lambda c: abs(c.value - near_m))[:3]
+        raise ParameterError(
+            f"{flag} {number(near_m * 1e3)}: the search from there found no crossing (Hopf point); the nearest "
+            f"crossings {where}: " + ", ".join(f"{c.value * 1e3:.5f} mm" for c in near)
+            + f" (give one of them to {flag})") from None
+
+
+def cmd_normal_form(args) -> int:
     p = load_parameters(args)
+    if args.thickness_mm is not None and (args.near_mm is not None or args.range_mm):
+        raise ParameterError("--thickness-mm with --near-mm/--range-mm: the Hopf point's thickness is "
+                             "found, not set; give --near-mm (or --thickness-mm alone: the crossing nearest it)")
     if args.range_mm:
         if args.near_mm is not None:
             raise ParameterError("--near-mm and --range-mm: give one of them")
         return _normal_form_table(args, p)
+    check_root_budget(p)
     near = (args.near_mm if args.near_mm is not None else p.thickness_m * 1e3) * 1e-3
-    out = _normal_form_dict(normal_form(p, near))
+    flag = "--near-mm" if args.near_mm is not None else "--thickness-mm"
+    out = _normal_form_dict(_hopf_point_near(p, near, flag))
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out))
     else:
-        _print_mapping(out)
+        _print_hopf_point(out)
     return 0
+
+
+#: Crossings listed one per line by `stability` (more: the nearest ones and a count).
+MAX_CROSSINGS_LISTED = 12
 
 
 def cmd_stability(args) -> int:
     from ..analysis.stability import assess
-    from .args import _BY_NAME
 
     p = load_parameters(args)
-    spec = _BY_NAME["thickness_mm"]
+    spec = spec_number("thickness_mm")
     if args.range_mm:
         lo, hi = check_range_pair("--range-mm", args.range_mm)
-    else:   # 0.5 s .. 1.5 s, inside the allowed thicknesses
+    else:   # half to one and a half times the thickness, inside the allowed thicknesses
         s_mm = p.thickness_m * 1e3
         lo, hi = max(0.5 * s_mm, spec.low), min(1.5 * s_mm, spec.high)
-    a = assess(p, thickness_range_m=(lo * 1e-3, hi * 1e-3))
+    check_root_budget(p)
+    vlo, vhi = _speed_window(p)
+    if _nodes_needed(p.with_values(speed_mpm=vlo * 60)) > ROOT_NODES_BUDGET:
+        vlo = lowest_speed_mpm(p) / 60.0      # the search starts where the roots fit (shown as its bound)
+    a = assess(p, thickness_range_m=(lo * 1e-3, hi * 1e-3), speed_range_mps=(vlo, vhi))
     out = a.as_dict()
     out["speed_mps"] = p.speed_mps
     out["thickness_m"] = p.thickness_m
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out))
         return 0
     lam = complex(a.rightmost_root_real_per_s, a.rightmost_root_imag_rad_per_s)
-    print(f"{p.speed_mps * 60:g} m/min, s = {p.thickness_m * 1e3:g} mm (hold {p.hold}): "
-          f"{'STABLE' if a.stable else 'UNSTABLE'}, rightmost root {lam.real:+.4f} {lam.imag:+.3f}i 1/s "
-          f"({a.rightmost_root_frequency_Hz:.2f} Hz), residual {a.rightmost_residual:.1e}")
-    print(f"crossings in thickness [{lo:g}, {hi:g}] mm:")
-    for c in a.thickness_crossings:
-        side = "thinner unstable" if c["direction"] < 0 else "thicker unstable"
-        print(f"  s_c = {c['value'] * 1e3:.5f} mm at {c['frequency_Hz']:.3f} Hz ({side} next to it)")
-    vlo, vhi = a.speed_search_range_mps
+    print(f"operating point: {number(p.speed_mps * 60)} m/min, s = {number(p.thickness_m * 1e3)} mm (hold {p.hold})")
+    print(f"linear stability: {'STABLE' if a.stable else 'UNSTABLE'}")
+    print(f"rightmost root: {lam.real:+.4f} {lam.imag:+.3f}i 1/s ({number(a.rightmost_root_frequency_Hz)} Hz), "
+          f"residual {a.rightmost_residual:.1e}")
+    cross = sorted(a.thickness_crossings, key=lambda c: abs(c["value"] - p.thickness_m))
+    shown = sorted(cross[:MAX_CROSSINGS_LISTED], key=lambda c: c["value"])
+    print(f"critical thicknesses in [{number(lo)}, {number(hi)}] mm: {len(cross) or 'none'}"
+          + (f" (the {len(shown)} nearest {number(p.thickness_m * 1e3)} mm below; all with --json)"
+             if len(cross) > len(shown) else ""))
+    for c in shown:
+        side = "thinner" if c["direction"] < 0 else "thicker"
+        print(f"  s_c = {c['value'] * 1e3:.5f} mm at {number(c['frequency_Hz'])} Hz: unstable on its {side} side")
 
     def end(x, bound):
         return f"{x * 60:.1f}" + (" (search bound)" if abs(x - bound) <= 1e-12 * bound else "")
 
     print(f"stable speed windows in [{vlo * 60:.1f}, {vhi * 60:.1f}] m/min: "
           + (", ".join(f"{end(w[0], vlo)} - {end(w[1], vhi)}" for w in a.stable_speed_windows_mps) or "none"))
-    print(f"nearest stable speed: {a.nearest_stable_speed_mps * 60:.1f} m/min")
+    nearest = a.nearest_stable_speed_mps
+    print("nearest stable speed: " + (f"{nearest * 60:.1f} m/min" if math.isfinite(nearest)
+                                       else f"none in [{vlo * 60:.1f}, {vhi * 60:.1f}] m/min"))
     return 0
 
 
@@ -203,34 +336,66 @@ def cmd_check_normal_form(args) -> int:
     from .figures import progress_bar
 
     p = load_parameters(args)
+    check_root_budget(p)
     with progress_bar(len(args.distances), "distances") as bar:
         out = check_normal_form(p, args.near_mm * 1e-3, tuple(args.distances), progress=bar.update)
     if args.json:
-        print(json.dumps(out, indent=2, default=float))
+        print(dumps(out))
         return 0
     hp = out["hopf_point"]
-    print(f"{p.speed_mps * 60:g} m/min, s_c = {hp['critical_thickness_m'] * 1e3:.5f} mm, {hp['kind']}")
-    print("| distance from h_c | s [mm] | normal form x1 [m] | simulation x1 [m] | error |")
+    print(f"{p.speed_mps * 60:g} m/min, s_c = {hp['critical_thickness_m'] * 1e3:.5f} mm, {hp['kind']}; "
+          f"x1: {AMPLITUDE}")
+    print("| distance from h_c | s [mm] | normal form x1 [µm] | simulation x1 [µm] | error |")
     print("|---|---|---|---|---|")
     for r in out["rows"]:
-        print(f"| {r['distance'] * 100:g} % | {r['thickness_m'] * 1e3:.5f} | {r['predicted_x1_m']:.4e} | "
-              f"{r['simulated_x1_m']:.4e} | {r['relative_error'] * 100:+.1f} % |")
+        print(f"| {r['distance'] * 100:g} % | {r['thickness_m'] * 1e3:.5f} | {number(r['predicted_x1_m'] * 1e6)} | "
+              f"{number(r['simulated_x1_m'] * 1e6)} | {r['relative_error'] * 100:+.1f} % |")
     return 0
 
 
-def cmd_predict(args) -> int:
-    """The monitor's prediction at an operating point (nip_twin.monitor.predict)."""
-    from ..monitor import predict
+def _print_orbit(o: dict, indent: str = "  ") -> None:
+    print(f"{indent}from the crossing at {number(o['crossing_m'] * 1e3, 5)} mm ({o['kind']}): "
+          + ", ".join(f"{n} {t}" for n, t in (human(k, v) for k, v in o.items()
+                                              if k not in ("crossing_m", "kind") and not isinstance(v, str))))
 
-    out = predict(load_parameters(args)).as_dict()
+
+_PREDICT_LABELS = {"stable": "linearly stable", "growth_rate_per_s": "growth rate of the rightmost root",
+                   "angular_frequency_rad_per_s": "frequency of the rightmost root",
+                   "critical_thickness_m": "nearest critical thickness",
+                   "chatter_frequency_Hz": "chatter frequency there", "thickness_m": "cover thickness"}
+
+
+def cmd_predict(args) -> int:
+    """The monitor's prediction at an operating point (nip_twin.prediction.predict)."""
+    from ..analysis.normal_form import HopfPointNotFound
+    from ..prediction import predict
+
+    p = load_parameters(args)
+    spec = spec_number("speed_mpm")
+    v = p.speed_mps * 60
+    if 1.15 * v > spec.high:
+        raise ParameterError(f"--speed-mpm {number(v)}: predict searches the stable speeds within ±15 % "
+                             f"(up to {number(1.15 * v)} m/min), beyond the allowed {spec.high:g} m/min: "
+                             f"at most {number(spec.high / 1.15)} m/min here (`nip-twin stability` searches "
+                             "a range cut at the allowed speeds)")
+    check_root_budget(p.with_values(speed_mpm=max(0.85 * v, spec.low)), given_mpm=v)
+    try:
+        out = predict(p).as_dict()
+    except HopfPointNotFound as exc:
+        raise ParameterError(f"{str(exc).split(';')[0]}: no prediction of the limit cycle at these parameters; "
+                             "`nip-twin stability` lists the crossings") from None
+    except ParameterError as exc:
+        raise stepped_outside(p, exc) from None
     if args.json:
-        print(json.dumps(out, indent=2))
-    else:
-        for k, v in out.items():
-            if isinstance(v, tuple):     # orbits at the point, branches tried: one per line
-                print(f"{k}:" + "".join(f"\n  {item}" for item in v))
-            else:
-                print(f"{k}: {v}")
+        print(dumps(out))
+        return 0
+    lists = {k: v for k, v in out.items() if isinstance(v, (tuple, list))}
+    print_human({k: v for k, v in out.items() if k not in lists}, labels=_PREDICT_LABELS)
+    for k, items in lists.items():      # orbits at the point, branches tried: one per line
+        print(f"{k.replace('_', ' ')}:" + ("" if items else " none"))
+        for item in items:
+            _print_orbit(item) if isinstance(item, dict) else print(f"  {item}")
+    print(f"({AMPLITUDE} over the period)")
     return 0
 
 
@@ -250,7 +415,7 @@ def register(sub) -> None:
                     default=1e-6, help="initial displacement of roll 1 (constant past) [m], default 1e-6; "
                     "|kick| < the thickness")
     sp.add_argument("--dt-s", dest="dt_s", type=Number(1e-7, 1e-3, unit="s"),
-                    help="integration step [s] (default 1e-4; at most a quarter of the delay)")
+                    help="integration step [s] (default 1e-4, allowed 1e-7 .. 1e-3)")
     sp.add_argument("--sample-rate-hz", dest="sample_rate_hz", type=Number(0.0, 1e7, low_open=True, unit="Hz"),
                     default=1000.0, help="output sample rate [Hz]: 1/dt divided by a whole number, default 1000")
     sp.add_argument("--out", type=OutputPath((".npz", ".csv")), required=True,
@@ -272,7 +437,7 @@ def register(sub) -> None:
     sp.set_defaults(func=cmd_normal_form)
 
     sp = sub.add_parser("check-normal-form")
-    add_parameter_flags(sp)
+    add_parameter_flags(sp, flags=("speed_mpm", "hold"), ignores=("thickness_mm",))
     sp.add_argument("--near-mm", dest="near_mm", type=thickness, required=True, help="crossing nearest this [mm]")
     sp.add_argument("--distances", type=Number(0.0, 0.5, low_open=True), nargs="+", default=[0.01, 0.02, 0.05],
                     help="relative distances (h − h_c)/h_c on the cycle's side, in (0, 0.5]")
@@ -282,7 +447,8 @@ def register(sub) -> None:
     sp = sub.add_parser("stability")
     add_parameter_flags(sp)
     add_range_flag(sp, "--range-mm", thickness,
-                   "thickness range searched for crossings [mm] (default 0.5 s .. 1.5 s)")
+                   "thickness range searched for crossings [mm] (default: half to one and a half times "
+                   "--thickness-mm)")
     add_json_flag(sp)
     sp.set_defaults(func=cmd_stability)
 

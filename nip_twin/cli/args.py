@@ -276,6 +276,9 @@ def load_parameters(args) -> NipParameters:
     for name in _OPERATING_POINT:
         value = getattr(args, name, None)
         if value is not None:
+            if name in changes:
+                flag = "--" + name.replace("_", "-")
+                raise ParameterError(f"--set {name}={changes[name]} and {flag} {value}: give one of them")
             changes[name] = value
     return p.with_values(**changes) if changes else p
 

@@ -36,6 +36,8 @@ def cmd_chart(args) -> int:
     from .. import plots
     from ..fit.result import sample_params
 
+    if args.fit_samples is not None and not args.fit:
+        raise ParameterError("--fit-samples goes with --fit (draws from a saved fit)")
     saved = _saved_fit(args.fit) if args.fit else None
     p = load_parameters(args)
     if saved and not args.config:    # the fitted plant; --set and the flags still apply
@@ -47,7 +49,7 @@ def cmd_chart(args) -> int:
     draws = None
     if saved:
         at = p.replace(**{n: saved["fitted"][n] for n in saved["free"]})
-        draws = sample_params(saved["free"], saved["u"], saved["covariance"], at, args.fit_samples)
+        draws = sample_params(saved["free"], saved["u"], saved["covariance"], at, args.fit_samples or 50)
     with progress_bar(args.n, "chart rows") as bar, output_files(args.out, args.out.with_suffix(".json")) as tmp:
         data = plots.chart_figure(p, tmp[0], speeds, thicknesses, n=args.n, progress=bar.update, draws=draws)
         plots.write_json(tmp[1], data)
@@ -104,7 +106,7 @@ def register(sub) -> None:
                    "thickness axis [mm] (default 0.7 1.4)", default=[0.7, 1.4])
     sp.add_argument("--fit", type=InputPath("file"), help="a saved fit (nip-twin fit's OUT.fit.json): the fitted "
                     "plant's chart with its uncertain boundary (5 %% / 95 %% of the draws unstable)")
-    sp.add_argument("--fit-samples", dest="fit_samples", type=Number(2, 1000, integer=True), default=50,
+    sp.add_argument("--fit-samples", dest="fit_samples", type=Number(2, 1000, integer=True),
                     help="draws from the fit for --fit (default 50)")
     sp.set_defaults(func=cmd_chart)
 

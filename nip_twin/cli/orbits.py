@@ -4,12 +4,11 @@ docs/analysis.md "Periodic orbits"), stable and unstable, with its folds."""
 
 from __future__ import annotations
 
-import json
-
 from ..atomic import save_figure
 from ..params import ParameterError
 from .args import (Number, OutputPath, add_json_flag, add_parameter_flags, add_range_flag,
                    check_range_pair, load_parameters, spec_number)
+from .output import AMPLITUDE, dumps, number
 
 
 def _branch(args, p):
@@ -17,12 +16,23 @@ def _branch(args, p):
     from ..analysis.continuation import continue_branch
     from ..analysis.normal_form import HopfPointNotFound, normal_form
     from ..analysis.stability import speed_crossings
+    from .analysis import _hopf_point_near
+
+    from .analysis import check_root_budget
 
     if args.near_mpm is not None:                     # continuation in speed at this thickness
         if args.near_mm is not None or args.range_mm:
             raise ParameterError("--near-mpm (a branch in speed) and --near-mm/--range-mm (in thickness): give one")
+        if args.speed_mpm is not None:
+            raise ParameterError("--near-mpm (a branch in speed) and --speed-mpm: the branch's speeds are found, "
+                                 "not set; give --near-mpm")
+        spec = spec_number("speed_mpm")
         lo, hi = check_range_pair("--range-mpm", args.range_mpm) if args.range_mpm else \
-            (0.85 * args.near_mpm, 1.15 * args.near_mpm)
+            (max(0.85 * args.near_mpm, spec.low), min(1.15 * args.near_mpm, spec.high))
+        if not lo <= args.near_mpm <= hi:
+            raise ParameterError(f"--near-mpm {args.near_mpm:g} is outside --range-mpm {lo:g} {hi:g}: the branch "
+                                 "starts from the crossing nearest --near-mpm inside the range")
+        check_root_budget(p.with_values(speed_mpm=lo), "--near-mpm", given_mpm=args.near_mpm)
         cross = speed_crossings(p, lo / 60.0, hi / 60.0)
         if not cross:
             raise HopfPointNotFound(f"no crossing in speed in [{lo:g}, {hi:g}] m/min at "
@@ -33,8 +43,12 @@ def _branch(args, p):
                                      max_points=args.points, harmonics=args.harmonics)
     if args.range_mpm:
         raise ParameterError("--range-mpm goes with --near-mpm (a branch in speed)")
+    if args.near_mm is not None and args.thickness_mm is not None:
+        raise ParameterError("--near-mm and --thickness-mm: the branch's thicknesses are found, not set; "
+                             "give --near-mm")
+    check_root_budget(p)
     near = (args.near_mm if args.near_mm is not None else p.thickness_m * 1e3) * 1e-3
-    hopf = normal_form(p, near)
+    hopf = _hopf_point_near(p, near, "--near-mm" if args.near_mm is not None else "--thickness-mm")
     s_c = hopf.critical_thickness_m
     lo, hi = (x * 1e-3 for x in check_range_pair("--range-mm", args.range_mm)) if args.range_mm else \
         (0.7 * s_c, 1.3 * s_c)
@@ -61,8 +75,11 @@ def _plot(branch, hopf, path) -> None:
     for i in range(len(v) - 1):
         ax.plot(v[i:i + 2], a[i:i + 2], "-" if st[i] and st[i + 1] else "--",
                 color="#1f77b4" if st[i] and st[i + 1] else "#d62728", lw=1.5)
-    ax.plot([], [], "-", color="#1f77b4", label="stable orbit")
-    ax.plot([], [], "--", color="#d62728", label="unstable orbit")
+    pair = [bool(st[i] and st[i + 1]) for i in range(len(v) - 1)]
+    if any(pair):
+        ax.plot([], [], "-", color="#1f77b4", label="stable orbit")
+    if not all(pair):
+        ax.plot([], [], "--", color="#d62728", label="unstable orbit")
     if thick:   # the normal form r = sqrt(-g1 (h - h_c) / g2), on its side
         h = 1.0 / branch.values
         r2 = -hopf.g1 * (h - hopf.critical_inverse_thickness_per_m) / hopf.g2
@@ -73,8 +90,10 @@ def _plot(branch, hopf, path) -> None:
     if branch.folds:
         ax.plot([], [], "ko", ms=5, label="fold")
     ax.set_xlabel(f"{'cover thickness' if thick else 'speed'} [{unit}]")
-    ax.set_ylabel("amplitude of x1 [µm]")
-    ax.set_title(f"periodic orbits from the Hopf point ({hopf.kind})", fontsize=9)
+    ax.set_ylabel("amplitude of x1 (half peak-to-peak) [µm]")
+    at = (f"{hopf.speed_mps * 60:g} m/min, s_c = {hopf.critical_thickness_m * 1e3:.4f} mm" if thick
+          else f"s = {hopf.critical_thickness_m * 1e3:g} mm, v_c = {hopf.speed_mps * 60:.1f} m/min")
+    ax.set_title(f"periodic orbits from the {hopf.kind} Hopf point ({at}; hold {hopf.hold})", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     try:
@@ -84,29 +103,38 @@ def _plot(branch, hopf, path) -> None:
 
 
 def cmd_orbits(args) -> int:
+    from .analysis import stepped_outside
+
     p = load_parameters(args)
-    hopf, branch = _branch(args, p)
+    try:
+        hopf, branch = _branch(args, p)
+    except ParameterError as exc:
+        if str(exc).startswith("--"):          # a refusal of the command line itself
+            raise
+        raise stepped_outside(p, exc) from None
     if args.plot:
         _plot(branch, hopf, args.plot)
     if args.json:
-        print(json.dumps(branch.as_dict(), indent=2, default=float))
+        print(dumps(branch.as_dict()))
         return 0
     thick = branch.parameter == "thickness"
     print(f"branch in {branch.parameter} from the {hopf.kind} Hopf point at "
-          + (f"s_c = {hopf.critical_thickness_m * 1e3:.5f} mm, {hopf.speed_mps * 60:g} m/min"
-             if thick else f"{hopf.speed_mps * 60:.4f} m/min, s = {p.thickness_m * 1e3:g} mm")
-          + f" ({hopf.chatter_frequency_Hz:.3f} Hz; hold {p.hold}): {len(branch.orbits)} orbits, "
-          f"stopped: {branch.stop_reason}")
-    print("| s [mm] | speed [m/min] | x1 amplitude [m] | force amplitude [N] | f [Hz] | contact lost [%] "
+          + (f"s_c = {hopf.critical_thickness_m * 1e3:.5f} mm, {number(hopf.speed_mps * 60)} m/min"
+             if thick else f"{hopf.speed_mps * 60:.4f} m/min, s = {number(p.thickness_m * 1e3)} mm")
+          + f" ({number(hopf.chatter_frequency_Hz)} Hz; hold {p.hold})")
+    print(f"orbits: {len(branch.orbits)}")
+    print(f"stopped: {branch.stop_reason}")
+    print(f"({AMPLITUDE} over the period)")
+    print("| s [mm] | speed [m/min] | x1 amplitude [µm] | force amplitude [kN] | f [Hz] | contact lost [%] "
           "| max Floquet |μ| | stable |")
     print("|---|---|---|---|---|---|---|---|")
     for r in branch.table():
-        print(f"| {r['thickness_m'] * 1e3:.5f} | {r['speed_mps'] * 60:.3f} | {r['amplitude_x1_m']:.4e} | "
-              f"{r['amplitude_force_N']:.4g} | {r['frequency_Hz']:.3f} | {100 * r['contact_loss_fraction']:.1f} | "
-              f"{r['max_multiplier']:.5f} | {'yes' if r['stable'] else 'no'} |")
+        print(f"| {r['thickness_m'] * 1e3:.5f} | {r['speed_mps'] * 60:.3f} | {number(r['amplitude_x1_m'] * 1e6)} | "
+              f"{number(r['amplitude_force_N'] / 1e3)} | {number(r['frequency_Hz'])} | "
+              f"{100 * r['contact_loss_fraction']:.1f} | {r['max_multiplier']:.5f} | {'yes' if r['stable'] else 'no'} |")
     for f in branch.folds:
-        where = f"{f.value * 1e3:.6f} mm" if thick else f"{f.value * 60:.4f} m/min"
-        print(f"fold at {where}: x1 amplitude {f.orbit.amplitude_x1_m:.4e} m, contact lost "
+        where = f"{f.value * 1e3:.5f} mm" if thick else f"{f.value * 60:.4f} m/min"
+        print(f"fold at {where}: x1 amplitude {number(f.orbit.amplitude_x1_m * 1e6)} µm, contact lost "
               f"{100 * f.orbit.contact_loss_fraction:.1f} % of the period")
     if args.plot:
         print(f"wrote {args.plot}")

@@ -48,9 +48,13 @@ def selection_from_args(args):
 
     given = {k: getattr(args, k) for k in _SELECTION if getattr(args, k, None) is not None}
     if not (given.keys() & {"signal", "x1", "force"}):
+        if "x2" in given:
+            raise ParameterError("--x2 goes with --x1 (roll 1's signal: the replay analyses x1 - x2)")
         if given:
-            raise ParameterError(f"--{sorted(given)[0].replace('_', '-')} needs a signal: --signal, --x1 or --force "
-                                 "(without any, the signals are chosen by type)")
+            flags = ", ".join("--" + k.replace("_", "-").replace("-Hz", "-hz") for k in sorted(given))
+            raise ParameterError(f"{flags}: {'it selects' if len(given) == 1 else 'they select'} nothing without "
+                                 "a signal: give --signal, --x1 or --force too (without any of them the "
+                                 "signals are chosen by type)")
         return None
     for k in ("sign", "force_sign"):
         if k in given:
