@@ -31,12 +31,17 @@ def chart_figure(params: NipParameters, out: Path, speeds_mpm=(450.0, 570.0), th
     ``draws``: parameter sets sampled from a fit's distribution (nip_twin.fit): the fraction
     of them unstable at each point is drawn as the uncertain boundary (dashed: 5 % and 95 %
     unstable) and returned as ``unstable_probability``."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     v = np.linspace(*speeds_mpm, n)
     s = np.linspace(*thickness_mm, n)
     counts = stability_chart(params, v / 60, s * 1e-3, progress=progress)
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+    fig, ax = plt.subplots(figsize=(7, 4.8), dpi=120)
     ax.contourf(v, s, (counts == 0).astype(float), levels=[-0.5, 0.5, 1.5], colors=["#f4b6b6", "#cfe8cf"])
     ax.contour(v, s, (counts == 0).astype(float), levels=[0.5], colors="k", linewidths=0.7)
+    handles = [Patch(color="#cfe8cf", label="stable"), Patch(color="#f4b6b6", label="unstable"),
+               Line2D([], [], color="k", lw=0.7, label="boundary (grid)")]
     prob = None
     if draws:
         from .fit.predict import unstable_fraction
@@ -44,14 +49,28 @@ def chart_figure(params: NipParameters, out: Path, speeds_mpm=(450.0, 570.0), th
         prob = unstable_fraction(draws, v / 60, s * 1e-3)
         ax.contour(v, s, prob, levels=[0.05, 0.95], colors=["#1a5e1a", "#8b0000"], linewidths=0.8,
                    linestyles="--")
-    for sp in PAPER_SPEEDS_MPM:
+        handles += [Line2D([], [], color="#1a5e1a", ls="--", lw=0.8, label=f"5 % of {len(draws)} fitted draws unstable"),
+                    Line2D([], [], color="#8b0000", ls="--", lw=0.8, label=f"95 % of {len(draws)} fitted draws unstable")]
+    shown = [sp for sp in PAPER_SPEEDS_MPM if speeds_mpm[0] <= sp <= speeds_mpm[1]]
+    label = {"transform": ax.get_xaxis_transform(), "ha": "center", "va": "top", "fontsize": 7,
+             "bbox": {"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8}}
+    # labels inside the frame at alternating heights; where the speeds are too close on this
+    # axis for a label each (a wide speed range), one label for all
+    apart = np.diff(shown).min() / (speeds_mpm[1] - speeds_mpm[0]) if len(shown) > 1 else 1.0
+    for i, sp in enumerate(shown):
         ax.axvline(sp, color="#335", lw=0.8, ls="--")
-        ax.text(sp, thickness_mm[1], f"{sp:g}", ha="center", va="bottom", fontsize=7)
+        if apart >= 0.04:
+            ax.text(sp, 0.985 - 0.045 * (i % 2), f"{sp:g}", **label)
+    if shown and apart < 0.04:
+        ax.text(np.mean(shown), 0.985, f"{shown[0]:g}-{shown[-1]:g}", **label)
+    if shown:
+        handles.append(Line2D([], [], color="#335", lw=0.8, ls="--", label="the paper's speeds [m/min]"))
     ax.axhline(params.thickness_m * 1e3, color="#777", lw=0.6)
+    handles.append(Line2D([], [], color="#777", lw=0.6, label=f"s = {params.thickness_m * 1e3:g} mm (parameters)"))
     ax.set_xlabel("speed [m/min]")
     ax.set_ylabel("cover thickness s [mm]")
-    ax.set_title(f"Stability chart (green: stable; hold {params.hold})"
-                 + (f"; dashed: 5 % / 95 % of {len(draws)} fitted draws unstable" if draws else ""), fontsize=9)
+    ax.set_title(f"Stability chart (hold {params.hold})", fontsize=9)
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     try:
         save_figure(fig, out)
@@ -62,7 +81,29 @@ def chart_figure(params: NipParameters, out: Path, speeds_mpm=(450.0, 570.0), th
     if prob is not None:
         out["unstable_probability"] = prob.tolist()
         out["draws"] = len(draws)
+    warning = aliasing_warning(params, v)
+    if warning:
+        out["aliasing_warning"] = warning
     return out
+
+
+def aliasing_warning(params: NipParameters, speeds_mpm) -> str:
+    """'' or why the speed grid is too coarse for the lobes: neighbouring lobes (k and k + 1
+    waves of the nip mode per delay, f τ = k with τ = L / v) are Δv ≈ v² / (f L) apart, so a
+    grid step above half of that at the slowest speed draws false islands there."""
+    v = np.asarray(speeds_mpm, dtype=float) / 60.0
+    if v.size < 2:
+        return ""
+    f = params.derived()["nip_mode_frequency_Hz"]
+    step = float(np.max(np.diff(v)))
+    spacing = v.min() ** 2 / (f * params.cover_circumference_m)
+    if step <= 0.5 * spacing:
+        return ""
+    ok = float(np.sqrt(2 * step * f * params.cover_circumference_m))   # slowest speed resolved [m/s]
+    return (f"the speed grid step {step * 60:.3g} m/min is more than half the lobe spacing "
+            f"v²/(f L) = {spacing * 60:.3g} m/min at {v.min() * 60:g} m/min: below about {ok * 60:.0f} m/min "
+            "the chart shows grid aliasing (false islands), not lobes; use a larger --n or a narrower "
+            "--speed-range-mpm")
 
 
 def _draw_diagram(ax, d: Diagram, color, label):

@@ -53,6 +53,8 @@ def cmd_chart(args) -> int:
     with progress_bar(args.n, "chart rows") as bar, output_files(args.out, args.out.with_suffix(".json")) as tmp:
         data = plots.chart_figure(p, tmp[0], speeds, thicknesses, n=args.n, progress=bar.update, draws=draws)
         plots.write_json(tmp[1], data)
+    if data.get("aliasing_warning"):
+        print(f"nip-twin chart: warning: {data['aliasing_warning']}", file=sys.stderr)
     print(f"wrote {args.out} and {Path(args.out).with_suffix('.json')}")
     return 0
 

@@ -93,7 +93,7 @@ def _plot(branch, hopf, path) -> None:
     ax.set_ylabel("amplitude of x1 (half peak-to-peak) [µm]")
     at = (f"{hopf.speed_mps * 60:g} m/min, s_c = {hopf.critical_thickness_m * 1e3:.4f} mm" if thick
           else f"s = {hopf.critical_thickness_m * 1e3:g} mm, v_c = {hopf.speed_mps * 60:.1f} m/min")
-    ax.set_title(f"periodic orbits from the {hopf.kind} Hopf point ({at}; hold {hopf.hold})", fontsize=9)
+    ax.set_title(f"periodic orbits from the {hopf.kind} Hopf point\n{at}, hold {hopf.hold}", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     try:
