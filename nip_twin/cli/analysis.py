@@ -9,7 +9,7 @@ import math
 from ..atomic import output_file
 from ..params import NipParameters, ParameterError
 from .args import (Number, OutputPath, add_json_flag, add_parameter_flags, add_range_flag,
-                   check_range_pair, load_parameters, spec_number)
+                   check_range_pair, load_parameters, require_damping, spec_number)
 from .output import AMPLITUDE, dumps, human, number, print_human
 
 PAPER_SPEEDS_MPM = (480.0, 490.0, 510.0, 520.0, 540.0)
@@ -99,7 +99,7 @@ def calibration_table(p: NipParameters) -> list[dict]:
 
 
 def cmd_calibration(args) -> int:
-    p = load_parameters(args)
+    p = require_damping(load_parameters(args))
     rows = calibration_table(p)
     if args.json:
         print(dumps(rows))
@@ -262,7 +262,7 @@ def _hopf_point_near(p, near_m, flag: str):
 
 
 def cmd_normal_form(args) -> int:
-    p = load_parameters(args)
+    p = require_damping(load_parameters(args))
     if args.thickness_mm is not None and (args.near_mm is not None or args.range_mm):
         raise ParameterError("--thickness-mm with --near-mm/--range-mm: the Hopf point's thickness is "
                              "found, not set; give --near-mm (or --thickness-mm alone: the crossing nearest it)")
@@ -288,7 +288,7 @@ MAX_CROSSINGS_LISTED = 12
 def cmd_stability(args) -> int:
     from ..analysis.stability import assess
 
-    p = load_parameters(args)
+    p = require_damping(load_parameters(args))
     spec = spec_number("thickness_mm")
     if args.range_mm:
         lo, hi = check_range_pair("--range-mm", args.range_mm)
@@ -335,7 +335,7 @@ def cmd_check_normal_form(args) -> int:
     from ..analysis.bifurcation import check_normal_form
     from .figures import progress_bar
 
-    p = load_parameters(args)
+    p = require_damping(load_parameters(args))
     check_root_budget(p)
     with progress_bar(len(args.distances), "distances") as bar:
         out = check_normal_form(p, args.near_mm * 1e-3, tuple(args.distances), progress=bar.update)
@@ -370,7 +370,7 @@ def cmd_predict(args) -> int:
     from ..analysis.normal_form import HopfPointNotFound
     from ..prediction import predict
 
-    p = load_parameters(args)
+    p = require_damping(load_parameters(args))
     spec = spec_number("speed_mpm")
     v = p.speed_mps * 60
     if 1.15 * v > spec.high:

@@ -16,12 +16,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 from pathlib import Path
 
 from ..params import SPECS, NipParameters, ParameterError
 
 __all__ = ["ArgumentParser", "Number", "InputPath", "OutputPath", "SetItem", "TopicName", "spec_number",
-           "add_parameter_flags", "load_parameters", "check_range_pair", "add_range_flag", "add_json_flag"]
+           "add_parameter_flags", "load_parameters", "require_damping", "check_range_pair", "add_range_flag", "add_json_flag"]
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -267,6 +268,11 @@ def load_parameters(args) -> NipParameters:
     """The parameters a sub-command runs with: --config (or the defaults), then --set, then
     the operating-point flags; a --set of a parameter the sub-command ignores is refused."""
     p = NipParameters.from_yaml(args.config) if getattr(args, "config", None) else NipParameters.default()
+    if getattr(args, "config", None):
+        for name in whole_number_values(args.config):
+            print(f"nip-twin: warning: {args.config}: {name} is written as a whole number; read here as "
+                  f"that number, but the nodes (rclpy) refuse an integer for a double parameter: "
+                  f"write it with a decimal point (e.g. 480.0)", file=sys.stderr)
     changes = dict(getattr(args, "set", None) or [])
     ignored = sorted(set(changes) & set(getattr(args, "ignored_parameters", ())))
     if ignored:
@@ -281,6 +287,34 @@ def load_parameters(args) -> NipParameters:
                 raise ParameterError(f"--set {name}={changes[name]} and {flag} {value}: give one of them")
             changes[name] = value
     return p.with_values(**changes) if changes else p
+
+
+_DAMPINGS = ("damping1_Ns_per_m", "damping2_Ns_per_m", "nip_damping_Ns_per_m")
+
+
+def require_damping(p: NipParameters) -> NipParameters:
+    """The linear analysis (the lobes' D-subdivision, nip_twin/analysis/lobes.py) needs a
+    damped nip mode: each damping may be 0, not all three."""
+    if all(getattr(p, n) == 0 for n in _DAMPINGS):
+        raise ParameterError(f"{', '.join(n + ' = 0' for n in _DAMPINGS)}: with no damping at all the nip mode is "
+                             "undamped and the stability analysis (lobes) is not defined; give at least one "
+                             "of them > 0 (simulate runs without)")
+    return p
+
+
+def whole_number_values(path) -> list[str]:
+    """Numeric parameters a ROS 2 parameter file writes as integers (``speed_mpm: 480``):
+    the same value to nip-twin, refused by rclpy for a double parameter."""
+    import yaml
+
+    from ..params import ros_parameters_from_document
+
+    try:
+        values = ros_parameters_from_document(yaml.safe_load(Path(path).read_text()), None, source=str(path))
+    except Exception:        # the file was read by from_yaml already: its errors were raised there
+        return []
+    return sorted(n for n, v in values.items() if n in _BY_NAME and not _BY_NAME[n].choices
+                  and isinstance(v, int) and not isinstance(v, bool))
 
 
 def check_range_pair(flag: str, pair) -> tuple[float, float]:

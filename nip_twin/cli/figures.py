@@ -8,7 +8,7 @@ from pathlib import Path
 from ..atomic import output_files, output_folder
 from ..params import NipParameters, ParameterError
 from .args import (InputPath, Number, OutputPath, add_parameter_flags, add_range_flag,
-                   check_range_pair, load_parameters, spec_number)
+                   check_range_pair, load_parameters, require_damping, spec_number)
 from .analysis import PAPER_SPEEDS_MPM
 
 
@@ -39,7 +39,7 @@ def cmd_chart(args) -> int:
     if args.fit_samples is not None and not args.fit:
         raise ParameterError("--fit-samples goes with --fit (draws from a saved fit)")
     saved = _saved_fit(args.fit) if args.fit else None
-    p = load_parameters(args)
+    p = require_damping(load_parameters(args))
     if saved and not args.config:    # the fitted plant; --set and the flags still apply
         changes = dict(args.set or []) | {k: getattr(args, k) for k in ("thickness_mm", "hold")
                                           if getattr(args, k, None) is not None}
@@ -62,7 +62,7 @@ def cmd_chart(args) -> int:
 def cmd_bifurcation(args) -> int:
     from .. import plots
 
-    p = load_parameters(args)
+    p = require_damping(load_parameters(args))
     thicknesses = check_range_pair("--thickness-range-mm", args.thickness_range_mm)
     with progress_bar(args.n, "thicknesses") as bar:
         diagrams = plots.diagrams_for(p, [p.speed_mps * 60], thicknesses, n=args.n,
@@ -76,7 +76,7 @@ def cmd_bifurcation(args) -> int:
 def cmd_report(args) -> int:
     from .. import plots
 
-    p = load_parameters(args)
+    p = require_damping(load_parameters(args))
     speeds = PAPER_SPEEDS_MPM
     # written into a temporary folder, moved into --out when every figure is done
     with progress_bar(len(speeds) * args.n + len(speeds) + args.n_chart, "report") as bar, \

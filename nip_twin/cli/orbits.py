@@ -7,7 +7,7 @@ from __future__ import annotations
 from ..atomic import save_figure
 from ..params import ParameterError
 from .args import (Number, OutputPath, add_json_flag, add_parameter_flags, add_range_flag,
-                   check_range_pair, load_parameters, spec_number)
+                   check_range_pair, load_parameters, require_damping, spec_number)
 from .output import AMPLITUDE, dumps, number
 
 
@@ -105,7 +105,7 @@ def _plot(branch, hopf, path) -> None:
 def cmd_orbits(args) -> int:
     from .analysis import stepped_outside
 
-    p = load_parameters(args)
+    p = require_damping(load_parameters(args))
     try:
         hopf, branch = _branch(args, p)
     except ParameterError as exc:

@@ -210,7 +210,10 @@ def add_selection_flags(sp) -> None:
     from ..bags.selection import ROLE_UNITS, TIME_CHOICES
 
     g = sp.add_argument_group("plant selection (any message type: TOPIC:FIELD, TOPIC:-FIELD negated; "
-                              "without --signal/--x1/--force the signals are chosen by type)")
+                              "without --signal/--x1/--force the signals are chosen by type). A field's unit "
+                              "defaults to SI (m, m/s, N), as a ROS message's fields are (REP-103); say "
+                              "--unit/--speed-unit/--load-unit for anything else. Flags and parameters that "
+                              "carry their unit in the name (--speed-mpm, speed_mpm) use that unit")
     sel = SignalSelection()
     g.add_argument("--signal", type=sel, help="the one signal: a force (--unit N/kN) or roll 1's displacement, "
                    "velocity or acceleration (--unit m ... g)")
@@ -223,9 +226,9 @@ def add_selection_flags(sp) -> None:
     g.add_argument("--force-unit", dest="force_unit", choices=ROLE_UNITS["force"], help="default N")
     g.add_argument("--force-sign", dest="force_sign", choices=("1", "-1"), help="default 1")
     g.add_argument("--speed", type=sel, help="the surface speed (a change applies from its stamp)")
-    g.add_argument("--speed-unit", dest="speed_unit", choices=ROLE_UNITS["speed"], help="default m/s")
+    g.add_argument("--speed-unit", dest="speed_unit", choices=ROLE_UNITS["speed"], help="default m/s (SI, as the field's)")
     g.add_argument("--load", type=sel, help="the nominal nip force N0 (a change applies from its stamp)")
-    g.add_argument("--load-unit", dest="load_unit", choices=ROLE_UNITS["load"], help="default N")
+    g.add_argument("--load-unit", dest="load_unit", choices=ROLE_UNITS["load"], help="default N (SI, as the field's)")
     g.add_argument("--time", choices=TIME_CHOICES, help="header: header.stamp; log: the recording's log time; "
                    "auto (default): the stamp where the messages have one")
     g.add_argument("--sample-rate-hz", dest="sample_rate_Hz", type=Number(0.0, 1e6, low_open=True, unit="Hz"),
