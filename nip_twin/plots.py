@@ -132,13 +132,14 @@ def bifurcation_figure(diagrams: dict, out: Path, title: str = "") -> dict:
     """Amplitude of x1 vs s at each speed: simulation (dots: small start; crosses: large
     start), the exact periodic orbits (solid: stable, dashed: unstable) and the normal form
     (dotted)."""
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=120)
     for color, (v, d) in zip(("C0", "C1", "C2", "C3", "C4"), diagrams.items()):
         _draw_diagram(ax, d, color, f"{v:g} m/min, τ = {d.delay_s:.4f} s")
     ax.set_xlabel("cover thickness s [mm]")
     ax.set_ylabel("amplitude of x1 [mm]")
     ax.set_ylim(0, None)
-    ax.legend(fontsize=6, ncol=2)
+    # beside the axes: no data hidden, and no "best"-placement search over the orbits' many points
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.set_title(title or "Bifurcation diagram (orbits: solid stable, dashed unstable; dotted: normal form)",
                  fontsize=9)
     fig.tight_layout()
@@ -152,13 +153,15 @@ def bifurcation_figure(diagrams: dict, out: Path, title: str = "") -> dict:
 def time_history_figure(params: NipParameters, out: Path, speeds_mpm=PAPER_SPEEDS_MPM, duration_s=100.0,
                         kick_m=1e-6, progress=None) -> dict:
     """x1 vs t, force vs t and force vs contact half-width at each speed (paper's Fig. 5)."""
-    fig, axes = plt.subplots(len(speeds_mpm), 3, figsize=(10, 2.0 * len(speeds_mpm)), dpi=110)
+    fig, axes = plt.subplots(len(speeds_mpm), 3, figsize=(10, 2.0 * len(speeds_mpm) + 0.6), dpi=110,
+                             layout="constrained")
     data = []
     for row, v in zip(np.atleast_2d(axes), speeds_mpm):
         q = params.with_values(speed_mpm=float(v))
         r = simulate(q, duration_s, kick_m=kick_m, record_every=10)
-        row[0].plot(r.t, r.x1 * 1e3, lw=0.5)
-        row[0].set_ylabel(f"{v:g} m/min\nx1 [mm]", fontsize=8)
+        row[0].plot(r.t, r.x1 * 1e6, lw=0.5)
+        row[0].set_title(f"{v:g} m/min", loc="left", fontsize=8)
+        row[0].set_ylabel("x1 [µm]", fontsize=8)
         row[1].plot(r.t, r.force / 1e3, lw=0.5)
         row[1].set_ylabel("N [kN]", fontsize=8)
         tail = r.t > duration_s - 2.0
@@ -175,9 +178,10 @@ def time_history_figure(params: NipParameters, out: Path, speeds_mpm=PAPER_SPEED
         ax.set_xlabel("")
     np.atleast_2d(axes)[-1][0].set_xlabel("t [s]")
     np.atleast_2d(axes)[-1][1].set_xlabel("t [s]")
-    np.atleast_2d(axes)[-1][2].set_xlabel("contact half-width a [mm] (last 2 s, or all if decayed)")
-    fig.suptitle(f"Time histories at s = {params.thickness_m * 1e3:g} mm from a {kick_m:g} m kick", fontsize=9)
-    fig.tight_layout()
+    np.atleast_2d(axes)[-1][2].set_xlabel("contact half-width a [mm]")
+    fig.suptitle(f"Time histories at s = {params.thickness_m * 1e3:g} mm from a {kick_m * 1e6:g} µm kick "
+                 "(right: force vs contact half-width over the last 2 s, or the whole run if it decayed)",
+                 fontsize=9)
     try:
         save_figure(fig, out)
     finally:

@@ -35,19 +35,33 @@ def captured(monkeypatch):
     return figs
 
 
-def _overlaps(fig):
-    """Pairs of visible texts whose rendered boxes overlap (the legend's own entries are one
-    box: its frame, against everything outside it)."""
+def _drawn_texts(fig, r):
+    """(text, box) of every text the figure draws: titles, axis labels, the tick labels of
+    the ticks drawn (matplotlib keeps labels of ticks outside the view, not drawn), offset
+    texts, texts placed on the axes; each legend as one box."""
+    out = [(t.get_text(), t.get_window_extent(r)) for t in fig.texts]
+    for ax in fig.axes:
+        texts = [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label,
+                 ax.xaxis.offsetText, ax.yaxis.offsetText, *ax.texts]
+        for axis in (ax.xaxis, ax.yaxis):
+            texts += [t.label1 for t in axis._update_ticks()]
+        out += [(t.get_text(), t.get_window_extent(r)) for t in texts if t.get_visible() and t.get_text().strip()]
+        if ax.get_legend() is not None:
+            out.append(("legend", ax.get_legend().get_window_extent(r)))
+    return out
+
+
+def _canvas(fig):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     canvas = FigureCanvasAgg(fig)        # the figure was closed after saving: draw it again
     canvas.draw()
-    r = canvas.get_renderer()
-    legends = [lg for ax in fig.axes for lg in [ax.get_legend()] if lg is not None]
-    inside = {id(t) for lg in legends for t in lg.get_texts()}
-    boxes = [(t.get_text(), t.get_window_extent(r)) for t in fig.findobj(matplotlib.text.Text)
-             if t.get_visible() and t.get_text().strip() and id(t) not in inside]
-    boxes += [("legend", lg.get_window_extent(r)) for lg in legends]
+    return canvas.get_renderer()
+
+
+def _overlaps(fig):
+    """Pairs of drawn texts whose rendered boxes overlap."""
+    boxes = _drawn_texts(fig, _canvas(fig))
     return [(a, b) for (a, ba), (b, bb) in itertools.combinations(boxes, 2) if ba.overlaps(bb)]
 
 
@@ -84,3 +98,15 @@ def test_orbits_plot_text_does_not_overlap_and_legend_lists_only_what_is_drawn(t
     assert "stable orbit" in labels and "unstable orbit" not in labels      # a supercritical branch, all stable
     assert "480 m/min" in fig.axes[0].get_title()
     assert _overlaps(fig) == []
+
+
+def test_time_history_figure_text_does_not_overlap(tmp_path, captured):
+    """Fig. 5 (the report's time histories; here 2 speeds, 3 s each): row labels, the third
+    column's x label and the title in the frame, not on one another."""
+    out = tmp_path / "f5.png"
+    plots.time_history_figure(NipParameters.default(), out, speeds_mpm=(480.0, 490.0), duration_s=3.0)
+    fig = captured[-1]
+    assert out.is_file() and _overlaps(fig) == []
+    frame = fig.bbox
+    for text, b in _drawn_texts(fig, _canvas(fig)):       # nothing clipped at the figure's edge
+        assert b.x0 >= frame.x0 - 1 and b.x1 <= frame.x1 + 1 and b.y0 >= frame.y0 - 1 and b.y1 <= frame.y1 + 1, text
