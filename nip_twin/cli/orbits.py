@@ -102,6 +102,18 @@ def _plot(branch, hopf, path) -> None:
         plt.close(fig)
 
 
+def _in_user_units(reason: str) -> str:
+    """The continuation's stop reason (nip_twin.analysis.continuation: "... thickness =
+    0.000722489", "speed = 9.94456", SI) with the value in mm or m/min."""
+    import re
+
+    def user(m):
+        name, value = m.group(1), float(m.group(2))
+        return f"{name} = {value * 1e3:.5g} mm" if name == "thickness" else f"{name} = {value * 60:.5g} m/min"
+
+    return re.sub(r"\b(thickness|speed) = ([-+0-9.eE]+)", user, reason)
+
+
 def cmd_orbits(args) -> int:
     from .analysis import stepped_outside
 
@@ -123,7 +135,7 @@ def cmd_orbits(args) -> int:
              if thick else f"{hopf.speed_mps * 60:.4f} m/min, s = {number(p.thickness_m * 1e3)} mm")
           + f" ({number(hopf.chatter_frequency_Hz)} Hz; hold {p.hold})")
     print(f"orbits: {len(branch.orbits)}")
-    print(f"stopped: {branch.stop_reason}")
+    print(f"stopped: {_in_user_units(branch.stop_reason)}")
     print(f"({AMPLITUDE} over the period)")
     print("| s [mm] | speed [m/min] | x1 amplitude [µm] | force amplitude [kN] | f [Hz] | contact lost [%] "
           "| max Floquet |μ| | stable |")
