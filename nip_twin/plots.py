@@ -22,6 +22,8 @@ from .integrator import simulate  # noqa: E402
 from .params import NipParameters  # noqa: E402
 
 PAPER_SPEEDS_MPM = (480.0, 490.0, 510.0, 520.0, 540.0)
+#: Grid points per axis of the chart's drawn regions and boundary (the exact count, ~0.2 s).
+FINE_GRID = 800
 
 
 def chart_figure(params: NipParameters, out: Path, speeds_mpm=(450.0, 570.0), thickness_mm=(0.7, 1.4),
@@ -37,11 +39,19 @@ def chart_figure(params: NipParameters, out: Path, speeds_mpm=(450.0, 570.0), th
     v = np.linspace(*speeds_mpm, n)
     s = np.linspace(*thickness_mm, n)
     counts = stability_chart(params, v / 60, s * 1e-3, progress=progress)
+    # the drawn regions and boundary from a grid of at least FINE_GRID per axis (the count is
+    # exact and cheap: a fine grid keeps the boundary from showing the coarse grid's steps);
+    # the JSON holds the n x n grid asked for
+    if n < FINE_GRID:
+        vd, sd = np.linspace(*speeds_mpm, FINE_GRID), np.linspace(*thickness_mm, FINE_GRID)
+        drawn = stability_chart(params, vd / 60, sd * 1e-3)
+    else:
+        vd, sd, drawn = v, s, counts
     fig, ax = plt.subplots(figsize=(7, 4.8), dpi=120)
-    ax.contourf(v, s, (counts == 0).astype(float), levels=[-0.5, 0.5, 1.5], colors=["#f4b6b6", "#cfe8cf"])
-    ax.contour(v, s, (counts == 0).astype(float), levels=[0.5], colors="k", linewidths=0.7)
+    ax.contourf(vd, sd, (drawn == 0).astype(float), levels=[-0.5, 0.5, 1.5], colors=["#f4b6b6", "#cfe8cf"])
+    ax.contour(vd, sd, (drawn == 0).astype(float), levels=[0.5], colors="k", linewidths=0.7)
     handles = [Patch(color="#cfe8cf", label="stable"), Patch(color="#f4b6b6", label="unstable"),
-               Line2D([], [], color="k", lw=0.7, label="boundary (grid)")]
+               Line2D([], [], color="k", lw=0.7, label="stability boundary")]
     prob = None
     if draws:
         from .fit.predict import unstable_fraction
