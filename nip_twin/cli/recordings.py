@@ -166,10 +166,10 @@ def cmd_bag_info(args) -> int:
         qos = ", ".join(f"{q.get('reliability', '?')}/{q.get('durability', '?')}" for q in t["offered_qos"])
         print(f"  {name:32s} {t['msgtype']:40s} {t['count']:8d} messages"
               + (f"  (QoS {qos})" if qos else ""))
-    for w in why:
-        print(f"incomplete: {w}")
     for p in info["problems"]:
         print(f"problem: {p}")
+    for w in why:
+        print(f"incomplete: {w}")
     return 0
 
 
