@@ -5,10 +5,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..atomic import output_files, output_folder
 from ..params import NipParameters, ParameterError
 from .args import (InputPath, Number, OutputPath, add_parameter_flags, add_range_flag,
-                   check_range_pair, load_parameters, require_damping, spec_number)
+                   check_range_pair, load_parameters, spec_number)
 from .analysis import PAPER_SPEEDS_MPM
 
 
@@ -34,7 +33,9 @@ def _saved_fit(path) -> dict:
 
 def cmd_chart(args) -> int:
     from .. import plots
+    from ..atomic import output_files
     from ..fit.result import sample_params
+    from .args import require_damping
 
     if args.fit_samples is not None and not args.fit:
         raise ParameterError("--fit-samples goes with --fit (draws from a saved fit)")
@@ -61,6 +62,8 @@ def cmd_chart(args) -> int:
 
 def cmd_bifurcation(args) -> int:
     from .. import plots
+    from ..atomic import output_files
+    from .args import require_damping
 
     p = require_damping(load_parameters(args))
     thicknesses = check_range_pair("--thickness-range-mm", args.thickness_range_mm)
@@ -75,6 +78,8 @@ def cmd_bifurcation(args) -> int:
 
 def cmd_report(args) -> int:
     from .. import plots
+    from ..atomic import output_folder
+    from .args import require_damping
 
     p = require_damping(load_parameters(args))
     speeds = PAPER_SPEEDS_MPM
