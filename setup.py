@@ -18,10 +18,12 @@ _ENTRY_POINTS = [
     ("monitor", "nip_twin.nodes.monitor", "main"),
     ("recorder", "nip_twin.nodes.recorder", "main"),
     ("replay", "nip_twin.nodes.replay", "main"),
+    ("nip-twin", "nip_twin.cli", "main"),
 ]
-# `nip-twin` is a plain script (scripts/nip-twin): a console-script entry point's wrapper
-# searches the installed distributions' metadata before every run (bench/bench_startup.py).
-_SCRIPTS = ["scripts/nip-twin"]
+# Installed as plain scripts instead (scripts/NAME, the same function): a console-script entry
+# point's wrapper searches the installed distributions' metadata before every run, which the
+# quick `nip-twin params` should not pay for (bench/bench_startup.py).
+_SCRIPTS = {"nip-twin": "scripts/nip-twin"}
 
 
 def _module_exists(module: str) -> bool:
@@ -30,7 +32,8 @@ def _module_exists(module: str) -> bool:
 
 
 console_scripts = [
-    f"{name} = {module}:{func}" for name, module, func in _ENTRY_POINTS if _module_exists(module)
+    f"{name} = {module}:{func}" for name, module, func in _ENTRY_POINTS
+    if _module_exists(module) and name not in _SCRIPTS
 ]
 
 setup(
@@ -49,5 +52,5 @@ setup(
     description="Digital twin and vibration monitor of a calender soft nip (ROS 2 nodes + core).",
     license="Apache-2.0",
     entry_points={"console_scripts": console_scripts},
-    scripts=_SCRIPTS,
+    scripts=sorted(_SCRIPTS.values()),
 )
