@@ -59,6 +59,7 @@ CASES = {
     "orbits plot": (["orbits", "--speed-mpm", "480", "--hold", "penetration", "--near-mm", "1.03",
                      "--range-mm", "1.0", "1.06", "--points", "3", "--harmonics", "8", "--plot", "{tmp}/o.png"],
                     "o.png", 2000),
+    "bifurcation png": (["bifurcation", "--n", "2", "--duration-s", "0.2", "--out", "{tmp}/b.png"], "b.png", 2000),
     "report folder": (["report", "--n", "2", "--n-chart", "2", "--duration-s", "0.2", "--out", "{tmp}/rep"],
                       "rep", 2000),
     "bag recover": (["bag", "recover", str(STABLE), "{tmp}/rec"], "rec", 100_000),
