@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import secrets
 import shutil
 from pathlib import Path
 from typing import Iterator
@@ -42,7 +41,7 @@ class OutputError(Exception):
 def _temporary(path: Path) -> Path:
     """A hidden name beside ``path`` with its suffix (numpy, matplotlib and rosbags choose the
     format by the suffix or append one)."""
-    return path.with_name(f".{path.stem}.partial-{secrets.token_hex(4)}{path.suffix}")
+    return path.with_name(f".{path.stem}.partial-{os.urandom(4).hex()}{path.suffix}")
 
 
 def _remove(p: Path) -> None:
