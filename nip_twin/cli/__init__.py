@@ -26,7 +26,10 @@ Sub-commands (``nip-twin CMD --help`` for each; optional flags in brackets)::
 
 Every value is checked where it is parsed (nip_twin/cli/args.py): a bad one, an unreadable
 input or an unwritable output prints one line naming the flag, the value and what is
-allowed, and exits with status 2 before any work starts. JSON outputs are SI.
+allowed, and exits with status 2 before any work starts; so does a failed write, which
+leaves nothing behind (nip_twin/atomic.py). JSON outputs are SI (no NaN: null); the human
+form is in m/min, mm, µm, kN (nip_twin/cli/output.py). A reader that closes the pipe early
+(`nip-twin params | head -1`) is a normal end: exit 0, as `set -o pipefail` scripts expect.
 """
 
 from __future__ import annotations
