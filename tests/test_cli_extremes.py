@@ -26,6 +26,16 @@ COMMANDS = {
     "orbits": ["--points", "3", "--harmonics", "8"],
 }
 CASES = [(c, f, v) for c in COMMANDS for f, v in EXTREMES]
+# the commands that take the extreme as a range or at their own flags
+SPEED_ONLY = {
+    "check-normal-form": ["--near-mm", "1.0", "--distances", "0.05"],
+    "bifurcation": ["--n", "2", "--duration-s", "0.5", "--out", "{tmp}/b.png"],
+}
+CASES += [(c, "--speed-mpm", v) for c in SPEED_ONLY for v in ("10", "3000")]
+COMMANDS.update(SPEED_ONLY)
+COMMANDS["chart"] = ["--n", "3", "--out", "{tmp}/c.png"]
+CASES += [("chart", "--speed-range-mpm", "10 3000"), ("chart", "--thickness-range-mm", "0.05 50"),
+          ("chart", "--thickness-mm", "0.05"), ("chart", "--thickness-mm", "50")]
 
 
 def _no_nan(const):
@@ -43,7 +53,7 @@ def _main(argv, capsys):
 
 @pytest.mark.parametrize("cmd,flag,value", CASES, ids=[f"{c}{f}={v}" for c, f, v in CASES])
 def test_result_or_one_line_reason(cmd, flag, value, tmp_path, capsys):
-    argv = [cmd, *[a.replace("{tmp}", str(tmp_path)) for a in COMMANDS[cmd]], flag, value]
+    argv = [cmd, *[a.replace("{tmp}", str(tmp_path)) for a in COMMANDS[cmd]], flag, *value.split()]
     rc, out, err = _main(argv, capsys)
     assert "Traceback" not in err
     if rc == 2:                       # a reason: one line, naming what to change
@@ -53,8 +63,8 @@ def test_result_or_one_line_reason(cmd, flag, value, tmp_path, capsys):
         return
     assert rc == 0, (rc, err)
     assert out.strip() and "nan" not in out.lower().split(), out
-    if cmd in ("simulate",):
-        return
+    if cmd in ("simulate", "chart", "bifurcation", "check-normal-form"):
+        return             # (check-normal-form's JSON: the same numbers; its run is the cost)
     rc, out, err = _main(argv + ["--json"], capsys)
     assert rc == 0, err
     json.loads(out, parse_constant=_no_nan)

@@ -63,9 +63,11 @@ def cmd_chart(args) -> int:
 def cmd_bifurcation(args) -> int:
     from .. import plots
     from ..atomic import output_files
+    from .analysis import check_root_budget
     from .args import require_damping
 
     p = require_damping(load_parameters(args))
+    check_root_budget(p)           # the diagram's Hopf points and orbits need the rightmost roots
     thicknesses = check_range_pair("--thickness-range-mm", args.thickness_range_mm)
     with progress_bar(args.n, "thicknesses") as bar:
         diagrams = plots.diagrams_for(p, [p.speed_mps * 60], thicknesses, n=args.n,
