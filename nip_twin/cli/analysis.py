@@ -124,7 +124,8 @@ def _normal_form_dict(hp) -> dict:
 
 
 #: Most Chebyshev nodes a command's rightmost-root computations may need here: the
-#: eigenproblem is 4N x 4N (N = 400: a few seconds; 954 at 30 m/min: minutes per point).
+#: eigenproblem is 4N x 4N (docs/analysis.md "Slow speeds": `stability` took 3 s of CPU at
+#: N = 294, 11 s at N = 482).
 ROOT_NODES_BUDGET = 400
 
 
