@@ -20,6 +20,10 @@ _ENTRY_POINTS = [
     ("replay", "nip_twin.nodes.replay", "main"),
     ("nip-twin", "nip_twin.cli", "main"),
 ]
+# Installed as plain scripts instead (scripts/NAME, the same function): a console-script entry
+# point's wrapper searches the installed distributions' metadata before every run, which the
+# quick `nip-twin params` should not pay for (bench/bench_startup.py).
+_SCRIPTS = {"nip-twin": "scripts/nip-twin"}
 
 
 def _module_exists(module: str) -> bool:
@@ -28,7 +32,8 @@ def _module_exists(module: str) -> bool:
 
 
 console_scripts = [
-    f"{name} = {module}:{func}" for name, module, func in _ENTRY_POINTS if _module_exists(module)
+    f"{name} = {module}:{func}" for name, module, func in _ENTRY_POINTS
+    if _module_exists(module) and name not in _SCRIPTS
 ]
 
 setup(
@@ -47,4 +52,5 @@ setup(
     description="Digital twin and vibration monitor of a calender soft nip (ROS 2 nodes + core).",
     license="Apache-2.0",
     entry_points={"console_scripts": console_scripts},
+    scripts=sorted(_SCRIPTS.values()),
 )

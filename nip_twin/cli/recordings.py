@@ -48,9 +48,13 @@ def selection_from_args(args):
 
     given = {k: getattr(args, k) for k in _SELECTION if getattr(args, k, None) is not None}
     if not (given.keys() & {"signal", "x1", "force"}):
+        if "x2" in given:
+            raise ParameterError("--x2 goes with --x1 (roll 1's signal: the replay analyses x1 - x2)")
         if given:
-            raise ParameterError(f"--{sorted(given)[0].replace('_', '-')} needs a signal: --signal, --x1 or --force "
-                                 "(without any, the signals are chosen by type)")
+            flags = ", ".join("--" + k.replace("_", "-").replace("-Hz", "-hz") for k in sorted(given))
+            raise ParameterError(f"{flags}: {'it selects' if len(given) == 1 else 'they select'} nothing without "
+                                 "a signal: give --signal, --x1 or --force too (without any of them the "
+                                 "signals are chosen by type)")
         return None
     for k in ("sign", "force_sign"):
         if k in given:
@@ -150,7 +154,10 @@ def cmd_bag_info(args) -> int:
     from ..bags import BagReader
     from ..bags.gaps import format_gaps
 
-    info = BagReader(args.path).info()
+    reader = BagReader(args.path)
+    info = reader.info()
+    info["complete"], why = completeness(reader, info)
+    info["incomplete_because"] = why
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
@@ -163,7 +170,30 @@ def cmd_bag_info(args) -> int:
     print("\n".join(format_gaps(args.path)))
     for p in info["problems"]:
         print(f"problem: {p}")
+    for w in why:
+        print(f"incomplete: {w}")
     return 0
+
+
+def completeness(reader, info: dict) -> tuple[bool, list[str]]:
+    """Whether a recording read is a complete bag, and why not: a metadata.yaml (closed by
+    its writer), no problem while reading (a truncated or damaged .mcap), and as many
+    messages of each topic as metadata.yaml states (an .mcap cut short or swapped keeps its
+    metadata.yaml)."""
+    why = []
+    if not reader.complete:
+        why.append("no metadata.yaml: the recording was not closed" if reader.path.is_dir()
+                   else "a bare .mcap file (no metadata.yaml)")
+    if info["problems"]:
+        why.append(f"{len(info['problems'])} problem(s) while reading (below)")
+    meta = (reader.metadata or {}).get("rosbag2_bagfile_information", {})
+    stated = {t.get("topic_metadata", {}).get("name"): t.get("message_count")
+              for t in meta.get("topics_with_message_count") or [] if isinstance(t, dict)}
+    for name, count in sorted(stated.items()):
+        got = info["topics"].get(name, {}).get("count", 0)
+        if isinstance(count, int) and count != got:
+            why.append(f"{name}: {got} messages read, metadata.yaml states {count}")
+    return not why, why
 
 
 def cmd_bag_recover(args) -> int:
@@ -182,7 +212,10 @@ def add_selection_flags(sp) -> None:
     from ..bags.selection import ROLE_UNITS, TIME_CHOICES
 
     g = sp.add_argument_group("plant selection (any message type: TOPIC:FIELD, TOPIC:-FIELD negated; "
-                              "without --signal/--x1/--force the signals are chosen by type)")
+                              "without --signal/--x1/--force the signals are chosen by type). A field's unit "
+                              "defaults to SI (m, m/s, N), as a ROS message's fields are (REP-103); say "
+                              "--unit/--speed-unit/--load-unit for anything else. Flags and parameters that "
+                              "carry their unit in the name (--speed-mpm, speed_mpm) use that unit")
     sel = SignalSelection()
     g.add_argument("--signal", type=sel, help="the one signal: a force (--unit N/kN) or roll 1's displacement, "
                    "velocity or acceleration (--unit m ... g)")
@@ -195,9 +228,9 @@ def add_selection_flags(sp) -> None:
     g.add_argument("--force-unit", dest="force_unit", choices=ROLE_UNITS["force"], help="default N")
     g.add_argument("--force-sign", dest="force_sign", choices=("1", "-1"), help="default 1")
     g.add_argument("--speed", type=sel, help="the surface speed (a change applies from its stamp)")
-    g.add_argument("--speed-unit", dest="speed_unit", choices=ROLE_UNITS["speed"], help="default m/s")
+    g.add_argument("--speed-unit", dest="speed_unit", choices=ROLE_UNITS["speed"], help="default m/s (SI, as the field's)")
     g.add_argument("--load", type=sel, help="the nominal nip force N0 (a change applies from its stamp)")
-    g.add_argument("--load-unit", dest="load_unit", choices=ROLE_UNITS["load"], help="default N")
+    g.add_argument("--load-unit", dest="load_unit", choices=ROLE_UNITS["load"], help="default N (SI, as the field's)")
     g.add_argument("--time", choices=TIME_CHOICES, help="header: header.stamp; log: the recording's log time; "
                    "auto (default): the stamp where the messages have one")
     g.add_argument("--sample-rate-hz", dest="sample_rate_Hz", type=Number(0.0, 1e6, low_open=True, unit="Hz"),
@@ -218,7 +251,7 @@ class _CompareArg(InputPath):
 def register(sub) -> None:
     bag_path = InputPath("any")
 
-    sp = sub.add_parser("replay", help="replay a recording (bag) against the twin: residuals, regime")
+    sp = sub.add_parser("replay")
     sp.add_argument("path", nargs="+", type=bag_path,
                     help="rosbag2 directory (MCAP) or .mcap file (several with --table)")
     sp.add_argument("--table", action="store_true",
@@ -236,13 +269,13 @@ def register(sub) -> None:
     add_selection_flags(sp)
     sp.set_defaults(func=cmd_replay)
 
-    sp = sub.add_parser("inspect", help="what is in a recording: topics, rates, numeric fields, a suggested selection")
+    sp = sub.add_parser("inspect")
     sp.add_argument("path", type=bag_path, help="rosbag2 directory (MCAP) or .mcap file")
     add_range_flag(sp, "--band-hz", Number(0.0, 1e5, low_open=True, unit="Hz"), "the nip-mode band (default 20 300 Hz)")
     add_json_flag(sp)
     sp.set_defaults(func=cmd_inspect)
 
-    bag = sub.add_parser("bag", help="recordings: info, recovery").add_subparsers(dest="bag_command",
+    bag = sub.add_parser("bag").add_subparsers(dest="bag_command",
                                                                                   required=True)
     sp = bag.add_parser("info", help="topics, types, counts, QoS and problems of a recording")
     sp.add_argument("path", type=bag_path, help="rosbag2 directory (MCAP) or .mcap file")
