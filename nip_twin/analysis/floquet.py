@@ -24,7 +24,7 @@ from scipy.sparse.linalg import LinearOperator, eigs
 
 from ..model import contact_force, pack
 from ..params import NipParameters
-from .orbits import Balance, Orbit, _force_partials, _roll_polys
+from .harmonic_balance import Balance, Orbit, _force_partials, _roll_polys
 
 __all__ = ["HILL_HARMONICS", "Hill", "hopf_guesses", "floquet_exponents", "floquet_multipliers",
            "monodromy_multipliers"]

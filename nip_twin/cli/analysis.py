@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 
 import numpy as np
 
@@ -16,6 +17,13 @@ PAPER_SPEEDS_MPM = (480.0, 490.0, 510.0, 520.0, 540.0)
 CALIBRATION_THICKNESSES_MM = (0.9, 1.0, 1.1)
 #: Output columns of ``simulate`` (.npz keys = .csv column names; SI, unit-suffixed).
 SIMULATE_COLUMNS = ("t_s", "x1_m", "x2_m", "v1_mps", "v2_mps", "delta_m", "force_N", "contact_lost")
+
+
+def progress_bar(total: int, desc: str):
+    """A tqdm bar on stderr (off where stderr is not a terminal)."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="run", disable=None, file=sys.stderr)
 
 
 def _print_mapping(values: dict, indent: str = "") -> None:
@@ -196,7 +204,6 @@ def cmd_stability(args) -> int:
 
 def cmd_check_normal_form(args) -> int:
     from ..analysis.bifurcation import check_normal_form
-    from .figures import progress_bar
 
     p = load_parameters(args)
     with progress_bar(len(args.distances), "distances") as bar:

@@ -2,20 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from ..params import NipParameters, ParameterError
 from .args import (InputPath, Number, OutputPath, add_parameter_flags, add_range_flag,
                    check_range_pair, load_parameters, spec_number)
-from .analysis import PAPER_SPEEDS_MPM
-
-
-def progress_bar(total: int, desc: str):
-    """A tqdm bar on stderr (off where stderr is not a terminal)."""
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="run", disable=None, file=sys.stderr)
+from .analysis import PAPER_SPEEDS_MPM, progress_bar
 
 
 def _saved_fit(path) -> dict:
