@@ -1,0 +1,162 @@
+"""The twin kept synchronised with the plant: restarted from the measured history every
+revolution, it predicts one revolution ahead; the prediction error is the innovation
+(issue 20 item 2; docs/bags.md "The twin runs with the plant").
+
+Why a restart and not a state observer: the delayed model's state is a function over one
+delay (docs/model.md eq. (10)); a recording holds that function (the displacements over the
+last revolution), so the twin can be put exactly where the plant is without a gain to tune,
+and the one-revolution-ahead error then measures the model alone -- an observer's correction
+would hide a wrong model in its gain. One revolution is the horizon at which the delayed term
+sees only measured history: the prediction over (t_k, t_k + τ] uses the recorded
+y(t − τ) ∈ [t_k − τ, t_k], never its own output.
+
+At each restart ``t_k`` (``t_k = t_0 + k τ``, ``t_0`` one revolution plus half an envelope
+window into the record):
+
+* the rolls' state (x1, v1, x2, v2) at ``t_k`` from the local least-squares fit of each
+  displacement over :data:`STATE_PERIODS` periods centred on ``t_k``
+  (:func:`nip_twin.replay.measure.local_fit`: an offset, a trend and three harmonics whose
+  amplitudes may change linearly; value and derivative at ``u = 0``): noise-filtered, and exact
+  for a vibration at one frequency with its harmonics;
+* the past y = x1 − x2 over [t_k − τ, t_k]: the recorded y smoothed by a cubic Savitzky–Golay
+  filter over :data:`PAST_SMOOTH_SAMPLES` samples, its rate from the same filter, joined by a
+  cubic Hermite interpolant (:class:`scipy.interpolate.CubicHermiteSpline`) -- the form the
+  integrator's own history has (:class:`nip_twin.integrator.NipIntegrator`, ``past``);
+* the twin (:class:`~nip_twin.integrator.NipIntegrator`) runs one revolution from there at the
+  parameters in force at ``t_k``; recorded minus predicted y over (t_k, t_k + τ] is the
+  innovation.
+
+The innovation's RMS against the sensor noise of y (out of band,
+:func:`nip_twin.replay.measure.noise_std`) is the **innovation ratio**: ≈ 1 when the twin is
+right (the recorded y is the prediction plus its noise; the state fit adds its own, small,
+error), far above when the model's dynamics differ from the plant's. Above
+:data:`MISMATCH_RATIO` the report says "model mismatch".
+
+The **free run** is the first restart continued to the record's end: the twin started from
+the recorded first revolution and left alone; its residual x1 (recorded − twin) says how
+long the twin alone follows the plant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..integrator import NipIntegrator, sample_step
+from .measure import local_fit, noise_std
+
+__all__ = ["SyncResult", "synchronised_twin", "MISMATCH_RATIO", "STATE_PERIODS"]
+
+#: Window of the restart-state fit [periods of the dominant frequency].
+STATE_PERIODS = 4.0
+#: Samples of the Savitzky–Golay smoothing of the recorded past (cubic; odd).
+PAST_SMOOTH_SAMPLES = 7
+#: Innovation RMS above this many sensor-noise RMS is "model mismatch" (a right twin reads
+#: 1.0-1.3 on the foreign records of tests/test_replay.py; a 2 % stiffness error already ~10).
+MISMATCH_RATIO = 2.0
+
+
+@dataclass
+class SyncResult:
+    """One-revolution-ahead prediction of the twin restarted from the record (SI, m)."""
+
+    revolutions: int                      # restarts made
+    horizon_s: float                      # one revolution (delay τ at the first restart)
+    innovation_rms_m: float               # RMS of recorded − predicted y over all revolutions
+    noise_std_m: float                    # the sensor noise of y per sample (out of band)
+    innovation_ratio: float               # innovation_rms / noise_std
+    model_mismatch: bool                  # innovation_ratio > MISMATCH_RATIO
+    per_revolution_rms_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    window_s: tuple = (math.nan, math.nan)   # span of the predicted samples
+    free_t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))   # free run: times ...
+    free_x1_m: np.ndarray = field(default_factory=lambda: np.zeros(0))  # ... x1, x2, force
+    free_x2_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    free_force_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    free_start_s: float = math.nan
+    note: str = ""
+
+
+def _state_at(t, x, t_k, frequency_Hz):
+    half = 0.5 * STATE_PERIODS / frequency_Hz
+    i0, i1 = np.searchsorted(t, [t_k - half, t_k + half])
+    coef, _, _ = local_fit(t[i0:i1], x[i0:i1], t_k, frequency_Hz)
+    w = 2 * math.pi * frequency_Hz
+    value = coef[0] + sum(coef[2 + 4 * (k - 1)] for k in range(1, 4))
+    rate = coef[1] + sum(k * w * coef[3 + 4 * (k - 1)] + coef[4 + 4 * (k - 1)] for k in range(1, 4))
+    return float(value), float(rate)
+
+
+def _past(t, y_s, yp_s, t_k, tau):
+    """past(θ) for the integrator: the smoothed recorded y over [t_k − τ, t_k]."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    i0 = max(int(np.searchsorted(t, t_k - tau)) - 2, 0)
+    i1 = int(np.searchsorted(t, t_k)) + 2
+    spl = CubicHermiteSpline(t[i0:i1] - t_k, y_s[i0:i1], yp_s[i0:i1], extrapolate=True)
+    return lambda theta: (spl(theta), spl(theta, 1))
+
+
+def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: float,
+                      params_at=None, band_Hz=(20.0, 300.0), free_run: bool = True) -> SyncResult:
+    """Restart the twin from the record every revolution, predict one revolution ahead
+    (module docstring). ``t`` [s] uniform at ``sample_rate_Hz``, ``x1``, ``x2`` [m];
+    ``params_at(t) -> NipParameters`` the operating point in force at t (default: ``params``
+    throughout); ``frequency_Hz``: the record's dominant frequency (the state fit's)."""
+    from scipy.signal import savgol_filter
+
+    t = np.asarray(t, dtype=float)
+    x1 = np.asarray(x1, dtype=float)
+    x2 = np.asarray(x2, dtype=float)
+    fs = float(sample_rate_Hz)
+    y = x1 - x2
+    s_y = noise_std(y, fs, band_Hz)
+    params_at = params_at or (lambda _t: params)
+    h = 1.0 / fs
+    y_s = savgol_filter(y, PAST_SMOOTH_SAMPLES, 3, mode="interp")
+    yp_s = savgol_filter(y, PAST_SMOOTH_SAMPLES, 3, deriv=1, delta=h, mode="interp")
+    half_fit = 0.5 * STATE_PERIODS / frequency_Hz
+    tau0 = params_at(t[0]).delay_s
+    k = int(math.ceil((t[0] + tau0 + half_fit - t[0]) * fs))
+    if not math.isfinite(frequency_Hz) or k >= t.size - 2:
+        return SyncResult(0, tau0, math.nan, s_y, math.nan, False,
+                          note="the record is shorter than one revolution and a state window: no prediction")
+    errs, per_rev = [], []
+    free = None
+    first_k = k
+    while k < t.size - 1:
+        p = params_at(t[k])
+        tau = p.delay_s
+        n = min(int(round(tau * fs)), t.size - 1 - k)
+        if n < 1 or t[k] + half_fit > t[-1]:
+            break
+        st1 = _state_at(t, x1, t[k], frequency_Hz)
+        st2 = _state_at(t, x2, t[k], frequency_Hz)
+        dt, every = sample_step(h)
+        integ = NipIntegrator(p, dt_s=dt, initial=(st1[0], st1[1], st2[0], st2[1]),
+                              past=_past(t, y_s, yp_s, t[k], tau), record_every=every)
+        out = integ.advance_steps(n * every)
+        pred = out.x1 - out.x2
+        e = y[k + 1:k + 1 + n] - pred[:n]
+        errs.append(e)
+        per_rev.append(math.sqrt(float(np.mean(e * e))))
+        if free_run and free is None:
+            rest = integ.advance_steps((t.size - 1 - k - n) * every) if k + n < t.size - 1 else None
+            free = (out, rest)
+        k += n
+    if not errs:
+        return SyncResult(0, tau0, math.nan, s_y, math.nan, False, note="no full revolution to predict")
+    e = np.concatenate(errs)
+    rms = math.sqrt(float(np.mean(e * e)))
+    ratio = rms / s_y if s_y > 0 else math.inf
+    res = SyncResult(len(errs), tau0, rms, s_y, ratio, bool(ratio > MISMATCH_RATIO), np.array(per_rev),
+                     (float(t[first_k + 1]), float(t[first_k + e.size])))
+    if free is not None:
+        parts = [free[0]] + ([free[1]] if free[1] is not None else [])
+        res.free_t_s = t[first_k] + np.concatenate([q.t for q in parts])
+        res.free_x1_m = np.concatenate([q.x1 for q in parts])
+        res.free_x2_m = np.concatenate([q.x2 for q in parts])
+        res.free_force_N = np.concatenate([q.force for q in parts])
+        res.free_start_s = float(t[first_k])
+    return res
