@@ -59,37 +59,34 @@ def selection_from_args(args):
 
 
 def cmd_replay(args) -> int:
-    """Offline replay of a recording against the twin (nip_twin.twin_replay; a plant
-    recording with a selection: nip_twin.plant_replay)."""
-    from ..twin_replay import plot_replay, replay_against_twin, residuals_table
+    """Offline replay of a recording against the twin (nip_twin.replay: the project's own
+    recordings chosen by type, or a plant recording read by a selection; one code path)."""
+    from ..replay import replay_plant, replay_recording
+    from ..replay.figures import plot_replay, residuals_table
 
     sel = selection_from_args(args)
     changes = {k: getattr(args, k) for k in ("speed_mpm", "thickness_mm", "hold") if getattr(args, k) is not None}
     if sel is not None and sel.speed and "speed_mpm" in changes:
         raise ParameterError("--speed-mpm and --speed both given: the speed comes from one of them")
     base = load_parameters(args) if (args.config or args.set or changes) else None
-    if sel is not None:
-        if args.table or args.plot or args.topics or args.kick_m is not None:
-            raise ParameterError("a plant selection (--signal/--x1/--force) takes no --table, --plot, --topics "
-                                 "or --kick-m")
-        from ..plant_replay import replay_plant
-
-        rep = replay_plant(_one(args.path), sel, base_params=base)
-        other = _compare(args, lambda q: replay_plant(_one(args.path), sel, base_params=q))
-        _print_replay(args, rep, other)
-        return 0
     if args.table:
-        if args.json or args.plot or args.topics or args.kick_m is not None:
-            raise ParameterError("--table takes only BAG paths (and --config), not --json, --plot, "
-                                 "--topics or --kick-m")
+        if sel is not None or args.json or args.plot or args.topics:
+            raise ParameterError("--table takes only BAG paths (and --config), not a plant selection, --json, "
+                                 "--plot or --topics")
         print(residuals_table(args.path, base_params=base))
         return 0
-    rep, traces = replay_against_twin(_one(args.path), base_params=base, topics=args.topics,
-                                      kick_m=args.kick_m, keep_traces=True)
+    if sel is not None:
+        if args.topics:
+            raise ParameterError("a plant selection (--signal/--x1/--force) takes no --topics")
+        run = lambda q, traces=False: replay_plant(_one(args.path), sel, base_params=q,  # noqa: E731
+                                                   keep_traces=traces)
+    else:
+        run = lambda q, traces=False: replay_recording(_one(args.path), base_params=q,  # noqa: E731
+                                                       topics=args.topics, keep_traces=traces)
+    rep, traces = run(base, True)
     if args.plot:
         plot_replay(rep, traces, args.plot)
-    other = _compare(args, lambda q: replay_against_twin(_one(args.path), base_params=q, topics=args.topics,
-                                                         kick_m=args.kick_m))
+    other = _compare(args, run)
     _print_replay(args, rep, other)
     if args.plot and not args.json:
         print(f"wrote {args.plot}")
@@ -106,12 +103,12 @@ def _compare(args, replay):
     return str(args.compare), replay(NipParameters.from_yaml(args.compare))
 
 
-_RESIDUALS = ("rms_x1_residual_m", "rms_force_residual_N", "twin_amplitude", "twin_growth_rate_per_s",
-              "predicted_growth_rate_per_s")
+_RESIDUALS = ("innovation_ratio", "model_mismatch", "rms_x1_residual_m", "rms_force_residual_N", "twin_amplitude",
+              "twin_growth_rate_per_s", "predicted_growth_rate_per_s")
 
 
 def _print_replay(args, rep, other) -> None:
-    from ..twin_replay import format_report
+    from ..replay import format_report
 
     if args.json:
         out = rep.as_dict()
@@ -125,7 +122,9 @@ def _print_replay(args, rep, other) -> None:
         print(f"beside the twin of {label}:")
         for k in _RESIDUALS:
             a, b = getattr(rep, k, None), getattr(o, k, None)
-            if a is not None and b is not None:
+            if isinstance(a, bool) or isinstance(b, bool):
+                print(f"  {k:30s} {str(a):>12s}  (this twin)   {str(b):>12s}  ({label})")
+            elif a is not None and b is not None:
                 print(f"  {k:30s} {a:12.5g}  (this twin)   {b:12.5g}  ({label})")
 
 
@@ -223,9 +222,6 @@ def register(sub) -> None:
                     help="markdown table of the residuals of each BAG, all topics and force only (docs/bags.md)")
     add_parameter_flags(sp)
     sp.add_argument("--topics", nargs="+", type=TopicName(), help="use only these topics (e.g. a force topic)")
-    sp.add_argument("--kick-m", dest="kick_m", type=Number(-0.05, 0.05, low_open=True, high_open=True, unit="m"),
-                    help="force-only recordings: initial x1 of the twin [m] (default: the x1 whose contact "
-                    "force equals the first recorded force)")
     sp.add_argument("--json", action="store_true", help="JSON output (SI)")
     sp.add_argument("--plot", type=OutputPath((".png",)), help="write a figure (PNG)")
     sp.add_argument("--compare", type=_CompareArg(), metavar="FILE|default",

@@ -21,9 +21,11 @@ Steps, for one signal ``x(t)`` sampled uniformly at ``fs`` (x1 − x2 [m] or a f
    its standard error from the fit. This is the envelope *at that time*: no exponential is
    extrapolated through a saturation.
 3. **Linear phase**: the longest window of the log-envelope (points every
-   :data:`ENVELOPE_STEP_PERIODS` periods, above the noise) that is straight -- a quadratic fit's
-   change of slope across the window within :data:`STRAIGHT_FRACTION` of the slope plus two of
-   its standard errors -- and whose slope stands out of a settled vibration (|slope| >
+   :data:`ENVELOPE_STEP_PERIODS` periods, above the noise) that is straight -- a line fits it
+   within the points' errors (χ²/dof ≤ 1 + 3 sqrt(2/dof); each point's error its standard error
+   and :data:`ENVELOPE_RESOLUTION` in quadrature) and a quadratic fit's change of slope across
+   the window is within :data:`STRAIGHT_FRACTION` of the slope plus two of its standard errors
+   -- and whose slope stands out of a settled vibration (|slope| >
    :data:`SETTLED_PER_S` and 3 standard errors). A settled record has none: it is said absent.
 4. **Growth and frequency** in the linear phase: the batch damped-sinusoid fit
    (:func:`nip_twin.estimators.batch.estimate_modes`) over that window, with standard errors.
@@ -55,8 +57,9 @@ HARMONICS = 3
 #: An envelope point is above the noise where amplitude > this × its standard error.
 ABOVE_NOISE = 10.0
 #: A window is straight where the quadratic's slope change across it is within this fraction
-#: of the slope (plus 2 standard errors): a saturation that slows the growth by 10 % ends it.
-STRAIGHT_FRACTION = 0.1
+#: of the slope (plus 2 standard errors): a saturation that slows the growth by 1 % ends it
+#: (the batch fit over the window weights its largest, latest samples most).
+STRAIGHT_FRACTION = 0.01
 #: |slope| of the log-envelope [1/s] below which a vibration counts as settled (no linear
 #: phase, LIMIT_CYCLE at the end): the slope a ±2 % envelope change over 1 s shows.
 SETTLED_PER_S = 0.02
@@ -64,6 +67,9 @@ SETTLED_PER_S = 0.02
 END_SPAN_S = 1.0
 #: The linear phase needs at least this many envelope points.
 MIN_POINTS = 6
+#: Relative resolution of an envelope point where the noise is smaller (the local fit's own
+#: model error: modes other than the dominant one, a changing frequency), added in quadrature.
+ENVELOPE_RESOLUTION = 1e-3
 
 
 @dataclass
@@ -217,13 +223,16 @@ def _straight(tc, y, w) -> tuple[bool, float, float]:
     u = (tc - tc.mean())
     a = np.column_stack([np.ones_like(u), u, u * u]) * w[:, None]
     coef, *_ = np.linalg.lstsq(a, y * w, rcond=None)
-    res = y * w - a @ coef
-    s2 = max(float(res @ res) / max(tc.size - 3, 1), 1.0)
-    cov = s2 * np.linalg.inv(a.T @ a)
+    cov = np.linalg.inv(a.T @ a)          # weights are 1/se: the errors are known
     span = tc[-1] - tc[0]
     change = abs(2 * coef[2] * span)
     change_se = 2 * span * math.sqrt(cov[2, 2])
-    return change <= STRAIGHT_FRACTION * abs(slope) + 2 * change_se, slope, se
+    b = np.column_stack([np.ones_like(u), u]) * w[:, None]
+    lc, *_ = np.linalg.lstsq(b, y * w, rcond=None)
+    r = y * w - b @ lc
+    dof = max(tc.size - 2, 1)
+    fits = float(r @ r) / dof <= 1.0 + 3.0 * math.sqrt(2.0 / dof)      # the line within the errors
+    return bool(fits and change <= STRAIGHT_FRACTION * abs(slope) + 2 * change_se), slope, se
 
 
 def linear_phase(tc, env, se):
@@ -240,9 +249,9 @@ def linear_phase(tc, env, se):
         if run.size < MIN_POINTS:
             continue
         y = np.log(env[run])
-        w = env[run] / se[run]               # 1 / se of log A
+        w = 1.0 / np.hypot(se[run] / env[run], ENVELOPE_RESOLUTION)     # 1 / se of log A
         tt = tc[run]
-        starts = range(0, run.size - MIN_POINTS + 1, max(1, run.size // 10))
+        starts = range(0, run.size - MIN_POINTS + 1, max(1, run.size // 40))
         for s in starts:
             lo, hi = s + MIN_POINTS, run.size       # bisect the longest straight end
             if not _straight(tt[s:lo], y[s:lo], w[s:lo])[0]:

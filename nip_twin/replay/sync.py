@@ -18,23 +18,26 @@ window into the record):
   (:func:`nip_twin.replay.measure.local_fit`: an offset, a trend and three harmonics whose
   amplitudes may change linearly; value and derivative at ``u = 0``): noise-filtered, and exact
   for a vibration at one frequency with its harmonics;
-* the past y = x1 − x2 over [t_k − τ, t_k]: the recorded y smoothed by a cubic Savitzky–Golay
-  filter over :data:`PAST_SMOOTH_SAMPLES` samples, its rate from the same filter, joined by a
-  cubic Hermite interpolant (:class:`scipy.interpolate.CubicHermiteSpline`) -- the form the
-  integrator's own history has (:class:`nip_twin.integrator.NipIntegrator`, ``past``);
+* the past y = x1 − x2 over [t_k − τ, t_k]: the recorded revolution as the delayed model's
+  history (:func:`nip_twin.history.history_from_record`: zero-phase noise filter, cubic
+  spline on the integrator's grid), its filter allowed half a state window past t_k and no
+  refinement (the refinement would fit the start to the revolution being predicted);
 * the twin (:class:`~nip_twin.integrator.NipIntegrator`) runs one revolution from there at the
   parameters in force at ``t_k``; recorded minus predicted y over (t_k, t_k + τ] is the
   innovation.
 
 The innovation's RMS against the sensor noise of y (out of band,
-:func:`nip_twin.replay.measure.noise_std`) is the **innovation ratio**: ≈ 1 when the twin is
+:func:`nip_twin.replay.measure.noise_std`; with :data:`RESTART_RESOLUTION` of the signal
+added in quadrature, the restart's own resolution on a noise-free record) is the
+**innovation ratio**: ≈ 1 when the twin is
 right (the recorded y is the prediction plus its noise; the state fit adds its own, small,
 error), far above when the model's dynamics differ from the plant's. Above
 :data:`MISMATCH_RATIO` the report says "model mismatch".
 
-The **free run** is the first restart continued to the record's end: the twin started from
-the recorded first revolution and left alone; its residual x1 (recorded − twin) says how
-long the twin alone follows the plant.
+The **free run** (:func:`free_run`): the twin started from the recorded first revolution
+(:func:`nip_twin.history.history_from_record`, its start state refined over one delay) and
+left alone to the record's end; its residual (recorded − twin) says how long the twin alone
+follows the plant.
 """
 
 from __future__ import annotations
@@ -47,12 +50,15 @@ import numpy as np
 from ..integrator import NipIntegrator, sample_step
 from .measure import local_fit, noise_std
 
-__all__ = ["SyncResult", "synchronised_twin", "MISMATCH_RATIO", "STATE_PERIODS"]
+__all__ = ["SyncResult", "synchronised_twin", "free_run", "MISMATCH_RATIO", "STATE_PERIODS"]
 
 #: Window of the restart-state fit [periods of the dominant frequency].
 STATE_PERIODS = 4.0
-#: Samples of the Savitzky–Golay smoothing of the recorded past (cubic; odd).
-PAST_SMOOTH_SAMPLES = 7
+#: Relative resolution of a restart: the state fit's own error on a noise-free record, as a
+#: fraction of the revolution's RMS of y (the project's sample bags, noise-free simulator
+#: records with a kick's several modes at the start: ≤ 1.4e-3), added in quadrature to the
+#: sensor noise to make the floor the innovation is compared with.
+RESTART_RESOLUTION = 3e-3
 #: Innovation RMS above this many sensor-noise RMS is "model mismatch" (a right twin reads
 #: 1.0-1.3 on the foreign records of tests/test_replay.py; a 2 % stiffness error already ~10).
 MISMATCH_RATIO = 2.0
@@ -66,15 +72,11 @@ class SyncResult:
     horizon_s: float                      # one revolution (delay τ at the first restart)
     innovation_rms_m: float               # RMS of recorded − predicted y over all revolutions
     noise_std_m: float                    # the sensor noise of y per sample (out of band)
-    innovation_ratio: float               # innovation_rms / noise_std
+    innovation_ratio: float               # innovation_rms / floor_rms
     model_mismatch: bool                  # innovation_ratio > MISMATCH_RATIO
+    floor_rms_m: float = math.nan         # sqrt(noise² + (RESTART_RESOLUTION × RMS y)²) over the revolutions
     per_revolution_rms_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     window_s: tuple = (math.nan, math.nan)   # span of the predicted samples
-    free_t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))   # free run: times ...
-    free_x1_m: np.ndarray = field(default_factory=lambda: np.zeros(0))  # ... x1, x2, force
-    free_x2_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    free_force_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    free_start_s: float = math.nan
     note: str = ""
 
 
@@ -88,23 +90,13 @@ def _state_at(t, x, t_k, frequency_Hz):
     return float(value), float(rate)
 
 
-def _past(t, y_s, yp_s, t_k, tau):
-    """past(θ) for the integrator: the smoothed recorded y over [t_k − τ, t_k]."""
-    from scipy.interpolate import CubicHermiteSpline
-
-    i0 = max(int(np.searchsorted(t, t_k - tau)) - 2, 0)
-    i1 = int(np.searchsorted(t, t_k)) + 2
-    spl = CubicHermiteSpline(t[i0:i1] - t_k, y_s[i0:i1], yp_s[i0:i1], extrapolate=True)
-    return lambda theta: (spl(theta), spl(theta, 1))
-
-
 def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: float,
-                      params_at=None, band_Hz=(20.0, 300.0), free_run: bool = True) -> SyncResult:
+                      params_at=None, band_Hz=(20.0, 300.0)) -> SyncResult:
     """Restart the twin from the record every revolution, predict one revolution ahead
     (module docstring). ``t`` [s] uniform at ``sample_rate_Hz``, ``x1``, ``x2`` [m];
     ``params_at(t) -> NipParameters`` the operating point in force at t (default: ``params``
     throughout); ``frequency_Hz``: the record's dominant frequency (the state fit's)."""
-    from scipy.signal import savgol_filter
+    from ..history import history_from_record
 
     t = np.asarray(t, dtype=float)
     x1 = np.asarray(x1, dtype=float)
@@ -114,16 +106,13 @@ def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: fl
     s_y = noise_std(y, fs, band_Hz)
     params_at = params_at or (lambda _t: params)
     h = 1.0 / fs
-    y_s = savgol_filter(y, PAST_SMOOTH_SAMPLES, 3, mode="interp")
-    yp_s = savgol_filter(y, PAST_SMOOTH_SAMPLES, 3, deriv=1, delta=h, mode="interp")
     half_fit = 0.5 * STATE_PERIODS / frequency_Hz
     tau0 = params_at(t[0]).delay_s
     k = int(math.ceil((t[0] + tau0 + half_fit - t[0]) * fs))
     if not math.isfinite(frequency_Hz) or k >= t.size - 2:
         return SyncResult(0, tau0, math.nan, s_y, math.nan, False,
                           note="the record is shorter than one revolution and a state window: no prediction")
-    errs, per_rev = [], []
-    free = None
+    errs, per_rev, floor2 = [], [], []
     first_k = k
     while k < t.size - 1:
         p = params_at(t[k])
@@ -133,30 +122,56 @@ def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: fl
             break
         st1 = _state_at(t, x1, t[k], frequency_Hz)
         st2 = _state_at(t, x2, t[k], frequency_Hz)
+        a = max(int(np.searchsorted(t, t[k] - tau - 0.03)), 0)
+        b = min(int(np.searchsorted(t, t[k] + half_fit)) + 1, t.size)
+        hist = history_from_record(t[a:b], p, x1=x1[a:b], x2=x2[a:b], start_s=float(t[k]),
+                                   lookahead_s=half_fit, refine_s=0.0)
         dt, every = sample_step(h)
         integ = NipIntegrator(p, dt_s=dt, initial=(st1[0], st1[1], st2[0], st2[1]),
-                              past=_past(t, y_s, yp_s, t[k], tau), record_every=every)
+                              past=hist.past, record_every=every)
         out = integ.advance_steps(n * every)
         pred = out.x1 - out.x2
         e = y[k + 1:k + 1 + n] - pred[:n]
         errs.append(e)
         per_rev.append(math.sqrt(float(np.mean(e * e))))
-        if free_run and free is None:
-            rest = integ.advance_steps((t.size - 1 - k - n) * every) if k + n < t.size - 1 else None
-            free = (out, rest)
+        yk = y[k + 1:k + 1 + n]
+        floor2.append(s_y ** 2 + (RESTART_RESOLUTION * float(np.std(yk))) ** 2)
         k += n
     if not errs:
         return SyncResult(0, tau0, math.nan, s_y, math.nan, False, note="no full revolution to predict")
     e = np.concatenate(errs)
     rms = math.sqrt(float(np.mean(e * e)))
-    ratio = rms / s_y if s_y > 0 else math.inf
-    res = SyncResult(len(errs), tau0, rms, s_y, ratio, bool(ratio > MISMATCH_RATIO), np.array(per_rev),
-                     (float(t[first_k + 1]), float(t[first_k + e.size])))
-    if free is not None:
-        parts = [free[0]] + ([free[1]] if free[1] is not None else [])
-        res.free_t_s = t[first_k] + np.concatenate([q.t for q in parts])
-        res.free_x1_m = np.concatenate([q.x1 for q in parts])
-        res.free_x2_m = np.concatenate([q.x2 for q in parts])
-        res.free_force_N = np.concatenate([q.force for q in parts])
-        res.free_start_s = float(t[first_k])
+    lens = np.array([q.size for q in errs], dtype=float)
+    floor = math.sqrt(float(np.sum(np.array(floor2) * lens) / np.sum(lens)))
+    ratio = rms / floor if floor > 0 else math.inf
+    res = SyncResult(len(errs), tau0, rms, s_y, ratio, floor_rms_m=floor, model_mismatch=bool(ratio > MISMATCH_RATIO),
+                     per_revolution_rms_m=np.array(per_rev), window_s=(float(t[first_k + 1]), float(t[first_k + e.size])))
     return res
+
+
+def free_run(hist, params, sample_rate_Hz: float, n_samples: int, changes=()):
+    """The twin from the recorded history ``hist`` (:class:`nip_twin.history.RecordedHistory`)
+    left alone for ``n_samples`` samples after its start, switching parameters at sample
+    indices (``changes`` = ``[(k, NipParameters)]``, k counted from the record's first sample,
+    as :func:`nip_twin.integrator.simulate_sampled`). Returns (samples on the record's times
+    ``hist.start_s + (i + 1)/fs``, notes of changes not applied)."""
+    from ..history import twin_from_history
+    from ..integrator import Samples
+
+    integ = twin_from_history(hist, params, sample_rate_Hz)
+    every = integ.record_every
+    parts, done, notes = [], 0, []
+    for k, q in sorted(((k - hist.start_index, q) for k, q in changes), key=lambda c: c[0]) + [(n_samples, None)]:
+        k = min(max(int(k), done), n_samples)
+        if k > done:
+            parts.append(integ.advance_steps((k - done) * every))
+            done = k
+        if q is not None:
+            try:
+                integ.set_parameters(q)
+            except ValueError as exc:
+                notes.append(f"operating point at t = {hist.start_s + k / sample_rate_Hz:.3f} s not applied: {exc}")
+    if not parts:
+        return None, notes
+    out = Samples(*(np.concatenate([getattr(p, f) for p in parts]) for f in Samples.__dataclass_fields__))
+    return out, notes
