@@ -175,6 +175,25 @@ def _simulate(params: NipParameters, duration_s: float, fs_Hz: float, initial, s
     return {f: getattr(run, f) for f in ("t", "x1", "v1", "x2", "v2", "force")}
 
 
+def _trajectory_columns(trajectory, fs_Hz):
+    """The columns of a precomputed trajectory, checked (finite, equal lengths, t uniform at fs_Hz)."""
+    need = ("t", "x1", "v1", "x2", "v2", "force")
+    missing = [k for k in need if k not in trajectory]
+    if missing:
+        raise ValueError(f"trajectory lacks column(s) {', '.join(missing)}; needs {', '.join(need)} "
+                         "(and optionally a1, a2)")
+    if ("a1" in trajectory) != ("a2" in trajectory):
+        raise ValueError("trajectory: give both a1 and a2 or neither")
+    cols = {k: np.asarray(trajectory[k], dtype=float) for k in need + (("a1", "a2") if "a1" in trajectory else ())}
+    n = cols["t"].size
+    for k, v in cols.items():
+        if v.shape != (n,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"trajectory column {k!r} must be {n} finite values (as t)")
+    if n < 2 or abs(cols["t"][0]) > 1e-9 or np.max(np.abs(np.diff(cols["t"]) * fs_Hz - 1.0)) > 1e-6:
+        raise ValueError(f"trajectory column 't' must start at 0 and be uniform at fs_Hz = {fs_Hz:g}")
+    return cols
+
+
 def _accelerations(cols, params_at):
     """Exact a1, a2 [m/s²] from the equations of motion at each recorded sample."""
     a1 = np.empty_like(cols["t"])
@@ -190,7 +209,8 @@ def _accelerations(cols, params_at):
 def write_plant_recording(path, params: NipParameters, channels: Iterable[Channel], duration_s: float,
                           fs_Hz: float = 2500.0, initial=(2e-5, 0.0, 0.0, 0.0),
                           schedule: Iterable[tuple[float, dict]] = (), seed: int = 0,
-                          epoch_s: float = 1.765e9, latency_s: tuple[float, float] = (2e-4, 2e-3)) -> dict:
+                          epoch_s: float = 1.765e9, latency_s: tuple[float, float] = (2e-4, 2e-3),
+                          trajectory: Optional[dict] = None, truth_extra: Optional[dict] = None) -> dict:
     """Write a plant-like rosbag2/MCAP recording of the twin at ``params`` and its truth.
 
     ``initial``: state (x1, v1, x2, v2) at t = 0 [m, m/s], held over the past revolution.
@@ -200,6 +220,13 @@ def write_plant_recording(path, params: NipParameters, channels: Iterable[Channe
     ``latency_s`` (so log time ≠ stamp, as in a real recording), never earlier than the
     topic's previous log time. Returns the truth dict
     (also written to ``<path>/truth.json``).
+
+    ``trajectory``: a precomputed run from any source instead of the twin's: columns ``t``
+    (uniform at ``fs_Hz``, from 0), ``x1``, ``v1``, ``x2``, ``v2``, ``force`` (SI, deviations
+    from equilibrium, the force total) and optionally ``a1``, ``a2`` (else from the equations
+    of motion at ``params``); ``duration_s`` and ``initial`` are then ignored (the record's
+    length and first state are the trajectory's). ``truth_extra``: entries added to
+    ``truth.json`` (e.g. what generated the trajectory).
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -224,12 +251,19 @@ def write_plant_recording(path, params: NipParameters, channels: Iterable[Channe
     points = [(0.0, params)]
     for t, c in changes:
         points.append((t, points[-1][1].with_values(**c)))
-    cols = _simulate(params, duration_s, fs_Hz, tuple(float(v) for v in initial),
-                     [(t, q) for t, q in points[1:]])
+    if trajectory is None:
+        cols = _simulate(params, duration_s, fs_Hz, tuple(float(v) for v in initial),
+                         [(t, q) for t, q in points[1:]])
+    else:
+        cols = _trajectory_columns(trajectory, fs_Hz)
+        initial = tuple(float(cols[k][0]) for k in ("x1", "v1", "x2", "v2"))
     n = cols["t"].size
     bounds = [int(round(t * fs_Hz)) for t, _ in points] + [n]
     params_at = [((max(0, min(bounds[i], n)), max(0, min(bounds[i + 1], n))), q) for i, (_, q) in enumerate(points)]
-    a1, a2 = _accelerations(cols, params_at)
+    if trajectory is not None and "a1" in cols:
+        a1, a2 = cols["a1"], cols["a2"]
+    else:
+        a1, a2 = _accelerations(cols, params_at)
     speed = np.empty(n)
     load = np.empty(n)
     for (lo, hi), q in params_at:
@@ -279,7 +313,8 @@ def write_plant_recording(path, params: NipParameters, channels: Iterable[Channe
              "fs_Hz": float(fs_Hz), "duration_s": float(t_rel[-1]), "samples": int(n),
              "epoch_s": float(epoch_s), "initial": [float(v) for v in initial], "seed": int(seed),
              "channels": [asdict(c) for c in channels], "operating_points": roots,
-             "clean": "truth.npz"}
+             "clean": "truth.npz", "generator": "nip_twin.integrator" if trajectory is None else "trajectory"}
+    truth.update(truth_extra or {})
     (path / "truth.json").write_text(json.dumps(truth, indent=2))
     np.savez(path / "truth.npz", t=t_rel, **{k: v for k, v in si.items()})
     return truth
