@@ -315,3 +315,63 @@ def test_simulate_sampled_is_the_streaming_run_with_its_changes():
     run2, p_end2, notes2 = simulate_sampled(p, 2500.0, 100, start, [(50, bad)])
     assert len(run2.t) == 100 and p_end2 == p
     assert len(notes2) == 1 and "t = 0.020 s not applied" in notes2[0] and "cover_circumference_m" in notes2[0]
+
+
+from tests.foreign.fixtures import foreign_jitcdde_module  # noqa: E402,F401  (the fixture)
+
+
+def test_contact_loss_orbit_against_jitcdde(foreign_jitcdde_module):
+    """The contact-loss regime against jitcdde (tests/foreign/jitc.py: the force (8) with
+    jitcdde's ``conditional`` and exact kinks, adaptive steps at atol 1e-12 m, rtol 1e-9).
+
+    Default point (490 m/min, 1 mm): from a sinusoidal past of x1 − x2 = 270 µm at 78.8 Hz
+    (above the 228 µm threshold orbit) both settle on the stable cycle of x1 ≈ 132.86 µm with
+    24 % contact loss (README). The force is not smooth where contact is lost and regained
+    (kinks in N and its delayed copy), so RK4 + Hermite is no longer fourth order: the
+    observed order is about 2 (measured over the first second: errors 6.3e-8, 2.3e-8,
+    6.2e-9, 1.7e-9 m at dt = 2e-4 ... 2.5e-5 s; ratio 3.7 per halving at the default step).
+    Measured at the default step 1e-4 s: max |x1 error| 2.3e-8 m over 1 s (1.7e-4 of the
+    amplitude), 2.6e-8 m over 6 s (the cycle's phase is neutral, so phase error accumulates
+    slowly); settled amplitude of x1 (first harmonic per cycle, mean over the last second,
+    tests/foreign/rigs.true_envelope) 133.0340 µm, jitcdde's the same to 1.0e-7 relative.
+    Bounds: 3x those measured errors. Cost: jitcdde 2.5 s CPU (the module compiled once per
+    session by the fixture)."""
+    import tests.foreign.jitc as jitc
+
+    p = P0.with_values(speed_mpm=490.0)
+    w, Y = 2 * np.pi * 78.8, 2.7e-4
+    th = np.linspace(-1.05 * p.delay_s, 0.0, 2000)
+    c, s_ = np.cos(w * th), np.sin(w * th)
+    states = np.stack([Y / 2 * c, -w * Y / 2 * s_, -Y / 2 * c, w * Y / 2 * s_], axis=1)
+    rates = np.stack([states[:, 1], -w * w * Y / 2 * c, states[:, 3], w * w * Y / 2 * c], axis=1)
+    duration = 6.0
+    ref = jitc.integrate(foreign_jitcdde_module, p, 1000.0, duration, past=(th, states, rates))
+    k0 = int(round(ref["t0_s"] * 1000.0))
+    n = ref["t"].size
+
+    def run(dt):
+        integ = NipIntegrator(p, dt, initial=(Y / 2, 0.0, -Y / 2, 0.0),
+                              past=lambda t: (Y * np.cos(w * t), -w * Y * np.sin(w * t)),
+                              record_every=int(round(1e-3 / dt)))
+        out = integ.advance(ref["t0_s"] + duration + 5e-4)
+        sl = slice(k0 - 1, k0 - 1 + n)
+        assert np.allclose(out.t[sl], ref["t"] + ref["t0_s"], atol=1e-9)
+        return out.x1[sl], out.contact_lost[sl]
+
+    x_def, lost = run(1e-4)
+    x_half, _ = run(5e-5)
+    amp = 0.5 * np.ptp(ref["x1"][-1000:])
+    assert amp == pytest.approx(132.86e-6, rel=1e-4)                     # the README's orbit
+    lost_ref = np.mean(ref["force"][-1000:] == 0.0)
+    assert lost_ref >= 0.20 and abs(np.mean(lost[-1000:]) - lost_ref) <= 0.002
+    e_def = np.abs(x_def - ref["x1"])
+    e_half = np.abs(x_half - ref["x1"])
+    assert e_def[:1000].max() < 3 * 2.3e-8
+    assert e_def.max() < 3 * 2.6e-8
+    assert 2.5 < e_def[:1000].max() / e_half[:1000].max() < 8.0    # order ≈ 2 (1.3 .. 3)
+    from tests.foreign.rigs import true_envelope
+
+    t_last = ref["t"][-1000:]
+    h1_ref = true_envelope(t_last, ref["x1"][-1000:])["first_harmonic"].mean()
+    h1 = true_envelope(t_last, x_def[-1000:])["first_harmonic"].mean()
+    assert abs(h1 / h1_ref - 1) < 3 * 1.0e-7

@@ -2,11 +2,13 @@
 
     from tests.foreign.fixtures import foreign_record  # noqa: F401  (the fixture)
 
+(``tests`` is importable from the repository root, which tests/conftest.py puts on sys.path.)
+
     def test_something(foreign_record):
         rec = foreign_record(kind="growing", seed=3)   # a ForeignRecord; cached per session
 
-The jitcdde module is compiled once per session (≈ 40 s wall on this machine, lazily, on the
-first record asked for) into the session's temporary directory (or the directory
+The jitcdde module is compiled once per session (40-90 s wall on this machine, at the
+fixture's set-up; ``foreign_jitcdde_module`` is its path) into the session's temporary directory (or the directory
 ``NIP_TWIN_JITCDDE_CACHE`` names, kept between sessions); each record is integrated
 once per session. Skips where jitcdde is not installed.
 """
@@ -20,21 +22,29 @@ import pytest
 
 
 @pytest.fixture(scope="session")
-def foreign_record(tmp_path_factory):
+def foreign_jitcdde_module(tmp_path_factory):
+    """Path of the compiled jitcdde module of tests/foreign/jitc.py (once per session)."""
     pytest.importorskip("jitcdde")
-    from . import jitc, rigs
+    from . import jitc
 
-    base = tmp_path_factory.mktemp("foreign")
     # NIP_TWIN_JITCDDE_CACHE: a directory kept between sessions (a developer's re-runs)
-    module_dir = Path(os.environ.get("NIP_TWIN_JITCDDE_CACHE") or base / "jitcdde")
+    env = os.environ.get("NIP_TWIN_JITCDDE_CACHE")
+    # one directory per session, whichever import of this module defines the fixture
+    return jitc.compiled_module(Path(env) if env else tmp_path_factory.getbasetemp() / "foreign_jitcdde")
+
+
+@pytest.fixture(scope="session")
+def foreign_record(tmp_path_factory, foreign_jitcdde_module):
+    pytest.importorskip("jitcdde")
+    from . import rigs
+
+    base = tmp_path_factory.getbasetemp() / "foreign"
     state = {}
 
     def make(kind: str = "growing", seed: int = 0, duration_s=None) -> "rigs.ForeignRecord":
         key = (kind, int(seed), duration_s)
         if key not in state:
-            if "module" not in state:
-                state["module"] = jitc.compiled_module(module_dir)
-            state[key] = rigs.make_record(state["module"], base / "records", kind, seed, duration_s)
+            state[key] = rigs.make_record(foreign_jitcdde_module, base / "records", kind, seed, duration_s)
         return state[key]
 
     return make

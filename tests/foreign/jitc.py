@@ -99,14 +99,21 @@ def contact_force(params, x1, v1, x2, v2, y_tau):
 
 
 def integrate(module: Path, params, fs_Hz: float, duration_s: float, warmup_s: float = 0.0,
-              kick=(1e-6, 0.0, 0.0, 0.0)) -> dict:
+              kick=(1e-6, 0.0, 0.0, 0.0), past=None) -> dict:
     """Samples at ``fs_Hz`` over ``duration_s`` [s] after a discarded warm-up of ``warmup_s``.
 
     The run starts from ``kick`` (x1, v1, x2, v2) held over the past revolution; with a
     warm-up the record then begins mid-vibration, its own past being the vibration before
     it (not a constant). Returns columns t (from 0 at the record's start), x1, v1, x2, v2,
     y_tau (x1 − x2 one delay earlier: Hermite interpolation of the samples with y' = v1 − v2,
-    scipy), force (eq. (8)), and ``cpu_s`` (process time of the integration).
+    scipy), force (eq. (8)), ``cpu_s`` (process time of the integration) and ``t0_s`` (the
+    record's first sample in the run's time, t = 0 being the end of the past: the warm-up,
+    or one delay when there is none, so that y_tau is the run's own).
+
+    ``past``: instead of the kick held constant, anchors (times ≤ 0 [s], states (n, 4),
+    derivatives (n, 4)) of a past over at least one delay, ending at t = 0 (jitcdde
+    interpolates them as cubic Hermite); the jump of the derivative at t = 0 is handled by
+    jitcdde's ``adjust_diff``.
     """
     from jitcdde import jitcdde
     from scipy.interpolate import CubicHermiteSpline
@@ -117,7 +124,11 @@ def integrate(module: Path, params, fs_Hz: float, duration_s: float, warmup_s: f
     c0 = time.process_time()
     dde = jitcdde(n=4, module_location=str(module), control_pars=_symbols(), max_delay=MAX_DELAY_S,
                   verbose=False)
-    dde.constant_past(list(map(float, kick)), time=0.0)
+    if past is None:
+        dde.constant_past(list(map(float, kick)), time=0.0)
+    else:
+        for tk, zk, dk in zip(*past):
+            dde.add_past_point(float(tk), np.asarray(zk, dtype=float), np.asarray(dk, dtype=float))
     dde.set_parameters(*control_values(params))
     dde.set_integration_parameters(atol=ATOL, rtol=RTOL, max_step=1e-3, first_step=1e-5, min_step=1e-14)
     dde.adjust_diff()
@@ -141,6 +152,7 @@ def integrate(module: Path, params, fs_Hz: float, duration_s: float, warmup_s: f
     cols = {"t": tr - tr[0], "x1": x1[rec], "v1": v1[rec], "x2": x2[rec], "v2": v2[rec], "y_tau": y_tau}
     cols["force"] = contact_force(params, cols["x1"], cols["v1"], cols["x2"], cols["v2"], y_tau)
     cols["cpu_s"] = cpu
+    cols["t0_s"] = float(tr[0])          # the record's start in jitcdde's time (t = 0: end of the past)
     return cols
 
 

@@ -31,6 +31,7 @@ contact loss (see jitc.py), so a growing record ≈ 10 s, a decaying one ≈ 2 s
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -163,16 +164,22 @@ class ForeignRecord:
 
 def make_record(module, directory, kind: str = "growing", seed: int = 0, duration_s=None) -> ForeignRecord:
     """Integrate the rig ``seed`` at the point for ``kind`` with jitcdde and write its record
-    to ``directory/<kind>_<seed>`` (module docstring)."""
+    to ``directory/<kind>_<seed>_<duration>s`` (module docstring); one already written there
+    is read back instead."""
     p, growth = operating_point(seed, kind)
     warm, kick = _warmup(kind, growth)
     dur = _RECORD_S[kind] if duration_s is None else float(duration_s)
+    path = Path(directory) / f"{kind}_{seed}_{dur:g}s"
+    if (path / "truth.npz").exists() and (path / "truth.json").exists():     # written earlier this session
+        truth = json.loads((path / "truth.json").read_text())
+        if "envelope_end" in truth:
+            return ForeignRecord(path, p, kind, int(seed), truth, dict(np.load(path / "truth.npz")), dict(NOISE),
+                                 float(truth["jitcdde"]["cpu_s"]))
     cols = jitc.integrate(module, p, FS_HZ, dur, warmup_s=warm, kick=kick)
     env = {q: true_envelope(cols["t"], s) for q, s in
            (("y", cols["x1"] - cols["x2"]), ("x1", cols["x1"]), ("force", cols["force"]))}
-    path = Path(directory) / f"{kind}_{seed}"
     extra = {"generator": "jitcdde", "jitcdde": {"atol": jitc.ATOL, "rtol": jitc.RTOL,
-                                                "contact_width_m": jitc.CONTACT_WIDTH_M},
+                                                "contact_width_m": jitc.CONTACT_WIDTH_M, "cpu_s": cols["cpu_s"]},
              "kind": kind, "rig_seed": int(seed), "warmup_s": warm, "warmup_kick": list(kick),
              "noise": NOISE, "contact_lost_fraction": float(np.mean(cols["force"] == 0.0)),
              "envelope_end": {q: {"t_s": float(e["t"][-1]), "first_harmonic": float(e["first_harmonic"][-1]),
