@@ -1,138 +1,161 @@
-"""Replay of foreign (plant-like) recordings against the twin (nip_twin.plant_replay, issue 13).
+"""The replay (nip_twin/replay/) on foreign plant records (issue 20 "Done when", issue 26 items
+1-4): written with rosbags under a mill's names, axes and units (tests/foreign/rigs.py), a rig
+drawn far from the defaults (rolls not identical), noise on every signal (0.2 µm, 50 N,
+0.02 g), the trajectory from jitcdde (not the project's integrator), each record starting
+mid-vibration after a discarded warm-up. Truth comes from the generator, never from the code
+under test: the true envelope per cycle of the noise-free jitcdde run (truth.json
+``envelope_end``: half peak-to-peak of x1 − x2 over the last cycle, which ends within one
+period of the record's end), the rightmost root at the point (truth.json, the writer's), the
+noise levels the generator added.
 
-The recordings are written with rosbags (nip_twin.synthetic_plant), not the project's
-recorder: standard types only, other names and axes, white noise on every signal, the twin
-at far_parameters() (non-identical rolls, other supports, damping, contact law). Truth: the
-rightmost root of the generator (growth rate, frequency) from truth.json, the amplitude from
-the clean signal in truth.npz fitted over the same window and taken at the same time.
-
-Points (rightmost roots of far_parameters, checked here): 480 m/min grows (+0.887 1/s,
-77.10 Hz); 486 m/min decays (-0.626 1/s, 77.61 Hz; at 490 m/min three roots lie within
-0.5 1/s of each other, which a short record cannot separate cheaply). Done when amplitude
-within 2 %, frequency within 0.1 Hz, growth rate within 0.1 1/s.
+Bounds (issue 20): amplitude within 2 % of the true envelope at the end (measured 0.1-0.4 %);
+linear-phase growth rate within 0.02 1/s (growing: measured 0.010) and 0.05 1/s on the decay
+into the noise (measured 0.011); frequency within 0.05 Hz (measured ≤ 0.003 Hz); the regime
+right (truth: the noise-free envelope's slope over the last second, or the envelope under the
+noise); the twin at the generator's parameters: free-run residual x1 ≤ 1.5× the sensor noise
+(measured 1.0-1.14×) and an innovation ≤ 1.5× the sensor noise of x1 − x2 (measured
+1.04-1.12×); at the default parameters "model mismatch" (innovation 10-340× the floor).
 """
 
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
 
 from nip_twin import cli
-from nip_twin.analysis.stability import rightmost
 from nip_twin.bags import BagError
-from nip_twin.bags.selection import Selection
-from nip_twin.plant_replay import measure, replay_plant
-from nip_twin.twin_replay import format_report
-from tests.bags.plant_helpers import far_parameters, plant_bag, two_topic_layout
+from nip_twin.bags.selection import Selection, load_selection
+from nip_twin.params import NipParameters
+from nip_twin.replay import format_report, replay_plant, replay_signals
+from tests.foreign.fixtures import foreign_jitcdde_module, foreign_record  # noqa: F401
 
-GROW, DECAY = 480.0, 486.0
-STD = dict(x1="/plant/nip/displacement:vector.x", x2="/plant/nip/displacement:vector.y", unit="um")
+SEED = 1          # rig 1: a growing point at 534 m/min (+0.733 1/s), a decaying one at 484 (−1.477)
+
+
+def _selection(rec, **kw) -> Selection:
+    from tests.foreign.rigs import mill_layout
+
+    ch = {c.topic.rsplit("/", 1)[-1]: c.topic for c in mill_layout(rec.seed)}
+    base = dict(x1=f"{ch['probes']}:vector.y", x2=f"{ch['probes']}:vector.z", unit="um",
+                force=f"{ch['load_cell']}:wrench.force.x", force_unit="kN",
+                speed=f"{ch['line_speed']}:data", speed_unit="m/min")
+    base.update(kw)
+    return Selection(**base)
+
+
+def _true_regime(rec) -> str:
+    """From the noise-free envelope: its slope over the last second, or under the noise."""
+    t, a = rec.clean["envelope_y_t"], rec.clean["envelope_y_half_peak_to_peak"]
+    if a[-1] < 5 * rec.noise["displacement_m"]:
+        return "STABLE"
+    last = t >= t[-1] - 1.0
+    slope = np.polyfit(t[last], np.log(a[last]), 1)[0]
+    return "GROWING" if slope > 0.02 else ("STABLE" if slope < -0.02 else "LIMIT_CYCLE")
 
 
 @pytest.fixture(scope="module")
-def growing(tmp_path_factory):
-    path = tmp_path_factory.mktemp("plant") / "grow480"
-    truth = plant_bag(path, GROW, 5.0, initial=(5e-7, 0.0, 0.0, 0.0), seed=11)
-    return path, truth
+def replays(foreign_record):  # noqa: F811
+    """Each kind replayed at the generator's parameters (and the growing one at the defaults):
+    the selection is read once per record."""
+    out = {}
+    for kind in ("growing", "decaying", "settled"):
+        rec = foreign_record(kind=kind, seed=SEED)
+        ps = load_selection(rec.path, _selection(rec))
+        out[kind] = (rec, replay_signals(ps, rec.params))
+        if kind == "growing":
+            out["default"] = (rec, replay_signals(ps, NipParameters.default()))
+    return out
 
 
-@pytest.fixture(scope="module")
-def decaying(tmp_path_factory):
-    path = tmp_path_factory.mktemp("plant") / "decay486"
-    truth = plant_bag(path, DECAY, 5.0, channels=two_topic_layout(), seed=12)
-    return path, truth
+@pytest.mark.parametrize("kind", ["growing", "decaying", "settled"])
+def test_measured_from_the_data_and_the_true_twin_follows(replays, kind):
+    rec, r = replays[kind]
+    text = format_report(r)
+    root = rec.truth["operating_points"][0]
+    noise = rec.noise["displacement_m"]
+    assert not rec.params.identical_rolls and r.signal == "y"
+    assert r.measured_regime == _true_regime(rec), text
+    true_end = rec.truth["envelope_end"]["y"]["half_peak_to_peak"]
+    if kind == "decaying":
+        # decayed into the noise: the amplitude is said absent, not printed as a number
+        assert math.isnan(r.measured_amplitude) and "measured amplitude of x1 − x2: absent" in text, text
+        assert r.measured_regime_reason.startswith("at the noise floor")
+    else:
+        assert r.measured_amplitude == pytest.approx(true_end, rel=0.02), text
+    if kind == "settled":
+        # a settled cycle has no linear phase: growth and frequency of it are absent
+        assert r.linear_phase_s is None and math.isnan(r.measured_growth_rate_per_s), text
+        assert "measured growth rate and frequency of the linear phase: absent" in text
+    else:
+        bound = 0.02 if kind == "growing" else 0.05
+        assert abs(r.measured_growth_rate_per_s - root["growth_rate_per_s"]) < bound, text
+        assert abs(r.measured_frequency_Hz - root["frequency_Hz"]) < 0.05, text
+        assert 0 < r.measured_growth_rate_se_per_s < bound and r.measured_frequency_se_Hz > 0
+    # the twin at the generator's parameters, from the recorded history, kept synchronised
+    assert r.rms_x1_residual_m <= 1.5 * noise, text
+    assert r.innovation_rms <= 1.5 * math.sqrt(2.0) * noise and not r.model_mismatch, text
+    assert r.regime_agreement, text
+    assert "± n/a" not in text and "n/a" not in text
 
 
-def test_points_grow_and_decay():
-    g = rightmost(far_parameters(speed_mpm=GROW), count=1)[0].value
-    d = rightmost(far_parameters(speed_mpm=DECAY), count=3)
-    assert g.real > 0.5 and d[0].value.real < -0.5
-    assert d[1].value.real < d[0].value.real - 1.0       # the next root decays much faster
+def test_the_default_twin_is_a_model_mismatch(replays):
+    rec, r = replays["default"]
+    _, right = replays["growing"]
+    text = format_report(r)
+    assert r.model_mismatch and r.innovation_ratio > 10, text
+    assert "MODEL MISMATCH" in text
+    # what is measured does not depend on the twin
+    for k in ("measured_amplitude", "measured_growth_rate_per_s", "measured_frequency_Hz", "measured_regime"):
+        assert getattr(r, k) == getattr(right, k)
+    assert r.rms_x1_residual_m > 50 * rec.noise["displacement_m"]
 
 
-def _check(rep, traces, truth, clean_key, path, derivative_clean=None):
-    root = truth["operating_points"][0]
-    m = traces["measurement"]
-    clean = np.load(path / "truth.npz")
-    t = clean["t"]
-    w = m["window_s"]
-    keep = (t >= w[0]) & (t <= w[1])
-    true_amp = measure(t[keep], clean[clean_key][keep], truth["fs_Hz"])["amplitude"]
-    assert rep.measured_amplitude == pytest.approx(true_amp, rel=0.02), format_report(rep)
-    assert abs(rep.measured_frequency_Hz - root["frequency_Hz"]) < 0.1, format_report(rep)
-    assert abs(rep.measured_growth_rate_per_s - root["growth_rate_per_s"]) < 0.1, format_report(rep)
-    return true_amp
+def test_accelerometers_give_a_displacement_amplitude(foreign_record):  # noqa: F811
+    """Bearing accelerometers only (g, roll 2 upside down): the amplitude of x1 − x2 from
+    a1 − a2 divided by |λ|², the twin not started (said)."""
+    from tests.foreign.rigs import mill_layout
+
+    rec = foreign_record(kind="settled", seed=SEED)
+    ch = {c.topic.split("/")[-2] if c.topic.endswith("imu") else c.topic.rsplit("/", 1)[-1]: c.topic
+          for c in mill_layout(rec.seed)}
+    r = replay_plant(rec.path, Selection(x1=f"{ch['bearing_ds']}:linear_acceleration.x",
+                                         x2=f"{ch['bearing_ts']}:-linear_acceleration.x", unit="g",
+                                         speed=f"{ch['line_speed']}:data", speed_unit="m/min"),
+                     base_params=rec.params)
+    text = format_report(r)
+    true_end = rec.truth["envelope_end"]["y"]["first_harmonic"]
+    # |λ|² converts the fundamental; the harmonics of a²-weighted acceleration do not follow
+    assert r.measured_amplitude == pytest.approx(true_end, rel=0.05), text
+    assert "divided by |λ|^2" in text and "twin not re-simulated" in text
+    assert r.measured_regime == "LIMIT_CYCLE"
 
 
-def test_growing_displacements_one_topic(growing):
-    path, truth = growing
-    rep, tr = replay_plant(path, Selection(**STD, force="/plant/nip/force:wrench.force.z", force_unit="kN",
-                                           speed="/plant/nip/speed:data", speed_unit="m/min",
-                                           sample_rate_Hz=2500.0),
-                           base_params=far_parameters(), keep_traces=True)
-    _check(rep, tr, truth, "y", path)
-    assert rep.signal == "y" and rep.operating_point_source == "recording" and rep.speed_mpm == pytest.approx(GROW)
-    assert rep.predicted_regime == "unstable" and rep.regime_agreement
-    assert rep.rms_x1_residual_m < 0.3 * rep.rms_x1_m and rep.rms_force_residual_N < 0.3 * rep.rms_force_dev_N
-    text = format_report(rep)
-    assert "x1 from /plant/nip/displacement:vector.x" in text and "header stamps" in text
-    assert "speed from /plant/nip/speed:data" in text and "log times" in text
-
-
-def test_growing_accelerometers(growing):
-    """Accelerometers only (g; roll 2 upside down): the amplitude is a displacement."""
-    path, truth = growing
-    rep, tr = replay_plant(path, Selection(x1="/plant/nip/roll1/imu:linear_acceleration.z",
-                                           x2="/plant/nip/roll2/imu:-linear_acceleration.z", unit="g",
-                                           speed="/plant/nip/speed:data", speed_unit="m/min"),
-                           base_params=far_parameters(), keep_traces=True)
-    _check(rep, tr, truth, "y", path)
-    text = format_report(rep)
-    assert "divided by |λ|^2" in text and "residuals not compared" in text
-
-
-def test_decaying_two_topics_other_axes(decaying):
-    path, truth = decaying
-    sel = Selection(x1="/rig/roll_a/position:point.y", x2="/rig/roll_b/position:point.y", unit="mm",
-                    force="/rig/load_cell:wrench.force.y", force_sign=-1.0,
-                    speed="/rig/line_speed:data", speed_unit="m/s")
-    rep, tr = replay_plant(path, sel, base_params=far_parameters(), keep_traces=True)
-    _check(rep, tr, truth, "y", path)
-    assert rep.predicted_regime == "stable" and rep.speed_mpm == pytest.approx(DECAY)
-    assert "samples paired by nearest stamp" in format_report(rep)
-    # the twin from the recorded state tracks the recording to within a small part of it
-    assert rep.rms_x1_residual_m < 0.3 * rep.rms_x1_m
-
-
-def test_decaying_force_only_cli(decaying, capsys):
-    path, truth = decaying
-    argv = ["replay", str(path), "--force", "/rig/load_cell:-wrench.force.y", "--speed", "/rig/line_speed:data",
-            "--speed-unit", "m/s", "--config", str(_far_yaml(path.parent)), "--json"]
+def test_force_only_cli(foreign_record, tmp_path, capsys):  # noqa: F811
+    """The force alone (kN): the twin's history from the force; growth and frequency of the
+    decay measured on the force."""
+    rec = foreign_record(kind="decaying", seed=SEED)
+    cfg = tmp_path / "rig.yaml"
+    rec.params.to_yaml(cfg)
+    sel = _selection(rec)
+    argv = ["replay", str(rec.path), "--force", sel.force, "--force-unit", "kN", "--speed", sel.speed,
+            "--speed-unit", "m/min", "--config", str(cfg), "--json"]
     assert cli.main(argv) == 0
     rep = json.loads(capsys.readouterr().out)
-    root = truth["operating_points"][0]
-    assert rep["signal"] == "force"
-    assert abs(rep["measured_frequency_Hz"] - root["frequency_Hz"]) < 0.1
-    assert abs(rep["measured_growth_rate_per_s"] - root["growth_rate_per_s"]) < 0.1
-    assert any("force from /rig/load_cell:-wrench.force.y" in n for n in rep["notes"])
+    root = rec.truth["operating_points"][0]
+    assert rep["signal"] == "force" and rep["measured_regime"] == "STABLE"
+    assert abs(rep["measured_frequency_Hz"] - root["frequency_Hz"]) < 0.05
+    assert abs(rep["measured_growth_rate_per_s"] - root["growth_rate_per_s"]) < 0.05
+    assert "force" in rep["twin_start"] and rep["innovation_rms"] is None
+    assert rep["absent"]["innovation"].startswith("needs both displacements")
 
 
-def _far_yaml(folder):
-    p = folder / "far.yaml"
-    if not p.exists():
-        far_parameters().to_yaml(p)
-    return p
-
-
-def test_a_force_in_kN_read_as_N_is_refused(growing):
+def test_a_force_in_kN_read_as_N_is_refused(foreign_record):  # noqa: F811
     """The recorded force's mean against the twin's static force (the live monitor's check,
-    nip_twin.signal_checks.force_unit_problem): 45 kN read as 45 N is named, with the unit."""
-    path, _ = growing
+    nip_twin.signal_checks.force_unit_problem): 60 kN read as 60 N is named, with the unit."""
+    rec = foreign_record(kind="decaying", seed=SEED)
     with pytest.raises(BagError) as e:
-        replay_plant(path, Selection(**STD, force="/plant/nip/force:wrench.force.z", force_unit="N",
-                                     speed="/plant/nip/speed:data", speed_unit="m/min"),
-                     base_params=far_parameters())
-    msg = str(e.value)
-    assert "'/plant/nip/force' field 'wrench.force.z'" in msg and "is the unit kN?" in msg, msg
+        replay_plant(rec.path, _selection(rec, force_unit="N"), base_params=rec.params)
+    assert "field 'wrench.force.x'" in str(e.value) and "is the unit kN?" in str(e.value), str(e.value)

@@ -91,7 +91,7 @@ class ReplayReport:
     max_abs_x1_residual_m: float
     max_abs_force_residual_N: float
     twin_amplitude: float             # the free run's envelope at the record's end
-    twin_growth_rate_per_s: float     # batch fit on the free run over the linear phase
+    twin_growth_rate_per_s: float     # the free run's log-envelope slope over the linear phase
     monitor_regime: str               # last regime the recorded monitor reported, '' if none
     estimator_seconds: float          # wall time of the measurement
     notes: list

@@ -31,7 +31,7 @@ from ..bags.selection import PlantSignals, Selection, load_selection
 from ..monitor import Regime, Thresholds, operating_point_mismatch, predict
 from ..params import NipParameters
 from ..signals import displacement_amplitude
-from .measure import envelope_at, measure_record, noise_std
+from .measure import envelope_at, envelope_track, measure_record, noise_std
 from .report import ReplayReport, prediction_fields
 from .sync import free_run, synchronised_twin
 
@@ -263,18 +263,15 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
         tt = t[i0:i0 + n]
         if tt.size > 32 and math.isfinite(meas.frequency_Hz):
             twin_amp = envelope_at(tt, twin_sig, tt[-1], meas.frequency_Hz)[0]
-        if meas.linear_window_s is not None:
-            from ..estimators.batch import estimate_modes
-
+        if meas.linear_window_s is not None and math.isfinite(meas.frequency_Hz):
+            # the twin's log-envelope slope over the same window (the record's own is the batch fit's)
             w = meas.linear_window_s
             keep = (tt >= w[0]) & (tt <= w[1])
             if keep.sum() > 200:
-                try:
-                    d = estimate_modes(tt[keep], twin_sig[keep], sample_rate_Hz=fs, freq_min_Hz=band_Hz[0],
-                                       freq_max_Hz=band_Hz[1], max_modes=3).dominant_mode
-                    twin_sigma = d.growth_rate_per_s if d is not None else nan
-                except ValueError:
-                    pass
+                tc, env, se = envelope_track(tt[keep], twin_sig[keep], meas.frequency_Hz, meas.noise_std)
+                ok = env > 0
+                if ok.sum() >= 3:
+                    twin_sigma = float(np.polyfit(tc[ok], np.log(env[ok]), 1)[0])
     x1_noise = noise_std(ps.x1, fs, band_Hz) if ps.x1 is not None else nan
     f_dev = _rms(ps.force - np.mean(ps.force)) if ps.force is not None else nan
     lw = list(meas.linear_window_s) if meas.linear_window_s is not None else None
