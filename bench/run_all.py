@@ -89,6 +89,8 @@ def main(argv=None):
         rows += orb["rows"]
         ft, _, walls["bench_fit"] = _run("bench_fit.py", q, tmp)
         rows += ft["rows"]
+        inn, _, walls["bench_innovation"] = _run("bench_innovation.py", q, tmp)
+        rows += inn["rows"]
     t0 = time.perf_counter()
     est = subprocess.run([sys.executable, os.path.join(HERE, "bench_estimators.py"), "--seconds",
                           "1" if args.quick else "3", "--repeat", "2"], capture_output=True, text=True)

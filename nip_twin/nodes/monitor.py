@@ -77,6 +77,8 @@ from nip_twin.monitor import (Level, PredictionWorker, Thresholds, VibrationMoni
                               format_summary, operating_point_mismatch)
 from nip_twin.params import SPECS, NipParameters, ParameterError
 from nip_twin.plant_inputs import CONVERSION_TEXT, DerivativeEstimator
+from nip_twin.replay.live import attach as attach_innovation, diagnostic_text as innovation_text
+from nip_twin.replay.live import status_fields as innovation_status
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint, VibrationStatus
 
 __all__ = ["MonitorNode", "main", "NODE_PARAMETERS", "THRESHOLD_PARAMETERS"]
@@ -135,6 +137,7 @@ class MonitorNode(CheckedNode):
         self._conversion = CONVERSION_TEXT.get(n, "")
         if n:   # a velocity or accelerometer signal: the status reports the displacement amplitude
             self.core.estimator = DerivativeEstimator(est_cfg, n)
+        self.innovation = attach_innovation(self.core, "" if n else self._signal, est_cfg.sample_rate_Hz)
         self.done = False
         self.failed = False
         self.bad_operating_points = 0
@@ -377,6 +380,7 @@ class MonitorNode(CheckedNode):
         m.noise_floor, m.snr_db = e.noise_floor, e.snr_dB
         m.amplitude_se, m.frequency_se, m.growth_rate_se = e.amplitude_se, e.frequency_se_Hz, e.growth_rate_se_per_s
         m.contact_lost = st.contact_lost
+        m.innovation_rms, m.innovation_ratio, m.model_mismatch = innovation_status(self.innovation)
         m.regime = st.regime
         m.level = st.level
         m.message = st.message
@@ -416,7 +420,8 @@ class MonitorNode(CheckedNode):
         kv += [("input", f"{self._plant_cfg.name} [{self._plant_cfg.unit}] ({self._input})"),
                ("time_source", self.plant.time_text),
                ("input_problems", " | ".join(self._problems_said) or "none"),
-               ("amplitude_conversion", self._conversion or "none (the signal is the displacement or force)")]
+               ("amplitude_conversion", self._conversion or "none (the signal is the displacement or force)"),
+               ("innovation", innovation_text(self.innovation))]
         d.values = [KeyValue(key=k, value=v) for k, v in kv]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -76,7 +76,7 @@ def residuals_table(paths, base_params: Optional[NipParameters] = None) -> str:
             f = lambda v, s=".3g", k=1.0: "absent" if not math.isfinite(v) else format(v * k, s)  # noqa: E731
             ak = 1e-3 if r.signal == "force" else 1e6
             rows.append(
-                f"| {Path(p).name} | {SIGNAL_NAMES.get(r.signal, r.signal)} | {r.samples} | {f(r.innovation_ratio)} | "
+                f"| {Path(p).name} | {r.signal} | {r.samples} | {f(r.innovation_ratio)} | "
                 f"{f(r.rms_x1_residual_m, k=1e6)} | {f(r.rms_x1_m, k=1e6)} | {f(r.rms_force_residual_N, k=1e-3)} | "
                 f"{f(r.measured_amplitude, k=ak)} | {f(r.measured_frequency_Hz, '.2f')} | "
                 f"{f(r.measured_growth_rate_per_s, '+.3f')} | {f(r.predicted_growth_rate_per_s, '+.3f')} | "

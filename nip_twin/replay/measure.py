@@ -37,6 +37,7 @@ Steps, for one signal ``x(t)`` sampled uniformly at ``fs`` (x1 − x2 [m] or a f
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Optional
@@ -116,9 +117,15 @@ def noise_std(x, sample_rate_Hz: float, band_Hz=(20.0, 300.0)) -> float:
     v = sps.sosfiltfilt(sos, x - np.mean(x))
     trim = min(x.size // 10, int(0.05 * fs))        # the filter's start-up at both ends
     v = v[trim: x.size - trim] if trim else v
+    return float(np.sqrt(np.mean(v * v) * (fs / 2.0) / _highpass_bandwidth(fs, edge)))
+
+
+@functools.lru_cache(maxsize=16)
+def _highpass_bandwidth(fs: float, edge: float) -> float:
+    """B_eff = ∫|H|⁴ df [Hz] of the zero-phase high-pass (module docstring, step 1)."""
+    sos = sps.butter(6, edge, btype="highpass", fs=fs, output="sos")
     f, h = sps.sosfreqz(sos, worN=1 << 15, fs=fs)
-    b_eff = float(np.trapezoid(np.abs(h) ** 4, f))
-    return float(np.sqrt(np.mean(v * v) * (fs / 2.0) / b_eff))
+    return float(np.trapezoid(np.abs(h) ** 4, f))
 
 
 def dominant_frequency(x, fs: float, band_Hz=(20.0, 300.0)) -> float:

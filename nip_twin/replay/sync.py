@@ -50,7 +50,7 @@ import numpy as np
 from ..integrator import NipIntegrator, sample_step
 from .measure import local_fit, noise_std
 
-__all__ = ["SyncResult", "synchronised_twin", "free_run", "MISMATCH_RATIO", "STATE_PERIODS"]
+__all__ = ["SyncResult", "synchronised_twin", "predict_revolution", "restart_state", "free_run", "MISMATCH_RATIO", "STATE_PERIODS"]
 
 #: Window of the restart-state fit [periods of the dominant frequency].
 STATE_PERIODS = 4.0
@@ -80,62 +80,98 @@ class SyncResult:
     note: str = ""
 
 
-def _state_at(t, x, t_k, frequency_Hz):
+def _fit_at(t, x, t_k, frequency_Hz):
     half = 0.5 * STATE_PERIODS / frequency_Hz
     i0, i1 = np.searchsorted(t, [t_k - half, t_k + half])
-    coef, _, _ = local_fit(t[i0:i1], x[i0:i1], t_k, frequency_Hz)
+    return local_fit(t[i0:i1], x[i0:i1], t_k, frequency_Hz)[0]
+
+
+def _value_rate(coef, w, ratio=lambda s: 1.0):
+    """x(0), x'(0) of the local fit's model (harmonics k = 1..3), each harmonic multiplied by
+    ``ratio(i k ω)`` (1: the fitted signal itself)."""
+    value = coef[0] * ratio(0.0) + 0j
+    rate = coef[1] * ratio(0.0) + 0j
+    for k in range(1, 4):
+        a, b, da, db = coef[2 + 4 * (k - 1): 6 + 4 * (k - 1)]
+        r = ratio(1j * k * w)
+        z, dz = a - 1j * b, da - 1j * db          # x_k(u) = Re[(z + dz u) e^{i k w u}]
+        value += r * z
+        rate += r * (1j * k * w * z + dz)
+    return float(value.real), float(rate.real)
+
+
+def restart_state(t, t_k, frequency_Hz, params, x1=None, x2=None, y=None):
+    """The rolls' state (x1, v1, x2, v2) at ``t_k`` from the record (module docstring): from
+    both displacements, or from x1 − x2 alone with the split the contact force drives,
+    X1 = Y P2/(P1 + P2), X2 = −Y P1/(P1 + P2) harmonic by harmonic (P_i(s) = m_i s² + c_i s +
+    k_i; the rolls' free motion, which the force does not drive, assumed decayed)."""
     w = 2 * math.pi * frequency_Hz
-    value = coef[0] + sum(coef[2 + 4 * (k - 1)] for k in range(1, 4))
-    rate = coef[1] + sum(k * w * coef[3 + 4 * (k - 1)] + coef[4 + 4 * (k - 1)] for k in range(1, 4))
-    return float(value), float(rate)
+    if x1 is not None and x2 is not None:
+        return (*_value_rate(_fit_at(t, x1, t_k, frequency_Hz), w), *_value_rate(_fit_at(t, x2, t_k, frequency_Hz), w))
+    p = params
+    p1 = lambda s: p.mass1_kg * s * s + p.damping1_Ns_per_m * s + p.stiffness1_N_per_m  # noqa: E731
+    p2 = lambda s: p.mass2_kg * s * s + p.damping2_Ns_per_m * s + p.stiffness2_N_per_m  # noqa: E731
+    coef = _fit_at(t, y, t_k, frequency_Hz)
+    return (*_value_rate(coef, w, lambda s: p2(s) / (p1(s) + p2(s))),
+            *_value_rate(coef, w, lambda s: -p1(s) / (p1(s) + p2(s))))
+
+
+def predict_revolution(t, k, n, params, frequency_Hz, x1=None, x2=None, y=None):
+    """The twin restarted from the record at sample ``k`` (time ``t[k]``) and run ``n``
+    samples ahead: its x1 − x2 at ``t[k+1 .. k+n]`` (module docstring). The record must
+    reach half a state window past ``t[k]`` and one delay (and 30 ms) before it."""
+    from ..history import history_from_record
+
+    t_k = float(t[k])
+    half = 0.5 * STATE_PERIODS / frequency_Hz
+    a = max(int(np.searchsorted(t, t_k - params.delay_s - 0.03)), 0)
+    b = min(int(np.searchsorted(t, t_k + half)) + 1, t.size)
+    sig = dict(x1=x1[a:b], x2=x2[a:b]) if x1 is not None and x2 is not None else dict(y=y[a:b])
+    hist = history_from_record(t[a:b], params, start_s=t_k, lookahead_s=half, refine_s=0.0, **sig)
+    dt, every = sample_step(float(t[1] - t[0]))
+    state = restart_state(t, t_k, frequency_Hz, params, x1, x2, y)
+    integ = NipIntegrator(params, dt_s=dt, initial=state, past=hist.past, record_every=every)
+    out = integ.advance_steps(n * every)
+    return out.x1[:n] - out.x2[:n]
 
 
 def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: float,
-                      params_at=None, band_Hz=(20.0, 300.0)) -> SyncResult:
+                      params_at=None, band_Hz=(20.0, 300.0), y=None) -> SyncResult:
     """Restart the twin from the record every revolution, predict one revolution ahead
-    (module docstring). ``t`` [s] uniform at ``sample_rate_Hz``, ``x1``, ``x2`` [m];
+    (module docstring). ``t`` [s] uniform at ``sample_rate_Hz``, ``x1``, ``x2`` [m] (or both
+    None and ``y`` = x1 − x2: the state split as :func:`restart_state` says);
     ``params_at(t) -> NipParameters`` the operating point in force at t (default: ``params``
     throughout); ``frequency_Hz``: the record's dominant frequency (the state fit's)."""
-    from ..history import history_from_record
-
     t = np.asarray(t, dtype=float)
-    x1 = np.asarray(x1, dtype=float)
-    x2 = np.asarray(x2, dtype=float)
+    if x1 is not None and x2 is not None:
+        x1 = np.asarray(x1, dtype=float)
+        x2 = np.asarray(x2, dtype=float)
+        y = x1 - x2
+    else:
+        x1 = x2 = None
+        y = np.asarray(y, dtype=float)
     fs = float(sample_rate_Hz)
-    y = x1 - x2
     s_y = noise_std(y, fs, band_Hz)
     params_at = params_at or (lambda _t: params)
-    h = 1.0 / fs
-    half_fit = 0.5 * STATE_PERIODS / frequency_Hz
     tau0 = params_at(t[0]).delay_s
-    k = int(math.ceil((t[0] + tau0 + half_fit - t[0]) * fs))
-    if not math.isfinite(frequency_Hz) or k >= t.size - 2:
+    if not (math.isfinite(frequency_Hz) and frequency_Hz > 0):
+        return SyncResult(0, tau0, math.nan, s_y, math.nan, False, note="no dominant frequency: no prediction")
+    half_fit = 0.5 * STATE_PERIODS / frequency_Hz
+    k = int(math.ceil((tau0 + half_fit + 0.03) * fs))
+    if k >= t.size - 2:
         return SyncResult(0, tau0, math.nan, s_y, math.nan, False,
                           note="the record is shorter than one revolution and a state window: no prediction")
     errs, per_rev, floor2 = [], [], []
     first_k = k
     while k < t.size - 1:
         p = params_at(t[k])
-        tau = p.delay_s
-        n = min(int(round(tau * fs)), t.size - 1 - k)
+        n = min(int(round(p.delay_s * fs)), t.size - 1 - k)
         if n < 1 or t[k] + half_fit > t[-1]:
             break
-        st1 = _state_at(t, x1, t[k], frequency_Hz)
-        st2 = _state_at(t, x2, t[k], frequency_Hz)
-        a = max(int(np.searchsorted(t, t[k] - tau - 0.03)), 0)
-        b = min(int(np.searchsorted(t, t[k] + half_fit)) + 1, t.size)
-        hist = history_from_record(t[a:b], p, x1=x1[a:b], x2=x2[a:b], start_s=float(t[k]),
-                                   lookahead_s=half_fit, refine_s=0.0)
-        dt, every = sample_step(h)
-        integ = NipIntegrator(p, dt_s=dt, initial=(st1[0], st1[1], st2[0], st2[1]),
-                              past=hist.past, record_every=every)
-        out = integ.advance_steps(n * every)
-        pred = out.x1 - out.x2
-        e = y[k + 1:k + 1 + n] - pred[:n]
+        e = y[k + 1:k + 1 + n] - predict_revolution(t, k, n, p, frequency_Hz, x1, x2, y)
         errs.append(e)
         per_rev.append(math.sqrt(float(np.mean(e * e))))
-        yk = y[k + 1:k + 1 + n]
-        floor2.append(s_y ** 2 + (RESTART_RESOLUTION * float(np.std(yk))) ** 2)
+        floor2.append(s_y ** 2 + (RESTART_RESOLUTION * float(np.std(y[k + 1:k + 1 + n]))) ** 2)
         k += n
     if not errs:
         return SyncResult(0, tau0, math.nan, s_y, math.nan, False, note="no full revolution to predict")
@@ -144,9 +180,8 @@ def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: fl
     lens = np.array([q.size for q in errs], dtype=float)
     floor = math.sqrt(float(np.sum(np.array(floor2) * lens) / np.sum(lens)))
     ratio = rms / floor if floor > 0 else math.inf
-    res = SyncResult(len(errs), tau0, rms, s_y, ratio, floor_rms_m=floor, model_mismatch=bool(ratio > MISMATCH_RATIO),
-                     per_revolution_rms_m=np.array(per_rev), window_s=(float(t[first_k + 1]), float(t[first_k + e.size])))
-    return res
+    return SyncResult(len(errs), tau0, rms, s_y, ratio, floor_rms_m=floor, model_mismatch=bool(ratio > MISMATCH_RATIO),
+                      per_revolution_rms_m=np.array(per_rev), window_s=(float(t[first_k + 1]), float(t[first_k + e.size])))
 
 
 def free_run(hist, params, sample_rate_Hz: float, n_samples: int, changes=()):

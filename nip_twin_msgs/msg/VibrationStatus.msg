@@ -69,3 +69,10 @@ bool contact_lost                 # contact loss seen within contact_lost_hold_s
 
 uint8 level                       # diagnostic level: 0 OK, 1 WARN, 2 ERROR, 3 STALE (diagnostic_msgs/DiagnosticStatus)
 string message                    # why: every condition that set the level
+
+# The twin synchronised with the plant (nip_twin/replay/live.py; docs/monitor.md "The twin
+# synchronised with the plant"): restarted from the received x1 - x2 every revolution, its
+# one-revolution-ahead prediction error. Only for signal x1_minus_x2 (NaN, false otherwise).
+float64 innovation_rms            # m, RMS of received minus predicted x1 - x2 (last ~10 revolutions; NaN until known)
+float64 innovation_ratio          # 1, innovation_rms / the sensor noise floor of x1 - x2 (~1: the twin follows the plant)
+bool model_mismatch               # innovation_ratio > 2: the twin's dynamics are not the plant's

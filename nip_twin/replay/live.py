@@ -1,0 +1,174 @@
+"""The synchronised twin's innovation, live: the monitor node's hook (docs/monitor.md "The
+twin synchronised with the plant"). The science is :mod:`nip_twin.replay.sync`'s, one
+revolution at a time on a buffer of the incoming x1 − x2 samples:
+
+* the buffer holds the last two revolutions and 0.1 s (constant memory);
+* once it reaches one revolution past the last restart t_k, the twin restarted at t_k from
+  the record (:func:`~nip_twin.replay.sync.predict_revolution`, the state split from x1 − x2
+  by :func:`~nip_twin.replay.sync.restart_state`) is compared with the revolution just
+  received; the next restart is at t_k + τ;
+* the mean squares of the innovation and of its floor (the sensor noise of the revolution,
+  out of band, with :data:`~nip_twin.replay.sync.RESTART_RESOLUTION` of its RMS) are averaged
+  with a forgetting of :data:`MEMORY_REVOLUTIONS` revolutions;
+* a gap in the stamps (more than 1.5 sample periods) or a new operating point restarts the
+  buffer (the history is the record's: a gap breaks it).
+
+Cost: one revolution of the twin (≈ 2000 integrator steps at 2.5 kHz and 480 m/min) plus two
+filters and a spectral peak per revolution; ``bench/bench_innovation.py`` measures it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+from .measure import dominant_frequency, noise_std
+from .sync import MISMATCH_RATIO, RESTART_RESOLUTION, STATE_PERIODS, predict_revolution
+
+__all__ = ["LiveInnovation", "attach", "status_fields", "diagnostic_text", "MEMORY_REVOLUTIONS"]
+
+#: Forgetting of the innovation's running mean square [revolutions].
+MEMORY_REVOLUTIONS = 10.0
+
+
+class LiveInnovation:
+    """The one-revolution-ahead innovation of a stream of x1 − x2 samples [m] at the
+    operating point ``set_parameters`` gives (module docstring)."""
+
+    def __init__(self, sample_rate_Hz: float, band_Hz=(20.0, 300.0)) -> None:
+        self.fs = float(sample_rate_Hz)
+        self.band_Hz = tuple(band_Hz)
+        self.params = None
+        self.revolutions = 0
+        self._reset()
+
+    def _reset(self) -> None:
+        self._t = np.zeros(0)
+        self._y = np.zeros(0)
+        self._next = math.nan          # the next restart time
+        self._e2 = self._f2 = self._w = 0.0
+
+    def set_parameters(self, params) -> None:
+        if params != self.params:
+            self.params = params
+            self._reset()
+
+    @property
+    def innovation_rms(self) -> float:
+        """RMS of the recent innovations [m] (NaN before the first revolution)."""
+        return math.sqrt(self._e2 / self._w) if self._w > 0 else math.nan
+
+    @property
+    def floor_rms(self) -> float:
+        return math.sqrt(self._f2 / self._w) if self._w > 0 else math.nan
+
+    @property
+    def innovation_ratio(self) -> float:
+        f = self.floor_rms
+        return self.innovation_rms / f if f > 0 else math.nan
+
+    @property
+    def model_mismatch(self) -> bool:
+        r = self.innovation_ratio
+        return bool(math.isfinite(r) and r > MISMATCH_RATIO)
+
+    def add_sample(self, t: float, y: float) -> None:
+        self.add_block(np.array([t], dtype=float), np.array([y], dtype=float))
+
+    def add_block(self, t, y) -> None:
+        if self.params is None:
+            return
+        t = np.asarray(t, dtype=float)
+        y = np.asarray(y, dtype=float)
+        ok = np.isfinite(t) & np.isfinite(y)
+        t, y = t[ok], y[ok]
+        if t.size == 0:
+            return
+        h = 1.0 / self.fs
+        if self._t.size and (t[0] - self._t[-1] > 1.5 * h or t[0] <= self._t[-1]):
+            self._reset()
+        if t.size > 1 and np.any(np.diff(t) > 1.5 * h):
+            cut = int(np.flatnonzero(np.diff(t) > 1.5 * h)[-1]) + 1
+            self._reset()
+            t, y = t[cut:], y[cut:]
+        self._t = np.concatenate([self._t, t])
+        self._y = np.concatenate([self._y, y])
+        tau = self.params.delay_s
+        if not math.isfinite(self._next):
+            self._next = self._t[0] + tau + 0.1         # one revolution of history and a margin
+        while self._t[-1] >= self._next + tau:
+            self._revolution(tau)
+            self._next += tau
+        keep = self._t >= self._next - tau - 0.1
+        self._t, self._y = self._t[keep], self._y[keep]
+
+    def _revolution(self, tau: float) -> None:
+        t, y = self._t, self._y
+        k = int(np.searchsorted(t, self._next))
+        n = int(round(tau * self.fs))
+        if k + n >= t.size or k < 1:
+            return
+        f = dominant_frequency(y, self.fs, self.band_Hz)
+        if not (math.isfinite(f) and f > 0) or t[k] + 0.5 * STATE_PERIODS / f > t[-1]:
+            return
+        try:
+            pred = predict_revolution(t, k, n, self.params, f, y=y)
+        except ValueError:
+            return
+        seg = y[k + 1:k + 1 + n]
+        e = seg - pred
+        s = noise_std(y, self.fs, self.band_Hz)
+        lam = math.exp(-1.0 / MEMORY_REVOLUTIONS)
+        self._e2 = lam * self._e2 + float(np.mean(e * e))
+        self._f2 = lam * self._f2 + s * s + (RESTART_RESOLUTION * float(np.std(seg))) ** 2
+        self._w = lam * self._w + 1.0
+        self.revolutions += 1
+
+
+def attach(core, signal: str, sample_rate_Hz: float) -> Optional[LiveInnovation]:
+    """A :class:`LiveInnovation` fed with every sample a :class:`nip_twin.monitor.VibrationMonitor`
+    receives and its operating points (its ``add_sample``, ``add_block`` and
+    ``set_operating_point`` are extended, not replaced), where the monitored signal is
+    x1 − x2; None for other signals (the twin's state needs the nip displacement)."""
+    if signal != "x1_minus_x2":
+        return None
+    live = LiveInnovation(sample_rate_Hz)
+    add_sample, add_block, set_op = core.add_sample, core.add_block, core.set_operating_point
+
+    def _add_sample(t, value, *args, **kw):
+        add_sample(t, value, *args, **kw)
+        live.add_sample(t, value)
+
+    def _add_block(t, values, *args, **kw):
+        add_block(t, values, *args, **kw)
+        live.add_block(t, values)
+
+    def _set_op(params):
+        set_op(params)
+        live.set_parameters(params)
+
+    core.add_sample, core.add_block, core.set_operating_point = _add_sample, _add_block, _set_op
+    if getattr(core, "params", None) is not None:
+        live.set_parameters(core.params)
+    return live
+
+
+def status_fields(live: Optional[LiveInnovation]) -> tuple[float, float, bool]:
+    """(innovation_rms [m], innovation_ratio, model_mismatch) for VibrationStatus (NaN, NaN,
+    False where there is none yet)."""
+    if live is None:
+        return math.nan, math.nan, False
+    return live.innovation_rms, live.innovation_ratio, live.model_mismatch
+
+
+def diagnostic_text(live: Optional[LiveInnovation]) -> str:
+    """The innovation as one /diagnostics value."""
+    if live is None:
+        return "not computed (needs the x1 − x2 displacement signal)"
+    if not live.revolutions:
+        return "pending (two revolutions of samples at one operating point first)"
+    return (f"{live.innovation_rms * 1e6:.4g} µm RMS one revolution ahead = {live.innovation_ratio:.3g} × the noise "
+            f"floor over the last {MEMORY_REVOLUTIONS:g} revolutions"
+            + (": MODEL MISMATCH" if live.model_mismatch else ": the twin follows the plant"))
