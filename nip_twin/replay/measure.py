@@ -4,20 +4,18 @@ regime (issue 20 item 3). Nothing here sees the twin or its prediction; the repo
 Steps, for one signal ``x(t)`` sampled uniformly at ``fs`` (x1 − x2 [m] or a force [N]):
 
 1. **Sensor noise** from out of band: the part of ``x`` above ``f_n`` (a zero-phase order-6
-   Butterworth high-pass at ``f_n = max(2 f_max, ...)`` capped at 0.45 fs; the nip mode and its
+   Butterworth high-pass at ``f_n = max(2 f_max, f_max + 50 Hz)`` capped at 0.45 fs; the nip mode and its
    first harmonics lie below) is noise; for white noise of variance ``s²`` the filtered mean
    square is ``s² B_eff / (fs/2)`` with ``B_eff = ∫|H(f)|⁴ df`` (|H|² twice: filtfilt), so
-   ``s = rms(HP{x}) sqrt((fs/2) / B_eff)`` (per sample, in signal units). The noise floor of the
-   envelope (step 2) is the amplitude pure noise reads there, :data:`FLOOR_FACTOR` ``s`` √(p/n)
-   rounded up to a detection level: an envelope point counts as *above the noise* where it is
-   more than :data:`ABOVE_NOISE` times its own standard error (``s`` sqrt(2 / n) for the
-   fundamental's amplitude from ``n`` samples).
+   ``s = rms(HP{x}) sqrt((fs/2) / B_eff)`` (per sample, in signal units). An envelope point
+   (step 2) counts as *above the noise* where it is more than :data:`ABOVE_NOISE` times its
+   own standard error (``s`` sqrt(2 / n) for the fundamental's amplitude from ``n`` samples).
 2. **Envelope at a time** ``t_c``: a least-squares fit over a window of :data:`ENVELOPE_PERIODS`
    periods of the dominant frequency centred on ``t_c`` (ending there at the record's edges) of
    ``c + d u + Σ_{k=1..3} (a_k + a'_k u) cos kωu + (b_k + b'_k u) sin kωu`` (``u = t − t_c``; the
    primed terms follow an amplitude that changes within the window, k = 2, 3 the harmonics of a
    limit cycle); the amplitude is half the peak-to-peak of ``Σ a_k cos kθ + b_k sin kθ`` over
-   one period, the convention of the orbits (:meth:`nip_twin.analysis.orbits.Orbit.measure`),
+   one period, the convention of the orbits (:meth:`nip_twin.analysis.harmonic_balance.Orbit.measure`),
    its standard error from the fit. This is the envelope *at that time*: no exponential is
    extrapolated through a saturation.
 3. **Linear phase**: the longest window of the log-envelope (points every
@@ -327,7 +325,7 @@ def measure_record(t, x, sample_rate_Hz: float, band_Hz=(20.0, 300.0)) -> Measur
     end = tc >= t[-1] - span
     good = end & (env > ABOVE_NOISE * se)
     if not above or good.sum() < 3:
-        m.regime, m.regime_reason = Regime.STABLE, f"at the noise floor (sensor noise {s:.3g} per sample)"
+        m.regime, m.regime_reason = Regime.STABLE, "at the noise floor: the envelope at the end is not above the noise"
     else:
         slope, sl_se, _ = _line(tc[good], np.log(env[good]), env[good] / se[good])
         m.end_slope_per_s, m.end_slope_se_per_s = slope, sl_se

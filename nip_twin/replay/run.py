@@ -178,8 +178,7 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
     absent = dict(meas.absent)
     amp, amp_se = (meas.amplitude_end, meas.amplitude_end_se) if meas.amplitude_above_noise else (nan, nan)
     if not meas.amplitude_above_noise:
-        absent["amplitude"] = (f"the envelope at the end is not above the noise (sensor noise "
-                               f"{meas.noise_std:.3g} per sample)")
+        absent["amplitude"] = "the envelope at the end is not above the noise (the sensor noise line)"
     if ps.derivative and math.isfinite(amp):
         sl = meas.end_slope_per_s if math.isfinite(meas.end_slope_per_s) else 0.0
         conv = displacement_amplitude(1.0, meas.frequency_Hz, sl, ps.derivative)

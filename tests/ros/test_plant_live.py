@@ -20,6 +20,11 @@ What is compared, and the tolerances:
   stamps and SI arithmetic; ``OnlineVibrationEstimator.update_block``, trace): each status whose
   accepted-sample count equals the samples up to its last stamp agrees within 1e-9 relative
   in amplitude, frequency and growth rate (the block and sample paths agree to ~1e-12);
+* the synchronised twin (nip_twin/replay/live.py) in the x1 − x2 monitor's status: at the
+  record's parameters an innovation within 1.5× the sensor noise of x1 − x2 and no model
+  mismatch; a fourth monitor on the same samples with the default parameters reports the
+  mismatch (innovation ratio > 10; status and /diagnostics). One point (growing) in the
+  default tier; the decaying point is in the slow tier;
 * each bad selection of issue 13 item 4 gives its message naming topic and field, in the
   status (level ≥ WARN) and on /diagnostics: a field that does not exist (with the numeric
   fields listed), a zero signal, displacement µm read as m, a force in kN read as N, a
@@ -42,6 +47,7 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 
+from nip_twin.params import NipParameters  # noqa: E402
 from nip_twin_msgs.msg import VibrationStatus  # noqa: E402
 
 from ros_helpers import unique_namespace  # noqa: E402
@@ -75,7 +81,7 @@ SELECTIONS = {
 
 @pytest.fixture(scope="module")
 def plant(tmp_path_factory):
-    """Both recordings and the nip's parameter file."""
+    """Both recordings and the nip's parameter file (and one of the default parameters)."""
     from nip_twin.synthetic_plant import far_parameters, standard_layout, write_plant_recording
 
     root = tmp_path_factory.mktemp("plant")
@@ -86,6 +92,9 @@ def plant(tmp_path_factory):
         out[name] = (root / name, truth)
     params = root / "nip.yaml"
     params.write_text(yaml.safe_dump({"/**": {"ros__parameters": far_parameters().to_mapping()}}))
+    default = root / "default.yaml"
+    default.write_text(yaml.safe_dump({"/**": {"ros__parameters": NipParameters.default().to_mapping()}}))
+    out["default_params"] = str(default)
     return out, str(params)
 
 
@@ -175,13 +184,16 @@ def offline_trace(t, v, selection):
 
 
 # ---------------------------------------------------------------------------- the live path
-@pytest.mark.parametrize("point", list(POINTS))
+@pytest.mark.parametrize("point", [pytest.param("growing"), pytest.param("decaying", marks=pytest.mark.slow)])
 def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, launch, probe):
     recordings, params_file = plant
     bag, truth = recordings[point]
     op = truth["operating_points"][0]
     mons = {sel: start_monitor(launch, probe, params_file, sel[:4], args)
             for sel, (args, _, _) in SELECTIONS.items()}
+    if point == "growing":     # the same x1 − x2 into a monitor of the default twin: a model mismatch
+        mons["mismatch"] = start_monitor(launch, probe, recordings["default_params"], "mism",
+                                         SELECTIONS["displacement"][0])
     # the speed alone first: each monitor's prediction (worker start-up, numba, the stability
     # assessment: tens of seconds of CPU for three monitors on a loaded 2-core machine) is
     # ready and cached before the samples come, so no monitor starves while they stream
@@ -191,6 +203,7 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
                          f"{sel}: the prediction at the recorded speed")
     assert prime.proc.wait(60) == 0, prime.output()
     topics = sorted({t for args, _, _ in SELECTIONS.values() for t in _topics_of(args)} | {P + "/speed"})
+    mismatch = mons.pop("mismatch", None)
     rep = play(launch, bag, topics, name=f"replay_{point}")
     t_end = truth["epoch_s"] + truth["duration_s"]
 
@@ -198,6 +211,10 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         return all(c.statuses and c.statuses[-1].last_sample_time >= t_end - 1e-6 for _, c in mons.values())
 
     probe.spin_until(lambda: done() or not rep.alive(), 300.0, "the whole record played")
+    if mismatch is not None:
+        _, mcol = mismatch
+        probe.spin_until(lambda: mcol.statuses and mcol.statuses[-1].last_sample_time >= t_end - 1e-6, 60.0,
+                         "the default twin's monitor at the end of the record")
     try:
         probe.spin_until(done, 30.0, "every monitor at the end of the record")
     except AssertionError:
@@ -242,6 +259,12 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         assert ("acceleration" in values["amplitude_conversion"]) == (sel == "accelerometers"), values
         if sel == "accelerometers":
             assert "displacement amplitude from acceleration" in last.message, last.message
+        if sel == "displacement":   # the synchronised twin at the record's parameters follows the plant
+            assert last.innovation_rms <= 1.5 * noise and not last.model_mismatch, (last.innovation_rms, noise)
+            assert "the twin follows the plant" in values["innovation"], values["innovation"]
+        else:                       # the twin's state needs the displacements (x1 − x2)
+            assert math.isnan(last.innovation_rms) and not last.model_mismatch
+            assert values["innovation"].startswith("not computed"), values["innovation"]
         # the operating point came from the speed topic (m/min): the prediction is the truth's root
         ready = [s for s in col.statuses if s.prediction_state == "ready"]
         assert ready and ready[-1].operating_speed == pytest.approx(op["speed_mpm"] / 60.0)
@@ -267,6 +290,13 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         assert dev < OFFLINE_REL_TOL, (sel, dev)
         report.append(f"{sel}: {len(checked)} statuses vs truth, max |amp err| {worst[0] * 100:.2f} %, "
                       f"|f err| {worst[1]:.3f} Hz, |σ err| {worst[2]:.3f} 1/s; {same} vs offline, max rel {dev:.1e}")
+    if mismatch is not None:
+        mproc, mcol = mismatch
+        assert mproc.alive(), mproc.output()
+        last = mcol.statuses[-1]
+        assert last.model_mismatch and last.innovation_ratio > 10, (last.innovation_ratio, last.innovation_rms)
+        assert "MODEL MISMATCH" in mcol.diag_values()["innovation"]
+        report.append(f"default twin: innovation {last.innovation_ratio:.3g} × the floor (mismatch)")
     print(f"\n{point} ({op['speed_mpm']:g} m/min, Re λ {op['growth_rate_per_s']:+.3f} 1/s): " + "; ".join(report))
 
 
