@@ -10,8 +10,9 @@ revolution at a time on a buffer of the incoming x1 − x2 samples:
 * the mean squares of the innovation and of its floor (the sensor noise of the revolution,
   out of band, with :data:`~nip_twin.replay.sync.RESTART_RESOLUTION` of its RMS) are averaged
   with a forgetting of :data:`MEMORY_REVOLUTIONS` revolutions;
-* a gap in the stamps (more than 1.5 sample periods) or a new operating point restarts the
-  buffer (the history is the record's: a gap breaks it).
+* a gap in the stamps (more than 1.5 sample periods, or a stamp not after the last) or a new
+  operating point restarts the buffer (the history is the record's: a gap breaks it); within
+  a gap-free run the buffer's times are the sample grid i/fs.
 
 Cost: one revolution of the twin (≈ 2000 integrator steps at 2.5 kHz and 480 m/min) plus two
 filters and a spectral peak per revolution; ``bench/bench_innovation.py`` measures it.
@@ -45,8 +46,10 @@ class LiveInnovation:
         self._reset()
 
     def _reset(self) -> None:
-        self._t = np.zeros(0)
+        self._t = np.zeros(0)          # the buffer's times on the sample grid, i / fs from the run's start
         self._y = np.zeros(0)
+        self._last = math.nan          # the last received stamp [s]
+        self._count = 0                # samples since the run's start
         self._next = math.nan          # the next restart time
         self._e2 = self._f2 = self._w = 0.0
 
@@ -87,13 +90,20 @@ class LiveInnovation:
         if t.size == 0:
             return
         h = 1.0 / self.fs
-        if self._t.size and (t[0] - self._t[-1] > 1.5 * h or t[0] <= self._t[-1]):
+        if math.isfinite(self._last) and not (0.0 < t[0] - self._last <= 1.5 * h):
             self._reset()
-        if t.size > 1 and np.any(np.diff(t) > 1.5 * h):
-            cut = int(np.flatnonzero(np.diff(t) > 1.5 * h)[-1]) + 1
+        steps = np.diff(t)
+        bad = (steps <= 0.0) | (steps > 1.5 * h)
+        if bad.any():
+            cut = int(np.flatnonzero(bad)[-1]) + 1
             self._reset()
             t, y = t[cut:], y[cut:]
-        self._t = np.concatenate([self._t, t])
+        # times on the sample grid (absolute stamps of ~1.8e9 s carry 2e-7 s of rounding, too
+        # coarse for the history's uniformity check); the stamps above decide the gaps
+        grid = (self._count + np.arange(t.size)) * h
+        self._count += t.size
+        self._last = float(t[-1])
+        self._t = np.concatenate([self._t, grid])
         self._y = np.concatenate([self._y, y])
         tau = self.params.delay_s
         if not math.isfinite(self._next):
@@ -101,8 +111,10 @@ class LiveInnovation:
         while self._t[-1] >= self._next + tau:
             self._revolution(tau)
             self._next += tau
-        keep = self._t >= self._next - tau - 0.1
-        self._t, self._y = self._t[keep], self._y[keep]
+        need = int((2 * tau + 0.2) * self.fs)
+        if self._t.size > 2 * need:                  # trimmed now and then, not per sample
+            i = int(np.searchsorted(self._t, self._next - tau - 0.1))
+            self._t, self._y = self._t[i:], self._y[i:]
 
     def _revolution(self, tau: float) -> None:
         t, y = self._t, self._y

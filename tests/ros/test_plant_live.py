@@ -262,6 +262,7 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         if sel == "displacement":   # the synchronised twin at the record's parameters follows the plant
             assert last.innovation_rms <= 1.5 * noise and not last.model_mismatch, (last.innovation_rms, noise)
             assert "the twin follows the plant" in values["innovation"], values["innovation"]
+            report.append(f"innovation {last.innovation_ratio:.3g} × the floor")
         else:                       # the twin's state needs the displacements (x1 − x2)
             assert math.isnan(last.innovation_rms) and not last.model_mismatch
             assert values["innovation"].startswith("not computed"), values["innovation"]
