@@ -115,7 +115,8 @@ def test_the_default_twin_is_a_model_mismatch(replays):
 
 def test_accelerometers_give_a_displacement_amplitude(foreign_record):  # noqa: F811
     """Bearing accelerometers only (g, roll 2 upside down): the amplitude of x1 − x2 from
-    a1 − a2 divided by |λ|², the twin not started (said)."""
+    a1 − a2 divided by |λ|²; the twin started from the accelerations integrated in the band
+    (nip_twin/history.py) keeps the cycle's amplitude (measured 173.7 µm, truth 173.4)."""
     from tests.foreign.rigs import mill_layout
 
     rec = foreign_record(kind="settled", seed=SEED)
@@ -129,7 +130,9 @@ def test_accelerometers_give_a_displacement_amplitude(foreign_record):  # noqa: 
     true_end = rec.truth["envelope_end"]["y"]["first_harmonic"]
     # |λ|² converts the fundamental; the harmonics of a²-weighted acceleration do not follow
     assert r.measured_amplitude == pytest.approx(true_end, rel=0.05), text
-    assert "divided by |λ|^2" in text and "twin not re-simulated" in text
+    assert "divided by |λ|^2" in text and "(accelerations;" in r.twin_start, text
+    assert r.twin_amplitude == pytest.approx(rec.truth["envelope_end"]["y"]["half_peak_to_peak"], rel=0.02), text
+    assert "innovation: absent (needs both displacements" in text
     assert r.measured_regime == "LIMIT_CYCLE"
 
 

@@ -111,6 +111,15 @@ def replay_plant(path, selection: Selection, base_params: Optional[NipParameters
                           keep_traces=keep_traces)
 
 
+def _accelerations(ps: PlantSignals) -> dict:
+    """Both bearing accelerations [m/s²] on the analysed samples' times, where they come from
+    one topic with the same stamps (``history_from_record``'s accel1/accel2), else {}."""
+    ch = {c.role: c for c in ps.channels if c.role in ("x1", "x2")}
+    if len(ch) < 2 or ch["x1"].t_ns.size != ps.t_s.size or not np.array_equal(ch["x1"].t_ns, ch["x2"].t_ns):
+        return {}
+    return dict(accel1=ch["x1"].value, accel2=ch["x2"].value)
+
+
 def _check_force_level(ps: PlantSignals, params: NipParameters) -> None:
     """The recorded force's mean against the twin's static force: far off is a unit or
     field mistake (:func:`nip_twin.signal_checks.force_unit_problem`, as the live monitor)."""
@@ -177,6 +186,7 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
     est_s = time.perf_counter() - c0
     absent = dict(meas.absent)
     amp, amp_se = (meas.amplitude_end, meas.amplitude_end_se) if meas.amplitude_above_noise else (nan, nan)
+    noise = meas.noise_std
     if not meas.amplitude_above_noise:
         absent["amplitude"] = "the envelope at the end is not above the noise (the sensor noise line)"
     if ps.derivative and math.isfinite(amp):
@@ -186,6 +196,11 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
                      f"{amp:.4g} {('m/s', 'm/s^2')[ps.derivative - 1]} divided by |λ|^{ps.derivative} "
                      f"(f = {meas.frequency_Hz:.3f} Hz, σ = {sl:+.3f} 1/s): a displacement")
         amp, amp_se = amp * conv, amp_se * conv
+    if ps.derivative:     # the sensor noise in displacement terms at the nip frequency
+        sl = meas.end_slope_per_s if math.isfinite(meas.end_slope_per_s) else 0.0
+        noise = meas.noise_std * displacement_amplitude(1.0, meas.frequency_Hz, sl, ps.derivative)
+        notes.append(f"sensor noise: the {('velocity', 'acceleration')[ps.derivative - 1]}'s divided by "
+                     f"|λ|^{ps.derivative} at the nip frequency (displacement terms)")
     m_regime, m_reason = meas.regime, meas.regime_reason
     if ps.force is not None and np.any(ps.force <= 0.0):
         last_lost = float(ps.force_t_s[ps.force <= 0.0][-1])
@@ -236,6 +251,8 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
         kw = dict(x1=ps.x1, x2=ps.x2)
     elif ps.force is not None and ps.derivative == 0 and ps.force_t_s.size == t.size:
         kw = dict(force_N=ps.force)
+    elif ps.derivative == 2:
+        kw = _accelerations(ps)
     if kw:
         try:
             hist = history_from_record(t, params0, **kw)
@@ -247,8 +264,8 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
         except ValueError as exc:
             start = f"twin not started from the record: {exc}"
     else:
-        start = ("twin not re-simulated: no recorded history it can start from (accelerations or a single "
-                 "displacement); residuals not compared")
+        start = ("twin not re-simulated: no recorded history it can start from (a single displacement, "
+                 "velocities, or accelerations on two topics); residuals not compared")
     x_res = f_res = np.zeros(0)
     twin_amp = twin_sigma = nan
     if free is not None:
@@ -278,7 +295,7 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
         path=str(path), signal=_SIGNAL_NAME[signal], samples=int(t.size), duration_s=dur, sample_rate_Hz=fs,
         speed_mpm=p_last.speed_mps * 60.0, thickness_mm=p_last.thickness_m * 1e3,
         operating_points=len(ps.op_changes), operating_point_source="recording" if ps.op_changes else "parameters",
-        twin_start=start, noise_std=meas.noise_std, measured_amplitude=amp, measured_amplitude_se=amp_se,
+        twin_start=start, noise_std=noise, measured_amplitude=amp, measured_amplitude_se=amp_se,
         amplitude_window_s=list(meas.amplitude_end_window_s),
         measured_frequency_Hz=meas.linear_frequency_Hz, measured_frequency_se_Hz=meas.linear_frequency_se_Hz,
         measured_growth_rate_per_s=meas.growth_rate_per_s, measured_growth_rate_se_per_s=meas.growth_rate_se_per_s,
