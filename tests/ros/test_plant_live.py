@@ -266,7 +266,10 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         else:                       # the twin's state needs the displacements (x1 − x2)
             assert math.isnan(last.innovation_rms) and not last.model_mismatch
             assert values["innovation"].startswith("not computed"), values["innovation"]
-        # the operating point came from the speed topic (m/min): the prediction is the truth's root
+        # plumbing, not accuracy: the operating point came from the speed topic (m/min) and the
+        # monitor's prediction is at it (the truth's root is the same rightmost() on the same
+        # parameters, so this shows the point and the parameter file arrived; the estimates'
+        # accuracy is the truth comparison above)
         ready = [s for s in col.statuses if s.prediction_state == "ready"]
         assert ready and ready[-1].operating_speed == pytest.approx(op["speed_mpm"] / 60.0)
         assert ready[-1].rightmost_root_real == pytest.approx(op["growth_rate_per_s"], abs=1e-3)
