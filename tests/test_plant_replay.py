@@ -8,13 +8,14 @@ under test: the true envelope per cycle of the noise-free jitcdde run (truth.jso
 period of the record's end), the rightmost root at the point (truth.json, the writer's), the
 noise levels the generator added.
 
-Bounds (issue 20): amplitude within 2 % of the true envelope at the end (measured 0.1-0.4 %);
+Bounds (issue 20): amplitude within 2 % of the true envelope at the end (measured 0.1-0.6 %);
 linear-phase growth rate within 0.02 1/s (growing: measured 0.010) and 0.05 1/s on the decay
 into the noise (measured 0.011); frequency within 0.05 Hz (measured ≤ 0.003 Hz); the regime
 right (truth: the noise-free envelope's slope over the last second, or the envelope under the
 noise); the twin at the generator's parameters: free-run residual x1 ≤ 1.5× the sensor noise
 (measured 1.0-1.14×) and an innovation ≤ 1.5× the sensor noise of x1 − x2 (measured
-1.04-1.12×); at the default parameters "model mismatch" (innovation 10-340× the floor).
+1.03-1.05×); at the default parameters "model mismatch" (innovation 9.5-333× the floor).
+The measured figures: ``python docs/scripts/replay_foreign.py`` (the same records and replays).
 """
 
 from __future__ import annotations
