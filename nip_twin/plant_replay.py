@@ -39,6 +39,7 @@ from .params import NipParameters
 from .signal_checks import force_unit_problem
 from .signals import displacement_amplitude
 from .twin_replay import ReplayReport, _kick_from_force, _rms, prediction_fields
+from .web_marks import for_params as marks_for
 
 __all__ = ["CLUSTER_HZ", "MAX_MODES", "START_PERIODS", "replay_plant", "measure"]
 
@@ -265,7 +266,8 @@ def replay_plant(path, selection: Selection, base_params: Optional[NipParameters
         measured_growth_rate_per_s=meas["growth_rate_per_s"], twin_growth_rate_per_s=twin_meas["growth_rate_per_s"],
         **prediction_fields(pred, signal),
         predicted_regime=p_regime, measured_regime=Regime.NAMES[m_regime], measured_regime_reason=m_reason,
-        regime_agreement=bool(agree), monitor_regime="", estimator_seconds=est_s, notes=notes)
+        regime_agreement=bool(agree), monitor_regime="", estimator_seconds=est_s, notes=notes,
+        web_marks=marks_for(p_last, meas["frequency_Hz"], meas["frequency_se_Hz"]).as_dict())
     if not keep_traces:
         return rep
     traces = {"t": t, "meas": sig, "t_twin": tw["t"] if tw else t, "twin": twin_sig if tw else np.full(t.size, nan),

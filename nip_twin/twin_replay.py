@@ -29,6 +29,7 @@ from .estimators import EstimatorConfig, OnlineVibrationEstimator, estimate_mode
 from .integrator import NipIntegrator, sample_step, simulate_sampled
 from .monitor import Regime, Thresholds, classify, operating_point_mismatch, predict
 from .params import NipParameters
+from .web_marks import for_params as marks_for
 
 __all__ = ["ReplayReport", "replay_against_twin", "format_report", "plot_replay", "residuals_table",
            "prediction_fields"]
@@ -98,6 +99,7 @@ class ReplayReport:
     mode: dict = field(default_factory=dict)   # the mode followed: see _mode_report
     limit_cycle_source: str = ""      # 'orbit', 'normal form' or 'none' (Prediction.cycle_source)
     stable_limit_cycle_amplitude: float = math.nan   # signal units: the stable cycle (bistable at a stable point)
+    web_marks: dict = field(default_factory=dict)   # barring on the web at the measured frequency (web_marks.for_params)
 
     def as_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -321,7 +323,8 @@ def replay_against_twin(path, base_params: Optional[NipParameters] = None,
         measured_growth_rate_se_per_s=dm.growth_rate_se_per_s if dm else nan, mode=mode, **pf,
         predicted_regime=p_regime, measured_regime=Regime.NAMES[m_regime],
         measured_regime_reason=m_reason, regime_agreement=bool(agree),
-        monitor_regime=mon, estimator_seconds=est_s, notes=notes)
+        monitor_regime=mon, estimator_seconds=est_s, notes=notes,
+        web_marks=marks_for(p_last, dm.frequency_Hz if dm else m_f, dm.frequency_se_Hz if dm else nan).as_dict())
     if keep_traces:
         traces = {"t": t_sorted - t0, "meas": meas_sig, "t_twin": tw["t"], "twin": twin_sig,
                   "trace_meas": tr_m, "trace_twin": tr_t,
@@ -424,6 +427,7 @@ def format_report(r: ReplayReport) -> str:
         f"estimators: {r.samples} samples in {r.estimator_seconds * 1e3:.1f} ms "
         f"({r.samples / max(r.estimator_seconds, 1e-9) / 1e6:.2f} M samples/s)",
     ]
+    lines.append(r.web_marks.get("text", "marks on the web: n/a"))
     lines += [f"note: {n}" for n in r.notes]
     return "\n".join(lines)
 

@@ -217,8 +217,12 @@ def cmd_check_normal_form(args) -> int:
 def cmd_predict(args) -> int:
     """The monitor's prediction at an operating point (nip_twin.monitor.predict)."""
     from ..monitor import predict
+    from ..web_marks import for_params
 
-    out = predict(load_parameters(args)).as_dict()
+    params = load_parameters(args)
+    out = predict(params).as_dict()
+    marks = for_params(params, out["chatter_frequency_Hz"])     # barring at the chatter frequency
+    out["web_marks_at_chatter"] = marks.as_dict() if args.json else marks.describe()
     if args.json:
         print(json.dumps(out, indent=2))
     else:

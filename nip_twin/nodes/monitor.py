@@ -77,6 +77,7 @@ from nip_twin.monitor import (Level, PredictionWorker, Thresholds, VibrationMoni
                               format_summary, operating_point_mismatch)
 from nip_twin.params import SPECS, NipParameters, ParameterError
 from nip_twin.plant_inputs import CONVERSION_TEXT, DerivativeEstimator
+from nip_twin import web_marks
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint, VibrationStatus
 
 __all__ = ["MonitorNode", "main", "NODE_PARAMETERS", "THRESHOLD_PARAMETERS"]
@@ -380,7 +381,16 @@ class MonitorNode(CheckedNode):
         m.regime = st.regime
         m.level = st.level
         m.message = st.message
+        for k, v in self._web_marks(e).status_fields().items():   # barring on the web (issue 24)
+            setattr(m, k, v)
         return m
+
+    def _web_marks(self, e):
+        """Marks on the web at the monitor's operating point (nip_twin.web_marks)."""
+        if self.core.params is None:
+            return web_marks.unknown()
+        return web_marks.for_params(self.core.params, e.frequency_Hz if e.frequency_valid else _NAN,
+                                    e.frequency_se_Hz)
 
     def _diagnostics(self, st) -> DiagnosticArray:
         e, p = st.estimate, st.prediction
@@ -417,6 +427,7 @@ class MonitorNode(CheckedNode):
                ("time_source", self.plant.time_text),
                ("input_problems", " | ".join(self._problems_said) or "none"),
                ("amplitude_conversion", self._conversion or "none (the signal is the displacement or force)")]
+        kv += self._web_marks(e).key_values()
         d.values = [KeyValue(key=k, value=v) for k, v in kv]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -69,3 +69,18 @@ bool contact_lost                 # contact loss seen within contact_lost_hold_s
 
 uint8 level                       # diagnostic level: 0 OK, 1 WARN, 2 ERROR, 3 STALE (diagnostic_msgs/DiagnosticStatus)
 string message                    # why: every condition that set the level
+# ---- barring on the web (issue 24; nip_twin/web_marks.py, docs/monitor.md "Barring on the web") ----
+# From measured_frequency (NaN until frequency_valid) and operating_speed; roll 1 is the covered
+# roll (circumference cover_circumference_m), roll 2 the steel roll (2 pi radius2_m).
+float64 mark_spacing              # m, mark spacing on the sheet: operating_speed / measured_frequency
+float64 mark_spacing_se           # m, its standard error from frequency_se (NaN if unknown)
+float64 marks_per_rev_roll1       # 1, marks per revolution of roll 1: C1 / mark_spacing = f / f_rot1
+float64 marks_per_rev_roll2       # 1, marks per revolution of roll 2: C2 / mark_spacing = f / f_rot2
+float64 marks_per_rev_se_roll1    # 1, standard error of marks_per_rev_roll1 (from frequency_se)
+float64 marks_per_rev_se_roll2    # 1, standard error of marks_per_rev_roll2
+int32 marks_nearest_roll1         # 1, nearest integer to marks_per_rev_roll1 (0 if unknown)
+int32 marks_nearest_roll2         # 1, nearest integer to marks_per_rev_roll2
+float64 marks_closeness_roll1     # 1, |marks_per_rev_roll1 - marks_nearest_roll1| in [0, 0.5] (NaN if unknown)
+float64 marks_closeness_roll2     # 1, same for roll 2
+string marks_close_roll           # rolls whose ratio is within web_marks.CLOSE_THRESHOLD of an integer
+                                  # ("roll1", "roll2", "roll1,roll2" or ""): the cover may take the pattern
