@@ -23,6 +23,7 @@ Sub-commands (``nip-twin CMD --help`` for each; optional flags in brackets)::
     nip-twin bag info BAG [--json]                   # topics, types, counts, QoS, problems
     nip-twin bag recover SRC [DST]                   # unfinished/truncated bag -> complete bag
     nip-twin fit BAG[@NAME=VALUE,...] [BAG ...] [selection as replay] [--free NAME ...] --out F.yaml
+    nip-twin trend BAG [BAG ...] | FOLDER [--fit X.fit.json ...] [--json] [--plot F.png]   # over days
 
 Every value is checked where it is parsed (nip_twin/cli/args.py): a bad one, an unreadable
 input or an unwritable output prints one line naming the flag, the value and what is
@@ -39,7 +40,7 @@ import sys
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from ..params import ParameterError
-from . import analysis, figures, fit, orbits, recordings
+from . import analysis, figures, fit, orbits, recordings, trend
 from .args import ArgumentParser
 
 __all__ = ["build_parser", "main"]
@@ -48,7 +49,7 @@ __all__ = ["build_parser", "main"]
 def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog="nip-twin", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (analysis, orbits, figures, recordings, fit):
+    for module in (analysis, orbits, figures, recordings, fit, trend):
         module.register(sub)
     return ap
 
