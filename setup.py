@@ -18,6 +18,7 @@ _ENTRY_POINTS = [
     ("monitor", "nip_twin.nodes.monitor", "main"),
     ("recorder", "nip_twin.nodes.recorder", "main"),
     ("replay", "nip_twin.nodes.replay", "main"),
+    ("foxglove_view", "nip_twin.nodes.foxglove_view", "main"),
     ("nip-twin", "nip_twin.cli", "main"),
 ]
 

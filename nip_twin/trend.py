@@ -36,7 +36,7 @@ import numpy as np
 from .params import NipParameters
 from .web_marks import for_params as marks_for
 
-__all__ = ["MIN_POINTS", "STEADY_T", "TrendPoint", "Forecast", "recording_start_s", "trend_point",
+__all__ = ["MIN_POINTS", "STEADY_T", "thickness_margin_m", "TrendPoint", "Forecast", "recording_start_s", "trend_point",
            "forecast", "forecasts", "format_table", "plot_trend", "load_fit"]
 
 #: fewest recordings at one speed for a forecast
@@ -108,6 +108,14 @@ def _json_safe(v):
     return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
+def thickness_margin_m(thickness_m: float, critical_thickness_m: float, stable: bool) -> float:
+    """The twin's margin [m]: |s − s_c| to the nearest critical thickness, + where the point is
+    stable and − where it is not (NaN without a crossing)."""
+    if not (math.isfinite(thickness_m) and math.isfinite(critical_thickness_m)):
+        return _NAN
+    return abs(thickness_m - critical_thickness_m) * (1.0 if stable else -1.0)
+
+
 def recording_start_s(path) -> tuple[float, str]:
     """(start [s since the epoch], source): ``metadata.yaml``'s ``starting_time``, else the
     first log time of the MCAP file."""
@@ -171,7 +179,7 @@ def trend_point(path, base: Optional[NipParameters] = None, fit: Optional[dict] 
     marks = marks_for(params, f, fse)
     a = assess(params)
     s, s_c = params.thickness_m, a.critical_thickness_m
-    margin = abs(s - s_c) * (1.0 if a.stable else -1.0) if math.isfinite(s_c) else _NAN
+    margin = thickness_margin_m(s, s_c, a.stable)
     fit_out = None if fit is None else {"file": fit["file"], "values": fit["values"],
                                         "intervals_95": fit["intervals_95"]}
     return TrendPoint(

@@ -1,0 +1,144 @@
+"""The Foxglove live view (nip_twin/nodes/foxglove_view.py) as a client sees it: the node runs
+as its own process on loopback (port 0: a free one, read from its log line), a probe publishes
+a VibrationStatus and NipState samples over DDS, and a WebSocket client (the `websockets`
+package) speaks the Foxglove protocol: subprotocol foxglove.sdk.v1, serverInfo, advertise,
+subscribe, then binary MessageData frames (opcode 1, subscription id u32, log time u64, JSON)
+that are decoded and compared with what was published."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import re
+import struct
+import time
+
+import pytest
+
+pytest.importorskip("rclpy")
+websockets = pytest.importorskip("websockets")
+
+from ros_helpers import unique_namespace  # noqa: E402
+
+from nip_twin import web_marks  # noqa: E402
+from nip_twin.nodes.foxglove_view import CHANNELS, SUBPROTOCOL  # noqa: E402
+
+
+def _port(proc, timeout=20.0) -> int:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        m = re.search(r"Foxglove live view on ws://127\.0\.0\.1:(\d+)", proc.output())
+        if m:
+            return int(m.group(1))
+        assert proc.alive(), proc.output()
+        time.sleep(0.1)
+    raise AssertionError(f"no 'live view on' line after {timeout:g} s:\n{proc.output()}")
+
+
+def _status(ns_msg_class):
+    """A VibrationStatus as the monitor fills it, marks from nip_twin.web_marks (600 m/min, 115.75 Hz)."""
+    m = ns_msg_class()
+    m.header.stamp.sec, m.header.stamp.nanosec = 1234, 500_000_000
+    m.nip_name = "nip"
+    m.measured_amplitude, m.limit_cycle_amplitude, m.noise_floor = 3.0e-6, 1.2e-4, 2.0e-8
+    m.amplitude_ratio, m.snr_db = 0.025, 43.5
+    m.signal_unit = "m"
+    m.regime, m.level, m.message = 3, 1, "growing"
+    m.predicted_stable = False
+    m.operating_speed, m.operating_thickness, m.critical_thickness = 10.0, 1.0e-3, 0.9636e-3
+    m.nearest_stable_speed, m.stability_margin = 8.5, -0.7
+    for k, v in web_marks.web_marks(10.0, 115.75, (1.728, 2 * math.pi * 0.3), 0.5).status_fields().items():
+        setattr(m, k, v)
+    return m
+
+
+async def _collect(port: int, want: set, publish, timeout: float = 20.0) -> dict:
+    """Subscribe to every advertised channel in ``want``; return topic -> [(log_time, record)]."""
+    got: dict = {}
+    async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], proxy=None,
+                                  open_timeout=timeout) as ws:
+        assert ws.subprotocol == SUBPROTOCOL
+        channels = {}
+        end = time.monotonic() + timeout
+        while set(channels.values()) != want:
+            msg = json.loads(await asyncio.wait_for(ws.recv(), max(0.1, end - time.monotonic())))
+            if msg["op"] == "advertise":
+                for ch in msg["channels"]:
+                    assert ch["encoding"] == "json" and ch["schemaEncoding"] == "jsonschema"
+                    assert json.loads(ch["schema"])["properties"].keys() == CHANNELS[ch["topic"]].keys()
+                    channels[ch["id"]] = ch["topic"]
+        subs = {i + 1: cid for i, cid in enumerate(channels)}
+        await ws.send(json.dumps({"op": "subscribe",
+                                  "subscriptions": [{"id": s, "channelId": c} for s, c in subs.items()]}))
+        await asyncio.sleep(0.5)          # the server registers the subscriptions
+        while set(got) != want:
+            publish()
+            try:
+                frame = await asyncio.wait_for(ws.recv(), 0.5)
+            except asyncio.TimeoutError:
+                assert time.monotonic() < end, f"only {sorted(got)} of {sorted(want)} within {timeout:g} s"
+                continue
+            while True:
+                if isinstance(frame, bytes) and frame[0] == 1:     # MessageData
+                    sid, log_ns = struct.unpack_from("<IQ", frame, 1)
+                    got.setdefault(channels[subs[sid]], []).append((log_ns, json.loads(frame[13:])))
+                try:
+                    frame = await asyncio.wait_for(ws.recv(), 0.05)
+                except asyncio.TimeoutError:
+                    break
+    return got
+
+
+def test_client_subscribes_and_decodes_the_live_view(launch, probe):
+    from nip_twin_msgs.msg import NipState, VibrationStatus
+
+    ns = unique_namespace("fox")
+    view = launch("foxglove_view", "-r", f"__ns:={ns}", "-p", "port:=0", name="foxglove_view")
+    port = _port(view)
+    pub_status = probe.node.create_publisher(VibrationStatus, f"{ns}/vibration_status", 10)
+    pub_state = probe.node.create_publisher(NipState, f"{ns}/state", 10)
+    probe.spin_until(lambda: pub_status.get_subscription_count() and pub_state.get_subscription_count(),
+                     20.0, "the view's subscriptions")
+    status = _status(VibrationStatus)
+    state = NipState()
+    state.header.stamp.sec, state.header.stamp.nanosec = 1234, 1000
+    state.x1, state.x2, state.contact_force = 2.5e-6, -0.5e-6, 6.1e4
+
+    def publish():
+        pub_status.publish(status)
+        pub_state.publish(state)
+        probe.spin_for(0.05)
+
+    got = asyncio.run(_collect(port, set(CHANNELS), publish))
+    t_status = 1234 * 10**9 + 500_000_000
+    log_ns, marks = got["/live/marks"][-1]
+    assert log_ns == t_status
+    # the hand computation of tests/test_web_marks.py: λ = 86.393 mm, 20.0016 and 21.818 marks/rev
+    assert marks["mark_spacing_mm"] == pytest.approx(86.3930886, rel=1e-9)
+    assert marks["marks_per_rev_roll1"] == pytest.approx(20.0016, rel=1e-12)
+    assert marks["marks_per_rev_roll2"] == pytest.approx(21.818361, rel=1e-7)
+    assert marks["marks_close_roll"] == "roll1"
+    env = got["/live/envelope"][-1][1]
+    assert env == {"measured_amplitude": 3.0e-6, "predicted_cycle": 1.2e-4, "noise_floor": 2.0e-8,
+                   "amplitude_ratio": 0.025, "snr_db": 43.5, "signal_unit": "m"}
+    reg = got["/live/regime"][-1][1]
+    assert reg == {"regime": 3, "regime_name": "GROWING", "level": 1, "message": "growing",
+                   "predicted_stable": False}
+    mar = got["/live/margins"][-1][1]
+    # unstable at 1.0 mm, 36.4 µm above the critical thickness: the margin is −0.0364 mm
+    assert mar["margin_mm"] == pytest.approx(-0.0364, abs=1e-12)
+    assert mar["speed_mpm"] == pytest.approx(600.0) and mar["nearest_stable_speed_mpm"] == pytest.approx(510.0)
+    log_ns, sig = got["/live/signal"][-1]
+    assert log_ns == 1234 * 10**9 + 1000
+    assert sig == {"x1_minus_x2_m": pytest.approx(3.0e-6, rel=1e-15), "x1_m": 2.5e-6, "force_N": 6.1e4}
+    assert view.alive()
+
+
+def test_bad_port_is_refused(launch):
+    p = launch("foxglove_view", "-p", "port:=70000", name="bad_port")
+    end = time.monotonic() + 20.0
+    while p.alive() and time.monotonic() < end:
+        time.sleep(0.1)
+    assert not p.alive() and p.stop() == 2
+    assert "port" in p.output() and "70000" in p.output()
