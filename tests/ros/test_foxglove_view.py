@@ -142,3 +142,37 @@ def test_bad_port_is_refused(launch):
         time.sleep(0.1)
     assert not p.alive() and p.stop() == 2
     assert "port" in p.output() and "70000" in p.output()
+
+
+def _paths(layout: dict):
+    for panel in layout["configById"].values():
+        yield from (p["value"] for p in panel.get("paths", []))
+        if "topicPath" in panel:
+            yield panel["topicPath"]
+
+
+def test_the_layouts_name_real_topics_and_fields():
+    """config/foxglove/live.json plots the view's channels, recording.json a recorder bag's
+    topics: every message path names an existing topic and field."""
+    from pathlib import Path
+
+    from nip_twin_msgs.msg import NipState, VibrationStatus
+
+    root = Path(__file__).resolve().parents[2] / "config" / "foxglove"
+    live = json.loads((root / "live.json").read_text())
+    paths = list(_paths(live))
+    assert {p.split(".")[0] for p in paths} == set(CHANNELS)      # every channel is shown
+    for p in paths:
+        topic, _, fld = p.partition(".")
+        assert topic in CHANNELS and (not fld or fld in CHANNELS[topic]), p
+    rec = json.loads((root / "recording.json").read_text())
+    types = {"/nip/state": NipState, "/nip/vibration_status": VibrationStatus}
+    paths = list(_paths(rec))
+    assert len(paths) >= 8
+    for p in paths:
+        topic, _, fld = p.partition(".")
+        assert fld in types[topic].get_fields_and_field_types(), p
+    for layout in (live, rec):     # every panel placed in the mosaic has a configuration, and back
+        def leaves(node):
+            return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+        assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
