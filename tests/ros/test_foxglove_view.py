@@ -61,14 +61,14 @@ async def _collect(port: int, want: set, publish, timeout: float = 20.0) -> dict
         assert ws.subprotocol == SUBPROTOCOL
         channels = {}
         end = time.monotonic() + timeout
-        while set(channels.values()) != want:
+        while not want <= set(channels.values()):
             msg = json.loads(await asyncio.wait_for(ws.recv(), max(0.1, end - time.monotonic())))
             if msg["op"] == "advertise":
                 for ch in msg["channels"]:
                     assert ch["encoding"] == "json" and ch["schemaEncoding"] == "jsonschema"
                     assert json.loads(ch["schema"])["properties"].keys() == CHANNELS[ch["topic"]].keys()
                     channels[ch["id"]] = ch["topic"]
-        subs = {i + 1: cid for i, cid in enumerate(channels)}
+        subs = {i + 1: cid for i, cid in enumerate(c for c, t in channels.items() if t in want)}
         await ws.send(json.dumps({"op": "subscribe",
                                   "subscriptions": [{"id": s, "channelId": c} for s, c in subs.items()]}))
         await asyncio.sleep(0.5)          # the server registers the subscriptions
@@ -176,3 +176,48 @@ def test_the_layouts_name_real_topics_and_fields():
         def leaves(node):
             return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
         assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
+
+
+def test_the_monitors_marks_reach_the_view(launch, probe):
+    """The real chain: simulator -> monitor -> foxglove_view. The monitor's mark fields are the
+    formula at its operating point and measured frequency (docs/monitor.md, "Barring on the
+    web"), its /diagnostics carry them, and the view serves the same numbers to the client."""
+    import os
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nip_twin_msgs.msg import VibrationStatus
+
+    from ros_helpers import REPO_ROOT
+
+    config = os.path.join(REPO_ROOT, "config", "nip.yaml")
+    ns = unique_namespace("foxchain")
+    name = ns.strip("/")
+    statuses, diags = [], []
+    probe.node.create_subscription(VibrationStatus, f"{ns}/vibration_status", statuses.append, 100)
+    probe.node.create_subscription(DiagnosticArray, "/diagnostics",
+                                   lambda m: diags.extend(s for s in m.status if s.hardware_id == name), 100)
+    view = launch("foxglove_view", "-r", f"__ns:={ns}", "-p", "port:=0", "-p", "signal_every:=10", name="view")
+    launch("monitor", "--params-file", config, "-r", f"__ns:={ns}", "-p", f"nip_name:={name}", name="mon")
+    launch("simulator", "--params-file", config, "-r", f"__ns:={ns}", "-p", "initial_x1_m:=1e-5", name="sim")
+    probe.spin_until(lambda: statuses and statuses[-1].frequency_valid, 120.0, "a valid measured frequency")
+    st = statuses[-1]
+    v, f, fse = 490.0 / 60.0, st.measured_frequency, st.frequency_se
+    assert 75.0 < f < 90.0
+    assert st.mark_spacing == pytest.approx(v / f, rel=1e-12)
+    assert st.mark_spacing_se == pytest.approx(v * fse / f ** 2, rel=1e-12)
+    assert st.marks_per_rev_roll1 == pytest.approx(1.728 * f / v, rel=1e-12)        # cover_circumference_m
+    assert st.marks_per_rev_roll2 == pytest.approx(2 * math.pi * 0.275 * f / v, rel=1e-12)   # 2π radius2_m
+    assert st.marks_nearest_roll1 == round(st.marks_per_rev_roll1)
+    assert st.marks_closeness_roll1 == pytest.approx(abs(st.marks_per_rev_roll1 - st.marks_nearest_roll1))
+    probe.spin_until(lambda: any(kv.key == "mark_spacing_mm" and kv.value != "n/a" for kv in diags[-1].values)
+                     if diags else False, 30.0, "marks in /diagnostics")
+    kv = {k.key: k.value for k in diags[-1].values}
+    assert float(kv["mark_spacing_mm"]) == pytest.approx(1e3 * v / float(kv["measured_frequency_Hz"]), rel=1e-3)
+    got = asyncio.run(_collect(_port(view), {"/live/marks", "/live/signal"}, lambda: probe.spin_for(0.05)))
+    by_stamp = {s.header.stamp.sec * 10**9 + s.header.stamp.nanosec: s for s in statuses}
+    matched = [(by_stamp[t], rec) for t, rec in got["/live/marks"] if t in by_stamp]
+    assert matched, "no served marks record with the stamp of a received status"
+    for s, rec in matched:
+        want = None if not math.isfinite(s.mark_spacing) else pytest.approx(1e3 * s.mark_spacing, rel=1e-12)
+        assert rec["mark_spacing_mm"] == want
+    assert all(abs(rec["x1_m"]) < 1e-4 for _, rec in got["/live/signal"])
