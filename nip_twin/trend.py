@@ -34,7 +34,7 @@ from typing import Iterable, Optional, Sequence
 import numpy as np
 
 from .params import NipParameters
-from .web_marks import for_params as marks_for
+from .web_marks import for_params as marks_for, json_safe as _json_safe
 
 __all__ = ["MIN_POINTS", "STEADY_T", "thickness_margin_m", "TrendPoint", "Forecast", "recording_start_s", "trend_point",
            "forecast", "forecasts", "format_table", "plot_trend", "load_fit"]
@@ -96,16 +96,6 @@ class Forecast:
 
     def as_dict(self) -> dict:
         return _json_safe(asdict(self))
-
-
-def _json_safe(v):
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
-    if isinstance(v, (np.floating, np.integer, np.bool_)):
-        v = v.item()
-    return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def thickness_margin_m(thickness_m: float, critical_thickness_m: float, stable: bool) -> float:

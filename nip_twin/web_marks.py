@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from .params import NipParameters
 
 __all__ = ["CLOSE_THRESHOLD", "ROLLS", "RollMarks", "WebMarks", "roll_circumferences_m", "web_marks",
-           "for_params", "unknown"]
+           "for_params", "unknown", "json_safe"]
 
 #: closeness |m − round(m)| at or below which a roll's marks per revolution count as an integer
 CLOSE_THRESHOLD = 0.05
@@ -98,7 +98,7 @@ class WebMarks:
 
     def as_dict(self) -> dict:
         """SI values for JSON outputs (NaN as None: strict JSON), with ``text`` = :meth:`describe`."""
-        return _json_safe({"text": self.describe(), "speed_mps": self.speed_mps, "frequency_Hz": self.frequency_Hz,
+        return json_safe({"text": self.describe(), "speed_mps": self.speed_mps, "frequency_Hz": self.frequency_Hz,
                 "frequency_se_Hz": self.frequency_se_Hz, "mark_spacing_m": self.mark_spacing_m,
                 "mark_spacing_se_m": self.mark_spacing_se_m, "close_threshold": CLOSE_THRESHOLD,
                 "close_rolls": self.close_rolls,
@@ -131,11 +131,15 @@ class WebMarks:
         return kv
 
 
-def _json_safe(v):
+def json_safe(v):
+    """``v`` with every non-finite float (NaN, ±inf) as None, through dicts, lists, tuples
+    and numpy scalars: strict JSON for the outputs (here and in :mod:`nip_twin.trend`)."""
     if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_json_safe(x) for x in v]
+        return {k: json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_safe(x) for x in v]
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):   # numpy scalar
+        v = v.item()
     return None if isinstance(v, float) and not math.isfinite(v) else v
 
 

@@ -111,3 +111,16 @@ def test_replay_report_says_the_marks():
     assert d["rolls"]["roll1"]["marks_per_rev"] == pytest.approx(c1 * f / v, rel=1e-12)
     assert d["text"] in format_report(r).splitlines()
     assert json.loads(json.dumps(r.as_dict(), allow_nan=False))["web_marks"]["rolls"]["roll2"]["nearest"] >= 1
+
+
+@pytest.mark.slow   # one prediction: ~6 s of CPU
+def test_predict_says_the_marks_at_the_chatter_frequency(capsys):
+    from nip_twin import cli
+
+    assert cli.main(["predict", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    d = out["web_marks_at_chatter"]
+    f = out["chatter_frequency_Hz"]
+    assert d["frequency_Hz"] == f and d["mark_spacing_m"] == pytest.approx(490.0 / 60.0 / f, rel=1e-12)
+    assert d["rolls"]["roll1"]["marks_per_rev"] == pytest.approx(1.728 * f / (490.0 / 60.0), rel=1e-12)
+    assert d["mark_spacing_se_m"] is None          # a predicted frequency has no standard error
