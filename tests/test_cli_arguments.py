@@ -38,6 +38,7 @@ MINIMAL = {
     "predict": [],
     "orbits": [],
     "fit": ["{bag}", "--out", "{tmp}/fitted.yaml"],
+    "trend": ["{bag}"],
     "bag info": ["{bag}"],
     "inspect": ["{bag}"],
     "bag recover": ["{bag}", "{tmp}/recovered"],

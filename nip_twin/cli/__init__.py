@@ -23,6 +23,7 @@ Sub-commands (``nip-twin CMD --help`` for each; optional flags in brackets)::
     nip-twin bag info BAG [--json]                   # topics, types, counts, QoS, problems
     nip-twin bag recover SRC [DST]                   # unfinished/truncated bag -> complete bag
     nip-twin fit BAG[@NAME=VALUE,...] [BAG ...] [selection as replay] [--free NAME ...] --out F.yaml
+    nip-twin trend BAG [BAG ...] | FOLDER [--fit X.fit.json ...] [--json] [--plot F.png]   # over days
 
 Every value is checked where it is parsed (nip_twin/cli/args.py): a bad one, an unreadable
 input or an unwritable output prints one line naming the flag, the value and what is
@@ -67,6 +68,7 @@ COMMANDS = (
     ("inspect", "recordings", "what is in a recording: topics, rates, numeric fields, a suggested selection"),
     ("bag", "recordings", "recordings: info, recovery"),
     ("fit", "fit", "calibrate the twin to recordings: fitted parameter file with intervals"),
+    ("trend", "trend", "recordings over days or weeks: measured vibration, margin, forecast"),
 )
 _HELP = {name: text for name, _, text in COMMANDS}
 

@@ -377,6 +377,7 @@ def cmd_predict(args) -> int:
     """The monitor's prediction at an operating point (nip_twin.prediction.predict)."""
     from ..analysis.normal_form import HopfPointNotFound
     from ..prediction import predict
+    from ..web_marks import for_params
 
     p = require_damping(load_parameters(args))
     spec = spec_number("speed_mpm")
@@ -394,6 +395,8 @@ def cmd_predict(args) -> int:
                              "`nip-twin stability` lists the crossings") from None
     except ParameterError as exc:
         raise stepped_outside(p, exc) from None
+    marks = for_params(p, out["chatter_frequency_Hz"])     # barring at the chatter frequency
+    out["web_marks_at_chatter"] = marks.as_dict() if args.json else marks.describe()
     if args.json:
         print(dumps(out))
         return 0

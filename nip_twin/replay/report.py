@@ -98,6 +98,7 @@ class ReplayReport:
     absent: dict = field(default_factory=dict)     # quantity -> why the record cannot give it
     limit_cycle_source: str = ""
     stable_limit_cycle_amplitude: float = math.nan
+    web_marks: dict = field(default_factory=dict)   # barring on the web at the measured frequency (web_marks.for_params)
 
     def as_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -187,6 +188,7 @@ def format_report(r: ReplayReport) -> str:
                      f"(recorded force deviation RMS {_amp(r.rms_force_dev_N, 'force')})")
     if _fin(r.twin_amplitude):
         lines.append(f"free-running twin's amplitude of {name} at the end: {_amp(r.twin_amplitude, r.signal)}")
+    lines.append(r.web_marks.get("text", "marks on the web: absent (no measured frequency)"))
     lines.append(f"measurement: {r.samples} samples in {r.estimator_seconds * 1e3:.0f} ms")
     lines += [f"note: {n}" for n in r.notes]
     return "\n".join(lines)

@@ -31,6 +31,7 @@ from ..bags.selection import PlantSignals, Selection, load_selection
 from ..monitor import Regime, Thresholds, operating_point_mismatch, predict
 from ..params import NipParameters
 from ..signals import displacement_amplitude
+from ..web_marks import for_params as marks_for
 from .measure import envelope_at, envelope_track, measure_record, noise_std
 from .report import ReplayReport, prediction_fields
 from .sync import free_run, synchronised_twin
@@ -43,6 +44,13 @@ _SIGNAL_NAME = {"x1_minus_x2": "y", "x1": "x1", "force": "force"}
 def _rms(a) -> float:
     a = np.asarray(a, dtype=float)
     return float(np.sqrt(np.mean(a * a))) if a.size else math.nan
+
+
+def operating_point_values(op) -> dict:
+    """A recorded ``OperatingPoint`` as :meth:`NipParameters.with_values` arguments (m/min, mm,
+    and the hold where it is one the parameters know)."""
+    return {"speed_mpm": op.speed_mps * 60.0, "thickness_mm": op.thickness_m * 1e3,
+            **({"hold": op.held} if op.held in ("load", "penetration") else {})}
 
 
 def signals_from_recording(path, topics: Optional[Iterable[str]] = None,
@@ -69,9 +77,7 @@ def signals_from_recording(path, topics: Optional[Iterable[str]] = None,
     fs = float(round(fs)) if abs(fs - round(fs)) < 1e-6 * fs else fs
     t0 = float(t_sorted[0])
     ops = sorted(rec.operating_points, key=lambda o: o.t_s)
-    op_changes = [(max(o.t_s - t0, 0.0), {"speed_mpm": o.speed_mps * 60.0, "thickness_mm": o.thickness_m * 1e3,
-                                          **({"hold": o.held} if o.held in ("load", "penetration") else {})})
-                  for o in ops]
+    op_changes = [(max(o.t_s - t0, 0.0), operating_point_values(o)) for o in ops]
     if ops:
         try:
             first = base.with_values(**op_changes[0][1])
@@ -132,6 +138,14 @@ def _check_force_level(ps: PlantSignals, params: NipParameters) -> None:
                                  c.unit, params.static_force_N)
     if problem:
         raise BagError(ps.path, problem + " (--force-unit / --unit)")
+
+
+def _marks(params: NipParameters, meas) -> dict:
+    """Barring on the web (nip_twin.web_marks) at the measured frequency: the linear phase's
+    batch fit where there is one (with its standard error), else the whole record's spectral peak."""
+    if math.isfinite(meas.linear_frequency_Hz):
+        return marks_for(params, meas.linear_frequency_Hz, meas.linear_frequency_se_Hz).as_dict()
+    return marks_for(params, meas.frequency_Hz).as_dict()
 
 
 def _agreement(m_regime: int, pred, pf: dict) -> tuple[bool, str]:
@@ -316,7 +330,8 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
         max_abs_x1_residual_m=float(np.max(np.abs(x_res))) if x_res.size else nan,
         max_abs_force_residual_N=float(np.max(np.abs(f_res))) if f_res.size else nan,
         twin_amplitude=twin_amp, twin_growth_rate_per_s=twin_sigma, monitor_regime=monitor_regime,
-        estimator_seconds=est_s, notes=notes, absent=absent)
+        estimator_seconds=est_s, notes=notes, absent=absent,
+        web_marks=_marks(p_last, meas))
     if not keep_traces:
         return rep
     traces = {"t": t, "meas": sig, "measurement": meas, "sync": sync, "signals": ps,
