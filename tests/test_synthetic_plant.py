@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from nip_twin.analysis.stability import rightmost
 from nip_twin.synthetic_plant import Channel, far_parameters, standard_layout, write_plant_recording
 
 
@@ -22,6 +21,25 @@ def plant(tmp_path_factory):
     truth = write_plant_recording(path, p, standard_layout(), 4.0, 2500.0, seed=3,
                                   schedule=[(2.0, {"speed_mpm": 480.0})])
     return path, p, truth
+
+
+def _mp_root(p, lam0):
+    """Root nearest lam0 of det(λ²M + λC + K − K_τ e^{−λτ}) = 0 (docs/model.md eq. (18)-(20)) for
+    two rolls, written out: (m1λ² + c1λ + k1 + g)(m2λ² + c2λ + k2 + g) − g² with
+    g = D λ + k_c (1 − c_e e^{−λτ}) the nip's coupling on y = x1 − x2 (mpmath, 30 digits)."""
+    import mpmath as mp
+
+    mp.mp.dps = 30
+    m1, m2, c1, c2, k1, k2 = (mp.mpf(v) for v in (p.mass1_kg, p.mass2_kg, p.damping1_Ns_per_m, p.damping2_Ns_per_m,
+                                                  p.stiffness1_N_per_m, p.stiffness2_N_per_m))
+    d, kc, ce, tau = (mp.mpf(v) for v in (p.nip_damping_total_Ns_per_m, p.nip_stiffness_N_per_m,
+                                          p.relaxation_fraction, p.delay_s))
+
+    def det(lam):
+        g = d * lam + kc * (1 - ce * mp.exp(-lam * tau))
+        return ((m1 * lam**2 + c1 * lam + k1 + g) * (m2 * lam**2 + c2 * lam + k2 + g) - g**2) / (m1 * m2 * lam**4)
+
+    return mp.findroot(det, mp.mpc(lam0), tol=mp.mpf(10) ** -40)
 
 
 def _read(path):
@@ -85,9 +103,12 @@ def test_stamps_log_times_and_truth(plant):
     saved = json.loads((path / "truth.json").read_text())
     assert saved == json.loads(json.dumps(truth))
     for op, v in zip(truth["operating_points"], (490.0, 480.0)):
-        r = rightmost(p.with_values(speed_mpm=v), count=2)[0].value
-        assert op["growth_rate_per_s"] == pytest.approx(r.real, rel=1e-9)
-        assert op["frequency_Hz"] == pytest.approx(abs(r.imag) / (2 * math.pi), rel=1e-9)
+        # independent of rightmost(): the stored root is a zero of the closed-form determinant
+        # (docs/model.md eq. (20) written out for two rolls), found by mpmath at 30 digits
+        q = p.with_values(speed_mpm=v)
+        exact = _mp_root(q, complex(op["growth_rate_per_s"], 2 * math.pi * op["frequency_Hz"]))
+        assert op["growth_rate_per_s"] == pytest.approx(float(exact.real), abs=1e-9 * float(abs(exact)))
+        assert op["frequency_Hz"] == pytest.approx(float(exact.imag) / (2 * math.pi), rel=1e-11)
     assert truth["operating_points"][0]["growth_rate_per_s"] < 0 < truth["operating_points"][1]["growth_rate_per_s"]
 
 

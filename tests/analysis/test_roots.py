@@ -196,6 +196,23 @@ def _four_dim_nip_like():
                                          np.diag([k1, k2]) + kc * S, kc * ce * S), 0.2
 
 
+def _mp_root(lam0, tau):
+    """The root of the closed-form determinant of _four_dim_nip_like nearest lam0 (mpmath, 30 digits)."""
+    import mpmath as mp
+
+    mp.mp.dps = 30
+    m1, m2 = mp.mpf(1500), mp.mpf(1200)
+    k1, k2 = mp.mpf("2.0e8"), mp.mpf("1.6e8")
+    c1, c2 = 2 * mp.mpf("0.02") * mp.sqrt(k1 * m1), 2 * mp.mpf("0.02") * mp.sqrt(k2 * m2)
+    kc, ce = mp.mpf("1.0e8"), mp.mpf("0.3")
+
+    def det(lam):
+        g = kc * (1 - ce * mp.exp(-lam * tau))       # the delayed contact spring on y = x1 − x2
+        return ((m1 * lam**2 + c1 * lam + k1 + g) * (m2 * lam**2 + c2 * lam + k2 + g) - g**2) / (m1 * m2 * lam**4)
+
+    return mp.findroot(det, mp.mpc(lam0), tol=mp.mpf(10) ** -40)
+
+
 def test_four_dim_consistency_and_timing():
     (A0, A1), tau = _four_dim_nip_like()
     t0 = time.perf_counter()
@@ -203,9 +220,12 @@ def test_four_dim_consistency_and_timing():
     elapsed = time.perf_counter() - t0
     lam = res.roots[0].value
     assert 100 < lam.imag * tau < 115                 # omega tau ~ 110 regime
-    # independent check: det of the second-order characteristic matrix vanishes
+    # independent check: each root is a zero of the second-order characteristic determinant
+    # det(λ²M + λC + K − K_τ e^{−λτ}), written out for the 2x2 case and solved by mpmath's
+    # secant at 30 digits from the reported root (not the code's residual)
     for r in res.roots:
-        assert r.residual < 1e-13
+        exact = _mp_root(r.value, tau)
+        assert abs(complex(exact) - r.value) < 1e-12 * abs(r.value), (r.value, exact)
     # a larger fixed N gives the same roots
     res2 = R.rightmost_roots_result(A0, A1, tau, 4, n_nodes=2 * res.n_nodes)
     for x, y in zip(res.roots, res2.roots):
