@@ -290,12 +290,15 @@ def write_plant_recording(path, params: NipParameters, channels: Iterable[Channe
             # one topic arrives in publish order (DDS keeps it): log times never go back
             log_ns = np.maximum.accumulate(stamps_ns[idx] + np.rint(lat * 1e9).astype(np.int64))
             stamped = _has_header(ts, ch.msgtype)
+            # one message per channel, refilled and serialised per sample (serialize_cdr
+            # copies it into bytes; building a fresh message each time was half the write)
+            msg = _default(ts, ch.msgtype)
+            if stamped:
+                msg.header.frame_id = "nip"
             for j, i in enumerate(idx):
-                msg = _default(ts, ch.msgtype)
                 if stamped:
                     msg.header.stamp.sec = int(stamps_ns[i] // 1_000_000_000)
                     msg.header.stamp.nanosec = int(stamps_ns[i] % 1_000_000_000)
-                    msg.header.frame_id = "nip"
                 for fp, v in values.items():
                     _set_path(msg, fp, float(v[j]))
                 events.append((int(log_ns[j]), ch.topic, ts.serialize_cdr(msg, ch.msgtype)))

@@ -10,12 +10,18 @@ project's code; the trajectory is jitcdde's. Where no speed at 1 mm suits, the c
 0.9, 1.1, 0.8, 1.2 mm are tried in turn. Kinds of record (:data:`KINDS`):
 
 * ``growing``: rightmost growth rate in [0.4, 2.5] 1/s (closest to 1.0); a warm-up from a
-  1 µm kick grows to ≈ 5 µm and is discarded; the record (6 s) begins mid-growth and grows
-  into the saturation the contact loss sets;
+  1 µm kick grows to ≈ 5 µm and is discarded; the record (4/σ + 2 s, at most 20 s) begins
+  mid-growth and grows into saturation;
 * ``decaying``: growth rate in [−3, −0.6] 1/s (closest to −1.5); a warm-up of 0.5 s from a
   30 µm kick is discarded; the record (4 s) decays from mid-vibration into the noise;
 * ``settled``: the growing point after a warm-up long enough to settle (growth to 5 µm, then
-  6/σ s); the record (3 s) sits in the cycle.
+  6/σ s); the record (3 s) sits in the cycle;
+* ``decaying_b``: a second decaying point, at least 20 m/min from the first (two operating
+  points for a rig that has no unstable one).
+
+Not every rig has every kind: of seeds 0..11, 6 (1, 3, 4, 7, 8, 11) have a growing point and
+all have two decaying ones; :func:`kinds_available` says which, ``operating_point`` raises
+LookupError for the others.
 
 Every signal has noise (0.2 µm displacements, 50 N force, 0.02 g accelerations, as
 :func:`nip_twin.synthetic_plant.standard_layout`), under a mill's names and other axes
@@ -24,9 +30,12 @@ root at the point from the writer, ``generator: jitcdde`` with its tolerances, t
 levels, the warm-up, the envelope at the record's end) and ``truth.npz`` (the noise-free
 signals and the true envelope per cycle, :func:`true_envelope`).
 
-Cost (measured on this machine, 2 shared cores): the operating-point scan ≈ 3 s per rig
-(61 roots, cached per seed); jitcdde ≈ 0.3 s CPU per simulated second smooth, ≈ 1.5 s with
-contact loss (see jitc.py), so a growing record ≈ 10 s, a decaying one ≈ 2 s.
+Cost (measured on this machine, 2 shared cores, ``/tmp``-free: rerun with
+``python -c "from tests.foreign import rigs, jitc; ..."`` as in tests/foreign/fixtures.py):
+the operating-point scan ≈ 1-2 s CPU per rig and cover (61 roots, cached per process); a
+growing record of rig 1 (7.5 s after a 3 s warm-up) 10.4 s CPU in all, of which jitcdde
+6.0 s and the rosbags write ≈ 4 s (75 000 messages); a decaying record ≈ 1.1-1.3 s of
+jitcdde. jitcdde's steps at atol 1e-12 are the cost (≈ 120 000 steps per simulated second).
 """
 
 from __future__ import annotations
@@ -44,13 +53,16 @@ from nip_twin.synthetic_plant import Channel, write_plant_recording
 
 from . import jitc
 
-KINDS = ("growing", "decaying", "settled")
+KINDS = ("growing", "decaying", "settled", "decaying_b")
 FS_HZ = 2500.0
 NOISE = {"displacement_m": 2e-7, "force_N": 50.0, "acceleration_m_per_s2": 0.02 * 9.80665}
 SPEEDS_MPM = np.arange(440.0, 561.0, 2.0)
 THICKNESSES_MM = (1.0, 0.9, 1.1, 0.8, 1.2)
-_TARGET = {"growing": ((0.4, 2.5), 1.0), "decaying": ((-3.0, -0.6), -1.5), "settled": ((0.4, 2.5), 1.0)}
-_RECORD_S = {"growing": 6.0, "decaying": 4.0, "settled": 3.0}
+_TARGET = {"growing": ((0.4, 2.5), 1.0), "decaying": ((-3.0, -0.6), -1.5), "settled": ((0.4, 2.5), 1.0),
+           "decaying_b": ((-3.0, -0.6), -1.5)}
+_RECORD_S = {"decaying": 4.0, "settled": 3.0, "decaying_b": 4.0}
+#: The second decaying point lies at least this far in speed from the first [m/min].
+SECOND_POINT_MIN_MPM = 20.0
 
 
 def draw_rig(seed: int) -> NipParameters:
@@ -89,13 +101,31 @@ def operating_point(seed: int, kind: str) -> tuple:
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r} must be one of {', '.join(KINDS)}")
     (lo, hi), aim = _TARGET[kind]
+    away = None
+    if kind == "decaying_b":
+        first = operating_point(seed, "decaying")[0]
+        away = (first.speed_mps * 60.0, first.thickness_m * 1e3)
     for s_mm in THICKNESSES_MM:
-        ok = [(abs(g - aim), v, g) for v, g, _ in growth_scan(seed, s_mm) if lo <= g <= hi]
+        ok = [(abs(g - aim), v, g) for v, g, _ in growth_scan(seed, s_mm) if lo <= g <= hi
+              and (away is None or s_mm != away[1] or abs(v - away[0]) >= SECOND_POINT_MIN_MPM)]
         if ok:
             _, v, g = min(ok)
             return draw_rig(seed).with_values(speed_mpm=v, thickness_mm=s_mm), g
     raise LookupError(f"rig {seed}: no speed in {SPEEDS_MPM[0]:g}..{SPEEDS_MPM[-1]:g} m/min at covers "
                       f"{THICKNESSES_MM} mm has a growth rate in [{lo:g}, {hi:g}] 1/s for a {kind} record")
+
+
+def kinds_available(seed: int) -> tuple:
+    """The kinds of record rig ``seed`` has an operating point for (of seeds 0..11, half have
+    no unstable point at all: heavy damping or c_e drawn low keep every speed stable)."""
+    out = []
+    for kind in KINDS:
+        try:
+            operating_point(seed, kind)
+            out.append(kind)
+        except LookupError:
+            pass
+    return tuple(out)
 
 
 def mill_layout(seed: int) -> list:
@@ -140,7 +170,7 @@ def true_envelope(t, signal) -> dict:
 
 
 def _warmup(kind, growth):
-    if kind == "decaying":
+    if kind.startswith("decaying"):
         return 0.5, (3e-5, 0.0, -3e-5, 0.0)
     grow = math.log(5.0) / growth + 0.5       # 1 µm -> ≈ 5 µm (after the first revolutions)
     return (grow if kind == "growing" else grow + 6.0 / growth), (1e-6, 0.0, 0.0, 0.0)
@@ -168,7 +198,12 @@ def make_record(module, directory, kind: str = "growing", seed: int = 0, duratio
     is read back instead."""
     p, growth = operating_point(seed, kind)
     warm, kick = _warmup(kind, growth)
-    dur = _RECORD_S[kind] if duration_s is None else float(duration_s)
+    if duration_s is not None:
+        dur = float(duration_s)
+    elif kind == "growing":                  # 5 µm to saturation (≈ 150 µm: e^{3.4}) and 2 s more
+        dur = min(20.0, round(4.0 / growth + 2.0, 1))
+    else:
+        dur = _RECORD_S[kind]
     path = Path(directory) / f"{kind}_{seed}_{dur:g}s"
     if (path / "truth.npz").exists() and (path / "truth.json").exists():     # written earlier this session
         truth = json.loads((path / "truth.json").read_text())

@@ -58,3 +58,36 @@ def test_decaying_record_noise_truth_and_rate(foreign_record):
     slope = np.polyfit(t[keep], np.log(a[keep]), 1)[0]
     op = truth["operating_points"][0]
     assert slope == pytest.approx(op["growth_rate_per_s"], abs=0.02), (slope, op)
+
+
+def test_growing_record_grows_at_the_root_saturates_and_the_true_twin_follows(foreign_record):
+    """Rig 1 at its growing point (+0.73 1/s): jitcdde's envelope grows at the rightmost
+    root's rate and saturates; the project's twin at the rig's parameters, started from the
+    record's first revolution (nip_twin.history, from the noisy probes read back), stays at
+    the sensor noise: residual RMS <= 1.5x the noise (issue 20's target)."""
+    from nip_twin.history import history_from_record, twin_from_history
+
+    rec = foreign_record(kind="growing", seed=1)
+    op = rec.truth["operating_points"][0]
+    t, a = rec.clean["envelope_y_t"], rec.clean["envelope_y_first_harmonic"]
+    keep = a < 2e-5                                       # linear phase (y below 2e-5 m)
+    assert keep.sum() > 50
+    slope = np.polyfit(t[keep], np.log(a[keep]), 1)[0]
+    assert slope == pytest.approx(op["growth_rate_per_s"], abs=0.02), (slope, op)
+    last = t > t[-1] - 1.0
+    end_slope = np.polyfit(t[last], np.log(a[last]), 1)[0]
+    assert abs(end_slope) < 0.1 * op["growth_rate_per_s"], end_slope          # saturated
+    assert a[-1] > 5 * a[0]
+
+    probes = next(v for k, v in _read(rec.path).items() if k.endswith("/probes"))
+    x1 = np.array([m.vector.y for m in probes]) * 1e-6
+    x2 = np.array([m.vector.z for m in probes]) * 1e-6
+    ts = rec.clean["t"]
+    hist = history_from_record(ts, rec.params, x1=x1, x2=x2)
+    twin = twin_from_history(hist, rec.params, 2500.0)
+    n = ts.size - hist.start_index - 1
+    out = twin.advance_steps(n * twin.record_every)
+    k = hist.start_index + 1
+    noise = rec.noise["displacement_m"]
+    for got, meas in ((out.x1, x1[k:]), (out.x2, x2[k:])):
+        assert np.sqrt(np.mean((got - meas) ** 2)) <= 1.5 * noise
