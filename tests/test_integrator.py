@@ -15,37 +15,28 @@ import pytest
 from nip_twin.integrator import NipIntegrator, simulate, simulate_ensemble
 from nip_twin.model import pack
 from nip_twin.params import NipParameters
+from tests.foreign.fixtures import foreign_jitcdde_module  # noqa: F401  (the fixture)
 
 P0 = NipParameters.default()
 KICK = 1e-6
 
 
-def jitcdde_reference(p, duration, dt_out, kick=KICK):
-    """x1 from jitcdde at atol 1e-15, rtol 1e-11 on the same model (smooth regime: no clipping)."""
-    jitcdde = pytest.importorskip("jitcdde")
-    y, t = jitcdde.y, jitcdde.t
-    m1, m2, k1, k2, c1, c2, d0, tr, fs, ce, damp, n0 = (float(v) for v in pack(p))
-    tau = p.delay_s
-    delta = d0 + y(0) - y(2)
-    delta_d = d0 + y(0, t - tau) - y(2, t - tau)
-    force = fs * ((tr * delta) ** 1.5 - ce * (tr * delta_d) ** 1.5) + damp * (y(1) - y(3))
-    f = [y(1), (-c1 * y(1) - k1 * y(0) - (force - n0)) / m1,
-         y(3), (-c2 * y(3) - k2 * y(2) + (force - n0)) / m2]
-    dde = jitcdde.jitcdde(f, verbose=False, max_delay=tau)
-    dde.constant_past([kick, 0.0, 0.0, 0.0], time=0.0)
-    dde.compile_C(simplify=False, verbose=False)
-    dde.set_integration_parameters(atol=1e-15, rtol=1e-11, max_step=1e-3)
-    dde.adjust_diff()
+def jitcdde_reference(module, p, duration, dt_out, kick=KICK):
+    """x1 from jitcdde at atol 1e-15, rtol 1e-11 on the same model (tests/foreign/jitc.py,
+    compiled once per session; in the smooth regime its contact switch and clip are inactive)."""
+    import tests.foreign.jitc as jitc
+
     times = np.arange(1, int(round(duration / dt_out)) + 1) * dt_out
-    return times, np.array([dde.integrate(T)[0] for T in times])
+    states = jitc.states_at(module, p, times, kick=(kick, 0.0, 0.0, 0.0), atol=1e-15, rtol=1e-11)
+    return times, states[:, 0]
 
 
 @pytest.mark.parametrize("speed_mpm", [480.0, 490.0])
-def test_against_jitcdde(speed_mpm):
+def test_against_jitcdde(speed_mpm, foreign_jitcdde_module):
     # Default step 1e-4 s: max error over 2 s below 1e-4 of the kick (measured: 3.6e-11 m at
     # 480 m/min for a 1e-6 m kick); the step halving must cut it by about 2^4.
     p = P0.with_values(speed_mpm=speed_mpm)
-    t_ref, x_ref = jitcdde_reference(p, 2.0, 1e-3)
+    t_ref, x_ref = jitcdde_reference(foreign_jitcdde_module, p, 2.0, 1e-3)
     errors = []
     for dt in (2e-4, 1e-4):
         s = simulate(p, 2.0, kick_m=KICK, dt_s=dt, record_every=int(round(1e-3 / dt)), include_initial=False)
@@ -315,9 +306,6 @@ def test_simulate_sampled_is_the_streaming_run_with_its_changes():
     run2, p_end2, notes2 = simulate_sampled(p, 2500.0, 100, start, [(50, bad)])
     assert len(run2.t) == 100 and p_end2 == p
     assert len(notes2) == 1 and "t = 0.020 s not applied" in notes2[0] and "cover_circumference_m" in notes2[0]
-
-
-from tests.foreign.fixtures import foreign_jitcdde_module  # noqa: E402,F401  (the fixture)
 
 
 def test_contact_loss_orbit_against_jitcdde(foreign_jitcdde_module):

@@ -98,6 +98,39 @@ def contact_force(params, x1, v1, x2, v2, y_tau):
     return np.where(delta > 0.0, np.maximum(raw, 0.0), 0.0)
 
 
+def _configured(module: Path, params, kick, past, atol, rtol):
+    """A jitcdde integrator from the compiled ``module`` at ``params`` with its past set."""
+    from jitcdde import jitcdde
+
+    if params.delay_s > MAX_DELAY_S:
+        raise ValueError(f"delay {params.delay_s:g} s exceeds the compiled module's max_delay {MAX_DELAY_S:g} s")
+    dde = jitcdde(n=4, module_location=str(module), control_pars=_symbols(), max_delay=MAX_DELAY_S,
+                  verbose=False)
+    if past is None:
+        dde.constant_past(list(map(float, kick)), time=0.0)
+    else:
+        for tk, zk, dk in zip(*past):
+            dde.add_past_point(float(tk), np.asarray(zk, dtype=float), np.asarray(dk, dtype=float))
+    dde.set_parameters(*control_values(params))
+    dde.set_integration_parameters(atol=atol, rtol=rtol, max_step=1e-3, first_step=1e-5, min_step=1e-14)
+    dde.adjust_diff()
+    return dde
+
+
+def _states(dde, times):
+    with warnings.catch_warnings():
+        # "target time is smaller than the current time": a sample inside jitcdde's last
+        # step, read from its Hermite interpolant (as intended at 2.5 kHz output)
+        warnings.simplefilter("ignore", UserWarning)
+        return np.array([dde.integrate(float(T)) for T in times])
+
+
+def states_at(module: Path, params, times_s, kick=(1e-6, 0.0, 0.0, 0.0), past=None, atol=ATOL, rtol=RTOL):
+    """The state (x1, v1, x2, v2) at increasing ``times_s`` > 0 [s] (rows), from ``kick`` held
+    over the past (or ``past`` anchors, as :func:`integrate`)."""
+    return _states(_configured(module, params, kick, past, atol, rtol), times_s)
+
+
 def integrate(module: Path, params, fs_Hz: float, duration_s: float, warmup_s: float = 0.0,
               kick=(1e-6, 0.0, 0.0, 0.0), past=None) -> dict:
     """Samples at ``fs_Hz`` over ``duration_s`` [s] after a discarded warm-up of ``warmup_s``.
@@ -115,34 +148,18 @@ def integrate(module: Path, params, fs_Hz: float, duration_s: float, warmup_s: f
     interpolates them as cubic Hermite); the jump of the derivative at t = 0 is handled by
     jitcdde's ``adjust_diff``.
     """
-    from jitcdde import jitcdde
     from scipy.interpolate import CubicHermiteSpline
 
     tau = params.delay_s
-    if tau > MAX_DELAY_S:
-        raise ValueError(f"delay {tau:g} s exceeds the compiled module's max_delay {MAX_DELAY_S:g} s")
     c0 = time.process_time()
-    dde = jitcdde(n=4, module_location=str(module), control_pars=_symbols(), max_delay=MAX_DELAY_S,
-                  verbose=False)
-    if past is None:
-        dde.constant_past(list(map(float, kick)), time=0.0)
-    else:
-        for tk, zk, dk in zip(*past):
-            dde.add_past_point(float(tk), np.asarray(zk, dtype=float), np.asarray(dk, dtype=float))
-    dde.set_parameters(*control_values(params))
-    dde.set_integration_parameters(atol=ATOL, rtol=RTOL, max_step=1e-3, first_step=1e-5, min_step=1e-14)
-    dde.adjust_diff()
+    dde = _configured(module, params, kick, past, ATOL, RTOL)
     # samples from one delay before the record's start (for y_tau), then the record
     n_pre = int(math.ceil(tau * fs_Hz)) + 2
     n = int(round(duration_s * fs_Hz)) + 1
     t_rec0 = max(warmup_s, n_pre / fs_Hz) if warmup_s > 0 else n_pre / fs_Hz
     times = t_rec0 + (np.arange(-n_pre, n)) / fs_Hz
     times = times[times > dde.t]
-    with warnings.catch_warnings():
-        # "target time is smaller than the current time": a sample inside jitcdde's last
-        # step, read from its Hermite interpolant (as intended at 2.5 kHz output)
-        warnings.simplefilter("ignore", UserWarning)
-        states = np.array([dde.integrate(T) for T in times])
+    states = _states(dde, times)
     cpu = time.process_time() - c0
     x1, v1, x2, v2 = states.T
     spline = CubicHermiteSpline(times, x1 - x2, v1 - v2)
