@@ -82,6 +82,8 @@ CUTOFF_PER_DOMINANT = 6.0
 CUTOFF_PER_RATE = 0.4
 #: Nip band of the accelerometer integration, per dominant frequency.
 ACCEL_BAND = (0.4, 6.0)
+#: Record kept before the history window for the filter's edge transient [s].
+_FILTER_PAD_S = 0.05
 #: Extra integrator grid points the NipIntegrator asks for before −τ (its ring capacity is
 #: ceil(C/(v dt)) + 8): the history must reach that far back in the record.
 _INTEGRATOR_EXTRA_STEPS = 8
@@ -247,8 +249,9 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
     to a sample time. ``cutoff_Hz``: the noise filter's cut-off (default 6x the dominant
     frequency). ``lookahead_s``: record past the start the filter may use. ``refine_s``:
     record after the start over which the start state is refined (default one delay; 0:
-    none). ``interpolation``: "hermite" (default) or "linear" (for comparison only). Raises ValueError naming the value when the record is too short, not
-    uniform, has non-finite values, or no usable signal is given.
+    none). ``interpolation``: "hermite" (default) or "linear" (for comparison only).
+    Raises ValueError naming the value when the record is too short, not uniform, has
+    non-finite values, or no usable signal is given.
     """
     t = np.asarray(t_s, dtype=float)
     if t.ndim != 1 or t.size < 16:
@@ -293,9 +296,13 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
     revolutions = 2 if source == "force" else 1
     margin = DEFAULT_MARGIN_S
     assumed = []
-    probe = {"displacements": sig["x1"] - sig["x2"] if source == "displacements" else None,
-             "difference": sig["y"], "force": sig["force_N"], "accelerations": sig["accel1"] - (
-                 sig["accel2"] if sig["accel2"] is not None else 0.0) if source == "accelerations" else None}[source]
+    # the signal whose spectrum gives the dominant frequency (the nip mode's y where it can)
+    if source == "displacements":
+        probe = sig["x1"] - sig["x2"]
+    elif source == "accelerations":
+        probe = sig["accel1"] - sig["accel2"]
+    else:
+        probe = sig["y"] if source == "difference" else sig["force_N"]
     n_probe = min(n, max(64, int(round(fs * 1.5 * circ / v[0]))))
     f_dom = _dominant_Hz(probe[:n_probe], fs, params)
     if source == "accelerations":
@@ -325,8 +332,12 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
     t_d = float(np.interp(sigma[k0] - circ, sigma, t))
     delay = float(t[k0] - t_d)
     k_end = min(n, k0 + int(round(lookahead_s * fs)) + 1)
-    seg = slice(0, k_end)
+    # the part of the record the history needs, with 50 ms more before it for the filter's
+    # edge (a start late in a long record, e.g. a restart every revolution, costs the same)
+    kb = max(0, int(np.searchsorted(sigma, sigma[k0] - need - v[0] * _FILTER_PAD_S)) - 1)
+    seg = slice(kb, k_end)
     ts = t[seg]
+    i0 = k0 - kb                     # the start's index in the segment
 
     from scipy.interpolate import CubicSpline
 
@@ -375,20 +386,21 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
         s1, s2 = CubicSpline(ts, x1f), CubicSpline(ts, x2f)
         v1_0, v2_0 = float(s1(t[k0], 1)), float(s2(t[k0], 1))
     else:
-        v1_0, v2_0 = float(v1f[k0]), float(v2f[k0])
-    initial = (float(x1f[k0]), v1_0, float(x2f[k0]), v2_0)
+        v1_0, v2_0 = float(v1f[i0]), float(v2f[i0])
+    initial = (float(x1f[i0]), v1_0, float(x2f[i0]), v2_0)
 
     t_start = float(t[k0])
     sig_start = float(sigma[k0])
+    sig_first = float(sigma[kb])
     y_vals = yf
 
     def to_time(theta):
         th = np.asarray(theta, dtype=float)
-        if np.any(th > 1e-12) or np.any(sig_start + v_s * th < -1e-9 * max(1.0, sig_start)):
-            raise ValueError(f"past(theta): θ must lie in [{-sig_start / v_s:.6g}, 0] s "
-                             "(the record before the start)")
-        tt = np.interp(sig_start + v_s * th, sigma[:k_end], ts)
-        scale = v_s / np.interp(tt, ts, v[:k_end])
+        if np.any(th > 1e-12) or np.any(sig_start + v_s * th < sig_first - 1e-9 * max(1.0, sig_start)):
+            raise ValueError(f"past(theta): θ must lie in [{(sig_first - sig_start) / v_s:.6g}, 0] s "
+                             "(the record kept before the start)")
+        tt = np.interp(sig_start + v_s * th, sigma[seg], ts)
+        scale = v_s / np.interp(tt, ts, v[seg])
         return tt, scale
 
     if interpolation == "hermite":

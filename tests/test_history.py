@@ -46,9 +46,9 @@ def settled():
     return p, rec, rec.x1 + rng.normal(0, NOISE_M, rec.t.size), rec.x2 + rng.normal(0, NOISE_M, rec.t.size)
 
 
-def _residual(p, rec, x1n, x2n, hist):
+def _residual(p, rec, x1n, x2n, hist, run_s=RUN_S):
     twin = twin_from_history(hist, p, FS)
-    n = int(RUN_S * FS)
+    n = int(run_s * FS)
     out = twin.advance_steps(n * twin.record_every)
     k = hist.start_index + 1
     assert np.allclose(out.t + hist.start_s, rec.t[k:k + n] - rec.t[0], atol=1e-9)
@@ -69,6 +69,18 @@ def test_settled_cycle_from_both_displacements_stays_at_the_noise(settled):
     lin = history_from_record(t, p, x1=x1n, x2=x2n, interpolation="linear")
     l1, l2 = _residual(p, rec, x1n, x2n, lin)
     assert l1 > 1.5 and l1 > 1.5 * r1, (l1, r1)            # the Hermite matters
+
+
+def test_a_start_late_in_the_record(settled):
+    """A start 12 s into the record (as a restart would be): the same residual, from the
+    record's revolution before that start only."""
+    p, rec, x1n, x2n = settled
+    hist = history_from_record(rec.t - rec.t[0], p, x1=x1n, x2=x2n, start_s=12.0)
+    assert hist.start_s == pytest.approx(12.0, abs=0.5 / FS)
+    with pytest.raises(ValueError, match="record kept before the start"):
+        hist.past(np.array([-1.0]))
+    r1, r2 = _residual(p, rec, x1n, x2n, hist, run_s=8.0)
+    assert r1 <= 1.5 and r2 <= 1.5, (r1, r2)
 
 
 def test_difference_only_assumes_the_split_and_says_so(settled):

@@ -30,8 +30,7 @@ root at the point from the writer, ``generator: jitcdde`` with its tolerances, t
 levels, the warm-up, the envelope at the record's end) and ``truth.npz`` (the noise-free
 signals and the true envelope per cycle, :func:`true_envelope`).
 
-Cost (measured on this machine, 2 shared cores, ``/tmp``-free: rerun with
-``python -c "from tests.foreign import rigs, jitc; ..."`` as in tests/foreign/fixtures.py):
+Cost (measured on this machine, 2 shared cores, by process time around :func:`make_record`):
 the operating-point scan ≈ 1-2 s CPU per rig and cover (61 roots, cached per process); a
 growing record of rig 1 (7.5 s after a 3 s warm-up) 10.4 s CPU in all, of which jitcdde
 6.0 s and the rosbags write ≈ 4 s (75 000 messages); a decaying record ≈ 1.1-1.3 s of
