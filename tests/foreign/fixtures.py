@@ -2,15 +2,18 @@
 
     from tests.foreign.fixtures import foreign_record  # noqa: F401  (the fixture)
 
-(``tests`` is importable from the repository root, which tests/conftest.py puts on sys.path.)
-
     def test_something(foreign_record):
         rec = foreign_record(kind="growing", seed=3)   # a ForeignRecord; cached per session
 
-The jitcdde module is compiled once per session (40-90 s wall on this machine, at the
-fixture's set-up; ``foreign_jitcdde_module`` is its path) into the session's temporary directory (or the directory
-``NIP_TWIN_JITCDDE_CACHE`` names, kept between sessions); each record is integrated
-once per session. Skips where jitcdde is not installed.
+(``tests`` is importable from the repository root, which tests/conftest.py puts on
+sys.path.) ``foreign_jitcdde_module`` is the compiled module's path (for
+``tests.foreign.jitc.integrate`` / ``states_at`` with a past of one's own).
+
+The jitcdde module is compiled once per session (40-90 s wall on this machine, at the first
+fixture's set-up) into the session's base temporary directory (or the directory
+``NIP_TWIN_JITCDDE_CACHE`` names, kept between sessions); each record is integrated once
+per session (written under the base temporary directory, read back when asked again).
+Skips where jitcdde is not installed.
 """
 
 from __future__ import annotations
