@@ -51,8 +51,8 @@ that of the integrator's own interpolation; a linear interpolation (``interpolat
 differentiated (≈ 3e-4 m/s for 0.2 µm at 2.5 kHz, cut-off 460 Hz), which starts the rolls'
 free modes at ≈ 1 µm, five times the noise. So the start state (x1, v1, x2, v2) is refined
 by least squares (Gauss-Newton, two iterations, finite-difference Jacobian): the twin from
-the history over ``refine_s`` after the start (default one delay) fitted to the recorded
-signals there, each weighted by 1/its RMS. It uses record after the start (a smoother, not
+the history over ``refine_s`` after the start (default 1 s, at least one delay) fitted to
+the recorded signals there, each weighted by 1/its RMS. It uses record after the start (a smoother, not
 a filter): ``refine_s=0`` gives a causal start from the filtered signal alone.
 
 **Speed.** With the recorded surface speed (``speed_mps``, array or number) the delay at
@@ -77,6 +77,12 @@ __all__ = ["RecordedHistory", "history_from_record", "twin_from_history", "DEFAU
 #: accelerometers, more: the frequency-domain integration's edge lasts a few periods of the
 #: band's lower edge.
 DEFAULT_MARGIN_S = 0.01
+#: Record after the start over which the start state is refined by default [s] (at least one
+#: delay). On a record growing at +1 1/s into saturation (a foreign rig, tests/foreign),
+#: refining over one delay (0.2 s) left the twin at 3.9x the noise, over 1 s at 1.03x: the
+#: start's error along the growing mode is amplified e^{σ t} until saturation, so it must be
+#: estimated from more than one revolution.
+DEFAULT_REFINE_S = 1.0
 #: Cut-off of the noise filter per dominant frequency, and its cap per sample rate.
 CUTOFF_PER_DOMINANT = 6.0
 CUTOFF_PER_RATE = 0.4
@@ -248,8 +254,9 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
     sample time at which one delay of record, and the margins, lies before it); rounded up
     to a sample time. ``cutoff_Hz``: the noise filter's cut-off (default 6x the dominant
     frequency). ``lookahead_s``: record past the start the filter may use. ``refine_s``:
-    record after the start over which the start state is refined (default one delay; 0:
-    none). ``interpolation``: "hermite" (default) or "linear" (for comparison only).
+    record after the start over which the start state is refined (default
+    :data:`DEFAULT_REFINE_S`, at least one delay; 0: none). ``interpolation``: "hermite"
+    (default) or "linear" (for comparison only).
     Raises ValueError naming the value when the record is too short, not uniform, has
     non-finite values, or no usable signal is given.
     """
@@ -415,7 +422,7 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
             return np.interp(tt, ts, y_vals), slope * scale
 
     if refine_s is None:
-        refine_s = delay
+        refine_s = max(DEFAULT_REFINE_S, delay)
     if refine_s > 0:
         k_r = min(n, k0 + 1 + int(round(refine_s * fs)))
         if k_r - k0 - 1 < 16:
