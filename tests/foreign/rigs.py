@@ -6,7 +6,9 @@ masses and stiffnesses ×U(0.6, 1.4) per roll, roll damping ×logU(0.3, 4) per r
 ×logU(0.5, 2) (so the rolls are never identical). Its operating points are picked with the
 project's linear analysis (the rightmost root, :func:`nip_twin.analysis.stability.rightmost`)
 over speeds 440..560 m/min at the default 1 mm cover: only the choice of the point uses the
-project's code; the trajectory is jitcdde's. Where no speed at 1 mm suits, the covers
+project's code; the trajectory is jitcdde's. The rightmost root must lead the next one by
+0.5 1/s and be a nip mode (rolls in antiphase), so that the record of x1 − x2 has a linear
+phase at its rate. Where no speed at 1 mm suits, the covers
 0.9, 1.1, 0.8, 1.2 mm are tried in turn. Kinds of record (:data:`KINDS`):
 
 * ``growing``: rightmost growth rate in [0.4, 2.5] 1/s (closest to 1.0); a warm-up from a
@@ -19,9 +21,9 @@ project's code; the trajectory is jitcdde's. Where no speed at 1 mm suits, the c
 * ``decaying_b``: a second decaying point, at least 20 m/min from the first (two operating
   points for a rig that has no unstable one).
 
-Not every rig has every kind: of seeds 0..11, 6 (1, 3, 4, 7, 8, 11) have a growing point and
-all have two decaying ones; :func:`kinds_available` says which, ``operating_point`` raises
-LookupError for the others.
+Not every rig has every kind: of seeds 0..11, 6 (1, 3, 4, 7, 8, 11) have a growing (and
+settled) point, 10 (all but 7 and 9) two decaying ones, rig 9 none; :func:`kinds_available`
+says which, ``operating_point`` raises LookupError for the others.
 
 Every signal has noise (0.2 µm displacements, 50 N force, 0.02 g accelerations, as
 :func:`nip_twin.synthetic_plant.standard_layout`), under a mill's names and other axes
@@ -60,6 +62,14 @@ THICKNESSES_MM = (1.0, 0.9, 1.1, 0.8, 1.2)
 _TARGET = {"growing": ((0.4, 2.5), 1.0), "decaying": ((-3.0, -0.6), -1.5), "settled": ((0.4, 2.5), 1.0),
            "decaying_b": ((-3.0, -0.6), -1.5)}
 _RECORD_S = {"decaying": 4.0, "settled": 3.0, "decaying_b": 4.0}
+#: The rightmost root leads the next by at least this [1/s], so that the record has a linear
+#: phase at its rate (rig 7 at 550 m/min: rightmost −0.864 1/s at 48 Hz, a roll mode that
+#: x1 − x2 barely shows, next −1.228 at 88 Hz, which the record's envelope follows).
+ROOT_GAP_PER_S = 0.5
+#: The rightmost mode must be a nip mode: |x1 − x2| >= this × max(|x1|, |x2|) in its shape
+#: (rolls in antiphase; rig 3 at 506 m/min: rightmost −1.47 1/s at 55 Hz, the rolls nearly in
+#: phase, which x1 − x2 hardly shows: its envelope decayed at −2.35, the 98 Hz nip modes').
+NIP_MODE_SHARE = 1.0
 #: The second decaying point lies at least this far in speed from the first [m/min].
 SECOND_POINT_MIN_MPM = 20.0
 
@@ -82,14 +92,23 @@ def draw_rig(seed: int) -> NipParameters:
 
 @lru_cache(maxsize=None)
 def growth_scan(seed: int, thickness_mm: float = 1.0) -> tuple:
-    """(speed [m/min], growth rate [1/s], frequency [Hz]) of the rightmost root over SPEEDS_MPM."""
+    """(speed [m/min], growth rate [1/s], frequency [Hz], the next root's growth rate [1/s],
+    the rightmost mode's |x1 − x2| / max(|x1|, |x2|)) over SPEEDS_MPM."""
     from nip_twin.analysis.stability import rightmost
+
+    from nip_twin.model import linear_system
 
     p = draw_rig(seed).with_values(thickness_mm=thickness_mm)
     out = []
     for v in SPEEDS_MPM:
-        r = rightmost(p.with_values(speed_mpm=float(v)), count=1)[0].value
-        out.append((float(v), float(r.real), float(abs(r.imag) / (2 * math.pi))))
+        q = p.with_values(speed_mpm=float(v))
+        r, nxt = (x.value for x in rightmost(q, count=2)[:2])
+        # the mode's shape: null vector (x1, x2) of λ²M + λC + K − K_τ e^{−λτ} (docs/model.md (20))
+        m, c, k, kt = linear_system(q)
+        d = r * r * m + r * c + k - kt * np.exp(-r * q.delay_s)
+        x1, x2 = -d[0, 1], d[0, 0]
+        y_share = abs(x1 - x2) / max(abs(x1), abs(x2))
+        out.append((float(v), float(r.real), float(abs(r.imag) / (2 * math.pi)), float(nxt.real), float(y_share)))
     return tuple(out)
 
 
@@ -105,7 +124,8 @@ def operating_point(seed: int, kind: str) -> tuple:
         first = operating_point(seed, "decaying")[0]
         away = (first.speed_mps * 60.0, first.thickness_m * 1e3)
     for s_mm in THICKNESSES_MM:
-        ok = [(abs(g - aim), v, g) for v, g, _ in growth_scan(seed, s_mm) if lo <= g <= hi
+        ok = [(abs(g - aim), v, g) for v, g, _, g_next, y_share in growth_scan(seed, s_mm)
+              if lo <= g <= hi and g - g_next >= ROOT_GAP_PER_S and y_share >= NIP_MODE_SHARE
               and (away is None or s_mm != away[1] or abs(v - away[0]) >= SECOND_POINT_MIN_MPM)]
         if ok:
             _, v, g = min(ok)

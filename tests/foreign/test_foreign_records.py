@@ -65,8 +65,6 @@ def test_growing_record_grows_at_the_root_saturates_and_the_true_twin_follows(fo
     root's rate and saturates; the project's twin at the rig's parameters, started from the
     record's first revolution (nip_twin.history, from the noisy probes read back), stays at
     the sensor noise: residual RMS <= 1.5x the noise (issue 20's target)."""
-    from nip_twin.history import history_from_record, twin_from_history
-
     rec = foreign_record(kind="growing", seed=1)
     op = rec.truth["operating_points"][0]
     t, a = rec.clean["envelope_y_t"], rec.clean["envelope_y_first_harmonic"]
@@ -79,15 +77,49 @@ def test_growing_record_grows_at_the_root_saturates_and_the_true_twin_follows(fo
     assert abs(end_slope) < 0.1 * op["growth_rate_per_s"], end_slope          # saturated
     assert a[-1] > 5 * a[0]
 
+    r1, r2 = _twin_residuals(rec)
+    assert r1 <= 1.5 and r2 <= 1.5, (r1, r2)
+
+
+def _twin_residuals(rec):
+    """Residual RMS per noise of x1 and x2: the project's twin at the rig's parameters from
+    the record's first revolution (nip_twin.history) against the clean signals plus the
+    recorded noise (the probes read back)."""
+    from nip_twin.history import history_from_record, twin_from_history
+
     probes = next(v for k, v in _read(rec.path).items() if k.endswith("/probes"))
     x1 = np.array([m.vector.y for m in probes]) * 1e-6
     x2 = np.array([m.vector.z for m in probes]) * 1e-6
-    ts = rec.clean["t"]
-    hist = history_from_record(ts, rec.params, x1=x1, x2=x2)
+    hist = history_from_record(rec.clean["t"], rec.params, x1=x1, x2=x2)
     twin = twin_from_history(hist, rec.params, 2500.0)
-    n = ts.size - hist.start_index - 1
+    n = x1.size - hist.start_index - 1
     out = twin.advance_steps(n * twin.record_every)
     k = hist.start_index + 1
     noise = rec.noise["displacement_m"]
-    for got, meas in ((out.x1, x1[k:]), (out.x2, x2[k:])):
-        assert np.sqrt(np.mean((got - meas) ** 2)) <= 1.5 * noise
+    return [float(np.sqrt(np.mean((g - m[k:]) ** 2)) / noise) for g, m in ((out.x1, x1), (out.x2, x2))]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(12))
+def test_every_kind_of_the_rigs(foreign_record, seed):
+    """Slow tier: every kind each of rigs 0..11 has (tests/foreign/rigs.kinds_available):
+    jitcdde's envelope in its linear phase at the rightmost root's rate (0.02 1/s growing,
+    0.05 1/s decaying, issue 20's bounds), and the twin from the record's first revolution
+    at the noise (<= 1.5x)."""
+    from .rigs import kinds_available
+
+    if not kinds_available(seed):
+        pytest.skip(f"rig {seed} has no operating point of any kind (tests/foreign/rigs.py)")
+    for kind in kinds_available(seed):
+        rec = foreign_record(kind=kind, seed=seed)
+        op = rec.truth["operating_points"][0]
+        t, a = rec.clean["envelope_y_t"], rec.clean["envelope_y_first_harmonic"]
+        if kind != "settled":
+            keep = (a < 2e-5) & (a > 2e-7) & (t > 0.3)
+            slope = np.polyfit(t[keep], np.log(a[keep]), 1)[0]
+            tol = 0.02 if kind == "growing" else 0.05
+            assert slope == pytest.approx(op["growth_rate_per_s"], abs=tol), (kind, slope, op)
+        else:
+            assert np.ptp(a) < 0.01 * a.mean(), kind           # settled: the envelope is flat
+        r1, r2 = _twin_residuals(rec)
+        assert r1 <= 1.5 and r2 <= 1.5, (kind, r1, r2)
