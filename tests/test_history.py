@@ -4,8 +4,8 @@ The target (issue 20 item 1): the true twin, started from a noisy record's first
 with the project's integrator and its ``past`` argument, stays at the sensor noise for 20 s:
 residual RMS <= 1.5x the noise (0.2 µm). The record begins mid-vibration: it is cut from a run
 whose own past is the vibration before it, not a state held constant. A linear interpolation
-of the same history is visibly worse (measured: 2.4x the noise against 1.05x on the settled
-cycle below), which shows that the Hermite interpolation matters.
+of the same history is visibly worse (measured: 2.1x the noise against 1.00x for x1 on the
+settled cycle below), which shows that the Hermite interpolation matters.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def _record(speed_mpm, warm_s, then_mpm=None):
 
 @pytest.fixture(scope="module")
 def settled():
-    """500 m/min: a settled cycle of x1 ≈ 180 µm with 18 % contact loss."""
+    """500 m/min: a settled cycle of x1 ≈ 185 µm with 18 % contact loss."""
     p, rec, _ = _record(500.0, 6.0)
     rng = np.random.default_rng(1)
     return p, rec, rec.x1 + rng.normal(0, NOISE_M, rec.t.size), rec.x2 + rng.normal(0, NOISE_M, rec.t.size)
@@ -131,7 +131,7 @@ def test_accelerometers_only_give_a_history():
     """Bearing accelerometers only (0.2 m/s² noise): the displacements integrated in the band.
     The mean displacement and the motion below the band are not observable, so this is not
     held to the noise: on the growing record (no contact loss, no mean shift) the residual
-    was measured at 3.0x (x1) and 1.8x (x2) the displacement noise; held at 5x."""
+    was measured at 1.6x (x1) and 1.2x (x2) the displacement noise; held at 5x (3x that)."""
     p, rec, _ = _record(482.0, 6.0)
     dn = rec.force - p.static_force_N
     a1 = (-p.damping1_Ns_per_m * rec.v1 - p.stiffness1_N_per_m * rec.x1 - dn) / p.mass1_kg
