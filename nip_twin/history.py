@@ -51,7 +51,7 @@ that of the integrator's own interpolation; a linear interpolation (``interpolat
 differentiated (≈ 3e-4 m/s for 0.2 µm at 2.5 kHz, cut-off 460 Hz), which starts the rolls'
 free modes at ≈ 1 µm, five times the noise. So the start state (x1, v1, x2, v2) is refined
 by least squares (Gauss-Newton, two iterations, finite-difference Jacobian): the twin from
-the history over ``refine_s`` after the start (default 1 s, at least one delay) fitted to
+the history over ``refine_s`` after the start (default 4 s, at least one delay) fitted to
 the recorded signals there, each weighted by 1/its RMS. It uses record after the start (a smoother, not
 a filter): ``refine_s=0`` gives a causal start from the filtered signal alone.
 
@@ -78,11 +78,12 @@ __all__ = ["RecordedHistory", "history_from_record", "twin_from_history", "DEFAU
 #: band's lower edge.
 DEFAULT_MARGIN_S = 0.01
 #: Record after the start over which the start state is refined by default [s] (at least one
-#: delay). On a record growing at +1 1/s into saturation (a foreign rig, tests/foreign),
-#: refining over one delay (0.2 s) left the twin at 3.9x the noise, over 1 s at 1.03x: the
-#: start's error along the growing mode is amplified e^{σ t} until saturation, so it must be
-#: estimated from more than one revolution.
-DEFAULT_REFINE_S = 1.0
+#: delay; less where the record is shorter). A record growing at +1 1/s into saturation
+#: amplifies the start's error along the growing mode e^{σ t} until it saturates, so that
+#: error must be estimated over the growth: on foreign rigs (tests/foreign) the true twin
+#: was left at 3.9x the noise refined over one delay (0.2 s), and at 1.9x / 1.2x / 1.00x over
+#: 1 / 2 / 4 s (rig 8, +0.99 1/s, 6 s record).
+DEFAULT_REFINE_S = 4.0
 #: Cut-off of the noise filter per dominant frequency, and its cap per sample rate.
 CUTOFF_PER_DOMINANT = 6.0
 CUTOFF_PER_RATE = 0.4

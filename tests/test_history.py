@@ -4,8 +4,9 @@ The target (issue 20 item 1): the true twin, started from a noisy record's first
 with the project's integrator and its ``past`` argument, stays at the sensor noise for 20 s:
 residual RMS <= 1.5x the noise (0.2 µm). The record begins mid-vibration: it is cut from a run
 whose own past is the vibration before it, not a state held constant. A linear interpolation
-of the same history is visibly worse (measured: 2.1x the noise against 1.00x for x1 on the
-settled cycle below), which shows that the Hermite interpolation matters.
+of the same history is visibly worse (measured with the start state refined over one delay:
+2.4x the noise against 1.05x for x1 on the settled cycle below), which shows that the
+Hermite interpolation matters.
 """
 
 from __future__ import annotations
@@ -66,9 +67,12 @@ def test_settled_cycle_from_both_displacements_stays_at_the_noise(settled):
     assert hist.start_s >= p.delay_s
     r1, r2 = _residual(p, rec, x1n, x2n, hist)
     assert r1 <= 1.5 and r2 <= 1.5, (r1, r2)
-    lin = history_from_record(t, p, x1=x1n, x2=x2n, interpolation="linear")
-    l1, l2 = _residual(p, rec, x1n, x2n, lin)
-    assert l1 > 1.5 and l1 > 1.5 * r1, (l1, r1)            # the Hermite matters
+    # The Hermite matters: with the start state refined over one delay only (the 4 s default
+    # also absorbs much of the linear interpolation's error into the start state)
+    short = {"refine_s": p.delay_s}
+    h1, _ = _residual(p, rec, x1n, x2n, history_from_record(t, p, x1=x1n, x2=x2n, **short))
+    l1, _ = _residual(p, rec, x1n, x2n, history_from_record(t, p, x1=x1n, x2=x2n, interpolation="linear", **short))
+    assert h1 <= 1.5 and l1 > 1.5 and l1 > 1.5 * h1, (h1, l1)
 
 
 def test_a_start_late_in_the_record(settled):
@@ -131,7 +135,8 @@ def test_accelerometers_only_give_a_history():
     """Bearing accelerometers only (0.2 m/s² noise): the displacements integrated in the band.
     The mean displacement and the motion below the band are not observable, so this is not
     held to the noise: on the growing record (no contact loss, no mean shift) the residual
-    was measured at 1.6x (x1) and 1.2x (x2) the displacement noise; held at 5x (3x that)."""
+    was measured at 1.6x (x1) and 1.2x (x2) the displacement noise with the start refined over
+    1 s, 1.00x / 1.01x over the default 4 s; held at 3x."""
     p, rec, _ = _record(482.0, 6.0)
     dn = rec.force - p.static_force_N
     a1 = (-p.damping1_Ns_per_m * rec.v1 - p.stiffness1_N_per_m * rec.x1 - dn) / p.mass1_kg
@@ -144,7 +149,7 @@ def test_accelerometers_only_give_a_history():
     x1n = rec.x1 + rng.normal(0, NOISE_M, rec.t.size)
     x2n = rec.x2 + rng.normal(0, NOISE_M, rec.t.size)
     r1, r2 = _residual(p, rec, x1n, x2n, hist)
-    assert r1 <= 5.0 and r2 <= 5.0, (r1, r2)
+    assert r1 <= 3.0 and r2 <= 3.0, (r1, r2)
 
 
 def test_bad_records_are_refused():
