@@ -105,7 +105,8 @@ def test_every_kind_of_the_rigs(foreign_record, seed):
     """Slow tier: every kind each of rigs 0..11 has (tests/foreign/rigs.kinds_available):
     jitcdde's envelope in its linear phase at the rightmost root's rate (0.02 1/s growing,
     0.05 1/s decaying, issue 20's bounds), and the twin from the record's first revolution
-    at the noise (<= 1.5x)."""
+    at the noise (<= 1.5x). Run here: all 11 rigs that have points pass (rig 9 skipped),
+    ≈ 8 min wall on the shared 2-core machine."""
     from .rigs import kinds_available
 
     if not kinds_available(seed):
