@@ -51,8 +51,8 @@ that of the integrator's own interpolation; a linear interpolation (``interpolat
 differentiated (≈ 3e-4 m/s for 0.2 µm at 2.5 kHz, cut-off 460 Hz), which starts the rolls'
 free modes at ≈ 1 µm, five times the noise. So the start state (x1, v1, x2, v2) is refined
 by least squares (Gauss-Newton, two iterations, finite-difference Jacobian): the twin from
-the history over ``refine_s`` after the start (default one delay) fitted to the recorded
-signals there, each weighted by 1/its RMS. It uses record after the start (a smoother, not
+the history over ``refine_s`` after the start (default 4 s, at least one delay) fitted to
+the recorded signals there, each weighted by 1/its RMS. It uses record after the start (a smoother, not
 a filter): ``refine_s=0`` gives a causal start from the filtered signal alone.
 
 **Speed.** With the recorded surface speed (``speed_mps``, array or number) the delay at
@@ -77,11 +77,20 @@ __all__ = ["RecordedHistory", "history_from_record", "twin_from_history", "DEFAU
 #: accelerometers, more: the frequency-domain integration's edge lasts a few periods of the
 #: band's lower edge.
 DEFAULT_MARGIN_S = 0.01
+#: Record after the start over which the start state is refined by default [s] (at least one
+#: delay; less where the record is shorter). A record growing at +1 1/s into saturation
+#: amplifies the start's error along the growing mode e^{σ t} until it saturates, so that
+#: error must be estimated over the growth: on foreign rigs (tests/foreign) the true twin
+#: was left at 3.9x the noise refined over one delay (0.2 s), and at 1.9x / 1.2x / 1.00x over
+#: 1 / 2 / 4 s (rig 8, +0.99 1/s, 6 s record).
+DEFAULT_REFINE_S = 4.0
 #: Cut-off of the noise filter per dominant frequency, and its cap per sample rate.
 CUTOFF_PER_DOMINANT = 6.0
 CUTOFF_PER_RATE = 0.4
 #: Nip band of the accelerometer integration, per dominant frequency.
 ACCEL_BAND = (0.4, 6.0)
+#: Record kept before the history window for the filter's edge transient [s].
+_FILTER_PAD_S = 0.05
 #: Extra integrator grid points the NipIntegrator asks for before −τ (its ring capacity is
 #: ceil(C/(v dt)) + 8): the history must reach that far back in the record.
 _INTEGRATOR_EXTRA_STEPS = 8
@@ -246,9 +255,11 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
     sample time at which one delay of record, and the margins, lies before it); rounded up
     to a sample time. ``cutoff_Hz``: the noise filter's cut-off (default 6x the dominant
     frequency). ``lookahead_s``: record past the start the filter may use. ``refine_s``:
-    record after the start over which the start state is refined (default one delay; 0:
-    none). ``interpolation``: "hermite" (default) or "linear" (for comparison only). Raises ValueError naming the value when the record is too short, not
-    uniform, has non-finite values, or no usable signal is given.
+    record after the start over which the start state is refined (default
+    :data:`DEFAULT_REFINE_S`, at least one delay; 0: none). ``interpolation``: "hermite"
+    (default) or "linear" (for comparison only).
+    Raises ValueError naming the value when the record is too short, not uniform, has
+    non-finite values, or no usable signal is given.
     """
     t = np.asarray(t_s, dtype=float)
     if t.ndim != 1 or t.size < 16:
@@ -293,9 +304,13 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
     revolutions = 2 if source == "force" else 1
     margin = DEFAULT_MARGIN_S
     assumed = []
-    probe = {"displacements": sig["x1"] - sig["x2"] if source == "displacements" else None,
-             "difference": sig["y"], "force": sig["force_N"], "accelerations": sig["accel1"] - (
-                 sig["accel2"] if sig["accel2"] is not None else 0.0) if source == "accelerations" else None}[source]
+    # the signal whose spectrum gives the dominant frequency (the nip mode's y where it can)
+    if source == "displacements":
+        probe = sig["x1"] - sig["x2"]
+    elif source == "accelerations":
+        probe = sig["accel1"] - sig["accel2"]
+    else:
+        probe = sig["y"] if source == "difference" else sig["force_N"]
     n_probe = min(n, max(64, int(round(fs * 1.5 * circ / v[0]))))
     f_dom = _dominant_Hz(probe[:n_probe], fs, params)
     if source == "accelerations":
@@ -325,8 +340,12 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
     t_d = float(np.interp(sigma[k0] - circ, sigma, t))
     delay = float(t[k0] - t_d)
     k_end = min(n, k0 + int(round(lookahead_s * fs)) + 1)
-    seg = slice(0, k_end)
+    # the part of the record the history needs, with 50 ms more before it for the filter's
+    # edge (a start late in a long record, e.g. a restart every revolution, costs the same)
+    kb = max(0, int(np.searchsorted(sigma, sigma[k0] - need - v[0] * _FILTER_PAD_S)) - 1)
+    seg = slice(kb, k_end)
     ts = t[seg]
+    i0 = k0 - kb                     # the start's index in the segment
 
     from scipy.interpolate import CubicSpline
 
@@ -375,20 +394,21 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
         s1, s2 = CubicSpline(ts, x1f), CubicSpline(ts, x2f)
         v1_0, v2_0 = float(s1(t[k0], 1)), float(s2(t[k0], 1))
     else:
-        v1_0, v2_0 = float(v1f[k0]), float(v2f[k0])
-    initial = (float(x1f[k0]), v1_0, float(x2f[k0]), v2_0)
+        v1_0, v2_0 = float(v1f[i0]), float(v2f[i0])
+    initial = (float(x1f[i0]), v1_0, float(x2f[i0]), v2_0)
 
     t_start = float(t[k0])
     sig_start = float(sigma[k0])
+    sig_first = float(sigma[kb])
     y_vals = yf
 
     def to_time(theta):
         th = np.asarray(theta, dtype=float)
-        if np.any(th > 1e-12) or np.any(sig_start + v_s * th < -1e-9 * max(1.0, sig_start)):
-            raise ValueError(f"past(theta): θ must lie in [{-sig_start / v_s:.6g}, 0] s "
-                             "(the record before the start)")
-        tt = np.interp(sig_start + v_s * th, sigma[:k_end], ts)
-        scale = v_s / np.interp(tt, ts, v[:k_end])
+        if np.any(th > 1e-12) or np.any(sig_start + v_s * th < sig_first - 1e-9 * max(1.0, sig_start)):
+            raise ValueError(f"past(theta): θ must lie in [{(sig_first - sig_start) / v_s:.6g}, 0] s "
+                             "(the record kept before the start)")
+        tt = np.interp(sig_start + v_s * th, sigma[seg], ts)
+        scale = v_s / np.interp(tt, ts, v[seg])
         return tt, scale
 
     if interpolation == "hermite":
@@ -403,7 +423,7 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
             return np.interp(tt, ts, y_vals), slope * scale
 
     if refine_s is None:
-        refine_s = delay
+        refine_s = max(DEFAULT_REFINE_S, delay)
     if refine_s > 0:
         k_r = min(n, k0 + 1 + int(round(refine_s * fs)))
         if k_r - k0 - 1 < 16:
