@@ -37,7 +37,7 @@ from .signals import SIGNAL_TEXT, SIGNAL_UNITS, SIGNALS  # measured quantities, 
 
 __all__ = ["OPERATING_POINT_RTOL", "operating_point_mismatch", "SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
            "cycle_extrapolation", "CHECKED_RELATIVE_DISTANCE", "PredictionWorker", "Thresholds",
-           "MonitorStatus", "VibrationMonitor", "classify",
+           "MonitorStatus", "VibrationMonitor", "classify", "growth_evidence",
            "format_summary"]
 
 
@@ -71,10 +71,14 @@ class Level:
 class Thresholds:
     """Decision thresholds (documented in docs/monitor.md, "Thresholds").
 
-    growth_threshold_per_s: σ̂ above it is *growing*, below −it *decaying*, in between
-        *steady* [1/s] (default 0.1: ten times the estimator's growth error on the simulator,
-        five times its error at 20 dB SNR; the default nip's unstable points grow at ≈ +0.59,
-        its stable ones decay at ≤ −1.3).
+    growth_threshold_per_s: g, the smallest growth rate that matters [1/s] (default 0.02: a
+        doubling in 35 s). The regime goes by the evidence of the estimate σ̂ ± z·se
+        (se = the estimator's ``growth_rate_se_per_s``, z = ``growth_evidence_z``), not by
+        σ̂ alone: *growing* once σ̂ − z·se > g (above g by its own uncertainty), and it stays
+        growing until σ̂ + z·se < g (the envelope has stopped growing, with the same
+        confidence): a hysteresis band of width 2·z·se around g, so a rig growing at
+        +0.10 1/s does not flicker; *decaying* when σ̂ + z·se < −g; else *steady*.
+    growth_evidence_z: z of those bounds (default 1.96: the 95 % interval of σ̂).
     near_cycle_fraction: a predicted-stable nip whose amplitude reaches this fraction of the
         subcritical (unstable) cycle is STABLE_NEAR_CYCLE, WARN [1] (default 0.5).
     growth_mismatch_per_s: |σ̂ − Re λ| above it (while the vibration is a free transient,
@@ -91,7 +95,7 @@ class Thresholds:
     rate_tolerance: |measured − configured sample rate| above this fraction -> WARN (0.1).
     """
 
-    growth_threshold_per_s: float = 0.1
+    growth_threshold_per_s: float = 0.02
     near_cycle_fraction: float = 0.5
     growth_mismatch_per_s: float = 0.3
     min_amplitude: float = 0.0
@@ -99,6 +103,7 @@ class Thresholds:
     contact_lost_hold_s: float = 1.0
     settle_s: float = 1.0
     rate_tolerance: float = 0.1
+    growth_evidence_z: float = 1.96
 
     RANGES = {
         "growth_threshold_per_s": (0.0, 100.0, "1/s"),
@@ -109,6 +114,7 @@ class Thresholds:
         "contact_lost_hold_s": (0.0, 3600.0, "s"),
         "settle_s": (0.0, 3600.0, "s"),
         "rate_tolerance": (0.0, 10.0, "1"),
+        "growth_evidence_z": (0.0, 10.0, "1"),
     }
 
     def __post_init__(self) -> None:
@@ -125,19 +131,39 @@ class Thresholds:
                                  f"{low}{lo:g}, {hi:g}] [{unit}]")
 
 
+def growth_evidence(est: VibrationEstimate, th: Thresholds, was_growing: bool = False) -> str:
+    """"growing", "steady" or "decaying" from σ̂ ± z·se against g = ``growth_threshold_per_s``
+    (the rule and its hysteresis: :class:`Thresholds`), or "undetermined": the interval
+    straddles g and the envelope was not growing before. ``was_growing``: the previous
+    decision was "growing" (the monitor keeps it; an offline call at the end of a record has
+    none). A non-finite se counts as 0 (the point estimate alone)."""
+    sigma, g = est.growth_rate_per_s, th.growth_threshold_per_s
+    se = est.growth_rate_se_per_s
+    dz = th.growth_evidence_z * (se if math.isfinite(se) else 0.0)
+    if sigma - dz > g or (was_growing and not sigma + dz < g):
+        return "growing"
+    if sigma + dz < -g:
+        return "decaying"
+    if sigma + dz < g:
+        return "steady"
+    return "undetermined"
+
+
 def classify(est: VibrationEstimate, pred: Optional[Prediction], signal: str,
-             contact_lost: bool, th: Thresholds) -> tuple[int, str]:
+             contact_lost: bool, th: Thresholds, was_growing: bool = False) -> tuple[int, str]:
     """(regime, reason) from the estimates and the prediction (docs/monitor.md, "Thresholds").
 
     Order: CONTACT_LOST (seen within ``contact_lost_hold_s``); at the noise floor (the
     estimator's ``below_floor``: no vibration above the noise, reason "at the noise floor (≈ X
     unit)") -> STABLE if predicted stable, else UNKNOWN (a growth from under the noise cannot
     be seen yet); UNKNOWN while the amplitude is not valid; no vibration (amplitude ≤
-    min_amplitude) -> STABLE if predicted stable; GROWING if σ̂ > growth_threshold (needs no
-    prediction); without a prediction UNKNOWN; predicted stable: amplitude ≥ the subcritical
-    cycle and steady -> LIMIT_CYCLE (the nip has jumped), ≥ near_cycle_fraction of it ->
-    STABLE_NEAR_CYCLE, else STABLE; predicted unstable and steady -> LIMIT_CYCLE, decaying ->
-    UNKNOWN (disagrees with the prediction or still settling).
+    min_amplitude) -> STABLE if predicted stable; GROWING while :func:`growth_evidence` says
+    "growing" (needs no prediction; ``was_growing`` its hysteresis); without a prediction
+    UNKNOWN; predicted stable: amplitude ≥ the subcritical cycle and steady -> LIMIT_CYCLE (the
+    nip has jumped), ≥ near_cycle_fraction of it -> STABLE_NEAR_CYCLE, else STABLE; predicted
+    unstable: steady (the envelope has stopped growing, by its interval) -> LIMIT_CYCLE,
+    undetermined -> UNKNOWN, decaying -> UNKNOWN (disagrees with the prediction or still
+    settling).
     """
     if contact_lost:
         return Regime.CONTACT_LOST, "contact lost (rolls separated)"
@@ -157,12 +183,12 @@ def classify(est: VibrationEstimate, pred: Optional[Prediction], signal: str,
     if not est.growth_rate_valid:
         return Regime.UNKNOWN, "growth rate warming up"
     sigma = est.growth_rate_per_s
-    thr = th.growth_threshold_per_s
-    if sigma > thr:
+    trend = growth_evidence(est, th, was_growing)
+    if trend == "growing":
         return Regime.GROWING, f"growing at {sigma:+.3f} 1/s"
     if pred is None:
         return Regime.UNKNOWN, "no prediction"
-    steady = sigma >= -thr
+    steady = trend != "decaying"
     cyc = pred.cycle_amplitude(signal)
     if pred.stable:
         if pred.cycle_is_threshold:
@@ -172,8 +198,11 @@ def classify(est: VibrationEstimate, pred: Optional[Prediction], signal: str,
                 return Regime.STABLE_NEAR_CYCLE, (f"amplitude {amp / cyc:.2f} of the subcritical cycle "
                                                   f"(warn at {th.near_cycle_fraction:g})")
         return Regime.STABLE, "decaying" if not steady else "steady small vibration"
-    if steady:
+    if trend == "steady":
         return Regime.LIMIT_CYCLE, "settled vibration at a predicted-unstable point"
+    if trend == "undetermined":
+        return Regime.UNKNOWN, (f"growth {sigma:+.3f} ± {th.growth_evidence_z * est.growth_rate_se_per_s:.3f} "
+                                f"1/s: not yet known whether it still grows")
     return Regime.UNKNOWN, f"decaying at {sigma:+.3f} 1/s although predicted unstable"
 
 
@@ -271,6 +300,7 @@ class VibrationMonitor:
         self.restart_after = max(10, int(round(0.1 * self.config.sample_rate_Hz)))
         self.restarts = 0
         self._ooo_run = 0
+        self._growing = False             # the last regime was GROWING (its hysteresis)
 
     # ---------------------------------------------------------------- inputs
     def set_operating_point(self, params: NipParameters) -> None:
@@ -337,7 +367,8 @@ class VibrationMonitor:
             self._pred_since_t = est.last_time if math.isfinite(est.last_time) else -math.inf
         t_last = est.last_time
         lost = bool(math.isfinite(t_last) and t_last - self._last_lost_t <= th.contact_lost_hold_s)
-        regime, reason = classify(est, pred, self.signal, lost, th)
+        regime, reason = classify(est, pred, self.signal, lost, th, self._growing)
+        self._growing = regime == Regime.GROWING
         if est.amplitude_valid and math.isfinite(est.amplitude):
             self.max_amplitude = max(self.max_amplitude, est.amplitude)
 

@@ -708,3 +708,58 @@ def test_operating_point_mismatch_names_each_derived_value():
     assert [b.split()[0] for b in bad] == ["delay", "nominal_penetration"]      # N0 is held (hold: load)
     assert f"delay {other.delay_s:.6g} s received vs {p.delay_s:.6g} s" in bad[0]
     assert operating_point_mismatch(p, p.delay_s * (1 + 1e-7)) == []           # rounding of a message
+
+
+# ---------------------------------------------------------------------- regime by evidence
+def _saturating_growth(fs, seconds, sigma0=0.10, ratio=10.0, p=8.0, snr_dB=30.0, seed=3):
+    """A 82 Hz vibration whose envelope grows at sigma0 and saturates at ``ratio`` × its start:
+    A(t) = A_s (1 + ((A_s/A_0)^p − 1) e^(−sigma0 p t))^(−1/p), i.e. d ln A/dt =
+    sigma0 (1 − (A/A_s)^p) (a generalised logistic: +0.10 1/s until A nears A_s), with white
+    noise at ``snr_dB`` below the start amplitude (in-band: the noise is white up to fs/2)."""
+    t = np.arange(int(seconds * fs)) / fs
+    a0, a_s = 1e-5, 1e-5 * ratio
+    env = a_s * (1.0 + ((a_s / a0) ** p - 1.0) * np.exp(-sigma0 * p * t)) ** (-1.0 / p)
+    rate = sigma0 * (1.0 - (env / a_s) ** p)
+    rng = np.random.default_rng(seed)
+    noise = a0 / math.sqrt(2) * 10 ** (-snr_dB / 20) * rng.standard_normal(t.size)
+    return t, env * np.sin(2 * np.pi * 82.0 * t) + noise, rate
+
+
+@pytest.mark.parametrize("fs", [2500.0])                # the rig's rate
+def test_growth_at_the_old_threshold_stays_growing_until_it_saturates(fs):
+    """Issue 22 item 4: a rig growing at +0.10 1/s (the old fixed threshold) is GROWING from the
+    first valid growth rate until its envelope saturates, then LIMIT_CYCLE, with no flicker:
+    the regime changes at most twice (UNKNOWN warm-up -> GROWING -> LIMIT_CYCLE), GROWING holds
+    while the true growth rate is >= 0.05 1/s, and LIMIT_CYCLE comes only once it is below
+    g = growth_threshold_per_s (the envelope has stopped growing)."""
+    pred = fake_prediction(False, 0.10, "supercritical", cycle_x1=5e-5)
+    clock = FakeClock()
+    mon = VibrationMonitor("x1", fs, worker=PredictionWorker("inline", predict_fn=lambda p: pred), clock=clock)
+    mon.set_operating_point(P480)
+    t, x, rate = _saturating_growth(fs, 34.0)
+    n = int(0.1 * fs)
+    seq = []
+    for i in range(0, t.size, n):
+        clock.t += 0.1
+        mon.add_block(t[i:i + n], x[i:i + n])
+        st = mon.status()
+        seq.append((st.regime, rate[min(i + n, t.size) - 1]))
+    regimes = [r for r, _ in seq]
+    changes = [regimes[0]] + [b for a, b in zip(regimes[:-1], regimes[1:]) if a != b]
+    assert changes == [Regime.UNKNOWN, Regime.GROWING, Regime.LIMIT_CYCLE], changes
+    first = regimes.index(Regime.GROWING)
+    assert first * 0.1 < 2.0                                    # the warm-up (1.66 s)
+    assert all(r == Regime.GROWING for r, g in seq[first:] if g >= 0.05)
+    assert all(g < mon.thresholds.growth_threshold_per_s for r, g in seq if r == Regime.LIMIT_CYCLE)
+    assert regimes[-1] == Regime.LIMIT_CYCLE
+
+
+@pytest.mark.parametrize("sigma,se,was,trend", [
+    (0.10, 0.01, False, "growing"), (0.03, 0.01, False, "undetermined"), (0.03, 0.01, True, "growing"),
+    (0.0, 0.005, True, "steady"), (0.025, 0.005, True, "growing"), (-0.5, 0.01, False, "decaying"),
+    (0.10, math.nan, False, "growing"), (0.01, math.nan, True, "steady"),
+])
+def test_growth_evidence_and_its_hysteresis(sigma, se, was, trend):
+    """growing once σ̂ − 1.96 se > 0.02, held until σ̂ + 1.96 se < 0.02 (monitor.Thresholds)."""
+    from nip_twin.monitor import growth_evidence
+    assert growth_evidence(estimate(sigma=sigma, growth_rate_se_per_s=se), TH, was) == trend

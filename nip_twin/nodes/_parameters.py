@@ -202,7 +202,7 @@ MONITOR_CHOICES = {"input": tuple(STANDARD_INPUTS) + ("state_batch", "generic"),
 MONITOR_OPEN_LOW = frozenset({"sample_rate_Hz"})
 
 _THRESHOLD_DOC = {
-    "growth_threshold_per_s": "growth rate above which the vibration counts as growing (below minus it: decaying) [1/s]",
+    "growth_threshold_per_s": "smallest growth rate that matters: GROWING once growth - z*se exceeds it, until growth + z*se falls below it [1/s]",
     "near_cycle_fraction": "fraction of the subcritical cycle amplitude at which a stable nip is STABLE_NEAR_CYCLE (WARN) [1]",
     "growth_mismatch_per_s": "|measured growth - Re lambda| above which the model disagrees (WARN) [1/s]",
     "min_amplitude": "amplitude at or below which there is no vibration (sensor noise; signal units)",
@@ -210,6 +210,7 @@ _THRESHOLD_DOC = {
     "contact_lost_hold_s": "CONTACT_LOST held this long after the last contact-lost sample [s]",
     "settle_s": "after a new prediction, wait this long before comparing growth rates [s]",
     "rate_tolerance": "relative deviation of the measured sample rate that warns [1]",
+    "growth_evidence_z": "z of the growth rate's interval (growth +- z*se) the regime decisions use [1]",
 }
 
 
