@@ -427,12 +427,26 @@ class VibrationMonitor:
             note(Level.WARN, f"{new[1]} out-of-order or duplicate samples skipped")
         if new[2] > 0:
             note(Level.WARN, f"{new[2]} input gaps or restarts (estimator restarted)")
-        if new[3] > 0:
-            note(Level.WARN, f"{new[3]} samples missing in short input gaps (bridged)")
-        fs_meas = est.mean_sample_rate_Hz
+        fs_cfg, fs_meas = self.config.sample_rate_Hz, est.mean_sample_rate_Hz
+        rate_note = ""
         if (est.time_since_start_s >= 1.0 and math.isfinite(fs_meas)
-                and abs(fs_meas / self.config.sample_rate_Hz - 1.0) > th.rate_tolerance):
-            note(Level.WARN, f"input rate {fs_meas:.1f} Hz, configured {self.config.sample_rate_Hz:g} Hz")
+                and abs(fs_meas / fs_cfg - 1.0) > th.rate_tolerance):
+            # the stamps' own rate counts the samples lost in the run's gaps as well
+            n_run = fs_meas * est.time_since_start_s + 1.0
+            lost = self.estimator.missing_in_run
+            fs_stamps = (n_run - 1.0 + lost) / est.time_since_start_s
+            # more than a third lost: regular holes, most likely stamps at another rate
+            if abs(fs_stamps / fs_cfg - 1.0) <= th.rate_tolerance and 2 * lost <= n_run:
+                rate_note = (f"received {fs_meas:.1f} Hz of the configured {fs_cfg:g} Hz: {lost} samples "
+                             "lost in transport since the estimator started (the stamps' rate is right)")
+            else:
+                rate_note = f"input rate {fs_meas:.1f} Hz from the stamps, configured {fs_cfg:g} Hz"
+        if new[3] > 0 and not rate_note.startswith("input rate"):
+            # (stamps at another rate leave regular holes: that is the rate, not a loss)
+            note(Level.WARN, f"{new[3]} samples missing (gaps in the stamps: transport loss, "
+                             "e.g. a queue overflow)")
+        if rate_note:
+            note(Level.WARN, rate_note)
         if not notes:
             notes.append(f"{Regime.NAMES[regime]}: {reason}")
         return MonitorStatus(

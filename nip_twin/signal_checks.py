@@ -13,8 +13,11 @@ constant / zero        every finite value of the window is the same (0: "zero")
 non-finite             NaN or ±inf values
 duplicated stamps      a stamp equal to the previous one
 stamps out of order    a stamp below the previous one
-rate                   the rate measured from the stamps, (n − 1) / span, differs from
-                       the configured one by more than ``rate_tolerance`` (relative)
+rate                   the rate of the stamps, (n − 1 + lost) / span, differs from the
+                       configured one by more than ``rate_tolerance`` (relative)
+lost in transport      samples never received: a step of k = round(dt·fs) > 1 periods
+                       counts k − 1 (a queue overflow, a gap in the stamps); named as a
+                       loss, never as a wrong rate of the stamps
 magnitude              the peak-to-peak value [SI] is implausible for the quantity in
                        the stated unit (:data:`PLAUSIBLE_PEAK_TO_PEAK`): a displacement
                        of centimetres ("is the unit mm or um?"), or a mean force far
@@ -86,6 +89,7 @@ class StreamChecks:
         self.fs = float(sample_rate_Hz)
         self.rate_tolerance = float(rate_tolerance)
         self.window_s = float(window_s)
+        self._gap_step = 1.5 / self.fs if self.fs > 0 else math.inf  # a longer step lost samples
         self.expected_mean: Optional[float] = None
         self._verdict: list[str] = []
         self.windows = 0
@@ -99,6 +103,7 @@ class StreamChecks:
         self._ooo = 0
         self._t_first = math.nan
         self._n_rate = 0         # in-order stamps since _t_first
+        self._lost = 0           # samples missing in the gaps of those stamps
         self._vmin = math.inf
         self._vmax = -math.inf
         self._sum = 0.0
@@ -125,6 +130,8 @@ class StreamChecks:
                 self._n_rate = 1
             else:
                 self._n_rate += 1
+                if t - tp > self._gap_step:
+                    self._lost += round((t - tp) * self.fs) - 1
                 if t - self._t_first >= self.window_s:
                     self._close(t)
         elif t == tp:
@@ -155,6 +162,9 @@ class StreamChecks:
             self._vmin = min(self._vmin, float(vf.min()))
             self._vmax = max(self._vmax, float(vf.max()))
         self._n_rate += t.size
+        gaps = steps[steps > self._gap_step]
+        if gaps.size:
+            self._lost += int(np.sum(np.rint(gaps * self.fs))) - gaps.size
         self._t_prev = float(t[-1])
 
     # ---------------------------------------------------------------- verdicts
@@ -169,10 +179,16 @@ class StreamChecks:
             out.append(f"{name}: {self._ooo} stamps out of order (below the previous one)")
         span = t_last - self._t_first
         if self.fs > 0 and self._n_rate >= 2 and span > 0:
-            rate = (self._n_rate - 1) / span
-            if abs(rate / self.fs - 1.0) > self.rate_tolerance:
-                out.append(f"{name}: measured rate {rate:.4g} Hz from the stamps, configured "
+            got = self._n_rate - 1
+            lost = max(self._lost - self._ooo, 0)    # a sample late out of order filled a hole
+            rate = (got + lost) / span
+            # more than a third lost: regular holes, most likely stamps at another rate
+            if abs(rate / self.fs - 1.0) > self.rate_tolerance or 2 * lost > got:
+                out.append(f"{name}: measured rate {got / span:.4g} Hz from the stamps, configured "
                            f"sample_rate_Hz {self.fs:g} Hz")
+            elif lost:
+                out.append(f"{name}: {lost} of {got + lost} samples lost in transport "
+                           f"(gaps in the stamps, e.g. a queue overflow; the stamps' rate is right)")
         if self._n_fin:
             p2p = self._vmax - self._vmin
             mean = self._sum / self._n_fin

@@ -74,10 +74,11 @@ def test_pure_sinusoid_80Hz_1kHz():
     e = est.estimate()
     assert isinstance(e, VibrationEstimate) and e.valid and not e.below_floor
     assert abs(e.amplitude / 2.5 - 1) < 0.01
-    # validity times as documented: amplitude from T_bp + 10 tau_A, growth T_bp+6tau_A+2tau_s;
+    # validity times as documented: amplitude with the growth rate, T_bp+6tau_A+2tau_s;
     # each of the (up to 3) chained thresholds rounds up to the next sample: < 3 samples late
     el = tr.t - t[0]
-    t_amp, t_growth = est.t_bp + 10 * 0.05, est.t_bp + 6 * 0.05 + 2 * 0.5
+    t_growth = est.t_bp + 6 * 0.05 + 2 * 0.5
+    t_amp = t_growth
     assert t_amp <= el[tr.amplitude_valid][0] < t_amp + 3e-3
     assert t_growth <= el[tr.growth_rate_valid][0] < t_growth + 3e-3
     assert el[tr.frequency_valid][0] < 0.7
@@ -268,7 +269,7 @@ def test_gap_restarts_and_revalidates():
     t = t.copy()
     t[2500:] += 0.2  # 0.2 s gap > default 10 ms
     est, tr = run(fs, t, x)
-    assert est.estimate().resets == 1 and est.estimate().samples_missing == 0  # a restart, not a bridge
+    assert est.estimate().resets == 1 and est.estimate().samples_missing == 200  # a restart; 0.2 s lost
     assert tr.amplitude_valid[2499] and tr.frequency_valid[2499] and tr.growth_rate_valid[2499]
     assert not (tr.amplitude_valid[2500] or tr.frequency_valid[2500]
                 or tr.growth_rate_valid[2500])
@@ -283,7 +284,7 @@ def test_gap_restarts_and_revalidates():
     assert est2.estimate().resets == 0 and est2.estimate().samples_missing == 5
     # configurable
     est3, _ = run(fs, t2, x[:2000], max_gap_s=0.004)
-    assert est3.estimate().resets == 1 and est3.estimate().samples_missing == 0
+    assert est3.estimate().resets == 1 and est3.estimate().samples_missing == 5   # lost either way
 
 
 @pytest.mark.parametrize("path", ["sample", "block", "blocks"])
@@ -292,7 +293,7 @@ def test_dropped_samples_are_counted_exactly(path):
     bridged and counted exactly in samples_missing, on the sample path, one block and random
     blocks, with ±5 % stamp jitter (which alone counts nothing); NaN values received beside
     the holes are skipped as non-finite, not missing; a 20-sample hole is a restart
-    instead, not counted."""
+    instead, and its 20 samples are counted missing too (a transport loss whatever its length)."""
     fs = 1000.0
     t, x, _ = make_signal(fs, 80.0, 0.0, 1.0, duration=4.0)
     rng = np.random.default_rng(11)
@@ -322,7 +323,7 @@ def test_dropped_samples_are_counted_exactly(path):
             est.update_block(a, b)
     e = est.estimate()
     assert e.samples_nonfinite == nan_at.size > 10
-    assert e.samples_missing == dropped and e.resets == 1
+    assert e.samples_missing == dropped + 20 and e.resets == 1
     assert e.samples_seen == int(keep.sum()) - nan_at.size
     jitter_only = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
     jitter_only.update_block(t, x)

@@ -763,3 +763,34 @@ def test_growth_evidence_and_its_hysteresis(sigma, se, was, trend):
     """growing once σ̂ − 1.96 se > 0.02, held until σ̂ + 1.96 se < 0.02 (monitor.Thresholds)."""
     from nip_twin.monitor import growth_evidence
     assert growth_evidence(estimate(sigma=sigma, growth_rate_se_per_s=se), TH, was) == trend
+
+
+def test_a_transport_loss_is_counted_and_named_not_a_wrong_rate():
+    """Issue 22 item 5: 2.5 kHz, 15 % of the samples lost in bursts of 60 (a queue overflow,
+    each longer than max_gap_s: restarts): every lost sample is in samples_missing and the
+    status names the loss; the rate of the stamps is not blamed. Stamps at half the rate
+    (a misconfiguration) are the rate message."""
+    fs, clock = 2500.0, FakeClock()
+    mon = VibrationMonitor("x1", fs, worker=PredictionWorker("inline", predict_fn=lambda p: fake_prediction()),
+                           clock=clock)
+    t = np.arange(int(4 * fs)) / fs
+    x = 1e-5 * np.sin(2 * np.pi * 82.0 * t)
+    keep = np.ones(t.size, bool)
+    for i in range(0, t.size, 400):
+        keep[i + 200:i + 260] = False
+    msgs = []
+    for i in range(0, t.size, 250):
+        k = keep[i:i + 250]
+        clock.t += 0.1
+        mon.add_block(t[i:i + 250][k], x[i:i + 250][k])
+        msgs.append(mon.status().message)
+    e = mon.status().estimate
+    assert e.samples_seen + e.samples_missing == t.size             # every stamp accounted for
+    assert e.samples_missing == int((~keep).sum()) and e.resets > 0
+    assert any("samples missing (gaps in the stamps: transport loss" in m for m in msgs)
+    assert not any("from the stamps, configured" in m for m in msgs)
+    half = VibrationMonitor("x1", fs, worker=PredictionWorker("inline", predict_fn=lambda p: fake_prediction()),
+                            clock=clock)
+    half.add_block(t[:5000] * 2.0, x[:5000])                             # 1250 Hz stamps
+    msg = half.status().message
+    assert "input rate 1250.0 Hz from the stamps, configured 2500 Hz" in msg and "missing" not in msg

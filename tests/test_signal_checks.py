@@ -40,6 +40,8 @@ def test_a_good_stream_has_no_problem(block):
     ("duplicate", ("3 duplicated stamps",)),
     ("order", ("stamps out of order",)),
     ("rate", ("measured rate 2500 Hz", "configured sample_rate_Hz 5000 Hz")),
+    # issue 22 item 5: a transport loss is named as such, not as a wrong rate of the stamps
+    ("lost", ("535 of 2500 samples lost in transport", "the stamps' rate is right")),
     ("large", ("implausibly large", "is the unit mm or um?")),
 ])
 def test_each_problem_is_named_with_the_stream(block, case, words):
@@ -57,6 +59,12 @@ def test_each_problem_is_named_with_the_stream(block, case, words):
         t[50], t[51] = t[51], t[50]
     elif case == "rate":
         fs = 5000.0
+    elif case == "lost":                             # 21 % lost in bursts (queue overflows)
+        keep = np.ones(t.size, bool)
+        for i in range(100, 2500, 250):
+            keep[i:i + 53] = False
+        keep[2450:2455] = False
+        t, v = t[keep], v[keep]
     elif case == "large":
         v = v * 1e3                                  # µm values read as m: 4 cm peak to peak
     out = _verdict(t, v, unit="m" if case == "large" else "um", fs=fs, block=block)

@@ -11,10 +11,12 @@ every sample that is not *ordinary* (see below), so both paths count alike by co
 * the first accepted sample starts the stream (:data:`START`); a step to the last accepted
   sample longer than ``max_gap_s`` restarts it there (:data:`START`, counted in ``resets``);
 * a shorter step is bridged (:data:`CONTINUE`: the filters treat the sample as the next
-  uniform one) and the samples never received in it are counted (``samples_missing``: a step
+  uniform one);
+* in either kind of step the samples never received are counted (``samples_missing``: a step
   of round(dt·fs) = k > 1 sample periods counts k − 1, less the samples that did arrive inside
-  it with a finite stamp but were skipped as non-finite), so samples lost in transport are not
-  silent and are not confused with bad values.
+  it with a finite stamp but were skipped as non-finite), so samples lost in transport (a
+  queue overflow, a gap in the stamps) are counted where they happen, whatever the gap's
+  length, and are not confused with bad values or with a wrong rate of the stamps.
 
 A sample is *ordinary* when the step admits it with no count but ``samples_seen``: its value
 is finite and its step to the previous sample ``dt`` satisfies ``0 < dt``, ``round(dt·fs) <=
@@ -55,6 +57,7 @@ class InputAccounting:
         self._started = False
         self.t_last = -math.inf
         self._skipped_inside = 0  # non-finite samples with a finite stamp since the last accepted
+        self.missing_in_run = 0   # samples_missing since the stream last (re)started
 
     def admit(self, t: float, x: float) -> int:
         """The accounting of one sample (floats): :data:`SKIP`, :data:`CONTINUE` or
@@ -71,13 +74,17 @@ class InputAccounting:
         if not self._started:
             self._started = True
             verdict = START
-        elif t - self.t_last > self._max_gap:
-            self.resets += 1
-            verdict = START
+            self.missing_in_run = 0
         else:
             k = round((t - self.t_last) * self._fs)
-            if k > 1:
-                self.samples_missing += max(k - 1 - self._skipped_inside, 0)
+            lost = max(k - 1 - self._skipped_inside, 0) if k > 1 else 0
+            self.samples_missing += lost
+            if t - self.t_last > self._max_gap:
+                self.resets += 1
+                verdict = START
+                self.missing_in_run = 0
+            else:
+                self.missing_in_run += lost
         self._skipped_inside = 0
         self.t_last = t
         self.samples_seen += 1

@@ -118,12 +118,15 @@ class VibrationEstimate:
     frequency_Hz: dominant frequency (Hz), NaN before the first two committed crossings.
     growth_rate_per_s: slope sigma of log-amplitude (1/s), NaN before the regression starts.
     samples_seen: accepted samples (all time); samples_nonfinite, samples_out_of_order:
-        skipped samples; samples_missing: samples never received inside bridged gaps (a
-        step of k = round(dt·fs) > 1 periods, dt ≤ ``max_gap_s``, counts k − 1 less the
-        non-finite samples received inside it); resets: restarts caused by longer gaps; last_time: timestamp (s) of the last
-        accepted sample (NaN if none); time_since_start_s: elapsed since the last (re)start;
-        mean_sample_rate_Hz: (samples - 1)/elapsed since the last (re)start (NaN below two
-        samples) -- compare with the configured rate to detect a misconfiguration.
+        skipped samples; samples_missing: samples never received in gaps of the stamps (transport
+        loss: a step of k = round(dt·fs) > 1 periods counts k − 1 less the non-finite samples
+        received inside it, bridged or not); resets: restarts caused by gaps longer than
+        ``max_gap_s``; last_time: timestamp (s) of the last accepted sample (NaN if none);
+        time_since_start_s: elapsed since the last (re)start; mean_sample_rate_Hz: the rate
+        received, (samples - 1)/elapsed since the last (re)start (NaN below two samples);
+        with the samples missing in that run (the estimator's ``missing_in_run``) it is the
+        rate of the stamps -- the monitor tells a transport loss from a misconfigured rate
+        by the two.
     below_floor: after the envelope's warm-up, the signal does not stand above the noise floor
         by ``EstimatorConfig.snr_margin_dB``: no vibration above the noise (a statement, not an
         unknown); no estimate is valid meanwhile and the growth fit and the period average are

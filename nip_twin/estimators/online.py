@@ -28,7 +28,9 @@ band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
   ``T_bp + 6 tau_A + 2 tau_s``;
 * the regression's ``sigma`` corrects the amplitude ``4 tau_A`` after the regression
   started; the amplitude is valid when the envelope is warmed up, the signal is above the
-  floor and that correction is available (``T_bp + 10 tau_A``);
+  floor and the growth rate is valid (``T_bp + 6 tau_A + 2 tau_s``): before that its
+  interval held the truth in only 88-90 % of seeds (the correction by a young regression;
+  docs/monitor.md, "Valid means within its interval");
 * frequency valid once at least 3 periods and ``2 tau_f`` of period time have been averaged
   above the floor, while the last committed crossing is not older than ``3/f_hp`` (stale
   otherwise) and the signal is above the floor.
@@ -308,7 +310,7 @@ class OnlineVibrationEstimator(InputAccounting):
             use_sig = (dreg >= self.corr_delay) & fin
             warm = (el >= self.t_env_warm) & np.isfinite(amp_raw2)
         f_ok = f_ok & above
-        amp_ok = warm & above & use_sig
+        amp_ok = warm & above & sig_ok
         ay2 = amp_raw2 - f2
         amp = self._correct(ay2, sig, use_sig, f, f_ok)
         se_a, se_f, se_g = self._errors(amp, ay2, f2, el, f, pvar, qd, sig, dreg, use_sig)
@@ -336,7 +338,7 @@ class OnlineVibrationEstimator(InputAccounting):
         use_sig = bool(fin and dreg >= self.corr_delay)
         f = fr.frequency_Hz
         f_ok = fr.valid_at(self.t_last) and above
-        amp_ok = warm and above and use_sig
+        amp_ok = warm and above and sig_ok
         amp = self._correct_scalar(ay2, sigma, use_sig, f, f_ok) if started else nan
         pvar, qd = fr.spread()
         se = [float(v) for v in self._errors(amp, ay2, f2, el, f, pvar, qd, sigma, dreg,

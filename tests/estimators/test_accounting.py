@@ -29,10 +29,11 @@ def test_verdicts_and_counts():
            (1.0 + 2 * h, 1.0, CONTINUE), (1.0 + 2 * h, 1.0, SKIP), (1.0 + h, 1.0, SKIP),
            (1.0 + 5 * h, 1.0, CONTINUE),                    # 2 missing
            (1.0 + 7 * h, math.inf, SKIP), (1.0 + 9 * h, 1.0, CONTINUE),  # 3 - 1 = 2 missing
-           (1.0 + 30 * h, 1.0, START)]                      # > max_gap: restart
+           (1.0 + 30 * h, 1.0, START)]                      # > max_gap: restart, 20 missing
     assert [a.admit(t, x) for t, x, _ in seq] == [v for _, _, v in seq]
     assert (a.samples_seen, a.samples_nonfinite, a.samples_out_of_order, a.samples_missing,
-            a.resets) == (6, 5, 2, 4, 1)
+            a.resets) == (6, 5, 2, 24, 1)
+    assert a.missing_in_run == 0                             # the run started after the gap
     assert a.t_last == 1.0 + 30 * h
     a.forget_stream()
     assert a.admit(0.5, 1.0) == START and a.resets == 1  # a new stream, any stamp, no reset

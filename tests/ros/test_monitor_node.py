@@ -468,16 +468,16 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
     reported = [m.message for m in chk.statuses[i_burst:] if "input gaps" in m.message or "samples missing" in m.message]
     print(f"\nburst: {got} of 5000 samples accepted, {missing} counted missing in bridged gaps, "
           f"{restarts} restarts after longer gaps; reported: {reported[:4]}")
-    # every stamp up to the last one taken is accounted for: accepted, or missing in a bridged
-    # gap, or inside a longer gap (a restart, WARN "input gaps")
+    # every stamp up to the last one taken is accounted for: accepted, or missing in a gap of
+    # the stamps (bridged, or longer: a restart, WARN "input gaps" besides) -- issue 22 item 5
     span = int(round((st.last_sample_time - before.last_sample_time) * 1000.0))
-    if restarts == 0:
-        assert got + missing == span, (got, missing, span)
-    else:
-        assert got + missing < span and any("input gaps" in m for m in reported)
+    assert got + missing == span, (got, missing, span)
+    if restarts:
+        assert any("input gaps" in m for m in reported)
     if missing:
-        assert any("samples missing in short input gaps" in m.message and m.level >= WARN
+        assert any("samples missing (gaps in the stamps: transport loss" in m.message and m.level >= WARN
                    for m in chk.statuses[i_burst:]), reported
+        assert not any("from the stamps, configured" in m.message for m in chk.statuses[i_burst:])
     assert mon.alive(), mon.output()
     st = chk.wait_for(lambda s: s.amplitude_valid and s.measured_amplitude == pytest.approx(2e-5, rel=0.05),
                       10.0, "the amplitude after the burst")
