@@ -371,7 +371,8 @@ def test_onset_after_still_signal(dc):
     ~1e-11 N rounding residue), then 100 N at 80 Hz growing at sigma = +1 1/s (a kick of a
     nip at equilibrium). The envelope below the floor is 'no vibration', so the regression
     restarts after the onset: growth valid 6 tau_A + 2 tau_s = 1.3 s after it (not before)
-    and then within 0.05 1/s; amplitude within 1 % and frequency within 0.1 Hz once valid."""
+    and then within 0.05 1/s; amplitude (valid with the growth rate) within 1 % and frequency
+    within 0.1 Hz once valid."""
     fs = 1000.0
     tp = np.arange(int(4 * fs)) / fs
     on = tp >= 1.0
@@ -384,7 +385,7 @@ def test_onset_after_still_signal(dc):
     assert late[tp > 1.0 + 1.3 + 3e-3].all()
     assert np.max(np.abs(tr.growth_rate_per_s[late] - 1.0)) < 0.05
     amp_ok = on & tr.amplitude_valid
-    assert amp_ok[tp > 1.6].all()
+    assert amp_ok[tp > 1.0 + 1.3 + 3e-3].all()                      # with the growth rate
     assert np.max(np.abs(tr.amplitude[amp_ok] / env[amp_ok] - 1)) < 0.01
     f_ok = on & tr.frequency_valid
     assert f_ok[tp > 2.0].all()

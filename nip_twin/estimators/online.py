@@ -33,7 +33,8 @@ band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
   docs/monitor.md, "Valid means within its interval");
 * frequency valid once at least 3 periods and ``2 tau_f`` of period time have been averaged
   above the floor, while the last committed crossing is not older than ``3/f_hp`` (stale
-  otherwise) and the signal is above the floor.
+  otherwise) and the in-band SNR is at least ``frequency_snr_dB`` (default 10 dB: nearer the
+  floor its interval does not hold the truth often enough).
 
 ``update_block`` gives the same result as calling ``update`` sample by sample (same
 recursions; ``scipy.signal.sosfilt`` with carried ``zi`` for the linear parts, the same scalar
@@ -91,6 +92,7 @@ class OnlineVibrationEstimator(InputAccounting):
         self.noise = NoiseFloor(fs, c.noise_highpass_hz_eff, c.noise_tau_s, self.bandpass.sos)
         self.errors = StandardErrors(fs, self.envelope, self.noise, c.growth_tau_s)
         self.snr_min = 10.0 ** (c.snr_margin_dB / 10.0)
+        self.snr_min_f = 10.0 ** (max(c.frequency_snr_dB, c.snr_margin_dB) / 10.0)
         self.override2 = c.amplitude_floor ** 2
         # bound once: the sample path runs at up to 10 kHz
         self._bp_step = self.bandpass.step
@@ -309,10 +311,12 @@ class OnlineVibrationEstimator(InputAccounting):
             sig_ok = (dreg >= self.growth_delay) & fin
             use_sig = (dreg >= self.corr_delay) & fin
             warm = (el >= self.t_env_warm) & np.isfinite(amp_raw2)
-        f_ok = f_ok & above
+        f_ok = f_ok & above            # f corrects the amplitude from here
         amp_ok = warm & above & sig_ok
         ay2 = amp_raw2 - f2
         amp = self._correct(ay2, sig, use_sig, f, f_ok)
+        with np.errstate(invalid="ignore"):
+            f_ok = f_ok & (ay2 >= self.snr_min_f * f2)   # valid from frequency_snr_dB
         se_a, se_f, se_g = self._errors(amp, ay2, f2, el, f, pvar, qd, sig, dreg, use_sig)
         return EstimateTrace(t=t.copy(), amplitude=amp, amplitude_valid=amp_ok,
                              frequency_Hz=f, frequency_valid=f_ok, growth_rate_per_s=sig,
@@ -340,6 +344,7 @@ class OnlineVibrationEstimator(InputAccounting):
         f_ok = fr.valid_at(self.t_last) and above
         amp_ok = warm and above and sig_ok
         amp = self._correct_scalar(ay2, sigma, use_sig, f, f_ok) if started else nan
+        f_ok = f_ok and ay2 >= self.snr_min_f * f2          # valid from frequency_snr_dB
         pvar, qd = fr.spread()
         se = [float(v) for v in self._errors(amp, ay2, f2, el, f, pvar, qd, sigma, dreg,
                                               use_sig)]

@@ -104,11 +104,13 @@ class StandardErrors:
     def amplitude_with_growth(self, se_amplitude, amplitude, sigma_c, se_growth):
         """Add the growth correction's share: the amplitude divides by ``sqrt(H_A(e^(2 sigma
         h)))``, whose log derivative is ``k = 2 h lam e^(-2 sigma h) / (1 - lam e^(-2 sigma h))``
-        (~ 2 tau_A), so ``se^2 += (A k se(sigma))^2``."""
+        (~ 2 tau_A), so ``se += A k se(sigma)``: added, not in quadrature, because both errors
+        come from the same recent envelope (in quadrature the interval held the truth in 88-89 %
+        of seeds just after the growth rate became valid, 10 kHz, 10 dB; docs/monitor.md)."""
         lam, h = self.lam_h
         e = lam * np.exp(-2.0 * np.asarray(sigma_c, dtype=float) * h)
         k = 2.0 * h * e / (1.0 - e)
-        return np.sqrt(se_amplitude ** 2 + (amplitude * k * se_growth) ** 2)
+        return se_amplitude + np.abs(amplitude * k * se_growth)
 
     def frequency(self, f_Hz, ay2, floor2, period_var_s2, q_over_den2):
         """se of the frequency (Hz); ``period_var_s2`` and ``q_over_den2`` from

@@ -181,8 +181,9 @@ def monitor_parameters() -> dict:
         "freq_max_Hz": (300.0, f"upper edge of the expected vibration band; below about "
                         f"sample_rate_Hz / {per_max:.4g} [Hz]", _FREQ_MAX_HZ),
         "status_rate_Hz": (10.0, "rate of vibration_status and /diagnostics [Hz]", (0.1, 1000.0)),
-        "queue_depth": (2000, "input subscription depth (samples buffered while the executor is busy)",
-                        (10, 1000000)),
+        "queue_depth": (0, "input subscription depth (messages buffered while the executor is busy); "
+                        "0 = sized by the rate: 2 s of samples at sample_rate_Hz, at least 2000",
+                        (0, 1000000)),
         "duration_s": (0.0, "stop after this much input time, print the summary, exit 0; 0 = run until "
                        "shut down [s]", (0.0, 1.0e7)),
         "log_period_s": (5.0, "period of the comparison log line; 0 = only the final summary [s]",
@@ -212,6 +213,13 @@ _THRESHOLD_DOC = {
     "rate_tolerance": "relative deviation of the measured sample rate that warns [1]",
     "growth_evidence_z": "z of the growth rate's interval (growth +- z*se) the regime decisions use [1]",
 }
+
+
+def input_queue_depth(queue_depth: int, sample_rate_Hz: float) -> int:
+    """The monitor's input subscription depth: ``queue_depth``, or for 0 two seconds of samples
+    at ``sample_rate_Hz`` (at least 2000): a default 2000 lost samples at 2.5 kHz one message
+    per sample on a busy executor (issue 22 item 5)."""
+    return int(queue_depth) if queue_depth > 0 else max(2000, int(math.ceil(2.0 * sample_rate_Hz)))
 
 
 @functools.cache

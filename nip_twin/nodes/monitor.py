@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import signal
 import sys
 import time
 
@@ -66,12 +67,14 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from nip_twin.estimators import EstimatorConfig
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters, nip_parameter_descriptor
 from nip_twin.nodes._inputs import PlantInput, ScalarInput, input_config as _input_config
 from nip_twin.nodes._parameters import (MONITOR_CHOICES, MONITOR_OPEN_LOW, check_monitor_rates,
-                                        monitor_parameters, threshold_open_low, threshold_table)
+                                        input_queue_depth, monitor_parameters, threshold_open_low,
+                                        threshold_table)
 from nip_twin.nodes._startup import create_node
 from nip_twin.monitor import (Level, PredictionWorker, Thresholds, VibrationMonitor,
                               format_summary, operating_point_mismatch)
@@ -142,7 +145,7 @@ class MonitorNode(CheckedNode):
         self._last_status = None
         self._problems_said = set()
 
-        depth = int(g("queue_depth"))
+        depth = input_queue_depth(int(g("queue_depth")), est_cfg.sample_rate_Hz)
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.plant = PlantInput(self, self.core, self._plant_cfg, depth, thresholds.rate_tolerance,
@@ -284,6 +287,23 @@ class MonitorNode(CheckedNode):
 
     # ------------------------------------------------------------------ outputs
     def _on_timer(self) -> None:
+        """The status timer. SIGINT may land anywhere in it: rclpy's handler shuts the context
+        down and Python's raises KeyboardInterrupt in this callback (the EventsExecutor then
+        printed ``[FATAL] Exception in 'timers' callback``; it arrives before rclpy's
+        signal thread has shut the context down), or a publish meets the dead context
+        (RCLError): the first ends the node's main loop (``done``), the second ends the
+        callback quietly once the context is shut down (issue 22 item 5)."""
+        if not self.context.ok():
+            return
+        try:
+            self._report()
+        except KeyboardInterrupt:
+            self.done = True
+        except Exception:  # noqa: BLE001 - see the docstring
+            if self.context.ok():
+                raise
+
+    def _report(self) -> None:
         st = self.core.status()
         problems = self.input_problems()
         warn = [self._op_mismatch] if self._op_mismatch else []
@@ -442,7 +462,14 @@ def _make_executor(kind: str):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    # SIGINT/SIGTERM only ask the loop below to stop (within its 0.1 s spin): with rclpy's own
+    # handlers Python raised KeyboardInterrupt inside whichever callback ran, and the
+    # EventsExecutor printed "[FATAL] Exception in 'timers' callback" one stop in nine
+    # (issue 22 item 5); the context is shut down below, after the summary.
+    stop = []
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
     node = create_node("monitor", MonitorNode)
     if node is None:
         return 2
@@ -450,7 +477,7 @@ def main(args=None) -> int:
     executor.add_node(node)
     rc = 0
     try:
-        while rclpy.ok() and not node.done:
+        while rclpy.ok() and not node.done and not stop:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -614,3 +614,57 @@ def test_noise_alone_gives_no_valid_estimate_and_the_status_carries_the_floor(la
     mine = [kv for a in diags for st in a.status if st.hardware_id == "nip" and ns in st.name for kv in st.values]
     keys = {kv.key for kv in mine}
     assert {"noise_floor", "snr_dB", "amplitude_se", "frequency_se_Hz", "growth_rate_se_per_s"} <= keys, keys
+
+
+def test_sigint_ends_cleanly(launch, probe):
+    """Issue 22 item 5: a clean shutdown on SIGINT every time. The race that printed
+    ``[FATAL] Exception in 'timers' callback: ... publisher's context is invalid`` one run in
+    nine: SIGINT shuts the context down, then the status timer fires and publishes. Here it is
+    made to happen 50 times in this process (the node's context shut down, then its timer
+    callback run: nothing raised), and two real processes get SIGINT
+    while publishing status at 200 Hz: exit 0, no FATAL, no traceback."""
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from nip_twin.nodes.monitor import MonitorNode
+
+    def shut_then(ctx, then):
+        def publish(msg):
+            rclpy.shutdown(context=ctx)               # SIGINT lands inside the callback ...
+            then(msg)
+        return publish
+
+    def interrupt(msg):
+        raise KeyboardInterrupt                       # ... or Python's handler raises there
+
+    for k in range(50):
+        ctx = Context()
+        rclpy.init(context=ctx)
+        node = MonitorNode(context=ctx, parameter_overrides=[
+            Parameter("prediction_worker", value="thread"), Parameter("status_rate_Hz", value=200.0)])
+        try:
+            node._on_timer()                          # alive: publishes
+            assert node._last_status is not None
+            if k % 3 == 0:
+                rclpy.shutdown(context=ctx)           # before the timer fires
+            elif k % 3 == 1:                          # while it publishes: RCLError
+                node.status_pub.publish = shut_then(ctx, type(node.status_pub).publish.__get__(node.status_pub))
+            else:                                     # KeyboardInterrupt before the shutdown
+                node.status_pub.publish = interrupt
+            node._on_timer()                          # nothing raised
+            assert not ctx.ok() or node.done          # KeyboardInterrupt: the main loop ends
+        finally:
+            node.close()
+            node.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+
+    for k in range(2):
+        ns = unique_namespace("sigint")
+        mon = launch("monitor", "-r", f"__ns:={ns}", "-p", "status_rate_Hz:=200.0",
+                     "-p", "prediction_worker:=thread", name=f"mon_sigint{k}")
+        got = []
+        sub = probe.node.create_subscription(VibrationStatus, f"{ns}/vibration_status", got.append, 10)
+        probe.spin_until(lambda: len(got) >= 5, 30.0, "the monitor's status")
+        rc = mon.stop(timeout=20.0)
+        probe.node.destroy_subscription(sub)
+        out = mon.output()
+        assert rc == 0 and "FATAL" not in out and "Traceback" not in out, out[-2000:]
