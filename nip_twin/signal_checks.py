@@ -27,6 +27,9 @@ magnitude              the peak-to-peak value [SI] is implausible for the quanti
 A missing field is found by :class:`nip_twin.signals.FieldPath` at the first message (its
 error lists the numeric fields the message does have). The operating-point inputs (speed,
 load) are checked value by value: :func:`speed_unit_problem`, :func:`force_unit_problem`.
+Two displacement (or acceleration) sensors that move in phase, where the nip mode is
+antiphase, are named by :func:`phase_problem` (:func:`phase_correlation`): the selection
+with x2 negated (``TOPIC:-FIELD``) is suggested.
 
 The monitor node (live, per window) and the recording loader :mod:`nip_twin.bags.selection`
 (offline, on the whole record) call the same functions; texts are one line each.
@@ -42,7 +45,9 @@ import numpy as np
 from .params import SPECS
 
 __all__ = ["PLAUSIBLE_PEAK_TO_PEAK", "quantity_of_unit", "StreamChecks", "magnitude_problem",
-           "speed_unit_problem", "load_unit_problem", "force_unit_problem"]
+           "speed_unit_problem", "load_unit_problem", "force_unit_problem", "mean_force_problem",
+           "gravity_unit_problem", "PLAUSIBLE_LOAD_N", "IN_PHASE_CORRELATION",
+           "phase_correlation", "phase_problem"]
 
 #: SI dimension -> (smallest, largest) plausible peak-to-peak of a nip vibration signal. A
 #: roll displacement of a calender vibrates by nm to hundreds of µm; a vibration of mm is
@@ -206,13 +211,13 @@ class StreamChecks:
         self._n_rate = 1
 
     def _magnitude(self, p2p: float, mean: float) -> list[str]:
-        text = magnitude_problem(self.name, p2p, self.unit)
-        out = [text] if text else []
-        if self.si == "N" and self.expected_mean:
-            text = force_unit_problem(self.name, mean, self.unit, self.expected_mean)
-            if text:
-                out.append(text)
-        return out
+        texts = [magnitude_problem(self.name, p2p, self.unit)]
+        if self.si == "N":
+            texts.append(force_unit_problem(self.name, mean, self.unit, self.expected_mean)
+                         if self.expected_mean else mean_force_problem(self.name, mean, self.unit))
+        elif self.si == "m/s^2":
+            texts.append(gravity_unit_problem(self.name, mean, self.unit))
+        return [t for t in texts if t]
 
     def problems(self) -> list[str]:
         """The verdicts of the last complete window (empty: none yet, or all fine)."""
@@ -232,17 +237,48 @@ def magnitude_problem(name: str, peak_to_peak: float, unit: str) -> str:
             f"{unit} (plausible {_fmt(lo, si)} .. {_fmt(hi, si)}): {hint}")
 
 
+#: Plausible nominal load of a calender nip [N]: line loads of 5-400 kN/m over 0.1-10 m of
+#: roll face (the default nip: 60 kN). A load in kN read as N (45 N for 45 kN) falls below.
+PLAUSIBLE_LOAD_N = (500.0, 2.0e7)
+
+
 def load_unit_problem(name: str, load_N: float, unit: str) -> str:
-    """"" if a nominal load [N] (read from ``name`` in ``unit``) lies in the nip parameters'
-    range of ``nominal_force_N``, else why not, with the likely unit."""
+    """"" if a nominal load [N] (read from ``name`` in ``unit``) is plausible for a calender
+    nip (:data:`PLAUSIBLE_LOAD_N`, inside the nip parameters' range of ``nominal_force_N``),
+    else why not, with the likely unit."""
     spec = next(s for s in SPECS if s.name == "nominal_force_N")
     if not math.isfinite(load_N):
         return f"{name}: load {load_N!r} is not finite"
-    if spec.low < load_N <= spec.high:
+    lo, hi = max(spec.low, PLAUSIBLE_LOAD_N[0]), min(spec.high, PLAUSIBLE_LOAD_N[1])
+    if lo <= load_N <= hi:
         return ""
     hint = {"N": "is the unit kN?", "kN": "is the unit N?"}.get(unit, "is the unit right?")
-    return (f"{name}: load {load_N:.4g} N (read as {unit}) is outside the nip's ({spec.low:g}, "
-            f"{spec.high:g}] N: {hint}")
+    return (f"{name}: load {load_N:.4g} N (read as {unit}) is outside a calender nip's {lo:g} .. "
+            f"{hi:g} N: {hint}")
+
+
+def mean_force_problem(name: str, force_N: float, unit: str) -> str:
+    """A force's mean [N] without a load to compare it with: the static nip force is the
+    nominal load, so it must be plausible as one (:func:`load_unit_problem`); "" if so."""
+    text = load_unit_problem(name, force_N, unit)
+    return text.replace(": load ", ": mean force ", 1) if text else ""
+
+
+def gravity_unit_problem(name: str, mean_SI: float, unit: str) -> str:
+    """An accelerometer's mean [m/s²] read in ``unit``: an axis that carries gravity reads
+    G0 = 9.80665 m/s². Read in m/s², a mean of 1.00 (±5 %) is gravity in g and one of
+    1000 G0 gravity in mm/s²; read in g, a mean of G0² m/s² (≈ 96.2) is m/s² read as g.
+    "" otherwise (an axis without gravity cannot tell g from m/s² by its mean)."""
+    from .signals import G0
+
+    slips = {"m/s^2": ((1.0, "is the unit g?"), (1000.0 * G0, "is the unit mm/s^2?")),
+             "g": ((G0 * G0, "is the unit m/s^2?"),)}.get(unit, ())
+    m = abs(mean_SI)
+    for value, hint in slips:
+        if abs(m / value - 1.0) <= 0.05:
+            return (f"{name}: mean acceleration {mean_SI:.4g} m/s^2 (read as {unit}) is gravity "
+                    f"({G0:g} m/s^2) in another unit: {hint}")
+    return ""
 
 
 def speed_unit_problem(name: str, speed_mps: float, unit: str) -> str:
@@ -271,3 +307,38 @@ def force_unit_problem(name: str, force_N: float, unit: str, nominal_N: float) -
         if (r > 200 or r < 1 / 200) else "is the unit or the field right?"
     return (f"{name}: mean force {force_N:.4g} N (read as {unit}) is {r:.3g} x the nominal load "
             f"{nominal_N:.4g} N: {hint}")
+
+
+#: Correlation of x1 and x2 above which the two move in phase (the nip mode moves the rolls
+#: against each other, so x1 − x2 would cancel it: a sensor mounted the other way round).
+IN_PHASE_CORRELATION = 0.5
+
+
+def phase_correlation(t1_s, v1, t2_s, v2) -> float:
+    """Correlation coefficient of two signals over their common span (``v2`` interpolated at
+    the stamps ``t1_s`` [s]; means removed); NaN if it cannot be told."""
+    t1, v1 = np.asarray(t1_s, dtype=float), np.asarray(v1, dtype=float)
+    t2, v2 = np.asarray(t2_s, dtype=float), np.asarray(v2, dtype=float)
+    o1, o2 = np.argsort(t1, kind="stable"), np.argsort(t2, kind="stable")
+    t1, v1, t2, v2 = t1[o1], v1[o1], t2[o2], v2[o2]
+    keep = (t1 >= t2[0]) & (t1 <= t2[-1]) & np.isfinite(v1) if t2.size else np.zeros(t1.size, bool)
+    if keep.sum() < 16:
+        return math.nan
+    a = v1[keep] - v1[keep].mean()
+    ok2 = np.isfinite(v2)
+    b = np.interp(t1[keep], t2[ok2], v2[ok2])
+    b = b - b.mean()
+    den = math.sqrt(float(np.dot(a, a)) * float(np.dot(b, b)))
+    return float(np.dot(a, b) / den) if den > 0 else math.nan
+
+
+def phase_problem(x1_name: str, x2_name: str, correlation: float) -> str:
+    """"" unless x1 and x2 move in phase (``correlation`` > :data:`IN_PHASE_CORRELATION`);
+    then why that is suspect and the selection that flips x2 (``TOPIC:-FIELD``)."""
+    if not correlation > IN_PHASE_CORRELATION:
+        return ""
+    topic, _, field = x2_name.partition(":")
+    flipped = f"{topic}:{field[1:] if field.startswith('-') else '-' + field}"
+    return (f"x1 {x1_name} and x2 {x2_name} move in phase (correlation {correlation:+.2f}) where the nip "
+            f"mode moves the rolls against each other: x1 - x2 cancels it; if roll 2's sensor is mounted "
+            f"the other way round, select it as {flipped}")

@@ -64,3 +64,24 @@ def test_cli_json_and_text(rig, capsys):
     assert cli.main(["inspect", str(rig)]) == 0
     out = capsys.readouterr().out
     assert "wrench.force.z" in out and "OSCILLATES" in out and "suggestion" in out
+
+
+def test_accelerometers_in_phase_are_suggested_with_x2_negated(tmp_path):
+    """Issue 23 item 1: two bearing accelerometers (Imu, g), roll 2's mounted the other way
+    round (the mill layout's): its signal is in phase with roll 1's where the nip mode is
+    antiphase, so x1 − x2 as found would cancel the mode; the suggestion negates x2
+    (TOPIC:-FIELD) and says why. The same selection read offline gives the note."""
+    from nip_twin.synthetic_plant import standard_layout
+    from nip_twin.bags.selection import Selection, load_selection
+    imus = [c for c in standard_layout() if "imu" in c.topic]
+    plant_bag(tmp_path / "imu", 480.0, 1.0, channels=imus)
+    sug = inspect_recording(tmp_path / "imu")["suggestion"]
+    assert sug["flags"]["--x1"] == "/plant/nip/roll1/imu:linear_acceleration.z"
+    assert sug["flags"]["--x2"] == "/plant/nip/roll2/imu:-linear_acceleration.z", sug
+    assert any("move in phase" in w and "/plant/nip/roll2/imu:-linear_acceleration.z" in w for w in sug["why"])
+    assert "--x2 /plant/nip/roll2/imu:-linear_acceleration.z" in sug["command"]
+    as_found = load_selection(tmp_path / "imu", Selection(x1="/plant/nip/roll1/imu:linear_acceleration.z",
+                                                          x2="/plant/nip/roll2/imu:linear_acceleration.z",
+                                                          unit="g"))
+    assert any("move in phase" in n and "select it as /plant/nip/roll2/imu:-linear_acceleration.z" in n
+               for n in as_found.notes), as_found.notes

@@ -83,3 +83,32 @@ def test_the_shared_one_line_checks():
     assert force_unit_problem("f", 45e3, "N", 45e3) == ""
     assert "is the unit kN?" in force_unit_problem("f", 45.0, "N", 45e3)         # kN read as N
     assert "is the unit N?" in force_unit_problem("f", 45e6, "kN", 45e3)
+
+
+@pytest.mark.parametrize("block", [False, True])
+@pytest.mark.parametrize("unit,raw_mean,scale,words", [
+    # issue 22 item 6: an Imu's z axis carries gravity: 1 g read as m/s^2, 9.81 m/s^2 read as g,
+    # 9807 mm/s^2 read as m/s^2
+    ("m/s^2", 1.0, 1.0, "is gravity (9.80665 m/s^2) in another unit: is the unit g?"),
+    ("g", 9.80665, 9.80665, "in another unit: is the unit m/s^2?"),
+    ("m/s^2", 9806.65, 1.0, "in another unit: is the unit mm/s^2?"),
+    # a load cell in kN read as N, no load to compare: 45 N is no calender nip's load
+    ("N", 45.0, 1.0, "mean force 45 N (read as N) is outside a calender nip's 500 .. 2e+07 N: is the unit kN?"),
+])
+def test_unit_slips_without_a_reference_are_named(block, unit, raw_mean, scale, words):
+    v = scale * (raw_mean + 0.01 * raw_mean * np.sin(2 * np.pi * 80.0 * T))   # SI values
+    c = StreamChecks("/rig/imu:linear_acceleration.z", unit, sample_rate_Hz=FS)
+    if block:
+        c.add_block(T, v)
+    else:
+        for ti, vi in zip(T.tolist(), v.tolist()):
+            c.add(ti, vi)
+    out = c.problems()
+    assert len(out) == 1 and out[0].startswith("/rig/imu:linear_acceleration.z: ") and words in out[0], out
+
+
+def test_right_units_pass_the_reference_free_checks():
+    from nip_twin.signal_checks import gravity_unit_problem, mean_force_problem
+    assert gravity_unit_problem("a", 9.80665, "m/s^2") == "" and gravity_unit_problem("a", 9.80665, "g") == ""
+    assert gravity_unit_problem("a", 0.0, "m/s^2") == ""          # an axis without gravity: no verdict
+    assert mean_force_problem("f", 45e3, "kN") == "" and mean_force_problem("f", 60e3, "N") == ""

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+from ..signal_checks import phase_correlation, phase_problem
 from .fields import BAND_HZ, collect, field_stats, read_topic
 from .reader import BagReader
 from .schema import Decoder
@@ -29,7 +30,7 @@ def inspect_recording(path, band_Hz=BAND_HZ) -> dict:
     raw = collect(reader)
     chans = reader.channels
     dec = Decoder(path, reader.channels)
-    topics = {}
+    topics, arrays = {}, {}
     for name in sorted(chans):
         ch = chans[name]
         entry = {"type": ch.msgtype, "count": ch.count}
@@ -45,10 +46,31 @@ def inspect_recording(path, band_Hz=BAND_HZ) -> dict:
         entry.update(time_source=arr.time_source, rate_Hz=None if not math.isfinite(rate) else rate,
                      duration_s=span, fields=field_stats(arr, band_Hz))
         topics[name] = entry
+        arrays[name] = arr
     out = {"path": str(path), "band_Hz": list(band_Hz), "topics": topics,
            "problems": list(dict.fromkeys(reader.problems))}
-    out["suggestion"] = suggest(out)
+    out["suggestion"] = sug = suggest(out)
+    _sign_of_x2(sug, arrays, str(path))
     return out
+
+
+def _sign_of_x2(sug: dict, arrays: dict, path: str) -> None:
+    """Suggest x2 negated (``TOPIC:-FIELD``) where the suggested x1 and x2 move in phase: the
+    nip mode moves the rolls against each other (e.g. roll 2's accelerometer mounted the other
+    way round), and x1 − x2 as suggested would cancel it (:func:`nip_twin.signal_checks.phase_problem`)."""
+    flags = sug["flags"]
+    if "--x1" not in flags or "--x2" not in flags:
+        return
+    (t1, f1), (t2, f2) = (flags[k].split(":", 1) for k in ("--x1", "--x2"))
+    a1, a2 = arrays.get(t1), arrays.get(t2)
+    if a1 is None or a2 is None or f1 not in a1.fields or f2 not in a2.fields:
+        return
+    r = phase_correlation(a1.t_ns * 1e-9, a1.fields[f1], a2.t_ns * 1e-9, a2.fields[f2])
+    text = phase_problem(flags["--x1"], flags["--x2"], r)
+    if text:
+        flags["--x2"] = f"{t2}:-{f2}"
+        sug["why"].append(text + ": suggested so")
+        sug["command"] = " ".join(["nip-twin replay", path] + [f"{k} {v}" for k, v in flags.items()])
 
 
 def _unit_force(mean):

@@ -10,8 +10,8 @@ role        what                                              units (``unit`` / 
 ==========  ================================================  ===================================
 signal      one signal: a force, or roll 1's displacement     N, kN; m, mm, um, µm, m/s, mm/s,
             (or its velocity / acceleration)                  m/s^2, g
-x1, x2      the two rolls' displacements (velocities,         as ``signal`` (one unit for both)
-            accelerations), one or two topics: x1 − x2
+x1, x2      the two rolls' displacements (velocities,         as ``signal`` but no force unit
+            accelerations), one or two topics: x1 − x2        (one unit for both)
 force       the contact force                                 N, kN
 speed       the surface speed                                 m/s, m/min
 load        the nominal nip force N0                          N, kN
@@ -29,7 +29,9 @@ message's numeric fields), a constant or zero signal (lists the fields that vary
 values (more than :data:`MAX_NON_FINITE` of them; fewer are dropped with a note), stamps out of
 order or repeated, a measured rate off the configured one by more than :data:`RATE_TOLERANCE`,
 a magnitude implausible for the stated unit ("is the unit mm or um?"): the checks of
-:mod:`nip_twin.signal_checks`, the same as the live monitor's.
+:mod:`nip_twin.signal_checks`, the same as the live monitor's. A force unit for x1/x2 is
+refused (SignalError). x1 and x2 moving in phase (where the nip mode is antiphase: x1 − x2
+would cancel it) give a note naming both and the selection with x2 negated.
 """
 
 from __future__ import annotations
@@ -40,7 +42,8 @@ from typing import Optional
 
 import numpy as np
 
-from ..signal_checks import load_unit_problem, magnitude_problem, speed_unit_problem
+from ..signal_checks import (gravity_unit_problem, load_unit_problem, magnitude_problem, mean_force_problem,
+                             phase_correlation, phase_problem, speed_unit_problem)
 from ..signals import (DERIVATIVE_OF_UNIT, UNIT_SCALE, FieldPath, SignalError, has_stamp, stamp_ns)
 from .errors import BagError
 from .fields import collect, varying_fields
@@ -118,6 +121,10 @@ class Selection:
                            ("load", self.load_unit)):
             if unit is not None and unit not in ROLE_UNITS[role]:
                 raise SignalError(f"unit {unit!r} is not allowed for {role}: one of {', '.join(ROLE_UNITS[role])}")
+        if (self.x1 or self.x2) and self.unit in ("N", "kN"):
+            raise SignalError(f"unit {self.unit!r} is a force unit, but --x1/--x2 are the rolls' displacements "
+                              f"(or their velocities or accelerations): one of {', '.join(DISPLACEMENT_UNITS)}; "
+                              "a force is selected with --force (or --signal with --unit N or kN)")
         if self.time not in TIME_CHOICES:
             raise SignalError(f"time {self.time!r} is not allowed: one of {', '.join(TIME_CHOICES)}")
         for s in (self.sign, self.force_sign):
@@ -239,10 +246,13 @@ def read_channel(reader: BagReader, decoder: Decoder, path, ref: FieldRef, role:
 OPERATING_ROLES = ("speed", "load")
 
 
-def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, varying=lambda: []) -> list[str]:
+def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, varying=lambda: [],
+                  has_load: bool = False) -> list[str]:
     """The checks of the module docstring on one channel (by its role: a nip signal, or a
     speed or load, :data:`OPERATING_ROLES`); returns notes (values dropped), raises
-    BagError for the rest. ``varying()``: the fields that vary, for the message."""
+    BagError for the rest. ``varying()``: the fields that vary, for the message;
+    ``has_load``: a load channel is selected (a force's mean is then compared with it by the
+    replay; without one it must be plausible as a nip's load itself)."""
     notes = []
     ref, n = c.ref, c.value.size
     bad = ~np.isfinite(c.value)
@@ -278,6 +288,11 @@ def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, vary
                 raise _fail(path, ref, f"measured sample rate {fs:.6g} Hz ({c.time_source}s) is off the "
                             f"configured {sample_rate_Hz:g} Hz by more than {RATE_TOLERANCE:.0%}")
         problem = magnitude_problem(name, float(np.ptp(c.value)), c.unit)
+        si, mean = UNIT_SCALE[c.unit][1], float(np.mean(c.value))
+        if not problem and si == "m/s^2":
+            problem = gravity_unit_problem(name, mean, c.unit)
+        if not problem and c.role == "force" and c.unit in ("N", "kN") and not has_load:
+            problem = mean_force_problem(name, mean, c.unit)
     if problem:
         raise BagError(path, problem)
     return notes
@@ -339,7 +354,8 @@ def load_selection(path, sel: Selection) -> PlantSignals:
         ref = FieldRef.parse(text, role)
         c = read_channel(reader, dec, path, ref, role, unit, sign, sel.time, raw[ref.topic])
         rate = None if role in OPERATING_ROLES else sel.sample_rate_Hz
-        notes.extend(check_channel(path, c, rate, lambda: varying_fields(reader, dec, ref.topic)))
+        notes.extend(check_channel(path, c, rate, lambda: varying_fields(reader, dec, ref.topic),
+                                   has_load=bool(sel.load)))
         return c
 
     force = None
@@ -367,6 +383,9 @@ def load_selection(path, sel: Selection) -> PlantSignals:
                              "a period: left out")
         t_ns, xa, xb = x1.t_ns[ia], x1.value[ia], x2.value[ib]
         value, signal = xa - xb, "x1_minus_x2"
+        in_phase = phase_problem(str(x1.ref), str(x2.ref), phase_correlation(t_ns * 1e-9, xa, t_ns * 1e-9, xb))
+        if in_phase:
+            notes.append(in_phase)
         chosen.append("analysed: x1 - x2" + ("" if x1.ref.topic == x2.ref.topic else
                                             " (samples paired by nearest stamp)"))
     elif x1 is not None:

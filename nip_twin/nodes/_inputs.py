@@ -181,6 +181,10 @@ def input_config(g, kind: str, signal: str) -> PlantConfig:
                 FieldPath(p)
             except SignalError as exc:
                 raise ParameterError(f"parameter '{n}' = {p!r} is not allowed: {exc}") from None
+    if signal != "force" and any(w in field.lower() for w in ("force", "wrench")):
+        # a load cell read as a displacement gave "3.6e+07 mm ... is the unit mm or um?" (issue 22)
+        raise ParameterError(f"parameter 'signal_field' = {field!r} on {topic!r} is a force, but signal = "
+                             f"{signal!r} is a displacement: set signal:=force (signal_unit N or kN)")
     if x2_topic and not x2_field:
         raise ParameterError(f"parameter 'x2_field' is required with x2_topic = {x2_topic!r}")
     if x2_field and signal != "x1_minus_x2":

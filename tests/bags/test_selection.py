@@ -95,6 +95,11 @@ def test_bad_selections_are_refused_before_reading():
         Selection(x2=X2)
     with pytest.raises(SignalError, match="unit 'kN' is not allowed for signal|not allowed for force"):
         Selection(force=F, force_unit="um")
+    # issue 23 item 1: --unit N for displacement fields was accepted ("residual RMS x1: 42.5 m")
+    for unit in ("N", "kN"):
+        with pytest.raises(SignalError, match=f"unit '{unit}' is a force unit, but --x1/--x2 are the rolls' "
+                                              "displacements .*a force is selected with --force"):
+            Selection(x1=X1, x2=X2, unit=unit)
 
 
 @pytest.fixture

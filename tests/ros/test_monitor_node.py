@@ -373,7 +373,12 @@ def test_timed_run_prints_the_comparison_and_exits(launch, probe):
     (("sample_rate_Hz:=500.0",), "parameter 'sample_rate_Hz' = 500 is too low for freq_max_Hz = 300: need "
                                  "sample_rate_Hz > 666.7 Hz, or freq_max_Hz < 225 Hz"),
     (("freq_min_Hz:=400.0",), "parameter 'freq_min_Hz' = 400 is not allowed with freq_max_Hz = 300: "
-                              "freq_min_Hz must be below freq_max_Hz")])
+                              "freq_min_Hz must be below freq_max_Hz"),
+    # issue 22 item 6: a load cell's field selected without signal:=force is refused, not read
+    # as a displacement ("3.6e+07 mm ... is the unit mm or um?")
+    (("input:=generic", "input_topic:=/plant/nip/force", "signal_field:=wrench.force.z"),
+     "parameter 'signal_field' = 'wrench.force.z' on '/plant/nip/force' is a force, but signal = "
+     "'x1_minus_x2' is a displacement: set signal:=force")])
 def test_bad_start_parameters_are_refused_with_a_message(launch, args, text):
     mon = launch("monitor", *(a for arg in args for a in ("-p", arg)), name="mon_bad")
     assert mon.proc.wait(60) == 2
