@@ -488,6 +488,11 @@ def main(args=None) -> int:
             print(f"monitor: executor failed: {exc}", file=sys.stderr)
             rc = 1
     finally:
+        if stop:
+            # as rclpy's own handler did: the context goes first, so the executor lets go of the
+            # node before it is destroyed (destroying it under a live EventsExecutor once took
+            # longer than the 5 s a stop waits)
+            rclpy.try_shutdown()
         if node.done and node.worker.lookup()[1] == "pending":
             # duration_s reached before the first prediction (a loaded machine): the summary
             # is the point of a timed run, so wait for it (the estimates stay as measured)
