@@ -56,11 +56,11 @@ def accuracy_row(fs_Hz, f_Hz, sigma_per_s, snr_dB=None, seeds=(0, 1, 2)) -> str:
 def accuracy_table(seeds=(0, 1, 2)) -> str:
     """Markdown table of worst-case errors (see :func:`nip_twin.estimators.measure_accuracy`)
     on the test grid: fs in {1, 10} kHz, f in {40, 80, 200} Hz, sigma in {-1, 0, +1} 1/s,
-    noise-free and SNR 20 dB (worst over ``seeds``), plus 80 Hz at SNR 10 dB; 3 s records, DC
+    noise-free and SNR 20 dB (worst over ``seeds``), plus 80 Hz at SNR 12 dB (the frequency is valid from 12 dB in-band); 3 s records, DC
     offset 50 x amplitude, default config."""
     cases = [(fs, f, sg, snr) for fs in (1000.0, 10000.0) for f in (40.0, 80.0, 200.0)
              for sg in (-1.0, 0.0, 1.0) for snr in (None, 20.0)]
-    cases += [(fs, 80.0, 0.0, 10.0) for fs in (1000.0, 10000.0)]  # beyond the test grid
+    cases += [(fs, 80.0, 0.0, 12.0) for fs in (1000.0, 10000.0)]  # beyond the test grid
     return "\n".join([ACCURACY_HEADER] + [accuracy_row(*c, seeds=seeds) for c in cases])
 
 

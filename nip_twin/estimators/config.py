@@ -31,10 +31,10 @@ class EstimatorConfig:
         ``(A_raw^2 - floor^2) / floor^2`` is at least this (default 6 dB: A_raw >= 2.24 floor);
         only there are estimates valid (:mod:`.online`).
     frequency_snr_dB: the frequency is valid only where the in-band SNR is at least this
-        (default 10 dB; never below ``snr_margin_dB``): nearer the floor noise crossings bias
-        the period average more than its se says (at 2.5 kHz, 6-7 dB the ±1.96 se interval
-        held the truth in 58-83 % of seeds; docs/monitor.md, "Valid means within its
-        interval").
+        (default 12 dB; never below ``snr_margin_dB``): nearer the floor noise crossings bias
+        the period average more than its se says (valid from 6 dB, at 2.5 kHz 6-7 dB the
+        ±1.96 se interval held the truth in 58-83 % of seeds; from 10 dB, 78 % on a 10 kHz
+        record growing at +0.5 1/s; docs/monitor.md, "Valid means within its interval").
     amplitude_floor, relative_floor: the noise floor (in-band noise amplitude, signal units) is
         ``max(F, relative_floor * |x0|, 1e-150)`` with ``F`` the online estimate of
         :mod:`.noise`, or ``amplitude_floor`` instead of it when that is > 0 (an override: a
@@ -60,7 +60,7 @@ class EstimatorConfig:
     relative_floor: float = 1e-12
     noise_tau_s: float = 1.0
     snr_margin_dB: float = 6.0
-    frequency_snr_dB: float = 10.0
+    frequency_snr_dB: float = 12.0
 
     def __post_init__(self) -> None:
         def bad(name, value, rng):

@@ -33,7 +33,7 @@ band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
   docs/monitor.md, "Valid means within its interval");
 * frequency valid once at least 3 periods and ``2 tau_f`` of period time have been averaged
   above the floor, while the last committed crossing is not older than ``3/f_hp`` (stale
-  otherwise) and the in-band SNR is at least ``frequency_snr_dB`` (default 10 dB: nearer the
+  otherwise) and the in-band SNR is at least ``frequency_snr_dB`` (default 12 dB: nearer the
   floor its interval does not hold the truth often enough).
 
 ``update_block`` gives the same result as calling ``update`` sample by sample (same

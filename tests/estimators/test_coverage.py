@@ -31,6 +31,7 @@ def _assert_covered(c):
     pytest.param(2500.0, 0.0, 10.0, marks=pytest.mark.slow),   # frequency half valid
     pytest.param(2500.0, -0.5, 7.0, marks=pytest.mark.slow),
     pytest.param(10000.0, 0.0, 10.0, marks=pytest.mark.slow),
+    pytest.param(10000.0, 0.5, 15.0, marks=pytest.mark.slow),  # frequency 0.78 from 10 dB
 ])
 def test_valid_estimates_hold_the_truth_in_90_percent_of_200_seeds(fs, sigma, snr):
     _assert_covered(interval_coverage(fs, snr, sigma, seeds=range(200), checks_s=CHECKS_S))

@@ -93,14 +93,14 @@ def test_snr_margin_is_checked():
 
 
 # (fs [Hz], f [Hz], σ [1/s], noise std per sample, record [s]); A = 1 at t = 0
-COVERAGE = [(1000.0, 80.0, -0.5, 0.05, 2.5),    # in-band SNR ~13 dB at the end
+COVERAGE = [(1000.0, 80.0, -0.5, 0.04, 2.5),    # in-band SNR ~15 dB at the end (frequency valid from 12)
             pytest.param(2500.0, 120.0, 0.5, 0.1, 2.5, marks=pytest.mark.slow)]     # ~31 dB
 
 
 @pytest.mark.parametrize("fs, f, sigma, std, dur", COVERAGE)
 def test_95_percent_intervals_hold_in_90_to_99_percent_of_200_seeds(fs, f, sigma, std, dur):
     """estimate ± 1.96 se at the end of the record covers the truth (amplitude at that time,
-    frequency, growth rate) in 180–198 of 200 seeds (measured: 187–197)."""
+    frequency, growth rate) in 180–198 of 200 seeds (measured: 191–198)."""
     n = int(dur * fs)
     t = np.arange(n) / fs
     env = np.exp(sigma * t)
@@ -114,6 +114,7 @@ def test_95_percent_intervals_hold_in_90_to_99_percent_of_200_seeds(fs, f, sigma
         assert e.valid and e.snr_dB > 10
         err = np.abs([e.amplitude - env[-1], e.frequency_Hz - f, e.growth_rate_per_s - sigma])
         hits += err <= 1.96 * np.array([e.amplitude_se, e.frequency_se_Hz, e.growth_rate_se_per_s])
+    print(f"\ncoverage of 200 seeds (amplitude, frequency, growth): {hits.tolist()}")
     assert np.all((180 <= hits) & (hits <= 198)), hits
 
 
