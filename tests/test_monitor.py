@@ -516,7 +516,10 @@ def test_the_issues_decay_into_sensor_noise_is_stable_at_the_noise_floor(signal,
         if s.t[i] >= 3.0:
             late.append(st)
         elif 1.5 <= s.t[i] < 2.0:                         # warmed up, still above the noise
-            assert st.regime == Regime.STABLE and st.estimate.valid, (s.t[i], st.message)
+            e = st.estimate
+            assert st.regime == Regime.STABLE and e.amplitude_valid and e.growth_rate_valid, (s.t[i], st.message)
+            # the frequency only from 12 dB (issue 22: 77-80 Hz with se ~1 Hz was valid here)
+            assert e.frequency_valid == (e.snr_dB >= 12.0), (s.t[i], e)
     assert late
     for st in late:
         e = st.estimate
