@@ -344,7 +344,7 @@ class OnlineVibrationEstimator(InputAccounting):
         f_ok = fr.valid_at(self.t_last) and above
         amp_ok = warm and above and sig_ok
         amp = self._correct_scalar(ay2, sigma, use_sig, f, f_ok) if started else nan
-        f_ok = f_ok and ay2 >= self.snr_min_f * f2          # valid from frequency_snr_dB
+        f_ok = bool(f_ok and ay2 >= self.snr_min_f * f2)    # valid from frequency_snr_dB
         pvar, qd = fr.spread()
         se = [float(v) for v in self._errors(amp, ay2, f2, el, f, pvar, qd, sigma, dreg,
                                               use_sig)]

@@ -35,3 +35,23 @@ def _assert_covered(c):
 ])
 def test_valid_estimates_hold_the_truth_in_90_percent_of_200_seeds(fs, sigma, snr):
     _assert_covered(interval_coverage(fs, snr, sigma, seeds=range(200), checks_s=CHECKS_S))
+
+
+def test_the_flags_are_python_bools():
+    """A message field takes a Python bool only (rosidl asserts PyBool_Check: a numpy bool
+    aborted the monitor); estimate()'s flags are bool on both paths."""
+    from nip_twin.estimators import EstimatorConfig, OnlineVibrationEstimator
+    fs = 2500.0
+    t = np.arange(int(3 * fs)) / fs
+    for block in (False, True):
+        est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
+        x = np.sin(2 * np.pi * 83.0 * t)
+        if block:
+            est.update_block(t, x)
+        else:
+            for ti, xi in zip(t.tolist(), x.tolist()):
+                est.update(ti, xi)
+        e = est.estimate()
+        assert e.valid
+        assert all(type(getattr(e, f)) is bool for f in ("amplitude_valid", "frequency_valid",
+                                                         "growth_rate_valid", "below_floor"))
