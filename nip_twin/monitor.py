@@ -433,11 +433,11 @@ class VibrationMonitor:
                 and abs(fs_meas / fs_cfg - 1.0) > th.rate_tolerance):
             # the stamps' own rate counts the samples lost in the run's gaps as well
             n_run = fs_meas * est.time_since_start_s + 1.0
-            lost = self.estimator.missing_in_run
-            fs_stamps = (n_run - 1.0 + lost) / est.time_since_start_s
+            missed = self.estimator.missing_in_run
+            fs_stamps = (n_run - 1.0 + missed) / est.time_since_start_s
             # more than a third lost: regular holes, most likely stamps at another rate
-            if abs(fs_stamps / fs_cfg - 1.0) <= th.rate_tolerance and 2 * lost <= n_run:
-                rate_note = (f"received {fs_meas:.1f} Hz of the configured {fs_cfg:g} Hz: {lost} samples "
+            if abs(fs_stamps / fs_cfg - 1.0) <= th.rate_tolerance and 2 * missed <= n_run:
+                rate_note = (f"received {fs_meas:.1f} Hz of the configured {fs_cfg:g} Hz: {missed} samples "
                              "lost in transport since the estimator started (the stamps' rate is right)")
             else:
                 rate_note = f"input rate {fs_meas:.1f} Hz from the stamps, configured {fs_cfg:g} Hz"

@@ -795,5 +795,6 @@ def test_a_transport_loss_is_counted_and_named_not_a_wrong_rate():
     half = VibrationMonitor("x1", fs, worker=PredictionWorker("inline", predict_fn=lambda p: fake_prediction()),
                             clock=clock)
     half.add_block(t[:5000] * 2.0, x[:5000])                             # 1250 Hz stamps
-    msg = half.status().message
-    assert "input rate 1250.0 Hz from the stamps, configured 2500 Hz" in msg and "missing" not in msg
+    st = half.status()
+    assert "input rate 1250.0 Hz from the stamps, configured 2500 Hz" in st.message and "missing" not in st.message
+    assert st.contact_lost is False                                      # not the count (a bug once)
