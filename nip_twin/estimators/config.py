@@ -30,6 +30,11 @@ class EstimatorConfig:
     snr_margin_dB: the signal stands *above the noise floor* where its in-band SNR
         ``(A_raw^2 - floor^2) / floor^2`` is at least this (default 6 dB: A_raw >= 2.24 floor);
         only there are estimates valid (:mod:`.online`).
+    frequency_snr_dB: the frequency is valid only where the in-band SNR is at least this
+        (default 12 dB; never below ``snr_margin_dB``): nearer the floor noise crossings bias
+        the period average more than its se says (valid from 6 dB, at 2.5 kHz 6-7 dB the
+        ±1.96 se interval held the truth in 58-83 % of seeds; from 10 dB, 78 % on a 10 kHz
+        record growing at +0.5 1/s; docs/monitor.md, "Valid means within its interval").
     amplitude_floor, relative_floor: the noise floor (in-band noise amplitude, signal units) is
         ``max(F, relative_floor * |x0|, 1e-150)`` with ``F`` the online estimate of
         :mod:`.noise`, or ``amplitude_floor`` instead of it when that is > 0 (an override: a
@@ -55,6 +60,7 @@ class EstimatorConfig:
     relative_floor: float = 1e-12
     noise_tau_s: float = 1.0
     snr_margin_dB: float = 6.0
+    frequency_snr_dB: float = 12.0
 
     def __post_init__(self) -> None:
         def bad(name, value, rng):
@@ -87,6 +93,8 @@ class EstimatorConfig:
             bad("relative_floor", self.relative_floor, "in [0, 1e-3)")
         if not (math.isfinite(self.snr_margin_dB) and 0 <= self.snr_margin_dB <= 40):
             bad("snr_margin_dB", self.snr_margin_dB, "in [0, 40] dB")
+        if not (math.isfinite(self.frequency_snr_dB) and 0 <= self.frequency_snr_dB <= 40):
+            bad("frequency_snr_dB", self.frequency_snr_dB, "in [0, 40] dB")
 
     @property
     def highpass_hz_eff(self) -> float:
@@ -118,12 +126,15 @@ class VibrationEstimate:
     frequency_Hz: dominant frequency (Hz), NaN before the first two committed crossings.
     growth_rate_per_s: slope sigma of log-amplitude (1/s), NaN before the regression starts.
     samples_seen: accepted samples (all time); samples_nonfinite, samples_out_of_order:
-        skipped samples; samples_missing: samples never received inside bridged gaps (a
-        step of k = round(dt·fs) > 1 periods, dt ≤ ``max_gap_s``, counts k − 1 less the
-        non-finite samples received inside it); resets: restarts caused by longer gaps; last_time: timestamp (s) of the last
-        accepted sample (NaN if none); time_since_start_s: elapsed since the last (re)start;
-        mean_sample_rate_Hz: (samples - 1)/elapsed since the last (re)start (NaN below two
-        samples) -- compare with the configured rate to detect a misconfiguration.
+        skipped samples; samples_missing: samples never received in gaps of the stamps (transport
+        loss: a step of k = round(dt·fs) > 1 periods counts k − 1 less the non-finite samples
+        received inside it, bridged or not); resets: restarts caused by gaps longer than
+        ``max_gap_s``; last_time: timestamp (s) of the last accepted sample (NaN if none);
+        time_since_start_s: elapsed since the last (re)start; mean_sample_rate_Hz: the rate
+        received, (samples - 1)/elapsed since the last (re)start (NaN below two samples);
+        with the samples missing in that run (the estimator's ``missing_in_run``) it is the
+        rate of the stamps -- the monitor tells a transport loss from a misconfigured rate
+        by the two.
     below_floor: after the envelope's warm-up, the signal does not stand above the noise floor
         by ``EstimatorConfig.snr_margin_dB``: no vibration above the noise (a statement, not an
         unknown); no estimate is valid meanwhile and the growth fit and the period average are

@@ -181,8 +181,9 @@ def monitor_parameters() -> dict:
         "freq_max_Hz": (300.0, f"upper edge of the expected vibration band; below about "
                         f"sample_rate_Hz / {per_max:.4g} [Hz]", _FREQ_MAX_HZ),
         "status_rate_Hz": (10.0, "rate of vibration_status and /diagnostics [Hz]", (0.1, 1000.0)),
-        "queue_depth": (2000, "input subscription depth (samples buffered while the executor is busy)",
-                        (10, 1000000)),
+        "queue_depth": (0, "input subscription depth (messages buffered while the executor is busy); "
+                        "0 = sized by the rate: 2 s of samples at sample_rate_Hz, at least 2000",
+                        (0, 1000000)),
         "duration_s": (0.0, "stop after this much input time, print the summary, exit 0; 0 = run until "
                        "shut down [s]", (0.0, 1.0e7)),
         "log_period_s": (5.0, "period of the comparison log line; 0 = only the final summary [s]",
@@ -202,7 +203,7 @@ MONITOR_CHOICES = {"input": tuple(STANDARD_INPUTS) + ("state_batch", "generic"),
 MONITOR_OPEN_LOW = frozenset({"sample_rate_Hz"})
 
 _THRESHOLD_DOC = {
-    "growth_threshold_per_s": "growth rate above which the vibration counts as growing (below minus it: decaying) [1/s]",
+    "growth_threshold_per_s": "smallest growth rate that matters: GROWING once growth - z*se exceeds it, until growth + z*se falls below it [1/s]",
     "near_cycle_fraction": "fraction of the subcritical cycle amplitude at which a stable nip is STABLE_NEAR_CYCLE (WARN) [1]",
     "growth_mismatch_per_s": "|measured growth - Re lambda| above which the model disagrees (WARN) [1/s]",
     "min_amplitude": "amplitude at or below which there is no vibration (sensor noise; signal units)",
@@ -210,7 +211,15 @@ _THRESHOLD_DOC = {
     "contact_lost_hold_s": "CONTACT_LOST held this long after the last contact-lost sample [s]",
     "settle_s": "after a new prediction, wait this long before comparing growth rates [s]",
     "rate_tolerance": "relative deviation of the measured sample rate that warns [1]",
+    "growth_evidence_z": "z of the growth rate's interval (growth +- z*se) the regime decisions use [1]",
 }
+
+
+def input_queue_depth(queue_depth: int, sample_rate_Hz: float) -> int:
+    """The monitor's input subscription depth: ``queue_depth``, or for 0 two seconds of samples
+    at ``sample_rate_Hz`` (at least 2000): a default 2000 lost samples at 2.5 kHz one message
+    per sample on a busy executor (issue 22 item 5)."""
+    return int(queue_depth) if queue_depth > 0 else max(2000, int(math.ceil(2.0 * sample_rate_Hz)))
 
 
 @functools.cache

@@ -373,7 +373,12 @@ def test_timed_run_prints_the_comparison_and_exits(launch, probe):
     (("sample_rate_Hz:=500.0",), "parameter 'sample_rate_Hz' = 500 is too low for freq_max_Hz = 300: need "
                                  "sample_rate_Hz > 666.7 Hz, or freq_max_Hz < 225 Hz"),
     (("freq_min_Hz:=400.0",), "parameter 'freq_min_Hz' = 400 is not allowed with freq_max_Hz = 300: "
-                              "freq_min_Hz must be below freq_max_Hz")])
+                              "freq_min_Hz must be below freq_max_Hz"),
+    # issue 22 item 6: a load cell's field selected without signal:=force is refused, not read
+    # as a displacement ("3.6e+07 mm ... is the unit mm or um?")
+    (("input:=generic", "input_topic:=/plant/nip/force", "signal_field:=wrench.force.z"),
+     "parameter 'signal_field' = 'wrench.force.z' on '/plant/nip/force' is a force, but signal = "
+     "'x1_minus_x2' is a displacement: set signal:=force")])
 def test_bad_start_parameters_are_refused_with_a_message(launch, args, text):
     mon = launch("monitor", *(a for arg in args for a in ("-p", arg)), name="mon_bad")
     assert mon.proc.wait(60) == 2
@@ -468,16 +473,16 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
     reported = [m.message for m in chk.statuses[i_burst:] if "input gaps" in m.message or "samples missing" in m.message]
     print(f"\nburst: {got} of 5000 samples accepted, {missing} counted missing in bridged gaps, "
           f"{restarts} restarts after longer gaps; reported: {reported[:4]}")
-    # every stamp up to the last one taken is accounted for: accepted, or missing in a bridged
-    # gap, or inside a longer gap (a restart, WARN "input gaps")
+    # every stamp up to the last one taken is accounted for: accepted, or missing in a gap of
+    # the stamps (bridged, or longer: a restart, WARN "input gaps" besides) -- issue 22 item 5
     span = int(round((st.last_sample_time - before.last_sample_time) * 1000.0))
-    if restarts == 0:
-        assert got + missing == span, (got, missing, span)
-    else:
-        assert got + missing < span and any("input gaps" in m for m in reported)
+    assert got + missing == span, (got, missing, span)
+    if restarts:
+        assert any("input gaps" in m for m in reported)
     if missing:
-        assert any("samples missing in short input gaps" in m.message and m.level >= WARN
+        assert any("samples missing (gaps in the stamps: transport loss" in m.message and m.level >= WARN
                    for m in chk.statuses[i_burst:]), reported
+        assert not any("from the stamps, configured" in m.message for m in chk.statuses[i_burst:])
     assert mon.alive(), mon.output()
     st = chk.wait_for(lambda s: s.amplitude_valid and s.measured_amplitude == pytest.approx(2e-5, rel=0.05),
                       10.0, "the amplitude after the burst")
@@ -614,3 +619,57 @@ def test_noise_alone_gives_no_valid_estimate_and_the_status_carries_the_floor(la
     mine = [kv for a in diags for st in a.status if st.hardware_id == "nip" and ns in st.name for kv in st.values]
     keys = {kv.key for kv in mine}
     assert {"noise_floor", "snr_dB", "amplitude_se", "frequency_se_Hz", "growth_rate_se_per_s"} <= keys, keys
+
+
+def test_sigint_ends_cleanly(launch, probe):
+    """Issue 22 item 5: a clean shutdown on SIGINT every time. The race that printed
+    ``[FATAL] Exception in 'timers' callback: ... publisher's context is invalid`` one run in
+    nine: SIGINT shuts the context down, then the status timer fires and publishes. Here it is
+    made to happen 50 times in this process (the node's context shut down, then its timer
+    callback run: nothing raised), and two real processes get SIGINT
+    while publishing status at 200 Hz: exit 0, no FATAL, no traceback."""
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from nip_twin.nodes.monitor import MonitorNode
+
+    def shut_then(ctx, then):
+        def publish(msg):
+            rclpy.shutdown(context=ctx)               # SIGINT lands inside the callback ...
+            then(msg)
+        return publish
+
+    def interrupt(msg):
+        raise KeyboardInterrupt                       # ... or Python's handler raises there
+
+    for k in range(50):
+        ctx = Context()
+        rclpy.init(context=ctx)
+        node = MonitorNode(context=ctx, parameter_overrides=[
+            Parameter("prediction_worker", value="thread"), Parameter("status_rate_Hz", value=200.0)])
+        try:
+            node._on_timer()                          # alive: publishes
+            assert node._last_status is not None
+            if k % 3 == 0:
+                rclpy.shutdown(context=ctx)           # before the timer fires
+            elif k % 3 == 1:                          # while it publishes: RCLError
+                node.status_pub.publish = shut_then(ctx, type(node.status_pub).publish.__get__(node.status_pub))
+            else:                                     # KeyboardInterrupt before the shutdown
+                node.status_pub.publish = interrupt
+            node._on_timer()                          # nothing raised
+            assert not ctx.ok() or node.done          # KeyboardInterrupt: the main loop ends
+        finally:
+            node.close()
+            node.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+
+    for k in range(2):
+        ns = unique_namespace("sigint")
+        mon = launch("monitor", "-r", f"__ns:={ns}", "-p", "status_rate_Hz:=200.0",
+                     "-p", "prediction_worker:=thread", name=f"mon_sigint{k}")
+        got = []
+        sub = probe.node.create_subscription(VibrationStatus, f"{ns}/vibration_status", got.append, 10)
+        probe.spin_until(lambda: len(got) >= 5, 30.0, "the monitor's status")
+        rc = mon.stop(timeout=20.0)
+        probe.node.destroy_subscription(sub)
+        out = mon.output()
+        assert rc == 0 and "FATAL" not in out and "Traceback" not in out, out[-2000:]
