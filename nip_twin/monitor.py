@@ -15,7 +15,7 @@ Pieces
   margins, diagnostic level and message), using the thresholds of :class:`Thresholds`.
 
 Thresholds, regimes and levels are documented in docs/monitor.md ("Thresholds").
-``nip-twin predict`` prints :func:`predict`; the offline replay (:mod:`nip_twin.twin_replay`)
+``nip-twin predict`` prints :func:`predict`; the offline replay (:mod:`nip_twin.replay`)
 asks the same question of a recording through :func:`predict` and :func:`classify`.
 """
 

@@ -2,7 +2,7 @@
 
 No rclpy here: the ``recorder`` and ``replay`` nodes are thin adapters over this package, and
 ``nip-twin bag info|recover`` and the offline replay against the twin
-(:mod:`nip_twin.twin_replay`, ``nip-twin replay``) run anywhere numpy/rosbags/mcap do.
+(:mod:`nip_twin.replay`, ``nip-twin replay``) run anywhere numpy/rosbags/mcap do.
 
 Modules (docs/bags.md):
 
