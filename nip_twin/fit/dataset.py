@@ -40,6 +40,8 @@ __all__ = ["QUANTITIES", "DISPLACEMENTS", "Dataset", "FitError"]
 QUANTITIES = ("x1", "x2", "y", "v1", "v2", "a1", "a2", "force")
 DISPLACEMENTS = ("x1", "x2", "y")
 _UNIT = {"x1": "m", "x2": "m", "y": "m", "v1": "m/s", "v2": "m/s", "a1": "m/s^2", "a2": "m/s^2", "force": "N"}
+#: The out-of-band noise floor's edge, as a fraction of the Nyquist frequency.
+NOISE_EDGE = 0.6
 #: Largest relative spread of the sample steps accepted as uniform sampling.
 _UNIFORM_RTOL = 1e-3
 
@@ -137,19 +139,34 @@ class Dataset:
             raise FitError(f"dataset {self.name!r}: operating point not valid: {exc}") from exc
 
     def noise_estimate(self, quantity: str) -> float:
-        """White-noise std of a signal: the given one, else from the top of the spectrum.
+        """White-noise std of a signal: the given one, else its measured out-of-band floor.
 
-        The oscillations of a nip lie well below a few hundred Hz; the Welch periodogram
-        between 60 % and 95 % of the Nyquist frequency is then noise alone, and its median
-        level P [unit²/Hz] gives the std √(P fs/2) of white noise. (The fit re-estimates the
-        level from its residuals, :func:`nip_twin.fit.fit`.)"""
+        The oscillations of a nip lie well below a few hundred Hz; above the edge
+        ``NOISE_EDGE`` of the Nyquist frequency a signal is noise alone. The monitor's noise
+        floor (:class:`nip_twin.estimators.noise.NoiseFloor`: a Butterworth high-pass of order
+        6 at that edge, with its noise bandwidth B_hp) gives the white noise's std from the
+        high-passed signal v: σ² = mean(v²) fs / (2 B_hp). The fit whitens its residuals by
+        this level and never by its own residuals, so a fit that leaves a signal unexplained
+        says so (:data:`nip_twin.fit.solver.EXPLAINED_RATIO`)."""
         if quantity in self.noise:
             return float(self.noise[quantity])
+        from ..estimators.noise import NoiseFloor
+
         x = self.signals[quantity]
         fs = 1.0 / self.sample_period_s
-        f, pxx = sps.welch(x - x.mean(), fs=fs, nperseg=min(1024, x.size))
-        band = (f >= 0.6 * fs / 2) & (f <= 0.95 * fs / 2)
-        level = float(np.median(pxx[band])) if band.any() else float(np.var(np.diff(x))) / fs
-        sd = math.sqrt(max(level, 0.0) * fs / 2)
+        nf = NoiseFloor(fs, NOISE_EDGE * fs / 2, 1.0, np.array([[1.0, 0, 0, 1.0, 0, 0]]))
+        v = sps.sosfiltfilt(nf.highpass.sos, x - x.mean()) if x.size > 64 else np.diff(x)
+        # sosfiltfilt applies |H|² : its output's mean square is N0 ∫|H|⁴, not N0 ∫|H|²
+        h4 = _hp_fourth(fs, tuple(np.ravel(nf.highpass.sos)))
+        level = float(np.mean(v[16:-16] ** 2)) if x.size > 64 else float(np.var(v)) / 2
+        sd = math.sqrt(max(level, 0.0) * fs / (2 * h4)) if x.size > 64 else math.sqrt(level)
         floor = 1e-12 * max(float(np.abs(x).max()), 1e-300)
         return max(sd, floor)
+
+
+def _hp_fourth(fs: float, sos: tuple) -> float:
+    """∫_0^{fs/2} |H|⁴ df [Hz] of the high-pass (zero-phase: filtered forward and back)."""
+    n = 2 ** 14
+    f = (np.arange(n) + 0.5) * 0.5 * fs / n
+    h = np.abs(sps.sosfreqz(np.reshape(sos, (-1, 6)), worN=f, fs=fs)[1]) ** 2
+    return float(np.sum(h * h) * 0.5 * fs / n)

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..integrator import DEFAULT_DT_S, sample_step, simulate_ensemble
+from ..integrator import DEFAULT_DT_S, NipIntegrator, Samples, sample_step, simulate_ensemble
 from ..params import NipParameters
 
-__all__ = ["rest_value", "responses"]
+__all__ = ["rest_value", "responses", "segment_response"]
 
 
 def rest_value(quantity: str, params: NipParameters) -> float:
@@ -24,15 +24,8 @@ def rest_value(quantity: str, params: NipParameters) -> float:
     return params.static_force_N if quantity == "force" else 0.0
 
 
-def responses(params_list, initial, n_samples: int, sample_period_s: float, quantities,
-              max_step_s: float = DEFAULT_DT_S, backend: str = "auto") -> dict:
-    """Simulated quantities at n_samples samples (t = k · sample period, k = 0 .. n − 1).
-
-    params_list: one NipParameters per candidate; initial: (n_candidates, 4) states.
-    Returns quantity -> array (n_candidates, n_samples)."""
-    dt, every = sample_step(sample_period_s, max_step_s)
-    s = simulate_ensemble(params_list, (n_samples - 1) * sample_period_s + 0.5 * dt, dt_s=dt,
-                          record_every=every, backend=backend, initial=initial)
+def _quantities(s, params_list, quantities, n_samples: int) -> dict:
+    """quantity -> (n_candidates, n_samples) from integrator samples of shape (n, samples)."""
     out = {}
     for q in quantities:
         if q in ("x1", "x2", "v1", "v2"):
@@ -53,3 +46,29 @@ def responses(params_list, initial, n_samples: int, sample_period_s: float, quan
         else:  # pragma: no cover - guarded by Dataset
             raise ValueError(q)
     return out
+
+
+def responses(params_list, initial, n_samples: int, sample_period_s: float, quantities,
+              max_step_s: float = DEFAULT_DT_S, backend: str = "auto") -> dict:
+    """Simulated quantities at n_samples samples (t = k · sample period, k = 0 .. n − 1).
+
+    params_list: one NipParameters per candidate; initial: (n_candidates, 4) states, each
+    held over the past revolution. Returns quantity -> array (n_candidates, n_samples)."""
+    dt, every = sample_step(sample_period_s, max_step_s)
+    s = simulate_ensemble(params_list, (n_samples - 1) * sample_period_s + 0.5 * dt, dt_s=dt,
+                          record_every=every, backend=backend, initial=initial)
+    return _quantities(s, list(params_list), quantities, n_samples)
+
+
+def segment_response(params: NipParameters, initial, past, n_samples: int, sample_period_s: float, quantities,
+                     max_step_s: float = DEFAULT_DT_S) -> dict:
+    """One candidate's quantities at n_samples samples from the state ``initial`` (x1, v1, x2,
+    v2) at the first, with ``past`` the DDE's history before it (a callable of
+    :class:`NipIntegrator`, e.g. :meth:`MeasuredPast.at`, or "constant"). quantity -> (n,)."""
+    dt, every = sample_step(sample_period_s, max_step_s)
+    integ = NipIntegrator(params, dt, initial=initial, past=past, record_every=every)
+    first = integ.current_sample()
+    run = integ.advance_steps((n_samples - 1) * every)
+    s = Samples(*(np.concatenate([getattr(first, f), getattr(run, f)])[None, :]
+                  for f in Samples.__dataclass_fields__))
+    return {q: v[0] for q, v in _quantities(s, [params], quantities, n_samples).items()}

@@ -51,8 +51,12 @@ class FitResult:
     c_e); covariance: of u (the parameter block, initial states marginalised); params: the
     base with the fitted values (the base's operating point); operating_points: the fitted
     parameters at each record's operating point; initial_states: fitted (x1, v1, x2, v2) per
-    record; residual_rms / noise: per record, quantity -> RMS of the residual / noise std used
-    [SI]; singular_values, singular_vectors (columns, in the order of ``free``): of the scaled
+    record, at the record's sample ``start_samples[r]`` (one delay in where the record's own
+    past is the model's history, else 0); residual_rms / noise: per record, quantity -> RMS of
+    the residual / the measured (out-of-band) noise std the residuals are whitened by [SI];
+    unexplained: (record, quantity, residual RMS, noise) of every signal whose residual exceeds
+    ``EXPLAINED_RATIO`` times its noise (verdicts are then "no verdict"); equation_error: the
+    equation-error start (its sign problems name a signal recorded with the wrong sign); singular_values, singular_vectors (columns, in the order of ``free``): of the scaled
     Jacobian with the initial states projected out (identifiability.py); verdicts: name ->
     Verdict; cost: ½ Σ whitened residual²; stages: the horizon stages (solver.py)."""
 
@@ -76,6 +80,9 @@ class FitResult:
     stages: list
     modal_start: dict
     start_u: np.ndarray
+    start_samples: list = field(default_factory=list)
+    equation_error: object = None
+    unexplained: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
 
     # ------------------------------------------------------------------ values
@@ -144,6 +151,9 @@ class FitResult:
             "residual_rms": self.residual_rms,
             "noise": self.noise,
             "initial_states": [list(map(float, z)) for z in self.initial_states],
+            "start_samples": [int(a) for a in self.start_samples],
+            "unexplained": [{"record": n, "signal": q, "residual_rms": v, "noise": s}
+                            for n, q, v, s in self.unexplained],
             "cost": self.cost, "n_residuals": self.n_residuals, "nfev": self.nfev, "njev": self.njev,
             "time_s": self.time_s, "stages": self.stages, "warnings": list(self.warnings),
         }

@@ -27,24 +27,31 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 
 import numpy as np
-from scipy import optimize
+from scipy import linalg, optimize
+from scipy import signal as sps
 
 from ..integrator import DEFAULT_DT_S
 from ..params import NipParameters, ParameterError
 from . import coordinates
-from .dataset import DISPLACEMENTS, Dataset, FitError
-from .identifiability import _SCALE, analyse, default_free, structural_problems
-from .outputs import responses, rest_value
+from .dataset import Dataset, FitError
+from .equation_error import equation_error_start, start_vector
+from .identifiability import _SCALE, Verdict, analyse, default_free, project_out, structural_problems
+from .outputs import rest_value, segment_response
+from .past import WINDOW, MeasuredPast
 from .result import FitResult
-from .start import estimate_initial_state, modal_start
+from .start import modal_start
 
-__all__ = ["fit", "DEFAULT_HORIZONS_S"]
+__all__ = ["fit", "consistent", "EXPLAINED_RATIO"]
 
-DEFAULT_HORIZONS_S = (1.0, 4.0)
+#: A signal whose residual RMS exceeds this multiple of its measured noise floor is not
+#: explained by the fit (no verdict is then given).
+EXPLAINED_RATIO = 1.5
 _FD_STEP = 1e-6
+_Z_STEP = 1e-3
+_STATE_ITER = 2
+_FINE_NFEV = 4
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
 _TAIL_S = 0.5
 _PENALTY = 1e3
@@ -54,134 +61,164 @@ LARGE_AMPLITUDE = 0.3
 NO_SCALE = 0.02
 
 
-class _Problem:
-    """Residuals and finite-difference Jacobian of the whitened output error."""
+class _Segment:
+    """Samples [a, a + n) of record r, run from the state z with the record's measured past
+    before it (``past``: a callable) or the state held over the past (``past`` "constant")."""
 
-    def __init__(self, datasets, base, free, noise, backend):
+    def __init__(self, r, a, n, past, z, zscale):
+        self.r, self.a, self.n, self.past = r, a, n, past
+        self.z = np.asarray(z, dtype=float).copy()
+        self.zscale = zscale
+        self.n_sim = n
+        self.jz = None          # whitened residual columns of the state (4), last computed
+        self.res = None
+
+
+class _Problem:
+    """Whitened output error over segments, the segment states solved inside (variable
+    projection): the cost of u is min_z of every segment's cost, its Jacobian the parameter
+    columns with the state columns projected out (Kaufman's form)."""
+
+    def __init__(self, datasets, base, free, noise, fixed_state):
         self.ds = list(datasets)
         self.free = tuple(free)
         self.ops = [d.operating_point(base) for d in self.ds]
         self.noise = noise
-        self.backend = backend
+        self.fixed_state = fixed_state
         self.p = len(self.free)
-        self.nz = [4 if d.fit_initial else 0 for d in self.ds]
-        self.offsets = np.concatenate([[0], np.cumsum(self.nz)]).astype(int) + self.p
-        self.zscale = [np.ones(4) for _ in self.ds]
-        self.fixed_z = [np.asarray(d.initial, dtype=float) if d.initial is not None else np.zeros(4)
-                        for d in self.ds]
-        self.n_use = [d.t_s.size for d in self.ds]
-        self.n_sim = list(self.n_use)
         self.max_step = DEFAULT_DT_S
+        self.segments = []
         self._cache = None
-
-    # -------------------------------------------------------------- packing
-    def state(self, x, r):
-        if not self.nz[r]:
-            return self.fixed_z[r]
-        o = self.offsets[r]
-        return x[o:o + 4] * self.zscale[r]
-
-    def pack(self, u, zs):
-        parts = [np.asarray(u, dtype=float)]
-        for r, z in enumerate(zs):
-            if self.nz[r]:
-                parts.append(np.asarray(z, dtype=float) / self.zscale[r])
-        return np.concatenate(parts)
 
     def params(self, r, u):
         return coordinates.apply(self.ops[r], self.free, u)
 
-    # -------------------------------------------------------------- residuals
-    def _residual(self, r, out, k):
-        d = self.ds[r]
-        n, m = self.n_use[r], self.n_sim[r]
+    # -------------------------------------------------------------- one segment
+    def _model(self, seg, p, z):
+        d = self.ds[seg.r]
+        out = segment_response(p, z, seg.past, seg.n_sim, d.sample_period_s, d.quantities, self.max_step)
+        return out
+
+    def _res(self, seg, out):
+        d = self.ds[seg.r]
         parts = []
         for q in d.quantities:
-            model = np.full(n, rest_value(q, self.ops[r]))
-            model[:m] = out[q][k, :m]
-            parts.append((d.signals[q][:n] - model) / self.noise[r][q])
+            model = np.full(seg.n, rest_value(q, self.ops[seg.r]))
+            model[:seg.n_sim] = out[q]
+            parts.append((d.signals[q][seg.a:seg.a + seg.n] - model) / self.noise[seg.r][q])
         return np.concatenate(parts)
 
-    def _run(self, r, plist, zlist):
-        return responses(plist, np.array(zlist), self.n_sim[r], self.ds[r].sample_period_s,
-                         self.ds[r].quantities, self.max_step, self.backend)
+    def _state_columns(self, seg, p, r0):
+        cols = np.empty((r0.size, 4))
+        for k in range(4):
+            h = _Z_STEP * seg.zscale[k]
+            dz = np.zeros(4)
+            dz[k] = h
+            cols[:, k] = (self._res(seg, self._model(seg, p, seg.z + dz)) - r0) / h
+        return cols
 
-    def _size(self, r):
-        return self.n_use[r] * len(self.ds[r].quantities)
+    def _solve_state(self, seg, p):
+        """The segment's state at p by Gauss–Newton on its four columns (a chord method: the
+        columns of the last solve are reused; the response is nearly linear in the state)."""
+        r = self._res(seg, self._model(seg, p, seg.z))
+        if self.fixed_state[seg.r]:
+            return r
+        if seg.jz is None:
+            seg.jz = self._state_columns(seg, p, r)
+        for _ in range(_STATE_ITER):
+            step, *_ = linalg.lstsq(seg.jz, -r)
+            z_new = seg.z + step
+            r_new = self._res(seg, self._model(seg, p, z_new))
+            if not r_new @ r_new < r @ r:
+                break
+            seg.z, r = z_new, r_new
+            if np.all(np.abs(step) <= 1e-6 * seg.zscale):
+                break
+        return r
 
-    def fun(self, x):
-        u = x[:self.p]
-        parts, outs = [], []
-        for r in range(len(self.ds)):
-            try:
-                p = self.params(r, u)
-            except ParameterError:
-                self._cache = None
-                return np.full(sum(self._size(i) for i in range(len(self.ds))), _PENALTY)
-            out = self._run(r, [p], [self.state(x, r)])
-            outs.append(out)
-            parts.append(self._residual(r, out, 0))
+    # -------------------------------------------------------------- u only
+    def fun(self, u):
+        u = np.asarray(u, dtype=float)
+        try:
+            ps = [self.params(r, u) for r in range(len(self.ds))]
+        except ParameterError:
+            self._cache = None
+            return np.full(self.size, _PENALTY)
+        parts = []
+        for seg in self.segments:
+            seg.res = self._solve_state(seg, ps[seg.r])
+            parts.append(seg.res)
         res = np.concatenate(parts)
-        self._cache = (x.copy(), res)
+        self._cache = (u.copy(), res)
         return res
 
-    def jac(self, x):
-        u = x[:self.p]
-        base = self.fun(x) if self._cache is None or not np.array_equal(self._cache[0], x) else self._cache[1]
-        cols = np.zeros((base.size, x.size), order="F")       # column writes are contiguous
+    @property
+    def size(self):
+        return sum(seg.n * len(self.ds[seg.r].quantities) for seg in self.segments)
+
+    def jac(self, u):
+        u = np.asarray(u, dtype=float)
+        if self._cache is None or not np.array_equal(self._cache[0], u):
+            self.fun(u)
+        cols = np.zeros((self.size, self.p), order="F")
         row = 0
-        for r in range(len(self.ds)):
-            size = self._size(r)
-            r0 = base[row:row + size]
-            z = self.state(x, r)
-            p0 = self.params(r, u)
-            plist, zlist, steps, which = [], [], [], []
-            for j in range(self.p):
-                h = _FD_STEP
-                try:
-                    pj = self.params(r, u + h * np.eye(self.p)[j])
-                except ParameterError:
-                    h = -h
-                    pj = self.params(r, u + h * np.eye(self.p)[j])
-                plist.append(pj)
-                zlist.append(z)
-                steps.append(h)
-                which.append(j)
-            o = self.offsets[r]
-            for k in range(self.nz[r]):
-                h = _FD_STEP * max(1.0, abs(x[o + k]))
-                dz = np.zeros(4)
-                dz[k] = h * self.zscale[r][k]
-                plist.append(p0)
-                zlist.append(z + dz)
-                steps.append(h)
-                which.append(o + k)
-            if plist:
-                out = self._run(r, plist, zlist)
-                for i, (h, col) in enumerate(zip(steps, which)):
-                    cols[row:row + size, col] = (self._residual(r, out, i) - r0) / h
-            row += size
+        steps = []
+        for j in range(self.p):
+            h = _FD_STEP
+            try:
+                pj = [self.params(r, u + h * np.eye(self.p)[j]) for r in range(len(self.ds))]
+            except ParameterError:
+                h = -h
+                pj = [self.params(r, u + h * np.eye(self.p)[j]) for r in range(len(self.ds))]
+            steps.append((h, pj))
+        for seg in self.segments:
+            r0 = seg.res
+            p0 = self.params(seg.r, u)
+            blk = np.empty((r0.size, self.p))
+            for j, (h, pj) in enumerate(steps):
+                blk[:, j] = (self._res(seg, self._model(seg, pj[seg.r], seg.z)) - r0) / h
+            if not self.fixed_state[seg.r]:
+                seg.jz = self._state_columns(seg, p0, r0)
+                blk = project_out(blk, seg.jz)
+            cols[row:row + r0.size] = blk
+            row += r0.size
         return cols
 
     # -------------------------------------------------------------- stages
-    def set_stage(self, horizon_s, max_step_s, x):
+    def set_stage(self, layout, max_step_s, u):
+        """layout: "whole" (one segment per record) or (segment_s, horizon_s)."""
         self.max_step = max_step_s
-        self.n_use = [d.t_s.size if horizon_s is None else min(d.t_s.size, int(round(horizon_s / d.sample_period_s)) + 1)
-                      for d in self.ds]
-        self.n_sim = list(self.n_use)
         self._cache = None
-        u = x[:self.p]
+        old = {seg.r: seg for seg in self.segments if seg.a == self.starts[seg.r]}
+        segs = []
         for r, d in enumerate(self.ds):
-            try:
-                out = self._run(r, [self.params(r, u)], [self.state(x, r)])
-            except ParameterError:
-                continue
-            live = np.zeros(self.n_use[r], dtype=bool)
+            a0, size = self.starts[r], d.t_s.size
+            if layout == "whole":
+                bounds = [(a0, size - a0)]
+            else:
+                length = max(16, int(round(layout[0] / d.sample_period_s)))
+                end = min(size, a0 + int(round(layout[1] / d.sample_period_s)))
+                bounds = [(a, min(length, end - a)) for a in range(a0, end, length) if end - a >= length // 2]
+            for a, n in bounds:
+                z = old[r].z if (r in old and a == a0) else self.state_guess[r](a)
+                past = self.pasts[r].at(a) if self.pasts[r] is not None else "constant"
+                segs.append(_Segment(r, a, n, past, z, self.zscale[r]))
+        self.segments = segs
+        try:
+            ps = [self.params(r, u) for r in range(len(self.ds))]
+        except ParameterError:
+            return
+        for seg in self.segments:
+            self._solve_state(seg, ps[seg.r])
+            out = self._model(seg, ps[seg.r], seg.z)
+            d = self.ds[seg.r]
+            live = np.zeros(seg.n, dtype=bool)
             for q in d.quantities:
-                live |= np.abs(out[q][0] - rest_value(q, self.ops[r])) > _DECAYED * self.noise[r][q]
+                live |= np.abs(out[q] - rest_value(q, self.ops[seg.r])) > _DECAYED * self.noise[seg.r][q]
             idx = np.flatnonzero(live)
             last = idx[-1] if idx.size else 0
-            self.n_sim[r] = int(min(self.n_use[r], last + 1 + round(_TAIL_S / d.sample_period_s)))
+            seg.n_sim = int(min(seg.n, last + 1 + round(_TAIL_S / d.sample_period_s)))
+            seg.jz = None
 
 
 def _max_y_over_delta0(datasets, ops) -> float:
@@ -227,24 +264,49 @@ def _check_free(datasets, base, free, signals):
                 "(leave it out of free) or add the force signal")
 
 
-def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS_S, max_step_s: float = DEFAULT_DT_S,
-        coarse_step_s: float = 4e-4, undetermined: str = "raise", modal_window_s: float = 1.0,
-        max_nfev: int = 40, method: str = "lm", backend: str = "auto") -> FitResult:
+def _state_guess(d, past):
+    """sample index -> (x1, v1, x2, v2) read off the record (zeros where a roll is not measured;
+    the segment's Gauss–Newton solve corrects it)."""
+    sig = d.signals
+    ts = d.sample_period_s
+    smooth = {q: (sps.savgol_filter(sig[q], WINDOW, 4), sps.savgol_filter(sig[q], WINDOW, 4, deriv=1, delta=ts))
+              for q in ("x1", "x2", "y") if q in sig}
+
+    def guess(a):
+        z = np.zeros(4)
+        if "x1" in smooth:
+            z[0], z[1] = smooth["x1"][0][a], smooth["x1"][1][a]
+        if "x2" in smooth:
+            z[2], z[3] = smooth["x2"][0][a], smooth["x2"][1][a]
+        elif "y" in smooth:
+            z[0], z[1] = smooth["y"][0][a] + z[2], smooth["y"][1][a] + z[3]
+        return z
+
+    if d.initial is not None:
+        return lambda a: np.asarray(d.initial, dtype=float) if a == 0 else guess(a)
+    return guess
+
+
+def _has_nip(d) -> bool:
+    return ("x1" in d.signals and "x2" in d.signals) or "y" in d.signals
+
+
+def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, shooting_horizon_s: float = 4.0,
+        max_step_s: float = DEFAULT_DT_S, coarse_step_s: float = 4e-4, undetermined: str = "raise",
+        modal_window_s: float = 1.0, max_nfev: int = 40, method: str = "lm") -> FitResult:
     """Estimate the ``free`` parameters (parameter-file names) from records.
 
     datasets: :class:`Dataset` s (each at its own operating point); base: the parameters
     held fixed and the start of the free ones (a plant's data sheet, or the defaults);
     free: names from :data:`coordinates.FITTABLE` (None: :func:`default_free` of the
-    signals). horizons_s: the stages' horizons [s] (None: the whole record; module
-    docstring); max_step_s: the model step of the last stage (at most this, a divisor of
-    the sample period); coarse_step_s: that of the earlier stages. undetermined: "raise"
-    (default: a :class:`FitError` naming each parameter the records do not determine and
-    why, with the result as its ``result`` attribute), or "warn". Weakly determined
-    parameters give a warning either way. method: "lm" (default; Levenberg–Marquardt,
-    MINPACK through ``least_squares``: a QR of the Jacobian per iteration) or "trf"
-    (trust-region reflective with the parameters' ranges as bounds: an SVD per iteration,
-    about 15 % slower on the benchmark); max_nfev: residual evaluations per stage;
-    backend: of :func:`simulate_ensemble`.
+    signals). segment_s, shooting_horizon_s: the first stage's segments [s] over the first
+    horizon of each record (module docstring); max_step_s: the model step of the last stage
+    (at most this, a divisor of the sample period); coarse_step_s: that of the earlier
+    stages. undetermined: "raise" (default: a :class:`FitError` naming each parameter the
+    records do not determine and why, with the result as its ``result`` attribute), or
+    "warn". Weakly determined parameters are noted in ``result.warnings`` either way (no
+    Python warning is issued). method: "lm" (default; Levenberg–Marquardt) or "trf" (with the
+    parameters' ranges as bounds); max_nfev: residual evaluations per stage.
     """
     t_start = time.perf_counter()
     datasets = list(datasets)
@@ -255,83 +317,98 @@ def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS
     if undetermined not in ("raise", "warn"):
         raise FitError(f"undetermined = {undetermined!r} must be 'raise' or 'warn'")
     signals = sorted({q for d in datasets for q in d.quantities})
+    ops = [d.operating_point(base) for d in datasets]
     if free is None:
-        large = _max_y_over_delta0(datasets, [d.operating_point(base) for d in datasets]) >= LARGE_AMPLITUDE
+        large = _max_y_over_delta0(datasets, ops) >= LARGE_AMPLITUDE
         free = default_free(signals, base.contact_law, large)
     free = list(free)
     _check_free(datasets, base, free, signals)
     noise = [{q: d.noise_estimate(q) for q in d.quantities} for d in datasets]
-    noise_given = [set(d.noise) for d in datasets]
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting_horizon_s,
+                    max_step_s, coarse_step_s, undetermined, modal_window_s, max_nfev, method)
 
-    u0, modal = modal_start(datasets, base, free, window_s=modal_window_s)
-    prob = _Problem(datasets, base, free, noise, backend)
-    zs = []
+
+def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting_horizon_s, max_step_s,
+         coarse_step_s, undetermined, modal_window_s, max_nfev, method):
+    ee = equation_error_start(datasets, base, free)
+    u_ee = start_vector(base, free, ee)
+    u0, modal = modal_start(datasets, coordinates.apply(base, free, u_ee), free, window_s=modal_window_s)
+    prob = _Problem(datasets, base, free, noise, [not d.fit_initial for d in datasets])
+    prob.pasts, prob.starts, prob.state_guess, prob.zscale = [], [], [], []
     for r, d in enumerate(datasets):
-        if d.initial is not None:
-            z = np.asarray(d.initial, dtype=float)
-        else:
-            z = estimate_initial_state(d, prob.params(r, u0), noise[r], max_step_s=coarse_step_s)
-        omega = 2 * math.pi * prob.params(r, u0).nip_mode_frequency_Hz
-        a = max(abs(z[0]), abs(z[2]), abs(z[1]) / omega, abs(z[3]) / omega, 1e-9)
-        prob.zscale[r] = np.array([a, a * omega, a, a * omega])
-        zs.append(z)
-    x = prob.pack(u0, zs)
-    lo = [coordinates.bounds(n, u)[0] for n, u in zip(free, u0)] + [-np.inf] * (x.size - len(free))
-    hi = [coordinates.bounds(n, u)[1] for n, u in zip(free, u0)] + [np.inf] * (x.size - len(free))
-    stages = [(h, coarse_step_s) for h in horizons_s] + [(None, max_step_s)]
+        tau = ops[r].delay_s
+        use = d.initial is None and _has_nip(d) and d.duration_s > tau + 0.5
+        past = MeasuredPast(d.signals["y"] if "y" in d.signals else d.signals["x1"] - d.signals["x2"],
+                            d.sample_period_s, tau) if use else None
+        prob.pasts.append(past)
+        prob.starts.append(past.first if past else 0)
+        prob.state_guess.append(_state_guess(d, past))
+        disp = [d.signals[q] for q in ("x1", "x2", "y") if q in d.signals]
+        amp = max([float(np.std(x)) for x in disp] + [1e-9])
+        omega = 2 * math.pi * ops[r].nip_mode_frequency_Hz
+        prob.zscale.append(np.array([amp, amp * omega, amp, amp * omega]))
+    lo = [coordinates.bounds(n, u)[0] for n, u in zip(free, u0)]
+    hi = [coordinates.bounds(n, u)[1] for n, u in zip(free, u0)]
+    stages = [((segment_s, shooting_horizon_s), coarse_step_s, max_nfev), ("whole", coarse_step_s, max_nfev),
+              ("whole", max_step_s, _FINE_NFEV)]
+    u = u0.copy()
     nfev = njev = 0
     log = []
-    for horizon, step in stages:
-        prob.set_stage(horizon, step, x)
+    for layout, step, budget in stages:
+        prob.set_stage(layout, step, u)
         if method == "lm":
-            sol = optimize.least_squares(prob.fun, x, jac=prob.jac, method="lm", x_scale="jac", max_nfev=max_nfev)
+            sol = optimize.least_squares(prob.fun, u, jac=prob.jac, method="lm", x_scale="jac", max_nfev=budget)
         else:
-            sol = optimize.least_squares(prob.fun, x, jac=prob.jac, bounds=(lo, hi), method="trf",
-                                         x_scale="jac", max_nfev=max_nfev)
-        x = sol.x
+            sol = optimize.least_squares(prob.fun, u, jac=prob.jac, bounds=(lo, hi), method="trf",
+                                         x_scale="jac", max_nfev=budget)
+        u = sol.x
         nfev += sol.nfev
         njev += sol.njev or 0
-        log.append({"horizon_s": horizon, "step_s": step, "cost": float(sol.cost), "nfev": int(sol.nfev),
-                    "status": int(sol.status), "simulated_samples": list(prob.n_sim)})
+        log.append({"segments": "whole" if layout == "whole" else f"{layout[0]:g} s over {layout[1]:g} s",
+                    "step_s": step, "cost": float(sol.cost), "nfev": int(sol.nfev), "status": int(sol.status),
+                    "simulated_samples": [seg.n_sim for seg in prob.segments]})
 
-    res = prob.fun(x)
-    jac = prob.jac(x)
-    # Noise levels not given: from the residuals, and the whitening rescaled accordingly.
+    res = prob.fun(u)
+    jac = prob.jac(u)
     row = 0
     rms = []
     for r, d in enumerate(datasets):
+        seg = next(s for s in prob.segments if s.r == r)
         per = {}
-        n = prob.n_use[r]
         for q in d.quantities:
-            seg = slice(row, row + n)
-            s_rel = float(np.sqrt(np.mean(res[seg] ** 2)))
-            per[q] = s_rel * noise[r][q]
-            if q not in noise_given[r]:
-                res[seg] /= s_rel
-                jac[seg] /= s_rel
-                noise[r][q] = per[q]
-            row += n
+            per[q] = float(np.sqrt(np.mean(res[row:row + seg.n] ** 2))) * noise[r][q]
+            row += seg.n
         rms.append(per)
-    jz = jac[:, prob.p:]
-    jp = jac[:, :prob.p]
-    ops = [d.operating_point(base) for d in datasets]
-    cov, sv, vecs, verdicts = analyse(jp, jz, free, signals, _max_y_over_delta0(datasets, ops))
-    u = x[:prob.p]
+    cov, sv, vecs, verdicts = analyse(jac, np.zeros((jac.shape[0], 0)), free, signals,
+                                      _max_y_over_delta0(datasets, ops))
     fitted = coordinates.apply(base, free, u)
+    unexplained = [(d.name or f"record {r}", q, rms[r][q], noise[r][q]) for r, d in enumerate(datasets)
+                   for q in d.quantities if rms[r][q] > EXPLAINED_RATIO * noise[r][q]]
     result = FitResult(
-        free=tuple(free), u=u.copy(), covariance=cov, base=base, params=fitted,
-        operating_points=[prob.params(r, u) for r in range(len(datasets))],
-        initial_states=[prob.state(x, r).copy() for r in range(len(datasets))],
+        free=tuple(free), u=u.copy(), covariance=cov, base=base, params=consistent(fitted),
+        operating_points=[consistent(prob.params(r, u)) for r in range(len(datasets))],
+        initial_states=[next(s for s in prob.segments if s.r == r).z.copy() for r in range(len(datasets))],
+        start_samples=list(prob.starts),
         residual_rms=rms, noise=noise, singular_values=sv, singular_vectors=vecs, verdicts=verdicts,
         cost=float(0.5 * res @ res), n_residuals=int(res.size), nfev=nfev, njev=njev,
         time_s=time.perf_counter() - t_start, stages=log, modal_start=modal, start_u=u0.copy(),
-        warnings=[])
+        equation_error=ee, unexplained=unexplained, warnings=[])
+    for sig, text in ee.sign_problems.items():
+        result.warnings.append(text)
+    if unexplained:
+        result.warnings.append(
+            "the fit does not explain the data, so no parameter verdict is given: " + "; ".join(
+                f"{name}: {q} residual RMS {v:.3g} is {v / s:.3g}× its measured noise floor {s:.3g} (out-of-band)"
+                for name, q, v, s in unexplained))
+        result.verdicts = {n: Verdict("no verdict", v.half_width, "the fit does not explain the data")
+                           for n, v in verdicts.items()}
+        return result
     bad = {n: v for n, v in verdicts.items() if v.status == "not determined"}
     weak = {n: v for n, v in verdicts.items() if v.status == "weakly determined"}
     for n, v in weak.items():
-        msg = f"'{n}' is only weakly determined (95 % half-width {v.half_width:.2g} in ln): {v.reason}"
-        result.warnings.append(msg)
-        warnings.warn(msg, stacklevel=2)
+        result.warnings.append(f"'{n}' is only weakly determined (95 % half-width {v.half_width:.2g} in ln): "
+                               f"{v.reason}")
     if bad:
         msg = "not determined by the records: " + "; ".join(
             f"'{n}' (95 % half-width {v.half_width:.2g} in ln): {v.reason}" for n, v in bad.items())
@@ -340,5 +417,13 @@ def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS
             err.result = result
             raise err
         result.warnings.append(msg)
-        warnings.warn(msg, stacklevel=2)
     return result
+
+
+def consistent(p: NipParameters) -> NipParameters:
+    """p with the held quantity's partner set to its derived value (the nominal penetration
+    δ0 under ``hold: load``, the static force N0 under ``hold: penetration``), so that a
+    parameter file read with the other hold gives the same nip (issue 23 item 3)."""
+    if p.hold == "load":
+        return p.replace(nominal_penetration_m=p.penetration_m)
+    return p.replace(nominal_force_N=p.static_force_N)
