@@ -30,8 +30,8 @@ import time
 
 import numpy as np
 from scipy import linalg, optimize
-from scipy import signal as sps
 
+from ..history import history_from_record
 from ..integrator import DEFAULT_DT_S
 from ..params import NipParameters, ParameterError
 from . import coordinates
@@ -39,7 +39,6 @@ from .dataset import Dataset, FitError
 from .equation_error import equation_error_start, start_vector
 from .identifiability import _SCALE, Verdict, analyse, default_free, project_out, structural_problems
 from .outputs import rest_value, segment_response
-from .past import WINDOW, MeasuredPast
 from .result import FitResult
 from .start import modal_start
 
@@ -200,8 +199,9 @@ class _Problem:
                 end = min(size, a0 + int(round(layout[1] / d.sample_period_s)))
                 bounds = [(a, min(length, end - a)) for a in range(a0, end, length) if end - a >= length // 2]
             for a, n in bounds:
-                z = old[r].z if (r in old and a == a0) else self.state_guess[r](a)
-                past = self.pasts[r].at(a) if self.pasts[r] is not None else "constant"
+                past, z = self.pasts[r].at(a)
+                if r in old and a == a0:
+                    z = old[r].z
                 segs.append(_Segment(r, a, n, past, z, self.zscale[r]))
         self.segments = segs
         try:
@@ -264,31 +264,42 @@ def _check_free(datasets, base, free, signals):
                 "(leave it out of free) or add the force signal")
 
 
-def _state_guess(d, past):
-    """sample index -> (x1, v1, x2, v2) read off the record (zeros where a roll is not measured;
-    the segment's Gauss–Newton solve corrects it)."""
-    sig = d.signals
-    ts = d.sample_period_s
-    smooth = {q: (sps.savgol_filter(sig[q], WINDOW, 4), sps.savgol_filter(sig[q], WINDOW, 4, deriv=1, delta=ts))
-              for q in ("x1", "x2", "y") if q in sig}
-
-    def guess(a):
-        z = np.zeros(4)
-        if "x1" in smooth:
-            z[0], z[1] = smooth["x1"][0][a], smooth["x1"][1][a]
-        if "x2" in smooth:
-            z[2], z[3] = smooth["x2"][0][a], smooth["x2"][1][a]
-        elif "y" in smooth:
-            z[0], z[1] = smooth["y"][0][a] + z[2], smooth["y"][1][a] + z[3]
-        return z
-
-    if d.initial is not None:
-        return lambda a: np.asarray(d.initial, dtype=float) if a == 0 else guess(a)
-    return guess
+_HISTORY_SIGNALS = {"x1": "x1", "x2": "x2", "y": "y", "force": "force_N", "a1": "accel1", "a2": "accel2"}
 
 
-def _has_nip(d) -> bool:
-    return ("x1" in d.signals and "x2" in d.signals) or "y" in d.signals
+class _RecordPast:
+    """A record's own past as the model's history at any sample (nip_twin.history: the one
+    home of that), or, where the record cannot give it (``reason``), the state held over the
+    past revolution from sample 0 (the generator's start; then an assumption)."""
+
+    def __init__(self, d, op):
+        self.d, self.op = d, op
+        self.signals = {_HISTORY_SIGNALS[q]: x for q, x in d.signals.items() if q in _HISTORY_SIGNALS}
+        self.reason = None
+        self.assumed = []
+        if d.initial is not None:
+            self.reason = "its initial state is given (held over the past revolution)"
+            self.first = 0
+            return
+        try:
+            h = history_from_record(d.t_s, op, refine_s=0.0, **self.signals)
+        except ValueError as exc:
+            self.reason = str(exc)
+            self.first = 0
+            return
+        self.first = h.start_index
+        self.assumed = list(h.assumed)
+        self._cache = {self.first: h}
+
+    def at(self, a: int):
+        """(past for NipIntegrator, state guess (x1, v1, x2, v2)) for a run from sample a."""
+        if self.reason is not None:
+            z = np.asarray(self.d.initial, dtype=float) if self.d.initial is not None else np.zeros(4)
+            return "constant", z
+        h = self._cache.get(a)
+        if h is None:
+            h = history_from_record(self.d.t_s, self.op, start_s=float(self.d.t_s[a]), refine_s=0.0, **self.signals)
+        return h.past, np.asarray(h.initial, dtype=float)
 
 
 def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, shooting_horizon_s: float = 4.0,
@@ -335,15 +346,10 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
     u_ee = start_vector(base, free, ee)
     u0, modal = modal_start(datasets, coordinates.apply(base, free, u_ee), free, window_s=modal_window_s)
     prob = _Problem(datasets, base, free, noise, [not d.fit_initial for d in datasets])
-    prob.pasts, prob.starts, prob.state_guess, prob.zscale = [], [], [], []
+    prob.pasts = [_RecordPast(d, op) for d, op in zip(datasets, ops)]
+    prob.starts = [p.first for p in prob.pasts]
+    prob.zscale = []
     for r, d in enumerate(datasets):
-        tau = ops[r].delay_s
-        use = d.initial is None and _has_nip(d) and d.duration_s > tau + 0.5
-        past = MeasuredPast(d.signals["y"] if "y" in d.signals else d.signals["x1"] - d.signals["x2"],
-                            d.sample_period_s, tau) if use else None
-        prob.pasts.append(past)
-        prob.starts.append(past.first if past else 0)
-        prob.state_guess.append(_state_guess(d, past))
         disp = [d.signals[q] for q in ("x1", "x2", "y") if q in d.signals]
         amp = max([float(np.std(x)) for x in disp] + [1e-9])
         omega = 2 * math.pi * ops[r].nip_mode_frequency_Hz
@@ -396,6 +402,10 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
         equation_error=ee, unexplained=unexplained, warnings=[])
     for sig, text in ee.sign_problems.items():
         result.warnings.append(text)
+    for d, pr in zip(datasets, prob.pasts):
+        if pr.reason is not None and d.initial is None:
+            result.warnings.append(f"{d.name or 'a record'}: its own past cannot be the model's history ({pr.reason}): "
+                                   "the fit assumes it starts from a state held over the past revolution")
     if unexplained:
         result.warnings.append(
             "the fit does not explain the data, so no parameter verdict is given: " + "; ".join(
