@@ -5,6 +5,7 @@ fit's uncertainty beside it (``<out>.fit.json``) for ``nip-twin chart --fit``.""
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -60,10 +61,16 @@ def cmd_fit(args) -> int:
     sel = selection_from_args(args)
     datasets, notes = [], []
     for path, changes in args.path:
-        d, n = dataset_from_recording(path, base.with_values(**changes) if changes else base, sel)
+        d, n = dataset_from_recording(path, base.with_values(**changes) if changes else base, sel, overrides=changes)
         datasets.append(d)
         notes.extend(n)
-    result = fit(datasets, base, free=args.free, undetermined=args.undetermined)
+    with warnings.catch_warnings(record=True) as caught:      # said once, in words, below
+        warnings.simplefilter("always")
+        result = fit(datasets, base, free=args.free, undetermined=args.undetermined)
+    for w in caught:
+        text = f"{w.category.__name__}: {w.message}"
+        if text not in notes:
+            notes.append(text)
     out = Path(args.out)
     at = datasets[0].operating_point(base)     # the plant as first recorded: its speed and load
     result.to_parameter_file(out, at=at)
@@ -85,9 +92,8 @@ def cmd_fit(args) -> int:
         verdict = result.verdicts.get(name)
         print(f"| {name} | {v:.6g} | {se[name]:.3g} | [{iv[name][0]:.6g}, {iv[name][1]:.6g}] | "
               f"{verdict.status if verdict else ''} |")
-    for name, verdict in result.verdicts.items():
-        if verdict.status != "determined":
-            print(f"{name}: {verdict.status}: {verdict.reason}")
+    for c in result.combinations:
+        print(f"determined combination: {c['text']} = {c['value']:.5g} ± {c['half_width']:.2g} (95 %)")
     corr = result.correlation
     strong = [(result.free[i], result.free[j], corr[i, j]) for i in range(len(result.free))
               for j in range(i) if abs(corr[i, j]) > 0.9]

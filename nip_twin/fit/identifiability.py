@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
-__all__ = ["Verdict", "DETERMINED_HALF_WIDTH", "WEAK_HALF_WIDTH", "project_out", "analyse",
+__all__ = ["Verdict", "determined_combinations", "DETERMINED_HALF_WIDTH", "WEAK_HALF_WIDTH", "project_out", "analyse",
            "structural_problems", "default_free", "ROLL2_SIGNALS"]
 
 DETERMINED_HALF_WIDTH = 0.1
@@ -142,6 +142,30 @@ def analyse(jp: np.ndarray, jz: np.ndarray, names, signals, max_y_over_delta0: f
         ratio = sv[i] / smax if smax > 0 else 0.0
         verdicts[name] = Verdict(status, half, _reason(names, d, ratio, signals, max_y_over_delta0))
     return cov, sv, v, verdicts
+
+
+def determined_combinations(sv, v, names, u) -> list[dict]:
+    """The combinations Σ d_i ln p_i (right singular vectors of the scaled Jacobian, in fit
+    coordinates) whose 95 % half-width 1.96/s_i is at most DETERMINED_HALF_WIDTH: what the
+    records fix when single parameters are not (one frequency fixes k − mω² and cω of a roll,
+    not m and k: a combination of ln m, ln k). Coefficients below 0.05 are dropped from the
+    text, not from the value."""
+    out = []
+    names = list(names)
+    for i, s in enumerate(np.asarray(sv)):
+        if not s > 0:
+            continue
+        half = _Z95 / s
+        if half > DETERMINED_HALF_WIDTH:
+            continue
+        d = v[:, i] * (1.0 if v[np.argmax(np.abs(v[:, i])), i] >= 0 else -1.0)
+        if np.max(np.abs(d)) > 0.995:          # a single parameter: its own verdict says it
+            continue
+        terms = [f"{'+' if d[j] >= 0 else '−'} {abs(d[j]):.2f}·ln {names[j]}" for j in np.argsort(-np.abs(d))
+                 if abs(d[j]) >= 0.05]
+        out.append({"coefficients": {n: float(c) for n, c in zip(names, d)}, "value": float(d @ np.asarray(u)),
+                    "half_width": float(half), "text": " ".join(terms).lstrip("+ ")})
+    return out
 
 
 def structural_problems(free, base, signals) -> dict:

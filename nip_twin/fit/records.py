@@ -89,28 +89,42 @@ def _plant(path, selection):
     return t, signals, ps.op_changes, notes
 
 
-def _check_force_level(path, force, q: NipParameters) -> None:
-    """The recorded force's mean must be the operating point's static force N0: a load the
-    recording does not carry (no load topic) or a unit off by 1000 would bias every fitted
-    parameter without a sign (the fit then explains the offset with the stiffnesses)."""
+def _check_force_level(path, force, q: NipParameters, notes) -> None:
+    """Under ``hold: load`` the recorded force's mean must be the operating point's static
+    force N0: a load the recording does not carry (no load topic) or a unit off by 1000 would
+    bias every fitted parameter without a sign (the fit then explains the offset with the
+    stiffnesses). Under ``hold: penetration`` N0 follows from the contact coefficient, which
+    the fit frees: the mean force then starts it (equation_error.py), and a note says so."""
     mean = float(np.mean(force))
+    if q.hold == "penetration":
+        notes.append(f"{path}: hold: penetration (δ0 = {q.nominal_penetration_m * 1e3:g} mm): the recorded mean force "
+                     f"{mean / 1e3:.4g} kN is N0 (the parameters' {q.static_force_N / 1e3:.4g} kN); it fixes the "
+                     "contact coefficient where that is free")
+        return
     if not abs(mean - q.static_force_N) <= 0.05 * q.static_force_N:
         raise FitError(f"{path}: the recorded force averages {mean / 1e3:.4g} kN but the operating point's static "
                        f"force N0 is {q.static_force_N / 1e3:.4g} kN: give the load (--load TOPIC:FIELD, or "
                        f"--set nominal_force_N={mean:.6g}), or check the force's unit")
 
 
-def dataset_from_recording(path, base: NipParameters, selection=None) -> tuple[Dataset, list[str]]:
+def dataset_from_recording(path, base: NipParameters, selection=None, overrides=None) -> tuple[Dataset, list[str]]:
     """The :class:`Dataset` of one recording at ``base``'s thickness and hold (its speed and
-    load from the recording where it has them) and the notes on what was read."""
+    load from the recording where it has them, unless ``overrides`` — the command line's
+    ``BAG@speed_mpm=...,nominal_force_N=...`` — give them) and the notes on what was read."""
     t, signals, changes, notes = _own(path) if selection is None else _plant(path, selection)
     keep, start = _cut(np.asarray(t, dtype=float), changes, notes, path)
     start = {k: v for k, v in start.items() if k in ("speed_mpm", "nominal_force_N")}   # the rest: flags
-    if not changes:
+    for k, v in (overrides or {}).items():
+        if k in ("speed_mpm", "nominal_force_N"):
+            if k in start and start[k] != v:
+                notes.append(f"{path}: {k} = {v:g} (given after '@') replaces the recorded {start[k]:g}")
+            start[k] = v
+    if not changes and "speed_mpm" not in (overrides or {}):
         notes.append(f"{path}: no speed recorded: fitted at {base.speed_mps * 60:g} m/min (the parameters)")
     op = _operating_point(base, start)
     if "force" in signals:
-        _check_force_level(path, np.asarray(signals["force"])[keep], base.with_values(**start) if start else base)
+        _check_force_level(path, np.asarray(signals["force"])[keep], base.with_values(**start) if start else base,
+                           notes)
     t = np.asarray(t, dtype=float)[keep]
     data = Dataset(t - t[0], {q: np.asarray(v, dtype=float)[keep] for q, v in signals.items()},
                    name=str(path), **op)

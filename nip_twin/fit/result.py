@@ -12,9 +12,18 @@ import yaml
 from ..params import NipParameters
 from . import coordinates
 
-__all__ = ["FitResult", "sample_u", "sample_params"]
+__all__ = ["FitResult", "sample_u", "sample_params", "consistent"]
 
 _Z95 = 1.959963984540054
+
+
+def consistent(p: NipParameters) -> NipParameters:
+    """p with the held quantity's partner set to its derived value (the nominal penetration
+    δ0 under ``hold: load``, the static force N0 under ``hold: penetration``), so that a
+    parameter file read with the other hold gives the same nip."""
+    if p.hold == "load":
+        return p.replace(nominal_penetration_m=p.penetration_m)
+    return p.replace(nominal_force_N=p.static_force_N)
 
 
 def sample_u(u, covariance, n: int, seed: int = 0) -> np.ndarray:
@@ -58,7 +67,9 @@ class FitResult:
     ``EXPLAINED_RATIO`` times its noise (verdicts are then "no verdict"); equation_error: the
     equation-error start (its sign problems name a signal recorded with the wrong sign); singular_values, singular_vectors (columns, in the order of ``free``): of the scaled
     Jacobian with the initial states projected out (identifiability.py); verdicts: name ->
-    Verdict; cost: ½ Σ whitened residual²; stages: the horizon stages (solver.py)."""
+    Verdict ("no verdict" for all when a signal is unexplained); combinations: where a
+    parameter is not determined, the combinations Σ d_i ln p_i the records do fix (dicts with
+    "coefficients", "value", "half_width" (95 %), "text"); cost: ½ Σ whitened residual²; stages: the horizon stages (solver.py)."""
 
     free: tuple
     u: np.ndarray
@@ -84,6 +95,7 @@ class FitResult:
     equation_error: object = None
     unexplained: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    combinations: list = field(default_factory=list)
 
     # ------------------------------------------------------------------ values
     @property
@@ -156,6 +168,7 @@ class FitResult:
                             for n, q, v, s in self.unexplained],
             "cost": self.cost, "n_residuals": self.n_residuals, "nfev": self.nfev, "njev": self.njev,
             "time_s": self.time_s, "stages": self.stages, "warnings": list(self.warnings),
+            "determined_combinations": list(self.combinations),
         }
 
     def to_parameter_file(self, path, node_name: str = "/**", at: NipParameters | None = None) -> Path:
@@ -164,7 +177,7 @@ class FitResult:
         the fit's values, 95 % intervals and verdicts as comments above. Read back by
         :meth:`NipParameters.from_yaml`; the simulator, monitor and replay nodes take it as
         ``--params-file``."""
-        p = self.params if at is None else coordinates.apply(at, self.free, self.u)
+        p = consistent(self.params if at is None else coordinates.apply(at, self.free, self.u))
         iv = self.intervals()
         lines = ["# nip_twin fitted parameters (nip_twin.fit; method: docs/calibration.md)"]
         for n, v in self.values.items():

@@ -36,13 +36,14 @@ from ..integrator import DEFAULT_DT_S
 from ..params import NipParameters, ParameterError
 from . import coordinates
 from .dataset import Dataset, FitError
-from .equation_error import equation_error_start, start_vector
-from .identifiability import _SCALE, Verdict, analyse, default_free, project_out, structural_problems
+from .equation_error import EquationErrorStart, equation_error_start, start_vector
+from .identifiability import (_SCALE, Verdict, analyse, default_free, determined_combinations, project_out,
+                             structural_problems)
 from .outputs import rest_value, segment_response
-from .result import FitResult
+from .result import FitResult, consistent
 from .start import modal_start
 
-__all__ = ["fit", "consistent", "EXPLAINED_RATIO"]
+__all__ = ["fit", "EXPLAINED_RATIO"]
 
 #: A signal whose residual RMS exceeds this multiple of its measured noise floor is not
 #: explained by the fit (no verdict is then given).
@@ -240,11 +241,11 @@ def _max_y_over_delta0(datasets, ops) -> float:
 
 
 def _check_free(datasets, base, free, signals):
-    unknown = [n for n in free if n not in coordinates.FITTABLE]
+    unknown = [n for n in free if any(m not in coordinates.FITTABLE for m in coordinates.members(n))]
     if unknown:
         raise FitError(f"cannot free {', '.join(repr(n) for n in unknown)}: fittable parameters are "
                        f"{', '.join(coordinates.FITTABLE)}")
-    if len(set(free)) != len(free):
+    if len({m for n in free for m in coordinates.members(n)}) != sum(len(coordinates.members(n)) for n in free):
         raise FitError(f"free = {list(free)!r} names a parameter twice")
     problems = structural_problems(free, base, signals)
     if problems:
@@ -304,7 +305,7 @@ class _RecordPast:
 
 def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, shooting_horizon_s: float = 4.0,
         max_step_s: float = DEFAULT_DT_S, coarse_step_s: float = 4e-4, undetermined: str = "raise",
-        modal_window_s: float = 1.0, max_nfev: int = 40, method: str = "lm") -> FitResult:
+        modal_window_s: float = 1.0, max_nfev: int = 40, method: str = "lm", start=None) -> FitResult:
     """Estimate the ``free`` parameters (parameter-file names) from records.
 
     datasets: :class:`Dataset` s (each at its own operating point); base: the parameters
@@ -317,7 +318,8 @@ def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, sho
     records do not determine and why, with the result as its ``result`` attribute), or
     "warn". Weakly determined parameters are noted in ``result.warnings`` either way (no
     Python warning is issued). method: "lm" (default; Levenberg–Marquardt) or "trf" (with the
-    parameters' ranges as bounds); max_nfev: residual evaluations per stage.
+    parameters' ranges as bounds); max_nfev: residual evaluations per stage; start: name ->
+    start value [SI] of every free parameter (None: the equation-error and modal starts).
     """
     t_start = time.perf_counter()
     datasets = list(datasets)
@@ -337,14 +339,18 @@ def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, sho
     noise = [{q: d.noise_estimate(q) for q in d.quantities} for d in datasets]
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting_horizon_s,
-                    max_step_s, coarse_step_s, undetermined, modal_window_s, max_nfev, method)
+                    max_step_s, coarse_step_s, undetermined, modal_window_s, max_nfev, method, start)
 
 
 def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting_horizon_s, max_step_s,
-         coarse_step_s, undetermined, modal_window_s, max_nfev, method):
-    ee = equation_error_start(datasets, base, free)
-    u_ee = start_vector(base, free, ee)
-    u0, modal = modal_start(datasets, coordinates.apply(base, free, u_ee), free, window_s=modal_window_s)
+         coarse_step_s, undetermined, modal_window_s, max_nfev, method, start):
+    if start is None:
+        ee = equation_error_start(datasets, base, free)
+        u_ee = start_vector(base, free, ee)
+        u0, modal = modal_start(datasets, coordinates.apply(base, free, u_ee), free, window_s=modal_window_s)
+    else:
+        ee, modal = EquationErrorStart(notes=["start given"]), {"modes": [], "cost": float("nan")}
+        u0 = np.array([coordinates.to_fit(n, start[n]) for n in free])
     prob = _Problem(datasets, base, free, noise, [not d.fit_initial for d in datasets])
     prob.pasts = [_RecordPast(d, op) for d, op in zip(datasets, ops)]
     prob.starts = [p.first for p in prob.pasts]
@@ -399,7 +405,9 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
         residual_rms=rms, noise=noise, singular_values=sv, singular_vectors=vecs, verdicts=verdicts,
         cost=float(0.5 * res @ res), n_residuals=int(res.size), nfev=nfev, njev=njev,
         time_s=time.perf_counter() - t_start, stages=log, modal_start=modal, start_u=u0.copy(),
-        equation_error=ee, unexplained=unexplained, warnings=[])
+        equation_error=ee, unexplained=unexplained, warnings=[],
+        combinations=determined_combinations(sv, vecs, free, u) if any(
+            v.status != "determined" for v in verdicts.values()) else [])
     for sig, text in ee.sign_problems.items():
         result.warnings.append(text)
     for d, pr in zip(datasets, prob.pasts):
@@ -428,12 +436,3 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
             raise err
         result.warnings.append(msg)
     return result
-
-
-def consistent(p: NipParameters) -> NipParameters:
-    """p with the held quantity's partner set to its derived value (the nominal penetration
-    δ0 under ``hold: load``, the static force N0 under ``hold: penetration``), so that a
-    parameter file read with the other hold gives the same nip (issue 23 item 3)."""
-    if p.hold == "load":
-        return p.replace(nominal_penetration_m=p.penetration_m)
-    return p.replace(nominal_force_N=p.static_force_N)
