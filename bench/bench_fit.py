@@ -1,15 +1,15 @@
-"""Calibration: fit time for two 30 s records at 2.5 kHz with five free parameters.
+"""Calibration: fit time for two 30 s records at 2.5 kHz with eight free parameters.
 
     .venv/bin/python bench/bench_fit.py [--json out.json] [--quick]
 
 Records: the twin at nip_twin.synthetic_plant.far_parameters() at 490 m/min (stable, decays)
 and 480 m/min (unstable, grows into a limit cycle), from x1 = 20 µm held over the past, x1,
-x2 (0.2 µm noise) and the force (50 N noise) at 2.5 kHz, 75 001 samples each. Free:
-stiffness1, stiffness2, damping1, c_e and the contact coefficient, started at the packaged
-defaults (52 %, 36 %, 72 %, 43 % and 56 % off); the rest at the truth; the initial states
-fitted (4 nuisance parameters per record). Baseline in the same run: one ``simulate()`` of
-each record (30 s at dt = 1e-4 s, the fit's final step), i.e. two simulations. Goal: < 10 s
-wall. BLAS threads default to 1 (as bench_batch_estimator.py: with 2 threads on the shared
+x2 (0.2 µm noise) and the force (50 N noise) at 2.5 kHz, 75 001 samples each. Free: the
+default list with a force signal (both masses, stiffnesses and roll damping, c_e and the
+contact coefficient), started at the packaged defaults (only the load, 45 kN, is the
+plant's); the segment states solved inside the fit (docs/calibration.md section 2).
+Baseline in the same run: one ``simulate()`` of each record (30 s at dt = 1e-4 s, the fit's
+final step), i.e. two simulations. Goal: < 10 s wall (issue 21). BLAS threads default to 1 (as bench_batch_estimator.py: with 2 threads on the shared
 machine a 417 × 417 eigh took seconds instead of 60 ms). ``--quick``: 10 s records.
 """
 
@@ -23,8 +23,8 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 from _common import best_of, cli, finish, row  # noqa: E402
 
 BENCH = "i. calibration fit"
-FREE = ["stiffness1_N_per_m", "stiffness2_N_per_m", "damping1_Ns_per_m", "relaxation_fraction",
-        "contact_coefficient_N_per_m3"]
+FREE = ["mass1_kg", "mass2_kg", "stiffness1_N_per_m", "stiffness2_N_per_m", "damping1_Ns_per_m",
+        "damping2_Ns_per_m", "relaxation_fraction", "contact_coefficient_N_per_m3"]
 
 
 def _records(duration_s, seed=0):
@@ -56,7 +56,7 @@ def main(argv=None):
 
     duration = 10.0 if args.quick else 30.0
     truth = far_parameters()
-    base = truth.replace(**{n: getattr(NipParameters.default(), n) for n in FREE})
+    base = NipParameters.default().with_values(nominal_force_N=truth.nominal_force_N)
     records = _records(duration)
     fit(_records(1.0, seed=1), base, FREE)                      # first-call compilation / caches
     ops = [truth.with_values(speed_mpm=v) for v in (490.0, 480.0)]
@@ -66,11 +66,11 @@ def main(argv=None):
     iv = r.intervals()
     inside = sum(iv[n][0] <= getattr(truth, n) <= iv[n][1] for n in FREE)
     worst = max(abs(r.values[n] / getattr(truth, n) - 1) for n in FREE)
-    stages = "; ".join(f"{s['horizon_s'] or 'all'} s/{s['step_s'] * 1e3:g} ms: {s['nfev']} ev" for s in r.stages)
-    note = (f"{len(records[0].t_s)} samples × 3 signals × 2 records; {inside}/5 truths inside the 95 % "
+    stages = "; ".join(f"{s['segments']}/{s['step_s'] * 1e3:g} ms: {s['nfev']} ev" for s in r.stages)
+    note = (f"{len(records[0].t_s)} samples × 3 signals × 2 records; {inside}/{len(FREE)} truths inside the 95 % "
             f"intervals, largest error {worst:.2g}; {r.nfev} residual and {r.njev} Jacobian evaluations "
             f"({stages}); simulated samples at the end {r.stages[-1]['simulated_samples']}")
-    rows = [row(BENCH, f"fit, 2 × {duration:g} s at 2.5 kHz, 5 free (wall)", res.wall, "s",
+    rows = [row(BENCH, f"fit, 2 × {duration:g} s at 2.5 kHz, {len(FREE)} free (wall)", res.wall, "s",
                 "simulate() of both records (dt 1e-4 s)", sim.wall, goal="value < 10 s",
                 cpu_ratio=res.cpu / sim.cpu, note=note)]
     finish(args, rows)

@@ -67,6 +67,11 @@ def cmd_fit(args) -> int:
     with warnings.catch_warnings(record=True) as caught:      # said once, in words, below
         warnings.simplefilter("always")
         result = fit(datasets, base, free=args.free, undetermined=args.undetermined)
+        hypothesis = None
+        if args.identical_rolls:
+            from ..fit import compare_identical_rolls
+
+            hypothesis = compare_identical_rolls(result, datasets)
     for w in caught:
         text = f"{w.category.__name__}: {w.message}"
         if text not in notes:
@@ -76,6 +81,10 @@ def cmd_fit(args) -> int:
     result.to_parameter_file(out, at=at)
     side = out.with_suffix(".fit.json")
     summary = _fit_json(result, datasets, notes)
+    if hypothesis is not None:
+        summary["identical_rolls"] = {"statistic": hypothesis.statistic, "dof": hypothesis.dof,
+                                      "p_value": hypothesis.p_value, "holds": hypothesis.holds,
+                                      "tied_values": hypothesis.tied.values, "text": hypothesis.text()}
     side.write_text(json.dumps(summary, indent=1, default=float))
     if args.json:
         print(json.dumps(summary, indent=2, default=float))
@@ -101,6 +110,8 @@ def cmd_fit(args) -> int:
         print(f"correlated: {a} and {b} ({c:+.3f}): the records fix a combination of them better than each")
     for w in result.warnings:
         print(f"warning: {w}")
+    if hypothesis is not None:
+        print(hypothesis.text())
     print(f"wrote {out} (a parameter file for the simulator, the monitor and the replay) and {side}")
     return 0
 
@@ -117,6 +128,8 @@ def register(sub) -> None:
     sp.add_argument("--free", nargs="+", choices=FITTABLE, metavar="NAME",
                     help="parameters to fit (default: what the given signals determine); one of "
                     + ", ".join(FITTABLE))
+    sp.add_argument("--identical-rolls", action="store_true",
+                    help="also fit one mass, stiffness and damping for both rolls and compare (likelihood ratio)")
     sp.add_argument("--undetermined", choices=("raise", "warn"), default="raise",
                     help="a free parameter the records do not determine: refuse (default) or warn")
     sp.add_argument("--out", type=OutputPath((".yaml", ".yml")), required=True,

@@ -17,11 +17,10 @@ parameters the thickness, the hold and the nominal load or penetration) and the 
 level of each signal (white, std in the signal's unit; estimated from the record's top
 frequency band when not given).
 
-The model run that is compared with a record starts at its first sample from a state held
-over the past revolution (:class:`nip_twin.integrator.NipIntegrator` with
-``past="constant"``, as the recording generator :mod:`nip_twin.synthetic_plant` starts).
-That state is known (``initial``) or a nuisance parameter of the fit, started from the
-first samples (:func:`nip_twin.fit.solver.estimate_initial_state`).
+The model run that is compared with a record starts from the record's own past
+(:mod:`nip_twin.history`), so a record may begin mid-vibration; where ``initial`` is given,
+from that state held over the past revolution (:class:`nip_twin.integrator.NipIntegrator`
+with ``past="constant"``, as the recording generator :mod:`nip_twin.synthetic_plant` starts).
 """
 
 from __future__ import annotations

@@ -1,22 +1,22 @@
-"""The twin's response at a record's samples, for many candidates at once.
+"""The twin's response at a record's samples.
 
-A candidate is a parameter set (at the record's operating point) and an initial state
-(x1, v1, x2, v2) held over the past revolution. All candidates of a record run in one
-:func:`nip_twin.integrator.simulate_ensemble` call, on a step that divides the sample
-period (``record_every`` steps per sample), so the model is read at the record's own
-sample times. Quantities (docs/model.md): x1, x2, y = x1 − x2, v1, v2, the total contact
-force N (eqs. (7)-(8)) and the accelerations from the equations of motion (11)-(12),
-a1 = (−c1 v1 − k1 x1 − (N − N0)) / m1, a2 = (−c2 v2 − k2 x2 + (N − N0)) / m2.
+A run is a parameter set (at the record's operating point), a state (x1, v1, x2, v2) at its
+first sample and the DDE's past before it (the record's own, :mod:`nip_twin.history`, or the
+state held over the past revolution). It runs in :class:`nip_twin.integrator.NipIntegrator`
+on a step that divides the sample period (``record_every`` steps per sample), so the model
+is read at the record's own sample times. Quantities (docs/model.md): x1, x2, y = x1 − x2,
+v1, v2, the total contact force N (eqs. (7)-(8)) and the accelerations from the equations of
+motion (11)-(12), a1 = (−c1 v1 − k1 x1 − (N − N0)) / m1, a2 = (−c2 v2 − k2 x2 + (N − N0)) / m2.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..integrator import DEFAULT_DT_S, NipIntegrator, Samples, sample_step, simulate_ensemble
+from ..integrator import DEFAULT_DT_S, NipIntegrator, Samples, sample_step
 from ..params import NipParameters
 
-__all__ = ["rest_value", "responses", "segment_response"]
+__all__ = ["rest_value", "segment_response"]
 
 
 def rest_value(quantity: str, params: NipParameters) -> float:
@@ -46,18 +46,6 @@ def _quantities(s, params_list, quantities, n_samples: int) -> dict:
         else:  # pragma: no cover - guarded by Dataset
             raise ValueError(q)
     return out
-
-
-def responses(params_list, initial, n_samples: int, sample_period_s: float, quantities,
-              max_step_s: float = DEFAULT_DT_S, backend: str = "auto") -> dict:
-    """Simulated quantities at n_samples samples (t = k · sample period, k = 0 .. n − 1).
-
-    params_list: one NipParameters per candidate; initial: (n_candidates, 4) states, each
-    held over the past revolution. Returns quantity -> array (n_candidates, n_samples)."""
-    dt, every = sample_step(sample_period_s, max_step_s)
-    s = simulate_ensemble(params_list, (n_samples - 1) * sample_period_s + 0.5 * dt, dt_s=dt,
-                          record_every=every, backend=backend, initial=initial)
-    return _quantities(s, list(params_list), quantities, n_samples)
 
 
 def segment_response(params: NipParameters, initial, past, n_samples: int, sample_period_s: float, quantities,

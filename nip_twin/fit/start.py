@@ -1,5 +1,4 @@
-"""Cheap start values of a fit: the measured modes matched to the twin's roots, then the
-initial state of each record by linear least squares.
+"""Cheap start values of a fit: the measured modes matched to the twin's roots.
 
 **Modes.** The first ``window_s`` of each record (where a growing record is still small,
 a decaying one still above the noise) gives its damped modes by the matrix pencil of the
@@ -16,11 +15,8 @@ coordinates) then minimise, by ``scipy.optimize.least_squares`` (Cauchy loss),
 tracking or matching. The prior keeps
 the combinations the modes do not fix at their start values. This moves the modes to the
 measured ones, so the output-error fit starts with the phases right over its first horizon.
-
-**Initial state.** Near a start u the response is almost linear in the initial state z
-(the contact is smooth at small amplitude): the response to four small unit states, less
-the rest response, gives a basis, and z follows from weighted linear least squares over
-the first ``window_s`` of the record.
+(The equation-error start, equation_error.py, comes first where both displacements are
+measured; the runs' states are solved inside the fit, solver.py.)
 """
 
 from __future__ import annotations
@@ -34,9 +30,8 @@ from scipy import signal as sps
 from ..estimators.batch import matrix_pencil
 from ..model import linear_system
 from . import coordinates
-from .outputs import responses
 
-__all__ = ["MODE_SIGNAL_ORDER", "measured_modes", "root_distance", "modal_start", "estimate_initial_state"]
+__all__ = ["MODE_SIGNAL_ORDER", "measured_modes", "root_distance", "modal_start"]
 
 #: Signal a record's modes are measured in, first present wins (y carries the nip mode
 #: undiluted; x1 both modes).
@@ -135,26 +130,3 @@ def modal_start(datasets, base, free, prior_width: float = 0.5, window_s: float 
     d0, d1 = distances(u0), distances(sol.x)
     info = {"modes": [(r, mode[0], a, b) for (r, mode), a, b in zip(modes, d0, d1)], "cost": float(sol.cost)}
     return sol.x, info
-
-
-def estimate_initial_state(ds, params, noise, window_s: float = 0.1, max_step_s: float = 1e-4):
-    """Initial state (x1, v1, x2, v2) of a record by linear least squares on its first samples.
-
-    params: at the record's operating point; noise: quantity -> std used as weight."""
-    n = min(ds.t_s.size, max(32, int(round(window_s / ds.sample_period_s)) + 1))
-    eps = 1e-7
-    omega = 2 * math.pi * params.nip_mode_frequency_Hz
-    z = np.zeros((5, 4))
-    unit = np.array([eps, eps * omega, eps, eps * omega])
-    for k in range(4):
-        z[k + 1, k] = unit[k]
-    out = responses([params] * 5, z, n, ds.sample_period_s, ds.quantities, max_step_s)
-    rows, rhs = [], []
-    for q in ds.quantities:
-        g = (out[q][1:] - out[q][0]) / unit[:, None]          # (4, n)
-        w = 1.0 / noise[q]
-        rows.append(w * g.T)
-        rhs.append(w * (ds.signals[q][:n] - out[q][0]))
-    a, b = np.vstack(rows), np.concatenate(rhs)
-    zhat, *_ = linalg.lstsq(a, b)
-    return zhat

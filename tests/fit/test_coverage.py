@@ -2,8 +2,9 @@
 
 Short records (1.5 s at 490 and 480 m/min; x1, x2, force with white noise; a new noise
 draw per seed), three free parameters started 5 % off: stiffness1, c_e and the contact
-coefficient. 30 seeds × 3 parameters = 90 intervals; at a true 95 % coverage the count
-inside is ≥ 80 with probability 0.998 (binomial). The slow variant runs 100 seeds.
+coefficient. Default tier: 10 seeds × 3 parameters = 30 intervals; at a true 95 % coverage
+the count inside is ≥ 25 with probability 0.997 (binomial). The slow variant runs 100
+seeds (the numbers of docs/calibration.md section 5).
 """
 
 import numpy as np
@@ -32,11 +33,11 @@ def _coverage(seeds):
     return np.array(inside), np.array(z)
 
 
-def test_coverage_over_30_seeds():
-    inside, z = _coverage(range(30))
-    assert inside.sum() >= 80, (inside.sum(), inside.size)
-    assert 0.6 < np.std(z) < 1.4                 # standardised errors ~ N(0, 1)
-    assert abs(np.mean(z)) < 0.5
+def test_coverage_over_10_seeds():
+    inside, z = _coverage(range(10))
+    assert inside.sum() >= 25, (inside.sum(), inside.size)
+    assert 0.5 < np.std(z) < 1.5                 # standardised errors ~ N(0, 1): sd of 30 draws ±0.13
+    assert abs(np.mean(z)) < 0.6                 # mean of 30 draws: sd 0.18
 
 
 @pytest.mark.slow

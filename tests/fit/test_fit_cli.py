@@ -38,11 +38,69 @@ def rig(tmp_path_factory):
         write_plant_recording(b, far_parameters(speed_mpm=v), standard_layout(), 3.0, 2500.0, seed=int(v))
     out = root / "fitted.yaml"
     r = run("fit", *map(str, bags), *SELECTION, *LOAD, "--out", str(out))
-    return root, bags, out, r.stdout
+    return root, bags, out, r.stdout, r.stderr
+
+
+def test_fit_is_quiet_and_says_each_thing_once(rig):
+    """No numpy/scipy/Python warning reaches the terminal (issue 21 item 4, issue 23 item 10)."""
+    *_, text, err = rig
+    assert err == "", err
+    assert "Warning" not in text and "warnings.warn" not in text
+    lines = [ln for ln in text.splitlines() if ln.startswith(("warning:", "note:"))]
+    assert len(lines) == len(set(lines)), lines
+
+
+def test_fitted_file_holds_the_fitted_penetration(rig):
+    """The file's nominal_penetration_m is the fitted δ0: read with hold: penetration it is the
+    same nip (issue 23 item 3)."""
+    _, _, out, *_ = rig
+    fitted = NipParameters.from_yaml(out)
+    assert fitted.hold == "load"
+    assert fitted.nominal_penetration_m == pytest.approx(fitted.penetration_m, rel=1e-12)
+    held = fitted.with_values(hold="penetration")
+    assert held.static_force_N == pytest.approx(fitted.nominal_force_N, rel=1e-9)
+
+
+def test_operating_point_after_at_replaces_the_recordings(rig):
+    """``BAG@speed_mpm=...`` and ``@nominal_force_N=...`` change the fitted record's point
+    (issue 23 item 2): they replace the recorded speed and load, with a note."""
+    from nip_twin.bags.selection import Selection
+    from nip_twin.fit.records import dataset_from_recording
+
+    _, bags, *_ = rig
+    sel = Selection(x1="/plant/nip/displacement:vector.x", x2="/plant/nip/displacement:vector.y", unit="um",
+                    force="/plant/nip/force:wrench.force.z", force_unit="kN", speed="/plant/nip/speed:data",
+                    speed_unit="m/min", load="/plant/nip/load:data", load_unit="kN")
+    base = NipParameters.default()
+    plain, _ = dataset_from_recording(bags[0], base, sel)
+    over, notes = dataset_from_recording(bags[0], base, sel, overrides={"speed_mpm": 300.0, "nominal_force_N": 45500.0})
+    assert plain.speed_mps * 60 == pytest.approx(SPEEDS[0]) and over.speed_mps * 60 == pytest.approx(300.0)
+    assert over.nominal_force_N == 45500.0 != plain.nominal_force_N
+    assert any("speed_mpm = 300 (given after '@') replaces the recorded 480" in n for n in notes), notes
+
+
+def test_penetration_held_with_the_contact_coefficient_free(rig, tmp_path):
+    """The rig's convention (hold: penetration, no load topic): the recorded mean force is N0,
+    the contact coefficient is fitted (issue 21 item 3: the former refusal is a fit)."""
+    _, bags, *_ = rig
+    truth = far_parameters()
+    cfg = tmp_path / "rig.yaml"
+    truth.to_yaml(cfg)
+    out = tmp_path / "pen.yaml"
+    r = run("fit", str(bags[1]), *SELECTION, "--config", str(cfg), "--hold", "penetration",
+            "--set", f"nominal_penetration_m={truth.penetration_m!r}", "--set", "contact_coefficient_N_per_m3=2.5e7",
+            "--free", "contact_coefficient_N_per_m3", "relaxation_fraction", "--out", str(out))
+    saved = json.loads(out.with_suffix(".fit.json").read_text())
+    lo, hi = saved["intervals_95"]["contact_coefficient_N_per_m3"]
+    assert lo <= truth.contact_coefficient_N_per_m3 <= hi, (lo, hi)
+    fitted = NipParameters.from_yaml(out)
+    assert fitted.hold == "penetration"
+    assert fitted.nominal_force_N == pytest.approx(truth.nominal_force_N, rel=2e-3)   # N0 of the fitted nip
+    assert r.stderr == ""
 
 
 def test_fit_recovers_the_plant_within_its_intervals(rig):
-    root, _, out, text = rig
+    root, _, out, text, _ = rig
     saved = json.loads(out.with_suffix(".fit.json").read_text())
     truth = far_parameters().to_mapping()
     assert set(saved["free"]) == {"mass1_kg", "mass2_kg", "stiffness1_N_per_m", "stiffness2_N_per_m",
@@ -64,7 +122,7 @@ def test_fit_recovers_the_plant_within_its_intervals(rig):
 def test_fitted_twin_predicts_the_generators_stability(rig):
     """The fitted twin's critical thickness at the recordings' speeds within 1 % of the
     generator's, its chatter frequency within 0.1 Hz (issue 15, item 7)."""
-    _, _, out, _ = rig
+    _, _, out, *_ = rig
     fitted = NipParameters.from_yaml(out)
     assert fitted.nominal_force_N == pytest.approx(far_parameters().nominal_force_N, rel=1e-9)   # the load topic
     assert fitted.speed_mps * 60 == pytest.approx(SPEEDS[0])                  # the first record's speed
@@ -78,14 +136,14 @@ def test_fitted_twin_predicts_the_generators_stability(rig):
 def test_a_load_the_recording_does_not_carry_is_refused(rig):
     """Without the load topic the fit would run at the default N0 (60 kN, the plant has 45 kN)
     and bias every parameter: refused, naming the recorded mean and the fix."""
-    _, bags, out, _ = rig
+    _, bags, out, *_ = rig
     r = run("fit", str(bags[0]), *SELECTION, "--out", str(out.with_name("x.yaml")), check=False)
     assert r.returncode == 2 and "averages 45.1" in r.stderr and "--load" in r.stderr, r.stderr
     assert not out.with_name("x.yaml").exists()
 
 
 def test_chart_draws_the_fitted_uncertain_boundary(rig):
-    root, _, out, _ = rig
+    root, _, out, *_ = rig
     png = root / "chart.png"
     run("chart", "--fit", str(out.with_suffix(".fit.json")), "--out", str(png), "--n", "40",
         "--fit-samples", "20")
@@ -104,7 +162,7 @@ def test_chart_draws_the_fitted_uncertain_boundary(rig):
 def test_replay_reports_the_fitted_twin_beside_the_default_twin(rig):
     """The twin follows the plant: replayed against the fitted file, the residuals are a
     fraction of the default twin's (issue 15, item 6)."""
-    _, bags, out, _ = rig
+    _, bags, out, *_ = rig
     r = run("replay", str(bags[1]), *SELECTION, *LOAD, "--config", str(out), "--compare", "default", "--json")
     rep = json.loads(r.stdout)
     other = rep["compared_with"]

@@ -42,7 +42,9 @@ def test_x1_alone_leaves_roll_two_weak():
     assert weak, r.verdicts
     assert any("without a roll-2 signal" in r.verdicts[n].reason and "mix in x1" in r.verdicts[n].reason
                for n in weak)
-    assert any("weakly determined" in str(w.message) for w in caught)
+    assert any("weakly determined" in w for w in r.warnings)
+    assert not caught                               # said in r.warnings, no Python warning
+    assert len(r.warnings) == len(set(r.warnings))  # each once
     both = fit(pair(2.0, ("x1", "x2"), seed=5), PERTURBED, free=list(SCALE8), undetermined="warn")
     for n in ("mass2_kg", "stiffness2_N_per_m"):
         assert both.verdicts[n].half_width < r.verdicts[n].half_width / 3, n
@@ -58,8 +60,8 @@ def test_no_force_small_decay_refuses_the_mass_scale():
 
 def test_no_force_decay_fixes_the_scale_only_weakly():
     ds = [dataset(STABLE_MPM, 2.0, ("x1", "x2"), seed=2)]
-    with pytest.warns(UserWarning, match="only weakly determined"):
-        r = fit(ds, PERTURBED, free=list(SCALE8), undetermined="warn")
+    r = fit(ds, PERTURBED, free=list(SCALE8), undetermined="warn")
+    assert any("only weakly determined" in w for w in r.warnings)
     v = r.verdicts["mass1_kg"]
     assert v.status != "determined"
     assert "without a force signal only ratios of masses" in v.reason
@@ -67,6 +69,9 @@ def test_no_force_decay_fixes_the_scale_only_weakly():
     # the ratios are determined even though the scale is not
     ratio = r.values["stiffness1_N_per_m"] / r.values["mass1_kg"]
     assert ratio == pytest.approx(TRUTH.stiffness1_N_per_m / TRUTH.mass1_kg, rel=0.01)
+    # and reported: the combinations the record fixes, each within ±10 % (95 %)
+    assert r.combinations and all(c["half_width"] <= 0.1 for c in r.combinations)
+    assert all("ln " in c["text"] for c in r.combinations)
 
 
 def test_not_determined_raises_with_the_result():

@@ -1,0 +1,77 @@
+"""The fit on foreign random rigs (issue 21 "Done when"): jitcdde truth (not the project's
+integrator), rigs drawn wide (masses and stiffnesses ±40 %, damping ×0.3–×4, c_e ×0.5–2,
+rolls never identical), noise on every signal, each rig's records (a growing and a decaying
+point) beginning mid-vibration, read from rosbags through the plant selection; the fit
+starts from the packaged defaults with the default free list (eight parameters).
+
+Default tier: rigs 1 and 3 (one module-scoped fit each). Slow tier: the first ten rigs with
+a growing and a decaying point (seeds 1, 3, 4, 7, 8, 11, ...) for the
+coverage of the "determined" intervals (≥ 90 % of (rig, parameter) pairs) and the x2 sign
+fit; the 100-rig table of docs/calibration.md: ``python -m tests.fit.coverage_table``.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("jitcdde")
+
+from nip_twin.fit.equation_error import equation_error_start  # noqa: E402
+from nip_twin.fit import fit  # noqa: E402
+from nip_twin.params import NipParameters  # noqa: E402
+
+from tests.foreign.fixtures import foreign_record  # noqa: E402,F401
+from foreign_fits import coverage_table, fit_rig, flipped_x2, rig_seeds  # noqa: E402
+
+DEFAULT_RIGS = (1, 3)          # the first two seeds with a growing and a decaying point
+#: docs/calibration.md: every signal's residual within 1.5× its noise (issue 21)
+RESIDUAL_FACTOR = 1.5
+
+
+@pytest.fixture(scope="module")
+def fits(foreign_record):  # noqa: F811
+    return [fit_rig(foreign_record, s) for s in DEFAULT_RIGS]
+
+
+def test_every_signal_is_explained(fits):
+    for f in fits:
+        assert max(f["ratios"]) <= RESIDUAL_FACTOR, (f["seed"], f["ratios"])
+        assert not f["result"].unexplained
+
+
+def test_determined_intervals_hold_the_truth(fits):
+    t = coverage_table(fits)
+    assert t["determined_pairs"] >= 8 * len(fits) // 2, t          # most of the eight are determined
+    assert t["inside"] >= 0.9 * t["determined_pairs"], (t, [f["pairs"] for f in fits])
+
+
+def test_fitted_twin_predicts_each_records_stability(fits):
+    for f in fits:
+        for s_true, s_fit, f_true, f_fit in f["stability"]:
+            assert s_fit == pytest.approx(s_true, rel=0.01), f["seed"]
+            assert abs(f_fit - f_true) < 0.1, f["seed"]
+
+
+def test_an_x2_recorded_with_the_wrong_sign_is_named(fits):
+    f = fits[0]
+    bad = [flipped_x2(d) for d in f["datasets"]]
+    ee = equation_error_start(bad, NipParameters.default(), f["result"].free)
+    assert set(ee.sign_problems) == {"x2"} and "wrong sign" in ee.sign_problems["x2"]
+    assert not equation_error_start(f["datasets"], NipParameters.default(), f["result"].free).sign_problems
+
+
+@pytest.mark.slow
+def test_coverage_over_ten_rigs(foreign_record):  # noqa: F811
+    fits10 = [fit_rig(foreign_record, s) for s in rig_seeds(10)]
+    t = coverage_table(fits10)
+    assert t["inside"] >= 0.9 * t["determined_pairs"], t
+    for f in fits10:
+        assert max(f["ratios"]) <= RESIDUAL_FACTOR, (f["seed"], f["ratios"])
+
+
+@pytest.mark.slow
+def test_a_fit_of_a_wrong_sign_x2_gives_no_verdict(fits):
+    f = fits[0]
+    r = fit([flipped_x2(d) for d in f["datasets"]], NipParameters.default(), undetermined="warn")
+    assert any("x2" in w and "wrong sign" in w for w in r.warnings)
+    assert {v.status for v in r.verdicts.values()} == {"no verdict"}
