@@ -66,7 +66,8 @@ def main(argv=None):
     iv = r.intervals()
     inside = sum(iv[n][0] <= getattr(truth, n) <= iv[n][1] for n in FREE)
     worst = max(abs(r.values[n] / getattr(truth, n) - 1) for n in FREE)
-    stages = "; ".join(f"{s['segments']}/{s['step_s'] * 1e3:g} ms: {s['nfev']} ev" for s in r.stages)
+    stages = "; ".join(f"{s['segments']}/{s['step_s'] * 1e3:g} ms: {s['nfev']} ev, {s['time_s']:.1f} s"
+                       if "nfev" in s else f"starts {s['time_s']:.1f} s" for s in r.stages)
     note = (f"{len(records[0].t_s)} samples × 3 signals × 2 records; {inside}/{len(FREE)} truths inside the 95 % "
             f"intervals, largest error {worst:.2g}; {r.nfev} residual and {r.njev} Jacobian evaluations "
             f"({stages}); simulated samples at the end {r.stages[-1]['simulated_samples']}")

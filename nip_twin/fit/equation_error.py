@@ -1,6 +1,7 @@
 """The equation-error start: each roll's equation of motion is linear in its m, c, k.
 
-With both displacements measured (and the force, where recorded), every record gives, after
+With both displacements measured (and the force, where recorded), every record (its first
+``WINDOW_S`` after one delay) gives, after
 one band mask ``B`` (``BAND_HZ``: the modes of a nip, no DC, little noise) applied alike to
 every signal, and the derivatives as exact factors of the same mask (:func:`filtered_derivatives`):
 
@@ -36,6 +37,8 @@ from . import coordinates
 __all__ = ["BAND_HZ", "EquationErrorStart", "equation_error_start", "filtered_derivatives", "start_vector"]
 
 BAND_HZ = (10.0, 250.0)
+#: Record used per record [s] (after its first delay): a start needs no more.
+WINDOW_S = 4.0
 _EDGE_S = 0.1
 _MODULUS = ("contact_coefficient_N_per_m3", "elastic_modulus_Pa")
 
@@ -124,9 +127,9 @@ def equation_error_start(datasets, base, free) -> EquationErrorStart:
         out.notes.append("no record has both x1 and x2: no equation-error start")
         return out
     with_force = all("force" in d.signals for d in recs)
-    size = 3 if with_force else 5
-    gram = {i: np.zeros((size, size)) for i in "12"}
-    rhs = {i: np.zeros(size) for i in "12"}
+    dim = 3 if with_force else 5
+    gram = {i: np.zeros((dim, dim)) for i in "12"}
+    rhs = {i: np.zeros(dim) for i in "12"}
     per = []
     i2, i1 = [2, 1, 0], [1, 0]
     for d in recs:
@@ -137,15 +140,16 @@ def equation_error_start(datasets, base, free) -> EquationErrorStart:
         k0 = e + int(math.ceil(lag)) + 1
         if d.t_s.size < k0 + e + 64:
             continue
-        sl = slice(k0, d.t_s.size - e)
+        size = min(d.t_s.size, k0 + e + int(round(WINDOW_S / ts)))
+        sl = slice(k0, size - e)
         n = sl.stop - sl.start
-        g = noise_gram(d.t_s.size, ts)
+        g = noise_gram(size, ts)
         s1, s2 = d.noise_estimate("x1") ** 2, d.noise_estimate("x2") ** 2
-        x1 = [c[sl] for c in filtered_derivatives(d.signals["x1"], ts)]
-        x2 = [c[sl] for c in filtered_derivatives(d.signals["x2"], ts)]
-        f = filtered_derivatives(d.signals["force"], ts)[0][sl] if with_force else None
-        full1 = filtered_derivatives(d.signals["x1"], ts)
-        full2 = filtered_derivatives(d.signals["x2"], ts)
+        full1 = filtered_derivatives(d.signals["x1"][:size], ts)
+        full2 = filtered_derivatives(d.signals["x2"][:size], ts)
+        x1 = [c[sl] for c in full1]
+        x2 = [c[sl] for c in full2]
+        f = filtered_derivatives(d.signals["force"][:size], ts)[0][sl] if with_force else None
         per.append((d, op, ts, lag, sl, n, g, s1, s2, full1, full2, f))
         if with_force:
             for i, x, sv, sign in (("1", x1, s1, -1.0), ("2", x2, s2, 1.0)):
@@ -172,7 +176,7 @@ def equation_error_start(datasets, base, free) -> EquationErrorStart:
         mck = {"1": np.array([base.mass1_kg, th[0], th[1]]), "2": th[2:]}
     for i, sig in (("1", "x1"), ("2", "x2")):
         m, c, k = (float(v) for v in mck[i])
-        if m < 0 and k < 0:
+        if m < 0 and k < 0 and with_force:
             out.sign_problems[sig] = (
                 f"the equation of motion of roll {i} needs a negative mass and stiffness ({m:.3g} kg, "
                 f"{k:.3g} N/m) to fit: {sig} appears recorded with the wrong sign (a sensor mounted the other "

@@ -1,26 +1,28 @@
-"""Output-error least-squares fit of the twin to records: :func:`fit`.
+"""Output-error least-squares fit of the twin to records: :func:`fit` (docs/calibration.md).
 
 The cost is the sum of squared whitened residuals of every signal of every record,
 
-    C(u, z) = Σ_records Σ_signals Σ_k ((d_k − m_k(u, z_r)) / σ)²,
+    C(u) = Σ_runs min_z Σ_signals Σ_k ((d_k − m_k(u, z)) / σ)²,
 
-m the twin's simulated signal (outputs.py) from the record's initial state z_r at the
-record's operating point, u the free parameters in fit coordinates (coordinates.py), σ each
-signal's white-noise std. Minimised by ``scipy.optimize.least_squares`` (Levenberg–Marquardt, or
-trust-region reflective with the parameters' ranges as bounds) with the Jacobian by forward
-differences:
-all perturbed candidates of a record (one per free parameter and per component of its own
-initial state) run as one :func:`nip_twin.integrator.simulate_ensemble` call.
+m the twin's simulated signal (outputs.py) of a run that starts at a record's sample from
+the state z with the record's own past before it (nip_twin/history.py), at the record's
+operating point; u the free parameters in fit coordinates (coordinates.py); σ each signal's
+measured noise floor (dataset.py). The states z are solved inside (variable projection:
+Gauss–Newton on their four columns per run, the parameter Jacobian with the state columns
+projected out), so ``scipy.optimize.least_squares`` (Levenberg–Marquardt, or trust-region
+reflective with the parameters' ranges as bounds) works on u alone, with the Jacobian by
+forward differences.
 
-Stages (why: docs/calibration.md). A record of a lightly damped oscillation makes the
-output-error cost many-valleyed in the frequencies once the record is long: the fit starts
-from the modal estimate (start.py) on the first ``horizons[0]`` seconds and extends the
-horizon stage by stage, each stage starting where the last ended, on a coarse step
-(``coarse_step_s``) and finally on the fine step (``max_step_s``, the generator's 1e-4 s
-by default) over the whole records. Where a record's simulated response has decayed below
-2 % of the noise for good, its model is taken as the rest value from there on (the residual
-is then the data alone, independent of the parameters); that point is found at the start of
-each stage and half a second is added.
+Why it reaches the global minimum (docs/calibration.md section 2): the start is the best
+(least first-stage cost) of the equation-error start (equation_error.py), the base, and
+each refined by the measured modes (start.py); the first stage is multiple shooting over
+1 s segments of each record's first ``shooting_horizon_s`` (a smooth cost: valleys 1 Hz
+apart); then the whole records on the coarse step, and last on the fine step with the
+coarse Jacobian (a chord method; the fine step changes the model by the coarse step's
+truncation error only). A run whose simulated response has decayed below 2 % of the noise
+for good is simulated only up to there plus 0.5 s; after it the model is the rest value.
+The residual check afterwards (``EXPLAINED_RATIO``) says whether the minimum explains the
+data.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ _FD_STEP = 1e-6
 _Z_STEP = 1e-3
 _STATE_ITER = 2
 _FINE_NFEV = 4
+_STAGE_TOL = 1e-5
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
 _TAIL_S = 0.5
 _PENALTY = 1e3
@@ -157,6 +160,8 @@ class _Problem:
         return sum(seg.n * len(self.ds[seg.r].quantities) for seg in self.segments)
 
     def jac(self, u):
+        """Parameter columns at the solved states, the state columns (computed afresh at u)
+        projected out."""
         u = np.asarray(u, dtype=float)
         if self._cache is None or not np.array_equal(self._cache[0], u):
             self.fun(u)
@@ -178,6 +183,8 @@ class _Problem:
             for j, (h, pj) in enumerate(steps):
                 blk[:, j] = (self._res(seg, self._model(seg, pj[seg.r], seg.z)) - r0) / h
             if not self.fixed_state[seg.r]:
+                # fresh at every Jacobian: the chord solve of the states converges to r ⊥ these
+                # columns, so stale ones would bias the states (and through them u)
                 seg.jz = self._state_columns(seg, p0, r0)
                 blk = project_out(blk, seg.jz)
             cols[row:row + r0.size] = blk
@@ -186,9 +193,12 @@ class _Problem:
 
     # -------------------------------------------------------------- stages
     def set_stage(self, layout, max_step_s, u):
-        """layout: "whole" (one segment per record) or (segment_s, horizon_s)."""
+        """layout: "whole" (one segment per record) or (segment_s, horizon_s); "refine": the
+        segments kept (states, state columns, simulated lengths), only the step changed."""
         self.max_step = max_step_s
         self._cache = None
+        if layout == "refine":
+            return
         old = {seg.r: seg for seg in self.segments if seg.a == self.starts[seg.r]}
         segs = []
         for r, d in enumerate(self.ds):
@@ -300,10 +310,11 @@ class _RecordPast:
         h = self._cache.get(a)
         if h is None:
             h = history_from_record(self.d.t_s, self.op, start_s=float(self.d.t_s[a]), refine_s=0.0, **self.signals)
+            self._cache[a] = h
         return h.past, np.asarray(h.initial, dtype=float)
 
 
-def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, shooting_horizon_s: float = 4.0,
+def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, shooting_horizon_s: float = 2.0,
         max_step_s: float = DEFAULT_DT_S, coarse_step_s: float = 4e-4, undetermined: str = "raise",
         modal_window_s: float = 1.0, max_nfev: int = 40, method: str = "lm", start=None) -> FitResult:
     """Estimate the ``free`` parameters (parameter-file names) from records.
@@ -346,11 +357,17 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
          coarse_step_s, undetermined, modal_window_s, max_nfev, method, start):
     if start is None:
         ee = equation_error_start(datasets, base, free)
+        u_base = np.array([coordinates.to_fit(n, getattr(base, n)) for n in free])
         u_ee = start_vector(base, free, ee)
-        u0, modal = modal_start(datasets, coordinates.apply(base, free, u_ee), free, window_s=modal_window_s)
+        candidates = [("equation error", u_ee), ("base", u_base)]
+        u_m, modal = modal_start(datasets, coordinates.apply(base, free, u_ee), free, window_s=modal_window_s)
+        candidates.append(("equation error, then modes", u_m))
+        if not np.array_equal(u_ee, u_base):
+            candidates.append(("base, then modes",
+                               modal_start(datasets, base, free, window_s=modal_window_s)[0]))
     else:
         ee, modal = EquationErrorStart(notes=["start given"]), {"modes": [], "cost": float("nan")}
-        u0 = np.array([coordinates.to_fit(n, start[n]) for n in free])
+        candidates = [("given", np.array([coordinates.to_fit(n, start[n]) for n in free]))]
     prob = _Problem(datasets, base, free, noise, [not d.fit_initial for d in datasets])
     prob.pasts = [_RecordPast(d, op) for d, op in zip(datasets, ops)]
     prob.starts = [p.first for p in prob.pasts]
@@ -360,29 +377,53 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
         amp = max([float(np.std(x)) for x in disp] + [1e-9])
         omega = 2 * math.pi * ops[r].nip_mode_frequency_Hz
         prob.zscale.append(np.array([amp, amp * omega, amp, amp * omega]))
+    # Several starts: the one with the least cost over the first stage's segments wins.
+    first = ((segment_s, shooting_horizon_s), coarse_step_s)
+    costs = []
+    for name, uc in candidates:
+        prob.set_stage(first[0], first[1], uc)
+        rc = prob.fun(uc)
+        costs.append(float(0.5 * rc @ rc))
+    best = int(np.argmin(costs))
+    u0 = candidates[best][1]
+    modal = dict(modal, starts={name: c for (name, _), c in zip(candidates, costs)}, chosen=candidates[best][0])
     lo = [coordinates.bounds(n, u)[0] for n, u in zip(free, u0)]
     hi = [coordinates.bounds(n, u)[1] for n, u in zip(free, u0)]
     stages = [((segment_s, shooting_horizon_s), coarse_step_s, max_nfev), ("whole", coarse_step_s, max_nfev),
-              ("whole", max_step_s, _FINE_NFEV)]
+              ("refine", max_step_s, _FINE_NFEV)]
     u = u0.copy()
     nfev = njev = 0
     log = []
+    jac_coarse = None
+    log.append({"segments": "starts", "time_s": time.perf_counter() - t_start})
     for layout, step, budget in stages:
+        t_stage = time.perf_counter()
+        if layout == "refine":
+            # The fine step changes the model by the coarse step's truncation error only: the
+            # coarse Jacobian (sensitivities) serves the last steps (a chord method) and the
+            # covariance (to a relative 1e-3).
+            jac_coarse = prob.jac(u)
+            njev += 1
         prob.set_stage(layout, step, u)
+        jac = prob.jac if jac_coarse is None else (lambda x, j=jac_coarse: j)
+        # The earlier stages only lead into the last one's valley: a looser tolerance there.
+        tol = 1e-8 if layout == "refine" else _STAGE_TOL
         if method == "lm":
-            sol = optimize.least_squares(prob.fun, u, jac=prob.jac, method="lm", x_scale="jac", max_nfev=budget)
+            sol = optimize.least_squares(prob.fun, u, jac=jac, method="lm", x_scale="jac", max_nfev=budget,
+                                         ftol=tol, xtol=min(tol, 1e-10))
         else:
-            sol = optimize.least_squares(prob.fun, u, jac=prob.jac, bounds=(lo, hi), method="trf",
-                                         x_scale="jac", max_nfev=budget)
+            sol = optimize.least_squares(prob.fun, u, jac=jac, bounds=(lo, hi), method="trf",
+                                         x_scale="jac", max_nfev=budget, ftol=tol, xtol=min(tol, 1e-10))
         u = sol.x
         nfev += sol.nfev
-        njev += sol.njev or 0
-        log.append({"segments": "whole" if layout == "whole" else f"{layout[0]:g} s over {layout[1]:g} s",
+        njev += (sol.njev or 0) if jac_coarse is None else 0
+        log.append({"segments": f"{layout[0]:g} s over {layout[1]:g} s" if isinstance(layout, tuple) else layout,
                     "step_s": step, "cost": float(sol.cost), "nfev": int(sol.nfev), "status": int(sol.status),
+                    "time_s": time.perf_counter() - t_stage,
                     "simulated_samples": [seg.n_sim for seg in prob.segments]})
 
     res = prob.fun(u)
-    jac = prob.jac(u)
+    jac = jac_coarse
     row = 0
     rms = []
     for r, d in enumerate(datasets):

@@ -5,7 +5,8 @@
   narrows roll 2's intervals several-fold);
 * no force and only a small decay: the mass scale is free — refused before fitting, or,
   just above the refusal threshold, "not determined" after it (FitError with the result);
-* no force, a decay of 7 % of δ0: the scale only weakly, by the contact nonlinearity;
+* no force, a decay of 7 % of δ0: the scale only weakly, by the contact nonlinearity; the
+  combinations the record fixes are reported and hold the truth;
 * the default free list per signal set.
 """
 
@@ -13,7 +14,7 @@ import warnings
 
 import pytest
 
-from nip_twin.fit import FitError, default_free, fit
+from nip_twin.fit import FitError, coordinates, default_free, fit
 from nip_twin.fit.solver import NO_SCALE
 
 from fit_records import SCALE8, STABLE_MPM, TRUTH, dataset, pair
@@ -66,12 +67,12 @@ def test_no_force_decay_fixes_the_scale_only_weakly():
     assert v.status != "determined"
     assert "without a force signal only ratios of masses" in v.reason
     assert r.verdicts["relaxation_fraction"].status == "determined"
-    # the ratios are determined even though the scale is not
-    ratio = r.values["stiffness1_N_per_m"] / r.values["mass1_kg"]
-    assert ratio == pytest.approx(TRUTH.stiffness1_N_per_m / TRUTH.mass1_kg, rel=0.01)
-    # and reported: the combinations the record fixes, each within ±10 % (95 %)
-    assert r.combinations and all(c["half_width"] <= 0.1 for c in r.combinations)
-    assert all("ln " in c["text"] for c in r.combinations)
+    # the combinations the record fixes are reported, each within ±10 % (95 %), and each
+    # holds the truth within 1.5 of its 95 % half-widths (≈ 3 standard errors)
+    assert len(r.combinations) >= 4 and all(c["half_width"] <= 0.1 for c in r.combinations)
+    for c in r.combinations:
+        true = sum(d * coordinates.to_fit(n, getattr(TRUTH, n)) for n, d in c["coefficients"].items())
+        assert abs(c["value"] - true) <= 1.5 * c["half_width"], c["text"]
 
 
 def test_not_determined_raises_with_the_result():
