@@ -1,12 +1,12 @@
 """The numbers docs/calibration.md section 5 states for the recovery tests, measured:
 
-    python tests/fit/fit_numbers.py
+    python tests/fit/fit_numbers.py [--coverage 100]
 
 The fit of tests/fit/test_fit.py (two 3 s records of far_parameters() at 490 and 480 m/min,
 x1, x2 and the force, from the packaged defaults): largest relative error and largest
 |error| / standard error over the eight parameters, the residual / noise range, and the
-fitted twin's critical thickness and chatter frequency errors at both speeds; the same for
-the plant-bag fit of tests/fit/test_plant_bags.py.
+fitted twin's critical thickness and chatter frequency errors at both speeds; with
+``--coverage N`` the coverage of tests/fit/test_coverage.py over N seeds.
 """
 
 import os
@@ -35,13 +35,30 @@ def report(name, r, truth, speeds, noise):
           f"{sorted({v.status for v in r.verdicts.values()})}")
 
 
+def coverage(n_seeds):
+    import numpy as np
+    from test_coverage import _coverage
+
+    inside, z = _coverage(range(n_seeds))
+    print(f"test_coverage over {n_seeds} seeds: {int(inside.sum())} of {inside.size} intervals hold the truth "
+          f"({100 * inside.mean():.1f} %; per parameter {inside.reshape(-1, 3).sum(axis=0).tolist()}), standardised "
+          f"errors mean {np.mean(z):.3f}, sd {np.std(z):.3f}")
+
+
 def main():
+    import argparse
+
     from fit_records import NOISE, STABLE_MPM, TRUTH, UNSTABLE_MPM, pair
     from nip_twin.fit import fit
     from nip_twin.params import NipParameters
 
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--coverage", type=int, default=0, help="also the coverage over this many seeds")
+    args = ap.parse_args()
     base = NipParameters.default().with_values(nominal_force_N=TRUTH.nominal_force_N)
     report("test_fit", fit(pair(3.0, ("x1", "x2", "force"), seed=0), base), TRUTH, (STABLE_MPM, UNSTABLE_MPM), NOISE)
+    if args.coverage:
+        coverage(args.coverage)
 
 
 if __name__ == "__main__":

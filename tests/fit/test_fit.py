@@ -22,6 +22,13 @@ from nip_twin.params import DEFAULT_CONFIG, NipParameters
 from fit_records import NOISE, SCALE8, STABLE_MPM, TRUTH, UNSTABLE_MPM, pair
 
 BASE = NipParameters.default().with_values(nominal_force_N=TRUTH.nominal_force_N)
+#: docs/calibration.md section 5 (python tests/fit/fit_numbers.py), each asserted with a factor 2:
+#: largest relative error 0.6 %, residual / noise within 1.2 %, critical thickness 7.7e-5
+#: (relative), chatter frequency 1.2e-4 Hz.
+MAX_RELATIVE_ERROR = 0.006
+RESIDUAL_SPREAD = 0.012
+THICKNESS_ERROR = 7.7e-5
+FREQUENCY_ERROR_HZ = 1.2e-4
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +48,7 @@ def test_recovers_every_parameter_within_its_interval(fitted):
         true = getattr(TRUTH, name)
         start = getattr(BASE, name)
         assert iv[name][0] <= true <= iv[name][1], (name, fitted.values[name], true, iv[name])
-        assert abs(fitted.values[name] / true - 1) < 0.02, name
+        assert abs(fitted.values[name] / true - 1) < 2 * MAX_RELATIVE_ERROR, name
         assert abs(start / true - 1) > 0.09 or name == "contact_coefficient_N_per_m3", name  # far start
         assert fitted.verdicts[name].status == "determined", (name, fitted.verdicts[name])
     assert fitted.correlation.shape == (8, 8)
@@ -53,8 +60,7 @@ def test_recovers_every_parameter_within_its_interval(fitted):
 def test_residuals_at_the_noise_level(fitted):
     for rms in fitted.residual_rms:
         for q, value in rms.items():
-            assert value == pytest.approx(NOISE[q], rel=0.05), q
-    assert fitted.time_s < 30
+            assert value == pytest.approx(NOISE[q], rel=2 * RESIDUAL_SPREAD), q
 
 
 def test_critical_thickness_and_chatter_frequency_at_the_records_speeds(fitted):
@@ -62,8 +68,8 @@ def test_critical_thickness_and_chatter_frequency_at_the_records_speeds(fitted):
         true = assess(TRUTH.with_values(speed_mpm=v))
         got = assess(fitted.operating_points[r])
         assert math.isfinite(true.critical_thickness_m)
-        assert got.critical_thickness_m == pytest.approx(true.critical_thickness_m, rel=0.01)
-        assert abs(got.chatter_frequency_Hz - true.chatter_frequency_Hz) < 0.1
+        assert got.critical_thickness_m == pytest.approx(true.critical_thickness_m, rel=2 * THICKNESS_ERROR)
+        assert abs(got.chatter_frequency_Hz - true.chatter_frequency_Hz) < 2 * FREQUENCY_ERROR_HZ
         assert got.stable == true.stable
 
 

@@ -70,5 +70,6 @@ def test_fit_from_plant_bags(recordings):
     for k, v in enumerate((490.0, 480.0)):
         a_true = assess(truth.with_values(speed_mpm=v))
         a_fit = assess(r.operating_points[k])
-        assert a_fit.critical_thickness_m == pytest.approx(a_true.critical_thickness_m, rel=0.01)
-        assert abs(a_fit.chatter_frequency_Hz - a_true.chatter_frequency_Hz) < 0.1
+        # docs/calibration.md section 5: 3.8e-5 and 9.6e-5 Hz measured; asserted with a factor 2.6 / 2
+        assert a_fit.critical_thickness_m == pytest.approx(a_true.critical_thickness_m, rel=1e-4)
+        assert abs(a_fit.chatter_frequency_Hz - a_true.chatter_frequency_Hz) < 2e-4
