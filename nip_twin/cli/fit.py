@@ -63,7 +63,7 @@ def cmd_fit(args) -> int:
     for path, changes in args.path:
         d, n = dataset_from_recording(path, base.with_values(**changes) if changes else base, sel, overrides=changes)
         datasets.append(d)
-        notes.extend(n)
+        notes.extend(x for x in n if x not in notes)      # the same selection note for every recording: once
     with warnings.catch_warnings(record=True) as caught:      # said once, in words, below
         warnings.simplefilter("always")
         result = fit(datasets, base, free=args.free, undetermined=args.undetermined)
