@@ -53,6 +53,7 @@ EXPLAINED_RATIO = 1.5
 _FD_STEP = 1e-6
 _Z_STEP = 1e-3
 _STATE_ITER = 2
+_STATE_ITER_LAST = 6
 _FINE_NFEV = 4
 _STAGE_TOL = 1e-5
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
@@ -90,6 +91,7 @@ class _Problem:
         self.fixed_state = fixed_state
         self.p = len(self.free)
         self.max_step = DEFAULT_DT_S
+        self.state_iter = _STATE_ITER
         self.segments = []
         self._cache = None
 
@@ -128,7 +130,7 @@ class _Problem:
             return r
         if seg.jz is None:
             seg.jz = self._state_columns(seg, p, r)
-        for _ in range(_STATE_ITER):
+        for _ in range(self.state_iter):
             step, *_ = linalg.lstsq(seg.jz, -r)
             z_new = seg.z + step
             r_new = self._res(seg, self._model(seg, p, z_new))
@@ -198,7 +200,11 @@ class _Problem:
         self.max_step = max_step_s
         self._cache = None
         if layout == "refine":
+            # the last stage's states must converge at each evaluation: the fine step moves
+            # them, and half-converged states bias u (c_e first)
+            self.state_iter = _STATE_ITER_LAST
             return
+        self.state_iter = _STATE_ITER
         old = {seg.r: seg for seg in self.segments if seg.a == self.starts[seg.r]}
         segs = []
         for r, d in enumerate(self.ds):

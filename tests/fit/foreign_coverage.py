@@ -33,16 +33,25 @@ def main(argv=None):
     ap.add_argument("--rigs", type=int, default=10)
     ap.add_argument("--first", type=int, default=0)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--records", type=Path, help="a directory of records this script wrote before (reused)")
     args = ap.parse_args(argv)
     from tests.foreign import jitc, rigs
 
     work = Path(tempfile.mkdtemp(prefix="foreign_cov_"))
-    module = jitc.compiled_module(Path(os.environ.get("NIP_TWIN_JITCDDE_CACHE") or work / "jitcdde"))
-    cache = {}
+    records = args.records or work / "records"
+    cache, state = {}, {}
 
     def record(kind="growing", seed=0):
         if (kind, seed) not in cache:
-            cache[(kind, seed)] = rigs.make_record(module, work / "records", kind, seed)
+            path = records / f"{kind}_{seed}"
+            if path.exists():        # written by rigs.make_record before: its path and truth suffice
+                cache[(kind, seed)] = rigs.ForeignRecord(path, rigs.operating_point(seed, kind)[0], kind, seed,
+                                                         {}, {}, dict(rigs.NOISE), 0.0)
+            else:
+                if "module" not in state:
+                    state["module"] = jitc.compiled_module(Path(os.environ.get("NIP_TWIN_JITCDDE_CACHE")
+                                                                or work / "jitcdde"))
+                cache[(kind, seed)] = rigs.make_record(state["module"], records, kind, seed)
         return cache[(kind, seed)]
 
     rows, per = [], {}
