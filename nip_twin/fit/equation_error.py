@@ -18,8 +18,9 @@ recorded mean force gives it more precisely through N0 (eq. (13)).
 
 No simulation and no valley: one linear solve. The regressors carry band-limited noise, so
 the estimates are biased by the noise (errors in variables) — a start, not the result; the
-output-error fit (solver.py) removes the bias. A roll whose fitted mass and stiffness come
-out negative has its displacement recorded with the wrong sign: that is reported
+output-error fit (solver.py) removes the bias. A roll whose equation needs two of its mass,
+damping and stiffness negative (one frequency fixes k − mω² and cω: the damping's sign is
+the robust one) has its displacement recorded with the wrong sign: that is reported
 (:attr:`EquationErrorStart.sign_problems`) and the start falls back to the base for it.
 """
 
@@ -176,18 +177,18 @@ def equation_error_start(datasets, base, free) -> EquationErrorStart:
         mck = {"1": np.array([base.mass1_kg, th[0], th[1]]), "2": th[2:]}
     for i, sig in (("1", "x1"), ("2", "x2")):
         m, c, k = (float(v) for v in mck[i])
-        if m < 0 and k < 0 and with_force:
+        if sum(v < 0 for v in (m, c, k)) >= 2 and with_force:
             out.sign_problems[sig] = (
-                f"the equation of motion of roll {i} needs a negative mass and stiffness ({m:.3g} kg, "
-                f"{k:.3g} N/m) to fit: {sig} appears recorded with the wrong sign (a sensor mounted the other "
-                f"way; select it as TOPIC:-FIELD)")
+                f"the equation of motion of roll {i} needs a negative mass, damping or stiffness (m = {m:.3g} kg, "
+                f"c = {c:.3g} N s/m, k = {k:.3g} N/m) to fit: {sig} appears recorded with the wrong sign (a sensor "
+                f"mounted the other way; select it as TOPIC:-FIELD)")
         elif m > 0 and k > 0:
             out.values[f"mass{i}_kg"] = m
             out.values[f"stiffness{i}_N_per_m"] = k
             if c > 0:
                 out.values[f"damping{i}_Ns_per_m"] = c
         else:
-            out.notes.append(f"roll {i}: the equations gave m = {m:.3g} kg, k = {k:.3g} N/m: not used")
+            out.notes.append(f"roll {i}: the equations gave m = {m:.3g} kg, c = {c:.3g} N s/m, k = {k:.3g} N/m: not used")
     if not with_force:
         out.values.pop("mass1_kg", None)
     if out.sign_problems:

@@ -48,8 +48,9 @@ from .start import modal_start
 __all__ = ["fit", "EXPLAINED_RATIO"]
 
 #: A signal whose residual RMS exceeds this multiple of its measured noise floor is not
-#: explained by the fit (no verdict is then given).
-EXPLAINED_RATIO = 1.5
+#: explained by the fit (no verdict is then given). Explained fits measured 0.99–1.01
+#: (docs/calibration.md section 5); a foreign rig left at 1.10 had 1 of 8 intervals right.
+EXPLAINED_RATIO = 1.05
 _FD_STEP = 1e-6
 _Z_STEP = 1e-3
 _STATE_ITER = 2

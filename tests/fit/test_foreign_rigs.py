@@ -61,8 +61,9 @@ def test_an_x2_recorded_with_the_wrong_sign_is_named(fits):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 58 of 80 (72.5 %, docs/calibration.md section 5): c_e intervals "
-                   "miss the jitcdde truth, and records saturating with contact loss inflate the noise floor")
+@pytest.mark.xfail(strict=True, reason="docs/calibration.md section 5: determined intervals 61 of 64 hold the "
+                   "truth, but rig 20's fit leaves a residual of 1.502x the noise (a record saturated by "
+                   "contact loss)")
 def test_coverage_over_ten_rigs(foreign_record):  # noqa: F811
     fits10 = [fit_rig(foreign_record, s) for s in rig_seeds(10)]
     t = coverage_table(fits10)
