@@ -5,6 +5,7 @@ fit's uncertainty beside it (``<out>.fit.json``) for ``nip-twin chart --fit``.""
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -60,15 +61,30 @@ def cmd_fit(args) -> int:
     sel = selection_from_args(args)
     datasets, notes = [], []
     for path, changes in args.path:
-        d, n = dataset_from_recording(path, base.with_values(**changes) if changes else base, sel)
+        d, n = dataset_from_recording(path, base.with_values(**changes) if changes else base, sel, overrides=changes)
         datasets.append(d)
-        notes.extend(n)
-    result = fit(datasets, base, free=args.free, undetermined=args.undetermined)
+        notes.extend(x for x in n if x not in notes)      # the same selection note for every recording: once
+    with warnings.catch_warnings(record=True) as caught:      # said once, in words, below
+        warnings.simplefilter("always")
+        result = fit(datasets, base, free=args.free, undetermined=args.undetermined)
+        hypothesis = None
+        if args.identical_rolls:
+            from ..fit import compare_identical_rolls
+
+            hypothesis = compare_identical_rolls(result, datasets)
+    for w in caught:
+        text = f"{w.category.__name__}: {w.message}"
+        if text not in notes:
+            notes.append(text)
     out = Path(args.out)
     at = datasets[0].operating_point(base)     # the plant as first recorded: its speed and load
     result.to_parameter_file(out, at=at)
     side = out.with_suffix(".fit.json")
     summary = _fit_json(result, datasets, notes)
+    if hypothesis is not None:
+        summary["identical_rolls"] = {"statistic": hypothesis.statistic, "dof": hypothesis.dof,
+                                      "p_value": hypothesis.p_value, "holds": hypothesis.holds,
+                                      "tied_values": hypothesis.tied.values, "text": hypothesis.text()}
     side.write_text(json.dumps(summary, indent=1, default=float))
     if args.json:
         print(json.dumps(summary, indent=2, default=float))
@@ -85,9 +101,8 @@ def cmd_fit(args) -> int:
         verdict = result.verdicts.get(name)
         print(f"| {name} | {v:.6g} | {se[name]:.3g} | [{iv[name][0]:.6g}, {iv[name][1]:.6g}] | "
               f"{verdict.status if verdict else ''} |")
-    for name, verdict in result.verdicts.items():
-        if verdict.status != "determined":
-            print(f"{name}: {verdict.status}: {verdict.reason}")
+    for c in result.combinations:
+        print(f"determined combination: {c['text']} = {c['value']:.5g} ± {c['half_width']:.2g} (95 %)")
     corr = result.correlation
     strong = [(result.free[i], result.free[j], corr[i, j]) for i in range(len(result.free))
               for j in range(i) if abs(corr[i, j]) > 0.9]
@@ -95,6 +110,8 @@ def cmd_fit(args) -> int:
         print(f"correlated: {a} and {b} ({c:+.3f}): the records fix a combination of them better than each")
     for w in result.warnings:
         print(f"warning: {w}")
+    if hypothesis is not None:
+        print(hypothesis.text())
     print(f"wrote {out} (a parameter file for the simulator, the monitor and the replay) and {side}")
     return 0
 
@@ -111,6 +128,8 @@ def register(sub) -> None:
     sp.add_argument("--free", nargs="+", choices=FITTABLE, metavar="NAME",
                     help="parameters to fit (default: what the given signals determine); one of "
                     + ", ".join(FITTABLE))
+    sp.add_argument("--identical-rolls", action="store_true",
+                    help="also fit one mass, stiffness and damping for both rolls and compare (likelihood ratio)")
     sp.add_argument("--undetermined", choices=("raise", "warn"), default="raise",
                     help="a free parameter the records do not determine: refuse (default) or warn")
     sp.add_argument("--out", type=OutputPath((".yaml", ".yml")), required=True,

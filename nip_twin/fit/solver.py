@@ -1,50 +1,62 @@
-"""Output-error least-squares fit of the twin to records: :func:`fit`.
+"""Output-error least-squares fit of the twin to records: :func:`fit` (docs/calibration.md).
 
 The cost is the sum of squared whitened residuals of every signal of every record,
 
-    C(u, z) = Σ_records Σ_signals Σ_k ((d_k − m_k(u, z_r)) / σ)²,
+    C(u) = Σ_runs min_z Σ_signals Σ_k ((d_k − m_k(u, z)) / σ)²,
 
-m the twin's simulated signal (outputs.py) from the record's initial state z_r at the
-record's operating point, u the free parameters in fit coordinates (coordinates.py), σ each
-signal's white-noise std. Minimised by ``scipy.optimize.least_squares`` (Levenberg–Marquardt, or
-trust-region reflective with the parameters' ranges as bounds) with the Jacobian by forward
-differences:
-all perturbed candidates of a record (one per free parameter and per component of its own
-initial state) run as one :func:`nip_twin.integrator.simulate_ensemble` call.
+m the twin's simulated signal (outputs.py) of a run that starts at a record's sample from
+the state z with the record's own past before it (nip_twin/history.py), at the record's
+operating point; u the free parameters in fit coordinates (coordinates.py); σ each signal's
+measured noise floor (dataset.py). The states z are solved inside (variable projection:
+Gauss–Newton on their four columns per run, the parameter Jacobian with the state columns
+projected out), so ``scipy.optimize.least_squares`` (Levenberg–Marquardt, or trust-region
+reflective with the parameters' ranges as bounds) works on u alone, with the Jacobian by
+forward differences.
 
-Stages (why: docs/calibration.md). A record of a lightly damped oscillation makes the
-output-error cost many-valleyed in the frequencies once the record is long: the fit starts
-from the modal estimate (start.py) on the first ``horizons[0]`` seconds and extends the
-horizon stage by stage, each stage starting where the last ended, on a coarse step
-(``coarse_step_s``) and finally on the fine step (``max_step_s``, the generator's 1e-4 s
-by default) over the whole records. Where a record's simulated response has decayed below
-2 % of the noise for good, its model is taken as the rest value from there on (the residual
-is then the data alone, independent of the parameters); that point is found at the start of
-each stage and half a second is added.
+Why it reaches the global minimum (docs/calibration.md section 2): the start is the best
+(least first-stage cost) of the equation-error start (equation_error.py), the base, and
+each refined by the measured modes (start.py); the first stage is multiple shooting over
+1 s segments of each record's first ``shooting_horizon_s`` (a smooth cost: valleys 1 Hz
+apart); then the whole records on the coarse step, and last on the fine step with the
+coarse Jacobian (a chord method; the fine step changes the model by the coarse step's
+truncation error only). A run whose simulated response has decayed below 2 % of the noise
+for good is simulated only up to there plus 0.5 s; after it the model is the rest value.
+The residual check afterwards (``EXPLAINED_RATIO``) says whether the minimum explains the
+data.
 """
 
 from __future__ import annotations
 
 import math
 import time
-import warnings
 
 import numpy as np
-from scipy import optimize
+from scipy import linalg, optimize
 
+from ..history import history_from_record
 from ..integrator import DEFAULT_DT_S
 from ..params import NipParameters, ParameterError
 from . import coordinates
-from .dataset import DISPLACEMENTS, Dataset, FitError
-from .identifiability import _SCALE, analyse, default_free, structural_problems
-from .outputs import responses, rest_value
-from .result import FitResult
-from .start import estimate_initial_state, modal_start
+from .dataset import Dataset, FitError
+from .equation_error import EquationErrorStart, equation_error_start, start_vector
+from .identifiability import (_SCALE, Verdict, analyse, default_free, determined_combinations, project_out,
+                             structural_problems)
+from .outputs import rest_value, segment_response
+from .result import FitResult, consistent
+from .start import modal_start
 
-__all__ = ["fit", "DEFAULT_HORIZONS_S"]
+__all__ = ["fit", "EXPLAINED_RATIO"]
 
-DEFAULT_HORIZONS_S = (1.0, 4.0)
+#: A signal whose residual RMS exceeds this multiple of its measured noise floor is not
+#: explained by the fit (no verdict is then given). Explained fits measured 0.99–1.01
+#: (docs/calibration.md section 5); a foreign rig left at 1.10 had 1 of 8 intervals right.
+EXPLAINED_RATIO = 1.05
 _FD_STEP = 1e-6
+_Z_STEP = 1e-3
+_STATE_ITER = 2
+_STATE_ITER_LAST = 6
+_FINE_NFEV = 4
+_STAGE_TOL = 1e-5
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
 _TAIL_S = 0.5
 _PENALTY = 1e3
@@ -54,134 +66,177 @@ LARGE_AMPLITUDE = 0.3
 NO_SCALE = 0.02
 
 
-class _Problem:
-    """Residuals and finite-difference Jacobian of the whitened output error."""
+class _Segment:
+    """Samples [a, a + n) of record r, run from the state z with the record's measured past
+    before it (``past``: a callable) or the state held over the past (``past`` "constant")."""
 
-    def __init__(self, datasets, base, free, noise, backend):
+    def __init__(self, r, a, n, past, z, zscale):
+        self.r, self.a, self.n, self.past = r, a, n, past
+        self.z = np.asarray(z, dtype=float).copy()
+        self.zscale = zscale
+        self.n_sim = n
+        self.jz = None          # whitened residual columns of the state (4), last computed
+        self.res = None
+
+
+class _Problem:
+    """Whitened output error over segments, the segment states solved inside (variable
+    projection): the cost of u is min_z of every segment's cost, its Jacobian the parameter
+    columns with the state columns projected out (Kaufman's form)."""
+
+    def __init__(self, datasets, base, free, noise, fixed_state):
         self.ds = list(datasets)
         self.free = tuple(free)
         self.ops = [d.operating_point(base) for d in self.ds]
         self.noise = noise
-        self.backend = backend
+        self.fixed_state = fixed_state
         self.p = len(self.free)
-        self.nz = [4 if d.fit_initial else 0 for d in self.ds]
-        self.offsets = np.concatenate([[0], np.cumsum(self.nz)]).astype(int) + self.p
-        self.zscale = [np.ones(4) for _ in self.ds]
-        self.fixed_z = [np.asarray(d.initial, dtype=float) if d.initial is not None else np.zeros(4)
-                        for d in self.ds]
-        self.n_use = [d.t_s.size for d in self.ds]
-        self.n_sim = list(self.n_use)
         self.max_step = DEFAULT_DT_S
+        self.state_iter = _STATE_ITER
+        self.segments = []
         self._cache = None
-
-    # -------------------------------------------------------------- packing
-    def state(self, x, r):
-        if not self.nz[r]:
-            return self.fixed_z[r]
-        o = self.offsets[r]
-        return x[o:o + 4] * self.zscale[r]
-
-    def pack(self, u, zs):
-        parts = [np.asarray(u, dtype=float)]
-        for r, z in enumerate(zs):
-            if self.nz[r]:
-                parts.append(np.asarray(z, dtype=float) / self.zscale[r])
-        return np.concatenate(parts)
 
     def params(self, r, u):
         return coordinates.apply(self.ops[r], self.free, u)
 
-    # -------------------------------------------------------------- residuals
-    def _residual(self, r, out, k):
-        d = self.ds[r]
-        n, m = self.n_use[r], self.n_sim[r]
+    # -------------------------------------------------------------- one segment
+    def _model(self, seg, p, z):
+        d = self.ds[seg.r]
+        out = segment_response(p, z, seg.past, seg.n_sim, d.sample_period_s, d.quantities, self.max_step)
+        return out
+
+    def _res(self, seg, out):
+        d = self.ds[seg.r]
         parts = []
         for q in d.quantities:
-            model = np.full(n, rest_value(q, self.ops[r]))
-            model[:m] = out[q][k, :m]
-            parts.append((d.signals[q][:n] - model) / self.noise[r][q])
+            model = np.full(seg.n, rest_value(q, self.ops[seg.r]))
+            model[:seg.n_sim] = out[q]
+            parts.append((d.signals[q][seg.a:seg.a + seg.n] - model) / self.noise[seg.r][q])
         return np.concatenate(parts)
 
-    def _run(self, r, plist, zlist):
-        return responses(plist, np.array(zlist), self.n_sim[r], self.ds[r].sample_period_s,
-                         self.ds[r].quantities, self.max_step, self.backend)
+    def _state_columns(self, seg, p, r0):
+        cols = np.empty((r0.size, 4))
+        for k in range(4):
+            h = _Z_STEP * seg.zscale[k]
+            dz = np.zeros(4)
+            dz[k] = h
+            cols[:, k] = (self._res(seg, self._model(seg, p, seg.z + dz)) - r0) / h
+        return cols
 
-    def _size(self, r):
-        return self.n_use[r] * len(self.ds[r].quantities)
+    def _solve_state(self, seg, p):
+        """The segment's state at p by Gauss–Newton on its four columns (a chord method: the
+        columns of the last solve are reused; the response is nearly linear in the state)."""
+        r = self._res(seg, self._model(seg, p, seg.z))
+        if self.fixed_state[seg.r]:
+            return r
+        if seg.jz is None:
+            seg.jz = self._state_columns(seg, p, r)
+        for _ in range(self.state_iter):
+            step, *_ = linalg.lstsq(seg.jz, -r)
+            z_new = seg.z + step
+            r_new = self._res(seg, self._model(seg, p, z_new))
+            if not r_new @ r_new < r @ r:
+                break
+            seg.z, r = z_new, r_new
+            if np.all(np.abs(step) <= 1e-6 * seg.zscale):
+                break
+        return r
 
-    def fun(self, x):
-        u = x[:self.p]
-        parts, outs = [], []
-        for r in range(len(self.ds)):
-            try:
-                p = self.params(r, u)
-            except ParameterError:
-                self._cache = None
-                return np.full(sum(self._size(i) for i in range(len(self.ds))), _PENALTY)
-            out = self._run(r, [p], [self.state(x, r)])
-            outs.append(out)
-            parts.append(self._residual(r, out, 0))
+    # -------------------------------------------------------------- u only
+    def fun(self, u):
+        u = np.asarray(u, dtype=float)
+        try:
+            ps = [self.params(r, u) for r in range(len(self.ds))]
+        except ParameterError:
+            self._cache = None
+            return np.full(self.size, _PENALTY)
+        parts = []
+        for seg in self.segments:
+            seg.res = self._solve_state(seg, ps[seg.r])
+            parts.append(seg.res)
         res = np.concatenate(parts)
-        self._cache = (x.copy(), res)
+        self._cache = (u.copy(), res)
         return res
 
-    def jac(self, x):
-        u = x[:self.p]
-        base = self.fun(x) if self._cache is None or not np.array_equal(self._cache[0], x) else self._cache[1]
-        cols = np.zeros((base.size, x.size), order="F")       # column writes are contiguous
+    @property
+    def size(self):
+        return sum(seg.n * len(self.ds[seg.r].quantities) for seg in self.segments)
+
+    def jac(self, u):
+        """Parameter columns at the solved states, the state columns (computed afresh at u)
+        projected out."""
+        u = np.asarray(u, dtype=float)
+        if self._cache is None or not np.array_equal(self._cache[0], u):
+            self.fun(u)
+        cols = np.zeros((self.size, self.p), order="F")
         row = 0
-        for r in range(len(self.ds)):
-            size = self._size(r)
-            r0 = base[row:row + size]
-            z = self.state(x, r)
-            p0 = self.params(r, u)
-            plist, zlist, steps, which = [], [], [], []
-            for j in range(self.p):
-                h = _FD_STEP
-                try:
-                    pj = self.params(r, u + h * np.eye(self.p)[j])
-                except ParameterError:
-                    h = -h
-                    pj = self.params(r, u + h * np.eye(self.p)[j])
-                plist.append(pj)
-                zlist.append(z)
-                steps.append(h)
-                which.append(j)
-            o = self.offsets[r]
-            for k in range(self.nz[r]):
-                h = _FD_STEP * max(1.0, abs(x[o + k]))
-                dz = np.zeros(4)
-                dz[k] = h * self.zscale[r][k]
-                plist.append(p0)
-                zlist.append(z + dz)
-                steps.append(h)
-                which.append(o + k)
-            if plist:
-                out = self._run(r, plist, zlist)
-                for i, (h, col) in enumerate(zip(steps, which)):
-                    cols[row:row + size, col] = (self._residual(r, out, i) - r0) / h
-            row += size
+        steps = []
+        for j in range(self.p):
+            h = _FD_STEP
+            try:
+                pj = [self.params(r, u + h * np.eye(self.p)[j]) for r in range(len(self.ds))]
+            except ParameterError:
+                h = -h
+                pj = [self.params(r, u + h * np.eye(self.p)[j]) for r in range(len(self.ds))]
+            steps.append((h, pj))
+        for seg in self.segments:
+            r0 = seg.res
+            p0 = self.params(seg.r, u)
+            blk = np.empty((r0.size, self.p))
+            for j, (h, pj) in enumerate(steps):
+                blk[:, j] = (self._res(seg, self._model(seg, pj[seg.r], seg.z)) - r0) / h
+            if not self.fixed_state[seg.r]:
+                # fresh at every Jacobian: the chord solve of the states converges to r ⊥ these
+                # columns, so stale ones would bias the states (and through them u)
+                seg.jz = self._state_columns(seg, p0, r0)
+                blk = project_out(blk, seg.jz)
+            cols[row:row + r0.size] = blk
+            row += r0.size
         return cols
 
     # -------------------------------------------------------------- stages
-    def set_stage(self, horizon_s, max_step_s, x):
+    def set_stage(self, layout, max_step_s, u):
+        """layout: "whole" (one segment per record) or (segment_s, horizon_s); "refine": the
+        segments kept (states, state columns, simulated lengths), only the step changed."""
         self.max_step = max_step_s
-        self.n_use = [d.t_s.size if horizon_s is None else min(d.t_s.size, int(round(horizon_s / d.sample_period_s)) + 1)
-                      for d in self.ds]
-        self.n_sim = list(self.n_use)
         self._cache = None
-        u = x[:self.p]
+        if layout == "refine":
+            # the last stage's states must converge at each evaluation: the fine step moves
+            # them, and half-converged states bias u (c_e first)
+            self.state_iter = _STATE_ITER_LAST
+            return
+        self.state_iter = _STATE_ITER
+        old = {seg.r: seg for seg in self.segments if seg.a == self.starts[seg.r]}
+        segs = []
         for r, d in enumerate(self.ds):
-            try:
-                out = self._run(r, [self.params(r, u)], [self.state(x, r)])
-            except ParameterError:
-                continue
-            live = np.zeros(self.n_use[r], dtype=bool)
+            a0, size = self.starts[r], d.t_s.size
+            if layout == "whole":
+                bounds = [(a0, size - a0)]
+            else:
+                length = max(16, int(round(layout[0] / d.sample_period_s)))
+                end = min(size, a0 + int(round(layout[1] / d.sample_period_s)))
+                bounds = [(a, min(length, end - a)) for a in range(a0, end, length) if end - a >= length // 2]
+            for a, n in bounds:
+                past, z = self.pasts[r].at(a)
+                if r in old and a == a0:
+                    z = old[r].z
+                segs.append(_Segment(r, a, n, past, z, self.zscale[r]))
+        self.segments = segs
+        try:
+            ps = [self.params(r, u) for r in range(len(self.ds))]
+        except ParameterError:
+            return
+        for seg in self.segments:
+            self._solve_state(seg, ps[seg.r])
+            out = self._model(seg, ps[seg.r], seg.z)
+            d = self.ds[seg.r]
+            live = np.zeros(seg.n, dtype=bool)
             for q in d.quantities:
-                live |= np.abs(out[q][0] - rest_value(q, self.ops[r])) > _DECAYED * self.noise[r][q]
+                live |= np.abs(out[q] - rest_value(q, self.ops[seg.r])) > _DECAYED * self.noise[seg.r][q]
             idx = np.flatnonzero(live)
             last = idx[-1] if idx.size else 0
-            self.n_sim[r] = int(min(self.n_use[r], last + 1 + round(_TAIL_S / d.sample_period_s)))
+            seg.n_sim = int(min(seg.n, last + 1 + round(_TAIL_S / d.sample_period_s)))
+            seg.jz = None
 
 
 def _max_y_over_delta0(datasets, ops) -> float:
@@ -203,11 +258,11 @@ def _max_y_over_delta0(datasets, ops) -> float:
 
 
 def _check_free(datasets, base, free, signals):
-    unknown = [n for n in free if n not in coordinates.FITTABLE]
+    unknown = [n for n in free if any(m not in coordinates.FITTABLE for m in coordinates.members(n))]
     if unknown:
         raise FitError(f"cannot free {', '.join(repr(n) for n in unknown)}: fittable parameters are "
                        f"{', '.join(coordinates.FITTABLE)}")
-    if len(set(free)) != len(free):
+    if len({m for n in free for m in coordinates.members(n)}) != sum(len(coordinates.members(n)) for n in free):
         raise FitError(f"free = {list(free)!r} names a parameter twice")
     problems = structural_problems(free, base, signals)
     if problems:
@@ -227,24 +282,62 @@ def _check_free(datasets, base, free, signals):
                 "(leave it out of free) or add the force signal")
 
 
-def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS_S, max_step_s: float = DEFAULT_DT_S,
-        coarse_step_s: float = 4e-4, undetermined: str = "raise", modal_window_s: float = 1.0,
-        max_nfev: int = 40, method: str = "lm", backend: str = "auto") -> FitResult:
+_HISTORY_SIGNALS = {"x1": "x1", "x2": "x2", "y": "y", "force": "force_N", "a1": "accel1", "a2": "accel2"}
+
+
+class _RecordPast:
+    """A record's own past as the model's history at any sample (nip_twin.history: the one
+    home of that), or, where the record cannot give it (``reason``), the state held over the
+    past revolution from sample 0 (the generator's start; then an assumption)."""
+
+    def __init__(self, d, op):
+        self.d, self.op = d, op
+        self.signals = {_HISTORY_SIGNALS[q]: x for q, x in d.signals.items() if q in _HISTORY_SIGNALS}
+        self.reason = None
+        self.assumed = []
+        if d.initial is not None:
+            self.reason = "its initial state is given (held over the past revolution)"
+            self.first = 0
+            return
+        try:
+            h = history_from_record(d.t_s, op, refine_s=0.0, **self.signals)
+        except ValueError as exc:
+            self.reason = str(exc)
+            self.first = 0
+            return
+        self.first = h.start_index
+        self.assumed = list(h.assumed)
+        self._cache = {self.first: h}
+
+    def at(self, a: int):
+        """(past for NipIntegrator, state guess (x1, v1, x2, v2)) for a run from sample a."""
+        if self.reason is not None:
+            z = np.asarray(self.d.initial, dtype=float) if self.d.initial is not None else np.zeros(4)
+            return "constant", z
+        h = self._cache.get(a)
+        if h is None:
+            h = history_from_record(self.d.t_s, self.op, start_s=float(self.d.t_s[a]), refine_s=0.0, **self.signals)
+            self._cache[a] = h
+        return h.past, np.asarray(h.initial, dtype=float)
+
+
+def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, shooting_horizon_s: float = 2.0,
+        max_step_s: float = DEFAULT_DT_S, coarse_step_s: float = 4e-4, undetermined: str = "raise",
+        modal_window_s: float = 1.0, max_nfev: int = 40, method: str = "lm", start=None) -> FitResult:
     """Estimate the ``free`` parameters (parameter-file names) from records.
 
     datasets: :class:`Dataset` s (each at its own operating point); base: the parameters
     held fixed and the start of the free ones (a plant's data sheet, or the defaults);
     free: names from :data:`coordinates.FITTABLE` (None: :func:`default_free` of the
-    signals). horizons_s: the stages' horizons [s] (None: the whole record; module
-    docstring); max_step_s: the model step of the last stage (at most this, a divisor of
-    the sample period); coarse_step_s: that of the earlier stages. undetermined: "raise"
-    (default: a :class:`FitError` naming each parameter the records do not determine and
-    why, with the result as its ``result`` attribute), or "warn". Weakly determined
-    parameters give a warning either way. method: "lm" (default; Levenberg–Marquardt,
-    MINPACK through ``least_squares``: a QR of the Jacobian per iteration) or "trf"
-    (trust-region reflective with the parameters' ranges as bounds: an SVD per iteration,
-    about 15 % slower on the benchmark); max_nfev: residual evaluations per stage;
-    backend: of :func:`simulate_ensemble`.
+    signals). segment_s, shooting_horizon_s: the first stage's segments [s] over the first
+    horizon of each record (module docstring); max_step_s: the model step of the last stage
+    (at most this, a divisor of the sample period); coarse_step_s: that of the earlier
+    stages. undetermined: "raise" (default: a :class:`FitError` naming each parameter the
+    records do not determine and why, with the result as its ``result`` attribute), or
+    "warn". Weakly determined parameters are noted in ``result.warnings`` either way (no
+    Python warning is issued). method: "lm" (default; Levenberg–Marquardt) or "trf" (with the
+    parameters' ranges as bounds); max_nfev: residual evaluations per stage; start: name ->
+    start value [SI] of every free parameter (None: the equation-error and modal starts).
     """
     t_start = time.perf_counter()
     datasets = list(datasets)
@@ -255,83 +348,133 @@ def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS
     if undetermined not in ("raise", "warn"):
         raise FitError(f"undetermined = {undetermined!r} must be 'raise' or 'warn'")
     signals = sorted({q for d in datasets for q in d.quantities})
+    ops = [d.operating_point(base) for d in datasets]
     if free is None:
-        large = _max_y_over_delta0(datasets, [d.operating_point(base) for d in datasets]) >= LARGE_AMPLITUDE
+        large = _max_y_over_delta0(datasets, ops) >= LARGE_AMPLITUDE
         free = default_free(signals, base.contact_law, large)
     free = list(free)
     _check_free(datasets, base, free, signals)
     noise = [{q: d.noise_estimate(q) for q in d.quantities} for d in datasets]
-    noise_given = [set(d.noise) for d in datasets]
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting_horizon_s,
+                    max_step_s, coarse_step_s, undetermined, modal_window_s, max_nfev, method, start)
 
-    u0, modal = modal_start(datasets, base, free, window_s=modal_window_s)
-    prob = _Problem(datasets, base, free, noise, backend)
-    zs = []
+
+def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting_horizon_s, max_step_s,
+         coarse_step_s, undetermined, modal_window_s, max_nfev, method, start):
+    if start is None:
+        ee = equation_error_start(datasets, base, free)
+        u_base = np.array([coordinates.to_fit(n, getattr(base, n)) for n in free])
+        u_ee = start_vector(base, free, ee)
+        candidates = [("equation error", u_ee), ("base", u_base)]
+        u_m, modal = modal_start(datasets, coordinates.apply(base, free, u_ee), free, window_s=modal_window_s)
+        candidates.append(("equation error, then modes", u_m))
+        if not np.array_equal(u_ee, u_base):
+            candidates.append(("base, then modes",
+                               modal_start(datasets, base, free, window_s=modal_window_s)[0]))
+    else:
+        ee, modal = EquationErrorStart(notes=["start given"]), {"modes": [], "cost": float("nan")}
+        candidates = [("given", np.array([coordinates.to_fit(n, start[n]) for n in free]))]
+    prob = _Problem(datasets, base, free, noise, [not d.fit_initial for d in datasets])
+    prob.pasts = [_RecordPast(d, op) for d, op in zip(datasets, ops)]
+    prob.starts = [p.first for p in prob.pasts]
+    prob.zscale = []
     for r, d in enumerate(datasets):
-        if d.initial is not None:
-            z = np.asarray(d.initial, dtype=float)
-        else:
-            z = estimate_initial_state(d, prob.params(r, u0), noise[r], max_step_s=coarse_step_s)
-        omega = 2 * math.pi * prob.params(r, u0).nip_mode_frequency_Hz
-        a = max(abs(z[0]), abs(z[2]), abs(z[1]) / omega, abs(z[3]) / omega, 1e-9)
-        prob.zscale[r] = np.array([a, a * omega, a, a * omega])
-        zs.append(z)
-    x = prob.pack(u0, zs)
-    lo = [coordinates.bounds(n, u)[0] for n, u in zip(free, u0)] + [-np.inf] * (x.size - len(free))
-    hi = [coordinates.bounds(n, u)[1] for n, u in zip(free, u0)] + [np.inf] * (x.size - len(free))
-    stages = [(h, coarse_step_s) for h in horizons_s] + [(None, max_step_s)]
+        disp = [d.signals[q] for q in ("x1", "x2", "y") if q in d.signals]
+        amp = max([float(np.std(x)) for x in disp] + [1e-9])
+        omega = 2 * math.pi * ops[r].nip_mode_frequency_Hz
+        prob.zscale.append(np.array([amp, amp * omega, amp, amp * omega]))
+    # Several starts: the one with the least cost over the first stage's segments wins.
+    first = ((segment_s, shooting_horizon_s), coarse_step_s)
+    costs = []
+    for name, uc in candidates:
+        prob.set_stage(first[0], first[1], uc)
+        rc = prob.fun(uc)
+        costs.append(float(0.5 * rc @ rc))
+    best = int(np.argmin(costs))
+    u0 = candidates[best][1]
+    modal = dict(modal, starts={name: c for (name, _), c in zip(candidates, costs)}, chosen=candidates[best][0])
+    lo = [coordinates.bounds(n, u)[0] for n, u in zip(free, u0)]
+    hi = [coordinates.bounds(n, u)[1] for n, u in zip(free, u0)]
+    stages = [((segment_s, shooting_horizon_s), coarse_step_s, max_nfev), ("whole", coarse_step_s, max_nfev),
+              ("refine", max_step_s, _FINE_NFEV)]
+    u = u0.copy()
     nfev = njev = 0
     log = []
-    for horizon, step in stages:
-        prob.set_stage(horizon, step, x)
+    jac_coarse = None
+    log.append({"segments": "starts", "time_s": time.perf_counter() - t_start})
+    for layout, step, budget in stages:
+        t_stage = time.perf_counter()
+        if layout == "refine":
+            # The fine step changes the model by the coarse step's truncation error only: the
+            # coarse Jacobian (sensitivities) serves the last steps (a chord method) and the
+            # covariance (to a relative 1e-3).
+            jac_coarse = prob.jac(u)
+            njev += 1
+        prob.set_stage(layout, step, u)
+        jac = prob.jac if jac_coarse is None else (lambda x, j=jac_coarse: j)
+        # The earlier stages only lead into the last one's valley: a looser tolerance there.
+        tol = 1e-8 if layout == "refine" else _STAGE_TOL
         if method == "lm":
-            sol = optimize.least_squares(prob.fun, x, jac=prob.jac, method="lm", x_scale="jac", max_nfev=max_nfev)
+            sol = optimize.least_squares(prob.fun, u, jac=jac, method="lm", x_scale="jac", max_nfev=budget,
+                                         ftol=tol, xtol=min(tol, 1e-10))
         else:
-            sol = optimize.least_squares(prob.fun, x, jac=prob.jac, bounds=(lo, hi), method="trf",
-                                         x_scale="jac", max_nfev=max_nfev)
-        x = sol.x
+            sol = optimize.least_squares(prob.fun, u, jac=jac, bounds=(lo, hi), method="trf",
+                                         x_scale="jac", max_nfev=budget, ftol=tol, xtol=min(tol, 1e-10))
+        u = sol.x
         nfev += sol.nfev
-        njev += sol.njev or 0
-        log.append({"horizon_s": horizon, "step_s": step, "cost": float(sol.cost), "nfev": int(sol.nfev),
-                    "status": int(sol.status), "simulated_samples": list(prob.n_sim)})
+        njev += (sol.njev or 0) if jac_coarse is None else 0
+        log.append({"segments": f"{layout[0]:g} s over {layout[1]:g} s" if isinstance(layout, tuple) else layout,
+                    "step_s": step, "cost": float(sol.cost), "nfev": int(sol.nfev), "status": int(sol.status),
+                    "time_s": time.perf_counter() - t_stage,
+                    "simulated_samples": [seg.n_sim for seg in prob.segments]})
 
-    res = prob.fun(x)
-    jac = prob.jac(x)
-    # Noise levels not given: from the residuals, and the whitening rescaled accordingly.
+    res = prob.fun(u)
+    jac = jac_coarse
     row = 0
     rms = []
     for r, d in enumerate(datasets):
+        seg = next(s for s in prob.segments if s.r == r)
         per = {}
-        n = prob.n_use[r]
         for q in d.quantities:
-            seg = slice(row, row + n)
-            s_rel = float(np.sqrt(np.mean(res[seg] ** 2)))
-            per[q] = s_rel * noise[r][q]
-            if q not in noise_given[r]:
-                res[seg] /= s_rel
-                jac[seg] /= s_rel
-                noise[r][q] = per[q]
-            row += n
+            per[q] = float(np.sqrt(np.mean(res[row:row + seg.n] ** 2))) * noise[r][q]
+            row += seg.n
         rms.append(per)
-    jz = jac[:, prob.p:]
-    jp = jac[:, :prob.p]
-    ops = [d.operating_point(base) for d in datasets]
-    cov, sv, vecs, verdicts = analyse(jp, jz, free, signals, _max_y_over_delta0(datasets, ops))
-    u = x[:prob.p]
+    cov, sv, vecs, verdicts = analyse(jac, np.zeros((jac.shape[0], 0)), free, signals,
+                                      _max_y_over_delta0(datasets, ops))
     fitted = coordinates.apply(base, free, u)
+    unexplained = [(d.name or f"record {r}", q, rms[r][q], noise[r][q]) for r, d in enumerate(datasets)
+                   for q in d.quantities if rms[r][q] > EXPLAINED_RATIO * noise[r][q]]
     result = FitResult(
-        free=tuple(free), u=u.copy(), covariance=cov, base=base, params=fitted,
-        operating_points=[prob.params(r, u) for r in range(len(datasets))],
-        initial_states=[prob.state(x, r).copy() for r in range(len(datasets))],
+        free=tuple(free), u=u.copy(), covariance=cov, base=base, params=consistent(fitted),
+        operating_points=[consistent(prob.params(r, u)) for r in range(len(datasets))],
+        initial_states=[next(s for s in prob.segments if s.r == r).z.copy() for r in range(len(datasets))],
+        start_samples=list(prob.starts),
         residual_rms=rms, noise=noise, singular_values=sv, singular_vectors=vecs, verdicts=verdicts,
         cost=float(0.5 * res @ res), n_residuals=int(res.size), nfev=nfev, njev=njev,
         time_s=time.perf_counter() - t_start, stages=log, modal_start=modal, start_u=u0.copy(),
-        warnings=[])
+        equation_error=ee, unexplained=unexplained, warnings=[],
+        combinations=determined_combinations(sv, vecs, free, u) if any(
+            v.status != "determined" for v in verdicts.values()) else [])
+    for sig, text in ee.sign_problems.items():
+        result.warnings.append(text)
+    for d, pr in zip(datasets, prob.pasts):
+        if pr.reason is not None and d.initial is None:
+            result.warnings.append(f"{d.name or 'a record'}: its own past cannot be the model's history ({pr.reason}): "
+                                   "the fit assumes it starts from a state held over the past revolution")
+    if unexplained:
+        result.warnings.append(
+            "the fit does not explain the data, so no parameter verdict is given: " + "; ".join(
+                f"{name}: {q} residual RMS {v:.3g} is {v / s:.3g}× its measured noise floor {s:.3g} (out-of-band)"
+                for name, q, v, s in unexplained))
+        result.verdicts = {n: Verdict("no verdict", v.half_width, "the fit does not explain the data")
+                           for n, v in verdicts.items()}
+        return result
     bad = {n: v for n, v in verdicts.items() if v.status == "not determined"}
     weak = {n: v for n, v in verdicts.items() if v.status == "weakly determined"}
     for n, v in weak.items():
-        msg = f"'{n}' is only weakly determined (95 % half-width {v.half_width:.2g} in ln): {v.reason}"
-        result.warnings.append(msg)
-        warnings.warn(msg, stacklevel=2)
+        result.warnings.append(f"'{n}' is only weakly determined (95 % half-width {v.half_width:.2g} in ln): "
+                               f"{v.reason}")
     if bad:
         msg = "not determined by the records: " + "; ".join(
             f"'{n}' (95 % half-width {v.half_width:.2g} in ln): {v.reason}" for n, v in bad.items())
@@ -340,5 +483,4 @@ def fit(datasets, base: NipParameters, free=None, *, horizons_s=DEFAULT_HORIZONS
             err.result = result
             raise err
         result.warnings.append(msg)
-        warnings.warn(msg, stacklevel=2)
     return result
