@@ -147,4 +147,4 @@ def test_cli_bad_selection_is_one_line_exit_2(rig, capsys):
     assert "wrench.force.x" in err and "wrench.force.z" in err
     rc = cli.main(["replay", str(rig[0]), "--speed", "/plant/nip/speed:data"])
     out, err = capsys.readouterr()
-    assert rc == 2 and "needs a signal" in err
+    assert rc == 2 and "--speed" in err and "without a signal" in err
