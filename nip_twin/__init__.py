@@ -1,6 +1,6 @@
 """nip_twin: digital twin and vibration monitor of a soft calender nip (Yuan & Järvenpää 2009).
 
-The numerical core (params, contact, model, integrator, analysis, estimators) imports no ROS
+The numerical core (params, model, integrator, history, analysis, estimators, prediction, replay, fit) imports no ROS
 module; the ROS 2 nodes live in :mod:`nip_twin.nodes`.
 """
 
