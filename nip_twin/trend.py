@@ -33,6 +33,7 @@ from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
+from .atomic import save_figure
 from .params import NipParameters
 from .web_marks import for_params as marks_for, json_safe as _json_safe
 
@@ -294,5 +295,5 @@ def plot_trend(points: Sequence[TrendPoint], fcs: Sequence[Forecast], path) -> N
     ax[2].set_ylabel("mark spacing [mm]")
     ax[2].set_xlabel(f"days since {_date(t0)}")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)      # whole or not at all (nip_twin/atomic.py)
     plt.close(fig)

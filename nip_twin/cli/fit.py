@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic import output_files
 from .args import InputPath, OutputPath, add_json_flag, add_parameter_flags, load_parameters
 from .recordings import add_selection_flags, selection_from_args
 
@@ -78,14 +79,15 @@ def cmd_fit(args) -> int:
             notes.append(text)
     out = Path(args.out)
     at = datasets[0].operating_point(base)     # the plant as first recorded: its speed and load
-    result.to_parameter_file(out, at=at)
     side = out.with_suffix(".fit.json")
     summary = _fit_json(result, datasets, notes)
     if hypothesis is not None:
         summary["identical_rolls"] = {"statistic": hypothesis.statistic, "dof": hypothesis.dof,
                                       "p_value": hypothesis.p_value, "holds": hypothesis.holds,
                                       "tied_values": hypothesis.tied.values, "text": hypothesis.text()}
-    side.write_text(json.dumps(summary, indent=1, default=float))
+    with output_files(out, side) as (tmp_yaml, tmp_json):     # both whole, or neither (nip_twin/atomic.py)
+        result.to_parameter_file(tmp_yaml, at=at)
+        tmp_json.write_text(json.dumps(summary, indent=1, default=float))
     if args.json:
         print(json.dumps(summary, indent=2, default=float))
         return 0

@@ -8,6 +8,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..atomic import save_figure
 from ..params import NipParameters
 from .report import SIGNAL_NAMES, ReplayReport
 
@@ -52,7 +53,7 @@ def plot_replay(report: ReplayReport, traces: dict, path) -> None:
     ax[2].set_xlabel("t from the first sample (s)")
     ax[2].legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)      # whole or not at all (nip_twin/atomic.py)
     plt.close(fig)
 
 
