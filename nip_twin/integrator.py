@@ -54,6 +54,7 @@ else:  # pragma: no cover
     _jit_parallel = jit
 
 __all__ = ["DEFAULT_DT_S", "Samples", "NipIntegrator", "simulate", "simulate_sampled", "sample_step",
+           "advance_with_changes", "concatenate_samples",
            "simulate_ensemble", "ENSEMBLE_BACKENDS"]
 
 #: Default step [s]: 1/10 000 s gives ≈ 120 steps per period at the ≈ 82 Hz nip mode
@@ -405,19 +406,34 @@ def simulate_sampled(params: NipParameters, sample_rate_Hz: float, n_samples: in
     which is then skipped."""
     dt, every = sample_step(1.0 / sample_rate_Hz, max_step_s)
     integ = NipIntegrator(params, dt_s=dt, initial=initial, record_every=every)
-    parts, done, notes = [integ.current_sample()], 1, []
+    parts, notes = advance_with_changes(integ, sample_rate_Hz, n_samples, changes, done=1)
+    return concatenate_samples(parts), integ.params, notes
+
+
+def advance_with_changes(integ: NipIntegrator, sample_rate_Hz: float, n_samples: int, changes=(),
+                         done: int = 0, t0_s: float = 0.0) -> tuple[list[Samples], list[str]]:
+    """Advance ``integ`` (its ``record_every`` steps a sample) from sample ``done`` to sample
+    ``n_samples``, switching parameters at sample indices: ``changes`` = ``[(k, NipParameters)]``
+    in any order, each applied from sample k on (clipped to [done, n_samples]). Returns the
+    recorded parts (``done == 1``: the current sample first, as sample 0) and a note per change
+    that could not be applied (its time ``t0_s + k / sample_rate_Hz``), which is then skipped."""
+    parts, notes = ([integ.current_sample()] if done == 1 else []), []
     for k, q in sorted(changes, key=lambda c: c[0]) + [(n_samples, None)]:
         k = min(max(int(k), done), n_samples)
         if k > done:
-            parts.append(integ.advance_steps((k - done) * every))
+            parts.append(integ.advance_steps((k - done) * integ.record_every))
             done = k
         if q is not None:
             try:
                 integ.set_parameters(q)
             except ValueError as exc:
-                notes.append(f"operating point at t = {k / sample_rate_Hz:.3f} s not applied: {exc}")
-    samples = Samples(*(np.concatenate([getattr(p, f) for p in parts]) for f in Samples.__dataclass_fields__))
-    return samples, integ.params, notes
+                notes.append(f"operating point at t = {t0_s + k / sample_rate_Hz:.3f} s not applied: {exc}")
+    return parts, notes
+
+
+def concatenate_samples(parts: list[Samples]) -> Samples:
+    """One :class:`Samples` of consecutive parts."""
+    return Samples(*(np.concatenate([getattr(p, f) for p in parts]) for f in Samples.__dataclass_fields__))
 
 
 @jit

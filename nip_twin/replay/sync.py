@@ -191,22 +191,9 @@ def free_run(hist, params, sample_rate_Hz: float, n_samples: int, changes=()):
     as :func:`nip_twin.integrator.simulate_sampled`). Returns (samples on the record's times
     ``hist.start_s + (i + 1)/fs``, notes of changes not applied)."""
     from ..history import twin_from_history
-    from ..integrator import Samples
+    from ..integrator import advance_with_changes, concatenate_samples
 
     integ = twin_from_history(hist, params, sample_rate_Hz)
-    every = integ.record_every
-    parts, done, notes = [], 0, []
-    for k, q in sorted(((k - hist.start_index, q) for k, q in changes), key=lambda c: c[0]) + [(n_samples, None)]:
-        k = min(max(int(k), done), n_samples)
-        if k > done:
-            parts.append(integ.advance_steps((k - done) * every))
-            done = k
-        if q is not None:
-            try:
-                integ.set_parameters(q)
-            except ValueError as exc:
-                notes.append(f"operating point at t = {hist.start_s + k / sample_rate_Hz:.3f} s not applied: {exc}")
-    if not parts:
-        return None, notes
-    out = Samples(*(np.concatenate([getattr(p, f) for p in parts]) for f in Samples.__dataclass_fields__))
-    return out, notes
+    parts, notes = advance_with_changes(integ, sample_rate_Hz, n_samples,
+                                        [(k - hist.start_index, q) for k, q in changes], t0_s=hist.start_s)
+    return (concatenate_samples(parts) if parts else None), notes
