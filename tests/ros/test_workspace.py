@@ -119,45 +119,4 @@ def test_each_node_module_imports_first_in_a_fresh_interpreter(module):
     assert out.returncode == 0, out.stderr[-3000:]
 
 
-def _imports_of(path: str, module: str) -> set:
-    """The nip_twin.nodes modules ``module`` imports anywhere (function-level imports too)."""
-    import ast
-
-    package = module.rsplit(".", 1)[0]
-    with open(path) as f:
-        tree = ast.parse(f.read(), path)
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join(parts + ([base] if base else []))
-            names.add(base)
-            names |= {f"{base}.{a.name}" for a in node.names}   # from package import module
-    return {n for n in names if n.startswith("nip_twin.nodes.")}
-
-
-def test_no_import_cycle_in_the_nodes_package():
-    folder = os.path.join(REPO_ROOT, "nip_twin", "nodes")
-    modules = {f"nip_twin.nodes.{f[:-3]}": os.path.join(folder, f) for f in os.listdir(folder)
-               if f.endswith(".py") and f != "__init__.py"}
-    assert set(NODE_MODULES) <= set(modules)
-    graph = {m: _imports_of(p, m) & set(modules) for m, p in modules.items()}
-    assert "nip_twin.nodes._descriptors" in graph["nip_twin.nodes.monitor"]    # the scan sees imports
-
-    def cycle_from(start):
-        stack = [(start, [start])]
-        while stack:
-            node, path = stack.pop()
-            for nxt in graph[node]:
-                if nxt == start:
-                    return path + [start]
-                if nxt not in path:
-                    stack.append((nxt, path + [nxt]))
-        return None
-
-    cycles = [c for c in map(cycle_from, sorted(graph)) if c]
-    assert not cycles, "import cycles: " + "; ".join(" -> ".join(c) for c in cycles)
+# The import-cycle scan of the whole package (nodes included) is tests/test_import_cycles.py.
