@@ -1,8 +1,11 @@
 """The documents point at things that exist.
 
-- Every relative link (and its #anchor) in README.md and docs/*.md resolves.
+- Every relative link (and its #anchor) in README.md and docs/*.md resolves to a tracked file.
 - Every repository path they cite (``nip_twin/model.py``, ``tests/test_x.py::test_y``,
-  ``config/*.yaml``, an interface ``nip_twin_msgs/msg/NipState``) exists.
+  ``config/*.yaml``, an interface ``nip_twin_msgs/msg/NipState``) is tracked by git.
+  What a path may start with and what exists both come from ``git ls-files``, never from
+  the disk: ``runs/`` made by ``./dev demo``, build outputs and other leftovers neither
+  make a cited path citable nor make one exist.
 - No tracked file cites the derivation notes a clone does not have (the model is
   docs/model.md) or a directory outside the repository.
 - docs/model.md numbers its equations (1)..(N) once each, and every "docs/model.md eq. (k)"
@@ -10,9 +13,11 @@
   parameter of ``nip_twin.params.SPECS``.
 """
 
+import fnmatch
+import functools
 import re
 import subprocess
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import pytest
 
@@ -24,20 +29,49 @@ MODEL_DOC = REPO / "docs" / "model.md"
 FORBIDDEN = ("MODEL" + ".md", ".." + "/shared")
 
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
-TOP_DIRS = sorted(p.name for p in REPO.iterdir()
-                  if p.is_dir() and not p.name.startswith(".") and p.name not in ("build", "install", "log"))
-CITED_PATH = re.compile(r"(?<![\w./-])((?:%s)/[\w./*-]*[\w*])" % "|".join(map(re.escape, TOP_DIRS)))
 _SEP = r"\s*(?:,|-|–|and)\s*"
 MODEL_CITE = re.compile(r"model\.md(?:\]\([^)]*\))?\s+(?:(eqs?\.)\s+(\(\d+\)(?:%s\(\d+\))*)|(sections?)\s+(\d+(?:%s\d+)*))"
                         % (_SEP, _SEP))
 
 
-def _tracked_files() -> list[Path]:
+@functools.cache
+def _tracked_names() -> tuple[str, ...]:
+    """The repository's files as git tracks them (paths relative to REPO, '/'-separated)."""
     try:
         out = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
+        return ()
+    return tuple(name for name in out.decode().split("\0") if name)
+
+
+def _tracked_files() -> list[Path]:
+    names = _tracked_names()
+    if not names:
         pytest.skip("not a git checkout")
-    return [REPO / name for name in out.decode().split("\0") if name]
+    return [REPO / name for name in names]
+
+
+@functools.cache
+def _tracked_dirs() -> frozenset[str]:
+    return frozenset(str(d) for n in _tracked_names() for d in PurePosixPath(n).parents if str(d) != ".")
+
+
+def _is_tracked(rel: str) -> bool:
+    """A tracked file or a directory holding one (rel: relative to REPO, no '..' left)."""
+    rel = rel.rstrip("/")
+    return rel in _tracked_names() or rel in _tracked_dirs()
+
+
+def _cited_path_pattern(top_dirs) -> re.Pattern:
+    return re.compile(r"(?<![\w./-])((?:%s)/[\w./*-]*[\w*])" % "|".join(map(re.escape, sorted(top_dirs))))
+
+
+@functools.cache
+def _cited_path() -> re.Pattern:
+    """A path in prose that starts with a tracked top-level directory (not a dot one)."""
+    _tracked_files()   # skips outside a git checkout
+    tops = {n.split("/", 1)[0] for n in _tracked_dirs() if "/" not in n and not n.startswith(".")}
+    return _cited_path_pattern(tops)
 
 
 def _slug(heading: str) -> str:
@@ -63,17 +97,18 @@ def _anchors(md: Path) -> set[str]:
 
 
 def _exists(cited: str) -> bool:
+    """Whether git tracks the cited path (a file, a directory, a glob, or a ROS interface)."""
     if "*" in cited:
-        return any(REPO.glob(cited))
-    if (REPO / cited).exists():
+        return any(fnmatch.fnmatchcase(n, cited) for n in _tracked_names())
+    if _is_tracked(cited):
         return True
     # A ROS interface name: nip_twin_msgs/msg/NipState or nip_twin_msgs/NipState.
     parts = cited.split("/")
     if parts[0] == "nip_twin_msgs":
         if len(parts) == 3:
-            return (REPO / f"{cited}.{parts[1]}").is_file()
+            return _is_tracked(f"{cited}.{parts[1]}")
         if len(parts) == 2:
-            return any((REPO / "nip_twin_msgs" / kind / f"{parts[1]}.{kind}").is_file() for kind in ("msg", "srv"))
+            return any(_is_tracked(f"nip_twin_msgs/{kind}/{parts[1]}.{kind}") for kind in ("msg", "srv"))
     return False
 
 
@@ -85,8 +120,8 @@ def test_relative_links_resolve(doc):
             continue
         path, _, anchor = target.partition("#")
         dest = (doc.parent / path).resolve() if path else doc
-        if not dest.exists():
-            bad.append(f"{target}: no such file")
+        if not dest.is_relative_to(REPO) or not (dest == REPO or _is_tracked(dest.relative_to(REPO).as_posix())):
+            bad.append(f"{target}: no such tracked file")
         elif anchor and dest.suffix == ".md" and anchor not in _anchors(dest):
             bad.append(f"{target}: no heading #{anchor} in {dest.relative_to(REPO)}")
     assert not bad, f"{doc.relative_to(REPO)}: " + "; ".join(bad)
@@ -94,7 +129,7 @@ def test_relative_links_resolve(doc):
 
 @pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(REPO)))
 def test_cited_repository_paths_exist(doc):
-    missing = sorted({c for c in CITED_PATH.findall(doc.read_text()) if not _exists(c)})
+    missing = sorted({c for c in _cited_path().findall(doc.read_text()) if not _exists(c)})
     assert not missing, f"{doc.relative_to(REPO)} cites paths that do not exist: {missing}"
 
 
@@ -102,7 +137,10 @@ def test_the_path_checks_can_fail(tmp_path):
     assert _exists("nip_twin/model.py") and _exists("config/*.yaml") and _exists("nip_twin_msgs/msg/NipState")
     assert _exists("nip_twin_msgs/Kick")
     assert not _exists("nip_twin/no_such_module.py") and not _exists("nip_twin_msgs/msg/NoSuch")
-    assert CITED_PATH.findall("see `tests/test_params.py::test_paper_delays` and docs/model.md.") == [
+    # Untracked things on disk are not the repository: the venv `./dev` made, `runs/` of the demo.
+    assert (REPO / "dev").is_file() and _exists("dev") and not _exists(".venv/bin/python")
+    assert _cited_path().findall("runs/demo_1/monitor.mcap and build/nip_twin") == []
+    assert _cited_path().findall("see `tests/test_params.py::test_paper_delays` and docs/model.md.") == [
         "tests/test_params.py", "docs/model.md"]
     cites = MODEL_CITE.findall("docs/model.md eq. (15), 0 < δ0; docs/model.md eqs.\n    (11)-(12); "
                                "[docs/model.md](model.md#x) section 9; docs/model.md sections 2-5")
