@@ -4,7 +4,7 @@
   <name>nip_twin</name>
   <version>0.1.0</version>
   <description>Digital twin and vibration monitor of a paper-machine calender soft nip (Yuan and Jarvenpaa 2009): real-time simulator, monitor, recorder and replay nodes over a numpy/scipy core.</description>
-  <maintainer email="maintainers@nip-twin.invalid">nip_twin maintainers</maintainer>
+  <maintainer email="nip-twin-dev@users.noreply.github.com">nip_twin developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
