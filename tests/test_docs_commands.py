@@ -5,6 +5,9 @@
   choices, ranges, input files); a synopsis line (placeholders in CAPITALS or ``[...]``)
   names only existing sub-commands and flags. Lines whose sub-command is cheap also run,
   in a scratch folder that holds the repository's ``bags/`` and ``config/``, and exit 0.
+  They run in this process (``nip_twin.cli.main(argv)``, output captured: one interpreter
+  start-up of ~1.4 s a line saved); two checks run ``python -m nip_twin.cli`` as a real
+  process and compare it with the in-process run (output, exit status, error line).
 * Every ``python docs/scripts/X.py ...`` line names an existing script whose ``--help``
   lists each flag the line uses.
 * Every ``python`` block runs as written (a block right after a line ``<!-- illustration -->``
@@ -13,6 +16,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import re
 import shlex
@@ -78,6 +83,7 @@ def _subparser(words):
 def scratch(tmp_path, monkeypatch):
     """A working folder as a reader has it: the repository's bags/ and config/, and a
     killed recording (runs/killed: an MCAP without metadata) for the recover example."""
+    monkeypatch.setenv("MPLBACKEND", "Agg")
     for name in ("bags", "config"):
         (tmp_path / name).symlink_to(REPO / name)
     killed = tmp_path / "runs" / "killed"
@@ -103,23 +109,62 @@ def _run_nip_twin(line):
     assert args.func is not None
     if words[0] in SLOW:
         return
-    r = subprocess.run([sys.executable, "-m", "nip_twin.cli", *words], capture_output=True, text=True,
-                       timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
-    assert r.returncode == 0, f"{line}\n{r.stderr}"
+    rc, _out, err = _run_in_process(words)
+    assert rc == 0, f"{line}\n{err}"
+
+
+def _run_in_process(words) -> tuple[int, str, str]:
+    """``nip-twin WORDS`` as ``nip_twin.cli.main(WORDS)`` here -> (exit status, stdout, stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = cli.main(words)
+        except SystemExit as exc:                      # the parser's exit (2) or a sys.exit
+            rc = exc.code
+        finally:
+            if "matplotlib.pyplot" in sys.modules:     # figures do not pile up over the lines
+                sys.modules["matplotlib.pyplot"].close("all")
+    return rc, out.getvalue(), err.getvalue()
+
+
+def _process_env() -> dict:
+    """The environment of a real process: this tree's nip_twin first (as in this process)."""
+    return {**os.environ, "MPLBACKEND": "Agg",
+            "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")]))}
+
+
+def _run_process(words) -> subprocess.CompletedProcess:
+    """``python -m nip_twin.cli WORDS``: a real process."""
+    return subprocess.run([sys.executable, "-m", "nip_twin.cli", *words], capture_output=True, text=True,
+                          timeout=600, env=_process_env())
+
+
+@pytest.mark.parametrize("words", [["params", "--json"], ["simulate", "--duration-s", "-1", "--out", "x.npz"]],
+                         ids=["params", "bad-value"])
+def test_in_process_run_is_the_real_command(words, scratch):
+    """What the in-process runs above stand for: the same output, exit status and error line
+    as ``nip-twin`` in its own process (a good line, and a bad value refused with status 2)."""
+    rc, out, err = _run_in_process(words)
+    r = _run_process(words)
+    assert (rc, out) == (r.returncode, r.stdout), (err, r.stderr)
+    assert err.strip().splitlines()[-1:] == r.stderr.strip().splitlines()[-1:]
+    assert rc == (0 if words[0] == "params" else 2) and (out if rc == 0 else err)
 
 
 def _run_script(line):
     words = shlex.split(line)
     script = REPO / words[1]
     assert script.is_file(), f"{line}: no script {words[1]}"
-    r = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=120,
+                       env=_process_env())
     assert r.returncode == 0, r.stderr
     for w in words[2:]:
         flag = w.strip("[]").split("=")[0]
         if flag.startswith("--"):
             assert flag in r.stdout, f"{line}: {script.name} --help does not list {flag}"
     if script.name in RUN_SCRIPTS:
-        r = subprocess.run([sys.executable, str(script), *words[2:]], capture_output=True, text=True, timeout=600)
+        r = subprocess.run([sys.executable, str(script), *words[2:]], capture_output=True, text=True, timeout=600,
+                           env=_process_env())
         assert r.returncode == 0, f"{line}\n{r.stderr}"
 
 

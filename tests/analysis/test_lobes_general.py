@@ -116,8 +116,10 @@ def test_identical_rolls_random_scalar_equations():
         assert np.array_equal(n_l, n_g)
 
 
-@pytest.mark.parametrize("name,n", [("vanishing", 25), ("mass2+10%", 12), ("two-intervals", 10)])
+@pytest.mark.parametrize("name,n", [("vanishing", 16), ("mass2+10%", 12), ("two-intervals", 10)])
 def test_chart_against_spectral(name, n):
+    """The chart's counts on an n x n grid equal the spectral root finder's at every point (one
+    spectral solve a point; 25 x 25 for every set in the slow tier)."""
     q = SETS[name]
     v = np.linspace(450.0, 570.0, n) / 60
     s = np.linspace(0.7e-3, 1.4e-3, n)
@@ -129,7 +131,7 @@ def test_chart_against_spectral(name, n):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["mass2+10%", "two-intervals"])
+@pytest.mark.parametrize("name", sorted(SETS))
 def test_chart_against_spectral_25(name):
     test_chart_against_spectral(name, 25)
 

@@ -56,22 +56,50 @@ def published_count(sim) -> int:
     return int(m.group(1))
 
 
-@pytest.mark.parametrize("stop_signal", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
-def test_record_all_samples_at_1khz_and_a_signal_closes(launch, tmp_path, stop_signal):
+STOP_SIGNALS = {"SIGTERM": signal.SIGTERM, "SIGINT": signal.SIGINT}
+
+
+@pytest.fixture(scope="module")
+def stopped_recordings(tmp_path_factory):
+    """One simulator at 1 kHz and two recorders on its namespace (one start-up for both
+    cases): each recorder is stopped by its signal (SIGTERM, or SIGINT as Ctrl-C) once its bag
+    holds 2.5 s of samples, while the simulator still publishes. -> (ns, {signal name: (bag,
+    exit code, recorder output, simulator alive at the stop)})."""
+    from ros_helpers import NodeProcess
+
+    d = tmp_path_factory.mktemp("rec")
+    ns = unique_namespace("rec")
+    recs = {name: NodeProcess("recorder", ["-r", f"__ns:={ns}", "-p", f"bag:={d / name}"], str(d), f"recorder_{name}")
+            for name in STOP_SIGNALS}
+    procs = list(recs.values())
+    try:
+        for name, rec in recs.items():
+            wait_for(lambda rec=rec: "recording [" in rec.output(), 30, f"recorder start ({name})")
+        sim = NodeProcess("simulator", ["-r", f"__ns:={ns}"], str(d), "simulator")
+        procs.append(sim)
+        out = {}
+        for name, rec in recs.items():
+            bag = d / name
+            wait_for(lambda bag=bag: flushed_count(bag, f"{ns}/state") >= 2500, 40, f"2.5 s of samples in {bag}")
+            rec.proc.send_signal(STOP_SIGNALS[name])
+            out[name] = (bag, rec.proc.wait(15), rec.output(), sim.alive())
+        yield ns, out
+    finally:
+        for p in procs:
+            p.stop()
+
+
+@pytest.mark.parametrize("stop_signal", list(STOP_SIGNALS))
+def test_record_all_samples_at_1khz_and_a_signal_closes(stopped_recordings, stop_signal):
     """The recorder is stopped (SIGTERM, or SIGINT as Ctrl-C) while the simulator still publishes: the bag must
     hold every sample the simulator published from the first one delivered to the stop, on
     both topics (stamps are exactly T0 + k/fs: no k may be missing). (Stopping the
     simulator first would also test its own exit: under load Fast DDS's asynchronous
     publishing drops what is still in flight when a publisher process exits.)"""
-    ns = unique_namespace("rec")
-    bag = tmp_path / "run"
-    rec = launch("recorder", "-r", f"__ns:={ns}", "-p", f"bag:={bag}", name="recorder")
-    wait_for(lambda: "recording [" in rec.output(), 30, "recorder start")
-    sim = launch("simulator", "-r", f"__ns:={ns}", name="simulator")
-    wait_for(lambda: flushed_count(bag, f"{ns}/state") >= 2500, 40, "2.5 s of samples in the bag")
-    rec.proc.send_signal(stop_signal)
-    assert rec.proc.wait(15) == 0, rec.output()
-    assert sim.alive()
+    ns, out = stopped_recordings
+    bag, rc, output, sim_alive = out[stop_signal]
+    assert rc == 0, output
+    assert sim_alive
     assert (bag / "metadata.yaml").exists()
     # reader 1: rosbags (metadata + summary)
     from rosbags.rosbag2 import Reader

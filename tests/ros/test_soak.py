@@ -1,8 +1,11 @@
-"""Soak (issue 8, case 6): simulator + monitor + recorder together as real processes for
-``NIP_TWIN_SOAK_S`` seconds (default 600), with a light probe in the test process.
+"""Soak (issue 8, case 6): simulator + monitor + recorder together as real processes, with a
+light probe in the test process, under the same bounds at two lengths:
 
-Slow (about 11 min at the default): ``-m "not slow"`` skips it. Quick local run:
-``NIP_TWIN_SOAK_S=60 ./dev test tests/ros/test_soak.py -s -q``.
+* ``[short]``, 45 s (default tier, CI): start-up, warm-up, drift, overruns, a complete bag,
+  a healthy monitor; its memory bound only catches leaks of ~200 B a sample or more.
+* ``[long]``, ``NIP_TWIN_SOAK_S`` seconds (default 600, about 11 min; marked ``slow``: the
+  slow tier ``./dev test --slow`` runs it): the memory bound catches ~20 B a sample.
+  Another length: ``NIP_TWIN_SOAK_S=120 ./dev test --slow tests/ros/test_soak.py -s -q``.
 """
 from __future__ import annotations
 
@@ -25,7 +28,10 @@ from ros_helpers import REPO_ROOT, unique_namespace  # noqa: E402
 from nip_twin import bags  # noqa: E402
 
 CONFIG = os.path.join(REPO_ROOT, "config", "nip.yaml")
-SOAK_S = float(os.environ.get("NIP_TWIN_SOAK_S", "600"))
+SOAK_S = float(os.environ.get("NIP_TWIN_SOAK_S", "600"))   # the slow tier's soak
+#: The default tier's soak: past the warm-up (10 s) and past the ~35 s where the decaying
+#: start falls below the estimator's floor (see the regime assertion), same bounds.
+SHORT_SOAK_S = 45.0
 FS = 1000.0
 PERIOD_NS = 1_000_000                    # one sample period at 1 kHz
 STATUS_RATE_HZ = 10.0                    # monitor default status_rate_Hz
@@ -137,10 +143,13 @@ def _stop(proc, probe, timeout: float) -> int:
     return proc.proc.wait(5.0)
 
 
-@pytest.mark.slow
-def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
+@pytest.mark.parametrize("soak_s", [
+    pytest.param(SHORT_SOAK_S, id="short"),
+    pytest.param(SOAK_S, id="long", marks=pytest.mark.slow),
+])
+def test_soak_simulator_monitor_recorder(launch, probe, tmp_path, soak_s):
     """Simulator (config/nip.yaml: 1 kHz, 490 m/min, stable), monitor and recorder in one
-    namespace for SOAK_S seconds (env NIP_TWIN_SOAK_S, default 600). Warm-up W = 10 % of
+    namespace for soak_s seconds (45, or env NIP_TWIN_SOAK_S, default 600, in the slow tier). Warm-up W = 10 % of
     the run, at least 10 s (60 s at the default): everything before it is start-up
     (numba, first prediction, DDS matching: up to ~3.5 s seen, allocator arenas filling).
 
@@ -202,8 +211,8 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
 
     ns = unique_namespace("soak")
     bag = tmp_path / "soak_bag"
-    warm_s = max(0.1 * SOAK_S, 10.0)    # >= one DDS announcement period + first prediction
-    win_s = min(60.0, 0.2 * SOAK_S)
+    warm_s = max(0.1 * soak_s, 10.0)    # >= one DDS announcement period + first prediction
+    win_s = min(60.0, 0.2 * soak_s)
 
     # probe first: its subscriptions exist before the publishers
     states = StateProbe()
@@ -246,9 +255,9 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
             dead = [n for n, p in procs.items() if not p.alive()]
             assert not dead, f"{dead} died during the soak:\n" + "\n".join(
                 procs[n].output()[-3000:] for n in dead)
-        if now - t_start >= SOAK_S:
+        if now - t_start >= soak_s:
             break
-        probe.spin_for(min(0.5, max(0.0, t_start + SOAK_S - now)))
+        probe.spin_for(min(0.5, max(0.0, t_start + soak_s - now)))
     t_end = time.monotonic() - t_start
     clock_offset1 = time.time_ns() - time.monotonic_ns()
     rss.append((t_end, {n: _tree_rss_kb(p.proc.pid) for n, p in procs.items()}))
@@ -320,13 +329,13 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
         return min(rss, key=lambda r: abs(r[0] - t))
 
     t_w, rss_w = rss_at(warm_s)
-    mid = min(cpu, key=lambda c: abs(c[0] - SOAK_S / 2))
+    mid = min(cpu, key=lambda c: abs(c[0] - soak_s / 2))
     cw = min(cpu, key=lambda c: abs(c[0] - warm_s))
 
     def cpu_pct(a, b):
         return {n: round(100 * (b[1][n] - a[1][n]) / (b[0] - a[0]), 1) for n in procs} if b[0] > a[0] else {}
     cpu_halves = (cpu_pct(cw, mid), cpu_pct(mid, cpu[-1]))
-    d_mid = min(sim_diags, key=lambda d: abs(d[3] - t_start - SOAK_S / 2))
+    d_mid = min(sim_diags, key=lambda d: abs(d[3] - t_start - soak_s / 2))
     over_halves = (d_mid[2], sim_diags[-1][2] - d_mid[2])
     t_e, rss_e = rss[-1]
     growth_mb = {n: (sum(rss_e[n]) - sum(rss_w[n])) / 1024 for n in procs}
@@ -348,7 +357,7 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
 
     bag_span = (rb_stamps[-1] - rb_stamps[0]) // PERIOD_NS + 1 if rb_stamps else 0
     summary = (
-        f"soak {SOAK_S:g} s (ran {t_end:.1f} s, warm-up {warm_s:g} s, drift windows {win_s:g} s): "
+        f"soak {soak_s:g} s (ran {t_end:.1f} s, warm-up {warm_s:g} s, drift windows {win_s:g} s): "
         f"RSS MB warm-up({t_w:.0f} s)->end({t_e:.0f} s) "
         + ", ".join(f"{n} {rss_w[n][0] / 1024:.1f}+{rss_w[n][1] / 1024:.1f} -> "
                     f"{rss_e[n][0] / 1024:.1f}+{rss_e[n][1] / 1024:.1f} ({growth_mb[n]:+.2f})"
@@ -389,7 +398,7 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
     assert abs(final["rate_Hz"] - FS) < RATE_TOLERANCE * FS, summary
     # overruns, and every sample published in order
     assert final["overruns"] <= OVERRUN_FRACTION * final["published"], summary
-    assert final["published"] >= SOAK_S * FS, summary
+    assert final["published"] >= soak_s * FS, summary
     assert states.unordered == 0, states.gaps[:10]
     assert all((b - a) % PERIOD_NS == 0 for a, b in states.gaps), states.gaps[:10]
     # bag complete, the same for both readers
@@ -410,11 +419,11 @@ def test_soak_simulator_monitor_recorder(launch, probe, tmp_path):
     # the bag ends where the recorder stopped: at or after the probe's window, before the end
     assert rb_stamps[-1] >= states.stamps[n_probe - 1] - 2 * 10**9, summary
     assert k_first_bag + len(rb_stamps) <= final["published"], summary
-    assert len(rb_stamps) >= (SOAK_S - 1.0) * FS, summary
+    assert len(rb_stamps) >= (soak_s - 1.0) * FS, summary
     assert (first_msg.header.stamp.sec * 10**9 + first_msg.header.stamp.nanosec) == rb_stamps[0]
     assert last_msg.header.frame_id == "nip" and last_msg.contact_force > 0
     assert rb_counts[f"{ns}/operating_point"] == 1
-    assert rb_counts[f"{ns}/vibration_status"] >= 0.9 * STATUS_RATE_HZ * SOAK_S, rb_counts
+    assert rb_counts[f"{ns}/vibration_status"] >= 0.9 * STATUS_RATE_HZ * soak_s, rb_counts
     # monitor healthy
     assert status_rate == pytest.approx(STATUS_RATE_HZ, rel=0.05), summary
     assert status_gap < STATUS_GAP_S, summary
