@@ -10,8 +10,11 @@ of its choices, each wrong type; plus an unknown (misspelt) name.
   value unchanged afterwards, the node alive and still publishing (recorder: still closes
   its bag cleanly);
 * start: every case as a parameter override of the node class constructed in this process
-  (own rclpy Context each): an exception naming the parameter and the value (and the range,
-  choices or type), and no thread or worker process left behind;
+  (one rclpy Context per node type, so one DDS participant for all its cases: a participant
+  per case made this the suite's slowest file): an exception naming the parameter and the
+  value (and the range, choices or type), and no thread or worker process left behind;
+  and every numeric parameter just inside its range (the bound itself where the range
+  includes it, the next float above an excluded lower bound) is accepted;
 * start, the user's paths: a few real processes with a bad value in a ``--params-file``
   YAML or on the command line (``-p``): exit status 2, the message, no traceback.
 
@@ -61,10 +64,10 @@ SUMMARY: dict = {}
 def summary():
     yield
     if SUMMARY:
-        print("\nbad parameters: cases refused per node")
-        print(f"{'node':<10} {'phase':<9} {'cases':>6} {'refused':>8}")
+        print("\nbad parameters: cases per node and phase (start, run time: refused; inside: accepted)")
+        print(f"{'node':<10} {'phase':<9} {'cases':>6} {'as expected':>12}")
         for (node, phase), (n, ok) in sorted(SUMMARY.items()):
-            print(f"{node:<10} {phase:<9} {n:>6} {ok:>8}")
+            print(f"{node:<10} {phase:<9} {n:>6} {ok:>12}")
 
 
 # ---------------------------------------------------------------------------- cases
@@ -276,10 +279,18 @@ def _base_overrides(kind, tmp_path) -> dict:
             "monitor": {}, "simulator": {}}[kind]
 
 
-def _construct(kind, overrides: dict):
-    """Construct the node class in its own context; (node or None, exception or None)."""
+@pytest.fixture
+def context():
+    """One rclpy Context (one DDS participant) for a test's node constructions."""
     ctx = Context()
     rclpy.init(context=ctx)
+    yield ctx
+    rclpy.shutdown(context=ctx)
+
+
+def _construct(kind, overrides: dict, ctx):
+    """Construct the node class in ``ctx``; (node or None, exception or None). A node that
+    starts is closed and destroyed again."""
     node = exc = None
     try:
         node = NODE_CLASSES[kind](context=ctx, parameter_overrides=[
@@ -298,7 +309,6 @@ def _construct(kind, overrides: dict):
                 if hasattr(node, close):
                     getattr(node, close)()
             node.destroy_node()
-        rclpy.shutdown(context=ctx)
     return node, exc
 
 
@@ -338,7 +348,7 @@ def _declared(kind, tmp_path):
 
 
 @pytest.mark.parametrize("kind", list(NODE_CLASSES))
-def test_start_bad_values_raise_a_clear_exception(kind, tmp_path):
+def test_start_bad_values_raise_a_clear_exception(kind, tmp_path, context):
     names, descs = _declared(kind, tmp_path)
     base = _base_overrides(kind, tmp_path)
     threads0, children0 = _threads(), _children()
@@ -347,7 +357,7 @@ def test_start_bad_values_raise_a_clear_exception(kind, tmp_path):
     cases.append((misspelt(names[0]), "unknown name", 1.0, "unknown", ()))
     for name, case, value, vkind, words in cases:
         n_cases += 1
-        node, exc = _construct(kind, {**base, name: value})
+        node, exc = _construct(kind, {**base, name: value}, context)
         if exc is None:
             failures.append(f"{name} {case} ({value!r}): node STARTED")
             continue
@@ -370,6 +380,95 @@ def test_start_bad_values_raise_a_clear_exception(kind, tmp_path):
     assert not failures, f"{len(failures)} of {n_cases} cases:\n" + "\n".join(failures)
     if kind == "recorder":
         assert not (tmp_path / "bag").exists(), "a refused recorder created its bag"
+
+
+def just_inside(d) -> list[tuple[str, object]]:
+    """(case, value) at each finite end of a numeric descriptor's range, just inside: the
+    bound itself where the range includes it, 1e-9 of the range above an excluded lower bound
+    (the next float, 5e-324 above 0, is no value anyone sets and underflows derived quantities)."""
+    b = _bounds(d)
+    if b is None or d.type not in (T.PARAMETER_DOUBLE, T.PARAMETER_INTEGER):
+        return []
+    low, high, low_open = b
+    numeric = float if d.type == T.PARAMETER_DOUBLE else int
+    out = []
+    if math.isfinite(low):
+        out.append(("just above the lower bound" if low_open else "at the lower bound",
+                    low + 1e-9 * (high - low if math.isfinite(high) else max(1.0, abs(low))) if low_open
+                    else numeric(low)))
+    if math.isfinite(high) and abs(high) < 2**62:
+        out.append(("at the upper bound", numeric(high)))
+    return out
+
+
+#: Start values that hold the other parameters of a cross-parameter limit where a value just
+#: inside its own range needs them (the monitor's sample rate against its band:
+#: sample_rate_Hz > (20/3) freq_max_Hz, freq_min_Hz < freq_max_Hz; docs/monitor.md).
+COMPANIONS = {
+    ("monitor", "sample_rate_Hz", "low"): lambda descs: {
+        "freq_max_Hz": _bounds(descs["freq_max_Hz"])[0], "freq_min_Hz": _bounds(descs["freq_min_Hz"])[0]},
+}
+#: (parameter, end) -> what the refusal names: the ends of a range that a limit involving other
+#: parameters (at their defaults) or a derived quantity excludes. These are refused with a
+#: clear error naming that other parameter; every end not listed must be accepted.
+_NIP_LIMITED = {   # δ0 derived from nominal_force_N must lie inside the cover (docs/model.md)
+    ("contact_coefficient_N_per_m3", "low"): "nominal_force_N", ("face_width_m", "low"): "nominal_force_N",
+    ("radius1_m", "low"): "nominal_force_N", ("radius2_m", "low"): "nominal_force_N",
+    ("relaxation_fraction", "high"): "nominal_force_N", ("nominal_force_N", "high"): "thickness_mm",
+}
+CROSS_LIMITED = {
+    "simulator": {**_NIP_LIMITED,
+                  ("cover_circumference_m", "low"): "dt_s",         # the delay below 4 integration steps
+                  ("integration_step_s", "high"): "sample_rate_Hz", ("sample_rate_Hz", "high"): "integration_step_s",
+                  ("real_time_factor", "low"): "publish_clock"},
+    "monitor": {**_NIP_LIMITED,
+                ("freq_max_Hz", "low"): "freq_min_Hz", ("freq_max_Hz", "high"): "sample_rate_Hz",
+                ("freq_min_Hz", "high"): "freq_max_Hz",
+                ("signal_sign", "low"): "input 'generic'", ("x2_sign", "low"): "input 'generic'"},
+    "recorder": {}, "replay": {},
+}
+
+
+@pytest.mark.parametrize("kind", list(NODE_CLASSES))
+def test_start_values_just_inside_the_range_are_accepted(kind, tmp_path, context):
+    """The other side of every refusal above: each numeric parameter at the ends of its stated
+    range starts the node (a bound stated but checked one step too strictly would fail here),
+    except the ends listed in CROSS_LIMITED, which a limit with another parameter excludes:
+    those are refused with a clear error naming it. Nothing crashes."""
+    names, descs = _declared(kind, tmp_path)
+    base = dict(_base_overrides(kind, tmp_path), **({"prediction_worker": "thread"} if kind == "monitor" else {}))
+    failures, n_cases, n_limited = [], 0, 0
+    limited = CROSS_LIMITED[kind]
+    for name in names:
+        for case, value in just_inside(descs[name]):
+            n_cases += 1
+            end = "low" if "lower" in case else "high"
+            other = limited.get((name, end))
+            extra = COMPANIONS.get((kind, name, end), lambda _d: {})(descs)
+            overrides = {**base, **extra, name: value}
+            if kind == "recorder":
+                overrides["bag"] = str(tmp_path / f"bag{n_cases}")
+            try:
+                node, exc = _construct(kind, overrides, context)
+            except Exception as e:                    # not a refusal: a crash on an allowed value
+                node, exc = None, e
+            what = f"{name} {case} ({value!r}{', with ' + str(extra) if extra else ''})"
+            if other is None and exc is not None:
+                failures.append(f"{what}: {type(exc).__name__}: {exc}")
+            elif other is not None:
+                n_limited += 1
+                if exc is None:
+                    failures.append(f"{what}: accepted, but listed in CROSS_LIMITED (remove it there)")
+                elif not (isinstance(exc, ValueError) and other in str(exc)):   # ParameterError is one
+                    failures.append(f"{what}: refusal does not name {other!r}: {type(exc).__name__}: {exc}")
+            del exc, node
+    unused = set(limited) - {(n, "low" if "lower" in c else "high") for n in names for c, _ in just_inside(descs[n])}
+    assert not unused, f"CROSS_LIMITED names ends that are not there: {unused}"
+    SUMMARY[(kind, "inside")] = (n_cases, n_cases - len(failures))
+    print(f"\n{kind}: start, {n_cases} values just inside a range: {n_cases - n_limited} must start, "
+          f"{n_limited} excluded by a limit with another parameter; {len(failures)} not as expected")
+    assert n_cases > n_limited
+    assert not failures, f"{len(failures)} of {n_cases} cases:\n" + "\n".join(failures)
 
 
 # ---------------------------------------------------------------------------- start, real processes
