@@ -298,11 +298,21 @@ def _construct(kind, overrides: dict, ctx):
     except (ValueError, ParameterException, BagError) as e:   # ParameterError is a ValueError
         exc = e
         # the refused node destroyed its rcl node itself (CheckedNode): none left for the
-        # garbage collector to finalise later (a Fast DDS livelock, nip_twin/nodes/_descriptors.py)
-        for obj in gc.get_referrers(NODE_CLASSES[kind]):
-            if isinstance(obj, NODE_CLASSES[kind]) and obj.context is ctx:
-                with pytest.raises(Exception):
-                    obj.get_name()
+        # garbage collector to finalise later (a Fast DDS livelock, nip_twin/nodes/_descriptors.py).
+        # The half-built node is the ``self`` of the constructor frames the exception passed
+        # through (found there, not by a scan of the heap: gc.get_referrers cost as much as the
+        # construction itself).
+        refused, tb = [], e.__traceback__
+        while tb is not None:
+            obj = tb.tb_frame.f_locals.get("self")
+            if isinstance(obj, NODE_CLASSES[kind]) and not any(obj is r for r in refused):
+                refused.append(obj)
+            tb = tb.tb_next
+        assert refused and all(obj.context is ctx for obj in refused), refused
+        for obj in refused:
+            with pytest.raises(Exception):
+                obj.get_name()
+        del refused, obj, tb
     finally:
         if node is not None:
             for close in ("close", "stop"):
@@ -436,7 +446,10 @@ def test_start_values_just_inside_the_range_are_accepted(kind, tmp_path, context
     except the ends listed in CROSS_LIMITED, which a limit with another parameter excludes:
     those are refused with a clear error naming it. Nothing crashes."""
     names, descs = _declared(kind, tmp_path)
-    base = dict(_base_overrides(kind, tmp_path), **({"prediction_worker": "thread"} if kind == "monitor" else {}))
+    # cheap starts: the monitor's predictions in a thread (no worker process), the replay
+    # loading one topic of the sample (not its 15 000 messages)
+    cheap = {"monitor": {"prediction_worker": "thread"}, "replay": {"topics": ["/nip/operating_point"]}}
+    base = dict(_base_overrides(kind, tmp_path), **cheap.get(kind, {}))
     failures, n_cases, n_limited = [], 0, 0
     limited = CROSS_LIMITED[kind]
     for name in names:
