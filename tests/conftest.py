@@ -9,8 +9,8 @@ Tiers (docs/RELIABILITY.md, "Test tiers and budget"; `./dev test --quick | --slo
 * ``slow``: minutes each (the 10-minute soak, many seeds, long sweeps): the slow tier only,
   never CI's default tier. Marked in the test files.
 * ``heavy``: in the default tier (CI) but not in the quick one: the tests listed in
-  :data:`HEAVY` (their time measured in a default-tier run, `--durations`), marked here so
-  that the quick tier's selection lives in one place.
+  tests/heavy.txt (over 5 s in a default-tier run, from its ``--durations=0``; made by
+  tests/list_heavy.py), marked here so that the quick tier's selection lives in one place.
 """
 import os
 import sys
@@ -21,27 +21,25 @@ REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if REPO_ROOT not in sys.path:
     sys.path.insert(0, REPO_ROOT)
 
-#: node-id prefix -> why it is left out of the quick tier (seconds: a default-tier run on the
-#: shared 2-core machine, see docs/RELIABILITY.md). Every package keeps tests in the quick
-#: tier: what is listed here has a cheaper sibling there.
-HEAVY = {
-    "tests/ros/test_soak.py": "45 s of streaming (the quick tier streams in test_simulator_node)",
-    "tests/ros/test_plant_live.py": "monitors fed by replays at reduced rate",
-    "tests/fit/test_coverage.py": "30 seeds fitted (test_fit keeps single fits)",
-    "tests/analysis/test_lobes_general.py::test_chart_against_spectral": "one spectral solve per grid point",
-}
+
+def _heavy_ids() -> frozenset:
+    """The node ids in tests/heavy.txt (tests/list_heavy.py makes it from a run's durations)."""
+    path = os.path.join(REPO_ROOT, "tests", "heavy.txt")
+    with open(path) as f:
+        return frozenset(ln.strip() for ln in f if ln.strip() and not ln.startswith("#"))
 
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "slow: long-running test (minutes): only in the slow tier "
                                        "(./dev test --slow); the default tier and CI skip it")
     config.addinivalue_line("markers", "heavy: in the default tier (CI) but not in the quick tier "
-                                       "(./dev test --quick); set from HEAVY in tests/conftest.py")
+                                       "(./dev test --quick); set from tests/heavy.txt")
 
 
 def pytest_collection_modifyitems(config, items):
     import pytest
 
+    heavy = _heavy_ids()
     for item in items:
-        if item.nodeid.startswith(tuple(HEAVY)):
+        if item.nodeid in heavy or item.nodeid.split("[")[0] in heavy:
             item.add_marker(pytest.mark.heavy)

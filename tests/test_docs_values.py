@@ -88,3 +88,20 @@ def test_node_parameter_table_matches_the_nodes(row):
 
 def test_the_tables_are_found():
     assert len(DEFAULT_ROWS) >= 8 and len(NODE_ROWS) >= 10
+
+
+def test_ci_runs_the_readmes_test_command_and_the_tiers_are_documented():
+    """CI (.ci/run) runs exactly the README's test command, `./dev test` (the default tier),
+    and every tier flag `./dev` takes is in the README's Tests section and docs/RELIABILITY.md."""
+    ci = [ln.strip() for ln in (REPO / ".ci" / "run").read_text().splitlines()
+          if ln.strip() and not ln.startswith("#") and not ln.startswith(("set ", "cd "))]
+    readme = (REPO / "README.md").read_text()
+    assert ci == ["./dev test"]
+    assert re.search(r"^\./dev test\s+#", readme, re.M), "the README's quick start runs ./dev test"
+    dev = (REPO / "dev").read_text()
+    flags = set(re.findall(r"^\s+(--\w+)\) tier=", dev, re.M))
+    assert flags == {"--quick", "--slow", "--all"}, flags
+    tests_section = readme.split("\n## Tests\n", 1)[1].split("\n## ", 1)[0]
+    reliability = (REPO / "docs" / "RELIABILITY.md").read_text()
+    for flag in flags:
+        assert f"./dev test {flag}" in tests_section and f"./dev test {flag}" in reliability, flag

@@ -393,7 +393,9 @@ def test_wait_for_subscribers_delivers_sample_zero(launch, probe, wait):
         assert first == 0, first
         assert "waiting for 1 subscriber(s) on 'state'" in sim.output()
     else:
-        assert first > seen >= 500_000_000, (first, seen)
+        # >=: the state of the last clock seen may still arrive (published after its /clock,
+        # the simulator descheduled in between under load); sample 0 never does
+        assert first >= seen >= 500_000_000, (first, seen)
     assert sim.alive(), sim.output()
 
 
