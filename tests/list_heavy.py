@@ -4,7 +4,9 @@
     .venv/bin/python tests/list_heavy.py run.log > tests/heavy.txt
 
 A test is heavy when its setup + call + teardown took more than THRESHOLD_S in that run;
-tests added since are in the quick tier until the list is made again.
+for a parametrized test, one heavy case makes all its cases heavy (the list names the test
+without its parameters: they share fixtures, whose set-up is charged to the first case).
+Tests added since are in the quick tier until the list is made again.
 """
 import collections
 import re
@@ -19,7 +21,7 @@ def heavy(log_lines, threshold_s: float = THRESHOLD_S) -> list[str]:
         m = re.match(r"([\d.]+)s (?:call|setup|teardown)\s+(\S+)", line)
         if m:
             total[m.group(2)] += float(m.group(1))
-    return sorted(t for t, s in total.items() if s > threshold_s)
+    return sorted({t.split("[")[0] for t, s in total.items() if s > threshold_s})
 
 
 if __name__ == "__main__":
