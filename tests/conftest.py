@@ -3,6 +3,14 @@
 Run the suite with `./dev test` (sets up .venv, builds with colcon, sources install/ and
 isolates DDS: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a per-run ROS_DOMAIN_ID).
 Tests under tests/ros skip themselves when rclpy is not importable.
+
+Tiers (docs/RELIABILITY.md, "Test tiers and budget"; `./dev test --quick | --slow | --all`):
+
+* ``slow``: minutes each (the 10-minute soak, many seeds, long sweeps): the slow tier only,
+  never CI's default tier. Marked in the test files.
+* ``heavy``: in the default tier (CI) but not in the quick one: the tests listed in
+  tests/heavy.txt (over 5 s in a default-tier run, from its ``--durations=0``; made by
+  tests/list_heavy.py), marked here so that the quick tier's selection lives in one place.
 """
 import os
 import sys
@@ -14,7 +22,24 @@ if REPO_ROOT not in sys.path:
     sys.path.insert(0, REPO_ROOT)
 
 
+def _heavy_ids() -> frozenset:
+    """The node ids in tests/heavy.txt (tests/list_heavy.py makes it from a run's durations)."""
+    path = os.path.join(REPO_ROOT, "tests", "heavy.txt")
+    with open(path) as f:
+        return frozenset(ln.strip() for ln in f if ln.strip() and not ln.startswith("#"))
+
+
 def pytest_configure(config):
-    # Long-running tests (the 10-minute soak, tests/ros/test_soak.py). They run by default
-    # (CI included); `./dev test -m "not slow"` skips them for quick runs.
-    config.addinivalue_line("markers", "slow: long-running test (minutes); deselect with -m \"not slow\"")
+    config.addinivalue_line("markers", "slow: long-running test (minutes): only in the slow tier "
+                                       "(./dev test --slow); the default tier and CI skip it")
+    config.addinivalue_line("markers", "heavy: in the default tier (CI) but not in the quick tier "
+                                       "(./dev test --quick); set from tests/heavy.txt")
+
+
+def pytest_collection_modifyitems(config, items):
+    import pytest
+
+    heavy = _heavy_ids()
+    for item in items:
+        if item.nodeid in heavy or item.nodeid.split("[")[0] in heavy:
+            item.add_marker(pytest.mark.heavy)
