@@ -20,7 +20,7 @@ from nip_twin.fit.equation_error import equation_error_start  # noqa: E402
 from nip_twin.fit import fit  # noqa: E402
 from nip_twin.params import NipParameters  # noqa: E402
 
-from tests.foreign.fixtures import foreign_record  # noqa: E402,F401
+from tests.foreign.fixtures import foreign_jitcdde_module, foreign_record  # noqa: E402,F401
 from foreign_fits import coverage_table, fit_rig, flipped_x2, rig_seeds  # noqa: E402
 
 DEFAULT_RIGS = (1, 3)          # the first two seeds with a growing and a decaying point

@@ -1,6 +1,6 @@
 """Session fixtures for foreign records (tests/foreign/rigs.py). Use in any test module::
 
-    from tests.foreign.fixtures import foreign_record  # noqa: F401  (the fixture)
+    from tests.foreign.fixtures import foreign_jitcdde_module, foreign_record  # noqa: F401  (both fixtures)
 
     def test_something(foreign_record):
         rec = foreign_record(kind="growing", seed=3)   # a ForeignRecord; cached per session
