@@ -150,7 +150,12 @@ def test_speed_fold_located():
     assert hp.kind == "subcritical"
     folds = []
     for grid in (2048, 4096):
-        br = continue_branch(p, hp, parameter="speed", max_points=30, range_=(7.3, 9.3), grid=grid)
+        # 40 points: the branch goes ~0.7 m/min past the fold. With 30 it stopped 0.2 m/min past
+        # it, where the fold's own multiplier is still ≈ 0.982 (Hill; the 96-step monodromy
+        # cannot resolve it from the trivial one there, and which point the branch's steps
+        # land on differs between machines' floating point): the stable side's checks below
+        # need the orbit clear of the fold (all its multipliers ≈ 0.9745).
+        br = continue_branch(p, hp, parameter="speed", max_points=40, range_=(7.3, 9.3), grid=grid)
         assert len(br.folds) == 1
         folds.append(br.folds[0])
     v1, v2 = folds[0].value, folds[1].value
