@@ -33,6 +33,7 @@ from .params import NipParameters
 from .prediction import (CHECKED_RELATIVE_DISTANCE, Prediction, cycle_extrapolation,  # noqa: F401 - re-exported
                          limit_cycle_at, predict)
 from .prediction_worker import PredictionWorker
+from .signal_checks import RATE_TOLERANCE
 from .signals import SIGNAL_TEXT, SIGNAL_UNITS, SIGNALS  # measured quantities, units, names in text
 
 __all__ = ["OPERATING_POINT_RTOL", "operating_point_mismatch", "SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
@@ -92,7 +93,8 @@ class Thresholds:
     settle_s: after a new prediction, the growth comparison waits this long (signal time)
         for the estimator's regression window to see the new operating point (default 1 s =
         2 τ_σ).
-    rate_tolerance: |measured − configured sample rate| above this fraction -> WARN (0.1).
+    rate_tolerance: |measured − configured sample rate| above this fraction -> WARN (default
+        :data:`nip_twin.signal_checks.RATE_TOLERANCE`, 0.02: the input checks' one threshold).
     """
 
     growth_threshold_per_s: float = 0.02
@@ -102,7 +104,7 @@ class Thresholds:
     stale_timeout_s: float = 1.0
     contact_lost_hold_s: float = 1.0
     settle_s: float = 1.0
-    rate_tolerance: float = 0.1
+    rate_tolerance: float = RATE_TOLERANCE
     growth_evidence_z: float = 1.96
 
     RANGES = {

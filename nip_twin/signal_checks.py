@@ -31,8 +31,15 @@ Two displacement (or acceleration) sensors that move in phase, where the nip mod
 antiphase, are named by :func:`phase_problem` (:func:`phase_correlation`): the selection
 with x2 negated (``TOPIC:-FIELD``) is suggested.
 
-The monitor node (live, per window) and the recording loader :mod:`nip_twin.bags.selection`
-(offline, on the whole record) call the same functions; texts are one line each.
+One set of thresholds, one check per problem (issue 20, item 5): the monitor node (live, per
+window, :class:`StreamChecks`) and the recording loader :mod:`nip_twin.bags.selection`
+(offline, on the whole record, :func:`nip_twin.bags.selection.check_channel`) call the same
+functions below with the same constants (:data:`RATE_TOLERANCE`, :data:`MAX_NON_FINITE`,
+:data:`PLAUSIBLE_PEAK_TO_PEAK`), so the same samples get the same verdict and the same text
+(after the stream's name; offline a refusal may add where the first bad message is). Texts
+are one line each. Live every problem is a WARN in the status; offline a problem refuses the
+record, except a transport loss and fewer than :data:`MAX_NON_FINITE` non-finite values,
+which are a note (the values are dropped) — as live, where those are counted and skipped.
 """
 
 from __future__ import annotations
@@ -44,10 +51,22 @@ import numpy as np
 
 from .params import SPECS
 
-__all__ = ["PLAUSIBLE_PEAK_TO_PEAK", "quantity_of_unit", "StreamChecks", "magnitude_problem",
+__all__ = ["RATE_TOLERANCE", "MAX_NON_FINITE", "PLAUSIBLE_PEAK_TO_PEAK", "stamp_counts", "lost_samples",
+           "non_finite_problem", "stamp_problems", "rate_problem", "loss_problem", "constant_problem",
+           "value_problems", "quantity_of_unit", "StreamChecks", "magnitude_problem",
            "speed_unit_problem", "load_unit_problem", "force_unit_problem", "mean_force_problem",
            "gravity_unit_problem", "PLAUSIBLE_LOAD_N", "IN_PHASE_CORRELATION",
            "phase_correlation", "phase_problem"]
+
+#: Largest relative difference of the stamps' rate, (n − 1 + lost) / span, from the configured
+#: sample rate. A rate error is a frequency error of the same share (2 % of an 82 Hz nip mode:
+#: 1.6 Hz), so it must be small; the statistic resolves it in a 1 s window (one sample of
+#: 1/(fs · 1 s) ≤ 0.1 % at fs ≥ 1 kHz, and the span is stamp to stamp, so jitter of the
+#: stamps between the window's ends does not enter) as on a whole record.
+RATE_TOLERANCE = 0.02
+#: Largest share of non-finite values (NaN/inf) that is skipped (live) or dropped with a note
+#: (offline) rather than named as a problem (live) or refused (offline).
+MAX_NON_FINITE = 0.01
 
 #: SI dimension -> (smallest, largest) plausible peak-to-peak of a nip vibration signal. A
 #: roll displacement of a calender vibrates by nm to hundreds of µm; a vibration of mm is
@@ -77,6 +96,100 @@ def _fmt(v: float, si: str) -> str:
     return f"{v:.4g} {si}"
 
 
+def stamp_counts(t_s, t_prev: float = -math.inf) -> tuple[int, int]:
+    """(duplicated, out of order) stamps of ``t_s`` [s] in arrival order: a stamp equal to the
+    largest one before it, or below it (``t_prev``: the largest before ``t_s[0]``); NaN
+    stamps count in neither."""
+    t = np.asarray(t_s, dtype=float).ravel()
+    if t.size == 0:
+        return 0, 0
+    ok = ~np.isnan(t)
+    before = np.maximum.accumulate(np.concatenate([[t_prev], np.where(ok, t, -math.inf)]))[:-1]
+    return int(np.count_nonzero(ok & (t == before))), int(np.count_nonzero(ok & (t < before)))
+
+
+def lost_samples(steps_s, sample_rate_Hz: float) -> int:
+    """Samples missing in the steps ``steps_s`` [s] of increasing stamps: a step of
+    k = round(dt·fs) > 1 periods (longer than 1.5 periods) counts k − 1."""
+    steps = np.asarray(steps_s, dtype=float).ravel()
+    gaps = steps[steps > 1.5 / sample_rate_Hz] if sample_rate_Hz > 0 else steps[:0]
+    return int(np.sum(np.rint(gaps * sample_rate_Hz))) - gaps.size if gaps.size else 0
+
+
+def non_finite_problem(name: str, n_bad: int, n: int) -> str:
+    """"" unless more than :data:`MAX_NON_FINITE` of ``n`` values are NaN/inf (fewer are
+    skipped live and dropped offline, each said elsewhere), else the count."""
+    if n <= 0 or n_bad <= MAX_NON_FINITE * n:
+        return ""
+    return f"{name}: {n_bad} non-finite values (NaN/inf) of {n}, more than {MAX_NON_FINITE:.0%}"
+
+
+def stamp_problems(name: str, duplicated: int, out_of_order: int) -> list[str]:
+    """One text per kind of bad stamp (:func:`stamp_counts`); empty when there is none."""
+    out = []
+    if duplicated:
+        out.append(f"{name}: {duplicated} duplicated stamps (a stamp equal to the previous one)")
+    if out_of_order:
+        out.append(f"{name}: {out_of_order} stamps out of order (below the previous one)")
+    return out
+
+
+def _rate(received: int, lost: int, span_s: float) -> float:
+    return (received + lost) / span_s
+
+
+def rate_problem(name: str, received: int, lost: int, span_s: float, sample_rate_Hz: float,
+                 tolerance: float = RATE_TOLERANCE) -> str:
+    """"" unless the stamps' rate (``received`` steps + ``lost`` samples) / ``span_s`` [s]
+    differs from ``sample_rate_Hz`` by more than ``tolerance`` (relative), or more than a
+    third of the samples are lost (regular holes: most likely stamps at another rate).
+
+    The same statistic on a 1 s window (live) and on the whole record (offline, the span
+    from the first to the last stamp): counting the lost samples in the gaps makes it the
+    rate of the stamps, not of the received samples, on any span, so one threshold serves
+    both (:data:`RATE_TOLERANCE`)."""
+    if not (sample_rate_Hz > 0 and received >= 1 and span_s > 0):
+        return ""
+    if abs(_rate(received, lost, span_s) / sample_rate_Hz - 1.0) <= tolerance and 2 * lost <= received:
+        return ""
+    return (f"{name}: measured rate {received / span_s:.4g} Hz from the stamps, configured "
+            f"sample_rate_Hz {sample_rate_Hz:g} Hz")
+
+
+def loss_problem(name: str, received: int, lost: int, span_s: float, sample_rate_Hz: float,
+                 tolerance: float = RATE_TOLERANCE) -> str:
+    """"" unless samples were lost in transport while the stamps' rate is right
+    (:func:`rate_problem` is then ""): named as a loss, never as a wrong rate."""
+    if not lost or rate_problem(name, received, lost, span_s, sample_rate_Hz, tolerance):
+        return ""
+    return (f"{name}: {lost} of {received + lost} samples lost in transport "
+            f"(gaps in the stamps, e.g. a queue overflow; the stamps' rate is right)")
+
+
+def constant_problem(name: str, n: int, value: float, si: str) -> str:
+    """The text for ``n`` finite samples all equal to ``value`` [SI, dimension ``si``]."""
+    if value == 0.0:
+        return f"{name}: zero over {n} samples (sensor not connected or wrong field?)"
+    return f"{name}: constant at {_fmt(value, si)} over {n} samples (sensor stuck or wrong field?)"
+
+
+def value_problems(name: str, peak_to_peak: float, mean: float, unit: str,
+                   expected_mean: Optional[float] = None, force_mean: bool = True) -> list[str]:
+    """The magnitude checks of a varying signal [SI] read in ``unit``: its peak-to-peak
+    value (:func:`magnitude_problem`); a force's mean against ``expected_mean`` [N]
+    (:func:`force_unit_problem`) or, without one, as a nip's load (:func:`mean_force_problem`;
+    ``force_mean=False``: not here, the caller compares it with a load it reads later);
+    an acceleration's mean against gravity (:func:`gravity_unit_problem`)."""
+    si = quantity_of_unit(unit)
+    texts = [magnitude_problem(name, peak_to_peak, unit)]
+    if si == "N" and force_mean:
+        texts.append(force_unit_problem(name, mean, unit, expected_mean)
+                     if expected_mean else mean_force_problem(name, mean, unit))
+    elif si == "m/s^2":
+        texts.append(gravity_unit_problem(name, mean, unit))
+    return [t for t in texts if t]
+
+
 class StreamChecks:
     """Per-window checks of one stream (module docstring). ``unit``: the stated unit of the
     raw values (the checks take SI values; the unit names the hints); ``sample_rate_Hz``: the
@@ -86,7 +199,7 @@ class StreamChecks:
     the verdicts of the last complete window (a list of one-line texts, empty when fine);
     ``expected_mean``: a force's nominal value [N] (the mean is then compared)."""
 
-    def __init__(self, name: str, unit: str, sample_rate_Hz: float = 0.0, rate_tolerance: float = 0.1,
+    def __init__(self, name: str, unit: str, sample_rate_Hz: float = 0.0, rate_tolerance: float = RATE_TOLERANCE,
                  window_s: float = 1.0):
         self.name = name
         self.unit = unit
@@ -167,57 +280,29 @@ class StreamChecks:
             self._vmin = min(self._vmin, float(vf.min()))
             self._vmax = max(self._vmax, float(vf.max()))
         self._n_rate += t.size
-        gaps = steps[steps > self._gap_step]
-        if gaps.size:
-            self._lost += int(np.sum(np.rint(gaps * self.fs))) - gaps.size
+        self._lost += lost_samples(steps, self.fs)
         self._t_prev = float(t[-1])
 
     # ---------------------------------------------------------------- verdicts
     def _close(self, t_last: float) -> None:
-        out = []
         name = self.name
-        if self._nonfinite:
-            out.append(f"{name}: {self._nonfinite} non-finite values (NaN/inf) of {self._n}")
-        if self._dup:
-            out.append(f"{name}: {self._dup} duplicated stamps (a stamp equal to the previous one)")
-        if self._ooo:
-            out.append(f"{name}: {self._ooo} stamps out of order (below the previous one)")
-        span = t_last - self._t_first
-        if self.fs > 0 and self._n_rate >= 2 and span > 0:
-            got = self._n_rate - 1
-            lost = max(self._lost - self._ooo, 0)    # a sample late out of order filled a hole
-            rate = (got + lost) / span
-            # more than a third lost: regular holes, most likely stamps at another rate
-            if abs(rate / self.fs - 1.0) > self.rate_tolerance or 2 * lost > got:
-                out.append(f"{name}: measured rate {got / span:.4g} Hz from the stamps, configured "
-                           f"sample_rate_Hz {self.fs:g} Hz")
-            elif lost:
-                out.append(f"{name}: {lost} of {got + lost} samples lost in transport "
-                           f"(gaps in the stamps, e.g. a queue overflow; the stamps' rate is right)")
+        out = [non_finite_problem(name, self._nonfinite, self._n)]
+        out += stamp_problems(name, self._dup, self._ooo)
+        got, span = self._n_rate - 1, t_last - self._t_first
+        lost = max(self._lost - self._ooo, 0)    # a sample late out of order filled a hole
+        if self.fs > 0:
+            out += [rate_problem(name, got, lost, span, self.fs, self.rate_tolerance),
+                    loss_problem(name, got, lost, span, self.fs, self.rate_tolerance)]
         if self._n_fin:
             p2p = self._vmax - self._vmin
             mean = self._sum / self._n_fin
-            if p2p == 0.0:
-                out.append(f"{name}: zero over {self._n_fin} samples (sensor not connected or wrong field?)"
-                           if mean == 0.0 else
-                           f"{name}: constant at {_fmt(mean, self.si)} over {self._n_fin} samples "
-                           "(sensor stuck or wrong field?)")
-            else:
-                out += self._magnitude(p2p, mean)
-        self._verdict = out
+            out += ([constant_problem(name, self._n_fin, mean, self.si)] if p2p == 0.0 else
+                    value_problems(name, p2p, mean, self.unit, self.expected_mean))
+        self._verdict = [t for t in out if t]
         self.windows += 1
         self._clear()
         self._t_first = t_last
         self._n_rate = 1
-
-    def _magnitude(self, p2p: float, mean: float) -> list[str]:
-        texts = [magnitude_problem(self.name, p2p, self.unit)]
-        if self.si == "N":
-            texts.append(force_unit_problem(self.name, mean, self.unit, self.expected_mean)
-                         if self.expected_mean else mean_force_problem(self.name, mean, self.unit))
-        elif self.si == "m/s^2":
-            texts.append(gravity_unit_problem(self.name, mean, self.unit))
-        return [t for t in texts if t]
 
     def problems(self) -> list[str]:
         """The verdicts of the last complete window (empty: none yet, or all fine)."""

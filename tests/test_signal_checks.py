@@ -36,7 +36,8 @@ def test_a_good_stream_has_no_problem(block):
 @pytest.mark.parametrize("case,words", [
     ("zero", ("zero over",)),
     ("constant", ("constant at 3 µm",)),
-    ("nonfinite", ("5 non-finite values",)),
+    # one threshold with the offline loader: more than MAX_NON_FINITE (1 %) is named
+    ("nonfinite", ("60 non-finite values", "more than 1%")),
     ("duplicate", ("3 duplicated stamps",)),
     ("order", ("stamps out of order",)),
     ("rate", ("measured rate 2500 Hz", "configured sample_rate_Hz 5000 Hz")),
@@ -51,7 +52,7 @@ def test_each_problem_is_named_with_the_stream(block, case, words):
     elif case == "constant":
         v[:] = 3e-6
     elif case == "nonfinite":
-        v[100:105] = np.nan
+        v[100:160] = np.nan                          # 2.4 % of the window
     elif case == "duplicate":
         t = np.insert(t, [10, 20, 30], t[[9, 19, 29]])
         v = np.insert(v, [10, 20, 30], v[[9, 19, 29]])
@@ -112,3 +113,68 @@ def test_right_units_pass_the_reference_free_checks():
     assert gravity_unit_problem("a", 9.80665, "m/s^2") == "" and gravity_unit_problem("a", 9.80665, "g") == ""
     assert gravity_unit_problem("a", 0.0, "m/s^2") == ""          # an axis without gravity: no verdict
     assert mean_force_problem("f", 45e3, "kN") == "" and mean_force_problem("f", 60e3, "N") == ""
+
+
+# ---------------------------------------------------------------- one verdict live and offline
+ONE = np.arange(int(FS) + 1)                            # exactly one 1 s window of stamps
+NAME = "topic '/rig/disp' field 'vector.x'"             # how the offline loader names a stream
+
+
+def _offline(k, v, unit, fs):
+    """The whole-record path (nip_twin.bags.selection.check_channel): (refused, texts)."""
+    from nip_twin.bags import BagError
+    from nip_twin.bags.selection import Channel, FieldRef, check_channel
+
+    c = Channel("x1", FieldRef("/rig/disp", "vector.x"), "geometry_msgs/msg/Vector3Stamped", unit, "header stamp",
+                1_765_000_000_000_000_000 + np.asarray(k, dtype=np.int64) * int(1e9 / FS), np.array(v, dtype=float))
+    try:
+        return False, check_channel("rig.mcap", c, fs)
+    except BagError as exc:
+        return True, [str(exc)]
+
+
+@pytest.mark.parametrize("case,refused,words", [
+    ("right", False, ()),
+    ("rate", True, ("measured rate 2500 Hz", "sample_rate_Hz 2625 Hz")),   # 4.8 % off: over RATE_TOLERANCE
+    ("lost", False, ("lost in transport",)),
+    ("nonfinite", True, ("60 non-finite values (NaN/inf) of 2501, more than 1%",)),
+    ("duplicate", True, ("3 duplicated stamps",)),
+    ("zero", True, ("zero over 2501 samples",)),
+    ("large", True, ("implausibly large", "is the unit mm or um?")),
+])
+def test_the_same_samples_get_the_same_verdict_live_and_offline(case, refused, words):
+    """Issue 20 item 5: one set of thresholds, one check per problem. The same samples through
+    the monitor's 1 s window (StreamChecks) and the loader's whole record (check_channel):
+    the same problems, each with the same text (offline a refusal adds where it starts)."""
+    k, unit, fs = ONE.copy(), "um", FS
+    v = 2e-5 * np.sin(2 * np.pi * 80.0 * k / FS)
+    if case == "rate":
+        fs = 1.05 * FS
+    elif case == "lost":
+        keep = np.ones(k.size, bool)
+        keep[500:520] = keep[1500:1510] = False
+        k, v = k[keep], v[keep]
+    elif case == "nonfinite":
+        v[100:160] = np.nan
+    elif case == "duplicate":
+        k, v = np.insert(k, [10, 20, 30], k[[9, 19, 29]]), np.insert(v, [10, 20, 30], v[[9, 19, 29]])
+    elif case == "zero":
+        v[:] = 0.0
+    elif case == "large":
+        unit, v = "m", v * 1e3
+    live = StreamChecks(NAME, unit, sample_rate_Hz=fs)
+    live.add_block(k / FS, v)
+    got_refused, offline = _offline(k, v, unit, fs)
+    assert live.windows == 1
+    assert len(live.problems()) == len(offline) == (1 if words else 0), (live.problems(), offline)
+    assert got_refused == refused
+    for text, off in zip(live.problems(), offline):
+        assert text.startswith(NAME + ": ") and all(w in text for w in words), text
+        assert text in off, (text, off)
+
+
+def test_the_monitor_default_is_the_shared_rate_tolerance():
+    from nip_twin.monitor import Thresholds
+    from nip_twin.signal_checks import RATE_TOLERANCE
+
+    assert Thresholds().rate_tolerance == RATE_TOLERANCE == StreamChecks("s", "m").rate_tolerance

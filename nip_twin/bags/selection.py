@@ -42,8 +42,9 @@ from typing import Optional
 
 import numpy as np
 
-from ..signal_checks import (gravity_unit_problem, load_unit_problem, magnitude_problem, mean_force_problem,
-                             phase_correlation, phase_problem, speed_unit_problem)
+from ..signal_checks import (MAX_NON_FINITE, RATE_TOLERANCE, constant_problem, load_unit_problem, loss_problem,
+                             lost_samples, non_finite_problem, phase_correlation, phase_problem, rate_problem,
+                             speed_unit_problem, stamp_counts, stamp_problems, value_problems)
 from ..signals import (DERIVATIVE_OF_UNIT, UNIT_SCALE, FieldPath, SignalError, has_stamp, stamp_ns)
 from .errors import BagError
 from .fields import collect, varying_fields
@@ -59,10 +60,7 @@ DISPLACEMENT_UNITS = ("m", "mm", "um", "µm", "m/s", "mm/s", "m/s^2", "g")
 ROLE_UNITS = {"signal": DISPLACEMENT_UNITS + ("N", "kN"), "x1": DISPLACEMENT_UNITS, "x2": DISPLACEMENT_UNITS,
               "force": ("N", "kN"), "speed": ("m/s", "m/min"), "load": ("N", "kN")}
 TIME_CHOICES = ("auto", "header", "log")
-#: Largest share of non-finite values that is dropped (with a note) rather than refused.
-MAX_NON_FINITE = 0.01
-#: Largest relative difference of the measured from the configured sample rate.
-RATE_TOLERANCE = 0.02
+# MAX_NON_FINITE, RATE_TOLERANCE: the live monitor's, from nip_twin.signal_checks (one set).
 
 
 @dataclass(frozen=True)
@@ -255,44 +253,50 @@ def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, vary
     replay; without one it must be plausible as a nip's load itself)."""
     notes = []
     ref, n = c.ref, c.value.size
+    name = f"topic {ref.topic!r} field {ref.field!r}"
+    t_s = (c.t_ns - c.t_ns[0]) * 1e-9 if n else c.t_ns * 1e-9
     bad = ~np.isfinite(c.value)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        what = f"{int(bad.sum())} of {n} values are not finite (first: message {i}, {c.value[i]})"
-        if bad.mean() > MAX_NON_FINITE:
-            raise _fail(path, ref, what + f": more than {MAX_NON_FINITE:.0%}, not analysed")
-        notes.append(f"topic {ref.topic!r} field {ref.field!r}: {what}: dropped")
+        problem = non_finite_problem(name, int(bad.sum()), n)
+        if problem:
+            raise BagError(path, f"{problem} (first: message {i}, {c.value[i]}): not analysed")
+        notes.append(f"{name}: {int(bad.sum())} non-finite values (NaN/inf) of {n} (first: message {i}, "
+                     f"{c.value[i]}), at most {MAX_NON_FINITE:.0%}: dropped")
+    dup, ooo = stamp_counts(t_s)
+    if dup or ooo:
+        d = np.diff(c.t_ns)
+        i = int(np.flatnonzero(d <= 0)[0]) + 1
+        hint = " (--time log uses the recording's log times)" if c.time_source == "header stamp" else ""
+        raise BagError(path, "; ".join(stamp_problems(name, dup, ooo)) + f" ({c.time_source}s; first: message "
+                       f"{i} at {c.t_ns[i]} ns after {c.t_ns[i - 1]} ns){hint}")
+    # the stamps' rate from all stamps (non-finite values included, as live)
+    if sample_rate_Hz is not None and c.role not in OPERATING_ROLES and n >= 2:
+        got, span = n - 1, float(t_s[-1])
+        lost = lost_samples(np.diff(t_s), sample_rate_Hz)
+        problem = rate_problem(name, got, lost, span, sample_rate_Hz)
+        if problem:
+            raise BagError(path, f"{problem} ({c.time_source}s, tolerance {RATE_TOLERANCE:.0%})")
+        loss = loss_problem(name, got, lost, span, sample_rate_Hz)
+        if loss:
+            notes.append(loss)
+    if bad.any():
         c.t_ns, c.value = c.t_ns[~bad], c.value[~bad]
-    d = np.diff(c.t_ns)
-    hint = " (--time log uses the recording's log times)" if c.time_source == "header stamp" else ""
-    for mask, what in ((d < 0, "out of order"), (d == 0, "repeated")):
-        if mask.any():
-            i = int(np.flatnonzero(mask)[0]) + 1
-            raise _fail(path, ref, f"{int(mask.sum())} {c.time_source}s are {what} (first: message {i} at "
-                        f"{c.t_ns[i]} ns after {c.t_ns[i - 1]} ns){hint}")
-    name = f"topic {ref.topic!r} field {ref.field!r}"
+        n = c.value.size
     if c.role == "speed":
         problem = speed_unit_problem(name, float(np.mean(c.value)), c.unit)
     elif c.role == "load":
         problem = load_unit_problem(name, float(np.mean(c.value)), c.unit)
     else:
+        si, mean = UNIT_SCALE[c.unit][1], float(np.mean(c.value))
         if np.ptp(c.value) == 0:
             v = varying()
-            raise _fail(path, ref, f"constant {c.value[0]:g} over {n} messages"
-                        + (" (zero: nothing measured there)" if c.value[0] == 0 else "")
-                        + f": not a vibration signal; fields of {ref.topic!r} that vary: "
-                        + (", ".join(v) if v else "none"))
-        if sample_rate_Hz is not None:
-            fs = c.rate_Hz
-            if not abs(fs / sample_rate_Hz - 1.0) <= RATE_TOLERANCE:
-                raise _fail(path, ref, f"measured sample rate {fs:.6g} Hz ({c.time_source}s) is off the "
-                            f"configured {sample_rate_Hz:g} Hz by more than {RATE_TOLERANCE:.0%}")
-        problem = magnitude_problem(name, float(np.ptp(c.value)), c.unit)
-        si, mean = UNIT_SCALE[c.unit][1], float(np.mean(c.value))
-        if not problem and si == "m/s^2":
-            problem = gravity_unit_problem(name, mean, c.unit)
-        if not problem and c.role == "force" and c.unit in ("N", "kN") and not has_load:
-            problem = mean_force_problem(name, mean, c.unit)
+            raise BagError(path, constant_problem(name, n, float(c.value[0]), si)
+                           + f": not a vibration signal; fields of {ref.topic!r} that vary: "
+                           + (", ".join(v) if v else "none"))
+        # a force whose load channel is selected: its mean is compared with it by the replay
+        texts = value_problems(name, float(np.ptp(c.value)), mean, c.unit, force_mean=not has_load)
+        problem = texts[0] if texts else ""
     if problem:
         raise BagError(path, problem)
     return notes

@@ -64,7 +64,7 @@ def test_missing_field_lists_the_numeric_fields(rig):
 
 def test_constant_zero_names_the_fields_that_vary(rig):
     msg = _err(rig[0], force="/plant/nip/force:wrench.force.x", force_unit="kN")
-    assert "wrench.force.x" in msg and "constant 0" in msg and "zero" in msg
+    assert "wrench.force.x" in msg and "zero over" in msg
     assert msg.endswith("wrench.force.z")
 
 
@@ -77,7 +77,7 @@ def test_automatic_choice_refuses_a_zero_force_axis(rig):
 
 def test_rate_far_from_configured(rig):
     msg = _err(rig[0], force=F, force_unit="kN", sample_rate_Hz=1000.0)
-    assert "wrench.force.z" in msg and "2500 Hz" in msg and "configured 1000 Hz" in msg
+    assert "wrench.force.z" in msg and "measured rate 2500 Hz from the stamps, configured sample_rate_Hz 1000 Hz" in msg
 
 
 def test_magnitude_implausible_for_the_unit(rig):
@@ -116,12 +116,12 @@ def test_non_finite_values(tmp_path, stamps):
     x[::10] = np.nan                                           # 10 %: refused
     write_vector_bag(tmp_path / "nan", stamps, x)
     msg = _err(tmp_path / "nan", x1="/rig/disp:vector.x", unit="um")
-    assert "/rig/disp" in msg and "vector.x" in msg and "40 of 400 values are not finite" in msg
+    assert "/rig/disp" in msg and "vector.x" in msg and "40 non-finite values (NaN/inf) of 400, more than 1%" in msg
     y = _wave(stamps.size)
     y[7] = np.inf                                              # 1 of 400: dropped, said
     write_vector_bag(tmp_path / "inf", stamps, y)
     s = load_selection(tmp_path / "inf", Selection(x1="/rig/disp:vector.x", unit="um"))
-    assert s.t_s.size == 399 and any("1 of 400 values are not finite" in n and "dropped" in n for n in s.notes)
+    assert s.t_s.size == 399 and any("1 non-finite values (NaN/inf) of 400" in n and "dropped" in n for n in s.notes)
 
 
 def test_stamps_out_of_order_or_repeated(tmp_path, stamps):
@@ -137,7 +137,7 @@ def test_stamps_out_of_order_or_repeated(tmp_path, stamps):
     rep[200] = rep[199]
     write_vector_bag(tmp_path / "dup", rep, x)
     msg = _err(tmp_path / "dup", x1="/rig/disp:vector.x", unit="um")
-    assert "1 header stamps are repeated" in msg and "message 200" in msg
+    assert "1 duplicated stamps" in msg and "header stamps" in msg and "message 200" in msg
 
 
 def test_cli_bad_selection_is_one_line_exit_2(rig, capsys):
@@ -147,4 +147,4 @@ def test_cli_bad_selection_is_one_line_exit_2(rig, capsys):
     assert "wrench.force.x" in err and "wrench.force.z" in err
     rc = cli.main(["replay", str(rig[0]), "--speed", "/plant/nip/speed:data"])
     out, err = capsys.readouterr()
-    assert rc == 2 and "needs a signal" in err
+    assert rc == 2 and "selects nothing without a signal" in err
