@@ -436,11 +436,13 @@ class VibrationMonitor:
             # the stamps' own rate counts the samples lost in the run's gaps as well
             n_run = fs_meas * est.time_since_start_s + 1.0
             missed = self.estimator.missing_in_run
-            fs_stamps = (n_run - 1.0 + missed) / est.time_since_start_s
+            # non-finite values arrived with their stamps: skipped (warned above), not lost
+            fs_stamps = (n_run - 1.0 + missed + self.estimator.skipped_in_run) / est.time_since_start_s
             # more than a third lost: regular holes, most likely stamps at another rate
             if abs(fs_stamps / fs_cfg - 1.0) <= th.rate_tolerance and 2 * missed <= n_run:
-                rate_note = (f"received {fs_meas:.1f} Hz of the configured {fs_cfg:g} Hz: {missed} samples "
-                             "lost in transport since the estimator started (the stamps' rate is right)")
+                rate_note = "" if not missed else (
+                    f"received {fs_meas:.1f} Hz of the configured {fs_cfg:g} Hz: {missed} samples "
+                    "lost in transport since the estimator started (the stamps' rate is right)")
             else:
                 rate_note = f"input rate {fs_meas:.1f} Hz from the stamps, configured {fs_cfg:g} Hz"
         if new[3] > 0 and not rate_note.startswith("input rate"):

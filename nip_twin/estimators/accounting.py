@@ -58,6 +58,7 @@ class InputAccounting:
         self.t_last = -math.inf
         self._skipped_inside = 0  # non-finite samples with a finite stamp since the last accepted
         self.missing_in_run = 0   # samples_missing since the stream last (re)started
+        self.skipped_in_run = 0   # non-finite samples with a finite stamp inside that run
 
     def admit(self, t: float, x: float) -> int:
         """The accounting of one sample (floats): :data:`SKIP`, :data:`CONTINUE` or
@@ -74,7 +75,7 @@ class InputAccounting:
         if not self._started:
             self._started = True
             verdict = START
-            self.missing_in_run = 0
+            self.missing_in_run = self.skipped_in_run = 0
         else:
             k = round((t - self.t_last) * self._fs)
             lost = max(k - 1 - self._skipped_inside, 0) if k > 1 else 0
@@ -82,9 +83,10 @@ class InputAccounting:
             if t - self.t_last > self._max_gap:
                 self.resets += 1
                 verdict = START
-                self.missing_in_run = 0
+                self.missing_in_run = self.skipped_in_run = 0
             else:
                 self.missing_in_run += lost
+                self.skipped_in_run += self._skipped_inside
         self._skipped_inside = 0
         self.t_last = t
         self.samples_seen += 1
