@@ -26,10 +26,11 @@ from its stamp.
 Never a silent wrong number: each of these raises :class:`~nip_twin.bags.BagError` naming
 topic and field — a missing topic (lists the topics), a field that does not exist (lists the
 message's numeric fields), a constant or zero signal (lists the fields that vary), non-finite
-values (more than :data:`MAX_NON_FINITE` of them; fewer are dropped with a note), stamps out of
-order or repeated, a measured rate off the configured one by more than :data:`RATE_TOLERANCE`,
-a magnitude implausible for the stated unit ("is the unit mm or um?"): the checks of
-:mod:`nip_twin.signal_checks`, the same as the live monitor's. A force unit for x1/x2 is
+values (more than :data:`~nip_twin.signal_checks.MAX_NON_FINITE` of them; fewer are dropped
+with a note), stamps out of order or repeated, a rate of the stamps off the configured one by
+more than :data:`~nip_twin.signal_checks.RATE_TOLERANCE` (samples lost in gaps are a note), a
+magnitude implausible for the stated unit ("is the unit mm or um?"): the checks, thresholds
+and texts of :mod:`nip_twin.signal_checks`, the live monitor's, here on the whole record. A force unit for x1/x2 is
 refused (SignalError). x1 and x2 moving in phase (where the nip mode is antiphase: x1 − x2
 would cancel it) give a note naming both and the selection with x2 negated.
 """
@@ -52,7 +53,7 @@ from .reader import BagReader
 from .schema import Decoder
 from .topics import OP_TYPE
 
-__all__ = ["ROLE_UNITS", "TIME_CHOICES", "MAX_NON_FINITE", "RATE_TOLERANCE", "OPERATING_ROLES",
+__all__ = ["ROLE_UNITS", "TIME_CHOICES", "OPERATING_ROLES",
            "FieldRef", "Selection", "Channel", "PlantSignals", "load_selection", "read_channel"]
 
 #: Units allowed per role (factors in nip_twin.signals.UNIT_SCALE).
