@@ -12,12 +12,13 @@ fit; the 100-rig table of docs/calibration.md: ``python -m tests.fit.coverage_ta
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 pytest.importorskip("jitcdde")
 
 from nip_twin.fit.equation_error import equation_error_start  # noqa: E402
-from nip_twin.fit import fit  # noqa: E402
+from nip_twin.fit import coordinates, fit  # noqa: E402
 from nip_twin.params import NipParameters  # noqa: E402
 
 from tests.foreign.fixtures import foreign_jitcdde_module, foreign_record  # noqa: E402,F401
@@ -39,10 +40,24 @@ def test_every_signal_is_explained(fits):
         assert not f["result"].unexplained
 
 
-def test_determined_intervals_hold_the_truth(fits):
-    t = coverage_table(fits)
-    assert t["determined_pairs"] >= 8 * len(fits) // 2, t          # most of the eight are determined
-    assert t["inside"] >= 0.9 * t["determined_pairs"], (t, [f["pairs"] for f in fits])
+def test_the_truth_is_inside_each_rigs_joint_confidence_region(fits):
+    """Per rig, the truth's Mahalanobis distance in the fit's coordinates, du' C⁻¹ du, is χ²
+    with len(free) degrees of freedom where the covariance is right: it must lie below the
+    99.9 % quantile (measured: rig 3 9.31 on 8, p = 0.32). A covariance too small by a factor
+    of 3 puts rig 3 at 28 > 26.1 and fails. The issue's marginal count (>= 90 % of the
+    determined (rig, parameter) pairs inside their 95 % intervals) is a statement over many
+    rigs, asserted in the slow tier (test_coverage_over_ten_rigs): over 2 rigs its 16 pairs are
+    strongly correlated (m1-k1 0.987, m2-k2 0.887 on rig 3) and even exact, independent 95 %
+    intervals would miss 2 or more of 16 with probability 0.19 (binom.sf(1, 16, 0.05)), so a
+    15-of-16 count here tests the draw, not the intervals."""
+    from scipy.stats import chi2
+
+    for f in fits:
+        r, truth = f["result"], f["truths"][0]
+        assert sum(r.verdicts[n].status == "determined" for n in r.free) >= len(r.free) // 2, f["seed"]
+        du = r.u - np.array([coordinates.to_fit(n, getattr(truth, n)) for n in r.free])
+        d2 = float(du @ np.linalg.solve(r.covariance, du))
+        assert d2 < chi2.ppf(0.999, len(r.free)), (f["seed"], d2, coverage_table([f]))
 
 
 def test_fitted_twin_predicts_each_records_stability(fits):
