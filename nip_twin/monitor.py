@@ -483,8 +483,9 @@ def format_summary(st: MonitorStatus, params: Optional[NipParameters] = None, na
            if math.isfinite(st.limit_cycle_amplitude) else "none")
     out += (f"; predicted {'stable' if p.stable else 'unstable'}: Re λ {p.growth_rate_per_s:+.3f} 1/s, "
             f"{p.frequency_Hz:.2f} Hz, limit cycle {cyc}")
-    pred_amp = (f"{st.limit_cycle_amplitude:.3e} {u} (measured / predicted cycle amplitude = {st.amplitude_ratio:.3g}"
-                f"{', extrapolated' if p.cycle_extrapolated else ''})"
+    notes = ([f"measured / predicted cycle amplitude = {st.amplitude_ratio:.3g}"] if math.isfinite(st.amplitude_ratio)
+             else []) + (["extrapolated"] if p.cycle_extrapolated else [])
+    pred_amp = (f"{st.limit_cycle_amplitude:.3e} {u}" + (f" ({', '.join(notes)})" if notes else "")
                 if math.isfinite(st.limit_cycle_amplitude) else "none (no cycle)")
     out += f"; measured amplitude {amp} vs predicted {pred_amp}"
     if math.isfinite(st.growth_rate_error_per_s):

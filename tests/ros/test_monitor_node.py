@@ -340,7 +340,7 @@ def test_timed_run_prints_the_comparison_and_exits(launch, probe):
     summary line (measured vs predicted) and exits 0 (the README's main job uses this)."""
     ns = unique_namespace("dur")
     mon = launch("monitor", "--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", "input:=displacement",
-                 "-p", "operating_point_source:=parameters", "-p", "duration_s:=1.0", name="mon_dur")
+                 "-p", "operating_point_source:=parameters", "-p", "duration_s:=2.0", name="mon_dur")   # the amplitude is valid from ~1.5 s (docs/monitor.md)
     pub = probe.node.create_publisher(PointStamped, f"{ns}/displacement", 1000)
     probe.spin_until(lambda: pub.get_subscription_count() > 0, 30.0, "the monitor's subscription")
     msg = PointStamped()
