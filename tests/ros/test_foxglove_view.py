@@ -214,6 +214,7 @@ def test_the_monitors_marks_reach_the_view(launch, probe):
     kv = {k.key: k.value for k in diags[-1].values}
     assert float(kv["mark_spacing_mm"]) == pytest.approx(1e3 * v / float(kv["measured_frequency_Hz"]), rel=1e-3)
     got = asyncio.run(_collect(_port(view), {"/live/marks", "/live/signal"}, lambda: probe.spin_for(0.05)))
+    probe.spin_for(1.0)     # the statuses the view served may still wait in the probe's queue
     by_stamp = {s.header.stamp.sec * 10**9 + s.header.stamp.nanosec: s for s in statuses}
     matched = [(by_stamp[t], rec) for t, rec in got["/live/marks"] if t in by_stamp]
     assert matched, "no served marks record with the stamp of a received status"
