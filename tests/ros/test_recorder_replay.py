@@ -28,7 +28,7 @@ pytest.importorskip("rclpy")
 from ros_helpers import REPO_ROOT, executable, unique_namespace  # noqa: E402
 
 from nip_twin import bags  # noqa: E402
-from nip_twin.twin_replay import replay_against_twin  # noqa: E402
+from nip_twin.replay import replay_recording  # noqa: E402
 
 SAMPLE = Path(REPO_ROOT) / "bags" / "stable_490mpm_1mm"
 
@@ -300,6 +300,6 @@ def test_record_replay_monitor_round_trip(launch, probe, tmp_path):
     assert not status[-1].predicted_stable
     assert max(s.measured_growth_rate for s in status if math.isfinite(s.measured_growth_rate)) > 0
     rec.stop()
-    r = replay_against_twin(bag)
+    r = replay_recording(bag)
     assert r.monitor_regime in ("GROWING", "LIMIT_CYCLE", "CONTACT_LOST")
     assert r.predicted_regime == "unstable" and r.regime_agreement
