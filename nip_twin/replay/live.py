@@ -25,6 +25,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..params import NipParameters
 from .measure import dominant_frequency, noise_std
 from .sync import MISMATCH_RATIO, RESTART_RESOLUTION, STATE_PERIODS, predict_revolution
 
@@ -76,6 +77,17 @@ class LiveInnovation:
     def model_mismatch(self) -> bool:
         r = self.innovation_ratio
         return bool(math.isfinite(r) and r > MISMATCH_RATIO)
+
+    def warm_up(self, params) -> None:
+        """One restart on a synthetic record, at set-up: the first revolution in the sample
+        path then pays no first-use import (scipy.interpolate) or just-in-time compilation
+        of the integrator (numba: seconds where its cache is cold, e.g. a fresh install),
+        which would stall the node's callbacks for that long."""
+        f = 80.0
+        half = 0.5 * STATE_PERIODS / f
+        t0 = params.delay_s + 0.04
+        t = np.arange(int((t0 + 2 * half) * self.fs) + 2) / self.fs
+        predict_revolution(t, int(np.searchsorted(t, t0)), 4, params, f, y=1e-6 * np.sin(2 * np.pi * f * t))
 
     def add_sample(self, t: float, y: float) -> None:
         self.add_block(np.array([t], dtype=float), np.array([y], dtype=float))
@@ -147,6 +159,7 @@ def attach(core, signal: str, sample_rate_Hz: float) -> Optional[LiveInnovation]
     if signal != "x1_minus_x2":
         return None
     live = LiveInnovation(sample_rate_Hz)
+    live.warm_up(getattr(core, "params", None) or NipParameters.default())
     add_sample, add_block, set_op = core.add_sample, core.add_block, core.set_operating_point
 
     def _add_sample(t, value, *args, **kw):
