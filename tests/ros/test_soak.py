@@ -145,7 +145,8 @@ def _stop(proc, probe, timeout: float) -> int:
 
 @pytest.mark.parametrize("soak_s", [
     # slow tier for now: in the final clean-clone run of this session its status gap was
-    # 1.058 s against the 1.0 s bound (it passed in the run before); cause not found yet
+    # 1.058 s against the 1.0 s bound (it passed in the run before); likely cause, now fixed: the
+    # live innovation's first restart compiled the integrator in the sample path (LiveInnovation.warm_up)
     pytest.param(SHORT_SOAK_S, id="short", marks=pytest.mark.slow),
     pytest.param(SOAK_S, id="long", marks=pytest.mark.slow),
 ])
