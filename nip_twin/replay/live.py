@@ -83,10 +83,10 @@ class LiveInnovation:
         path then pays no first-use import (scipy.interpolate) or just-in-time compilation
         of the integrator (numba: seconds where its cache is cold, e.g. a fresh install),
         which would stall the node's callbacks for that long."""
-        f = 80.0
+        f, fs = 80.0, 2500.0     # the record's own rate, not the node's: what compiles is the same
         half = 0.5 * STATE_PERIODS / f
         t0 = params.delay_s + 0.04
-        t = np.arange(int((t0 + 2 * half) * self.fs) + 2) / self.fs
+        t = np.arange(int((t0 + 2 * half) * fs) + 2) / fs
         predict_revolution(t, int(np.searchsorted(t, t0)), 4, params, f, y=1e-6 * np.sin(2 * np.pi * f * t))
 
     def add_sample(self, t: float, y: float) -> None:
