@@ -47,8 +47,9 @@ class LiveInnovation:
         self._reset()
 
     def _reset(self) -> None:
-        self._t = np.zeros(0)          # the buffer's times on the sample grid, i / fs from the run's start
-        self._y = np.zeros(0)
+        self._y = np.empty(4096)       # the buffer: samples _first .. _first + _n − 1 of the run
+        self._n = 0                    # (their times are the sample grid i / fs from the run's start)
+        self._first = 0
         self._last = math.nan          # the last received stamp [s]
         self._count = 0                # samples since the run's start
         self._next = math.nan          # the next restart time
@@ -111,25 +112,40 @@ class LiveInnovation:
             self._reset()
             t, y = t[cut:], y[cut:]
         # times on the sample grid (absolute stamps of ~1.8e9 s carry 2e-7 s of rounding, too
-        # coarse for the history's uniformity check); the stamps above decide the gaps
-        grid = (self._count + np.arange(t.size)) * h
-        self._count += t.size
+        # coarse for the history's uniformity check); the stamps above decide the gaps, and
+        # the grid is derived from the sample count, not stored
+        self._append(y)
+        self._count += y.size
         self._last = float(t[-1])
-        self._t = np.concatenate([self._t, grid])
-        self._y = np.concatenate([self._y, y])
         tau = self.params.delay_s
         if not math.isfinite(self._next):
-            self._next = self._t[0] + tau + 0.1         # one revolution of history and a margin
-        while self._t[-1] >= self._next + tau:
+            self._next = self._first * h + tau + 0.1     # one revolution of history and a margin
+        while (self._count - 1) * h >= self._next + tau:
             self._revolution(tau)
             self._next += tau
         need = int((2 * tau + 0.2) * self.fs)
-        if self._t.size > 2 * need:                  # trimmed now and then, not per sample
-            i = int(np.searchsorted(self._t, self._next - tau - 0.1))
-            self._t, self._y = self._t[i:], self._y[i:]
+        if self._n > 2 * need:                        # trimmed now and then, not per sample
+            i = int(np.searchsorted(self._grid(), self._next - tau - 0.1))
+            self._y[:self._n - i] = self._y[i:self._n]
+            self._n -= i
+            self._first += i
+
+    def _append(self, y) -> None:
+        """y after the buffer (grown by doubling: amortised constant cost per sample)."""
+        end = self._n + y.size
+        if end > self._y.size:
+            grown = np.empty(max(2 * self._y.size, end))
+            grown[:self._n] = self._y[:self._n]
+            self._y = grown
+        self._y[self._n:end] = y
+        self._n = end
+
+    def _grid(self) -> np.ndarray:
+        """The buffered samples' times [s]."""
+        return (self._first + np.arange(self._n)) * (1.0 / self.fs)
 
     def _revolution(self, tau: float) -> None:
-        t, y = self._t, self._y
+        t, y = self._grid(), self._y[:self._n]
         k = int(np.searchsorted(t, self._next))
         n = int(round(tau * self.fs))
         if k + n >= t.size or k < 1:
