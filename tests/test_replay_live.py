@@ -61,4 +61,4 @@ def test_attached_to_the_monitor_core_and_restarted_by_a_gap(stream):
     done = live.revolutions
     assert done >= 5 and np.isfinite(status_fields(live)[0])
     live.add_block(t[n + 100:n + 200], y[n + 100:n + 200])   # a gap of 40 ms: the history is broken
-    assert live._t.size == 100 and live.revolutions == done
+    assert live.samples_held == 100 and live.revolutions == done

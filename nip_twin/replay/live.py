@@ -61,6 +61,12 @@ class LiveInnovation:
             self._reset()
 
     @property
+    def samples_held(self) -> int:
+        """Samples in the history buffer since the last restart of the run (0 after a gap or
+        a new operating point, then growing; trimmed to about two revolutions)."""
+        return self._n
+
+    @property
     def innovation_rms(self) -> float:
         """RMS of the recent innovations [m] (NaN before the first revolution)."""
         return math.sqrt(self._e2 / self._w) if self._w > 0 else math.nan
