@@ -6,7 +6,6 @@ numbers it drew, so the report writes them as JSON beside the PNG.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
@@ -19,6 +18,7 @@ from .analysis.bifurcation import Diagram, bifurcation_diagram  # noqa: E402
 from .atomic import save_figure, write_text  # noqa: E402
 from .analysis.stability import stability_chart  # noqa: E402
 from .integrator import simulate  # noqa: E402
+from .jsonout import dumps  # noqa: E402
 from .params import NipParameters  # noqa: E402
 
 PAPER_SPEEDS_MPM = (480.0, 490.0, 510.0, 520.0, 540.0)
@@ -200,4 +200,4 @@ def time_history_figure(params: NipParameters, out: Path, speeds_mpm=PAPER_SPEED
 
 
 def write_json(path: Path, data: dict) -> None:
-    write_text(path, json.dumps(data, indent=1, default=float))
+    write_text(path, dumps(data, indent=1))

@@ -35,7 +35,8 @@ import numpy as np
 
 from .atomic import save_figure
 from .params import NipParameters
-from .web_marks import for_params as marks_for, json_safe as _json_safe
+from .jsonout import finite
+from .web_marks import for_params as marks_for
 
 __all__ = ["MIN_POINTS", "STEADY_T", "thickness_margin_m", "TrendPoint", "Forecast", "recording_start_s", "trend_point",
            "forecast", "forecasts", "format_table", "plot_trend", "load_fit"]
@@ -75,7 +76,7 @@ class TrendPoint:
     notes: list = field(default_factory=list)
 
     def as_dict(self) -> dict:
-        return _json_safe(asdict(self))
+        return finite(asdict(self))
 
 
 @dataclass
@@ -96,7 +97,7 @@ class Forecast:
     text: str
 
     def as_dict(self) -> dict:
-        return _json_safe(asdict(self))
+        return finite(asdict(self))
 
 
 def thickness_margin_m(thickness_m: float, critical_thickness_m: float, stable: bool) -> float:

@@ -29,10 +29,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .jsonout import finite
 from .params import NipParameters
 
 __all__ = ["CLOSE_THRESHOLD", "ROLLS", "RollMarks", "WebMarks", "roll_circumferences_m", "web_marks",
-           "for_params", "unknown", "json_safe"]
+           "for_params", "unknown"]
 
 #: closeness |m − round(m)| at or below which a roll's marks per revolution count as an integer
 CLOSE_THRESHOLD = 0.05
@@ -98,7 +99,7 @@ class WebMarks:
 
     def as_dict(self) -> dict:
         """SI values for JSON outputs (NaN as None: strict JSON), with ``text`` = :meth:`describe`."""
-        return json_safe({"text": self.describe(), "speed_mps": self.speed_mps, "frequency_Hz": self.frequency_Hz,
+        return finite({"text": self.describe(), "speed_mps": self.speed_mps, "frequency_Hz": self.frequency_Hz,
                 "frequency_se_Hz": self.frequency_se_Hz, "mark_spacing_m": self.mark_spacing_m,
                 "mark_spacing_se_m": self.mark_spacing_se_m, "close_threshold": CLOSE_THRESHOLD,
                 "close_rolls": self.close_rolls,
@@ -129,18 +130,6 @@ class WebMarks:
                    (f"marks_closeness_{r.key}", f(r.closeness, "{:.3f}"))]
         kv.append(("marks_close_roll", ",".join(self.close_rolls) or "none"))
         return kv
-
-
-def json_safe(v):
-    """``v`` with every non-finite float (NaN, ±inf) as None, through dicts, lists, tuples
-    and numpy scalars: strict JSON for the outputs (here and in :mod:`nip_twin.trend`)."""
-    if isinstance(v, dict):
-        return {k: json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [json_safe(x) for x in v]
-    if hasattr(v, "item") and not isinstance(v, (str, bytes)):   # numpy scalar
-        v = v.item()
-    return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def roll_circumferences_m(params: NipParameters) -> tuple[float, float]:

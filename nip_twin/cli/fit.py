@@ -4,13 +4,13 @@ fit's uncertainty beside it (``<out>.fit.json``) for ``nip-twin chart --fit``.""
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..atomic import output_files
+from ..jsonout import dumps
 from .args import InputPath, OutputPath, add_json_flag, add_parameter_flags, load_parameters
 from .recordings import add_selection_flags, selection_from_args
 
@@ -87,9 +87,9 @@ def cmd_fit(args) -> int:
                                       "tied_values": hypothesis.tied.values, "text": hypothesis.text()}
     with output_files(out, side) as (tmp_yaml, tmp_json):     # both whole, or neither (nip_twin/atomic.py)
         result.to_parameter_file(tmp_yaml, at=at)
-        tmp_json.write_text(json.dumps(summary, indent=1, default=float))
+        tmp_json.write_text(dumps(summary, indent=1))
     if args.json:
-        print(json.dumps(summary, indent=2, default=float))
+        print(dumps(summary))
         return 0
     for n in notes:
         print(f"note: {n}")

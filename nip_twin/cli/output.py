@@ -1,7 +1,8 @@
 """What ``nip-twin`` prints: JSON in SI, and the human-readable form in the user's units.
 
 JSON (``--json``): the SI keys of the core (``speed_mps``, ``thickness_m``, ...); a number
-that is not finite (no crossing found, no stable speed) is ``null``, never ``NaN`` (not JSON).
+that is not finite (no crossing found, no stable speed) is ``null``, never ``NaN`` (not JSON):
+:func:`nip_twin.jsonout.dumps`, re-exported here.
 
 Human form: one quantity per line, ``name: value unit``, 4 significant digits, in the units
 of the command line and the paper: speeds in m/min, thicknesses and penetrations in mm,
@@ -12,32 +13,14 @@ period (or over the tail of a run), as the core computes it (docs/analysis.md).
 
 from __future__ import annotations
 
-import json
 import math
+
+from ..jsonout import dumps
 
 __all__ = ["AMPLITUDE", "dumps", "number", "human", "print_human"]
 
 #: The one amplitude measure of the human output (stated where amplitudes are printed).
 AMPLITUDE = "amplitudes are half peak-to-peak"
-
-
-def _finite(obj):
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if hasattr(obj, "dtype") and getattr(obj, "shape", None) == ():   # numpy scalar
-        return _finite(obj.item())
-    if hasattr(obj, "tolist"):
-        return _finite(obj.tolist())
-    return obj
-
-
-def dumps(obj, indent: int = 2) -> str:
-    """JSON text of ``obj`` (SI) with NaN/±inf as null."""
-    return json.dumps(_finite(obj), indent=indent, allow_nan=False, default=float)
 
 
 def number(x, digits: int = 4) -> str:

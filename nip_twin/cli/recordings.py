@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
+from ..jsonout import dumps
 from ..params import NipParameters, ParameterError
 from .args import (InputPath, Number, OutputPath, TopicName, add_json_flag, add_parameter_flags, add_range_flag,
                    check_range_pair, load_parameters)
@@ -118,7 +118,7 @@ def _print_replay(args, rep, other) -> None:
         out = rep.as_dict()
         if other is not None:
             out["compared_with"] = {"parameters": other[0], **{k: getattr(other[1], k, None) for k in _RESIDUALS}}
-        print(json.dumps(out, indent=2, default=float))
+        print(dumps(out))
         return
     print(format_report(rep))
     if other is not None:
@@ -144,7 +144,7 @@ def cmd_inspect(args) -> int:
 
     band = check_range_pair("--band-hz", args.band_hz) if args.band_hz else (20.0, 300.0)
     info = inspect_recording(args.path, band_Hz=band)
-    print(json.dumps(info, indent=2) if args.json else format_inspection(info))
+    print(dumps(info) if args.json else format_inspection(info))
     return 0
 
 
@@ -158,7 +158,7 @@ def cmd_bag_info(args) -> int:
     info["complete"], why = completeness(reader, info)
     info["incomplete_because"] = why
     if args.json:
-        print(json.dumps(info, indent=2))
+        print(dumps(info))
         return 0
     print(f"{info['path']}: {'complete' if info['complete'] else 'INCOMPLETE'} bag, "
           f"{len(info['files'])} file(s): {', '.join(info['files'])}")

@@ -3,9 +3,9 @@ margin reaches zero (nip_twin.trend; docs/monitor.md, "The trend")."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from ..jsonout import dumps
 from ..params import ParameterError
 from .args import InputPath, OutputPath, add_json_flag, add_parameter_flags, load_parameters
 
@@ -42,8 +42,8 @@ def cmd_trend(args) -> int:
     if args.plot:
         trend.plot_trend(points, fcs, args.plot)
     if args.json:
-        print(json.dumps({"recordings": [p.as_dict() for p in sorted(points, key=lambda p: p.time_s)],
-                          "forecasts": [f.as_dict() for f in fcs]}, indent=2, allow_nan=False))
+        print(dumps({"recordings": [p.as_dict() for p in sorted(points, key=lambda p: p.time_s)],
+                     "forecasts": [f.as_dict() for f in fcs]}))
     else:
         print(trend.format_table(points, fcs))
     return 0

@@ -33,12 +33,12 @@ the recorder opened in Foxglove).
 from __future__ import annotations
 
 import json
-import math
 import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
+from nip_twin.jsonout import finite
 from nip_twin.monitor import Regime
 from nip_twin.nodes._descriptors import CheckedNode, declare_node_parameters
 from nip_twin.nodes._startup import create_node
@@ -75,8 +75,7 @@ CHANNELS = {
 
 
 def _num(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None       # JSON has no NaN: null
+    return finite(float(v))                      # JSON has no NaN: null
 
 
 def status_records(m) -> dict:
