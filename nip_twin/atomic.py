@@ -11,7 +11,9 @@ prints in one line with exit status 2 (nip_twin/cli/__init__.py).
     write_text(out, text)                    # the same for a text
     with output_files(png, json) as (a, b):  # several files: all renamed, or none kept
         ...
-    with output_folder(dst) as tmp:          # a folder (a bag, a report): renamed as a whole
+    with output_folder(dst) as tmp:          # a new folder (a bag, a report): renamed as a whole
+        ...
+    with output_folder(dst, merge=True) as tmp:   # into an existing folder: each file whole
         ...
 
 Standard library only: importing this costs nothing (the quick commands import it).
@@ -99,8 +101,11 @@ def output_folder(path, merge: bool = False, create: bool = True) -> Iterator[Pa
     its .mcap after its folder), inside a hidden folder beside ``path``; renamed to ``path``
     when the block ends without an error, removed on any error.
 
-    ``merge=False``: ``path`` must not exist. ``merge=True`` (a report folder written again):
-    an existing ``path`` keeps its other files and gets each file of ``tmp`` by rename.
+    ``merge=False``: ``path`` must not exist; the folder appears whole or not at all.
+    ``merge=True`` (a report folder written again): an existing ``path`` keeps its other
+    files and gets each file of ``tmp`` by its own rename, once the block has ended without
+    an error. Each file is then whole, but the set is not atomic: a failure between two
+    renames (a vanished folder) leaves the files renamed so far new and the rest old.
     ``create=False``: ``tmp`` is not made (for a writer that makes its folder itself)."""
     final = Path(path)
     made = final.parent          # the outermost folder made here (removed again on failure)

@@ -22,6 +22,14 @@ if REPO_ROOT not in sys.path:
     sys.path.insert(0, REPO_ROOT)
 
 
+#: Heavy whatever tests/heavy.txt says (so that a test added since the list was made is not
+#: in the quick tier by accident): a test using the jitcdde plant (its compile and
+#: integration, tens of seconds, are paid by the first user of the session fixture), and the
+#: two-host tests (network namespaces, a 5 s link outage).
+HEAVY_FIXTURES = frozenset({"foreign_record", "foreign_jitcdde_module"})
+HEAVY_FILES = frozenset({"tests/ros/test_two_hosts.py"})
+
+
 def _heavy_ids() -> frozenset:
     """The node ids in tests/heavy.txt (tests/list_heavy.py makes it from a run's durations)."""
     path = os.path.join(REPO_ROOT, "tests", "heavy.txt")
@@ -41,5 +49,7 @@ def pytest_collection_modifyitems(config, items):
 
     heavy = _heavy_ids()
     for item in items:
-        if item.nodeid in heavy or item.nodeid.split("[")[0] in heavy:
+        if (item.nodeid in heavy or item.nodeid.split("[")[0] in heavy
+                or HEAVY_FIXTURES.intersection(getattr(item, "fixturenames", ()))
+                or item.nodeid.split("::")[0] in HEAVY_FILES):
             item.add_marker(pytest.mark.heavy)

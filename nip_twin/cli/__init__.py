@@ -81,6 +81,8 @@ class _Registry:
         self._sub = sub
 
     def add_parser(self, name: str, **kwargs):
+        if "help" in kwargs:     # it would be overridden: the one-line help lives in COMMANDS
+            raise TypeError(f"sub-command {name!r}: its help belongs in nip_twin.cli.COMMANDS")
         kwargs["help"] = _HELP[name]
         return self._sub.add_parser(name, **kwargs)
 

@@ -121,7 +121,7 @@ def cmd_fit(args) -> int:
 def register(sub) -> None:
     from ..fit.coordinates import FITTABLE
 
-    sp = sub.add_parser("fit", help="calibrate the twin to recordings: fitted parameter file with intervals")
+    sp = sub.add_parser("fit")
     sp.add_argument("path", nargs="+", type=RecordArg(), metavar="BAG[@NAME=VALUE,...]",
                     help="recordings, each at its own operating point (speed and load from the recording; "
                     "thickness, hold from the flags or after '@', e.g. runs/a@thickness_mm=0.95)")

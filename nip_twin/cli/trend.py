@@ -50,7 +50,7 @@ def cmd_trend(args) -> int:
 
 
 def register(sub) -> None:
-    sp = sub.add_parser("trend", help="recordings against time: margin, growth, marks; when the margin reaches 0")
+    sp = sub.add_parser("trend")
     sp.add_argument("paths", metavar="BAG", nargs="+", type=InputPath("any"),
                     help="recordings (rosbag2 folders or .mcap files), or a folder holding them")
     add_parameter_flags(sp, flags=(), ignores=("speed_mpm", "thickness_mm"))

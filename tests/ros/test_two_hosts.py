@@ -262,7 +262,9 @@ def test_a_broken_link_goes_stale_recovers_and_leaves_exactly_one_gap(plant, cap
     assert t_down - 1.0 <= gap_start and gap_end <= t_up + 1.0, (gap_start - t_down, t_up - gap_end)
     # at least the outage less what the 1000-sample writer history (1 s) can resend is lost
     assert down_s - 1.5 <= gap_s <= down_s + 1.0, gap_s
-    assert stale["wall_time"] - t_down <= STALE_TIMEOUT_S + 10.0
+    # STALE 1.03-1.21 s after the link went down in the runs of docs/RELIABILITY.md §8 (the
+    # timeout, then the next 1 Hz status): the timeout plus one status period and a margin
+    assert stale["wall_time"] - t_down <= STALE_TIMEOUT_S + 1.5
     # nip-twin bag info lists it
     from nip_twin.cli import main
 
