@@ -73,20 +73,19 @@ async def _collect(port: int, want: set, publish, timeout: float = 20.0) -> dict
                                   "subscriptions": [{"id": s, "channelId": c} for s, c in subs.items()]}))
         await asyncio.sleep(0.5)          # the server registers the subscriptions
         while set(got) != want:
+            assert time.monotonic() < end, f"only {sorted(got)} of {sorted(want)} within {timeout:g} s"
             publish()
-            try:
-                frame = await asyncio.wait_for(ws.recv(), 0.5)
-            except asyncio.TimeoutError:
-                assert time.monotonic() < end, f"only {sorted(got)} of {sorted(want)} within {timeout:g} s"
-                continue
-            while True:
+            # Drain for at most 0.5 s, then publish (and check the deadline) again: a stream
+            # that never pauses (/live/signal at 250 frames/s) must not hold the loop here.
+            drain_end = time.monotonic() + 0.5
+            while set(got) != want and time.monotonic() < drain_end:
+                try:
+                    frame = await asyncio.wait_for(ws.recv(), max(0.01, drain_end - time.monotonic()))
+                except asyncio.TimeoutError:
+                    break
                 if isinstance(frame, bytes) and frame[0] == 1:     # MessageData
                     sid, log_ns = struct.unpack_from("<IQ", frame, 1)
                     got.setdefault(channels[subs[sid]], []).append((log_ns, json.loads(frame[13:])))
-                try:
-                    frame = await asyncio.wait_for(ws.recv(), 0.05)
-                except asyncio.TimeoutError:
-                    break
     return got
 
 
@@ -178,10 +177,6 @@ def test_the_layouts_name_real_topics_and_fields():
         assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
 
 
-# Slow tier: alone it passes in 10-15 s (3 of 3), but inside the whole default tier of a
-# clean-clone run it ran 346 s and failed, and again over 4 min in a second run; the cause is
-# not found yet. The default tier keeps the client-decoding test above (the view over DDS).
-@pytest.mark.slow
 def test_the_monitors_marks_reach_the_view(launch, probe):
     """The real chain: simulator -> monitor -> foxglove_view. The monitor's mark fields are the
     formula at its operating point and measured frequency (docs/monitor.md, "Barring on the
