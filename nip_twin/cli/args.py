@@ -311,7 +311,7 @@ def whole_number_values(path) -> list[str]:
 
     try:
         values = ros_parameters_from_document(yaml.safe_load(Path(path).read_text()), None, source=str(path))
-    except Exception:        # the file was read by from_yaml already: its errors were raised there
+    except (OSError, yaml.YAMLError, ParameterError):   # from_yaml read it first and raised these
         return []
     return sorted(n for n, v in values.items() if n in _BY_NAME and not _BY_NAME[n].choices
                   and isinstance(v, int) and not isinstance(v, bool))
