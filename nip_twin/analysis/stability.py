@@ -22,9 +22,11 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..model import first_order_system
-from ..params import NipParameters
+from ..params import SPECS, NipParameters
 from . import lobes, lobes_general
 from .roots import rightmost_roots
+
+SPEC_BY_NAME = {spec.name: spec for spec in SPECS}
 
 __all__ = ["antisymmetric_coefficients", "two_roll_coefficients", "Crossing", "thickness_crossings",
            "speed_crossings", "stable_intervals", "rightmost", "OperatingPointStability", "assess",
@@ -175,6 +177,26 @@ class OperatingPointStability:
         return asdict(self)
 
 
+#: The stable-speed search window of :func:`assess`: the speed ± this fraction (docs/analysis.md).
+SPEED_WINDOW_FRACTION = 0.15
+#: The thickness search range of :func:`assess`: these multiples of the thickness.
+THICKNESS_RANGE_FACTORS = (0.5, 1.5)
+
+
+def speed_window_mps(speed_mps: float) -> tuple[float, float]:
+    """The stable-speed search window around ``speed_mps`` [m/s]: ± SPEED_WINDOW_FRACTION,
+    cut at the allowed speeds (``speed_mpm`` of nip_twin/params.py SPECS). The one home of
+    the window (assess, the fitted twin's predictions, ``nip-twin stability/predict/orbits``)."""
+    spec = SPEC_BY_NAME["speed_mpm"]
+    return (max((1.0 - SPEED_WINDOW_FRACTION) * speed_mps, spec.low / 60.0),
+            min((1.0 + SPEED_WINDOW_FRACTION) * speed_mps, spec.high / 60.0))
+
+
+def thickness_search_range_m(thickness_m: float) -> tuple[float, float]:
+    """The thickness search range around ``thickness_m`` [m]: THICKNESS_RANGE_FACTORS times it."""
+    return THICKNESS_RANGE_FACTORS[0] * thickness_m, THICKNESS_RANGE_FACTORS[1] * thickness_m
+
+
 def assess(params: NipParameters, thickness_range_m: tuple[float, float] | None = None,
            speed_range_mps: tuple[float, float] | None = None, n_grid: int = 400) -> OperatingPointStability:
     """Stability, all thickness crossings (default range 0.5 s … 1.5 s) and the stable speed
@@ -183,7 +205,7 @@ def assess(params: NipParameters, thickness_range_m: tuple[float, float] | None 
     roots = rightmost(params, 4)
     lam = roots[0]
     s = params.thickness_m
-    lo, hi = thickness_range_m or (0.5 * s, 1.5 * s)
+    lo, hi = thickness_range_m or thickness_search_range_m(s)
     cross = thickness_crossings(params, lo, hi, n_grid)
     if cross:
         nearest = min(cross, key=lambda c: abs(c.value - s))
@@ -191,7 +213,7 @@ def assess(params: NipParameters, thickness_range_m: tuple[float, float] | None 
     else:
         s_c, f_c = float("nan"), float("nan")
     v = params.speed_mps
-    vlo, vhi = speed_range_mps or (max(params.speed_mps * 0.85, 10.0 / 60), params.speed_mps * 1.15)
+    vlo, vhi = speed_range_mps or speed_window_mps(params.speed_mps)
     windows = stable_intervals(params, "speed_mps", vlo, vhi, n_grid)
     if lam.real < 0:
         nearest_v = v

@@ -188,13 +188,6 @@ def stepped_outside(p, exc: ParameterError) -> ParameterError:
                           "inside the range works")
 
 
-def _speed_window(p) -> tuple[float, float]:
-    """The stable-speed search range [m/s]: ±15 % of the speed, inside the allowed speeds."""
-    spec = spec_number("speed_mpm")
-    v = p.speed_mps * 60
-    return max(0.85 * v, spec.low) / 60.0, min(1.15 * v, spec.high) / 60.0
-
-
 def _crossings_text(lo_mm, hi_mm, where) -> str:
     return f"no crossing (Hopf point) in [{number(lo_mm)}, {number(hi_mm)}] mm {where}"
 
@@ -295,7 +288,7 @@ MAX_CROSSINGS_LISTED = 12
 
 
 def cmd_stability(args) -> int:
-    from ..analysis.stability import assess
+    from ..analysis.stability import assess, speed_window_mps
 
     p = require_damping(load_parameters(args))
     spec = spec_number("thickness_mm")
@@ -305,7 +298,7 @@ def cmd_stability(args) -> int:
         s_mm = p.thickness_m * 1e3
         lo, hi = max(0.5 * s_mm, spec.low), min(1.5 * s_mm, spec.high)
     check_root_budget(p)
-    vlo, vhi = _speed_window(p)
+    vlo, vhi = speed_window_mps(p.speed_mps)
     if _nodes_needed(p.with_values(speed_mpm=vlo * 60)) > ROOT_NODES_BUDGET:
         vlo = lowest_speed_mpm(p) / 60.0      # the search starts where the roots fit (shown as its bound)
     a = assess(p, thickness_range_m=(lo * 1e-3, hi * 1e-3), speed_range_mps=(vlo, vhi))
@@ -376,18 +369,19 @@ _PREDICT_LABELS = {"stable": "linearly stable", "growth_rate_per_s": "growth rat
 def cmd_predict(args) -> int:
     """The monitor's prediction at an operating point (nip_twin.prediction.predict)."""
     from ..analysis.normal_form import HopfPointNotFound
+    from ..analysis.stability import SPEED_WINDOW_FRACTION, speed_window_mps
     from ..prediction import predict
     from ..web_marks import for_params
 
     p = require_damping(load_parameters(args))
     spec = spec_number("speed_mpm")
-    v = p.speed_mps * 60
-    if 1.15 * v > spec.high:
-        raise ParameterError(f"--speed-mpm {number(v)}: predict searches the stable speeds within ±15 % "
-                             f"(up to {number(1.15 * v)} m/min), beyond the allowed {spec.high:g} m/min: "
-                             f"at most {number(spec.high / 1.15)} m/min here (`nip-twin stability` searches "
-                             "a range cut at the allowed speeds)")
-    check_root_budget(p.with_values(speed_mpm=max(0.85 * v, spec.low)), given_mpm=v)
+    v, up = p.speed_mps * 60, 1.0 + SPEED_WINDOW_FRACTION
+    if up * v > spec.high:
+        raise ParameterError(f"--speed-mpm {number(v)}: predict searches the stable speeds within "
+                             f"±{100 * SPEED_WINDOW_FRACTION:g} % (up to {number(up * v)} m/min), beyond the allowed "
+                             f"{spec.high:g} m/min: at most {number(spec.high / up)} m/min here (`nip-twin stability` "
+                             "searches a range cut at the allowed speeds)")
+    check_root_budget(p.with_values(speed_mpm=60.0 * speed_window_mps(p.speed_mps)[0]), given_mpm=v)
     try:
         out = predict(p).as_dict()
     except HopfPointNotFound as exc:

@@ -15,7 +15,7 @@ def _branch(args, p):
     """The Hopf point nearest the request and its branch in thickness or speed."""
     from ..analysis.continuation import continue_branch
     from ..analysis.normal_form import HopfPointNotFound, normal_form
-    from ..analysis.stability import speed_crossings
+    from ..analysis.stability import speed_crossings, speed_window_mps
     from .analysis import _hopf_point_near
 
     from .analysis import check_root_budget
@@ -26,9 +26,8 @@ def _branch(args, p):
         if args.speed_mpm is not None:
             raise ParameterError("--near-mpm (a branch in speed) and --speed-mpm: the branch's speeds are found, "
                                  "not set; give --near-mpm")
-        spec = spec_number("speed_mpm")
         lo, hi = check_range_pair("--range-mpm", args.range_mpm) if args.range_mpm else \
-            (max(0.85 * args.near_mpm, spec.low), min(1.15 * args.near_mpm, spec.high))
+            tuple(60.0 * v for v in speed_window_mps(args.near_mpm / 60.0))
         if not lo <= args.near_mpm <= hi:
             raise ParameterError(f"--near-mpm {args.near_mpm:g} is outside --range-mpm {lo:g} {hi:g}: the branch "
                                  "starts from the crossing nearest --near-mpm inside the range")
