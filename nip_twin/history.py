@@ -71,7 +71,7 @@ import numpy as np
 
 from .params import NipParameters
 
-__all__ = ["RecordedHistory", "history_from_record", "twin_from_history", "DEFAULT_MARGIN_S"]
+__all__ = ["RecordedHistory", "history_from_record", "twin_from_history", "refine_state", "DEFAULT_MARGIN_S"]
 
 #: Record time [s] kept before the history window (after the first sample) and, with
 #: accelerometers, more: the frequency-domain integration's edge lasts a few periods of the
@@ -212,10 +212,11 @@ def _twin_signals(run, params):
             "a2": (-params.damping2_Ns_per_m * run.v2 - params.stiffness2_N_per_m * run.x2 + dn) / params.mass2_kg}
 
 
-def _refine_initial(params, fs, initial, past, measured, iterations=2):
-    """Gauss-Newton on the start state: the twin from (``initial``, ``past``) over the samples
-    of ``measured`` (after the start) fitted to them by least squares, each signal weighted
-    by 1/its RMS (finite-difference Jacobian, 4 columns)."""
+def refine_state(params, fs, initial, past, measured, iterations=2):
+    """Gauss-Newton on the start state (x1, v1, x2, v2): the twin from (``initial``,
+    ``past``) over the samples of ``measured`` (``{"x1"|"x2"|"y"|"force"|"a1"|"a2": array}``,
+    the samples after the start at ``fs`` [Hz]) fitted to them by least squares, each signal
+    weighted by 1/its RMS (finite-difference Jacobian, 4 columns). Returns the refined state."""
     from .integrator import DEFAULT_DT_S, NipIntegrator, sample_step
 
     dt, every = sample_step(1.0 / fs, DEFAULT_DT_S)
@@ -433,7 +434,7 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
             meas = {"displacements": {"x1": sig["x1"], "x2": sig["x2"]}, "difference": {"y": sig["y"]},
                     "force": {"force": sig["force_N"]},
                     "accelerations": {"a1": sig["accel1"], "a2": sig["accel2"]}}[source]
-            initial = _refine_initial(params.with_values(speed_mpm=v_s * 60.0), fs, initial, past,
+            initial = refine_state(params.with_values(speed_mpm=v_s * 60.0), fs, initial, past,
                                       {k: m[k0 + 1:k_r] for k, m in meas.items()})
             assumed.append(f"the state at the start (x1, v1, x2, v2) refined by least squares: the twin over the "
                            f"{(k_r - k0 - 1) / fs:.3f} s after the start against the recorded "

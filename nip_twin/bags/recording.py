@@ -14,6 +14,7 @@ from .errors import BagError
 from .fields import varying_fields
 from .reader import BagReader
 from .schema import Decoder
+from .selection import constant_refusal
 from .topics import BATCH_TYPE, FORCE_TYPE, OP_TYPE, STATE_TYPE, STATUS_TYPE
 
 __all__ = ["OperatingPointRecord", "Recording", "load_recording"]
@@ -161,7 +162,9 @@ def _sample(path, topic, sel: SignalSelector, msg):
 def _check_chosen(path, reader, dec, use: dict, state: dict, force: np.ndarray) -> list[str]:
     """What the automatic choice (by type) read, in sentences; a constant analysed signal
     (x1 - x2 of the state, else the force) is refused naming topic, field and the fields
-    that vary (a plant's WrenchStamped with its force in another axis reads 0 here)."""
+    that vary (a plant's WrenchStamped with its force in another axis reads 0 here): the live
+    monitor's verdict and text (:func:`nip_twin.signal_checks.constant_problem`, through
+    :func:`nip_twin.bags.selection.constant_refusal`, as a plant selection's)."""
     by_type = {typ: name for name, typ in use.items()}
     out = []
     if STATE_TYPE in by_type or BATCH_TYPE in by_type:
@@ -169,18 +172,18 @@ def _check_chosen(path, reader, dec, use: dict, state: dict, force: np.ndarray) 
         out.append(f"signal x1 - x2 from {topic} ({use[topic]}: fields x1, x2), header stamps (chosen by type)")
         y = state["x1"] - state["x2"]
         if y.size and np.ptp(y) == 0:
-            raise BagError(path, f"topic {topic!r} fields 'x1' - 'x2': constant {y[0]:g} over {y.size} "
-                           "samples: not a vibration signal")
+            v = [p for p in varying_fields(reader, dec, topic) if p not in ("x1", "x2")]
+            raise BagError(path, constant_refusal(f"topic {topic!r} fields 'x1' - 'x2'", y.size, float(y[0]), "m",
+                                                  topic, v))
     if FORCE_TYPE in by_type:
         topic = by_type[FORCE_TYPE]
         field = _FORCE_FIELD
         out.append(f"force from {topic} ({FORCE_TYPE}: field {field}), header stamps (chosen by type)")
         if not out[:-1] and force.size and np.ptp(force) == 0:
             v = [p for p in varying_fields(reader, dec, topic) if p != field]
-            raise BagError(path, f"topic {topic!r} field {field!r}: constant {force[0]:g} over {force.size} "
-                           "messages: not a vibration signal (the project's own recordings carry the force "
-                           f"there); fields that vary: {', '.join(v) or 'none'}; choose one with "
-                           f"--force {topic}:FIELD (nip-twin inspect {path} shows the fields)")
+            raise BagError(path, constant_refusal(f"topic {topic!r} field {field!r}", force.size, float(force[0]),
+                                                  "N", topic, v)
+                           + f"; choose one with --force {topic}:FIELD (nip-twin inspect {path} shows the fields)")
     op = by_type.get(OP_TYPE)
     out.append(f"operating point from {op} ({OP_TYPE})" if op else "operating point: no OperatingPoint topic")
     return out

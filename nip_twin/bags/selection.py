@@ -53,7 +53,7 @@ from .reader import BagReader
 from .schema import Decoder
 from .topics import OP_TYPE
 
-__all__ = ["ROLE_UNITS", "TIME_CHOICES", "OPERATING_ROLES",
+__all__ = ["ROLE_UNITS", "TIME_CHOICES", "OPERATING_ROLES", "constant_refusal",
            "FieldRef", "Selection", "Channel", "PlantSignals", "load_selection", "read_channel"]
 
 #: Units allowed per role (factors in nip_twin.signals.UNIT_SCALE).
@@ -245,6 +245,15 @@ def read_channel(reader: BagReader, decoder: Decoder, path, ref: FieldRef, role:
 OPERATING_ROLES = ("speed", "load")
 
 
+def constant_refusal(name: str, n: int, value: float, si: str, topic: str, varying) -> str:
+    """Why a constant signal of ``n`` samples (all ``value`` [SI, dimension ``si``]) read from
+    ``name`` is refused: the live monitor's text (:func:`nip_twin.signal_checks.constant_problem`)
+    and the fields of ``topic`` that vary (``varying``: their paths), for every offline reader
+    (:func:`check_channel`, the choice by type of :func:`nip_twin.bags.load_recording`)."""
+    return (constant_problem(name, n, value, si) + f": not a vibration signal; fields of {topic!r} that vary: "
+            + (", ".join(varying) if varying else "none"))
+
+
 def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, varying=lambda: [],
                   has_load: bool = False) -> list[str]:
     """The checks of the module docstring on one channel (by its role: a nip signal, or a
@@ -291,10 +300,7 @@ def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, vary
     else:
         si, mean = UNIT_SCALE[c.unit][1], float(np.mean(c.value))
         if np.ptp(c.value) == 0:
-            v = varying()
-            raise BagError(path, constant_problem(name, n, float(c.value[0]), si)
-                           + f": not a vibration signal; fields of {ref.topic!r} that vary: "
-                           + (", ".join(v) if v else "none"))
+            raise BagError(path, constant_refusal(name, n, float(c.value[0]), si, ref.topic, varying()))
         # a force whose load channel is selected: its mean is compared with it by the replay
         texts = value_problems(name, float(np.ptp(c.value)), mean, c.unit, force_mean=not has_load)
         problem = texts[0] if texts else ""

@@ -17,7 +17,18 @@ window into the record):
   displacement over :data:`STATE_PERIODS` periods centred on ``t_k``
   (:func:`nip_twin.replay.measure.local_fit`: an offset, a trend and three harmonics whose
   amplitudes may change linearly; value and derivative at ``u = 0``): noise-filtered, and exact
-  for a vibration at one frequency with its harmonics;
+  for a vibration at one frequency with its harmonics; then refined by least squares
+  (:func:`nip_twin.history.refine_state`, :data:`REFINE_ITERATIONS` Gauss-Newton step): the
+  twin from that state and the recorded past fitted to the record over the same half window
+  after t_k the local fit already reads (no record further ahead). The refinement is what
+  makes a record with other modes than the dominant one right: after a kick, the roll mode
+  (48 Hz, strong in x1 and x2, weak in x1 − x2, on the decaying point of
+  tests/ros/test_plant_live.py) and the delay modes beside the nip mode (±1/τ) are not in
+  the one-frequency fit, and the state missed them by 2 % of the signal in the first
+  revolutions (innovation 5.9e-7 m against 7.1e-8 m of noise, still 1.24e-7 m averaged at the
+  record's end); refined, the first revolution is at the noise (7.5e-8 m). Four parameters
+  fitted to the first 2 of the revolution's ≈ 16 periods lower its mean square by ≈ 4/533
+  of the noise's (0.75 %);
 * the past y = x1 − x2 over [t_k − τ, t_k]: the recorded revolution as the delayed model's
   history (:func:`nip_twin.history.history_from_record`: zero-phase noise filter, cubic
   spline on the integrator's grid), its filter allowed half a state window past t_k and no
@@ -59,6 +70,11 @@ STATE_PERIODS = 4.0
 #: records with a kick's several modes at the start: ≤ 1.4e-3), added in quadrature to the
 #: sensor noise to make the floor the innovation is compared with.
 RESTART_RESOLUTION = 3e-3
+#: Gauss-Newton iterations of the restart state against the record over the half state window
+#: after t_k (one: the decaying point of tests/ros/test_plant_live.py reads the same
+#: innovation to 3 digits with two), and the fewest samples there it is done on.
+REFINE_ITERATIONS = 1
+REFINE_MIN_SAMPLES = 16
 #: Innovation RMS above this many sensor-noise RMS is "model mismatch" (a right twin reads
 #: 1.0-1.3 on the foreign records of tests/test_replay.py; a 2 % stiffness error already ~10).
 MISMATCH_RATIO = 2.0
@@ -120,7 +136,7 @@ def predict_revolution(t, k, n, params, frequency_Hz, x1=None, x2=None, y=None):
     """The twin restarted from the record at sample ``k`` (time ``t[k]``) and run ``n``
     samples ahead: its x1 − x2 at ``t[k+1 .. k+n]`` (module docstring). The record must
     reach half a state window past ``t[k]`` and one delay (and 30 ms) before it."""
-    from ..history import history_from_record
+    from ..history import history_from_record, refine_state
 
     t_k = float(t[k])
     half = 0.5 * STATE_PERIODS / frequency_Hz
@@ -130,6 +146,10 @@ def predict_revolution(t, k, n, params, frequency_Hz, x1=None, x2=None, y=None):
     hist = history_from_record(t[a:b], params, start_s=t_k, lookahead_s=half, refine_s=0.0, **sig)
     dt, every = sample_step(float(t[1] - t[0]))
     state = restart_state(t, t_k, frequency_Hz, params, x1, x2, y)
+    m = min(int(np.searchsorted(t, t_k + half, side="right")), k + 1 + n) - (k + 1)
+    if m >= REFINE_MIN_SAMPLES:
+        meas = dict(x1=x1[k + 1:k + 1 + m], x2=x2[k + 1:k + 1 + m]) if "x1" in sig else dict(y=y[k + 1:k + 1 + m])
+        state = refine_state(params, 1.0 / float(t[1] - t[0]), state, hist.past, meas, iterations=REFINE_ITERATIONS)
     integ = NipIntegrator(params, dt_s=dt, initial=state, past=hist.past, record_every=every)
     out = integ.advance_steps(n * every)
     return out.x1[:n] - out.x2[:n]

@@ -8,7 +8,7 @@ import pytest
 from nip_twin import bags
 from nip_twin.bags import BagError, BagReader
 
-from bag_helpers import STABLE, UNSTABLE, needs_samples, state_bytes, typestore, write_bag
+from bag_helpers import QOS, STABLE, UNSTABLE, find_msg, needs_samples, state_bytes, typestore, write_bag
 
 
 def _mcap(path, schema: str, schema_encoding: str, schema_data: bytes, topic: str, encoding: str,
@@ -65,3 +65,40 @@ def test_sample_bags_are_small_and_complete():
         assert op.offered_qos[0]["durability"] == "transient_local"
 
 
+
+
+@pytest.mark.parametrize("what", ["state", "force"])
+def test_a_constant_signal_gets_the_live_verdict_and_text(tmp_path, what):
+    """One home for the input checks (issue 20 item 5): the choice by type refuses a constant
+    analysed signal with the live monitor's text for the same samples (one 1 s window of
+    nip_twin.signal_checks.StreamChecks), then the fields that vary."""
+    import numpy as np
+
+    from nip_twin.signal_checks import StreamChecks
+
+    if what == "state":             # x1 = x2 = 0 over 1001 samples at 1 kHz: zero x1 - x2
+        ts = typestore()
+        w = bags.BagWriter(tmp_path / "b", fsync=False)
+        d, h = bags.msgdef_for("nip_twin_msgs/msg/NipState", find_msg)
+        w.add_topic("/nip/state", "nip_twin_msgs/msg/NipState", d, h, QOS)
+        for k in range(1001):
+            w.write("/nip/state", 100_000_000_000 + k * 1_000_000, state_bytes(ts, k, x1=0.0))
+        w.close()
+        name, n, fs, unit = "topic '/nip/state' fields 'x1' - 'x2'", 1001, 1000.0, "m"
+        varying = "contact_force"
+    else:                           # a load cell with its force in z: x (the automatic choice) reads 0
+        from tests.bags.plant_helpers import Channel, plant_bag
+
+        plant_bag(tmp_path / "b", duration_s=1.0, channels=[
+            Channel("/plant/nip/force", "geometry_msgs/msg/WrenchStamped", {"wrench.force.z": "force"}, "kN",
+                    noise=0.05)])
+        name, n, fs, unit = "topic '/plant/nip/force' field 'wrench.force.x'", 2501, 2500.0, "N"
+        varying = "wrench.force.z"
+    live = StreamChecks(name, unit, sample_rate_Hz=fs)
+    live.add_block(np.arange(n) / fs, np.zeros(n))
+    assert live.windows == 1 and len(live.problems()) == 1, live.problems()
+    with pytest.raises(BagError) as e:
+        bags.load_recording(tmp_path / "b")
+    text = str(e.value)
+    assert live.problems()[0] in text and f"zero over {n} samples" in text, (live.problems(), text)
+    assert "not a vibration signal; fields of " in text and varying in text, text
