@@ -71,7 +71,8 @@ import numpy as np
 
 from .params import NipParameters
 
-__all__ = ["RecordedHistory", "history_from_record", "twin_from_history", "refine_state", "DEFAULT_MARGIN_S"]
+__all__ = ["RecordedHistory", "history_from_record", "twin_from_history", "refine_state", "twin_signals", "accel_margin_s",
+           "DEFAULT_MARGIN_S"]
 
 #: Record time [s] kept before the history window (after the first sample) and, with
 #: accelerometers, more: the frequency-domain integration's edge lasts a few periods of the
@@ -176,6 +177,12 @@ def _band_integrate(acc, fs, f_lo, f_hi):
     return x, v
 
 
+def accel_margin_s(dominant_Hz: float) -> float:
+    """Record [s] the accelerometer integration needs on each side of the part it is used on:
+    its edge transient lasts about three periods of the band's lower edge (ACCEL_BAND)."""
+    return max(DEFAULT_MARGIN_S, 3.0 / (ACCEL_BAND[0] * dominant_Hz))
+
+
 def _split_ratio(params, omega):
     """r = H1/(H1 + H2) at ω: x1 = r y when the rolls move only as the contact drives them."""
     h1 = 1.0 / (params.stiffness1_N_per_m - params.mass1_kg * omega**2 + 1j * params.damping1_Ns_per_m * omega)
@@ -204,7 +211,7 @@ def _penetration_from_force(force, t, fs, params, lag_samples):
     return delta - params.penetration_m
 
 
-def _twin_signals(run, params):
+def twin_signals(run, params):
     """The twin's samples as the recorded quantities (accelerations from docs/model.md (11)-(12))."""
     dn = run.force - params.static_force_N
     return {"x1": run.x1, "x2": run.x2, "y": run.x1 - run.x2, "force": run.force,
@@ -225,7 +232,7 @@ def refine_state(params, fs, initial, past, measured, iterations=2):
 
     def resid(z):
         run = NipIntegrator(params, dt_s=dt, initial=z, past=past, record_every=every).advance_steps(m * every)
-        got = _twin_signals(run, params)
+        got = twin_signals(run, params)
         return np.concatenate([(got[k] - v) * w[k] for k, v in measured.items()])
 
     z = np.array(initial, dtype=float)
@@ -315,7 +322,7 @@ def history_from_record(t_s, params: NipParameters, *, x1=None, x2=None, y=None,
     n_probe = min(n, max(64, int(round(fs * 1.5 * circ / v[0]))))
     f_dom = _dominant_Hz(probe[:n_probe], fs, params)
     if source == "accelerations":
-        margin = max(margin, 3.0 / (ACCEL_BAND[0] * f_dom))
+        margin = max(margin, accel_margin_s(f_dom))
 
     # the first sample at which `revolutions` delays plus the margins lie behind it
     extra_arc = v[0] * (margin + (_INTEGRATOR_EXTRA_STEPS + 2) / fs)

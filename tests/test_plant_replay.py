@@ -115,26 +115,37 @@ def test_the_default_twin_is_a_model_mismatch(replays):
 
 
 def test_accelerometers_give_a_displacement_amplitude(foreign_record):  # noqa: F811
-    """Bearing accelerometers only (g, roll 2 upside down): the amplitude of x1 − x2 from
-    a1 − a2 divided by |λ|²; the twin started from the accelerations integrated in the band
-    (nip_twin/history.py) keeps the cycle's amplitude (measured 173.7 µm, truth 173.4)."""
+    """Bearing accelerometers only, on two topics (g, roll 2 upside down): the amplitude of
+    x1 − x2 from a1 − a2 divided by |λ|²; the twin started from the accelerations integrated
+    in the band (nip_twin/history.py) keeps the cycle's amplitude (measured 173.7 µm, truth
+    173.4); kept synchronised from them (restarted every revolution, its state refined against
+    the accelerations), its innovation of a1 − a2 is at the generator's sensor noise (≤ 1.5×;
+    in displacement terms, / (2π f)²), and the default twin's is a model mismatch."""
     from tests.foreign.rigs import mill_layout
 
     rec = foreign_record(kind="settled", seed=SEED)
     ch = {c.topic.split("/")[-2] if c.topic.endswith("imu") else c.topic.rsplit("/", 1)[-1]: c.topic
           for c in mill_layout(rec.seed)}
-    r = replay_plant(rec.path, Selection(x1=f"{ch['bearing_ds']}:linear_acceleration.x",
-                                         x2=f"{ch['bearing_ts']}:-linear_acceleration.x", unit="g",
-                                         speed=f"{ch['line_speed']}:data", speed_unit="m/min"),
-                     base_params=rec.params)
+    sel = Selection(x1=f"{ch['bearing_ds']}:linear_acceleration.x", x2=f"{ch['bearing_ts']}:-linear_acceleration.x",
+                    unit="g", speed=f"{ch['line_speed']}:data", speed_unit="m/min")
+    ps = load_selection(rec.path, sel)
+    assert ps.accel1 is not None and ps.accel2 is not None and ps.x1 is None
+    assert np.std(ps.accel1 - rec.clean["a1"]) == pytest.approx(rec.noise["acceleration_m_per_s2"], rel=0.05)
+    r = replay_signals(ps, rec.params)
     text = format_report(r)
     true_end = rec.truth["envelope_end"]["y"]["first_harmonic"]
     # |λ|² converts the fundamental; the harmonics of a²-weighted acceleration do not follow
     assert r.measured_amplitude == pytest.approx(true_end, rel=0.05), text
     assert "divided by |λ|^2" in text and "(accelerations;" in r.twin_start, text
     assert r.twin_amplitude == pytest.approx(rec.truth["envelope_end"]["y"]["half_peak_to_peak"], rel=0.02), text
-    assert "innovation: absent (needs both displacements" in text
     assert r.measured_regime == "LIMIT_CYCLE"
+    # the synchronised twin from the accelerations: at the noise floor of a1 − a2 (the ratio
+    # is scale-free: the same in m/s² and in displacement terms)
+    assert r.innovation_revolutions >= 10, text
+    assert r.innovation_ratio <= 1.5 and not r.model_mismatch, text
+    assert "innovation from the bearing accelerations" in " ".join(r.notes), r.notes
+    wrong = replay_signals(ps, NipParameters.default())
+    assert wrong.model_mismatch and wrong.innovation_ratio > 10, format_report(wrong)
 
 
 def test_force_only_cli(foreign_record, tmp_path, capsys):  # noqa: F811

@@ -179,7 +179,10 @@ class PlantSignals:
     1 (velocity), 2 (acceleration) of it; ``x1``/``x2``: the displacements on ``t_s`` where
     both are displacements (for the twin's start and residuals), else None; ``force_t_s``,
     ``force``: the force channel (None without); ``op_changes``: ``(t_s, {ROS name: value})``
-    operating-point changes in stamp order; ``chosen``: sentences saying what was read."""
+    operating-point changes in stamp order; ``chosen``: sentences saying what was read;
+    ``accel1``/``accel2``: both bearing accelerations [m/s²] on ``t_s`` (paired by stamp, one
+    topic or two) where x1 and x2 are accelerations, else None (the twin's history and
+    state integrated from them, :func:`nip_twin.history.history_from_record`)."""
 
     path: str
     signal: str
@@ -197,6 +200,8 @@ class PlantSignals:
     channels: list
     chosen: list
     notes: list = field(default_factory=list)
+    accel1: Optional[np.ndarray] = None
+    accel2: Optional[np.ndarray] = None
 
 
 def _fail(path, ref: FieldRef, problem: str) -> BagError:
@@ -409,7 +414,10 @@ def load_selection(path, sel: Selection) -> PlantSignals:
         chosen.append(f"the {('velocity', 'acceleration')[derivative - 1]} ({disp_unit}) is analysed; its "
                       f"amplitude is turned into a displacement with the measured frequency and growth rate "
                       f"(A_x = A / |λ|^{derivative})")
+        accel = (xa, xb) if derivative == 2 and xa is not None else (None, None)
         xa = xb = None
+    else:
+        accel = (None, None)
     if t_ns.size < 10:
         raise BagError(path, f"only {t_ns.size} samples of the analysed signal: too few")
     origin = int(t_ns[0])
@@ -428,7 +436,7 @@ def load_selection(path, sel: Selection) -> PlantSignals:
                         None if xa is None else xa, None if xb is None else xb,
                         None if force is None else (force.t_ns - origin) * 1e-9,
                         None if force is None else force.value, changes, op_source, fs, origin,
-                        [c for c in (x1, x2, force, *ops) if c is not None], chosen, notes)
+                        [c for c in (x1, x2, force, *ops) if c is not None], chosen, notes, *accel)
 
 
 def _op_topic(reader, dec, path, time, origin, raw) -> list:

@@ -118,12 +118,11 @@ def replay_plant(path, selection: Selection, base_params: Optional[NipParameters
 
 
 def _accelerations(ps: PlantSignals) -> dict:
-    """Both bearing accelerations [m/s²] on the analysed samples' times, where they come from
-    one topic with the same stamps (``history_from_record``'s accel1/accel2), else {}."""
-    ch = {c.role: c for c in ps.channels if c.role in ("x1", "x2")}
-    if len(ch) < 2 or ch["x1"].t_ns.size != ps.t_s.size or not np.array_equal(ch["x1"].t_ns, ch["x2"].t_ns):
+    """Both bearing accelerations [m/s²] on the analysed samples' times (paired by stamp by
+    the selection, from one topic or two: ``history_from_record``'s accel1/accel2), else {}."""
+    if ps.derivative != 2 or ps.accel1 is None or ps.accel2 is None:
         return {}
-    return dict(accel1=ch["x1"].value, accel2=ch["x2"].value)
+    return dict(accel1=ps.accel1, accel2=ps.accel2)
 
 
 def _check_force_level(ps: PlantSignals, params: NipParameters) -> None:
@@ -243,18 +242,22 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
 
     # 3. the synchronised twin
     both = ps.x1 is not None and ps.x2 is not None and ps.derivative == 0
+    accel = _accelerations(ps)
     sync = None
     f_sync = meas.frequency_Hz
-    if both:
+    if both or accel:
         try:
-            sync = synchronised_twin(t, ps.x1, ps.x2, fs, params0, f_sync, params_at=params_at, band_Hz=band_Hz)
+            sync = synchronised_twin(t, ps.x1 if both else None, ps.x2 if both else None, fs, params0, f_sync,
+                                     params_at=params_at, band_Hz=band_Hz, **accel)
+            if sync.note and math.isfinite(sync.innovation_rms_m):
+                notes.append(f"innovation {sync.note}")
             if not math.isfinite(sync.innovation_rms_m):
                 absent["innovation"] = sync.note
         except ValueError as exc:
             absent["innovation"] = f"the twin could not be restarted from the record: {exc}"
     else:
-        absent["innovation"] = ("needs both displacements (x1 and x2): the twin's state is restarted from them "
-                                "every revolution")
+        absent["innovation"] = ("needs both displacements (x1 and x2) or both bearing accelerations: the twin's "
+                                "state is restarted from them every revolution")
 
     # 4. the free-running twin from the recorded first revolution
     from ..history import history_from_record
@@ -265,8 +268,8 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
         kw = dict(x1=ps.x1, x2=ps.x2)
     elif ps.force is not None and ps.derivative == 0 and ps.force_t_s.size == t.size:
         kw = dict(force_N=ps.force)
-    elif ps.derivative == 2:
-        kw = _accelerations(ps)
+    elif accel:
+        kw = accel
     if kw:
         try:
             hist = history_from_record(t, params0, **kw)
@@ -279,7 +282,7 @@ def replay_signals(ps: PlantSignals, base_params: Optional[NipParameters] = None
             start = f"twin not started from the record: {exc}"
     else:
         start = ("twin not re-simulated: no recorded history it can start from (a single displacement, "
-                 "velocities, or accelerations on two topics); residuals not compared")
+                 "or velocities); residuals not compared")
     x_res = f_res = np.zeros(0)
     twin_amp = twin_sigma = nan
     if free is not None:

@@ -132,41 +132,67 @@ def restart_state(t, t_k, frequency_Hz, params, x1=None, x2=None, y=None):
             *_value_rate(coef, w, lambda s: -p1(s) / (p1(s) + p2(s))))
 
 
-def predict_revolution(t, k, n, params, frequency_Hz, x1=None, x2=None, y=None):
+def predict_revolution(t, k, n, params, frequency_Hz, x1=None, x2=None, y=None, accel1=None, accel2=None):
     """The twin restarted from the record at sample ``k`` (time ``t[k]``) and run ``n``
-    samples ahead: its x1 − x2 at ``t[k+1 .. k+n]`` (module docstring). The record must
-    reach half a state window past ``t[k]`` and one delay (and 30 ms) before it."""
-    from ..history import history_from_record, refine_state
+    samples ahead: its x1 − x2 at ``t[k+1 .. k+n]`` (module docstring); from bearing
+    accelerations (``accel1``, ``accel2`` [m/s²], both displacements and ``y`` None) its
+    a1 − a2 there (docs/model.md (11)-(12)). The record must reach half a state window past
+    ``t[k]`` and one delay (and 30 ms) before it; with accelerations the integration's edge
+    (:func:`nip_twin.history.accel_margin_s`) more on each side."""
+    from ..history import accel_margin_s, history_from_record, refine_state, twin_signals
 
     t_k = float(t[k])
     half = 0.5 * STATE_PERIODS / frequency_Hz
-    a = max(int(np.searchsorted(t, t_k - params.delay_s - 0.03)), 0)
-    b = min(int(np.searchsorted(t, t_k + half)) + 1, t.size)
-    sig = dict(x1=x1[a:b], x2=x2[a:b]) if x1 is not None and x2 is not None else dict(y=y[a:b])
-    hist = history_from_record(t[a:b], params, start_s=t_k, lookahead_s=half, refine_s=0.0, **sig)
+    accel = accel1 is not None and accel2 is not None and x1 is None and y is None
+    # accelerations: the band integration's edge kept off the history on both sides (1.5x: the
+    # history estimates its own dominant frequency)
+    edge = 1.5 * accel_margin_s(frequency_Hz) + 0.05 if accel else 0.0
+    ahead = max(half, edge)
+    a = max(int(np.searchsorted(t, t_k - params.delay_s - 0.03 - edge)), 0)
+    b = min(int(np.searchsorted(t, t_k + ahead)) + 1, t.size)
+    if accel:
+        sig = dict(accel1=accel1[a:b], accel2=accel2[a:b])
+    else:
+        sig = dict(x1=x1[a:b], x2=x2[a:b]) if x1 is not None and x2 is not None else dict(y=y[a:b])
+    hist = history_from_record(t[a:b], params, start_s=t_k, lookahead_s=ahead, refine_s=0.0, **sig)
     dt, every = sample_step(float(t[1] - t[0]))
-    state = restart_state(t, t_k, frequency_Hz, params, x1, x2, y)
+    state = hist.initial if accel else restart_state(t, t_k, frequency_Hz, params, x1, x2, y)
     m = min(int(np.searchsorted(t, t_k + half, side="right")), k + 1 + n) - (k + 1)
     if m >= REFINE_MIN_SAMPLES:
-        meas = dict(x1=x1[k + 1:k + 1 + m], x2=x2[k + 1:k + 1 + m]) if "x1" in sig else dict(y=y[k + 1:k + 1 + m])
-        state = refine_state(params, 1.0 / float(t[1] - t[0]), state, hist.past, meas, iterations=REFINE_ITERATIONS)
+        w = slice(k + 1, k + 1 + m)
+        meas = (dict(a1=accel1[w], a2=accel2[w]) if accel else
+                dict(x1=x1[w], x2=x2[w]) if "x1" in sig else dict(y=y[w]))
+        state = refine_state(params, 1.0 / float(t[1] - t[0]), state, hist.past, meas,
+                             iterations=REFINE_ITERATIONS + (1 if accel else 0))
     integ = NipIntegrator(params, dt_s=dt, initial=state, past=hist.past, record_every=every)
     out = integ.advance_steps(n * every)
+    if accel:
+        got = twin_signals(out, params)
+        return got["a1"][:n] - got["a2"][:n]
     return out.x1[:n] - out.x2[:n]
 
 
 def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: float,
-                      params_at=None, band_Hz=(20.0, 300.0), y=None) -> SyncResult:
+                      params_at=None, band_Hz=(20.0, 300.0), y=None, accel1=None, accel2=None) -> SyncResult:
     """Restart the twin from the record every revolution, predict one revolution ahead
     (module docstring). ``t`` [s] uniform at ``sample_rate_Hz``, ``x1``, ``x2`` [m] (or both
-    None and ``y`` = x1 − x2: the state split as :func:`restart_state` says);
+    None and ``y`` = x1 − x2: the state split as :func:`restart_state` says; or all three
+    None and the bearing accelerations ``accel1``, ``accel2`` [m/s²]: the history and the
+    start state integrated in the band, :func:`nip_twin.history.history_from_record`, the
+    state refined against the accelerations, the innovation that of a1 − a2, reported in
+    displacement terms: divided by (2π ``frequency_Hz``)², the ratio unchanged);
     ``params_at(t) -> NipParameters`` the operating point in force at t (default: ``params``
     throughout); ``frequency_Hz``: the record's dominant frequency (the state fit's)."""
     t = np.asarray(t, dtype=float)
+    accel = None
     if x1 is not None and x2 is not None:
         x1 = np.asarray(x1, dtype=float)
         x2 = np.asarray(x2, dtype=float)
         y = x1 - x2
+    elif y is None and accel1 is not None and accel2 is not None:
+        x1 = x2 = None
+        accel = dict(accel1=np.asarray(accel1, dtype=float), accel2=np.asarray(accel2, dtype=float))
+        y = accel["accel1"] - accel["accel2"]          # the compared quantity: a1 − a2
     else:
         x1 = x2 = None
         y = np.asarray(y, dtype=float)
@@ -177,7 +203,11 @@ def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: fl
     if not (math.isfinite(frequency_Hz) and frequency_Hz > 0):
         return SyncResult(0, tau0, math.nan, s_y, math.nan, False, note="no dominant frequency: no prediction")
     half_fit = 0.5 * STATE_PERIODS / frequency_Hz
-    k = int(math.ceil((tau0 + half_fit + 0.03) * fs))
+    if accel is not None:
+        from ..history import accel_margin_s
+
+        half_fit = max(half_fit, 1.5 * accel_margin_s(frequency_Hz) + 0.05)
+    k = int(math.ceil((tau0 + half_fit + 0.03) * fs)) + (int(math.ceil(half_fit * fs)) if accel is not None else 0)
     if k >= t.size - 2:
         return SyncResult(0, tau0, math.nan, s_y, math.nan, False,
                           note="the record is shorter than one revolution and a state window: no prediction")
@@ -188,7 +218,8 @@ def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: fl
         n = min(int(round(p.delay_s * fs)), t.size - 1 - k)
         if n < 1 or t[k] + half_fit > t[-1]:
             break
-        e = y[k + 1:k + 1 + n] - predict_revolution(t, k, n, p, frequency_Hz, x1, x2, y)
+        e = y[k + 1:k + 1 + n] - (predict_revolution(t, k, n, p, frequency_Hz, **accel) if accel is not None
+                                  else predict_revolution(t, k, n, p, frequency_Hz, x1, x2, y))
         errs.append(e)
         per_rev.append(math.sqrt(float(np.mean(e * e))))
         floor2.append(s_y ** 2 + (RESTART_RESOLUTION * float(np.std(y[k + 1:k + 1 + n]))) ** 2)
@@ -200,8 +231,16 @@ def synchronised_twin(t, x1, x2, sample_rate_Hz: float, params, frequency_Hz: fl
     lens = np.array([q.size for q in errs], dtype=float)
     floor = math.sqrt(float(np.sum(np.array(floor2) * lens) / np.sum(lens)))
     ratio = rms / floor if floor > 0 else math.inf
+    per_rev = np.array(per_rev)
+    note = ""
+    if accel is not None:             # in displacement terms at the nip frequency (the ratio is the same)
+        to_m = 1.0 / (2 * math.pi * frequency_Hz) ** 2
+        rms, s_y, floor, per_rev = rms * to_m, s_y * to_m, floor * to_m, per_rev * to_m
+        note = (f"from the bearing accelerations: the innovation of a1 − a2, in displacement terms (divided by "
+                f"(2π·{frequency_Hz:.2f} Hz)²)")
     return SyncResult(len(errs), tau0, rms, s_y, ratio, floor_rms_m=floor, model_mismatch=bool(ratio > MISMATCH_RATIO),
-                      per_revolution_rms_m=np.array(per_rev), window_s=(float(t[first_k + 1]), float(t[first_k + e.size])))
+                      per_revolution_rms_m=per_rev, window_s=(float(t[first_k + 1]), float(t[first_k + e.size])),
+                      note=note)
 
 
 def free_run(hist, params, sample_rate_Hz: float, n_samples: int, changes=()):
