@@ -1,7 +1,8 @@
 """The replay on the foreign (jitcdde) records of tests/test_plant_replay.py, printed: the
 numbers docs/bags.md and docs/monitor.md quote for the measurement from the data alone, the
 synchronised twin's innovation and the free run, at the generator's parameters and at the
-default ones. From the repository root:
+default ones; then the same records read from the bearing accelerometers alone (two topics):
+the innovation of a1 − a2. From the repository root:
 
     python docs/scripts/replay_foreign.py [--seed 1] [--folder runs/foreign]
 
@@ -23,7 +24,7 @@ def main(argv=None) -> int:
     ap.add_argument("--folder", default="runs/foreign", help="where the module and the records go")
     args = ap.parse_args(argv)
 
-    from nip_twin.bags.selection import load_selection
+    from nip_twin.bags.selection import Selection, load_selection
     from nip_twin.params import NipParameters
     from nip_twin.replay import format_report, replay_signals
     from tests.foreign import jitc, rigs
@@ -44,6 +45,18 @@ def main(argv=None) -> int:
             print(f"--- at {label}: innovation RMS / sensor noise of x1 − x2 = "
                   f"{r.innovation_rms / (2 ** 0.5 * rec.noise['displacement_m']):.3g}")
             print(format_report(r))
+        # the bearing accelerometers alone (two topics): the twin started and kept synchronised
+        # from them; the innovation of a1 − a2 against its floor (scale-free)
+        imu = {c.topic.split("/")[-2]: c.topic for c in rigs.mill_layout(rec.seed) if c.topic.endswith("imu")}
+        acc = load_selection(rec.path, Selection(x1=f"{imu['bearing_ds']}:linear_acceleration.x",
+                                                 x2=f"{imu['bearing_ts']}:-linear_acceleration.x", unit="g",
+                                                 speed=_selection(rec).speed, speed_unit="m/min"))
+        for label, params in (("the generator's parameters", rec.params), ("the default parameters",
+                                                                             NipParameters.default())):
+            r = replay_signals(acc, params)
+            print(f"--- accelerometers only, at {label}: innovation of a1 − a2 = {r.innovation_ratio:.3g} × "
+                  f"the noise floor over {r.innovation_revolutions} revolutions"
+                  + (" (model mismatch)" if r.model_mismatch else ""))
     return 0
 
 

@@ -24,7 +24,10 @@ What is compared, and the tolerances:
   record's parameters an innovation within 1.5× the sensor noise of x1 − x2 and no model
   mismatch; a fourth monitor on the same samples with the default parameters reports the
   mismatch (innovation ratio > 10; status and /diagnostics). One point (growing) in the
-  default tier; the decaying point is in the slow tier;
+  default tier; the decaying point (a 50 µm kick: the rolls' 48 Hz mode and the delay modes
+  in the first revolutions, which the restart state now fits, nip_twin/replay/sync.py:
+  innovation 1.00× the floor, was 1.24e-7 m = 1.75× the 7.07e-8 m noise) in the slow tier,
+  for its cost (118 s on the shared machine: its own four monitors and replay);
 * each bad selection of issue 13 item 4 gives its message naming topic and field, in the
   status (level ≥ WARN) and on /diagnostics: a field that does not exist (with the numeric
   fields listed), a zero signal, displacement µm read as m, a force in kN read as N, a
