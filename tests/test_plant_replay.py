@@ -14,7 +14,7 @@ into the noise (measured 0.011); frequency within 0.05 Hz (measured ≤ 0.003 Hz
 right (truth: the noise-free envelope's slope over the last second, or the envelope under the
 noise); the twin at the generator's parameters: free-run residual x1 ≤ 1.5× the sensor noise
 (measured 1.0-1.14×) and an innovation ≤ 1.5× the sensor noise of x1 − x2 (measured
-1.03-1.05×); at the default parameters "model mismatch" (innovation 9.5-333× the floor).
+0.99-1.01×); at the default parameters "model mismatch" (innovation 8.4-329× the floor).
 The measured figures: ``python docs/scripts/replay_foreign.py`` (the same records and replays).
 """
 
