@@ -65,11 +65,15 @@ __all__ = ["SyncResult", "synchronised_twin", "predict_revolution", "restart_sta
 
 #: Window of the restart-state fit [periods of the dominant frequency].
 STATE_PERIODS = 4.0
-#: Relative resolution of a restart: the state fit's own error on a noise-free record, as a
-#: fraction of the revolution's RMS of y (the project's sample bags, noise-free simulator
-#: records with a kick's several modes at the start: ≤ 1.4e-3), added in quadrature to the
-#: sensor noise to make the floor the innovation is compared with.
-RESTART_RESOLUTION = 3e-3
+#: Relative resolution of a restart: the refined state's own error on a noise-free record, as
+#: a fraction of the revolution's RMS of y, added in quadrature to the sensor noise to make
+#: the floor the innovation is compared with. Measured per revolution (largest): 8.1e-5 on the
+#: far rig's kicked decaying point of tests/ros/test_plant_live.py (its truth.npz), 7.3e-5 and
+#: 3.4e-5 on the project's sample bags (noise-free simulator records, a kick's several modes
+#: at the start), ≤ 1.3e-5 on the noise-free jitcdde records of rig 1 (tests/foreign); 3.7x the
+#: largest. (It was 3e-3 while the state was the one-frequency fit alone, ≤ 1.4e-3 then: at
+#: large amplitudes it, not the noise, made the floor, and a right twin read 0.6x.)
+RESTART_RESOLUTION = 3e-4
 #: Gauss-Newton iterations of the restart state against the record over the half state window
 #: after t_k (one: the decaying point of tests/ros/test_plant_live.py reads the same
 #: innovation to 3 digits with two), and the fewest samples there it is done on.
