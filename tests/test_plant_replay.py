@@ -14,7 +14,7 @@ into the noise (measured 0.011); frequency within 0.05 Hz (measured ≤ 0.003 Hz
 right (truth: the noise-free envelope's slope over the last second, or the envelope under the
 noise); the twin at the generator's parameters: free-run residual x1 ≤ 1.5× the sensor noise
 (measured 1.0-1.14×) and an innovation ≤ 1.5× the sensor noise of x1 − x2 (measured
-0.99-1.01×); at the default parameters "model mismatch" (innovation 8.4-329× the floor).
+0.99-1.01×); at the default parameters "model mismatch" (innovation 8.4-540× the floor).
 The measured figures: ``python docs/scripts/replay_foreign.py`` (the same records and replays).
 """
 
@@ -119,8 +119,9 @@ def test_accelerometers_give_a_displacement_amplitude(foreign_record):  # noqa: 
     x1 − x2 from a1 − a2 divided by |λ|²; the twin started from the accelerations integrated
     in the band (nip_twin/history.py) keeps the cycle's amplitude (measured 173.7 µm, truth
     173.4); kept synchronised from them (restarted every revolution, its state refined against
-    the accelerations), its innovation of a1 − a2 is at the generator's sensor noise (≤ 1.5×;
-    in displacement terms, / (2π f)²), and the default twin's is a model mismatch."""
+    the accelerations), its innovation of a1 − a2 is at the noise floor (≤ 1.5×, the issue's
+    bound; measured 1.41×, docs/scripts/replay_foreign.py), and the default twin's is a model
+    mismatch (measured 101×)."""
     from tests.foreign.rigs import mill_layout
 
     rec = foreign_record(kind="settled", seed=SEED)

@@ -3,7 +3,7 @@ node's hook), on the foreign growing record of tests/test_plant_replay.py (jitcd
 from the defaults, 0.2 µm noise; session-cached): from x1 − x2 alone, in 10 ms blocks, as the
 monitor receives it. Bounds as the offline replay's (docs/bags.md): at the rig's parameters
 the innovation ≤ 1.5× the sensor noise of x1 − x2 (measured 1.01×), at the default ones a
-model mismatch (measured 306× the floor); a gap in the stamps restarts the buffer."""
+model mismatch (measured 462× the floor); a gap in the stamps restarts the buffer."""
 
 from __future__ import annotations
 
