@@ -53,7 +53,7 @@ from .reader import BagReader
 from .schema import Decoder
 from .topics import OP_TYPE
 
-__all__ = ["ROLE_UNITS", "TIME_CHOICES", "OPERATING_ROLES",
+__all__ = ["ROLE_UNITS", "TIME_CHOICES", "OPERATING_ROLES", "constant_refusal",
            "FieldRef", "Selection", "Channel", "PlantSignals", "load_selection", "read_channel"]
 
 #: Units allowed per role (factors in nip_twin.signals.UNIT_SCALE).
@@ -179,7 +179,10 @@ class PlantSignals:
     1 (velocity), 2 (acceleration) of it; ``x1``/``x2``: the displacements on ``t_s`` where
     both are displacements (for the twin's start and residuals), else None; ``force_t_s``,
     ``force``: the force channel (None without); ``op_changes``: ``(t_s, {ROS name: value})``
-    operating-point changes in stamp order; ``chosen``: sentences saying what was read."""
+    operating-point changes in stamp order; ``chosen``: sentences saying what was read;
+    ``accel1``/``accel2``: both bearing accelerations [m/s²] on ``t_s`` (paired by stamp, one
+    topic or two) where x1 and x2 are accelerations, else None (the twin's history and
+    state integrated from them, :func:`nip_twin.history.history_from_record`)."""
 
     path: str
     signal: str
@@ -197,6 +200,8 @@ class PlantSignals:
     channels: list
     chosen: list
     notes: list = field(default_factory=list)
+    accel1: Optional[np.ndarray] = None
+    accel2: Optional[np.ndarray] = None
 
 
 def _fail(path, ref: FieldRef, problem: str) -> BagError:
@@ -245,6 +250,15 @@ def read_channel(reader: BagReader, decoder: Decoder, path, ref: FieldRef, role:
 OPERATING_ROLES = ("speed", "load")
 
 
+def constant_refusal(name: str, n: int, value: float, si: str, topic: str, varying) -> str:
+    """Why a constant signal of ``n`` samples (all ``value`` [SI, dimension ``si``]) read from
+    ``name`` is refused: the live monitor's text (:func:`nip_twin.signal_checks.constant_problem`)
+    and the fields of ``topic`` that vary (``varying``: their paths), for every offline reader
+    (:func:`check_channel`, the choice by type of :func:`nip_twin.bags.load_recording`)."""
+    return (constant_problem(name, n, value, si) + f": not a vibration signal; fields of {topic!r} that vary: "
+            + (", ".join(varying) if varying else "none"))
+
+
 def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, varying=lambda: [],
                   has_load: bool = False) -> list[str]:
     """The checks of the module docstring on one channel (by its role: a nip signal, or a
@@ -291,10 +305,7 @@ def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, vary
     else:
         si, mean = UNIT_SCALE[c.unit][1], float(np.mean(c.value))
         if np.ptp(c.value) == 0:
-            v = varying()
-            raise BagError(path, constant_problem(name, n, float(c.value[0]), si)
-                           + f": not a vibration signal; fields of {ref.topic!r} that vary: "
-                           + (", ".join(v) if v else "none"))
+            raise BagError(path, constant_refusal(name, n, float(c.value[0]), si, ref.topic, varying()))
         # a force whose load channel is selected: its mean is compared with it by the replay
         texts = value_problems(name, float(np.ptp(c.value)), mean, c.unit, force_mean=not has_load)
         problem = texts[0] if texts else ""
@@ -403,7 +414,10 @@ def load_selection(path, sel: Selection) -> PlantSignals:
         chosen.append(f"the {('velocity', 'acceleration')[derivative - 1]} ({disp_unit}) is analysed; its "
                       f"amplitude is turned into a displacement with the measured frequency and growth rate "
                       f"(A_x = A / |λ|^{derivative})")
+        accel = (xa, xb) if derivative == 2 and xa is not None else (None, None)
         xa = xb = None
+    else:
+        accel = (None, None)
     if t_ns.size < 10:
         raise BagError(path, f"only {t_ns.size} samples of the analysed signal: too few")
     origin = int(t_ns[0])
@@ -422,7 +436,7 @@ def load_selection(path, sel: Selection) -> PlantSignals:
                         None if xa is None else xa, None if xb is None else xb,
                         None if force is None else (force.t_ns - origin) * 1e-9,
                         None if force is None else force.value, changes, op_source, fs, origin,
-                        [c for c in (x1, x2, force, *ops) if c is not None], chosen, notes)
+                        [c for c in (x1, x2, force, *ops) if c is not None], chosen, notes, *accel)
 
 
 def _op_topic(reader, dec, path, time, origin, raw) -> list:
