@@ -8,7 +8,9 @@
 * :class:`PlantInput` — subscribes and feeds a :class:`nip_twin.monitor.VibrationMonitor`:
   a scalar field per message (``add_sample``), an array field per message (a DAQ block,
   ``NipStateBatch``: ``add_block``, sample i at stamp + i·period), or x1 − x2 from two topics
-  paired by stamp (:class:`nip_twin.plant_inputs.StampPairer`); every stream is watched by
+  paired by stamp (:class:`nip_twin.plant_inputs.StampPairer`), through a
+  :class:`nip_twin.nodes._feed.CoalescedFeed` (the samples of consecutive messages reach the
+  estimator as one block: :meth:`PlantInput.flush` before reading the core); every stream is watched by
   :class:`nip_twin.signal_checks.StreamChecks`; a field that does not fit the first message
   is a problem naming topic and field and listing the message's numeric fields;
 * :class:`ScalarInput` — a number from any topic and field (the speed, the load) in SI.
@@ -209,14 +211,20 @@ class _Stream:
 class PlantInput:
     """Feeds ``core`` (a VibrationMonitor) from the plant topics of ``cfg`` on ``node``
     (module docstring). ``problems()``: the current one-line problems, each naming topic and
-    field; ``penetration()``: δ0 of the current operating point (x1 − x2 contact rule)."""
+    field; ``penetration()``: δ0 of the current operating point (x1 − x2 contact rule);
+    ``also``: fed every message as it arrives (the live innovation); ``block_samples``: the
+    feed's block (:class:`nip_twin.nodes._feed.CoalescedFeed`; None: its default, 0: every
+    message at once)."""
 
     def __init__(self, node, core, cfg: PlantConfig, depth: int, rate_tolerance: float,
-                 penetration: Callable[[], Optional[float]], known_class=None):
+                 penetration: Callable[[], Optional[float]], known_class=None, also=None,
+                 block_samples: Optional[int] = None):
         # here, not at the top: the replay imports msg_class from this module without the estimators
+        from nip_twin.nodes._feed import BLOCK_SAMPLES, CoalescedFeed
         from nip_twin.plant_inputs import StampPairer
 
         self.node, self.core, self.cfg = node, core, cfg
+        self.feed = CoalescedFeed(core, BLOCK_SAMPLES if block_samples is None else block_samples, also=also)
         self._penetration = penetration if cfg.derivative == 0 else (lambda: None)
         self._log = node.get_logger()
         self.graph_problems: dict = {}
@@ -304,12 +312,12 @@ class PlantInput:
             return
         if st.block:
             t, v, lost = self._block_of(st, msg)
-            self.core.add_block(t, v, lost)
+            self.feed.add_block(t, v, lost)
             st.checks.add_block(t, v)
             return
         rx = None if st.selector.spec.time == "header" else self._receive_ns()
         t, v, lost = st.selector.sample(msg, rx, self._penetration())
-        self.core.add_sample(t, v, lost)
+        self.feed.add_sample(t, v, lost)
         st.checks.add(t, v)
 
     def _block_of(self, st: _Stream, msg, check: bool = False):
@@ -371,9 +379,13 @@ class PlantInput:
         d0 = self._penetration()
         for t, y in self.pairer.add(side, t_ns, v):
             sec, nsec = divmod(t, 1_000_000_000)      # as header.stamp sec + nanosec·1e-9 (one float)
-            self.core.add_sample(sec + nsec * 1e-9, y, contact_lost("x1_minus_x2", y, d0))
+            self.feed.add_sample(sec + nsec * 1e-9, y, contact_lost("x1_minus_x2", y, d0))
 
     # ---------------------------------------------------------------- report
+    def flush(self) -> None:
+        """Every sample received so far into the core (before its status is read or it changes)."""
+        self.feed.flush()
+
     def set_expected_force(self, nominal_N: float) -> None:
         for st in self.streams:
             st.checks.expected_mean = nominal_N

@@ -31,7 +31,10 @@ auto); staleness is measured in wall time (a stopped /clock cannot hide a stoppe
 A velocity or acceleration ``signal_unit`` runs the estimator on that derivative and reports
 the displacement amplitude (:class:`nip_twin.plant_inputs.DerivativeEstimator`).
 
-The sample callback only updates the estimators (constant cost). The prediction for an
+The sample callback only updates the estimators (constant cost); the samples of consecutive
+messages reach the estimator as one block (:mod:`nip_twin.nodes._feed`: its vectorised path,
+not a Python loop per sample), flushed before every status, so the status is what a
+message-by-message feed gives, to the last bit (``bench/bench_monitor_ingest.py``). The prediction for an
 operating point is computed in a worker process and cached (``nip_twin.monitor.PredictionWorker``);
 until it is ready the status says ``prediction_state: pending``. The status timer runs on the
 steady clock.
@@ -141,7 +144,9 @@ class MonitorNode(CheckedNode):
         self._conversion = CONVERSION_TEXT.get(n, "")
         if n:   # a velocity or accelerometer signal: the status reports the displacement amplitude
             self.core.estimator = DerivativeEstimator(est_cfg, n)
-        self.innovation = attach_innovation(self.core, "" if n else self._signal, est_cfg.sample_rate_Hz)
+        # the innovation gets every message as it arrives, the core's estimator blocks (PlantInput's feed)
+        self.innovation = attach_innovation(self.core, "" if n else self._signal, est_cfg.sample_rate_Hz,
+                                            samples=False)
         self.done = False
         self.failed = False
         self.bad_operating_points = 0
@@ -154,7 +159,7 @@ class MonitorNode(CheckedNode):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.plant = PlantInput(self, self.core, self._plant_cfg, depth, thresholds.rate_tolerance,
                                 lambda: None if self.core.params is None else self.core.params.penetration_m,
-                                known_class=_KNOWN_CLASSES.get(self._input))
+                                known_class=_KNOWN_CLASSES.get(self._input), also=self.innovation)
         self._scalars = []
         for what, attr in (("speed", "speed_mps"), ("load", "nominal_force_N")):
             if g(f"{what}_topic"):
@@ -180,6 +185,7 @@ class MonitorNode(CheckedNode):
 
     # ------------------------------------------------------------------ operating point
     def _on_operating_point(self, msg: OperatingPoint) -> None:
+        self.plant.flush()    # the samples before it, then the change (as fed message by message)
         try:
             changes = {"speed_mps": msg.speed, "thickness_m": msg.thickness, "hold": msg.held}
             if msg.held == "load":
@@ -229,6 +235,7 @@ class MonitorNode(CheckedNode):
     def _apply_measured(self) -> None:
         if len(self._measured) < len(self._scalars):   # every measured quantity needed first
             return
+        self.plant.flush()
         changes = dict(self._measured)
         if "nominal_force_N" in changes:
             changes["hold"] = "load"
@@ -274,6 +281,7 @@ class MonitorNode(CheckedNode):
         except (ParameterError, ValueError, TypeError) as exc:
             self.get_logger().warning(f"rejected parameter change {nip or thr}: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
+        self.plant.flush()
         self.core.thresholds = new_thr
         if nip:
             old_op = self.core.params
@@ -308,6 +316,7 @@ class MonitorNode(CheckedNode):
                 raise
 
     def _report(self) -> None:
+        self.plant.flush()
         st = self.core.status()
         problems = self.input_problems()
         warn = [self._op_mismatch] if self._op_mismatch else []
@@ -460,6 +469,7 @@ class MonitorNode(CheckedNode):
         return arr
 
     def summary(self) -> str:
+        self.plant.flush()
         st = self.core.status()
         return format_summary(st, self.core.params, self._name)
 

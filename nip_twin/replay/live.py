@@ -97,7 +97,23 @@ class LiveInnovation:
         predict_revolution(t, int(np.searchsorted(t, t0)), 4, params, f, y=1e-6 * np.sin(2 * np.pi * f * t))
 
     def add_sample(self, t: float, y: float) -> None:
-        self.add_block(np.array([t], dtype=float), np.array([y], dtype=float))
+        """One sample: the same as ``add_block`` of one, without its arrays (the per-sample
+        input's path: one call per message)."""
+        if self.params is None:
+            return
+        t, y = float(t), float(y)
+        if not (math.isfinite(t) and math.isfinite(y)):
+            return
+        if math.isfinite(self._last) and not (0.0 < t - self._last <= 1.5 * (1.0 / self.fs)):   # as add_block's
+            self._reset()
+        if self._n == self._y.size:
+            self._append(np.array([y]))
+        else:
+            self._y[self._n] = y
+            self._n += 1
+        self._count += 1
+        self._last = t
+        self._advance()
 
     def add_block(self, t, y) -> None:
         if self.params is None:
@@ -123,6 +139,11 @@ class LiveInnovation:
         self._append(y)
         self._count += y.size
         self._last = float(t[-1])
+        self._advance()
+
+    def _advance(self) -> None:
+        """After new samples: the revolutions now complete, the buffer trimmed now and then."""
+        h = 1.0 / self.fs
         tau = self.params.delay_s
         if not math.isfinite(self._next):
             self._next = self._first * h + tau + 0.1     # one revolution of history and a margin
@@ -173,11 +194,14 @@ class LiveInnovation:
         self.revolutions += 1
 
 
-def attach(core, signal: str, sample_rate_Hz: float) -> Optional[LiveInnovation]:
+def attach(core, signal: str, sample_rate_Hz: float, samples: bool = True) -> Optional[LiveInnovation]:
     """A :class:`LiveInnovation` fed with every sample a :class:`nip_twin.monitor.VibrationMonitor`
     receives and its operating points (its ``add_sample``, ``add_block`` and
     ``set_operating_point`` are extended, not replaced), where the monitored signal is
-    x1 − x2; None for other signals (the twin's state needs the nip displacement)."""
+    x1 − x2; None for other signals (the twin's state needs the nip displacement).
+    ``samples=False``: the operating points only; the caller feeds the samples message by
+    message (the monitor node, whose core gets them gathered into blocks:
+    :mod:`nip_twin.nodes._feed`; the revolutions fire at message boundaries)."""
     if signal != "x1_minus_x2":
         return None
     live = LiveInnovation(sample_rate_Hz)
@@ -196,7 +220,9 @@ def attach(core, signal: str, sample_rate_Hz: float) -> Optional[LiveInnovation]
         set_op(params)
         live.set_parameters(params)
 
-    core.add_sample, core.add_block, core.set_operating_point = _add_sample, _add_block, _set_op
+    if samples:
+        core.add_sample, core.add_block = _add_sample, _add_block
+    core.set_operating_point = _set_op
     if getattr(core, "params", None) is not None:
         live.set_parameters(core.params)
     return live

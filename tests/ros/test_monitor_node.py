@@ -673,3 +673,65 @@ def test_sigint_ends_cleanly(launch, probe):
         probe.node.destroy_subscription(sub)
         out = mon.output()
         assert rc == 0 and "FATAL" not in out and "Traceback" not in out, out[-2000:]
+
+
+def test_a_loss_at_10kHz_is_counted_as_a_transport_loss(launch, probe):
+    """Issue 22 item 3: at 10 kHz with one message per sample every sample is accepted or
+    its loss counted in ``samples_missing`` and named a transport loss, never a wrong rate
+    of the stamps. (1) 2 s of stamps paced at about real time, one sample in 40 never sent:
+    the holes a lost message leaves, known here (any real loss on a loaded machine adds to
+    them: counted the same way); (2) 1 s of stamps published at once into ``queue_depth``
+    2000: whatever the queue drops. Each time accepted + missing = the samples of the span
+    after a first 0.2 s (messages sent before the reader matched are not the monitor's).
+    The samples reach the estimator gathered into blocks (nip_twin/nodes/_feed.py)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    ns = unique_namespace("loss")
+    name = ns.strip("/")
+    mon = launch("monitor", "--params-file", CONFIG, "-r", f"__ns:={ns}", "-p", f"nip_name:={name}",
+                 "-p", "input:=displacement", "-p", "signal:=x1", "-p", "sample_rate_Hz:=10000.0",
+                 "-p", "queue_depth:=2000", "-p", "prediction_worker:=thread", name="mon_" + name)
+    chk = Checker(probe, ns, states=False)
+    pub = probe.node.create_publisher(PointStamped, f"{ns}/displacement",
+                                      QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE))
+    probe.spin_until(lambda: pub.get_subscription_count() > 0, 30.0, "the monitor's subscription")
+    msg = PointStamped()
+    t0_ns = 200 * 1_000_000_000
+
+    def send(k0, n, hole_every=0, pace=True):
+        sent = 0
+        for k in range(k0, k0 + n):
+            if hole_every and k % hole_every == 17:
+                continue
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t0_ns + k * 100_000, 1_000_000_000)
+            msg.point.x = 1e-5 * math.sin(2 * math.pi * 80.0 * k * 1e-4)
+            pub.publish(msg)
+            sent += 1
+            if pace and k % 100 == 99:
+                probe.spin_for(0.01)
+        return sent, (t0_ns + (k0 + n - 1) * 100_000) * 1e-9
+
+    # a first 0.2 s (the first messages may go before the reader has matched): the reference
+    _, t_end = send(0, 2000)
+    first = chk.wait_for(lambda s: abs(s.last_sample_time - t_end) < 1e-6, 30.0, "the first 0.2 s")
+    sent, t_end = send(2000, 20000, hole_every=40)
+    st = chk.wait_for(lambda s: abs(s.last_sample_time - t_end) < 1e-6, 30.0, "the last sample of the holed stream")
+    holes = 20000 - sent
+    got, missing = st.samples_accepted - first.samples_accepted, st.samples_missing - first.samples_missing
+    print(f"\n10 kHz, {holes} holes in 20000 stamps: {got} accepted, {missing} counted missing")
+    assert holes == 500
+    assert got + missing == 20000, (got, missing)
+    assert missing >= holes and st.samples_out_of_order == 0 and st.samples_nonfinite == 0
+    assert any("samples missing (gaps in the stamps: transport loss" in s.message and s.level >= WARN
+               for s in chk.statuses), [s.message for s in chk.statuses[-3:]]
+    assert not any("from the stamps, configured" in s.message for s in chk.statuses), \
+        [s.message for s in chk.statuses if "from the stamps" in s.message][:2]
+
+    before = st
+    _, t_end = send(22000, 10000, pace=False)
+    st = chk.wait_for(lambda s: abs(s.last_sample_time - t_end) < 1e-6, 30.0, "the last sample of the burst")
+    got = st.samples_accepted - before.samples_accepted
+    missing = st.samples_missing - before.samples_missing
+    print(f"\n10 kHz burst into queue_depth 2000: {got} of 10000 accepted, {missing} counted missing")
+    assert got + missing == 10000, (got, missing)
+    assert mon.alive(), mon.output()
