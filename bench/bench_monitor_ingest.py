@@ -22,6 +22,11 @@ best of repeats. Checked: every status of the two feeds identical to the last bi
 ``repr``: every float round-trips), for signal x1 and for x1 − x2 with the live innovation
 (:mod:`nip_twin.replay.live`, default parameters at 1000 m/min) — the baseline then feeds the
 innovation the arrays the node built per message before (``add_block`` of one sample).
+
+Where rclpy imports (``eval "$(./dev env)"``), also the message conversion the subscription does
+before the callback (``rclpy.serialization.deserialize_message``, CPU per message): one
+``WrenchStamped`` per sample against one ``NipStateBatch`` of 100 samples, both at 10 kHz of
+samples — what the gathering cannot remove for one message per sample.
 """
 
 from __future__ import annotations
@@ -146,7 +151,35 @@ def main(argv=None):
                         note=f"innovation rms {ia[0]:.6g} m vs {ib[0]:.6g} m, ratio {ia[1]:.6g} vs {ib[1]:.6g}, "
                              f"{ia[2]} vs {ib[2]} revolutions: {'identical' if ok else 'DIFFERENT'}"))
         extra[f"x1_minus_x2_{per_msg}"] = {"identical": same, "statuses": len(a), "innovation": [ia, ib], "ok": ok}
+    conv = _conversion(repeat)
+    if conv:
+        (w_us, b_us) = conv
+        rows.append(row(BENCH, "message conversion (rclpy deserialize_message) at 10 kHz, one WrenchStamped per sample",
+                        w_us * 1e-6 * FS * 100, "% of a core", baseline="the same, NipStateBatch blocks of 100 samples",
+                        baseline_value=b_us * 1e-6 * FS / 100 * 100,
+                        note=f"{w_us:.1f} µs per WrenchStamped, {b_us:.1f} µs per NipStateBatch of 100 x1; "
+                             "before the node's callback, in rclpy"))
     finish(args, rows, extra)
+
+
+def _conversion(repeat):
+    """(µs per WrenchStamped, µs per NipStateBatch of 100) deserialised, or None without rclpy."""
+    try:
+        from geometry_msgs.msg import WrenchStamped
+        from rclpy.serialization import deserialize_message, serialize_message
+
+        from nip_twin_msgs.msg import NipStateBatch
+    except ImportError:
+        return None
+    b = NipStateBatch()
+    b.sample_period = 1e-4
+    b.x1 = [1e-5 * math.sin(0.05 * k) for k in range(100)]
+    out = []
+    for m, n in ((WrenchStamped(), 20000), (b, 2000)):
+        raw, cls = serialize_message(m), type(m)
+        timed = best_of(lambda: [deserialize_message(raw, cls) for _ in range(n)], repeat)
+        out.append(timed.cpu / n * 1e6)
+    return tuple(out)
 
 
 if __name__ == "__main__":

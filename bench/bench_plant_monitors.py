@@ -21,7 +21,11 @@ monitor process's CPU time (from /proc) over the wall time of the run.
   nip / idle CPU. At 10 kHz, the per-sample input is the baseline of the batched ones.
 * Loss: a nip holds when its last status counts every published sample accepted and none
   missing, and the publisher kept its schedule (within 10 %). "Largest N without loss": the
-  largest N tried at which every nip held.
+  largest N tried at which every nip held. Whether held or not, a run also says whether every
+  loss was counted (accepted + ``samples_missing`` = published: issue 22 item 3).
+* CPU window: from the first published sample until the last status counts every sample
+  (accepted or missing), or until it has not moved for 2 s (at most 20 s after the stream).
+* The load average at the start of each run is in its row (the machine is shared).
 
 ROS isolation: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to LOCALHOST and ``ROS_DOMAIN_ID``
 to a value from the pid if unset. Child processes are stopped by their PID.
@@ -135,6 +139,7 @@ class Feeder(Bench):
 def run(mode, n, fs, seconds, logdir, idle=False, block_s=BLOCK_S):
     """N monitors fed at fs each (or idle); per-nip CPU share, loss, publisher rate."""
     tag = f"{mode}_{n}_{int(fs)}_{int(block_s * 1e3)}ms{'_idle' if idle else ''}"
+    load = " ".join(f"{v:.2f}" for v in os.getloadavg())
     namespaces = [f"/bpm{os.getpid()}_{tag}_{i}" for i in range(n)]
     procs = []
     for i, ns in enumerate(namespaces):
@@ -158,7 +163,13 @@ def run(mode, n, fs, seconds, logdir, idle=False, block_s=BLOCK_S):
         else:
             sent, wall = f.stream(mode, fs, seconds, block_s)
             end = time.monotonic() + 20.0     # the last samples (lost ones never come)
-            while time.monotonic() < end and not all(m.samples_accepted >= sent for m in f.last.values()):
+            seen, moved = None, time.monotonic()
+            while time.monotonic() < end and time.monotonic() - moved < 2.0:
+                now = [(m.samples_accepted, m.samples_missing) for m in f.last.values()]
+                if all(a + b >= sent for a, b in now):
+                    break
+                if now != seen:
+                    seen, moved = now, time.monotonic()
                 time.sleep(0.05)
         cpu = [(cpu_seconds(p.pid) - c) / (time.perf_counter() - w0) for p, c in zip(procs, cpu0)]
         time.sleep(0.3)
@@ -171,10 +182,21 @@ def run(mode, n, fs, seconds, logdir, idle=False, block_s=BLOCK_S):
         for p in procs:
             stop_process(p)
     held = [m is not None and m.samples_accepted == sent and m.samples_missing == 0 for m in last]
+    counted = [m is not None and m.samples_accepted + m.samples_missing == sent for m in last]
     on_time = sent > 0 and wall <= 1.1 * seconds
-    return {"cpu": sum(cpu) / n, "cpu_total": sum(cpu), "held": sum(held), "n": n, "sent": sent,
-            "wall": wall, "on_time": on_time, "ok": all(held) and (idle or on_time),
-            "accepted": [m.samples_accepted if m else 0 for m in last]}
+    return {"cpu": sum(cpu) / n, "cpu_total": sum(cpu), "held": sum(held), "counted": sum(counted), "n": n,
+            "sent": sent, "wall": wall, "on_time": on_time, "ok": all(held) and (idle or on_time),
+            "accepted": [m.samples_accepted if m else 0 for m in last],
+            "missing": [m.samples_missing if m else 0 for m in last], "load": load}
+
+
+def _loss_text(r):
+    """Accepted / missing of the first nip, and whether every loss was counted."""
+    a, m = r["accepted"][0], r["missing"][0]
+    if a == r["sent"] and not m:
+        return f"{a} of {r['sent']} samples accepted"
+    return (f"{a} of {r['sent']} samples accepted, {m} counted missing (transport loss): "
+            f"{'every loss counted' if r['counted'] == r['n'] else 'NOT all counted'}")
 
 
 def main(argv=None):
@@ -188,32 +210,38 @@ def main(argv=None):
         base = idle["cpu"]
         extra["idle"] = idle
         rows.append(row(BENCH, "baseline: an idle monitor process (no input, status at 10 Hz)", 100 * base,
-                        "% of a core", note=f"load at start {load}"))
+                        "% of a core", note=f"load at start {idle['load']}"))
         r10 = {m: run(m, 1, 10000.0, secs, logdir) for m in ("per_sample", "batch", "array")}
         r10["batch_50ms"] = run("batch", 1, 10000.0, secs, logdir, block_s=0.05)
         extra["10kHz"] = r10
+        r = r10["per_sample"]
+        rows.append(row(BENCH, "monitor CPU at 10 kHz, one WrenchStamped per sample", 100 * r["cpu"], "% of a core",
+                        baseline="idle monitor CPU", baseline_value=100 * base,
+                        goal="every sample accepted or its loss counted",
+                        note=f"{_loss_text(r)}; publisher {r['sent'] / r['wall']:.0f}/s; load at start {r['load']}"))
         for m, label in (("batch", "NipStateBatch blocks of 10 ms"), ("batch_50ms", "NipStateBatch blocks of 50 ms"),
                          ("array", "Float64MultiArray data blocks of 10 ms, receive time")):
             r = r10[m]
             rows.append(row(BENCH, f"monitor CPU at 10 kHz, batched input ({label})", 100 * r["cpu"], "% of a core",
                             baseline="the same at 10 kHz, one WrenchStamped per sample",
                             baseline_value=100 * r10["per_sample"]["cpu"], goal="≤ 10 %",
-                            note=f"{r['accepted'][0]} of {r['sent']} samples accepted, publisher "
-                                 f"{r['sent'] / r['wall']:.0f}/s; per-sample run accepted "
-                                 f"{r10['per_sample']['accepted'][0]} of {r10['per_sample']['sent']}"))
+                            note=f"{_loss_text(r)}, publisher {r['sent'] / r['wall']:.0f}/s; "
+                                 f"load at start {r['load']}"))
         for mode, ns_list in (("batch", (1, 4, 8, 12)), ("per_sample", (1, 2, 4, 6))):
             results = []
             for n in ([1, 2] if args.quick else ns_list):
                 r = run(mode, n, 2500.0, secs, logdir)
                 results.append(r)
-                print(f"{mode} N={n}: {100 * r['cpu']:.1f} % per nip, held {r['held']}/{n}, publisher "
+                print(f"{mode} N={n}: {100 * r['cpu']:.1f} % per nip, held {r['held']}/{n}, losses counted "
+                      f"{r['counted']}/{n}, load at start {r['load']}, publisher "
                       f"{r['sent'] / max(r['wall'], 1e-9):.0f}/s per topic", file=sys.stderr, flush=True)
                 if not r["ok"]:
                     break
             extra[f"N_{mode}"] = results
             good = [r["n"] for r in results if r["ok"]]
             table = ", ".join(f"N={r['n']}: {100 * r['cpu']:.1f} %/nip, {r['held']}/{r['n']} held"
-                              f"{'' if r['on_time'] else ', publisher late'}" for r in results)
+                              f"{'' if r['held'] == r['n'] else ' (losses counted: ' + str(r['counted']) + '/' + str(r['n']) + ')'}"
+                              f"{'' if r['on_time'] else ', publisher late'} (load {r['load']})" for r in results)
             label = "NipStateBatch 10 ms blocks" if mode == "batch" else "one WrenchStamped per sample"
             best = max(good) if good else 0
             r_best = next((r for r in results if r["n"] == best), results[0])
@@ -221,7 +249,7 @@ def main(argv=None):
                             "process per nip", best, "nips", baseline="idle monitor CPU", baseline_value=100 * base,
                             ratio=(r_best["cpu"] / base) if base > 0 else None,
                             note=f"{table}; ratio: CPU per nip at the largest N / idle; largest N tried "
-                                 f"{results[-1]['n']}; load at start {load}"))
+                                 f"{results[-1]['n']}; load at the start of the bench {load}"))
     finish(args, rows, extra)
 
 
