@@ -1,6 +1,9 @@
 """g. Plant monitors: batched input at 10 kHz, and N nips at 2.5 kHz each on this machine.
 
+    python bench/bench_plant_monitors.py [--seconds 10] [--json PATH] [--quick] [--no-nips]
+
 Needs the ROS environment (``eval "$(./dev env)"``); without rclpy the rows say so.
+``--no-nips``: the idle and 10 kHz rows only (about 3 min), not the N-nips search.
 
 Design: one monitor *process* per nip (``ros2 run nip_twin monitor`` in its own namespace),
 not one process with N inputs: a Python process runs its callbacks on one core (the GIL),
@@ -195,11 +198,19 @@ def _loss_text(r):
     a, m = r["accepted"][0], r["missing"][0]
     if a == r["sent"] and not m:
         return f"{a} of {r['sent']} samples accepted"
-    return (f"{a} of {r['sent']} samples accepted, {m} counted missing (transport loss): "
-            f"{'every loss counted' if r['counted'] == r['n'] else 'NOT all counted'}")
+    if a + m > r["sent"]:       # stamps from the receive time: a late block looks like a gap
+        verdict = f"{a + m - r['sent']} more than sent (receive-time stamps: a late block reads as a gap)"
+    else:
+        verdict = "every loss counted" if r["counted"] == r["n"] else "NOT all counted"
+    return f"{a} of {r['sent']} samples accepted, {m} counted missing (transport loss): {verdict}"
 
 
 def main(argv=None):
+    if "--no-nips" in (argv if argv is not None else sys.argv[1:]):   # the 10 kHz rows only (~3 min)
+        argv = [a for a in (argv if argv is not None else sys.argv[1:]) if a != "--no-nips"]
+        no_nips = True
+    else:
+        no_nips = False
     args, secs, load, why_not = ros_bench_start(__doc__, 10.0, argv)
     if why_not:
         finish(args, [row(BENCH, "plant monitors", "not measured", "", note=why_not)])
@@ -227,7 +238,7 @@ def main(argv=None):
                             baseline_value=100 * r10["per_sample"]["cpu"], goal="≤ 10 %",
                             note=f"{_loss_text(r)}, publisher {r['sent'] / r['wall']:.0f}/s; "
                                  f"load at start {r['load']}"))
-        for mode, ns_list in (("batch", (1, 4, 8, 12)), ("per_sample", (1, 2, 4, 6))):
+        for mode, ns_list in () if no_nips else (("batch", (1, 4, 8, 12)), ("per_sample", (1, 2, 4, 6))):
             results = []
             for n in ([1, 2] if args.quick else ns_list):
                 r = run(mode, n, 2500.0, secs, logdir)

@@ -91,6 +91,8 @@ def main(argv=None):
         rows += ft["rows"]
         inn, _, walls["bench_innovation"] = _run("bench_innovation.py", q, tmp)
         rows += inn["rows"]
+        ing, _, walls["bench_monitor_ingest"] = _run("bench_monitor_ingest.py", q, tmp)
+        rows += ing["rows"]
     t0 = time.perf_counter()
     est = subprocess.run([sys.executable, os.path.join(HERE, "bench_estimators.py"), "--seconds",
                           "1" if args.quick else "3", "--repeat", "2"], capture_output=True, text=True)
