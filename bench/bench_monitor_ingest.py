@@ -1,4 +1,4 @@
-"""i. Monitor ingest at 10 kHz: the node's sample path, gathered into blocks vs message by message.
+"""j. Monitor ingest at 10 kHz: the node's sample path, gathered into blocks vs message by message.
 
     python bench/bench_monitor_ingest.py [--seconds 10] [--json PATH] [--quick]
 
@@ -40,7 +40,7 @@ sys.path.insert(0, HERE)
 
 from _common import best_of, cli, finish, row  # noqa: E402
 
-BENCH = "i. monitor ingest"
+BENCH = "j. monitor ingest"
 FS = 10000.0
 
 
