@@ -23,7 +23,8 @@ best of repeats. Checked: every status of the two feeds identical to the last bi
 (:mod:`nip_twin.replay.live`, default parameters at 1000 m/min) — the baseline then feeds the
 innovation the arrays the node built per message before (``add_block`` of one sample).
 
-Where rclpy imports (``eval "$(./dev env)"``), also the message conversion the subscription does
+Also the live innovation's own per-sample call (``add_sample`` against the one-sample arrays
+the node passed before). Where rclpy imports (``eval "$(./dev env)"``), also the message conversion the subscription does
 before the callback (``rclpy.serialization.deserialize_message``, CPU per message): one
 ``WrenchStamped`` per sample against one ``NipStateBatch`` of 100 samples, both at 10 kHz of
 samples — what the gathering cannot remove for one message per sample.
@@ -151,6 +152,11 @@ def main(argv=None):
                         note=f"innovation rms {ia[0]:.6g} m vs {ib[0]:.6g} m, ratio {ia[1]:.6g} vs {ib[1]:.6g}, "
                              f"{ia[2]} vs {ib[2]} revolutions: {'identical' if ok else 'DIFFERENT'}"))
         extra[f"x1_minus_x2_{per_msg}"] = {"identical": same, "statuses": len(a), "innovation": [ia, ib], "ok": ok}
+    w_new, w_old = _innovation_per_sample(t, x, p, repeat)
+    rows.append(row(BENCH, "live innovation at 10 kHz, one sample a message: add_sample", 100 * w_new / secs,
+                    "% of a core", baseline="add_block of one-sample arrays (the node's call before)",
+                    baseline_value=100 * w_old / secs,
+                    note="x1 − x2, default parameters at 1000 m/min, the revolutions included in both"))
     conv = _conversion(repeat)
     if conv:
         (w_us, b_us) = conv
@@ -160,6 +166,30 @@ def main(argv=None):
                         note=f"{w_us:.1f} µs per WrenchStamped, {b_us:.1f} µs per NipStateBatch of 100 x1; "
                              "before the node's callback, in rclpy"))
     finish(args, rows, extra)
+
+
+def _innovation_per_sample(t, x, params, repeat):
+    """CPU s of LiveInnovation fed (t, x) one sample at a time: (add_sample, add_block of one)."""
+    import numpy as np
+
+    from nip_twin.replay.live import LiveInnovation
+
+    tl, xl = t.tolist(), x.tolist()
+
+    def feed(one_array):
+        live = LiveInnovation(FS)
+        live.set_parameters(params)
+        if one_array:
+            for a, b in zip(tl, xl):
+                live.add_block(np.array([a], dtype=float), np.array([b], dtype=float))
+        else:
+            for a, b in zip(tl, xl):
+                live.add_sample(a, b)
+        return live.revolutions
+
+    new, old = best_of(lambda: feed(False), repeat), best_of(lambda: feed(True), repeat)
+    assert new.out == old.out
+    return new.cpu, old.cpu
 
 
 def _conversion(repeat):
