@@ -43,6 +43,12 @@ class EstimatorConfig:
         rounding residue ~1e-14 |DC| of removing a constant is never a vibration. Below the
         margin the growth regression and the period average are cleared and restart when the
         signal rises above it again. Defaults 0 and 1e-12.
+    window_s: T_w, length of the sliding window fitted by damped-sinusoid least squares
+        (:mod:`.window`; default 0.5 s): where a fit is in effect (the window full and above
+        the noise floor) it gives the amplitude, frequency and growth rate and their standard
+        errors, near the Cramér–Rao bound of that window; 0 turns the stage off (the recursive
+        values only). At least 3 periods of ``freq_min_Hz``.
+    window_hop_s: time between two fits of the window (default 0.05 s; at most ``window_s``).
     """
 
     sample_rate_Hz: float
@@ -61,6 +67,8 @@ class EstimatorConfig:
     noise_tau_s: float = 1.0
     snr_margin_dB: float = 6.0
     frequency_snr_dB: float = 12.0
+    window_s: float = 0.5
+    window_hop_s: float = 0.05
 
     def __post_init__(self) -> None:
         def bad(name, value, rng):
@@ -95,6 +103,11 @@ class EstimatorConfig:
             bad("snr_margin_dB", self.snr_margin_dB, "in [0, 40] dB")
         if not (math.isfinite(self.frequency_snr_dB) and 0 <= self.frequency_snr_dB <= 40):
             bad("frequency_snr_dB", self.frequency_snr_dB, "in [0, 40] dB")
+        if not (self.window_s == 0 or (math.isfinite(self.window_s)
+                                       and self.window_s >= 3.0 / self.freq_min_Hz)):
+            bad("window_s", self.window_s, f"0 (off) or >= 3/freq_min_Hz = {3.0 / self.freq_min_Hz} s")
+        if self.window_s > 0 and not (8.0 / fs <= self.window_hop_s <= self.window_s):
+            bad("window_hop_s", self.window_hop_s, f"in [8/fs, window_s] = [{8.0 / fs}, {self.window_s}] s")
 
     @property
     def highpass_hz_eff(self) -> float:

@@ -14,7 +14,7 @@ batch estimator's Gauss–Newton covariance (:mod:`nip_twin.estimators.batch`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -137,15 +137,26 @@ def synthetic_record(fs_Hz: float, duration_s: float, modes, snr_dB: float, seed
     return t, x, float(s)
 
 
+def _bound_at(t, modes, noise_std: float, at_s: float) -> ModeBound:
+    """CRB of the first mode over the samples ``t``, its amplitude (and phase) at ``at_s``
+    (growth rate and frequency do not depend on the reference time)."""
+    at = modes.copy()      # the same modes with amplitude and phase at at_s
+    at[:, 0] *= np.exp(modes[:, 1] * at_s)
+    at[:, 3] += 2.0 * np.pi * modes[:, 2] * at_s
+    return crb(t, at, noise_std, t_ref_s=at_s)[0]
+
+
 def rms_over_crb(fit, fs_Hz: float, duration_s: float, modes, snr_dB: float, seeds,
-                 dc: float = 0.0, amplitude_at_s: float = 0.0) -> dict:
+                 dc: float = 0.0, amplitude_at_s: float = 0.0, window_s=None) -> dict:
     """RMS error / CRB of the first mode's amplitude, growth rate and frequency over ``seeds``.
 
     fit(t, x) returns that mode's (A at t = ``amplitude_at_s``, σ, f) or None (no estimate:
     counted in ``missed``, left out of the RMS); ``amplitude_at_s`` = 0 (the batch fit's
     reference, the default) or e.g. the last sample's time (an online estimator's amplitude
     "now"; the bound is then the CRB of the amplitude at that time). The bound is for all
-    modes' parameters and the offset estimated jointly (:func:`crb`). Returns the three ratios
+    modes' parameters and the offset estimated jointly (:func:`crb`), over the whole record.
+    ``window_s = (t0, t1)``: also the ratios to the CRB of the samples with t0 <= t <= t1
+    only (an estimator's own window), keys prefixed ``window_``. Returns the three ratios
     (keys as :class:`ModeBound`), ``missed`` and ``n``."""
     m = _modes_array(modes)
     truth = m[0, :3].copy()
@@ -162,14 +173,15 @@ def rms_over_crb(fit, fs_Hz: float, duration_s: float, modes, snr_dB: float, see
     t = np.arange(int(round(duration_s * fs_Hz))) / fs_Hz
     b = crb(t, m, s)[0]
     if amplitude_at_s:
-        at = m.copy()      # the same modes with amplitude and phase at amplitude_at_s
-        at[:, 0] *= np.exp(m[:, 1] * amplitude_at_s)
-        at[:, 3] += 2.0 * np.pi * m[:, 2] * amplitude_at_s
-        b_at = crb(t, at, s, t_ref_s=amplitude_at_s)[0]
-        b = ModeBound(b_at.amplitude, b.growth_rate_per_s, b.frequency_Hz, b.phase_rad)
+        b = replace(b, amplitude=_bound_at(t, m, s, amplitude_at_s).amplitude)
+    bounds = [("", b)]
+    if window_s is not None:
+        sel = t[(t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)]
+        bounds.append(("window_", _bound_at(sel, m, s, amplitude_at_s)))
     out = {"missed": missed, "n": len(err)}
     rms = np.sqrt(np.mean(np.square(err), axis=0)) if err else np.full(3, np.nan)
-    for key, r, bound in zip(("amplitude", "growth_rate_per_s", "frequency_Hz"), rms,
-                             (b.amplitude, b.growth_rate_per_s, b.frequency_Hz)):
-        out[key] = float(r / bound)
+    for prefix, bound in bounds:
+        for key, r, sd in zip(("amplitude", "growth_rate_per_s", "frequency_Hz"), rms,
+                              (bound.amplitude, bound.growth_rate_per_s, bound.frequency_Hz)):
+            out[prefix + key] = float(r / sd)
     return out

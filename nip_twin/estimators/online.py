@@ -56,6 +56,7 @@ from .envelope import Envelope
 from .noise import NoiseFloor
 from .regression import LogEnvelopeRegression
 from .uncertainty import StandardErrors
+from .window import WindowFit, at_time
 
 
 class OnlineVibrationEstimator(InputAccounting):
@@ -91,6 +92,9 @@ class OnlineVibrationEstimator(InputAccounting):
         self.regression = LogEnvelopeRegression(fs, c.growth_tau_s)
         self.noise = NoiseFloor(fs, c.noise_highpass_hz_eff, c.noise_tau_s, self.bandpass.sos)
         self.errors = StandardErrors(fs, self.envelope, self.noise, c.growth_tau_s)
+        self.window = (WindowFit(fs, c.window_s, c.window_hop_s, c.lowpass_hz_eff,
+                                 c.freq_min_Hz, c.freq_max_Hz, self.bandpass,
+                                 self.noise.bandwidth_bp_Hz) if c.window_s > 0 else None)
         self.snr_min = 10.0 ** (c.snr_margin_dB / 10.0)
         self.snr_min_f = 10.0 ** (max(c.frequency_snr_dB, c.snr_margin_dB) / 10.0)
         self.override2 = c.amplitude_floor ** 2
@@ -101,6 +105,7 @@ class OnlineVibrationEstimator(InputAccounting):
         self._env_step = self.envelope.step
         self._freq_step = self.frequency.step
         self._reg_step = self.regression.step
+        self._win_step = self.window.step if self.window is not None else None
         self.t_bp = self.bandpass.settle_s
         # elapsed-time thresholds after a (re)start
         self.t_env = self.t_bp
@@ -128,6 +133,8 @@ class OnlineVibrationEstimator(InputAccounting):
         self.noise.reset()
         self.frequency.reset()
         self.regression.clear()
+        if self.window is not None:
+            self.window.reset()
 
     def _start(self, t: float, x: float) -> None:
         self._init_run_state()
@@ -165,6 +172,8 @@ class OnlineVibrationEstimator(InputAccounting):
         self.floor2 = f2
         ay2 = a2x - f2
         above = ay2 >= self.snr_min * f2
+        if self._win_step is not None:
+            self._win_step(t, y, above)
         self._freq_step(t, y, math.sqrt(a2x), above)
         if above:
             if self.above_since != self.above_since:  # NaN: just rose above the floor
@@ -230,6 +239,7 @@ class OnlineVibrationEstimator(InputAccounting):
         qd_tr = np.full(n, np.nan)
         sig_tr = np.full(n, np.nan)
         treg_tr = np.full(n, np.nan)
+        win_tr = None
         i_env = int(np.argmax(el >= self.t_env)) if el[-1] >= self.t_env else n
         if i_env < n:
             self.env_started = True
@@ -243,6 +253,11 @@ class OnlineVibrationEstimator(InputAccounting):
             ay2 = a2x - f2
             above = ay2 >= self.snr_min * f2
             amp_raw2[i_env:], floor2[i_env:], above_tr[i_env:] = a2x, f2, above
+            if self.window is not None:
+                carried = self.window.result
+                fits = self.window.block(te, ye, above)
+                if trace:
+                    win_tr = (i_env, self._window_trace(te, above, carried, fits))
             fr = self.frequency.block(te, ye, np.sqrt(a2x), trace, above)
             if trace:
                 f_tr[i_env:], f_val[i_env:], pvar_tr[i_env:], qd_tr[i_env:] = fr
@@ -270,7 +285,28 @@ class OnlineVibrationEstimator(InputAccounting):
         if not trace:
             return None
         return self._make_trace(t, el, amp_raw2, floor2, above_tr, f_tr, f_val, pvar_tr, qd_tr,
-                                sig_tr, treg_tr)
+                                sig_tr, treg_tr, win_tr)
+
+    @staticmethod
+    def _window_trace(t, above, carried, fits):
+        """(amplitude, sigma, f, se_A, se_sigma, se_f) arrays over the block: the window fit in
+        effect at each sample (the last fit, until a sample below the floor clears it; NaN
+        where none), as :meth:`estimate` reports it."""
+        m = t.size
+        src = np.full(m, -1)
+        src[~above] = -2                       # cleared
+        for k, (i, _) in enumerate(fits):
+            src[i] = k
+        pos = np.maximum.accumulate(np.where(src != -1, np.arange(m), -1))
+        eff = np.where(pos >= 0, src[np.maximum(pos, 0)], -1)
+        out = [np.full(m, np.nan) for _ in range(6)]
+        for k, res in [(-1, carried)] + [(k, r) for k, (_, r) in enumerate(fits)]:
+            sel = np.flatnonzero(eff == k)
+            if res is None or not sel.size:
+                continue
+            for arr, v in zip(out, at_time(res, t[sel])):
+                arr[sel] = v
+        return out
 
     # ------------------------------------------------------------------ outputs
     def _correct_scalar(self, ay2, sigma, use_sigma, f, f_ok):
@@ -304,7 +340,7 @@ class OnlineVibrationEstimator(InputAccounting):
             return np.where(ay2 > 0, 10.0 * np.log10(ay2 / f2),
                             np.where(np.isnan(ay2), np.nan, -np.inf))
 
-    def _make_trace(self, t, el, amp_raw2, f2, above, f, f_ok, pvar, qd, sig, treg):
+    def _make_trace(self, t, el, amp_raw2, f2, above, f, f_ok, pvar, qd, sig, treg, win=None):
         with np.errstate(invalid="ignore"):
             dreg = t - treg  # NaN where the regression is not running
             fin = np.isfinite(sig)
@@ -318,6 +354,12 @@ class OnlineVibrationEstimator(InputAccounting):
         with np.errstate(invalid="ignore"):
             f_ok = f_ok & (ay2 >= self.snr_min_f * f2)   # valid from frequency_snr_dB
         se_a, se_f, se_g = self._errors(amp, ay2, f2, el, f, pvar, qd, sig, dreg, use_sig)
+        if win is not None:   # the window fit replaces the recursive values where it is in effect
+            i0, arrays = win
+            for full, part in zip((amp, sig, f, se_a, se_g, se_f), arrays):
+                seg = full[i0:]
+                have = np.isfinite(part)
+                seg[have] = part[have]
         return EstimateTrace(t=t.copy(), amplitude=amp, amplitude_valid=amp_ok,
                              frequency_Hz=f, frequency_valid=f_ok, growth_rate_per_s=sig,
                              growth_rate_valid=sig_ok, below_floor=warm & ~above,
@@ -348,6 +390,9 @@ class OnlineVibrationEstimator(InputAccounting):
         pvar, qd = fr.spread()
         se = [float(v) for v in self._errors(amp, ay2, f2, el, f, pvar, qd, sigma, dreg,
                                               use_sig)]
+        res = self.window.result if self.window is not None and started else None
+        if res is not None:   # the window fit replaces the recursive values
+            amp, sigma, f, se[0], se[2], se[1] = (float(v) for v in at_time(res, self.t_last))
         return VibrationEstimate(
             amplitude=amp,
             amplitude_valid=amp_ok,

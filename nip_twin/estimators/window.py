@@ -1,0 +1,207 @@
+"""Sliding-window damped-sinusoid least squares: the online estimator's efficient stage
+(docs/monitor.md, "Near the bound: the window fit"; issue 22 item 2).
+
+Input: the band-passed signal ``y`` of :mod:`.bandpass` (signal units) after the envelope has
+started, with the above-the-floor flag of :mod:`.online`. Every ``D``-th sample is kept
+(``D = max(1, floor(fs / (4 f_lp)))``, ``f_lp`` the band-pass's upper edge, so the kept rate
+``fs_d = fs / D`` is at least ``4 f_lp``: the 2nd-order low-pass leaves < 1 % of the noise
+density at any frequency of the band to alias onto it). The last ``N = round(T_w fs_d)``
+kept samples (``T_w`` = ``EstimatorConfig.window_s``) form the window; every
+``hop = round(T_hop fs_d)`` kept samples, once the window holds ``N`` samples all taken above
+the noise floor (a sample below empties it), the window is fitted by Gauss–Newton::
+
+    y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)),   u_k = (k - N + 1) h_d <= 0
+
+(``h_d = 1/fs_d``, the nominal step; ``u = 0`` at the newest sample, the fit's time
+``t_fit``), started from the previous fit (or, without one, from the largest periodogram
+bin in ``[freq_min, freq_max]``, zero-padded four times and interpolated by a parabola, and
+``sigma = 0``). Least squares of a sinusoid in stationary noise reaches the Cramér–Rao bound
+of the window asymptotically (Whittle); the band-pass changes neither the signal's nor the
+noise's density near ``f`` relative to each other, so the fit is efficient for the raw
+samples of the same window (measured: docs/monitor.md).
+
+Outputs at ``t_fit``: growth rate ``sigma`` (1/s), frequency ``f = w/(2 pi)`` (Hz) and the
+amplitude ``A = sqrt(a^2 + b^2) / |H_BP(e^((sigma + j w) h))|`` (band-pass gain divided out,
+:meth:`.bandpass.BandPass.gain`); reported at a later time ``t`` as ``A e^(sigma (t - t_fit))``.
+Standard errors: ``C = s_e^2 (J^T J)^-1`` (``J`` the model's Jacobian at the fit) with
+``s_e^2 = RSS/(N - 4) |H_BP(f)|^2 (fs_d/2) / B_bp`` -- the residual power of ``y`` is
+``N0 B_bp`` (``B_bp`` the band-pass's noise bandwidth, :mod:`.noise`), and ``s_e^2`` is the
+white-noise variance per kept sample with the density ``N0 |H_BP(f)|^2`` that ``y`` has at
+``f``. Cost: one fit per hop, ``O(N)`` numpy per Gauss–Newton iteration (2-3 iterations from
+the previous fit); the sample path only stores every ``D``-th sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+MAX_ITER = 12
+
+
+class WindowFit:
+    """The sliding window and its fit (see the module docstring for the equations)."""
+
+    def __init__(self, sample_rate_Hz: float, window_s: float, hop_s: float, lowpass_Hz: float,
+                 freq_min_Hz: float, freq_max_Hz: float, bandpass, bandwidth_bp_Hz: float):
+        fs = sample_rate_Hz
+        self.decimation = max(1, int(fs // (4.0 * lowpass_Hz)))
+        fs_d = fs / self.decimation
+        self.h = 1.0 / fs_d
+        self.n = int(round(window_s * fs_d))
+        self.hop = max(1, int(round(hop_s * fs_d)))
+        self.u = (np.arange(self.n) - (self.n - 1)) * self.h
+        self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
+        self.f_band = (freq_min_Hz, freq_max_Hz)
+        self.bandpass = bandpass
+        self.reset()
+
+    def reset(self) -> None:
+        """Empty the window and forget the last fit."""
+        self.buf = [0.0] * self.n
+        self.pos = 0          # next slot of the ring buffer
+        self.fill = 0         # kept samples since the last sample below the floor
+        self.phase = 0        # samples since the envelope started, modulo D
+        self.kept = 0         # kept samples since the envelope started, modulo hop
+        self.clear_fit()
+
+    def clear_fit(self) -> None:
+        self.t_fit = math.nan
+        self.params = None    # (a, b, sigma, w) of the last fit
+        self.result = None    # (t_fit, A, sigma, f, C3) with C3 the covariance of (A, sigma, f)
+
+    # ------------------------------------------------------------------ sample path
+    def step(self, t: float, y: float, above: bool) -> None:
+        """One sample (after the envelope started); fits when a hop is complete."""
+        if not above:
+            self.fill = 0
+            if self.params is not None or self.result is not None:
+                self.clear_fit()
+        self.phase += 1
+        if self.phase < self.decimation:
+            return
+        self.phase = 0
+        pos = self.pos
+        self.buf[pos] = y
+        self.pos = pos + 1 if pos + 1 < self.n else 0
+        if above:
+            self.fill += 1
+        self.kept += 1
+        if self.kept == self.hop:
+            self.kept = 0
+            if self.fill >= self.n:
+                self.fit(t, np.array(self.buf[self.pos:] + self.buf[:self.pos]))
+
+    # ------------------------------------------------------------------ block path
+    def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray):
+        """The same as :meth:`step` on each sample in order. Returns the fits made, a list of
+        (index into the block, result)."""
+        m = t.size
+        d = self.decimation
+        keep = (self.phase + 1 + np.arange(m)) % d == 0
+        idx = np.flatnonzero(keep)
+        ck = np.cumsum(keep)                      # kept samples up to and including i
+        below = np.flatnonzero(~above)
+        # kept samples since the last sample below the floor, at each kept index
+        lb = None
+        if below.size:
+            lb = np.full(m, -1)
+            lb[below] = below
+            lb = np.maximum.accumulate(lb)[idx]
+            fill = np.where(lb >= 0, ck[idx] - ck[np.maximum(lb, 0)], self.fill + ck[idx])
+        else:
+            fill = self.fill + ck[idx]
+        hops = np.flatnonzero((self.kept + 1 + np.arange(idx.size)) % self.hop == 0)
+        old = np.array(self.buf[self.pos:] + self.buf[:self.pos])
+        full = np.concatenate([old, y[idx]])
+        fits = []
+        last = -1          # block index of the last fit, -1: the block's start
+        for q in hops:
+            if fill[q] >= self.n:
+                i = int(idx[q])
+                if below.size and lb[q] > last:
+                    self.clear_fit()       # a sample below the floor since the last fit
+                end = old.size + q + 1
+                self.fit(float(t[i]), full[end - self.n:end])
+                fits.append((i, self.result))
+                last = i
+        if below.size and below[-1] > last:
+            self.clear_fit()
+        self.phase = (self.phase + m) % d
+        self.kept = (self.kept + idx.size) % self.hop
+        self.fill = int(fill[-1]) if idx.size and (not below.size or below[-1] <= idx[-1]) \
+            else (0 if below.size else self.fill)
+        self.buf = full[-self.n:].tolist()
+        self.pos = 0
+        return fits
+
+    # ------------------------------------------------------------------ the fit
+    def _start(self, w: np.ndarray):
+        """(a, b, sigma, omega) to start from: the previous fit, or the periodogram's peak."""
+        if self.params is not None:
+            return self.params
+        nfft = 4 << int(math.ceil(math.log2(self.n)))
+        p = np.abs(np.fft.rfft(w, nfft))
+        df = 1.0 / (nfft * self.h)
+        k0 = max(1, int(math.ceil(self.f_band[0] / df)))
+        k1 = min(p.size - 2, int(self.f_band[1] / df))
+        k = k0 + int(np.argmax(p[k0:k1 + 1]))
+        den = p[k - 1] - 2 * p[k] + p[k + 1]
+        dk = 0.5 * (p[k - 1] - p[k + 1]) / den if den < 0 else 0.0
+        om = 2 * math.pi * (k + dk) * df
+        c, s = np.cos(om * self.u), np.sin(om * self.u)
+        a, b = np.linalg.lstsq(np.column_stack([c, s]), w, rcond=None)[0]
+        return float(a), float(b), 0.0, om
+
+    def fit(self, t_fit: float, w: np.ndarray) -> None:
+        """Fit the window ``w`` (oldest first) whose newest sample is at ``t_fit``."""
+        u = self.u
+        a, b, sg, om = self._start(w)
+        ok = False
+        for _ in range(MAX_ITER):
+            e = np.exp(sg * u)
+            c, s = e * np.cos(om * u), e * np.sin(om * u)
+            mod = a * c + b * s
+            jac = np.column_stack([c, s, u * mod, u * (b * c - a * s)])
+            jtj = jac.T @ jac
+            try:
+                step = np.linalg.solve(jtj, jac.T @ (w - mod))
+            except np.linalg.LinAlgError:
+                break
+            a, b, sg, om = a + step[0], b + step[1], sg + step[2], om + step[3]
+            if not (math.isfinite(om) and abs(sg) * self.n * self.h < 20):
+                break
+            if abs(step[3]) <= 1e-10 * abs(om) and abs(step[2]) <= 1e-10 * max(abs(om), 1.0):
+                ok = True
+                break
+        f = om / (2 * math.pi)
+        if not ok or not (0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]):
+            self.clear_fit()
+            self.t_fit = t_fit
+            return
+        e = np.exp(sg * u)
+        c, s = e * np.cos(om * u), e * np.sin(om * u)
+        mod = a * c + b * s
+        jac = np.column_stack([c, s, u * mod, u * (b * c - a * s)])
+        rss = float(np.sum((w - mod) ** 2))
+        g = self.bandpass.gain(sg, f)
+        se2 = rss / (self.n - 4) * g * g * self.noise_scale
+        cov = se2 * np.linalg.inv(jac.T @ jac)
+        ay = math.hypot(a, b)
+        # (A, sigma, f) = (hypot(a, b)/g, sigma, omega/2pi): the gradient's rows
+        grad = np.array([[a / ay / g, b / ay / g, 0, 0], [0, 0, 1, 0], [0, 0, 0, 0.5 / math.pi]])
+        self.params = (a, b, sg, om)
+        self.t_fit = t_fit
+        self.result = (t_fit, ay / g, sg, f, grad @ cov @ grad.T)
+
+
+def at_time(result, t):
+    """(amplitude, sigma, f, se_A, se_sigma, se_f) of a fit ``result`` reported at time(s) ``t``
+    (s; scalar or array): the amplitude carried by ``e^(sigma (t - t_fit))``, its variance with
+    the growth rate's share (``dA/dsigma = A (t - t_fit)``)."""
+    t_fit, amp, sg, f, cov = result
+    dt = np.asarray(t, dtype=float) - t_fit
+    grow = np.exp(sg * dt)
+    var_a = grow * grow * (cov[0, 0] + 2 * amp * dt * cov[0, 1] + (amp * dt) ** 2 * cov[1, 1])
+    return amp * grow, sg, f, np.sqrt(var_a), math.sqrt(cov[1, 1]), math.sqrt(cov[2, 2])
