@@ -8,8 +8,11 @@ Measures, on a synthetic 80 Hz growing sinusoid with noise and a DC offset:
   * block path: ``update_block`` on blocks of 100, 1000 and all samples;
   * block path with ``trace=True`` on the whole record;
   * block path on blocks of 1000 with 1 % of the values NaN (the input accounting's slow path).
-Prints a markdown table. Numbers depend on the machine; the record length is the signal
-duration in seconds at the given rate.
+Each row is measured twice in the same run: with the default configuration (the sliding-window
+fit of :mod:`nip_twin.estimators.window` on) and with ``window_s=0`` (the recursive stages
+only, the estimator as it was before the window fit: the baseline); the ratio is the CPU
+time with the window fit over the baseline's. Prints a markdown table. Numbers depend on the
+machine; the record length is the signal duration in seconds at the given rate.
 """
 
 import argparse
@@ -29,11 +32,13 @@ from nip_twin.estimators import (  # noqa: E402
 
 
 def _best(fn, repeat):
+    """Least CPU time (s) of this process over ``repeat`` calls (not wall time: the machine
+    is shared)."""
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best
 
 
@@ -48,7 +53,9 @@ def main(argv=None):
                                snr_dB=30.0)
     tl, xl = t.tolist(), x.tolist()
     n = t.size
-    cfg = EstimatorConfig(sample_rate_Hz=fs)
+    cfgs = {"window": EstimatorConfig(sample_rate_Hz=fs),
+            "baseline": EstimatorConfig(sample_rate_Hz=fs, window_s=0.0)}
+    cfg = None
 
     def per_sample():
         e = OnlineVibrationEstimator(cfg)
@@ -88,12 +95,17 @@ def main(argv=None):
             (f"update_block, one block of {n}", blocks(n)),
             (f"update_block(trace=True), one block of {n}", whole_trace),
             ("update_block, blocks of 1000, 1 % NaN values", dirty_blocks)]
-    print(f"fs = {fs:g} Hz, {n} samples, best of {args.repeat}:\n")
-    print("| path | samples/s | x real time |")
-    print("|---|---:|---:|")
+    print(f"fs = {fs:g} Hz, {n} samples, best of {args.repeat} (CPU time of this process); "
+          f"load average at the start {os.getloadavg()[0]:.1f}:\n")
+    print("| path | samples/s | x real time | baseline samples/s (window_s=0) | CPU ratio |")
+    print("|---|---:|---:|---:|---:|")
     for name, fn in rows:
-        dt = _best(fn, args.repeat)
-        print(f"| {name} | {n / dt:.3g} | {n / dt / fs:.3g} |")
+        dt = {}
+        for key in ("baseline", "window"):
+            cfg = cfgs[key]
+            dt[key] = _best(fn, args.repeat)
+        print(f"| {name} | {n / dt['window']:.3g} | {n / dt['window'] / fs:.3g} | "
+              f"{n / dt['baseline']:.3g} | {dt['window'] / dt['baseline']:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

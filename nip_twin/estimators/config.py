@@ -48,7 +48,7 @@ class EstimatorConfig:
         the noise floor) it gives the amplitude, frequency and growth rate and their standard
         errors, near the Cramér–Rao bound of that window; 0 turns the stage off (the recursive
         values only). At least 3 periods of ``freq_min_Hz``.
-    window_hop_s: time between two fits of the window (default 0.05 s; at most ``window_s``).
+    window_hop_s: time between two fits of the window (default 0.1 s; at most ``window_s``).
     """
 
     sample_rate_Hz: float
@@ -68,7 +68,7 @@ class EstimatorConfig:
     snr_margin_dB: float = 6.0
     frequency_snr_dB: float = 12.0
     window_s: float = 0.5
-    window_hop_s: float = 0.05
+    window_hop_s: float = 0.1
 
     def __post_init__(self) -> None:
         def bad(name, value, rng):

@@ -13,7 +13,7 @@ the noise floor (a sample below empties it), the window is fitted by Gauss–New
     y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)),   u_k = (k - N + 1) h_d <= 0
 
 (``h_d = 1/fs_d``, the nominal step; ``u = 0`` at the newest sample, the fit's time
-``t_fit``), started from the previous fit (or, without one, from the largest periodogram
+``t_fit``), started from the previous fit carried one hop forward (or, without one, from the largest periodogram
 bin in ``[freq_min, freq_max]``, zero-padded four times and interpolated by a parabola, and
 ``sigma = 0``). Least squares of a sinusoid in stationary noise reaches the Cramér–Rao bound
 of the window asymptotically (Whittle); the band-pass changes neither the signal's nor the
@@ -33,11 +33,17 @@ the previous fit); the sample path only stores every ``D``-th sample.
 
 from __future__ import annotations
 
+import cmath
 import math
 
 import numpy as np
 
-MAX_ITER = 12
+#: Gauss–Newton steps from the previous fit and from the periodogram's peak
+WARM_STEPS = 3
+COLD_STEPS = 8
+#: the fit counts when its last step moved sigma and w by at most this many of their
+#: standard errors
+STEP_TOL = 0.05
 
 
 class WindowFit:
@@ -52,6 +58,7 @@ class WindowFit:
         self.n = int(round(window_s * fs_d))
         self.hop = max(1, int(round(hop_s * fs_d)))
         self.u = (np.arange(self.n) - (self.n - 1)) * self.h
+        self._jac = np.empty((self.n, 4))
         self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
         self.f_band = (freq_min_Hz, freq_max_Hz)
         self.bandpass = bandpass
@@ -140,7 +147,11 @@ class WindowFit:
     def _start(self, w: np.ndarray):
         """(a, b, sigma, omega) to start from: the previous fit, or the periodogram's peak."""
         if self.params is not None:
-            return self.params
+            # the previous fit, its phase and amplitude carried one hop forward:
+            # a - j b -> (a - j b) e^((sigma + j w) hop h)
+            a, b, sg, om = self.params
+            c = complex(a, -b) * cmath.exp(complex(sg, om) * self.hop * self.h)
+            return c.real, -c.imag, sg, om
         nfft = 4 << int(math.ceil(math.log2(self.n)))
         p = np.abs(np.fft.rfft(w, nfft))
         df = 1.0 / (nfft * self.h)
@@ -155,39 +166,49 @@ class WindowFit:
         return float(a), float(b), 0.0, om
 
     def fit(self, t_fit: float, w: np.ndarray) -> None:
-        """Fit the window ``w`` (oldest first) whose newest sample is at ``t_fit``."""
-        u = self.u
+        """Fit the window ``w`` (oldest first) whose newest sample is at ``t_fit``: a fixed
+        number of Gauss–Newton steps (:data:`WARM_STEPS` from the previous fit,
+        :data:`COLD_STEPS` from the periodogram), so that the sample and the block path, whose
+        ``y`` agree to rounding, take the same steps; the fit counts when the last step moved
+        sigma and w by at most :data:`STEP_TOL` of their standard errors."""
+        u, jac = self.u, self._jac
+        steps = WARM_STEPS if self.params is not None else COLD_STEPS
         a, b, sg, om = self._start(w)
-        ok = False
-        for _ in range(MAX_ITER):
-            e = np.exp(sg * u)
-            c, s = e * np.cos(om * u), e * np.sin(om * u)
+        span = self.n * self.h
+        moved = math.inf
+        for _ in range(steps):
+            z = np.exp(complex(sg, om) * u)
+            jac[:, 0] = z.real
+            jac[:, 1] = z.imag
+            c, s = jac[:, 0], jac[:, 1]
             mod = a * c + b * s
-            jac = np.column_stack([c, s, u * mod, u * (b * c - a * s)])
+            r = w - mod
+            np.multiply(u, mod, out=jac[:, 2])
+            np.multiply(u, b * c - a * s, out=jac[:, 3])
             jtj = jac.T @ jac
             try:
-                step = np.linalg.solve(jtj, jac.T @ (w - mod))
+                step = np.linalg.solve(jtj, jac.T @ r)
             except np.linalg.LinAlgError:
                 break
             a, b, sg, om = a + step[0], b + step[1], sg + step[2], om + step[3]
-            if not (math.isfinite(om) and abs(sg) * self.n * self.h < 20):
+            if not (math.isfinite(om) and abs(sg) * span < 20):
                 break
-            if abs(step[3]) <= 1e-10 * abs(om) and abs(step[2]) <= 1e-10 * max(abs(om), 1.0):
-                ok = True
-                break
+            moved = -1.0
+        if moved < 0:
+            # the last step in units of the fit's own standard errors (white-noise form)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                sd = np.sqrt(float(r @ r) / (self.n - 4) * np.diag(np.linalg.inv(jtj)))
+                moved = float(np.max(np.abs(step[2:]) / sd[2:]))
         f = om / (2 * math.pi)
-        if not ok or not (0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]):
+        if not (moved <= STEP_TOL and 0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]):
             self.clear_fit()
-            self.t_fit = t_fit
             return
-        e = np.exp(sg * u)
-        c, s = e * np.cos(om * u), e * np.sin(om * u)
-        mod = a * c + b * s
-        jac = np.column_stack([c, s, u * mod, u * (b * c - a * s)])
-        rss = float(np.sum((w - mod) ** 2))
+        # the covariance from the last step's Jacobian and residual (one step before the
+        # optimum: their change there is of second order in the step)
+        rss = float(r @ r)
         g = self.bandpass.gain(sg, f)
         se2 = rss / (self.n - 4) * g * g * self.noise_scale
-        cov = se2 * np.linalg.inv(jac.T @ jac)
+        cov = se2 * np.linalg.inv(jtj)
         ay = math.hypot(a, b)
         # (A, sigma, f) = (hypot(a, b)/g, sigma, omega/2pi): the gradient's rows
         grad = np.array([[a / ay / g, b / ay / g, 0, 0], [0, 0, 1, 0], [0, 0, 0, 0.5 / math.pi]])
@@ -201,7 +222,13 @@ def at_time(result, t):
     (s; scalar or array): the amplitude carried by ``e^(sigma (t - t_fit))``, its variance with
     the growth rate's share (``dA/dsigma = A (t - t_fit)``)."""
     t_fit, amp, sg, f, cov = result
-    dt = np.asarray(t, dtype=float) - t_fit
-    grow = np.exp(sg * dt)
+    if np.ndim(t) == 0:
+        dt = float(t) - t_fit
+        grow = math.exp(sg * dt)
+        sqrt = math.sqrt
+    else:
+        dt = np.asarray(t, dtype=float) - t_fit
+        grow = np.exp(sg * dt)
+        sqrt = np.sqrt
     var_a = grow * grow * (cov[0, 0] + 2 * amp * dt * cov[0, 1] + (amp * dt) ** 2 * cov[1, 1])
-    return amp * grow, sg, f, np.sqrt(var_a), math.sqrt(cov[1, 1]), math.sqrt(cov[2, 2])
+    return amp * grow, sg, f, sqrt(var_a), math.sqrt(cov[1, 1]), math.sqrt(cov[2, 2])
