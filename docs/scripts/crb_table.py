@@ -6,8 +6,12 @@
 
 Online table: one mode at the same (growth rate, frequency) points × SNR {10, 40} dB × fs
 {1, 2.5, 10} kHz × record {2.5, 5} s; the estimate at the record's end (amplitude there, so
-the bound is the CRB of the amplitude at that time); "missed": records whose last estimate is
-not valid -- a decay that has fallen under the noise floor by then (the right answer).
+the bound is the CRB of the amplitude at that time), against two bounds: that of the
+estimator's own effective window (the raw samples of the sliding window of its last fit,
+T_w = 0.5 s, nip_twin.estimators.window) and that of the whole record; "missed": records whose
+last estimate is not valid -- a decay that has fallen under the noise floor, or a frequency
+below its ``frequency_snr_dB`` (the right answer); "no fit": valid records whose last estimate
+is not from the window fit (the recursive values).
 
 Grid: (growth rate, frequency) ∈ {(−2, 40), (−1, 83), (0, 200), (+0.5, 120)} (1/s, Hz) ×
 SNR {10, 40} dB × fs {1, 2.5, 10} kHz × length {0.5, 5} s × one mode or two (the second:
@@ -40,26 +44,58 @@ def _batch(t, x):
     return None if m is None else (m.amplitude, m.growth_rate_per_s, m.frequency_Hz)
 
 
-def _online(t, x):
-    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=round(1.0 / (t[1] - t[0]))))
-    est.update_block(t, x)
-    e = est.estimate()
-    return (e.amplitude, e.growth_rate_per_s, e.frequency_Hz) if e.valid else None
+class _Online:
+    """fit(t, x) for rms_over_crb: the online estimator's last estimate if valid; records the
+    effective window of its last fit and counts valid estimates without one."""
+
+    def __init__(self):
+        self.span = None
+        self.no_fit = 0
+
+    def __call__(self, t, x):
+        est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=round(1.0 / (t[1] - t[0]))))
+        est.update_block(t, x)
+        e = est.estimate()
+        if not e.valid:
+            return None
+        res = est.window.result
+        if res is None:
+            self.no_fit += 1
+        else:
+            span = est.window.span(res[0])
+            if self.span is not None and abs(span[1] - self.span[1]) > 1e-9:
+                raise RuntimeError(f"window end {span[1]} differs between seeds ({self.span[1]})")
+            self.span = span
+        return e.amplitude, e.growth_rate_per_s, e.frequency_Hz
 
 
 def online_table(seeds: int) -> None:
-    print(f"RMS error / CRB, online estimator (default time constants τ_A 0.05 s, τ_f 0.2 s, "
-          f"τ_σ 0.5 s), {seeds} seeds per row\n")
-    print("| σ (1/s) | f (Hz) | SNR (dB) | fs (kHz) | length (s) | amplitude | growth rate | frequency | missed |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    keys = ("amplitude", "growth_rate_per_s", "frequency_Hz")
+    print(f"RMS error / CRB, online estimator (defaults: window fit T_w 0.5 s, hop 0.1 s), "
+          f"{seeds} seeds per row; bound of the estimator's window (its last fit's 0.5 s) and "
+          f"of the whole record\n")
+    print("| σ (1/s) | f (Hz) | SNR (dB) | fs (kHz) | length (s) | window: amplitude | growth rate | "
+          "frequency | record: amplitude | growth rate | frequency | missed | no fit |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    worst = 0.0
     for (sig, f), snr, fs, dur in itertools.product(POINTS, (10.0, 40.0), (1000.0, 2500.0, 10000.0),
                                                     (2.5, 5.0)):
         end = (int(round(dur * fs)) - 1) / fs
-        r = rms_over_crb(_online, fs, dur, [(1.0, sig, f, 0.3)], snr, range(seeds), amplitude_at_s=end)
-        cells = " | ".join("—" if r["n"] == 0 else f"{r[k]:.2f}"
-                           for k in ("amplitude", "growth_rate_per_s", "frequency_Hz"))
-        print(f"| {sig:+g} | {f:g} | {snr:g} | {fs / 1e3:g} | {dur:g} | {cells} | {r['missed']} |",
-              flush=True)
+        mode = [(1.0, sig, f, 0.3)]
+        probe = _Online()
+        rms_over_crb(probe, fs, dur, mode, snr, range(1), amplitude_at_s=end)   # the window
+        fit = _Online()
+        fit.span = probe.span
+        r = rms_over_crb(fit, fs, dur, mode, snr, range(seeds), amplitude_at_s=end,
+                         window_s=probe.span)
+        if r["n"] and fit.span is not None:
+            worst = max(worst, *(r["window_" + k] for k in keys))
+        win = " | ".join("—" if r["n"] == 0 or fit.span is None else f"{r['window_' + k]:.2f}"
+                         for k in keys)
+        rec = " | ".join("—" if r["n"] == 0 else f"{r[k]:.2f}" for k in keys)
+        print(f"| {sig:+g} | {f:g} | {snr:g} | {fs / 1e3:g} | {dur:g} | {win} | {rec} | "
+              f"{r['missed']} | {fit.no_fit} |", flush=True)
+    print(f"\nLargest ratio to the window's bound: {worst:.2f}")
 
 
 def main(argv=None):

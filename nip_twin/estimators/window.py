@@ -42,7 +42,7 @@ import numpy as np
 WARM_STEPS = 3
 COLD_STEPS = 8
 #: the fit counts when its last step moved sigma and w by at most this many of their
-#: standard errors
+#: standard errors (plus 1e-10 w: a noiseless record)
 STEP_TOL = 0.05
 
 
@@ -72,6 +72,11 @@ class WindowFit:
         self.phase = 0        # samples since the envelope started, modulo D
         self.kept = 0         # kept samples since the envelope started, modulo hop
         self.clear_fit()
+
+    def span(self, t_fit: float) -> tuple:
+        """(t0, t1): the raw samples the window ending at ``t_fit`` spans, ``N D`` of them at
+        the nominal step (its effective window: the Cramér–Rao bound it is compared with)."""
+        return t_fit - (self.n * self.decimation - 1) * self.h / self.decimation, t_fit
 
     def clear_fit(self) -> None:
         self.t_fit = math.nan
@@ -198,7 +203,7 @@ class WindowFit:
             # the last step in units of the fit's own standard errors (white-noise form)
             with np.errstate(invalid="ignore", divide="ignore"):
                 sd = np.sqrt(float(r @ r) / (self.n - 4) * np.diag(np.linalg.inv(jtj)))
-                moved = float(np.max(np.abs(step[2:]) / sd[2:]))
+                moved = float(np.max(np.abs(step[2:]) / (sd[2:] + 1e-10 * abs(om))))
         f = om / (2 * math.pi)
         if not (moved <= STEP_TOL and 0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]):
             self.clear_fit()
