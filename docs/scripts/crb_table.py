@@ -8,7 +8,7 @@ Online table: one mode at the same (growth rate, frequency) points × SNR {10, 4
 {1, 2.5, 10} kHz × record {2.5, 5} s; the estimate at the record's end (amplitude there, so
 the bound is the CRB of the amplitude at that time), against two bounds: that of the
 estimator's own effective window (the raw samples of the sliding window of its last fit,
-T_w = 0.5 s, nip_twin.estimators.window) and that of the whole record; "missed": records whose
+T_w = 1.5 s, nip_twin.estimators.window) and that of the whole record; "missed": records whose
 last estimate is not valid -- a decay that has fallen under the noise floor, or a frequency
 below its ``frequency_snr_dB`` (the right answer); "no fit": valid records whose last estimate
 is not from the window fit (the recursive values).
@@ -71,8 +71,8 @@ class _Online:
 
 def online_table(seeds: int) -> None:
     keys = ("amplitude", "growth_rate_per_s", "frequency_Hz")
-    print(f"RMS error / CRB, online estimator (defaults: window fit T_w 0.5 s, hop 0.1 s), "
-          f"{seeds} seeds per row; bound of the estimator's window (its last fit's 0.5 s) and "
+    print(f"RMS error / CRB, online estimator (defaults: window fit T_w 1.5 s, hop 0.2 s), "
+          f"{seeds} seeds per row; bound of the estimator's window (its last fit's 1.5 s) and "
           f"of the whole record\n")
     print("| σ (1/s) | f (Hz) | SNR (dB) | fs (kHz) | length (s) | window: amplitude | growth rate | "
           "frequency | record: amplitude | growth rate | frequency | missed | no fit |")

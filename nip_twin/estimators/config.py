@@ -44,11 +44,14 @@ class EstimatorConfig:
         margin the growth regression and the period average are cleared and restart when the
         signal rises above it again. Defaults 0 and 1e-12.
     window_s: T_w, length of the sliding window fitted by damped-sinusoid least squares
-        (:mod:`.window`; default 0.5 s): where a fit is in effect (the window full and above
+        (:mod:`.window`; default 1.5 s): where a fit is in effect (the window full and above
         the noise floor) it gives the amplitude, frequency and growth rate and their standard
         errors, near the Cramér–Rao bound of that window; 0 turns the stage off (the recursive
-        values only). At least 3 periods of ``freq_min_Hz``.
-    window_hop_s: time between two fits of the window (default 0.1 s; at most ``window_s``).
+        values only). At least 3 periods of ``freq_min_Hz``. 1.5 s: about the growth
+        regression's effective length (an exponential weight of tau_s = 0.5 s has the slope
+        variance of a 1.8 s rectangle), so the growth rate keeps its accuracy while the
+        frequency gains the window's.
+    window_hop_s: time between two fits of the window (default 0.2 s; at most ``window_s``).
     """
 
     sample_rate_Hz: float
@@ -67,8 +70,8 @@ class EstimatorConfig:
     noise_tau_s: float = 1.0
     snr_margin_dB: float = 6.0
     frequency_snr_dB: float = 12.0
-    window_s: float = 0.5
-    window_hop_s: float = 0.1
+    window_s: float = 1.5
+    window_hop_s: float = 0.2
 
     def __post_init__(self) -> None:
         def bad(name, value, rng):

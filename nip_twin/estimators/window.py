@@ -27,8 +27,8 @@ Standard errors: ``C = s_e^2 (J^T J)^-1`` (``J`` the model's Jacobian at the fit
 ``s_e^2 = RSS/(N - 4) |H_BP(f)|^2 (fs_d/2) / B_bp`` -- the residual power of ``y`` is
 ``N0 B_bp`` (``B_bp`` the band-pass's noise bandwidth, :mod:`.noise`), and ``s_e^2`` is the
 white-noise variance per kept sample with the density ``N0 |H_BP(f)|^2`` that ``y`` has at
-``f``. Cost: one fit per hop, ``O(N)`` numpy per Gauss–Newton iteration (2-3 iterations from
-the previous fit); the sample path only stores every ``D``-th sample.
+``f``. Cost: one fit per hop, ``O(N)`` numpy per Gauss–Newton iteration (3 from the previous
+fit); the sample path only stores every ``D``-th sample.
 """
 
 from __future__ import annotations

@@ -1,14 +1,14 @@
 """The online estimator at the noise limit (issue 14): the noise floor it estimates itself
 (nip_twin/estimators/noise.py), no valid estimate from noise alone, the standard errors'
-calibration (nip_twin/estimators/uncertainty.py) and its RMS error against the Cramér–Rao
-bound at its time constants (docs/monitor.md, "Estimation at the noise limit")."""
+calibration (nip_twin/estimators/uncertainty.py; the window fit's, nip_twin/estimators/window.py,
+where it is in effect). Its RMS error against the Cramér–Rao bound: tests/estimators/test_window.py."""
 
 import math
 
 import numpy as np
 import pytest
 
-from nip_twin.estimators import EstimatorConfig, OnlineVibrationEstimator, rms_over_crb
+from nip_twin.estimators import EstimatorConfig, OnlineVibrationEstimator
 
 RATES = [1000.0, 2500.0, 10000.0]
 
@@ -100,7 +100,8 @@ COVERAGE = [(1000.0, 80.0, -0.5, 0.04, 2.5),    # in-band SNR ~15 dB at the end 
 @pytest.mark.parametrize("fs, f, sigma, std, dur", COVERAGE)
 def test_95_percent_intervals_hold_in_90_to_99_percent_of_200_seeds(fs, f, sigma, std, dur):
     """estimate ± 1.96 se at the end of the record covers the truth (amplitude at that time,
-    frequency, growth rate) in 180–198 of 200 seeds (measured: 191–198)."""
+    frequency, growth rate) in 180–198 of 200 seeds (measured with the window fit in effect:
+    186–194)."""
     n = int(dur * fs)
     t = np.arange(n) / fs
     env = np.exp(sigma * t)
@@ -116,30 +117,3 @@ def test_95_percent_intervals_hold_in_90_to_99_percent_of_200_seeds(fs, f, sigma
         hits += err <= 1.96 * np.array([e.amplitude_se, e.frequency_se_Hz, e.growth_rate_se_per_s])
     print(f"\ncoverage of 200 seeds (amplitude, frequency, growth): {hits.tolist()}")
     assert np.all((180 <= hits) & (hits <= 198)), hits
-
-
-def _online(t, x):
-    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=round(1.0 / (t[1] - t[0]))))
-    est.update_block(t, x)
-    e = est.estimate()
-    return (e.amplitude, e.growth_rate_per_s, e.frequency_Hz) if e.valid else None
-
-
-# (fs, record [s], mode (A, σ, f, φ), SNR [dB] at t = 0, the stated RMS/CRB bounds
-# (amplitude, growth, frequency): docs/monitor.md's online table, rounded up)
-ONLINE_GRID = [
-    (1000.0, 2.5, (1.0, 0.5, 120.0, 0.3), 10.0, (2.0, 1.6, 70.0)),
-    (2500.0, 2.5, (1.0, 0.0, 200.0, 0.3), 10.0, (2.0, 2.4, 160.0)),
-]
-
-
-@pytest.mark.parametrize("fs, dur, mode, snr, bound", ONLINE_GRID)
-def test_online_rms_over_crb_is_what_the_docs_state(fs, dur, mode, snr, bound):
-    """The online estimator forgets (τ_A 0.05 s, τ_f 0.2 s, τ_σ 0.5 s): against the bound of
-    the whole record its RMS error is a stated multiple, not ≤ 1.5 (that is the batch fit's
-    goal, tests/estimators/test_batch.py). 20 seeds, amplitude at the record's end."""
-    end = (int(round(dur * fs)) - 1) / fs
-    r = rms_over_crb(_online, fs, dur, [mode], snr, range(20), amplitude_at_s=end)
-    assert r["missed"] == 0
-    for key, b in zip(("amplitude", "growth_rate_per_s", "frequency_Hz"), bound):
-        assert r[key] <= b, (key, r)

@@ -33,22 +33,22 @@ class _Online:
 # (fs, record [s], mode (A, σ, f, φ), SNR [dB] at t = 0; the whole-record ratios stated in
 # docs/monitor.md's online table for this row, rounded up)
 ROWS = [
-    (1000.0, 2.5, (1.0, 0.5, 120.0, 0.3), 10.0, (2.2, 6.4, 5.5)),
-    (2500.0, 2.5, (1.0, 0.0, 200.0, 0.3), 10.0, (2.5, 12.0, 17.0)),
-    (10000.0, 2.5, (1.0, -1.0, 83.0, 0.3), 40.0, (3.0, 12.0, 33.0)),
+    (1000.0, 2.5, (1.0, 0.5, 120.0, 0.3), 10.0, (1.5, 4.9, 5.7)),
+    (2500.0, 2.5, (1.0, 0.0, 200.0, 0.3), 10.0, (2.1, 9.1, 12.0)),
+    (10000.0, 2.5, (1.0, -1.0, 83.0, 0.3), 40.0, (4.6, 26.0, 29.0)),
 ]
 
 
 @pytest.mark.parametrize("fs, dur, mode, snr, record_ratio", ROWS)
 def test_rms_within_twice_the_bound_of_its_window(fs, dur, mode, snr, record_ratio):
     """RMS error over 20 fixed seeds <= 2x the Cramér–Rao bound of the estimator's own window
-    (the raw samples of its last fit, 0.5 s; amplitude at the record's end); against the whole
+    (the raw samples of its last fit, 1.5 s; amplitude at the record's end); against the whole
     record, the ratio docs/monitor.md states (the window forgets the rest)."""
     end = (int(round(dur * fs)) - 1) / fs
     probe = _Online()
     probe(*synthetic_record(fs, dur, [mode], snr, 0)[:2])
     assert probe.span is not None
-    assert probe.span[1] - probe.span[0] == pytest.approx(0.5, abs=1.5 / fs)
+    assert probe.span[1] - probe.span[0] == pytest.approx(1.5, abs=1.5 / fs)
     fit = _Online()
     r = rms_over_crb(fit, fs, dur, [mode], snr, range(20), amplitude_at_s=end, window_s=probe.span)
     assert r["missed"] == 0 and fit.span == probe.span
@@ -106,7 +106,7 @@ def test_a_sample_below_the_floor_empties_the_window():
     ({"window_s": 0.1}, "window_s = 0.1 out of range: must be 0 (off) or >= 3/freq_min_Hz"),
     ({"window_s": -1.0}, "window_s = -1.0 out of range"),
     ({"window_hop_s": 0.0}, "window_hop_s = 0.0 out of range: must be in [8/fs, window_s]"),
-    ({"window_hop_s": 0.6}, "window_hop_s = 0.6 out of range"),
+    ({"window_hop_s": 1.6}, "window_hop_s = 1.6 out of range"),
 ])
 def test_bad_window_settings_are_named(kw, text):
     with pytest.raises(ValueError, match=text.replace("(", r"\(").replace(")", r"\)")
