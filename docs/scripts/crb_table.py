@@ -5,7 +5,7 @@
     .venv/bin/python docs/scripts/crb_table.py --online [--seeds 20]           # online
 
 Online table: one mode at the same (growth rate, frequency) points × SNR {10, 40} dB × fs
-{1, 2.5, 10} kHz × record {2.5, 5} s; the estimate at the record's end (amplitude there, so
+{1, 2.5, 10} kHz × record {2, 2.5, 5} s; the estimate at the record's end (amplitude there, so
 the bound is the CRB of the amplitude at that time), against two bounds: that of the
 estimator's own effective window (the raw samples of the sliding window of its last fit,
 T_w = 1.5 s, nip_twin.estimators.window) and that of the whole record; "missed": records whose
@@ -79,7 +79,7 @@ def online_table(seeds: int) -> None:
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     worst = 0.0
     for (sig, f), snr, fs, dur in itertools.product(POINTS, (10.0, 40.0), (1000.0, 2500.0, 10000.0),
-                                                    (2.5, 5.0)):
+                                                    (2.0, 2.5, 5.0)):
         end = (int(round(dur * fs)) - 1) / fs
         mode = [(1.0, sig, f, 0.3)]
         probe = _Online()

@@ -173,7 +173,7 @@ class OnlineVibrationEstimator(InputAccounting):
         ay2 = a2x - f2
         above = ay2 >= self.snr_min * f2
         if self._win_step is not None:
-            self._win_step(t, y, above)
+            self._win_step(t, y, above, f2)
         self._freq_step(t, y, math.sqrt(a2x), above)
         if above:
             if self.above_since != self.above_since:  # NaN: just rose above the floor
@@ -255,7 +255,7 @@ class OnlineVibrationEstimator(InputAccounting):
             amp_raw2[i_env:], floor2[i_env:], above_tr[i_env:] = a2x, f2, above
             if self.window is not None:
                 carried = self.window.result
-                fits = self.window.block(te, ye, above)
+                fits = self.window.block(te, ye, above, f2)
                 if trace:
                     win_tr = (i_env, self._window_trace(te, above, carried, fits))
             fr = self.frequency.block(te, ye, np.sqrt(a2x), trace, above)

@@ -8,7 +8,9 @@ started, with the above-the-floor flag of :mod:`.online`. Every ``D``-th sample 
 density at any frequency of the band to alias onto it). The last ``N = round(T_w fs_d)``
 kept samples (``T_w`` = ``EstimatorConfig.window_s``) form the window; every
 ``hop = round(T_hop fs_d)`` kept samples, once the window holds ``N`` samples all taken above
-the noise floor (a sample below empties it), the window is fitted by Gauss–Newton::
+the noise floor (a sample below empties it), the window is fitted by Gauss–Newton (a fit counts when it has converged and its residual
+power is at most twice the noise power the floor gives, :meth:`WindowFit.fit`; otherwise the
+recursive values stand)::
 
     y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)),   u_k = (k - N + 1) h_d <= 0
 
@@ -44,6 +46,8 @@ COLD_STEPS = 8
 #: the fit counts when its last step moved sigma and w by at most this many of their
 #: standard errors (plus 1e-10 w: a noiseless record)
 STEP_TOL = 0.05
+#: ... and its residual power is at most this multiple of the floor's noise power
+RESIDUAL_TOL = 2.0
 
 
 class WindowFit:
@@ -84,8 +88,9 @@ class WindowFit:
         self.result = None    # (t_fit, A, sigma, f, C3) with C3 the covariance of (A, sigma, f)
 
     # ------------------------------------------------------------------ sample path
-    def step(self, t: float, y: float, above: bool) -> None:
-        """One sample (after the envelope started); fits when a hop is complete."""
+    def step(self, t: float, y: float, above: bool, floor2: float) -> None:
+        """One sample (after the envelope started; ``floor2`` the noise floor squared, F^2 of
+        :mod:`.noise`); fits when a hop is complete."""
         if not above:
             self.fill = 0
             if self.params is not None or self.result is not None:
@@ -103,10 +108,10 @@ class WindowFit:
         if self.kept == self.hop:
             self.kept = 0
             if self.fill >= self.n:
-                self.fit(t, np.array(self.buf[self.pos:] + self.buf[:self.pos]))
+                self.fit(t, np.array(self.buf[self.pos:] + self.buf[:self.pos]), floor2)
 
     # ------------------------------------------------------------------ block path
-    def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray):
+    def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray, floor2: np.ndarray):
         """The same as :meth:`step` on each sample in order. Returns the fits made, a list of
         (index into the block, result)."""
         m = t.size
@@ -135,7 +140,7 @@ class WindowFit:
                 if below.size and lb[q] > last:
                     self.clear_fit()       # a sample below the floor since the last fit
                 end = old.size + q + 1
-                self.fit(float(t[i]), full[end - self.n:end])
+                self.fit(float(t[i]), full[end - self.n:end], float(floor2[i]))
                 fits.append((i, self.result))
                 last = i
         if below.size and below[-1] > last:
@@ -170,12 +175,15 @@ class WindowFit:
         a, b = np.linalg.lstsq(np.column_stack([c, s]), w, rcond=None)[0]
         return float(a), float(b), 0.0, om
 
-    def fit(self, t_fit: float, w: np.ndarray) -> None:
+    def fit(self, t_fit: float, w: np.ndarray, floor2: float) -> None:
         """Fit the window ``w`` (oldest first) whose newest sample is at ``t_fit``: a fixed
         number of Gauss–Newton steps (:data:`WARM_STEPS` from the previous fit,
         :data:`COLD_STEPS` from the periodogram), so that the sample and the block path, whose
         ``y`` agree to rounding, take the same steps; the fit counts when the last step moved
-        sigma and w by at most :data:`STEP_TOL` of their standard errors."""
+        sigma and w by at most :data:`STEP_TOL` of their standard errors and its residual power
+        is at most :data:`RESIDUAL_TOL` times the noise power ``P_n = floor2/2`` the floor says
+        ``y`` carries (otherwise the window holds more than one damped sinusoid: a step of
+        frequency or amplitude inside it, and the recursive values stand)."""
         u, jac = self.u, self._jac
         steps = WARM_STEPS if self.params is not None else COLD_STEPS
         a, b, sg, om = self._start(w)
@@ -205,12 +213,13 @@ class WindowFit:
                 sd = np.sqrt(float(r @ r) / (self.n - 4) * np.diag(np.linalg.inv(jtj)))
                 moved = float(np.max(np.abs(step[2:]) / (sd[2:] + 1e-10 * abs(om))))
         f = om / (2 * math.pi)
-        if not (moved <= STEP_TOL and 0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]):
+        rss = float(r @ r)
+        if not (moved <= STEP_TOL and 0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]
+                and rss / (self.n - 4) <= RESIDUAL_TOL * 0.5 * floor2):
             self.clear_fit()
             return
         # the covariance from the last step's Jacobian and residual (one step before the
         # optimum: their change there is of second order in the step)
-        rss = float(r @ r)
         g = self.bandpass.gain(sg, f)
         se2 = rss / (self.n - 4) * g * g * self.noise_scale
         cov = se2 * np.linalg.inv(jtj)
