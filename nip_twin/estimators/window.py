@@ -85,7 +85,7 @@ class WindowFit:
     def clear_fit(self) -> None:
         self.t_fit = math.nan
         self.params = None    # (a, b, sigma, w) of the last fit
-        self.result = None    # (t_fit, A, sigma, f, C3) with C3 the covariance of (A, sigma, f)
+        self.result = None    # (t_fit, A, sigma, f, C_AA, C_As, C_ss, C_ff): C the covariance of (A, sigma, f)
 
     # ------------------------------------------------------------------ sample path
     def step(self, t: float, y: float, above: bool, floor2: float) -> None:
@@ -228,21 +228,23 @@ class WindowFit:
         grad = np.array([[a / ay / g, b / ay / g, 0, 0], [0, 0, 1, 0], [0, 0, 0, 0.5 / math.pi]])
         self.params = (a, b, sg, om)
         self.t_fit = t_fit
-        self.result = (t_fit, ay / g, sg, f, grad @ cov @ grad.T)
+        c3 = grad @ cov @ grad.T
+        self.result = (t_fit, ay / g, float(sg), float(f), float(c3[0, 0]), float(c3[0, 1]),
+                       float(c3[1, 1]), float(c3[2, 2]))
 
 
 def at_time(result, t):
     """(amplitude, sigma, f, se_A, se_sigma, se_f) of a fit ``result`` reported at time(s) ``t``
-    (s; scalar or array): the amplitude carried by ``e^(sigma (t - t_fit))``, its variance with
-    the growth rate's share (``dA/dsigma = A (t - t_fit)``)."""
-    t_fit, amp, sg, f, cov = result
-    if np.ndim(t) == 0:
-        dt = float(t) - t_fit
+    (s; a float or an array): the amplitude carried by ``e^(sigma (t - t_fit))``, its variance
+    with the growth rate's share (``dA/dsigma = A (t - t_fit)``)."""
+    t_fit, amp, sg, f, caa, cas, css, cff = result
+    if isinstance(t, float):
+        dt = t - t_fit
         grow = math.exp(sg * dt)
         sqrt = math.sqrt
     else:
         dt = np.asarray(t, dtype=float) - t_fit
         grow = np.exp(sg * dt)
         sqrt = np.sqrt
-    var_a = grow * grow * (cov[0, 0] + 2 * amp * dt * cov[0, 1] + (amp * dt) ** 2 * cov[1, 1])
-    return amp * grow, sg, f, sqrt(var_a), math.sqrt(cov[1, 1]), math.sqrt(cov[2, 2])
+    var_a = grow * grow * (caa + 2 * amp * dt * cas + (amp * dt) ** 2 * css)
+    return amp * grow, sg, f, sqrt(var_a), math.sqrt(css), math.sqrt(cff)
