@@ -12,10 +12,10 @@ the noise floor (a sample below empties it), the window is fitted by Gauss–New
 power is at most twice the noise power the floor gives, :meth:`WindowFit.fit`; otherwise the
 recursive values stand)::
 
-    y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)),   u_k = (k - N + 1) h_d <= 0
+    y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)),   u_k = t_k - t_fit <= 0
 
-(``h_d = 1/fs_d``, the nominal step; ``u = 0`` at the newest sample, the fit's time
-``t_fit``), started from the previous fit carried one hop forward (or, without one, from the largest periodogram
+(``t_k`` the kept samples' timestamps, so a skipped or missing sample shifts no phase;
+``u = 0`` at the newest sample, the fit's time ``t_fit``), started from the previous fit carried one hop forward (or, without one, from the largest periodogram
 bin in ``[freq_min, freq_max]``, zero-padded four times and interpolated by a parabola, and
 ``sigma = 0``). Least squares of a sinusoid in stationary noise reaches the Cramér–Rao bound
 of the window asymptotically (Whittle); the band-pass changes neither the signal's nor the
@@ -61,7 +61,6 @@ class WindowFit:
         self.h = 1.0 / fs_d
         self.n = int(round(window_s * fs_d))
         self.hop = max(1, int(round(hop_s * fs_d)))
-        self.u = (np.arange(self.n) - (self.n - 1)) * self.h
         self._jac = np.empty((self.n, 4))
         self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
         self.f_band = (freq_min_Hz, freq_max_Hz)
@@ -71,6 +70,7 @@ class WindowFit:
     def reset(self) -> None:
         """Empty the window and forget the last fit."""
         self.buf = [0.0] * self.n
+        self.tbuf = [0.0] * self.n   # the kept samples' timestamps (s)
         self.pos = 0          # next slot of the ring buffer
         self.fill = 0         # kept samples since the last sample below the floor
         self.phase = 0        # samples since the envelope started, modulo D
@@ -101,6 +101,7 @@ class WindowFit:
         self.phase = 0
         pos = self.pos
         self.buf[pos] = y
+        self.tbuf[pos] = t
         self.pos = pos + 1 if pos + 1 < self.n else 0
         if above:
             self.fill += 1
@@ -108,7 +109,9 @@ class WindowFit:
         if self.kept == self.hop:
             self.kept = 0
             if self.fill >= self.n:
-                self.fit(t, np.array(self.buf[self.pos:] + self.buf[:self.pos]), floor2)
+                p = self.pos
+                self.fit(np.array(self.tbuf[p:] + self.tbuf[:p]),
+                         np.array(self.buf[p:] + self.buf[:p]), floor2)
 
     # ------------------------------------------------------------------ block path
     def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray, floor2: np.ndarray):
@@ -130,8 +133,10 @@ class WindowFit:
         else:
             fill = self.fill + ck[idx]
         hops = np.flatnonzero((self.kept + 1 + np.arange(idx.size)) % self.hop == 0)
-        old = np.array(self.buf[self.pos:] + self.buf[:self.pos])
+        p = self.pos
+        old = np.array(self.buf[p:] + self.buf[:p])
         full = np.concatenate([old, y[idx]])
+        tfull = np.concatenate([np.array(self.tbuf[p:] + self.tbuf[:p]), t[idx]])
         fits = []
         last = -1          # block index of the last fit, -1: the block's start
         for q in hops:
@@ -140,7 +145,7 @@ class WindowFit:
                 if below.size and lb[q] > last:
                     self.clear_fit()       # a sample below the floor since the last fit
                 end = old.size + q + 1
-                self.fit(float(t[i]), full[end - self.n:end], float(floor2[i]))
+                self.fit(tfull[end - self.n:end], full[end - self.n:end], float(floor2[i]))
                 fits.append((i, self.result))
                 last = i
         if below.size and below[-1] > last:
@@ -150,17 +155,18 @@ class WindowFit:
         self.fill = int(fill[-1]) if idx.size and (not below.size or below[-1] <= idx[-1]) \
             else (0 if below.size else self.fill)
         self.buf = full[-self.n:].tolist()
+        self.tbuf = tfull[-self.n:].tolist()
         self.pos = 0
         return fits
 
     # ------------------------------------------------------------------ the fit
-    def _start(self, w: np.ndarray):
+    def _start(self, u: np.ndarray, w: np.ndarray, t_fit: float):
         """(a, b, sigma, omega) to start from: the previous fit, or the periodogram's peak."""
         if self.params is not None:
             # the previous fit, its phase and amplitude carried one hop forward:
             # a - j b -> (a - j b) e^((sigma + j w) hop h)
             a, b, sg, om = self.params
-            c = complex(a, -b) * cmath.exp(complex(sg, om) * self.hop * self.h)
+            c = complex(a, -b) * cmath.exp(complex(sg, om) * (t_fit - self.t_fit))
             return c.real, -c.imag, sg, om
         nfft = 4 << int(math.ceil(math.log2(self.n)))
         p = np.abs(np.fft.rfft(w, nfft))
@@ -171,12 +177,13 @@ class WindowFit:
         den = p[k - 1] - 2 * p[k] + p[k + 1]
         dk = 0.5 * (p[k - 1] - p[k + 1]) / den if den < 0 else 0.0
         om = 2 * math.pi * (k + dk) * df
-        c, s = np.cos(om * self.u), np.sin(om * self.u)
+        c, s = np.cos(om * u), np.sin(om * u)
         a, b = np.linalg.lstsq(np.column_stack([c, s]), w, rcond=None)[0]
         return float(a), float(b), 0.0, om
 
-    def fit(self, t_fit: float, w: np.ndarray, floor2: float) -> None:
-        """Fit the window ``w`` (oldest first) whose newest sample is at ``t_fit``: a fixed
+    def fit(self, tw: np.ndarray, w: np.ndarray, floor2: float) -> None:
+        """Fit the window ``w`` (oldest first) at its timestamps ``tw`` (s), the newest at
+        ``t_fit = tw[-1]``: a fixed
         number of Gauss–Newton steps (:data:`WARM_STEPS` from the previous fit,
         :data:`COLD_STEPS` from the periodogram), so that the sample and the block path, whose
         ``y`` agree to rounding, take the same steps; the fit counts when the last step moved
@@ -184,9 +191,10 @@ class WindowFit:
         is at most :data:`RESIDUAL_TOL` times the noise power ``P_n = floor2/2`` the floor says
         ``y`` carries (otherwise the window holds more than one damped sinusoid: a step of
         frequency or amplitude inside it, and the recursive values stand)."""
-        u, jac = self.u, self._jac
+        t_fit = float(tw[-1])
+        u, jac = tw - t_fit, self._jac
         steps = WARM_STEPS if self.params is not None else COLD_STEPS
-        a, b, sg, om = self._start(w)
+        a, b, sg, om = self._start(u, w, t_fit)
         span = self.n * self.h
         moved = math.inf
         for _ in range(steps):
@@ -214,20 +222,20 @@ class WindowFit:
                 moved = float(np.max(np.abs(step[2:]) / (sd[2:] + 1e-10 * abs(om))))
         f = om / (2 * math.pi)
         rss = float(r @ r)
-        if not (moved <= STEP_TOL and 0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]
-                and rss / (self.n - 4) <= RESIDUAL_TOL * 0.5 * floor2):
-            self.clear_fit()
+        if not (moved <= STEP_TOL and 0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]):
+            self.clear_fit()        # not converged: the next fit starts from the periodogram
             return
-        # the covariance from the last step's Jacobian and residual (one step before the
-        # optimum: their change there is of second order in the step)
+        self.params = (a, b, sg, om)
+        self.t_fit = t_fit
+        if rss / (self.n - 4) > RESIDUAL_TOL * 0.5 * floor2:
+            self.result = None      # converged, but more than one damped sinusoid in the window
+            return
         g = self.bandpass.gain(sg, f)
         se2 = rss / (self.n - 4) * g * g * self.noise_scale
         cov = se2 * np.linalg.inv(jtj)
         ay = math.hypot(a, b)
         # (A, sigma, f) = (hypot(a, b)/g, sigma, omega/2pi): the gradient's rows
         grad = np.array([[a / ay / g, b / ay / g, 0, 0], [0, 0, 1, 0], [0, 0, 0, 0.5 / math.pi]])
-        self.params = (a, b, sg, om)
-        self.t_fit = t_fit
         c3 = grad @ cov @ grad.T
         self.result = (t_fit, ay / g, float(sg), float(f), float(c3[0, 0]), float(c3[0, 1]),
                        float(c3[1, 1]), float(c3[2, 2]))
