@@ -47,11 +47,14 @@ class EstimatorConfig:
         (:mod:`.window`; default 1.5 s): where a fit is in effect (the window full and above
         the noise floor) it gives the amplitude, frequency and growth rate and their standard
         errors, near the Cramér–Rao bound of that window; 0 turns the stage off (the recursive
-        values only). At least 3 periods of ``freq_min_Hz``. 1.5 s: about the growth
+        values only). The stage runs only where the window holds at least 3 periods of
+        ``freq_min_Hz`` and its hop at least 8 samples (:attr:`window_active`; otherwise off,
+        not an error: the monitor node derives its parameter ranges from what this class
+        accepts). 1.5 s: about the growth
         regression's effective length (an exponential weight of tau_s = 0.5 s has the slope
         variance of a 1.8 s rectangle), so the growth rate keeps its accuracy while the
         frequency gains the window's.
-    window_hop_s: time between two fits of the window (default 0.2 s; at most ``window_s``).
+    window_hop_s: time between two fits of the window (default 0.2 s).
     """
 
     sample_rate_Hz: float
@@ -106,11 +109,10 @@ class EstimatorConfig:
             bad("snr_margin_dB", self.snr_margin_dB, "in [0, 40] dB")
         if not (math.isfinite(self.frequency_snr_dB) and 0 <= self.frequency_snr_dB <= 40):
             bad("frequency_snr_dB", self.frequency_snr_dB, "in [0, 40] dB")
-        if not (self.window_s == 0 or (math.isfinite(self.window_s)
-                                       and self.window_s >= 3.0 / self.freq_min_Hz)):
-            bad("window_s", self.window_s, f"0 (off) or >= 3/freq_min_Hz = {3.0 / self.freq_min_Hz} s")
-        if self.window_s > 0 and not (8.0 / fs <= self.window_hop_s <= self.window_s):
-            bad("window_hop_s", self.window_hop_s, f"in [8/fs, window_s] = [{8.0 / fs}, {self.window_s}] s")
+        if not (math.isfinite(self.window_s) and self.window_s >= 0):
+            bad("window_s", self.window_s, ">= 0 s (0: off)")
+        if not (math.isfinite(self.window_hop_s) and self.window_hop_s > 0):
+            bad("window_hop_s", self.window_hop_s, "> 0 s")
 
     @property
     def highpass_hz_eff(self) -> float:
@@ -127,6 +129,12 @@ class EstimatorConfig:
         """Edge of the noise floor's out-of-band high-pass (Hz): the band-pass's upper edge,
         at least ``min(2 freq_max_Hz, 0.45 fs)``."""
         return max(self.lowpass_hz_eff, min(2 * self.freq_max_Hz, 0.45 * self.sample_rate_Hz))
+
+    @property
+    def window_active(self) -> bool:
+        """The window fit runs: ``window_s >= 3/freq_min_Hz`` (> 0) and ``window_hop_s >= 8/fs``."""
+        return (self.window_s > 0 and self.window_s >= 3.0 / self.freq_min_Hz
+                and self.window_hop_s >= 8.0 / self.sample_rate_Hz)
 
     @property
     def max_gap_s_eff(self) -> float:

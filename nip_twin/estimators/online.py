@@ -94,7 +94,7 @@ class OnlineVibrationEstimator(InputAccounting):
         self.errors = StandardErrors(fs, self.envelope, self.noise, c.growth_tau_s)
         self.window = (WindowFit(fs, c.window_s, c.window_hop_s, c.lowpass_hz_eff,
                                  c.freq_min_Hz, c.freq_max_Hz, self.bandpass,
-                                 self.noise.bandwidth_bp_Hz) if c.window_s > 0 else None)
+                                 self.noise.bandwidth_bp_Hz) if c.window_active else None)
         self.snr_min = 10.0 ** (c.snr_margin_dB / 10.0)
         self.snr_min_f = 10.0 ** (max(c.frequency_snr_dB, c.snr_margin_dB) / 10.0)
         self.override2 = c.amplitude_floor ** 2

@@ -103,12 +103,24 @@ def test_a_sample_below_the_floor_empties_the_window():
 
 
 @pytest.mark.parametrize("kw, text", [
-    ({"window_s": 0.1}, "window_s = 0.1 out of range: must be 0 (off) or >= 3/freq_min_Hz"),
-    ({"window_s": -1.0}, "window_s = -1.0 out of range"),
-    ({"window_hop_s": 0.0}, "window_hop_s = 0.0 out of range: must be in [8/fs, window_s]"),
-    ({"window_hop_s": 1.6}, "window_hop_s = 1.6 out of range"),
+    ({"window_s": -1.0}, "window_s = -1.0 out of range: must be >= 0 s (0: off)"),
+    ({"window_s": math.nan}, "window_s = nan out of range"),
+    ({"window_hop_s": 0.0}, "window_hop_s = 0.0 out of range: must be > 0 s"),
+    ({"window_hop_s": math.inf}, "window_hop_s = inf out of range"),
 ])
 def test_bad_window_settings_are_named(kw, text):
     with pytest.raises(ValueError, match=text.replace("(", r"\(").replace(")", r"\)")
                        .replace("[", r"\[").replace("]", r"\]").replace("+", r"\+")):
         EstimatorConfig(sample_rate_Hz=1000.0, **kw)
+
+
+def test_a_window_too_short_for_the_band_turns_the_stage_off():
+    """Fewer than 3 periods of freq_min_Hz (or a hop under 8 samples): off, not an error --
+    the monitor node derives its parameters' ranges from what EstimatorConfig accepts (a band
+    down to 0.1 Hz)."""
+    for cfg in (EstimatorConfig(sample_rate_Hz=1000.0, window_s=0.1),
+                EstimatorConfig(sample_rate_Hz=1000.0, freq_min_Hz=0.1, freq_max_Hz=0.2),
+                EstimatorConfig(sample_rate_Hz=100.0, freq_min_Hz=2.0, freq_max_Hz=5.0, window_hop_s=0.05)):
+        assert not cfg.window_active
+        assert OnlineVibrationEstimator(cfg).window is None
+    assert EstimatorConfig(sample_rate_Hz=1000.0).window_active
