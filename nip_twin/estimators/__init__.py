@@ -18,6 +18,9 @@ one module per stage, each with its equations:
    closed-form gains the reported amplitude divides out;
 3. :mod:`.crossings` -- dominant frequency from zero crossings with hysteresis;
 4. :mod:`.regression` -- growth rate ``sigma``, the slope of ``log A_raw``;
+5. :mod:`.window` -- the sliding-window damped-sinusoid least-squares fit of ``y`` (every
+   0.2 s over the last 1.5 s): where a fit is in effect its amplitude, frequency, growth rate
+   and standard errors replace the recursive ones, near the Cramér–Rao bound of that window;
 
 wired in :mod:`.online` (:class:`OnlineVibrationEstimator`: warm-up, validity, outputs), with
 the tuning and outputs in :mod:`.config` and test signals in :mod:`.synthetic`. The docs'
