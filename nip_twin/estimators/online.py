@@ -95,6 +95,7 @@ class OnlineVibrationEstimator(InputAccounting):
         self.regression = LogEnvelopeRegression(fs, c.growth_tau_s)
         self.noise = NoiseFloor(fs, c.noise_highpass_hz_eff, c.noise_tau_s, self.bandpass.sos)
         self.errors = StandardErrors(fs, self.envelope, self.noise, c.growth_tau_s)
+        self.fs_nominal = fs
         self.window = (WindowFit(fs, c.window_s, c.window_hop_s, c.lowpass_hz_eff,
                                  c.freq_min_Hz, c.freq_max_Hz, self.bandpass,
                                  self.noise.bandwidth_bp_Hz) if c.window_active else None)
@@ -138,6 +139,7 @@ class OnlineVibrationEstimator(InputAccounting):
         self.regression.clear()
         if self.window is not None:
             self.window.reset()
+        self.t_win = math.nan   # last sample the window stage saw (s)
 
     def _start(self, t: float, x: float) -> None:
         self._init_run_state()
@@ -176,7 +178,11 @@ class OnlineVibrationEstimator(InputAccounting):
         ay2 = a2x - f2
         above = ay2 >= self.snr_min * f2
         if self._win_step is not None:
-            self._win_step(t, y, above, f2)
+            # a step of more than one sample period (samples missing or skipped: the
+            # band-pass took it as one) breaks the window's model like a sample below the floor
+            ok = above and not (t - self.t_win) * self.fs_nominal > 1.5
+            self.t_win = t
+            self._win_step(t, y, ok, f2)
         self._freq_step(t, y, math.sqrt(a2x), above)
         if above:
             if self.above_since != self.above_since:  # NaN: just rose above the floor
@@ -258,9 +264,13 @@ class OnlineVibrationEstimator(InputAccounting):
             amp_raw2[i_env:], floor2[i_env:], above_tr[i_env:] = a2x, f2, above
             if self.window is not None:
                 carried = self.window.result
-                fits = self.window.block(te, ye, above, f2)
+                with np.errstate(invalid="ignore"):
+                    step = np.diff(te, prepend=self.t_win) * self.fs_nominal
+                ok = above & ~(step > 1.5)     # as in update(): a gap breaks the window
+                self.t_win = float(te[-1])
+                fits = self.window.block(te, ye, ok, f2)
                 if trace:
-                    win_tr = (i_env, self._window_trace(te, above, carried, fits))
+                    win_tr = (i_env, self._window_trace(te, ok, carried, fits))
             fr = self.frequency.block(te, ye, np.sqrt(a2x), trace, above)
             if trace:
                 f_tr[i_env:], f_val[i_env:], pvar_tr[i_env:], qd_tr[i_env:] = fr

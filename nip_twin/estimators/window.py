@@ -2,7 +2,10 @@
 (docs/monitor.md, "Near the bound: the window fit"; issue 22 item 2).
 
 Input: the band-passed signal ``y`` of :mod:`.bandpass` (signal units) after the envelope has
-started, with the above-the-floor flag of :mod:`.online`. Every ``D``-th sample is kept
+started, with the flag of :mod:`.online` that the sample is above the noise floor and follows
+the previous one by one sample period (no sample missing or skipped: the band-pass assumes
+the nominal step, so a gap breaks the window's model; such a sample, like one below the
+floor, empties the window). Every ``D``-th sample is kept
 (``D = max(1, floor(fs / (4 f_lp)))``, ``f_lp`` the band-pass's upper edge, so the kept rate
 ``fs_d = fs / D`` is at least ``4 f_lp``: the 2nd-order low-pass leaves < 1 % of the noise
 density at any frequency of the band to alias onto it). The last ``N = round(T_w fs_d)``
