@@ -72,8 +72,8 @@ class WindowFit:
 
     def reset(self) -> None:
         """Empty the window and forget the last fit."""
-        self.buf = [0.0] * self.n
-        self.tbuf = [0.0] * self.n   # the kept samples' timestamps (s)
+        self.buf = np.zeros(self.n)    # ring buffer of the kept samples
+        self.tbuf = np.zeros(self.n)   # ... and their timestamps (s)
         self.pos = 0          # next slot of the ring buffer
         self.fill = 0         # kept samples since the last sample below the floor
         self.phase = 0        # samples since the envelope started, modulo D
@@ -113,8 +113,8 @@ class WindowFit:
             self.kept = 0
             if self.fill >= self.n:
                 p = self.pos
-                self.fit(np.array(self.tbuf[p:] + self.tbuf[:p]),
-                         np.array(self.buf[p:] + self.buf[:p]), floor2)
+                self.fit(np.concatenate((self.tbuf[p:], self.tbuf[:p])),
+                         np.concatenate((self.buf[p:], self.buf[:p])), floor2)
 
     # ------------------------------------------------------------------ block path
     def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray, floor2: np.ndarray):
@@ -136,30 +136,38 @@ class WindowFit:
         else:
             fill = self.fill + ck[idx]
         hops = np.flatnonzero((self.kept + 1 + np.arange(idx.size)) % self.hop == 0)
-        p = self.pos
-        old = np.array(self.buf[p:] + self.buf[:p])
-        full = np.concatenate([old, y[idx]])
-        tfull = np.concatenate([np.array(self.tbuf[p:] + self.tbuf[:p]), t[idx]])
         fits = []
         last = -1          # block index of the last fit, -1: the block's start
+        hops = hops[fill[hops] >= self.n]
+        if hops.size:      # the windows these fits see: the ring, then the block's kept samples
+            p = self.pos
+            old = np.concatenate((self.buf[p:], self.buf[:p]))
+            full = np.concatenate((old, y[idx]))
+            tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], t[idx]))
         for q in hops:
-            if fill[q] >= self.n:
-                i = int(idx[q])
-                if below.size and lb[q] > last:
-                    self.clear_fit()       # a sample below the floor since the last fit
-                end = old.size + q + 1
-                self.fit(tfull[end - self.n:end], full[end - self.n:end], float(floor2[i]))
-                fits.append((i, self.result))
-                last = i
+            i = int(idx[q])
+            if below.size and lb[q] > last:
+                self.clear_fit()       # a sample below the floor since the last fit
+            end = old.size + q + 1
+            self.fit(tfull[end - self.n:end], full[end - self.n:end], float(floor2[i]))
+            fits.append((i, self.result))
+            last = i
         if below.size and below[-1] > last:
             self.clear_fit()
         self.phase = (self.phase + m) % d
         self.kept = (self.kept + idx.size) % self.hop
         self.fill = int(fill[-1]) if idx.size and (not below.size or below[-1] <= idx[-1]) \
             else (0 if below.size else self.fill)
-        self.buf = full[-self.n:].tolist()
-        self.tbuf = tfull[-self.n:].tolist()
-        self.pos = 0
+        k = idx.size
+        if k >= self.n:
+            self.buf[:] = y[idx[-self.n:]]
+            self.tbuf[:] = t[idx[-self.n:]]
+            self.pos = 0
+        elif k:
+            slots = (self.pos + np.arange(k)) % self.n
+            self.buf[slots] = y[idx]
+            self.tbuf[slots] = t[idx]
+            self.pos = (self.pos + k) % self.n
         return fits
 
     # ------------------------------------------------------------------ the fit
