@@ -43,6 +43,18 @@ class EstimatorConfig:
         rounding residue ~1e-14 |DC| of removing a constant is never a vibration. Below the
         margin the growth regression and the period average are cleared and restart when the
         signal rises above it again. Defaults 0 and 1e-12.
+    window_s: T_w, length of the sliding window fitted by damped-sinusoid least squares
+        (:mod:`.window`; default 1.5 s): where a fit is in effect (the window full and above
+        the noise floor) it gives the amplitude, frequency and growth rate and their standard
+        errors, near the Cramér–Rao bound of that window; 0 turns the stage off (the recursive
+        values only). The stage runs only where the window holds at least 3 periods of
+        ``freq_min_Hz`` and its hop at least 8 samples (:attr:`window_active`; otherwise off,
+        not an error: the monitor node derives its parameter ranges from what this class
+        accepts). 1.5 s: about the growth
+        regression's effective length (an exponential weight of tau_s = 0.5 s has the slope
+        variance of a 1.8 s rectangle), so the growth rate keeps its accuracy while the
+        frequency gains the window's.
+    window_hop_s: time between two fits of the window (default 0.2 s).
     """
 
     sample_rate_Hz: float
@@ -61,6 +73,8 @@ class EstimatorConfig:
     noise_tau_s: float = 1.0
     snr_margin_dB: float = 6.0
     frequency_snr_dB: float = 12.0
+    window_s: float = 1.5
+    window_hop_s: float = 0.2
 
     def __post_init__(self) -> None:
         def bad(name, value, rng):
@@ -95,6 +109,10 @@ class EstimatorConfig:
             bad("snr_margin_dB", self.snr_margin_dB, "in [0, 40] dB")
         if not (math.isfinite(self.frequency_snr_dB) and 0 <= self.frequency_snr_dB <= 40):
             bad("frequency_snr_dB", self.frequency_snr_dB, "in [0, 40] dB")
+        if not (math.isfinite(self.window_s) and self.window_s >= 0):
+            bad("window_s", self.window_s, ">= 0 s (0: off)")
+        if not (math.isfinite(self.window_hop_s) and self.window_hop_s > 0):
+            bad("window_hop_s", self.window_hop_s, "> 0 s")
 
     @property
     def highpass_hz_eff(self) -> float:
@@ -111,6 +129,12 @@ class EstimatorConfig:
         """Edge of the noise floor's out-of-band high-pass (Hz): the band-pass's upper edge,
         at least ``min(2 freq_max_Hz, 0.45 fs)``."""
         return max(self.lowpass_hz_eff, min(2 * self.freq_max_Hz, 0.45 * self.sample_rate_Hz))
+
+    @property
+    def window_active(self) -> bool:
+        """The window fit runs: ``window_s >= 3/freq_min_Hz`` (> 0) and ``window_hop_s >= 8/fs``."""
+        return (self.window_s > 0 and self.window_s >= 3.0 / self.freq_min_Hz
+                and self.window_hop_s >= 8.0 / self.sample_rate_Hz)
 
     @property
     def max_gap_s_eff(self) -> float:

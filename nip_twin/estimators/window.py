@@ -1,0 +1,269 @@
+"""Sliding-window damped-sinusoid least squares: the online estimator's efficient stage
+(docs/monitor.md, "Near the bound: the window fit"; issue 22 item 2).
+
+Input: the band-passed signal ``y`` of :mod:`.bandpass` (signal units) after the envelope has
+started, with the flag of :mod:`.online` that the sample is above the noise floor and follows
+the previous one by one sample period (no sample missing or skipped: the band-pass assumes
+the nominal step, so a gap breaks the window's model; such a sample, like one below the
+floor, empties the window). Every ``D``-th sample is kept
+(``D = max(1, floor(fs / (4 f_lp)))``, ``f_lp`` the band-pass's upper edge, so the kept rate
+``fs_d = fs / D`` is at least ``4 f_lp``: the 2nd-order low-pass leaves < 1 % of the noise
+density at any frequency of the band to alias onto it). The last ``N = round(T_w fs_d)``
+kept samples (``T_w`` = ``EstimatorConfig.window_s``) form the window; every
+``hop = round(T_hop fs_d)`` kept samples, once the window holds ``N`` samples all taken above
+the noise floor (a sample below empties it), the window is fitted by Gauss–Newton (a fit counts when it has converged and its residual
+power is at most twice the noise power the floor gives, :meth:`WindowFit.fit`; otherwise the
+recursive values stand)::
+
+    y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)),   u_k = t_k - t_fit <= 0
+
+(``t_k`` the kept samples' timestamps, so a skipped or missing sample shifts no phase;
+``u = 0`` at the newest sample, the fit's time ``t_fit``), started from the previous fit carried one hop forward (or, without one, from the largest periodogram
+bin in ``[freq_min, freq_max]``, zero-padded four times and interpolated by a parabola, and
+``sigma = 0``). Least squares of a sinusoid in stationary noise reaches the Cramér–Rao bound
+of the window asymptotically (Whittle); the band-pass changes neither the signal's nor the
+noise's density near ``f`` relative to each other, so the fit is efficient for the raw
+samples of the same window (measured: docs/monitor.md).
+
+Outputs at ``t_fit``: growth rate ``sigma`` (1/s), frequency ``f = w/(2 pi)`` (Hz) and the
+amplitude ``A = sqrt(a^2 + b^2) / |H_BP(e^((sigma + j w) h))|`` (band-pass gain divided out,
+:meth:`.bandpass.BandPass.gain`); reported at a later time ``t`` as ``A e^(sigma (t - t_fit))``.
+Standard errors: ``C = s_e^2 (J^T J)^-1`` (``J`` the model's Jacobian at the fit) with
+``s_e^2 = RSS/(N - 4) |H_BP(f)|^2 (fs_d/2) / B_bp`` -- the residual power of ``y`` is
+``N0 B_bp`` (``B_bp`` the band-pass's noise bandwidth, :mod:`.noise`), and ``s_e^2`` is the
+white-noise variance per kept sample with the density ``N0 |H_BP(f)|^2`` that ``y`` has at
+``f``. Cost: one fit per hop, ``O(N)`` numpy per Gauss–Newton iteration (3 from the previous
+fit); the sample path only stores every ``D``-th sample.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+import numpy as np
+
+#: Gauss–Newton steps from the previous fit and from the periodogram's peak
+WARM_STEPS = 3
+COLD_STEPS = 8
+#: the fit counts when its last step moved sigma and w by at most this many of their
+#: standard errors (plus 1e-10 w: a noiseless record)
+STEP_TOL = 0.05
+#: ... and its residual power is at most this multiple of the floor's noise power
+RESIDUAL_TOL = 2.0
+
+
+class WindowFit:
+    """The sliding window and its fit (see the module docstring for the equations)."""
+
+    def __init__(self, sample_rate_Hz: float, window_s: float, hop_s: float, lowpass_Hz: float,
+                 freq_min_Hz: float, freq_max_Hz: float, bandpass, bandwidth_bp_Hz: float):
+        fs = sample_rate_Hz
+        self.decimation = max(1, int(fs // (4.0 * lowpass_Hz)))
+        fs_d = fs / self.decimation
+        self.h = 1.0 / fs_d
+        self.n = int(round(window_s * fs_d))
+        self.hop = max(1, int(round(hop_s * fs_d)))
+        self._jac = np.empty((self.n, 4))
+        self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
+        self.f_band = (freq_min_Hz, freq_max_Hz)
+        self.bandpass = bandpass
+        self.reset()
+
+    def reset(self) -> None:
+        """Empty the window and forget the last fit."""
+        self.buf = np.zeros(self.n)    # ring buffer of the kept samples
+        self.tbuf = np.zeros(self.n)   # ... and their timestamps (s)
+        self.pos = 0          # next slot of the ring buffer
+        self.fill = 0         # kept samples since the last sample below the floor
+        self.phase = 0        # samples since the envelope started, modulo D
+        self.kept = 0         # kept samples since the envelope started, modulo hop
+        self.clear_fit()
+
+    def span(self, t_fit: float) -> tuple:
+        """(t0, t1): the raw samples the window ending at ``t_fit`` spans, ``N D`` of them at
+        the nominal step (its effective window: the Cramér–Rao bound it is compared with)."""
+        return t_fit - (self.n * self.decimation - 1) * self.h / self.decimation, t_fit
+
+    def clear_fit(self) -> None:
+        self.t_fit = math.nan
+        self.params = None    # (a, b, sigma, w) of the last fit
+        self.result = None    # (t_fit, A, sigma, f, C_AA, C_As, C_ss, C_ff): C the covariance of (A, sigma, f)
+
+    # ------------------------------------------------------------------ sample path
+    def step(self, t: float, y: float, above: bool, floor2: float) -> None:
+        """One sample (after the envelope started; ``floor2`` the noise floor squared, F^2 of
+        :mod:`.noise`); fits when a hop is complete."""
+        if not above:
+            self.fill = 0
+            if self.params is not None or self.result is not None:
+                self.clear_fit()
+        self.phase += 1
+        if self.phase < self.decimation:
+            return
+        self.phase = 0
+        pos = self.pos
+        self.buf[pos] = y
+        self.tbuf[pos] = t
+        self.pos = pos + 1 if pos + 1 < self.n else 0
+        if above:
+            self.fill += 1
+        self.kept += 1
+        if self.kept == self.hop:
+            self.kept = 0
+            if self.fill >= self.n:
+                p = self.pos
+                self.fit(np.concatenate((self.tbuf[p:], self.tbuf[:p])),
+                         np.concatenate((self.buf[p:], self.buf[:p])), floor2)
+
+    # ------------------------------------------------------------------ block path
+    def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray, floor2: np.ndarray):
+        """The same as :meth:`step` on each sample in order. Returns the fits made, a list of
+        (index into the block, result)."""
+        m = t.size
+        d = self.decimation
+        keep = (self.phase + 1 + np.arange(m)) % d == 0
+        idx = np.flatnonzero(keep)
+        ck = np.cumsum(keep)                      # kept samples up to and including i
+        below = np.flatnonzero(~above)
+        # kept samples since the last sample below the floor, at each kept index
+        lb = None
+        if below.size:
+            lb = np.full(m, -1)
+            lb[below] = below
+            lb = np.maximum.accumulate(lb)[idx]
+            fill = np.where(lb >= 0, ck[idx] - ck[np.maximum(lb, 0)], self.fill + ck[idx])
+        else:
+            fill = self.fill + ck[idx]
+        hops = np.flatnonzero((self.kept + 1 + np.arange(idx.size)) % self.hop == 0)
+        fits = []
+        last = -1          # block index of the last fit, -1: the block's start
+        hops = hops[fill[hops] >= self.n]
+        if hops.size:      # the windows these fits see: the ring, then the block's kept samples
+            p = self.pos
+            old = np.concatenate((self.buf[p:], self.buf[:p]))
+            full = np.concatenate((old, y[idx]))
+            tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], t[idx]))
+        for q in hops:
+            i = int(idx[q])
+            if below.size and lb[q] > last:
+                self.clear_fit()       # a sample below the floor since the last fit
+            end = old.size + q + 1
+            self.fit(tfull[end - self.n:end], full[end - self.n:end], float(floor2[i]))
+            fits.append((i, self.result))
+            last = i
+        if below.size and below[-1] > last:
+            self.clear_fit()
+        self.phase = (self.phase + m) % d
+        self.kept = (self.kept + idx.size) % self.hop
+        self.fill = int(fill[-1]) if idx.size and (not below.size or below[-1] <= idx[-1]) \
+            else (0 if below.size else self.fill)
+        k = idx.size
+        if k >= self.n:
+            self.buf[:] = y[idx[-self.n:]]
+            self.tbuf[:] = t[idx[-self.n:]]
+            self.pos = 0
+        elif k:
+            slots = (self.pos + np.arange(k)) % self.n
+            self.buf[slots] = y[idx]
+            self.tbuf[slots] = t[idx]
+            self.pos = (self.pos + k) % self.n
+        return fits
+
+    # ------------------------------------------------------------------ the fit
+    def _start(self, u: np.ndarray, w: np.ndarray, t_fit: float):
+        """(a, b, sigma, omega) to start from: the previous fit, or the periodogram's peak."""
+        if self.params is not None:
+            # the previous fit, its phase and amplitude carried one hop forward:
+            # a - j b -> (a - j b) e^((sigma + j w) hop h)
+            a, b, sg, om = self.params
+            c = complex(a, -b) * cmath.exp(complex(sg, om) * (t_fit - self.t_fit))
+            return c.real, -c.imag, sg, om
+        nfft = 4 << int(math.ceil(math.log2(self.n)))
+        p = np.abs(np.fft.rfft(w, nfft))
+        df = 1.0 / (nfft * self.h)
+        k0 = max(1, int(math.ceil(self.f_band[0] / df)))
+        k1 = min(p.size - 2, int(self.f_band[1] / df))
+        k = k0 + int(np.argmax(p[k0:k1 + 1]))
+        den = p[k - 1] - 2 * p[k] + p[k + 1]
+        dk = 0.5 * (p[k - 1] - p[k + 1]) / den if den < 0 else 0.0
+        om = 2 * math.pi * (k + dk) * df
+        c, s = np.cos(om * u), np.sin(om * u)
+        a, b = np.linalg.lstsq(np.column_stack([c, s]), w, rcond=None)[0]
+        return float(a), float(b), 0.0, om
+
+    def fit(self, tw: np.ndarray, w: np.ndarray, floor2: float) -> None:
+        """Fit the window ``w`` (oldest first) at its timestamps ``tw`` (s), the newest at
+        ``t_fit = tw[-1]``: a fixed
+        number of Gauss–Newton steps (:data:`WARM_STEPS` from the previous fit,
+        :data:`COLD_STEPS` from the periodogram), so that the sample and the block path, whose
+        ``y`` agree to rounding, take the same steps; the fit counts when the last step moved
+        sigma and w by at most :data:`STEP_TOL` of their standard errors and its residual power
+        is at most :data:`RESIDUAL_TOL` times the noise power ``P_n = floor2/2`` the floor says
+        ``y`` carries (otherwise the window holds more than one damped sinusoid: a step of
+        frequency or amplitude inside it, and the recursive values stand)."""
+        t_fit = float(tw[-1])
+        u, jac = tw - t_fit, self._jac
+        steps = WARM_STEPS if self.params is not None else COLD_STEPS
+        a, b, sg, om = self._start(u, w, t_fit)
+        span = self.n * self.h
+        moved = math.inf
+        for _ in range(steps):
+            z = np.exp(complex(sg, om) * u)
+            jac[:, 0] = z.real
+            jac[:, 1] = z.imag
+            c, s = jac[:, 0], jac[:, 1]
+            mod = a * c + b * s
+            r = w - mod
+            np.multiply(u, mod, out=jac[:, 2])
+            np.multiply(u, b * c - a * s, out=jac[:, 3])
+            jtj = jac.T @ jac
+            try:
+                step = np.linalg.solve(jtj, jac.T @ r)
+            except np.linalg.LinAlgError:
+                break
+            a, b, sg, om = a + step[0], b + step[1], sg + step[2], om + step[3]
+            if not (math.isfinite(om) and abs(sg) * span < 20):
+                break
+            moved = -1.0
+        if moved < 0:
+            # the last step in units of the fit's own standard errors (white-noise form)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                sd = np.sqrt(float(r @ r) / (self.n - 4) * np.diag(np.linalg.inv(jtj)))
+                moved = float(np.max(np.abs(step[2:]) / (sd[2:] + 1e-10 * abs(om))))
+        f = om / (2 * math.pi)
+        rss = float(r @ r)
+        if not (moved <= STEP_TOL and 0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]):
+            self.clear_fit()        # not converged: the next fit starts from the periodogram
+            return
+        self.params = (a, b, sg, om)
+        self.t_fit = t_fit
+        if rss / (self.n - 4) > RESIDUAL_TOL * 0.5 * floor2:
+            self.result = None      # converged, but more than one damped sinusoid in the window
+            return
+        g = self.bandpass.gain(sg, f)
+        se2 = rss / (self.n - 4) * g * g * self.noise_scale
+        cov = se2 * np.linalg.inv(jtj)
+        ay = math.hypot(a, b)
+        # (A, sigma, f) = (hypot(a, b)/g, sigma, omega/2pi): the gradient's rows
+        grad = np.array([[a / ay / g, b / ay / g, 0, 0], [0, 0, 1, 0], [0, 0, 0, 0.5 / math.pi]])
+        c3 = grad @ cov @ grad.T
+        self.result = (t_fit, ay / g, float(sg), float(f), float(c3[0, 0]), float(c3[0, 1]),
+                       float(c3[1, 1]), float(c3[2, 2]))
+
+
+def at_time(result, t):
+    """(amplitude, sigma, f, se_A, se_sigma, se_f) of a fit ``result`` reported at time(s) ``t``
+    (s; a float or an array): the amplitude carried by ``e^(sigma (t - t_fit))``, its variance
+    with the growth rate's share (``dA/dsigma = A (t - t_fit)``)."""
+    t_fit, amp, sg, f, caa, cas, css, cff = result
+    if isinstance(t, float):
+        dt = t - t_fit
+        grow = math.exp(sg * dt)
+        sqrt = math.sqrt
+    else:
+        dt = np.asarray(t, dtype=float) - t_fit
+        grow = np.exp(sg * dt)
+        sqrt = np.sqrt
+    var_a = grow * grow * (caa + 2 * amp * dt * cas + (amp * dt) ** 2 * css)
+    return amp * grow, sg, f, sqrt(var_a), math.sqrt(css), math.sqrt(cff)
