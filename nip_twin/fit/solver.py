@@ -20,8 +20,7 @@ Why it reaches the global minimum (docs/calibration.md section 2): the start is 
 (least first-stage cost) of the equation-error start (equation_error.py), the base, and
 each refined by the measured modes (start.py); the first stage is multiple shooting over
 1 s segments of each record's first ``shooting_horizon_s`` (a smooth cost: valleys 1 Hz
-apart); then one run per record over horizons doubled from 2 × ``shooting_horizon_s``
-(continuation), then the whole records on the coarse step, and last on the fine step with
+apart); then the whole records on the coarse step, and last on the fine step with
 the coarse Jacobian (a chord method; the fine step changes the model by the coarse step's
 truncation error only). A run whose simulated response has decayed below 2 % of the noise
 for good is simulated only up to there plus 0.5 s; after it the model is the rest value.
@@ -60,7 +59,6 @@ _Z_STEP = 1e-6           # of zscale (module docstring: 1e-3 gave a wrong gradie
 _STATE_ITER = 2
 _FINE_NFEV = 20
 _STAGE_TOL = 1e-5
-_CONTINUATION = 1.2
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
 _TAIL_S = 0.5
 _PENALTY = 1e3
@@ -404,16 +402,8 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
     modal = dict(modal, starts={name: c for (name, _), c in zip(candidates, costs)}, chosen=candidates[best][0])
     lo_u = [coordinates.bounds(n, u)[0] for n, u in zip(free, u0)]
     hi_u = [coordinates.bounds(n, u)[1] for n, u in zip(free, u0)]
-    # Then one run per record over a horizon doubled at each stage up to the whole record
-    # (continuation: a growing record's state, solved over a short horizon, lies in the
-    # basin of the longer one; taken straight to the whole record it may not).
-    longest = max((d.t_s.size - a) * d.sample_period_s for d, a in zip(datasets, prob.starts))
-    stages = [((segment_s, shooting_horizon_s), coarse_step_s, max_nfev)]
-    horizon = 2 * shooting_horizon_s
-    while horizon < longest / _CONTINUATION and _CONTINUATION > 1:
-        stages.append(((horizon, horizon), coarse_step_s, max_nfev))
-        horizon *= 2
-    stages += [("whole", coarse_step_s, max_nfev), ("refine", max_step_s, _FINE_NFEV)]
+    stages = [((segment_s, shooting_horizon_s), coarse_step_s, max_nfev), ("whole", coarse_step_s, max_nfev),
+              ("refine", max_step_s, _FINE_NFEV)]
     u = u0.copy()
     nfev = njev = 0
     log = []
