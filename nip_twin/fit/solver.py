@@ -2,26 +2,28 @@
 
 The cost is the sum of squared whitened residuals of every signal of every record,
 
-    C(u, z) = Σ_runs Σ_signals Σ_k ((d_k − m_k(u, z_run)) / σ)²,
+    C(u) = Σ_runs min_z Σ_signals Σ_k ((d_k − m_k(u, z)) / σ)²,
 
 m the twin's simulated signal (outputs.py) of a run that starts at a record's sample from
-the state z_run with the record's own past before it (nip_twin/history.py), at the record's
+the state z with the record's own past before it (nip_twin/history.py), at the record's
 operating point; u the free parameters in fit coordinates (coordinates.py); σ each signal's
-measured noise floor (dataset.py). The run states are outer variables beside u
-(``scipy.optimize.least_squares`` works on w = (u, z/zscale)): C is a deterministic function
-of w, so the fit stops at a minimum of C, and min over w is min_u min_z. The Jacobian is by
-forward differences (step 1e-6 in u and in z/zscale: a growing record's response is curved
-in its state at 1e-2 of the amplitude, and its state columns are ill conditioned, so a
-coarser state step gave a gradient that pointed wrong and the fit stopped 5–8 units above
-the minimum, issue 21); the covariance of u is that of the parameter columns with the state
-columns projected out.
+measured noise floor (dataset.py). The states z are solved inside (variable projection:
+Gauss–Newton on their four columns per run, to convergence at each evaluation, so that the
+cost is a function of u and not of the path; the parameter Jacobian with the state columns
+projected out), so ``scipy.optimize.least_squares`` (Levenberg–Marquardt, or trust-region
+reflective with the parameters' ranges as bounds) works on u alone, with the Jacobian by
+forward differences, step 1e-6 in u and in z/zscale. The state step matters (issue 21): a
+growing record's response is curved in its state (a step of 1e-2 of zscale changes a column
+by 6–10 %) and its state columns are ill conditioned (one growing mode dominates), so with
+a step of 1e-3 the state gradient along a well-fixed direction had the wrong sign, the
+states stopped short of their minimum and the fit 6 units above the minimum (foreign rig 3).
 
 Why it reaches the global minimum (docs/calibration.md section 2): the start is the best
 (least first-stage cost) of the equation-error start (equation_error.py), the base, and
 each refined by the measured modes (start.py); the first stage is multiple shooting over
 1 s segments of each record's first ``shooting_horizon_s`` (a smooth cost: valleys 1 Hz
-apart); then the whole records on the coarse step, and last on the fine step with
-the coarse Jacobian (a chord method; the fine step changes the model by the coarse step's
+apart); then the whole records on the coarse step, and last on the fine step with the
+coarse Jacobian (a chord method; the fine step changes the model by the coarse step's
 truncation error only). A run whose simulated response has decayed below 2 % of the noise
 for good is simulated only up to there plus 0.5 s; after it the model is the rest value.
 The residual check afterwards (``EXPLAINED_RATIO``) says whether the minimum explains the
@@ -55,9 +57,12 @@ __all__ = ["fit", "EXPLAINED_RATIO"]
 #: (docs/calibration.md section 5); a foreign rig left at 1.10 had 1 of 8 intervals right.
 EXPLAINED_RATIO = 1.05
 _FD_STEP = 1e-6
-_Z_STEP = 1e-6           # of zscale (module docstring: 1e-3 gave a wrong gradient)
-_STATE_ITER = 2
-_FINE_NFEV = 20
+_Z_STEP = 1e-6
+_STATE_MAX_ITER = 12
+#: the states' convergence: a step predicted to lower the cost (½ χ²) by less than this
+#: ends the solve (one standard error of a parameter moves the cost by 0.5)
+_STATE_TOL = 1e-3
+_FINE_NFEV = 4
 _STAGE_TOL = 1e-5
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
 _TAIL_S = 0.5
@@ -72,22 +77,19 @@ class _Segment:
     """Samples [a, a + n) of record r, run from the state z with the record's measured past
     before it (``past``: a callable) or the state held over the past (``past`` "constant")."""
 
-    def __init__(self, r, a, n, past, z, zscale, free_state):
+    def __init__(self, r, a, n, past, z, zscale):
         self.r, self.a, self.n, self.past = r, a, n, past
         self.z = np.asarray(z, dtype=float).copy()
         self.zscale = zscale
-        self.free_state = free_state
         self.n_sim = n
+        self.jz = None          # whitened residual columns of the state (4), last computed
         self.res = None
 
 
 class _Problem:
-    """Whitened output error over segments as a function of w = (u, z/zscale of every
-    segment whose state is fitted): the segment states are outer variables beside the
-    parameters, so the cost is a deterministic function of w (no inner solve whose result
-    depends on the path) and its minimum over w is min_u min_z. The Jacobian is block
-    sparse in the states (a segment's state moves only its own rows); the covariance of u
-    is that of the parameter columns with the state columns projected out."""
+    """Whitened output error over segments, the segment states solved inside (variable
+    projection): the cost of u is min_z of every segment's cost, its Jacobian the parameter
+    columns with the state columns projected out (Kaufman's form)."""
 
     def __init__(self, datasets, base, free, noise, fixed_state):
         self.ds = list(datasets)
@@ -106,7 +108,8 @@ class _Problem:
     # -------------------------------------------------------------- one segment
     def _model(self, seg, p, z):
         d = self.ds[seg.r]
-        return segment_response(p, z, seg.past, seg.n_sim, d.sample_period_s, d.quantities, self.max_step)
+        out = segment_response(p, z, seg.past, seg.n_sim, d.sample_period_s, d.quantities, self.max_step)
+        return out
 
     def _res(self, seg, out):
         d = self.ds[seg.r]
@@ -126,63 +129,63 @@ class _Problem:
             cols[:, k] = (self._res(seg, self._model(seg, p, seg.z + dz)) - r0) / h
         return cols
 
-    def _start_state(self, seg, p):
-        """A start for the segment's state at p: a few Gauss–Newton steps on its four columns
-        (the response is nearly linear in the state); the fit then moves it with u."""
+    def _solve_state(self, seg, p):
+        """The segment's state at p by Gauss–Newton on its four columns, to convergence: until
+        the step's predicted decrease of the cost is below ``_STATE_TOL`` (a chord method: the
+        columns of the last Jacobian are reused, and computed afresh at p where a step fails)."""
         r = self._res(seg, self._model(seg, p, seg.z))
-        if not seg.free_state:
+        if self.fixed_state[seg.r] or not np.all(np.isfinite(r)):
             return r
-        jz = self._state_columns(seg, p, r)
-        for _ in range(_STATE_ITER):
-            step, *_ = linalg.lstsq(jz, -r)
+        fresh = seg.jz is None
+        if fresh:
+            seg.jz = self._state_columns(seg, p, r)
+        for _ in range(_STATE_MAX_ITER):
+            step, *_ = linalg.lstsq(seg.jz, -r)
+            lin = seg.jz @ step
+            if 0.5 * float(lin @ lin) <= _STATE_TOL:
+                break
             z_new = seg.z + step
             r_new = self._res(seg, self._model(seg, p, z_new))
             if not r_new @ r_new < r @ r:
-                break
+                cols = None if fresh else self._state_columns(seg, p, r)
+                if cols is None or not np.all(np.isfinite(cols)):   # overflowing parameters: no refresh
+                    break
+                seg.jz, fresh = cols, True
+                continue
             seg.z, r = z_new, r_new
         return r
 
-    # -------------------------------------------------------------- w = (u, states)
-    @property
-    def state_segments(self):
-        return [seg for seg in self.segments if seg.free_state]
-
-    def vector(self, u):
-        """w of the parameters u and the segments' present states."""
-        return np.concatenate([np.asarray(u, dtype=float)] + [seg.z / seg.zscale for seg in self.state_segments])
-
-    def _set(self, w):
-        w = np.asarray(w, dtype=float)
-        for i, seg in enumerate(self.state_segments):
-            seg.z = w[self.p + 4 * i:self.p + 4 * i + 4] * seg.zscale
-        return w[:self.p]
-
-    def fun(self, w):
-        w = np.asarray(w, dtype=float)
-        u = self._set(w)
+    # -------------------------------------------------------------- u only
+    def fun(self, u):
+        u = np.asarray(u, dtype=float)
         try:
             ps = [self.params(r, u) for r in range(len(self.ds))]
         except ParameterError:
             self._cache = None
             return np.full(self.size, _PENALTY)
+        parts = []
         for seg in self.segments:
-            seg.res = self._res(seg, self._model(seg, ps[seg.r], seg.z))
-        res = np.concatenate([seg.res for seg in self.segments])
-        self._cache = (w.copy(), res)
+            seg.res = self._solve_state(seg, ps[seg.r])
+            parts.append(seg.res)
+        res = np.concatenate(parts)
+        if not np.all(np.isfinite(res)):          # the model overflows at u: a step too far
+            self._cache = None
+            return np.full(self.size, _PENALTY)
+        self._cache = (u.copy(), res)
         return res
 
     @property
     def size(self):
         return sum(seg.n * len(self.ds[seg.r].quantities) for seg in self.segments)
 
-    def jac(self, w):
-        """Forward differences: the parameter columns per segment, and each fitted state's
-        four columns in its own segment's rows (zero elsewhere)."""
-        w = np.asarray(w, dtype=float)
-        if self._cache is None or not np.array_equal(self._cache[0], w):
-            self.fun(w)
-        u = self._set(w)
-        cols = np.zeros((self.size, w.size), order="F")
+    def jac(self, u):
+        """Parameter columns at the solved states, the state columns (computed afresh at u)
+        projected out."""
+        u = np.asarray(u, dtype=float)
+        if self._cache is None or not np.array_equal(self._cache[0], u):
+            self.fun(u)
+        cols = np.zeros((self.size, self.p), order="F")
+        row = 0
         steps = []
         for j in range(self.p):
             h = _FD_STEP
@@ -192,26 +195,29 @@ class _Problem:
                 h = -h
                 pj = [self.params(r, u + h * np.eye(self.p)[j]) for r in range(len(self.ds))]
             steps.append((h, pj))
-        row, col = 0, self.p
         for seg in self.segments:
             r0 = seg.res
-            rows = slice(row, row + r0.size)
+            p0 = self.params(seg.r, u)
+            blk = np.empty((r0.size, self.p))
             for j, (h, pj) in enumerate(steps):
-                cols[rows, j] = (self._res(seg, self._model(seg, pj[seg.r], seg.z)) - r0) / h
-            if seg.free_state:
-                cols[rows, col:col + 4] = self._state_columns(seg, self.params(seg.r, u), r0) * seg.zscale
-                col += 4
+                blk[:, j] = (self._res(seg, self._model(seg, pj[seg.r], seg.z)) - r0) / h
+            if not self.fixed_state[seg.r]:
+                # fresh at every Jacobian: the chord solve of the states converges to r ⊥ these
+                # columns, so stale ones would bias the states (and through them u)
+                seg.jz = self._state_columns(seg, p0, r0)
+                blk = project_out(blk, seg.jz)
+            cols[row:row + r0.size] = blk
             row += r0.size
         return cols
 
     # -------------------------------------------------------------- stages
     def set_stage(self, layout, max_step_s, u):
         """layout: "whole" (one segment per record) or (segment_s, horizon_s); "refine": the
-        segments kept (states, simulated lengths), only the step changed. Returns w."""
+        segments kept (states, state columns, simulated lengths), only the step changed."""
         self.max_step = max_step_s
         self._cache = None
         if layout == "refine":
-            return self.vector(u)
+            return
         old = {seg.r: seg for seg in self.segments if seg.a == self.starts[seg.r]}
         segs = []
         for r, d in enumerate(self.ds):
@@ -226,15 +232,14 @@ class _Problem:
                 past, z = self.pasts[r].at(a)
                 if r in old and a == a0:
                     z = old[r].z
-                segs.append(_Segment(r, a, n, past, z, self.zscale[r], not self.fixed_state[r]))
+                segs.append(_Segment(r, a, n, past, z, self.zscale[r]))
         self.segments = segs
         try:
             ps = [self.params(r, u) for r in range(len(self.ds))]
         except ParameterError:
-            return self.vector(u)
+            return
         for seg in self.segments:
-            if not (layout == "whole" and seg.r in old):     # the previous stage's state is solved
-                self._start_state(seg, ps[seg.r])
+            self._solve_state(seg, ps[seg.r])
             out = self._model(seg, ps[seg.r], seg.z)
             d = self.ds[seg.r]
             live = np.zeros(seg.n, dtype=bool)
@@ -243,7 +248,7 @@ class _Problem:
             idx = np.flatnonzero(live)
             last = idx[-1] if idx.size else 0
             seg.n_sim = int(min(seg.n, last + 1 + round(_TAIL_S / d.sample_period_s)))
-        return self.vector(u)
+            seg.jz = None
 
 
 def _max_y_over_delta0(datasets, ops) -> float:
@@ -395,13 +400,14 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
     first = ((segment_s, shooting_horizon_s), coarse_step_s)
     costs = []
     for name, uc in candidates:
-        rc = prob.fun(prob.set_stage(first[0], first[1], uc))
+        prob.set_stage(first[0], first[1], uc)
+        rc = prob.fun(uc)
         costs.append(float(0.5 * rc @ rc))
     best = int(np.argmin(costs))
     u0 = candidates[best][1]
     modal = dict(modal, starts={name: c for (name, _), c in zip(candidates, costs)}, chosen=candidates[best][0])
-    lo_u = [coordinates.bounds(n, u)[0] for n, u in zip(free, u0)]
-    hi_u = [coordinates.bounds(n, u)[1] for n, u in zip(free, u0)]
+    lo = [coordinates.bounds(n, u)[0] for n, u in zip(free, u0)]
+    hi = [coordinates.bounds(n, u)[1] for n, u in zip(free, u0)]
     stages = [((segment_s, shooting_horizon_s), coarse_step_s, max_nfev), ("whole", coarse_step_s, max_nfev),
               ("refine", max_step_s, _FINE_NFEV)]
     u = u0.copy()
@@ -413,25 +419,21 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
         t_stage = time.perf_counter()
         if layout == "refine":
             # The fine step changes the model by the coarse step's truncation error only: the
-            # coarse Jacobian (sensitivities) serves the last steps (a chord method: it
-            # converges to the fine cost's own minimum, the Jacobian only sets the path) and
-            # the covariance (to a relative 1e-3).
-            jac_coarse = prob.jac(w)
+            # coarse Jacobian (sensitivities) serves the last steps (a chord method) and the
+            # covariance (to a relative 1e-3).
+            jac_coarse = prob.jac(u)
             njev += 1
-        w = prob.set_stage(layout, step, u)
+        prob.set_stage(layout, step, u)
         jac = prob.jac if jac_coarse is None else (lambda x, j=jac_coarse: j)
         # The earlier stages only lead into the last one's valley: a looser tolerance there.
         tol = 1e-8 if layout == "refine" else _STAGE_TOL
         if method == "lm":
-            sol = optimize.least_squares(prob.fun, w, jac=jac, method="lm", x_scale="jac", max_nfev=budget,
+            sol = optimize.least_squares(prob.fun, u, jac=jac, method="lm", x_scale="jac", max_nfev=budget,
                                          ftol=tol, xtol=min(tol, 1e-10))
         else:
-            nz = w.size - len(free)
-            sol = optimize.least_squares(prob.fun, w, jac=jac, bounds=(lo_u + [-np.inf] * nz, hi_u + [np.inf] * nz),
-                                         method="trf", x_scale="jac", max_nfev=budget, ftol=tol,
-                                         xtol=min(tol, 1e-10))
-        w = sol.x
-        u = w[:len(free)].copy()
+            sol = optimize.least_squares(prob.fun, u, jac=jac, bounds=(lo, hi), method="trf",
+                                         x_scale="jac", max_nfev=budget, ftol=tol, xtol=min(tol, 1e-10))
+        u = sol.x
         nfev += sol.nfev
         njev += (sol.njev or 0) if jac_coarse is None else 0
         log.append({"segments": f"{layout[0]:g} s over {layout[1]:g} s" if isinstance(layout, tuple) else layout,
@@ -439,8 +441,8 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
                     "time_s": time.perf_counter() - t_stage,
                     "simulated_samples": [seg.n_sim for seg in prob.segments]})
 
-    res = prob.fun(w)
-    jac, jz = jac_coarse[:, :len(free)], jac_coarse[:, len(free):]
+    res = prob.fun(u)
+    jac = jac_coarse
     row = 0
     rms = []
     for r, d in enumerate(datasets):
@@ -450,7 +452,7 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
             per[q] = float(np.sqrt(np.mean(res[row:row + seg.n] ** 2))) * noise[r][q]
             row += seg.n
         rms.append(per)
-    cov, sv, vecs, verdicts = analyse(jac, jz, free, signals,
+    cov, sv, vecs, verdicts = analyse(jac, np.zeros((jac.shape[0], 0)), free, signals,
                                       _max_y_over_delta0(datasets, ops))
     fitted = coordinates.apply(base, free, u)
     unexplained = [(d.name or f"record {r}", q, rms[r][q], noise[r][q]) for r, d in enumerate(datasets)

@@ -4,8 +4,10 @@
 
 Prints, for the rig's fit from the defaults: each parameter's error in standard errors and
 the Mahalanobis distance of the truth (χ² with len(free) degrees of freedom if the covariance
-is right); the cost at the fitted u and at the truth, the segment states solved to convergence
-at fixed u in every stage (a fit that stops at its minimum has the lower one); and the fit again with the model's history taken
+is right); the cost (states solved inside) at the fitted u and at the truth, each after 30
+further state solves at fixed u (the states are solved to a tolerance inside each evaluation,
+by a chord method: the fit's own cost and the re-solved one differ by that path dependence,
+measured 0.6 units before issue 21's fix, ≤ 0.01 after it); and the fit again with the model's history taken
 from the noise-free record (does the noisy past bias the fit?)."""
 
 from __future__ import annotations
@@ -36,18 +38,12 @@ class _Held:
 
 
 def _cost_at(ds, values, monkeypatch):
-    """The fit's cost at fixed parameter values: every stage's optimiser replaced by one over
-    the segment states alone (u held), to convergence."""
-    real = solver.optimize.least_squares
-
-    def held(fun, x0, jac=None, **kw):
-        x0 = np.asarray(x0, float)
-        p = len(values)
-        w = lambda z: np.concatenate([x0[:p], z])  # noqa: E731
-        jz = (lambda z: jac(w(z))[:, p:]) if callable(jac) else (lambda z: jac[:, p:])
-        sol = real(lambda z: fun(w(z)), x0[p:], jac=jz, method="lm", ftol=1e-12, xtol=1e-12, max_nfev=50)
+    """The fit's cost at fixed parameter values: every stage's optimiser replaced by 30 state solves."""
+    def held(fun, x0, **kw):
+        for _ in range(30):
+            res = fun(x0)
         o = _Held()
-        o.x, o.cost = w(sol.x), float(sol.cost)
+        o.x, o.cost = np.asarray(x0, float), 0.5 * float(res @ res)
         return o
 
     with monkeypatch.context() as m:
