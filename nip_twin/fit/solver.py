@@ -50,12 +50,15 @@ from .outputs import rest_value, segment_response
 from .result import FitResult, consistent
 from .start import modal_start
 
-__all__ = ["fit", "EXPLAINED_RATIO"]
+__all__ = ["fit", "EXPLAINED_RATIO", "STOPPED_SHORT"]
 
 #: A signal whose residual RMS exceeds this multiple of its measured noise floor is not
 #: explained by the fit (no verdict is then given). Explained fits measured 0.99–1.01
 #: (docs/calibration.md section 5); a foreign rig left at 1.10 had 1 of 8 intervals right.
 EXPLAINED_RATIO = 1.05
+#: A fit whose Gauss–Newton decrement (½ the squared length of its next step in standard
+#: errors) exceeds this has not reached its minimum: no verdict (docs/calibration.md section 3).
+STOPPED_SHORT = 0.5
 _FD_STEP = 1e-6
 _Z_STEP = 1e-6
 _STATE_MAX_ITER = 12
@@ -474,6 +477,22 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
         if pr.reason is not None and d.initial is None:
             result.warnings.append(f"{d.name or 'a record'}: its own past cannot be the model's history ({pr.reason}): "
                                    "the fit assumes it starts from a state held over the past revolution")
+    # The Gauss–Newton decrement ½|P r|², P the projection on the Jacobian's columns: how far
+    # the cost still falls along the linearised step, i.e. half the squared length of the
+    # step in standard errors. At a minimum it is ~0; above STOPPED_SHORT the fit did not
+    # converge (foreign rig 21: the chord steps on the fine step stalled 441 above the coarse
+    # minimum, every interval 8-50 standard errors off, residuals 1.03x the noise).
+    q, _ = np.linalg.qr(jac)                  # its state columns are projected out already
+    pr = q.T @ res
+    decrement = 0.5 * float(pr @ pr)
+    result.modal_start["decrement"] = decrement
+    if decrement > STOPPED_SHORT:
+        result.warnings.append(
+            f"the fit did not converge (its Gauss–Newton step would still lower the cost by {decrement:.3g}, "
+            f"a step of {math.sqrt(2 * decrement):.3g} standard errors), so no parameter verdict is given")
+        result.verdicts = {n: Verdict("no verdict", v.half_width, "the fit did not converge")
+                           for n, v in verdicts.items()}
+        return result
     if unexplained:
         result.warnings.append(
             "the fit does not explain the data, so no parameter verdict is given: " + "; ".join(
