@@ -69,7 +69,10 @@ class FitResult:
     Jacobian with the initial states projected out (identifiability.py); verdicts: name ->
     Verdict ("no verdict" for all when a signal is unexplained); combinations: where a
     parameter is not determined, the combinations Σ d_i ln p_i the records do fix (dicts with
-    "coefficients", "value", "half_width" (95 %), "text"); cost: ½ Σ whitened residual²; stages: the horizon stages (solver.py)."""
+    "coefficients", "value", "half_width" (95 %), "text"); cost: ½ Σ whitened residual²; stages: the horizon stages (solver.py);
+    decrement: the Gauss–Newton decrement at the end, ½ |P r|² (P the projection on the
+    Jacobian's columns: half the squared length of the step still to go, in standard errors;
+    above ``STOPPED_SHORT`` the fit did not converge and no verdict is "determined")."""
 
     free: tuple
     u: np.ndarray
@@ -96,6 +99,7 @@ class FitResult:
     unexplained: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
     combinations: list = field(default_factory=list)
+    decrement: float = float("nan")
 
     # ------------------------------------------------------------------ values
     @property
@@ -168,7 +172,7 @@ class FitResult:
                             for n, q, v, s in self.unexplained],
             "cost": self.cost, "n_residuals": self.n_residuals, "nfev": self.nfev, "njev": self.njev,
             "time_s": self.time_s, "stages": self.stages, "warnings": list(self.warnings),
-            "determined_combinations": list(self.combinations),
+            "determined_combinations": list(self.combinations), "decrement": self.decrement,
         }
 
     def to_parameter_file(self, path, node_name: str = "/**", at: NipParameters | None = None) -> Path:

@@ -44,7 +44,7 @@ from ..params import NipParameters, ParameterError
 from . import coordinates
 from .dataset import Dataset, FitError
 from .equation_error import EquationErrorStart, equation_error_start, start_vector
-from .identifiability import (_SCALE, Verdict, analyse, default_free, determined_combinations, project_out,
+from .identifiability import (_SCALE, _Z95, WEAK_HALF_WIDTH, Verdict, analyse, default_free, determined_combinations, project_out,
                              structural_problems)
 from .outputs import rest_value, segment_response
 from .result import FitResult, consistent
@@ -57,7 +57,8 @@ __all__ = ["fit", "EXPLAINED_RATIO", "STOPPED_SHORT"]
 #: (docs/calibration.md section 5); a foreign rig left at 1.10 had 1 of 8 intervals right.
 EXPLAINED_RATIO = 1.05
 #: A fit whose Gauss–Newton decrement (½ the squared length of its next step in standard
-#: errors) exceeds this has not reached its minimum: no verdict (docs/calibration.md section 3).
+#: errors, in the directions the records fix) exceeds this has not reached its minimum: no
+#: parameter is then called determined (docs/calibration.md section 3).
 STOPPED_SHORT = 0.5
 _FD_STEP = 1e-6
 _Z_STEP = 1e-6
@@ -477,22 +478,26 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
         if pr.reason is not None and d.initial is None:
             result.warnings.append(f"{d.name or 'a record'}: its own past cannot be the model's history ({pr.reason}): "
                                    "the fit assumes it starts from a state held over the past revolution")
-    # The Gauss–Newton decrement ½|P r|², P the projection on the Jacobian's columns: how far
-    # the cost still falls along the linearised step, i.e. half the squared length of the
-    # step in standard errors. At a minimum it is ~0; above STOPPED_SHORT the fit did not
-    # converge (foreign rig 21: the chord steps on the fine step stalled 441 above the coarse
-    # minimum, every interval 8-50 standard errors off, residuals 1.03x the noise).
-    q, _ = np.linalg.qr(jac)                  # its state columns are projected out already
-    pr = q.T @ res
-    decrement = 0.5 * float(pr @ pr)
-    result.modal_start["decrement"] = decrement
+    # The Gauss–Newton decrement ½ Σ (u_iᵀ r)² over the Jacobian's singular directions that
+    # the records fix (95 % half-width 1.96/s_i at most WEAK_HALF_WIDTH, the directions a
+    # verdict rests on; along a loosely fixed one a long curved valley makes the linear step
+    # meaningless): half the squared length of the step still to go there, in standard
+    # errors. At a minimum it is ~0; above STOPPED_SHORT the fit did not converge (foreign
+    # rig 21: the chord steps on the fine step stalled 441 above the coarse minimum, every
+    # interval 8-50 standard errors off, residuals 1.03x the noise).
+    fixed = (sv > 0) & (_Z95 / np.where(sv > 0, sv, 1.0) <= WEAK_HALF_WIDTH)
+    along = (vecs.T @ (jac.T @ res))[fixed] / sv[fixed]
+    decrement = 0.5 * float(along @ along)
+    result.decrement = decrement
     if decrement > STOPPED_SHORT:
+        # "determined" says the data fix a parameter at the found minimum: not without one.
+        # The weak and undetermined verdicts rest on the Jacobian's structure and stay.
         result.warnings.append(
             f"the fit did not converge (its Gauss–Newton step would still lower the cost by {decrement:.3g}, "
-            f"a step of {math.sqrt(2 * decrement):.3g} standard errors), so no parameter verdict is given")
-        result.verdicts = {n: Verdict("no verdict", v.half_width, "the fit did not converge")
-                           for n, v in verdicts.items()}
-        return result
+            f"a step of {math.sqrt(2 * decrement):.3g} standard errors), so no parameter is called determined")
+        verdicts = {n: Verdict("no verdict", v.half_width, "the fit did not converge") if v.status == "determined"
+                    else v for n, v in verdicts.items()}
+        result.verdicts = verdicts
     if unexplained:
         result.warnings.append(
             "the fit does not explain the data, so no parameter verdict is given: " + "; ".join(

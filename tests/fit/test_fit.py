@@ -143,12 +143,13 @@ def test_bad_free_names_are_refused():
 def test_the_fit_stops_at_its_minimum(fitted):
     """The Gauss–Newton decrement at the end (half the squared length, in standard errors, of
     the step still to go) is near 0; a fit cut short (two evaluations a stage) is named and
-    gets no verdict (issue 21: foreign rig 21 stalled with residuals at 1.03× the noise and
+    calls no parameter determined (issue 21: foreign rig 21 stalled with residuals at 1.03× the noise and
     every interval 8–50 standard errors off)."""
     from nip_twin.fit.solver import STOPPED_SHORT
 
-    assert fitted.modal_start["decrement"] < 0.1 * STOPPED_SHORT
+    assert fitted.decrement < 0.1 * STOPPED_SHORT
     short = fit(pair(1.5, ("x1", "x2", "force"), seed=0), BASE, max_nfev=2, undetermined="warn")
-    assert short.modal_start["decrement"] > STOPPED_SHORT
-    assert {v.status for v in short.verdicts.values()} == {"no verdict"}
+    assert short.decrement > STOPPED_SHORT
+    statuses = {v.status for v in short.verdicts.values()}
+    assert "no verdict" in statuses and "determined" not in statuses
     assert any("did not converge" in w for w in short.warnings)

@@ -35,16 +35,19 @@ def fits(foreign_record):  # noqa: F811
 
 
 def test_every_signal_is_explained(fits):
+    from nip_twin.fit.solver import STOPPED_SHORT
+
     for f in fits:
         assert max(f["ratios"]) <= RESIDUAL_FACTOR, (f["seed"], f["ratios"])
         assert not f["result"].unexplained
+        assert f["result"].decrement < STOPPED_SHORT, f["seed"]      # measured: rig 1 ?, rig 3 0.053
 
 
 def test_the_truth_is_inside_each_rigs_joint_confidence_region(fits):
     """Per rig, the truth's Mahalanobis distance in the fit's coordinates, du' C⁻¹ du, is χ²
     with len(free) degrees of freedom where the covariance is right: it must lie below the
-    99.9 % quantile (measured: rig 3 9.31 on 8, p = 0.32). A covariance too small by a factor
-    of 3 puts rig 3 at 28 > 26.1 and fails. The issue's marginal count (>= 90 % of the
+    99.9 % quantile (measured: rig 3 11.47 on 8, p = 0.18). A covariance too small by a factor
+    of 3 puts rig 3 at 34 > 26.1 and fails. The issue's marginal count (>= 90 % of the
     determined (rig, parameter) pairs inside their 95 % intervals) is a statement over many
     rigs, asserted in the slow tier (test_coverage_over_ten_rigs): over 2 rigs its 16 pairs are
     strongly correlated (m1-k1 0.987, m2-k2 0.887 on rig 3) and even exact, independent 95 %
