@@ -66,7 +66,7 @@ _STATE_MAX_ITER = 12
 #: the states' convergence: a step predicted to lower the cost (½ χ²) by less than this
 #: ends the solve (one standard error of a parameter moves the cost by 0.5)
 _STATE_TOL = 1e-3
-_FINE_NFEV = 4
+_FINE_NFEV = 10
 _STAGE_TOL = 1e-5
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
 _TAIL_S = 0.5
