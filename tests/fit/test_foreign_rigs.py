@@ -5,7 +5,7 @@ point) beginning mid-vibration, read from rosbags through the plant selection; t
 starts from the packaged defaults with the default free list (eight parameters).
 
 Default tier: rigs 1 and 3 (one module-scoped fit each). Slow tier: the first ten rigs with
-a growing and a decaying point (seeds 1, 3, 4, 7, 8, 11, ...) for the
+a growing and a decaying point (seeds 1, 3, 4, 8, 11, 14, 17, 20, 21, 27) for the
 coverage of the "determined" intervals (≥ 90 % of (rig, parameter) pairs) and the x2 sign
 fit; the 100-rig table of docs/calibration.md: ``python -m tests.fit.coverage_table``.
 """
@@ -40,14 +40,14 @@ def test_every_signal_is_explained(fits):
     for f in fits:
         assert max(f["ratios"]) <= RESIDUAL_FACTOR, (f["seed"], f["ratios"])
         assert not f["result"].unexplained
-        assert f["result"].decrement < STOPPED_SHORT, f["seed"]      # measured: rig 1 ?, rig 3 0.053
+        assert f["result"].decrement < STOPPED_SHORT, f["seed"]      # measured: rig 1 2e-5, rig 3 4e-4
 
 
 def test_the_truth_is_inside_each_rigs_joint_confidence_region(fits):
     """Per rig, the truth's Mahalanobis distance in the fit's coordinates, du' C⁻¹ du, is χ²
     with len(free) degrees of freedom where the covariance is right: it must lie below the
-    99.9 % quantile (measured: rig 3 11.47 on 8, p = 0.18). A covariance too small by a factor
-    of 3 puts rig 3 at 34 > 26.1 and fails. The issue's marginal count (>= 90 % of the
+    99.9 % quantile (measured: rig 3 10.7 on 8, p = 0.22). A covariance too small by a factor
+    of 3 puts rig 3 at 32 > 26.1 and fails. The issue's marginal count (>= 90 % of the
     determined (rig, parameter) pairs inside their 95 % intervals) is a statement over many
     rigs, asserted in the slow tier (test_coverage_over_ten_rigs): over 2 rigs its 16 pairs are
     strongly correlated (m1-k1 0.987, m2-k2 0.887 on rig 3) and even exact, independent 95 %
@@ -79,9 +79,9 @@ def test_an_x2_recorded_with_the_wrong_sign_is_named(fits):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="docs/calibration.md section 5: determined intervals 61 of 64 hold the "
-                   "truth, but rig 20's fit leaves a residual of 1.502x the noise (a record saturated by "
-                   "contact loss)")
+@pytest.mark.xfail(strict=True, reason="docs/calibration.md section 5: of the 7 rigs whose fits converge and "
+                   "explain the data, 49 of 56 determined intervals hold the truth (87.5 %: the covariance is "
+                   "about 1.9x too small in variance there); rig 20 leaves 1.34x the noise, rig 27 183x")
 def test_coverage_over_ten_rigs(foreign_record):  # noqa: F811
     fits10 = [fit_rig(foreign_record, s) for s in rig_seeds(10)]
     t = coverage_table(fits10)
