@@ -27,7 +27,7 @@ coarse Jacobian (a chord method; the fine step changes the model by the coarse s
 truncation error only). A run whose simulated response has decayed below 2 % of the noise
 for good is simulated only up to there plus 0.5 s; after it the model is the rest value.
 The residual check afterwards (``EXPLAINED_RATIO``) says whether the minimum explains the
-data.
+data, the Gauss–Newton decrement (``STOPPED_SHORT``) whether the fit reached it.
 """
 
 from __future__ import annotations
