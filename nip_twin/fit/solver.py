@@ -8,10 +8,15 @@ m the twin's simulated signal (outputs.py) of a run that starts at a record's sa
 the state z with the record's own past before it (nip_twin/history.py), at the record's
 operating point; u the free parameters in fit coordinates (coordinates.py); σ each signal's
 measured noise floor (dataset.py). The states z are solved inside (variable projection:
-Gauss–Newton on their four columns per run, the parameter Jacobian with the state columns
+Gauss–Newton on their four columns per run, to convergence at each evaluation, so that the
+cost is a function of u and not of the path; the parameter Jacobian with the state columns
 projected out), so ``scipy.optimize.least_squares`` (Levenberg–Marquardt, or trust-region
 reflective with the parameters' ranges as bounds) works on u alone, with the Jacobian by
-forward differences.
+forward differences, step 1e-6 in u and in z/zscale. The state step matters (issue 21): a
+growing record's response is curved in its state (a step of 1e-2 of zscale changes a column
+by 6–10 %) and its state columns are ill conditioned (one growing mode dominates), so with
+a step of 1e-3 the state gradient along a well-fixed direction had the wrong sign, the
+states stopped short of their minimum and the fit 6 units above the minimum (foreign rig 3).
 
 Why it reaches the global minimum (docs/calibration.md section 2): the start is the best
 (least first-stage cost) of the equation-error start (equation_error.py), the base, and
@@ -22,7 +27,7 @@ coarse Jacobian (a chord method; the fine step changes the model by the coarse s
 truncation error only). A run whose simulated response has decayed below 2 % of the noise
 for good is simulated only up to there plus 0.5 s; after it the model is the rest value.
 The residual check afterwards (``EXPLAINED_RATIO``) says whether the minimum explains the
-data.
+data, the Gauss–Newton decrement (``STOPPED_SHORT``) whether the fit reached it.
 """
 
 from __future__ import annotations
@@ -39,23 +44,29 @@ from ..params import NipParameters, ParameterError
 from . import coordinates
 from .dataset import Dataset, FitError
 from .equation_error import EquationErrorStart, equation_error_start, start_vector
-from .identifiability import (_SCALE, Verdict, analyse, default_free, determined_combinations, project_out,
+from .identifiability import (_SCALE, _Z95, WEAK_HALF_WIDTH, Verdict, analyse, default_free, determined_combinations, project_out,
                              structural_problems)
 from .outputs import rest_value, segment_response
 from .result import FitResult, consistent
 from .start import modal_start
 
-__all__ = ["fit", "EXPLAINED_RATIO"]
+__all__ = ["fit", "EXPLAINED_RATIO", "STOPPED_SHORT"]
 
 #: A signal whose residual RMS exceeds this multiple of its measured noise floor is not
 #: explained by the fit (no verdict is then given). Explained fits measured 0.99–1.01
 #: (docs/calibration.md section 5); a foreign rig left at 1.10 had 1 of 8 intervals right.
 EXPLAINED_RATIO = 1.05
+#: A fit whose Gauss–Newton decrement (½ the squared length of its next step in standard
+#: errors, in the directions the records fix) exceeds this has not reached its minimum: no
+#: parameter is then called determined (docs/calibration.md section 3).
+STOPPED_SHORT = 0.5
 _FD_STEP = 1e-6
-_Z_STEP = 1e-3
-_STATE_ITER = 2
-_STATE_ITER_LAST = 6
-_FINE_NFEV = 4
+_Z_STEP = 1e-6
+_STATE_MAX_ITER = 12
+#: the states' convergence: a step predicted to lower the cost (½ χ²) by less than this
+#: ends the solve (one standard error of a parameter moves the cost by 0.5)
+_STATE_TOL = 1e-3
+_FINE_NFEV = 10
 _STAGE_TOL = 1e-5
 _DECAYED = 0.02           # model deviation below this fraction of σ counts as rest
 _TAIL_S = 0.5
@@ -92,7 +103,6 @@ class _Problem:
         self.fixed_state = fixed_state
         self.p = len(self.free)
         self.max_step = DEFAULT_DT_S
-        self.state_iter = _STATE_ITER
         self.segments = []
         self._cache = None
 
@@ -124,22 +134,29 @@ class _Problem:
         return cols
 
     def _solve_state(self, seg, p):
-        """The segment's state at p by Gauss–Newton on its four columns (a chord method: the
-        columns of the last solve are reused; the response is nearly linear in the state)."""
+        """The segment's state at p by Gauss–Newton on its four columns, to convergence: until
+        the step's predicted decrease of the cost is below ``_STATE_TOL`` (a chord method: the
+        columns of the last Jacobian are reused, and computed afresh at p where a step fails)."""
         r = self._res(seg, self._model(seg, p, seg.z))
-        if self.fixed_state[seg.r]:
+        if self.fixed_state[seg.r] or not np.all(np.isfinite(r)):
             return r
-        if seg.jz is None:
+        fresh = seg.jz is None
+        if fresh:
             seg.jz = self._state_columns(seg, p, r)
-        for _ in range(self.state_iter):
+        for _ in range(_STATE_MAX_ITER):
             step, *_ = linalg.lstsq(seg.jz, -r)
+            lin = seg.jz @ step
+            if 0.5 * float(lin @ lin) <= _STATE_TOL:
+                break
             z_new = seg.z + step
             r_new = self._res(seg, self._model(seg, p, z_new))
             if not r_new @ r_new < r @ r:
-                break
+                cols = None if fresh else self._state_columns(seg, p, r)
+                if cols is None or not np.all(np.isfinite(cols)):   # overflowing parameters: no refresh
+                    break
+                seg.jz, fresh = cols, True
+                continue
             seg.z, r = z_new, r_new
-            if np.all(np.abs(step) <= 1e-6 * seg.zscale):
-                break
         return r
 
     # -------------------------------------------------------------- u only
@@ -155,6 +172,9 @@ class _Problem:
             seg.res = self._solve_state(seg, ps[seg.r])
             parts.append(seg.res)
         res = np.concatenate(parts)
+        if not np.all(np.isfinite(res)):          # the model overflows at u: a step too far
+            self._cache = None
+            return np.full(self.size, _PENALTY)
         self._cache = (u.copy(), res)
         return res
 
@@ -201,11 +221,7 @@ class _Problem:
         self.max_step = max_step_s
         self._cache = None
         if layout == "refine":
-            # the last stage's states must converge at each evaluation: the fine step moves
-            # them, and half-converged states bias u (c_e first)
-            self.state_iter = _STATE_ITER_LAST
             return
-        self.state_iter = _STATE_ITER
         old = {seg.r: seg for seg in self.segments if seg.a == self.starts[seg.r]}
         segs = []
         for r, d in enumerate(self.ds):
@@ -462,6 +478,26 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
         if pr.reason is not None and d.initial is None:
             result.warnings.append(f"{d.name or 'a record'}: its own past cannot be the model's history ({pr.reason}): "
                                    "the fit assumes it starts from a state held over the past revolution")
+    # The Gauss–Newton decrement ½ Σ (u_iᵀ r)² over the Jacobian's singular directions that
+    # the records fix (95 % half-width 1.96/s_i at most WEAK_HALF_WIDTH, the directions a
+    # verdict rests on; along a loosely fixed one a long curved valley makes the linear step
+    # meaningless): half the squared length of the step still to go there, in standard
+    # errors. At a minimum it is ~0; above STOPPED_SHORT the fit did not converge (foreign
+    # rig 21: the chord steps on the fine step stalled 441 above the coarse minimum, every
+    # interval 8-50 standard errors off, residuals 1.03x the noise).
+    fixed = (sv > 0) & (_Z95 / np.where(sv > 0, sv, 1.0) <= WEAK_HALF_WIDTH)
+    along = (vecs.T @ (jac.T @ res))[fixed] / sv[fixed]
+    decrement = 0.5 * float(along @ along)
+    result.decrement = decrement
+    if decrement > STOPPED_SHORT:
+        # "determined" says the data fix a parameter at the found minimum: not without one.
+        # The weak and undetermined verdicts rest on the Jacobian's structure and stay.
+        result.warnings.append(
+            f"the fit did not converge (its Gauss–Newton step would still lower the cost by {decrement:.3g}, "
+            f"a step of {math.sqrt(2 * decrement):.3g} standard errors), so no parameter is called determined")
+        verdicts = {n: Verdict("no verdict", v.half_width, "the fit did not converge") if v.status == "determined"
+                    else v for n, v in verdicts.items()}
+        result.verdicts = verdicts
     if unexplained:
         result.warnings.append(
             "the fit does not explain the data, so no parameter verdict is given: " + "; ".join(
