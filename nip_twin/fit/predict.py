@@ -20,7 +20,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..analysis.stability import rightmost, speed_crossings, stability_chart, thickness_crossings
+from ..analysis.stability import (rightmost, speed_crossings, speed_window_mps, stability_chart,
+                                  thickness_crossings, thickness_search_range_m)
 from ..params import NipParameters
 
 __all__ = ["UncertainPrediction", "predict_with_uncertainty", "unstable_probability", "unstable_fraction"]
@@ -128,8 +129,8 @@ def predict_with_uncertainty(result, speed_range_mps=None, thickness_range_m=Non
         raise ValueError(f"level = {level!r} must be in (0, 1)")
     p = result.params if at is None else at.replace(**result.values)
     s = p.thickness_m
-    s_lo, s_hi = thickness_range_m or (0.5 * s, 1.5 * s)
-    v_lo, v_hi = speed_range_mps or (max(0.85 * p.speed_mps, 10.0 / 60), 1.15 * p.speed_mps)
+    s_lo, s_hi = thickness_range_m or thickness_search_range_m(s)
+    v_lo, v_hi = speed_range_mps or speed_window_mps(p.speed_mps)
     nom = _evaluate(p, s_lo, s_hi, v_lo, v_hi, n_grid)
     draws = [_evaluate(q, s_lo, s_hi, v_lo, v_hi, n_grid) for q in result.sample_params(n_samples, seed, at=p)]
 
