@@ -1,7 +1,7 @@
 """Soak (issue 8, case 6): simulator + monitor + recorder together as real processes, with a
 light probe in the test process, under the same bounds at two lengths:
 
-* ``[short]``, 45 s (slow tier for now, see its parameter): start-up, warm-up, drift, overruns, a complete bag,
+* ``[short]``, 45 s (default tier): start-up, warm-up, drift, overruns, a complete bag,
   a healthy monitor; its memory bound only catches leaks of ~200 B a sample or more.
 * ``[long]``, ``NIP_TWIN_SOAK_S`` seconds (default 600, about 11 min; marked ``slow``: the
   slow tier ``./dev test --slow`` runs it): the memory bound catches ~20 B a sample.
@@ -144,10 +144,10 @@ def _stop(proc, probe, timeout: float) -> int:
 
 
 @pytest.mark.parametrize("soak_s", [
-    # slow tier for now: in the final clean-clone run of this session its status gap was
-    # 1.058 s against the 1.0 s bound (it passed in the run before); likely cause, now fixed: the
-    # live innovation's first restart compiled the integrator in the sample path (LiveInnovation.warm_up)
-    pytest.param(SHORT_SOAK_S, id="short", marks=pytest.mark.slow),
+    # default tier: a clean-clone run once saw a 1.058 s status gap (bound 1.0 s): the live
+    # innovation's first restart compiled the integrator in the sample path, now done at set-up
+    # (LiveInnovation.warm_up); since then the largest gap is 0.116 s (3 runs of 3 at load < 1)
+    pytest.param(SHORT_SOAK_S, id="short"),
     pytest.param(SOAK_S, id="long", marks=pytest.mark.slow),
 ])
 def test_soak_simulator_monitor_recorder(launch, probe, tmp_path, soak_s):
