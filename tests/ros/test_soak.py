@@ -1,7 +1,7 @@
 """Soak (issue 8, case 6): simulator + monitor + recorder together as real processes, with a
 light probe in the test process, under the same bounds at two lengths:
 
-* ``[short]``, 45 s (default tier): start-up, warm-up, drift, overruns, a complete bag,
+* ``[short]``, 45 s (slow tier: the CI budget, see its parameter): start-up, warm-up, drift, overruns, a complete bag,
   a healthy monitor; its memory bound only catches leaks of ~200 B a sample or more.
 * ``[long]``, ``NIP_TWIN_SOAK_S`` seconds (default 600, about 11 min; marked ``slow``: the
   slow tier ``./dev test --slow`` runs it): the memory bound catches ~20 B a sample.
@@ -144,10 +144,11 @@ def _stop(proc, probe, timeout: float) -> int:
 
 
 @pytest.mark.parametrize("soak_s", [
-    # default tier: a clean-clone run once saw a 1.058 s status gap (bound 1.0 s): the live
-    # innovation's first restart compiled the integrator in the sample path, now done at set-up
-    # (LiveInnovation.warm_up); since then the largest gap is 0.116 s (3 runs of 3 at load < 1)
-    pytest.param(SHORT_SOAK_S, id="short"),
+    # slow tier for the CI budget (its 64 s took a clean-clone CI run to 1202 s, over the 20 min).
+    # Its one failure in CI, a 1.058 s status gap (bound 1.0 s), came from the live innovation's
+    # first-restart compile in the sample path, now done at set-up (LiveInnovation.warm_up): since
+    # then the largest gap is 0.116 s, 4 runs of 4 at load < 1
+    pytest.param(SHORT_SOAK_S, id="short", marks=pytest.mark.slow),
     pytest.param(SOAK_S, id="long", marks=pytest.mark.slow),
 ])
 def test_soak_simulator_monitor_recorder(launch, probe, tmp_path, soak_s):
