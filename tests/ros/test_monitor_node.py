@@ -484,8 +484,14 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
                    for m in chk.statuses[i_burst:]), reported
         assert not any("from the stamps, configured" in m.message for m in chk.statuses[i_burst:])
     assert mon.alive(), mon.output()
-    st = chk.wait_for(lambda s: s.amplitude_valid and s.measured_amplitude == pytest.approx(2e-5, rel=0.05),
-                      10.0, "the amplitude after the burst")
+    # then the stream goes on, paced (nothing lost): the amplitude is the burst's once the
+    # estimator has warmed up again. Not asserted on the burst's own last status: where a long
+    # gap restarted the estimator late in the burst (the loss pattern depends on the machine's
+    # load), too few samples follow it for a valid amplitude, which is the right answer there.
+    send(pub, 108.0, 3000, 2e-5)          # 400 periods after 103.0: the same phase
+    st = chk.wait_for(lambda s: s.last_sample_time > 110.99 and s.amplitude_valid
+                      and s.measured_amplitude == pytest.approx(2e-5, rel=0.05), 20.0,
+                      "the amplitude on the stream after the burst")
 
     # the publisher restarts (new participant) with earlier stamps, as a restarted plant logger
     probe.node.destroy_publisher(pub)
