@@ -104,8 +104,7 @@ class LiveInnovation:
         t, y = float(t), float(y)
         if not (math.isfinite(t) and math.isfinite(y)):
             return
-        if math.isfinite(self._last) and not (0.0 < t - self._last <= 1.5 * (1.0 / self.fs)):   # as add_block's
-            self._reset()
+        self._restart_after_gap(t)
         if self._n == self._y.size:
             self._append(np.array([y]))
         else:
@@ -125,8 +124,7 @@ class LiveInnovation:
         if t.size == 0:
             return
         h = 1.0 / self.fs
-        if math.isfinite(self._last) and not (0.0 < t[0] - self._last <= 1.5 * h):
-            self._reset()
+        self._restart_after_gap(float(t[0]))
         steps = np.diff(t)
         bad = (steps <= 0.0) | (steps > 1.5 * h)
         if bad.any():
@@ -140,6 +138,12 @@ class LiveInnovation:
         self._count += y.size
         self._last = float(t[-1])
         self._advance()
+
+    def _restart_after_gap(self, t: float) -> None:
+        """A new run where ``t`` does not follow the last stamp by one sample period (1.5 of
+        it at most): the history is broken there (both sample paths)."""
+        if math.isfinite(self._last) and not (0.0 < t - self._last <= 1.5 / self.fs):
+            self._reset()
 
     def _advance(self) -> None:
         """After new samples: the revolutions now complete, the buffer trimmed now and then."""
