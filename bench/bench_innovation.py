@@ -11,7 +11,11 @@ them. Timed: ``LiveInnovation.add_block`` over the whole stream (a restart and o
 of the twin per revolution, after one compile/warm-up pass), and
 ``OnlineVibrationEstimator.update_block`` over the same blocks; both single-threaded, CPU
 time of this process, best of repeats. The row's value is the innovation's CPU share of one
-core at 2.5 kHz; the ratio is its CPU time over the estimator's.
+core at 2.5 kHz; the ratio is its CPU time over the estimator's. A second row: the same
+record's two bearing accelerations (the noise-free a1, a2 of truth.npz with 0.002 g of noise
+each) fed pair by pair (``LiveInnovation.add_pair``, as the monitor node's stamp pairer gives
+them: the history integrated in the band every revolution), against the estimator fed a1 − a2
+sample by sample.
 """
 
 from __future__ import annotations
@@ -40,7 +44,8 @@ def _stream(folder):
     c = np.load(os.path.join(folder, "rig", "truth.npz"))
     rng = np.random.default_rng(2)
     y = c["x1"] - c["x2"] + rng.normal(0.0, 2 ** 0.5 * 5e-8, c["t"].size)
-    return c["t"], y
+    a = [c[k] + rng.normal(0.0, 0.002 * 9.80665, c["t"].size) for k in ("a1", "a2")]
+    return c["t"], y, a
 
 
 def main(argv=None):
@@ -50,7 +55,7 @@ def main(argv=None):
     from nip_twin.synthetic_plant import far_parameters
 
     with tempfile.TemporaryDirectory() as folder:
-        t, y = _stream(folder)
+        t, y, (a1, a2) = _stream(folder)
     params = far_parameters(speed_mpm=480.0)
     blocks = [(t[i:i + BLOCK], y[i:i + BLOCK]) for i in range(0, t.size, BLOCK)]
     dur = float(t[-1] - t[0])
@@ -68,10 +73,27 @@ def main(argv=None):
             est.update_block(a, b)
         return est
 
+    tl, a1l, a2l, dl = t.tolist(), a1.tolist(), a2.tolist(), (a1 - a2).tolist()
+
+    def accel_innovation():
+        live = LiveInnovation(FS, accelerations=True)
+        live.set_parameters(params)
+        for ti_, u, v in zip(tl, a1l, a2l):
+            live.add_pair(ti_, u, v)
+        return live
+
+    def accel_estimator():
+        est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=FS))
+        for ti_, d in zip(tl, dl):
+            est.update(ti_, d)
+        return est
+
     innovation()                        # compile the integrator, warm the caches
     repeat = 1 if args.quick else 3
     ti = best_of(innovation, repeat)
     te = best_of(estimator, repeat)
+    ta = best_of(accel_innovation, repeat)
+    tae = best_of(accel_estimator, repeat)
     live = ti.out
     rows = [row(BENCH, "live innovation CPU at 2.5 kHz, x1 − x2 in 10 ms blocks (one twin revolution per "
                 "revolution)", 100 * ti.cpu / dur, "% of a core",
@@ -79,7 +101,13 @@ def main(argv=None):
                 cpu_ratio=ti.cpu / te.cpu,
                 note=f"{live.revolutions} revolutions over {dur:.1f} s; innovation {live.innovation_ratio:.3g} × "
                      f"the noise floor (the twin at the record's parameters); wall {ti.wall:.3f} s, CPU {ti.cpu:.3f} s; "
-                     f"estimator CPU {te.cpu:.3f} s")]
+                     f"estimator CPU {te.cpu:.3f} s"),
+            row(BENCH, "live innovation CPU at 2.5 kHz, two accelerometers pair by pair (the history "
+                "integrated in the band every revolution)", 100 * ta.cpu / dur, "% of a core",
+                baseline="the online estimator on a1 − a2 sample by sample", baseline_value=100 * tae.cpu / dur,
+                cpu_ratio=ta.cpu / tae.cpu,
+                note=f"{ta.out.revolutions} revolutions; innovation {ta.out.innovation_ratio:.3g} × the floor; "
+                     f"CPU {ta.cpu:.3f} s; estimator CPU {tae.cpu:.3f} s")]
     finish(args, rows)
 
 

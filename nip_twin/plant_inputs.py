@@ -32,7 +32,8 @@ CONVERSION_TEXT = {1: "displacement amplitude from velocity: A = A_v / |λ|, λ 
 
 class StampPairer:
     """Pairs two streams of ``(t_ns, value)`` by stamp; ``add(side, t_ns, v)`` (side 0: x1,
-    1: x2) returns the list of ``(t_ns, v1 − v2)`` completed by it. Each side's stream is in
+    1: x2) returns the list of ``(t_ns, v1, v2)`` completed by it (the monitored x1 − x2 is
+    v1 − v2; the live innovation from accelerometers needs both). Each side's stream is in
     order (out-of-order samples are passed through to the estimator's accounting unpaired);
     at most ``depth`` samples wait per side."""
 
@@ -53,7 +54,7 @@ class StampPairer:
             t_o, v_o = other.popleft()
             self.paired += 1
             t = t_ns if side == 0 else t_o
-            out.append((t, v - v_o) if side == 0 else (t, v_o - v))
+            out.append((t, v, v_o) if side == 0 else (t, v_o, v))
             return out
         mine = self.pending[side]
         mine.append((t_ns, v))

@@ -212,7 +212,8 @@ class PlantInput:
     """Feeds ``core`` (a VibrationMonitor) from the plant topics of ``cfg`` on ``node``
     (module docstring). ``problems()``: the current one-line problems, each naming topic and
     field; ``penetration()``: δ0 of the current operating point (x1 − x2 contact rule);
-    ``also``: fed every message as it arrives (the live innovation); ``block_samples``: the
+    ``also``: fed every message as it arrives (the live innovation; from two topics each pair by
+    its ``add_pair(t, v1, v2)``); ``block_samples``: the
     feed's block (:class:`nip_twin.nodes._feed.CoalescedFeed`; None: its default, 0: every
     message at once)."""
 
@@ -224,12 +225,15 @@ class PlantInput:
         from nip_twin.plant_inputs import StampPairer
 
         self.node, self.core, self.cfg = node, core, cfg
-        self.feed = CoalescedFeed(core, BLOCK_SAMPLES if block_samples is None else block_samples, also=also)
+        x2_sep = bool(cfg.x2_topic)
+        # two topics: the pairs go to ``also`` apart (add_pair: accelerometers need a1 and a2)
+        self.also = also if x2_sep else None
+        self.feed = CoalescedFeed(core, BLOCK_SAMPLES if block_samples is None else block_samples,
+                                  also=None if x2_sep else also)
         self._penetration = penetration if cfg.derivative == 0 else (lambda: None)
         self._log = node.get_logger()
         self.graph_problems: dict = {}
         self.time_text = {"header": "header.stamp", "receive": "receive time"}.get(cfg.time, "auto: pending")
-        x2_sep = bool(cfg.x2_topic)
         spec = SignalSpec("x1" if x2_sep else cfg.signal, cfg.field, cfg.minus or None, cfg.unit, cfg.sign,
                           cfg.time, None if (x2_sep or cfg.period_field) else (cfg.lost_field or None),
                           topic=cfg.topic)
@@ -377,9 +381,12 @@ class PlantInput:
         t_ns, v, _ = st.selector.sample_ns(msg, rx)
         st.checks.add(t_ns * 1e-9, v)
         d0 = self._penetration()
-        for t, y in self.pairer.add(side, t_ns, v):
+        for t, v1, v2 in self.pairer.add(side, t_ns, v):
             sec, nsec = divmod(t, 1_000_000_000)      # as header.stamp sec + nanosec·1e-9 (one float)
-            self.feed.add_sample(sec + nsec * 1e-9, y, contact_lost("x1_minus_x2", y, d0))
+            ts, y = sec + nsec * 1e-9, v1 - v2
+            self.feed.add_sample(ts, y, contact_lost("x1_minus_x2", y, d0))
+            if self.also is not None:
+                self.also.add_pair(ts, v1, v2)
 
     # ---------------------------------------------------------------- report
     def flush(self) -> None:

@@ -85,7 +85,7 @@ from nip_twin.params import SPECS, NipParameters, ParameterError
 from nip_twin.plant_inputs import CONVERSION_TEXT, DerivativeEstimator
 from nip_twin import web_marks
 from nip_twin.replay.live import attach as attach_innovation, diagnostic_text as innovation_text
-from nip_twin.replay.live import status_fields as innovation_status
+from nip_twin.replay.live import status_fields as innovation_status, unavailable as innovation_unavailable
 from nip_twin_msgs.msg import NipState, NipStateBatch, OperatingPoint, VibrationStatus
 
 __all__ = ["MonitorNode", "main", "NODE_PARAMETERS", "THRESHOLD_PARAMETERS"]
@@ -145,8 +145,9 @@ class MonitorNode(CheckedNode):
         if n:   # a velocity or accelerometer signal: the status reports the displacement amplitude
             self.core.estimator = DerivativeEstimator(est_cfg, n)
         # the innovation gets every message as it arrives, the core's estimator blocks (PlantInput's feed)
-        self.innovation = attach_innovation(self.core, "" if n else self._signal, est_cfg.sample_rate_Hz,
-                                            samples=False)
+        self._innovation_why = innovation_unavailable(self._signal, n, bool(self._plant_cfg.x2_topic))
+        self.innovation = None if self._innovation_why else attach_innovation(
+            self.core, self._signal, est_cfg.sample_rate_Hz, samples=False, accelerations=n == 2)
         self.done = False
         self.failed = False
         self.bad_operating_points = 0
@@ -460,7 +461,7 @@ class MonitorNode(CheckedNode):
                ("time_source", self.plant.time_text),
                ("input_problems", " | ".join(self._problems_said) or "none"),
                ("amplitude_conversion", self._conversion or "none (the signal is the displacement or force)"),
-               ("innovation", innovation_text(self.innovation))]
+               ("innovation", innovation_text(self.innovation, self._innovation_why))]
         kv += self._web_marks(e).key_values()
         d.values = [KeyValue(key=k, value=v) for k, v in kv]
         arr = DiagnosticArray()

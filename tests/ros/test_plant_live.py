@@ -20,14 +20,16 @@ What is compared, and the tolerances:
   stamps and SI arithmetic; ``OnlineVibrationEstimator.update_block``, trace): each status whose
   accepted-sample count equals the samples up to its last stamp agrees within 1e-9 relative
   in amplitude, frequency and growth rate (the block and sample paths agree to ~1e-12);
-* the synchronised twin (nip_twin/replay/live.py) in the x1 − x2 monitor's status: at the
+* the synchronised twin (nip_twin/replay/live.py) in the x1 − x2 and the accelerometer
+  monitors' statuses (the latter from a1 and a2 apart, in displacement terms): at the
   record's parameters an innovation within 1.5× the sensor noise of x1 − x2 and no model
-  mismatch; a fourth monitor on the same samples with the default parameters reports the
-  mismatch (innovation ratio > 10; status and /diagnostics). One point (growing) in the
-  default tier; the decaying point (a 50 µm kick: the rolls' 48 Hz mode and the delay modes
+  mismatch; the force monitor says it is not computed; a fourth monitor on the same samples with the default parameters reports the
+  mismatch (innovation ratio > 10; status and /diagnostics). The growing point with every
+  selection; the decaying point (a 50 µm kick: the rolls' 48 Hz mode and the delay modes
   in the first revolutions, which the restart state now fits, nip_twin/replay/sync.py:
-  innovation 1.00× the floor, was 1.24e-7 m = 1.75× the 7.07e-8 m noise) in the slow tier,
-  for its cost (118 s on the shared machine: its own four monitors and replay);
+  innovation 1.00× the floor, was 1.24e-7 m = 1.75× the 7.07e-8 m noise) with the
+  displacement probes alone, for its cost (one monitor at replay rate 0.5; it was 118 s with
+  three monitors at 0.25);
 * each bad selection of issue 13 item 4 gives its message naming topic and field, in the
   status (level ≥ WARN) and on /diagnostics: a field that does not exist (with the numeric
   fields listed), a zero signal, displacement µm read as m, a force in kN read as N, a
@@ -187,13 +189,19 @@ def offline_trace(t, v, selection):
 
 
 # ---------------------------------------------------------------------------- the live path
-@pytest.mark.parametrize("point", [pytest.param("growing"), pytest.param("decaying", marks=pytest.mark.slow)])
+#: point -> (selections monitored, replay rate): the growing point takes every selection and
+#: the default twin's monitor; the decaying one (the kick's transients: what the restart state
+#: must fit) the displacement probes alone, so one monitor plays it at twice the rate
+LIVE_POINTS = {"growing": (tuple(SELECTIONS), 0.25), "decaying": (("displacement",), 0.5)}
+
+
+@pytest.mark.parametrize("point", list(LIVE_POINTS))
 def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, launch, probe):
     recordings, params_file = plant
     bag, truth = recordings[point]
     op = truth["operating_points"][0]
-    mons = {sel: start_monitor(launch, probe, params_file, sel[:4], args)
-            for sel, (args, _, _) in SELECTIONS.items()}
+    chosen, rate = LIVE_POINTS[point]
+    mons = {sel: start_monitor(launch, probe, params_file, sel[:4], SELECTIONS[sel][0]) for sel in chosen}
     if point == "growing":     # the same x1 − x2 into a monitor of the default twin: a model mismatch
         mons["mismatch"] = start_monitor(launch, probe, recordings["default_params"], "mism",
                                          SELECTIONS["displacement"][0])
@@ -205,9 +213,9 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         probe.spin_until(lambda: col.statuses and col.statuses[-1].prediction_state == "ready", 240.0,
                          f"{sel}: the prediction at the recorded speed")
     assert prime.proc.wait(60) == 0, prime.output()
-    topics = sorted({t for args, _, _ in SELECTIONS.values() for t in _topics_of(args)} | {P + "/speed"})
+    topics = sorted({t for sel in chosen for t in _topics_of(SELECTIONS[sel][0])} | {P + "/speed"})
     mismatch = mons.pop("mismatch", None)
-    rep = play(launch, bag, topics, name=f"replay_{point}")
+    rep = play(launch, bag, topics, name=f"replay_{point}", rate=rate)
     t_end = truth["epoch_s"] + truth["duration_s"]
 
     def done():
@@ -262,11 +270,14 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         assert ("acceleration" in values["amplitude_conversion"]) == (sel == "accelerometers"), values
         if sel == "accelerometers":
             assert "displacement amplitude from acceleration" in last.message, last.message
-        if sel == "displacement":   # the synchronised twin at the record's parameters follows the plant
+        if sel != "force":   # the synchronised twin at the record's parameters follows the plant
+            # (accelerometers: from a1 and a2 apart, in displacement terms; in-process on these
+            # records 1.00× and 1.01× the floor, the default twin 126× and 37×)
             assert last.innovation_rms <= 1.5 * noise and not last.model_mismatch, (last.innovation_rms, noise)
             assert "the twin follows the plant" in values["innovation"], values["innovation"]
-            report.append(f"innovation {last.innovation_ratio:.3g} × the floor")
-        else:                       # the twin's state needs the displacements (x1 − x2)
+            assert ("from the bearing accelerations" in values["innovation"]) == (sel == "accelerometers")
+            report.append(f"{sel} innovation {last.innovation_ratio:.3g} × the floor")
+        else:                       # the twin's state needs the displacements (or both accelerations)
             assert math.isnan(last.innovation_rms) and not last.model_mismatch
             assert values["innovation"].startswith("not computed"), values["innovation"]
         # plumbing, not accuracy: the operating point came from the speed topic (m/min) and the
