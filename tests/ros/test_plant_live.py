@@ -30,6 +30,9 @@ What is compared, and the tolerances:
   innovation 1.00× the floor, was 1.24e-7 m = 1.75× the 7.07e-8 m noise) with the
   displacement probes alone, for its cost (one monitor at replay rate 0.5; it was 118 s with
   three monitors at 0.25);
+* a foreign record (jitcdde, not the project's integrator; settled in a cycle from its first
+  sample, a mill's names and axes) into one monitor: amplitude within 2 % of the true
+  envelope at the end, LIMIT_CYCLE, the rig's twin at the noise floor (measured 1.01×);
 * each bad selection of issue 13 item 4 gives its message naming topic and field, in the
   status (level ≥ WARN) and on /diagnostics: a field that does not exist (with the numeric
   fields listed), a zero signal, displacement µm read as m, a force in kN read as N, a
@@ -57,6 +60,7 @@ from nip_twin_msgs.msg import VibrationStatus  # noqa: E402
 
 from ros_helpers import unique_namespace  # noqa: E402
 from test_monitor_node import true_envelope  # noqa: E402
+from tests.foreign.fixtures import foreign_jitcdde_module, foreign_record  # noqa: E402,F401
 
 FS = 2500.0
 NOISE = dict(noise_um=0.05, noise_kN=0.01, noise_g=0.002)
@@ -316,6 +320,49 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         assert "MODEL MISMATCH" in mcol.diag_values()["innovation"]
         report.append(f"default twin: innovation {last.innovation_ratio:.3g} × the floor (mismatch)")
     print(f"\n{point} ({op['speed_mpm']:g} m/min, Re λ {op['growth_rate_per_s']:+.3f} 1/s): " + "; ".join(report))
+
+
+# ---------------------------------------------------------------------------- a foreign record
+def test_a_foreign_record_mid_vibration_live(foreign_record, tmp_path, launch, probe):  # noqa: F811
+    """A record not from the project's integrator (jitcdde, tests/foreign: rig 1 far from the
+    defaults, settled in a 123 µm RMS cycle from the logger's first sample, 0.2 µm and 50 N
+    noise, a mill's topic names and axes) played by the replay node into one monitor configured
+    by parameters: amplitude within 2 % of the true first-harmonic envelope at the record's end
+    (the issue's bound), regime LIMIT_CYCLE (a settled vibration whatever the twin predicts),
+    and the synchronised twin at the rig's parameters at the noise floor (≤ 1.5× the sensor
+    noise of x1 − x2, as offline: 1.00× there)."""
+    from tests.foreign.rigs import mill_layout
+
+    rec = foreign_record(kind="settled", seed=1)
+    ch = {c.topic.rsplit("/", 1)[-1]: c.topic for c in mill_layout(rec.seed)}
+    params_file = tmp_path / "rig.yaml"
+    params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": rec.params.to_mapping()}}))
+    ns = unique_namespace("frgn")
+    col = Statuses(probe, ns)
+    mon = launch("monitor", "--params-file", str(params_file), "-r", f"__ns:={ns}", "-p", f"nip_name:={ns.strip('/')}",
+                 "-p", "input:=generic", "-p", f"sample_rate_Hz:={FS}", "-p", "operating_point_source:=parameters",
+                 "-p", f"speed_topic:={ch['line_speed']}", "-p", "queue_depth:=20000", "-p", "status_rate_Hz:=20.0",
+                 "-p", f"input_topic:={ch['probes']}", "-p", "signal_field:=vector.y", "-p", "x2_field:=vector.z",
+                 "-p", "signal_unit:=um", name="mon_foreign")
+    prime = play(launch, rec.path, [ch["line_speed"]], name="prime_foreign", rate=100.0)
+    probe.spin_until(lambda: col.statuses and col.statuses[-1].prediction_state == "ready", 240.0,
+                     "the prediction at the recorded speed")
+    assert prime.proc.wait(60) == 0, prime.output()
+    rep = play(launch, rec.path, [ch["probes"], ch["line_speed"]], name="replay_foreign", rate=0.5)
+    t_end = rec.truth["epoch_s"] + rec.truth["duration_s"]
+    probe.spin_until(lambda: col.statuses and col.statuses[-1].last_sample_time >= t_end - 1e-6, 240.0,
+                     "the whole record played")
+    assert rep.proc.wait(60) == 0, rep.output()
+    assert mon.alive(), mon.output()
+    last = col.statuses[-1]
+    true_end = rec.truth["envelope_end"]["y"]["first_harmonic"]
+    assert last.amplitude_valid and last.measured_amplitude == pytest.approx(true_end, rel=0.02), (
+        last.measured_amplitude, true_end)
+    assert last.regime == VibrationStatus.REGIME_LIMIT_CYCLE, (last.regime, last.message)
+    noise = math.sqrt(2.0) * rec.noise["displacement_m"]
+    assert last.innovation_rms <= 1.5 * noise and not last.model_mismatch, (last.innovation_rms, noise)
+    print(f"\nforeign settled record live: amplitude {last.measured_amplitude:.4g} m vs true {true_end:.4g} m, "
+          f"regime {col.diag_values().get('regime')}, innovation {last.innovation_ratio:.3g} × the floor")
 
 
 # ---------------------------------------------------------------------------- bad selections
