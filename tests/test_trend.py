@@ -111,16 +111,19 @@ def test_per_recording_rows(series, report):
         assert r["critical_thickness_m"] * 1e3 == pytest.approx(s_c, abs=1e-6)
         assert r["margin_m"] * 1e3 == pytest.approx(s - s_c, abs=1e-6) and r["stable"]
         # measured: the batch fit of the decay is the nip mode's characteristic root (the root
-        # nearest the measured frequency; the rightmost one can be a roll mode at 45 Hz) to 3 of
-        # the fit's own standard errors
+        # nearest the measured frequency; the rightmost one can be a roll mode at 45 Hz), each
+        # inside the fit's own 95 % interval (±1.96 se). Measured: frequency +1.3 to +1.8 se,
+        # growth −0.4 to −0.1 se (the same sign throughout: the kick's delay modes beyond the
+        # fit's six; with max_modes 10 the detection test stops at 8 and both read 0.2–0.4 se).
+        # One record (1.0016 mm) read −14.6 se in frequency before the batch fit took a
+        # strongly damped transient beside the nip mode as a mode of its own (batch._duplicate)
         roots = rightmost(NipParameters.default().with_values(thickness_mm=float(s)), 8)
         lam = min(roots, key=lambda z: abs(abs(z.imag) / (2 * math.pi) - r["frequency_Hz"]))
         assert r["growth_rate_per_s"] < 0
-        assert r["growth_rate_per_s"] == pytest.approx(lam.real, abs=3 * r["growth_rate_se_per_s"])
-        # the mode is the nip's (82.9 Hz): closer to it than half the gap to any other root's frequency
-        # (its frequency agrees to 1-2 standard errors on most records but not all: on one 1 s
-        # record the fit reads 0.036 Hz low at a stated 0.0025 Hz, a matter for the estimator)
+        assert r["growth_rate_per_s"] == pytest.approx(lam.real, abs=1.96 * r["growth_rate_se_per_s"])
         f_nip = abs(lam.imag) / (2 * math.pi)
+        assert r["frequency_Hz"] == pytest.approx(f_nip, abs=1.96 * r["frequency_se_Hz"]), (s, r["frequency_Hz"], f_nip)
+        # the mode is the nip's (82.9 Hz): closer to it than half the gap to any other root's frequency
         gap = min(abs(abs(z.imag) / (2 * math.pi) - f_nip) for z in roots if z is not lam)
         assert abs(r["frequency_Hz"] - f_nip) < 0.5 * gap and 82.0 < f_nip < 84.0
         assert r["mark_spacing_m"] == pytest.approx(490.0 / 60.0 / r["frequency_Hz"], rel=1e-12)

@@ -22,6 +22,14 @@ Steps:
    p_fa = ``false_alarm``, default 1e-3): the largest drop pure noise gives when the best of
    ~4N (frequency, damping) cells is fitted — a χ²₂ tail, p_fa ≈ 4N e^{−γ/2}. Pure noise
    therefore yields no mode ("no mode above the noise"), with probability ≈ 1 − p_fa.
+   The search also stops at ``max_modes``, or where a new mode's refinement leaves the band or
+   lands on a mode already in the model (closer than a tenth of the resolution 2π/T in the
+   complex plane, σ + iω: two modes at one frequency but decaying at rates further apart
+   are two, e.g. a kick's strongly damped transient beside the nip mode). Stopped by the
+   cap, modes above the noise stay in the residual and bias the ones fitted beyond their
+   white-noise standard errors: on the 1 s kicked records of tests/test_trend.py, +1.3 to
+   +1.8 se in frequency at the default 6 modes, 0.2–0.4 se at 10 (where the test stops at
+   8), for about 3× the CPU.
 4. **Uncertainty.** s² from the residuals (in-band periodogram level where decimated), the
    Gauss–Newton covariance s² (JᵀJ)⁻¹ with J the analytic Jacobian in (A, σ, f, φ, c)
    (:func:`nip_twin.estimators.crb.jacobian`): standard errors of every mode parameter. At the true
@@ -336,7 +344,7 @@ def estimate_modes(t_s, x, *, sample_rate_Hz: float | None = None, freq_min_Hz: 
         th_new, coef_new, res_new = _varpro(u, xd, np.concatenate([theta, cand]), trend)
         om = th_new[1::2]
         if np.any(om / (2 * np.pi) <= f_lo) or np.any(om / (2 * np.pi) >= 0.5 * fs_fit) \
-                or _duplicate(om, u):
+                or _duplicate(th_new, u):
             break
         rss_new = float(res_new @ res_new)
         s2 = _noise_var(res_new, n_lin + 2 * len(om), fs_fit, f_pass, q > 1)
@@ -356,13 +364,17 @@ def _linear_only(u, x, trend):
     return coef, x - phi @ coef
 
 
-def _duplicate(om, u):
-    """Two modes closer in frequency than a tenth of the window's resolution 1/T."""
-    if len(om) < 2:
+def _duplicate(theta, u):
+    """Two modes closer in the complex plane, |λ_i − λ_j| with λ = σ + iω, than a tenth of
+    the window's resolution 2π/T: the same mode twice. Two modes as close in frequency but
+    decaying at rates further apart are two (a kick's strongly damped transient beside the
+    dominant mode: merging them biased the dominant one by 14 of its standard errors)."""
+    lam = theta[0::2] + 1j * theta[1::2]
+    if lam.size < 2:
         return False
     span = u[-1] - u[0]
-    d = np.diff(np.sort(om)) / (2 * np.pi)
-    return bool(np.any(d < 0.1 / span))
+    d = np.abs(lam[:, None] - lam[None, :])[np.triu_indices(lam.size, 1)]
+    return bool(np.any(d < 0.1 * 2 * np.pi / span))
 
 
 def _result(u, theta, coef, s2, q, fs, fs_fit, t_ref, td, trend, center, fmin, fmax, gamma, stats, n):
