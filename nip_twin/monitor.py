@@ -303,16 +303,37 @@ class VibrationMonitor:
         self.restarts = 0
         self._ooo_run = 0
         self._growing = False             # the last regime was GROWING (its hysteresis)
+        self._op_listeners: list = []     # add_listener: told every operating point
+        self._sample_listeners: list = []  # ... and every sample
+
+    def add_listener(self, listener, samples: bool = True) -> None:
+        """``listener.set_parameters(params)`` at every operating point (at once with the
+        current one); with ``samples`` also ``listener.add_sample(t, value)`` and
+        ``listener.add_block(t, values)`` with every input, after the estimator has it (the
+        live innovation, :func:`nip_twin.replay.live.attach`)."""
+        self._op_listeners.append(listener)
+        if samples:
+            self._sample_listeners.append(listener)
+        if self.params is not None:
+            listener.set_parameters(self.params)
 
     # ---------------------------------------------------------------- inputs
     def set_operating_point(self, params: NipParameters) -> None:
         """New operating point: the prediction for it is requested (cached if seen before)."""
         self.params = params
         self.worker.request(params)
+        for listener in self._op_listeners:
+            listener.set_parameters(params)
 
     def add_sample(self, t: float, value: float, contact_lost: bool = False,
                    now: Optional[float] = None) -> None:
-        """One sample (t [s], value in signal units): the estimator update only."""
+        """One sample (t [s], value in signal units): the estimator update only (and the
+        sample listeners)."""
+        self._add_sample(t, value, contact_lost, now)
+        for listener in self._sample_listeners:
+            listener.add_sample(t, value)
+
+    def _add_sample(self, t, value, contact_lost, now) -> None:
         est = self.estimator
         n, o = est.samples_seen, est.samples_out_of_order
         est.update(t, value)
@@ -325,7 +346,7 @@ class VibrationMonitor:
             self._ooo_run += 1
             if self._ooo_run >= self.restart_after:
                 self._restart()
-                self.add_sample(t, value, contact_lost, now)
+                self._add_sample(t, value, contact_lost, now)
 
     def _restart(self) -> None:
         self.estimator.reset()
@@ -334,7 +355,13 @@ class VibrationMonitor:
         self._last_lost_t = -math.inf
 
     def add_block(self, t, values, contact_lost=None, now: Optional[float] = None) -> None:
-        """Many samples (arrays); ``contact_lost`` a boolean array or None."""
+        """Many samples (arrays); ``contact_lost`` a boolean array or None (and the sample
+        listeners)."""
+        self._add_block(t, values, contact_lost, now)
+        for listener in self._sample_listeners:
+            listener.add_block(t, values)
+
+    def _add_block(self, t, values, contact_lost, now) -> None:
         est = self.estimator
         n, o = est.samples_seen, est.samples_out_of_order
         est.update_block(t, values)
@@ -342,7 +369,7 @@ class VibrationMonitor:
             self._ooo_run += est.samples_out_of_order - o
             if self._ooo_run >= self.restart_after:
                 self._restart()
-                self.add_block(t, values, contact_lost, now)
+                self._add_block(t, values, contact_lost, now)
             return
         if est.samples_seen != n:
             self._ooo_run = 0

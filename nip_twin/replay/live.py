@@ -276,38 +276,19 @@ def unavailable(signal: str, derivative: int = 0, two_streams: bool = False) -> 
 
 def attach(core, signal: str, sample_rate_Hz: float, samples: bool = True,
            accelerations: bool = False) -> Optional[LiveInnovation]:
-    """A :class:`LiveInnovation` fed with every sample a :class:`nip_twin.monitor.VibrationMonitor`
-    receives and its operating points (its ``add_sample``, ``add_block`` and
-    ``set_operating_point`` are extended, not replaced), where the monitored signal is
-    x1 − x2; None for other signals (:func:`unavailable`). ``samples=False``: the operating
-    points only; the caller feeds the samples message by message (the monitor node, whose core
-    gets them gathered into blocks: :mod:`nip_twin.nodes._feed`; the revolutions fire at
-    message boundaries). ``accelerations``: the caller feeds a1 and a2 by
-    :meth:`LiveInnovation.add_pair` (implies ``samples=False``: the core sees a1 − a2)."""
+    """A :class:`LiveInnovation` listening to a :class:`nip_twin.monitor.VibrationMonitor`
+    (``core.add_listener``): told its operating points and, with ``samples``, every sample it
+    receives, where the monitored signal is x1 − x2; None for other signals
+    (:func:`unavailable`). ``samples=False``: the operating points only; the caller feeds the
+    samples message by message (the monitor node, whose core gets them gathered into blocks:
+    :mod:`nip_twin.nodes._feed`; the revolutions fire at message boundaries).
+    ``accelerations``: the caller feeds a1 and a2 by :meth:`LiveInnovation.add_pair` (implies
+    ``samples=False``: the core sees a1 − a2)."""
     if signal != "x1_minus_x2":
         return None
     live = LiveInnovation(sample_rate_Hz, accelerations=accelerations)
-    samples = samples and not accelerations
     live.warm_up(getattr(core, "params", None) or NipParameters.default())
-    add_sample, add_block, set_op = core.add_sample, core.add_block, core.set_operating_point
-
-    def _add_sample(t, value, *args, **kw):
-        add_sample(t, value, *args, **kw)
-        live.add_sample(t, value)
-
-    def _add_block(t, values, *args, **kw):
-        add_block(t, values, *args, **kw)
-        live.add_block(t, values)
-
-    def _set_op(params):
-        set_op(params)
-        live.set_parameters(params)
-
-    if samples:
-        core.add_sample, core.add_block = _add_sample, _add_block
-    core.set_operating_point = _set_op
-    if getattr(core, "params", None) is not None:
-        live.set_parameters(core.params)
+    core.add_listener(live, samples=samples and not accelerations)
     return live
 
 
