@@ -8,13 +8,19 @@ under test: the true envelope per cycle of the noise-free jitcdde run (truth.jso
 period of the record's end), the rightmost root at the point (truth.json, the writer's), the
 noise levels the generator added.
 
-Bounds (issue 20): amplitude within 2 % of the true envelope at the end (measured 0.1-0.6 %);
-linear-phase growth rate within 0.02 1/s (growing: measured 0.010) and 0.05 1/s on the decay
-into the noise (measured 0.011); frequency within 0.05 Hz (measured ≤ 0.003 Hz); the regime
-right (truth: the noise-free envelope's slope over the last second, or the envelope under the
-noise); the twin at the generator's parameters: free-run residual x1 ≤ 1.5× the sensor noise
-(measured 1.0-1.14×) and an innovation ≤ 1.5× the sensor noise of x1 − x2 (measured
-0.99-1.01×); at the default parameters "model mismatch" (innovation 8.4-540× the floor).
+Bounds (issue 26 item 2: a small stated factor above the error measured on these records,
+rig 1, by ``python docs/scripts/replay_foreign.py``; intervals at 95 %): amplitude within 1 %
+of the true envelope at the end (measured +0.25 % growing, +0.13 % settled; 0.1-0.6 % over
+rigs, issue 20); growth rate within 0.02 1/s growing (2x the measured −0.0098: a bias of 2.8
+standard errors, the nonlinear record's growth over the window is below the linear root's as
+the saturation nears, so no 95 % interval is asserted there) and within 0.05 1/s and 1.96 of
+its standard errors on the decay into the noise (measured −0.011, se 0.038); frequency within
+0.006 Hz (2x the docs' ≤ 0.003 Hz; measured 1.7e-5 growing, 0.0026 decaying) and 1.96 of its
+standard errors; the regime right (truth: the noise-free envelope's slope over the last
+second, or the envelope under the noise); the twin at the generator's parameters: free-run
+residual x1 ≤ 1.1x the sensor noise (measured 0.99-1.003x) and an innovation ≤ 1.1x the
+sensor noise of x1 − x2 (measured 0.99-1.007x); at the default parameters "model mismatch"
+(innovation 330x the floor, > 10x asserted).
 The measured figures: ``python docs/scripts/replay_foreign.py`` (the same records and replays).
 """
 
@@ -85,19 +91,23 @@ def test_measured_from_the_data_and_the_true_twin_follows(replays, kind):
         assert math.isnan(r.measured_amplitude) and "measured amplitude of x1 − x2: absent" in text, text
         assert r.measured_regime_reason.startswith("at the noise floor")
     else:
-        assert r.measured_amplitude == pytest.approx(true_end, rel=0.02), text
+        assert r.measured_amplitude == pytest.approx(true_end, rel=0.01), text
     if kind == "settled":
         # a settled cycle has no linear phase: growth and frequency of it are absent
         assert r.linear_phase_s is None and math.isnan(r.measured_growth_rate_per_s), text
         assert "measured growth rate and frequency of the linear phase: absent" in text
     else:
         bound = 0.02 if kind == "growing" else 0.05
-        assert abs(r.measured_growth_rate_per_s - root["growth_rate_per_s"]) < bound, text
-        assert abs(r.measured_frequency_Hz - root["frequency_Hz"]) < 0.05, text
+        g_err = r.measured_growth_rate_per_s - root["growth_rate_per_s"]
+        f_err = r.measured_frequency_Hz - root["frequency_Hz"]
+        assert abs(g_err) < bound, text
+        if kind == "decaying":       # noise-dominated: the 95 % interval holds the root
+            assert abs(g_err) <= 1.96 * r.measured_growth_rate_se_per_s, text
+        assert abs(f_err) < 0.006 and abs(f_err) <= 1.96 * r.measured_frequency_se_Hz, text
         assert 0 < r.measured_growth_rate_se_per_s < bound and r.measured_frequency_se_Hz > 0
     # the twin at the generator's parameters, from the recorded history, kept synchronised
-    assert r.rms_x1_residual_m <= 1.5 * noise, text
-    assert r.innovation_rms <= 1.5 * math.sqrt(2.0) * noise and not r.model_mismatch, text
+    assert r.rms_x1_residual_m <= 1.1 * noise, text
+    assert r.innovation_rms <= 1.1 * math.sqrt(2.0) * noise and not r.model_mismatch, text
     assert r.regime_agreement, text
     assert "± n/a" not in text and "n/a" not in text
 
@@ -117,8 +127,8 @@ def test_the_default_twin_is_a_model_mismatch(replays):
 def test_accelerometers_give_a_displacement_amplitude(foreign_record):  # noqa: F811
     """Bearing accelerometers only, on two topics (g, roll 2 upside down): the amplitude of
     x1 − x2 from a1 − a2 divided by |λ|²; the twin started from the accelerations integrated
-    in the band (nip_twin/history.py) keeps the cycle's amplitude (measured 173.7 µm, truth
-    173.4); kept synchronised from them (restarted every revolution, its state refined against
+    in the band (nip_twin/history.py) keeps the cycle's amplitude (measured +0.18 % of the
+    true envelope, asserted within 1 %; the measured first harmonic −0.24 %, within 1 %); kept synchronised from them (restarted every revolution, its state refined against
     the accelerations), its innovation of a1 − a2 is at the noise floor (≤ 1.5×, the issue's
     bound; measured 1.41×, docs/scripts/replay_foreign.py), and the default twin's is a model
     mismatch (measured 101×)."""
@@ -136,9 +146,9 @@ def test_accelerometers_give_a_displacement_amplitude(foreign_record):  # noqa: 
     text = format_report(r)
     true_end = rec.truth["envelope_end"]["y"]["first_harmonic"]
     # |λ|² converts the fundamental; the harmonics of a²-weighted acceleration do not follow
-    assert r.measured_amplitude == pytest.approx(true_end, rel=0.05), text
+    assert r.measured_amplitude == pytest.approx(true_end, rel=0.01), text
     assert "divided by |λ|^2" in text and "(accelerations;" in r.twin_start, text
-    assert r.twin_amplitude == pytest.approx(rec.truth["envelope_end"]["y"]["half_peak_to_peak"], rel=0.02), text
+    assert r.twin_amplitude == pytest.approx(rec.truth["envelope_end"]["y"]["half_peak_to_peak"], rel=0.01), text
     assert r.measured_regime == "LIMIT_CYCLE"
     # the synchronised twin from the accelerations: at the noise floor of a1 − a2 (the ratio
     # is scale-free: the same in m/s² and in displacement terms)
@@ -151,7 +161,9 @@ def test_accelerometers_give_a_displacement_amplitude(foreign_record):  # noqa: 
 
 def test_force_only_cli(foreign_record, tmp_path, capsys):  # noqa: F811
     """The force alone (kN): the twin's history from the force; growth and frequency of the
-    decay measured on the force."""
+    decay measured on the force, each within 1.96 of its standard errors of the root (95 %;
+    measured 0.0026 ± 0.0022 Hz, −0.019 ± 0.014 1/s), the frequency within 0.006 Hz and the
+    growth rate within 0.05 1/s."""
     rec = foreign_record(kind="decaying", seed=SEED)
     cfg = tmp_path / "rig.yaml"
     rec.params.to_yaml(cfg)
@@ -162,8 +174,10 @@ def test_force_only_cli(foreign_record, tmp_path, capsys):  # noqa: F811
     rep = json.loads(capsys.readouterr().out)
     root = rec.truth["operating_points"][0]
     assert rep["signal"] == "force" and rep["measured_regime"] == "STABLE"
-    assert abs(rep["measured_frequency_Hz"] - root["frequency_Hz"]) < 0.05
-    assert abs(rep["measured_growth_rate_per_s"] - root["growth_rate_per_s"]) < 0.05
+    f_err = rep["measured_frequency_Hz"] - root["frequency_Hz"]
+    g_err = rep["measured_growth_rate_per_s"] - root["growth_rate_per_s"]
+    assert abs(f_err) < 0.006 and abs(f_err) <= 1.96 * rep["measured_frequency_se_Hz"], rep
+    assert abs(g_err) < 0.05 and abs(g_err) <= 1.96 * rep["measured_growth_rate_se_per_s"], rep
     assert "force" in rep["twin_start"] and rep["innovation_rms"] is None
     assert rep["absent"]["innovation"].startswith("needs both displacements")
 
