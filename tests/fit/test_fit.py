@@ -29,6 +29,12 @@ MAX_RELATIVE_ERROR = 0.006
 RESIDUAL_SPREAD = 0.012
 THICKNESS_ERROR = 7.7e-5
 FREQUENCY_ERROR_HZ = 1.2e-4
+#: test_prediction_with_uncertainty, measured on this fit (the regression values of
+#: ``PYTHONPATH=. python tests/fit/test_fit.py``): the predicted critical thickness's interval from 10 draws
+#: 1.24e-4 wide (relative), the stable speed windows' edges within a relative 1.3e-5; each
+#: asserted with a factor 2.
+PREDICTED_WIDTH = 1.24e-4
+WINDOW_ERROR = 1.3e-5
 
 
 @pytest.fixture(scope="module")
@@ -79,9 +85,12 @@ def test_prediction_with_uncertainty(fitted):
     true = assess(TRUTH.with_values(speed_mpm=STABLE_MPM))
     sc = pr.critical_thickness_m
     assert sc["low"] <= sc["value"] <= sc["high"]
-    assert sc["value"] == pytest.approx(true.critical_thickness_m, rel=0.01)
-    assert sc["high"] - sc["low"] < 0.01 * sc["value"]
-    assert abs(pr.chatter_frequency_Hz["value"] - true.chatter_frequency_Hz) < 0.1
+    # the nominal prediction is the fitted twin's (section 5's errors); the draws' interval of
+    # the critical thickness (10 draws) is narrow and here misses the truth (error 7.7e-5,
+    # half-width 6.2e-5: docs/calibration.md on intervals too narrow), so it is not asserted
+    assert sc["value"] == pytest.approx(true.critical_thickness_m, rel=2 * THICKNESS_ERROR)
+    assert 0 < sc["high"] - sc["low"] < 2 * PREDICTED_WIDTH * sc["value"]
+    assert abs(pr.chatter_frequency_Hz["value"] - true.chatter_frequency_Hz) < 2 * FREQUENCY_ERROR_HZ
     assert len(pr.critical_thicknesses) == len(true.thickness_crossings)
     assert all(c["found_fraction"] == 1.0 for c in pr.critical_thicknesses)
     assert pr.probability_stable == 1.0
@@ -89,7 +98,8 @@ def test_prediction_with_uncertainty(fitted):
     assert pr.nearest_stable_speed_mps["value"] == at.speed_mps
     assert len(pr.stable_speed_windows_mps) == len(true.stable_speed_windows_mps)
     for w, (a, b) in zip(pr.stable_speed_windows_mps, true.stable_speed_windows_mps):
-        assert w["low"]["value"] == pytest.approx(a, rel=1e-3) and w["high"]["value"] == pytest.approx(b, rel=1e-3)
+        assert w["low"]["value"] == pytest.approx(a, rel=2 * WINDOW_ERROR)
+        assert w["high"]["value"] == pytest.approx(b, rel=2 * WINDOW_ERROR)
         assert w["low"]["low"] <= w["low"]["value"] <= w["low"]["high"]
     unstable = predict_with_uncertainty(fitted, n_samples=4, at=fitted.operating_points[1])
     assert unstable.probability_stable == 0.0
@@ -153,3 +163,16 @@ def test_the_fit_stops_at_its_minimum(fitted):
     statuses = {v.status for v in short.verdicts.values()}
     assert "no verdict" in statuses and "determined" not in statuses
     assert any("did not converge" in w for w in short.warnings)
+
+
+if __name__ == "__main__":    # PYTHONPATH=. python tests/fit/test_fit.py: the measured values of the prediction test
+    fitted_ = fit(pair(3.0, ("x1", "x2", "force"), seed=0), BASE)
+    pr_ = predict_with_uncertainty(fitted_, n_samples=10, at=fitted_.operating_points[0])
+    true_ = assess(TRUTH.with_values(speed_mpm=STABLE_MPM))
+    sc_ = pr_.critical_thickness_m
+    print(f"critical thickness: relative error {sc_['value'] / true_.critical_thickness_m - 1:+.3e}, interval width "
+          f"{(sc_['high'] - sc_['low']) / sc_['value']:.3e} (relative), holds the truth: "
+          f"{sc_['low'] <= true_.critical_thickness_m <= sc_['high']}")
+    print(f"chatter frequency error {pr_.chatter_frequency_Hz['value'] - true_.chatter_frequency_Hz:+.3e} Hz")
+    print("stable speed windows, largest relative edge error "
+          f"{max(max(abs(w['low']['value'] / a - 1), abs(w['high']['value'] / b - 1)) for w, (a, b) in zip(pr_.stable_speed_windows_mps, true_.stable_speed_windows_mps)):.2e}")

@@ -1,6 +1,16 @@
 """``nip-twin fit`` on plant recordings written with rosbags (nip_twin.synthetic_plant: standard
 types, a mill's names and units, noise on every signal, the twin far from the defaults), and
-``nip-twin chart --fit``: the fitted plant's uncertain boundary."""
+``nip-twin chart --fit``: the fitted plant's uncertain boundary.
+
+Bounds (issue 26 item 2): a factor of about 2 above the errors measured on these records by
+``python -m tests.fit.test_fit_cli`` (which prints them): critical thickness at 480 / 486 m/min
+within a relative 6e-5 of the generator's (measured 2.4e-7, 2.7e-5), chatter frequency within
+2e-5 Hz (measured 3.8e-6, 7.7e-6 Hz); the replay against the fitted twin leaves 0.085 of the
+default twin's x1 residual and 0.055 of its force residual (asserted < 0.17 and < 0.11) and
+predicts the generator's growth rate within 5e-4 1/s (measured 2.1e-4; the default twin is
+0.50 1/s off); each of the eight truths inside its 95 % interval (the largest at 0.49 of the
+half-width).
+"""
 
 from __future__ import annotations
 
@@ -21,6 +31,12 @@ SELECTION = ["--x1", "/plant/nip/displacement:vector.x", "--x2", "/plant/nip/dis
              "--unit", "um", "--force", "/plant/nip/force:wrench.force.z", "--force-unit", "kN",
              "--speed", "/plant/nip/speed:data", "--speed-unit", "m/min"]
 LOAD = ["--load", "/plant/nip/load:data", "--load-unit", "kN"]
+#: The module docstring's bounds (about 2x the errors ``python -m tests.fit.test_fit_cli`` prints).
+THICKNESS_ERROR = 6e-5
+FREQUENCY_ERROR_HZ = 2e-5
+X1_RESIDUAL_RATIO = 0.17
+FORCE_RESIDUAL_RATIO = 0.11
+GROWTH_ERROR_PER_S = 5e-4
 
 
 def run(*args, check=True):
@@ -30,15 +46,18 @@ def run(*args, check=True):
     return r
 
 
-@pytest.fixture(scope="module")
-def rig(tmp_path_factory):
-    root = tmp_path_factory.mktemp("rig")
+def _make_rig(root):
     bags = [root / f"rig_{v:g}" for v in SPEEDS]
     for v, b in zip(SPEEDS, bags):
         write_plant_recording(b, far_parameters(speed_mpm=v), standard_layout(), 3.0, 2500.0, seed=int(v))
     out = root / "fitted.yaml"
     r = run("fit", *map(str, bags), *SELECTION, *LOAD, "--out", str(out))
     return root, bags, out, r.stdout, r.stderr
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    return _make_rig(tmp_path_factory.mktemp("rig"))
 
 
 def test_fit_is_quiet_and_says_each_thing_once(rig):
@@ -120,8 +139,9 @@ def test_fit_recovers_the_plant_within_its_intervals(rig):
 
 
 def test_fitted_twin_predicts_the_generators_stability(rig):
-    """The fitted twin's critical thickness at the recordings' speeds within 1 % of the
-    generator's, its chatter frequency within 0.1 Hz (issue 15, item 7)."""
+    """The fitted twin's critical thickness at the recordings' speeds within a relative 6e-5 of
+    the generator's, its chatter frequency within 2e-5 Hz (issue 15, item 7; the module
+    docstring's measured errors)."""
     _, _, out, *_ = rig
     fitted = NipParameters.from_yaml(out)
     assert fitted.nominal_force_N == pytest.approx(far_parameters().nominal_force_N, rel=1e-9)   # the load topic
@@ -129,8 +149,8 @@ def test_fitted_twin_predicts_the_generators_stability(rig):
     for v in SPEEDS:
         true = normal_form(far_parameters(speed_mpm=v), 1.05e-3)
         got = normal_form(fitted.with_values(speed_mpm=v), 1.05e-3)
-        assert got.critical_thickness_m == pytest.approx(true.critical_thickness_m, rel=0.01)
-        assert abs(got.chatter_frequency_Hz - true.chatter_frequency_Hz) < 0.1
+        assert got.critical_thickness_m == pytest.approx(true.critical_thickness_m, rel=THICKNESS_ERROR)
+        assert abs(got.chatter_frequency_Hz - true.chatter_frequency_Hz) < FREQUENCY_ERROR_HZ
 
 
 def test_a_load_the_recording_does_not_carry_is_refused(rig):
@@ -161,15 +181,50 @@ def test_chart_draws_the_fitted_uncertain_boundary(rig):
 
 def test_replay_reports_the_fitted_twin_beside_the_default_twin(rig):
     """The twin follows the plant: replayed against the fitted file, the residuals are a
-    fraction of the default twin's (issue 15, item 6)."""
+    fraction of the default twin's (issue 15, item 6; measured 0.085 for x1, 0.055 for the
+    force, asserted with a factor 2) and the growth rate is the generator's root's."""
     _, bags, out, *_ = rig
     r = run("replay", str(bags[1]), *SELECTION, *LOAD, "--config", str(out), "--compare", "default", "--json")
     rep = json.loads(r.stdout)
     other = rep["compared_with"]
     assert other["parameters"] == "the default parameters"
-    assert rep["rms_x1_residual_m"] < 0.2 * other["rms_x1_residual_m"]
-    assert rep["rms_force_residual_N"] < 0.2 * other["rms_force_residual_N"]
+    assert rep["rms_x1_residual_m"] < X1_RESIDUAL_RATIO * other["rms_x1_residual_m"]
+    assert rep["rms_force_residual_N"] < FORCE_RESIDUAL_RATIO * other["rms_force_residual_N"]
     truth = json.loads((bags[1] / "truth.json").read_text())["operating_points"][0]["growth_rate_per_s"]
-    assert abs(rep["predicted_growth_rate_per_s"] - truth) < 0.05 < abs(other["predicted_growth_rate_per_s"] - truth)
+    assert abs(rep["predicted_growth_rate_per_s"] - truth) < GROWTH_ERROR_PER_S
+    assert abs(other["predicted_growth_rate_per_s"] - truth) > 0.05
     text = run("replay", str(bags[1]), *SELECTION, *LOAD, "--config", str(out), "--compare", "default").stdout
     assert "beside the twin of the default parameters:" in text
+
+
+def _print_measured(folder) -> None:
+    """The errors the bounds above come from, on the same records and fit."""
+    from pathlib import Path
+
+    root, bags, out, *_ = _make_rig(Path(folder))
+    saved = json.loads(out.with_suffix(".fit.json").read_text())
+    truth = far_parameters().to_mapping()
+    for name in saved["free"]:
+        lo, hi = saved["intervals_95"][name]
+        print(f"{name}: relative error {saved['values'][name] / truth[name] - 1:+.2e}, truth at "
+              f"{(truth[name] - (lo + hi) / 2) / ((hi - lo) / 2):+.2f} of the 95 % half-width")
+    fitted = NipParameters.from_yaml(out)
+    for v in SPEEDS:
+        true = normal_form(far_parameters(speed_mpm=v), 1.05e-3)
+        got = normal_form(fitted.with_values(speed_mpm=v), 1.05e-3)
+        print(f"{v:g} m/min: critical thickness relative error {got.critical_thickness_m / true.critical_thickness_m - 1:+.2e}, "
+              f"chatter frequency error {got.chatter_frequency_Hz - true.chatter_frequency_Hz:+.2e} Hz")
+    rep = json.loads(run("replay", str(bags[1]), *SELECTION, *LOAD, "--config", str(out), "--compare", "default",
+                         "--json").stdout)
+    other = rep["compared_with"]
+    growth = json.loads((bags[1] / "truth.json").read_text())["operating_points"][0]["growth_rate_per_s"]
+    print(f"replay at {SPEEDS[1]:g} m/min: fitted / default x1 residual {rep['rms_x1_residual_m'] / other['rms_x1_residual_m']:.3f}, "
+          f"force residual {rep['rms_force_residual_N'] / other['rms_force_residual_N']:.3f}; growth rate error "
+          f"fitted {rep['predicted_growth_rate_per_s'] - growth:+.2e}, default {other['predicted_growth_rate_per_s'] - growth:+.2e} 1/s")
+
+
+if __name__ == "__main__":      # python -m tests.fit.test_fit_cli (from the repository root)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        _print_measured(d)

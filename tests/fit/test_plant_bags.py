@@ -48,9 +48,7 @@ def _read(path) -> Dataset:
     return Dataset(t, signals, speed_mps=truth_speed, noise=noise, name=Path(path).name)
 
 
-@pytest.fixture(scope="module")
-def recordings(tmp_path_factory):
-    root = tmp_path_factory.mktemp("bags")
+def _make_recordings(root):
     out = []
     for i, v in enumerate((490.0, 480.0)):
         write_plant_recording(root / f"v{v:.0f}", far_parameters(speed_mpm=v), LAYOUT, 2.0, 2500.0, seed=11 + i)
@@ -58,18 +56,51 @@ def recordings(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory):
+    return _make_recordings(tmp_path_factory.mktemp("bags"))
+
+
 def test_fit_from_plant_bags(recordings):
     truth = far_parameters()
     base = NipParameters.default().with_values(nominal_force_N=truth.nominal_force_N)
     r = fit(recordings, base)
     assert len(r.free) == 8
+    # docs/calibration.md section 5 (printed by python -m tests.fit.test_plant_bags):
+    # largest relative error 0.64 % (asserted with a factor 2); 5 of the 8 truths inside their
+    # 95 % intervals (largest error 2.49 standard errors): on 2 s records the intervals are too
+    # narrow (section 8), so the docs' 95 % is held as a regression floor (at least the 5
+    # measured; a right 95 % interval would hold 5 or fewer of 8 with probability 0.006) and
+    # every truth inside its 99.9 % interval.
+    iv95 = r.intervals(0.95)
     iv = r.intervals(0.999)
     for n in r.free:
         assert iv[n][0] <= getattr(truth, n) <= iv[n][1], (n, r.values[n], getattr(truth, n))
+        assert abs(r.values[n] / getattr(truth, n) - 1) < 2 * 0.0064, (n, r.values[n], getattr(truth, n))
         assert r.verdicts[n].status == "determined"
+    inside95 = [n for n in r.free if iv95[n][0] <= getattr(truth, n) <= iv95[n][1]]
+    assert len(inside95) >= 5, inside95
     for k, v in enumerate((490.0, 480.0)):
         a_true = assess(truth.with_values(speed_mpm=v))
         a_fit = assess(r.operating_points[k])
         # docs/calibration.md section 5: 3.8e-5 and 9.6e-5 Hz measured; asserted with a factor 2.6 / 2
         assert a_fit.critical_thickness_m == pytest.approx(a_true.critical_thickness_m, rel=1e-4)
         assert abs(a_fit.chatter_frequency_Hz - a_true.chatter_frequency_Hz) < 2e-4
+
+
+if __name__ == "__main__":     # python -m tests.fit.test_plant_bags: the numbers docs/calibration.md quotes
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        recs = _make_recordings(Path(d))
+        truth = far_parameters()
+        r = fit(recs, NipParameters.default().with_values(nominal_force_N=truth.nominal_force_N))
+        se = r.intervals(0.95)
+        for n in r.free:
+            t, (lo, hi) = getattr(truth, n), se[n]
+            print(f"{n}: relative error {r.values[n] / t - 1:+.2e}, error {((lo + hi) / 2 - t) / ((hi - lo) / 2) * 1.96:+.2f} "
+                  f"standard errors, inside the 95 % interval: {lo <= t <= hi}")
+        for k, v in enumerate((490.0, 480.0)):
+            a, b = assess(truth.with_values(speed_mpm=v)), assess(r.operating_points[k])
+            print(f"{v:g} m/min: critical thickness relative error {b.critical_thickness_m / a.critical_thickness_m - 1:+.2e}, "
+                  f"chatter frequency error {b.chatter_frequency_Hz - a.chatter_frequency_Hz:+.2e} Hz")
