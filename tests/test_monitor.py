@@ -7,7 +7,11 @@ Accuracy claims checked here: on the twin's own output (default parameters, y = 
 1 kHz) the monitor's growth rate is within 0.01 1/s of the predicted Re λ (the estimator's
 tested accuracy on simulator output, docs/monitor.md); the predicted limit cycle is the
 model's periodic orbit (nip_twin/prediction.py): the settled simulation to 0.2 % at
-480 m/min 1-10 % from the 1.0338 mm edge, both coexisting orbits at the default point.
+480 m/min 1-10 % from the 1.0338 mm edge, both coexisting orbits at the default point; at
+480 m/min, 1 mm the integrator alone (a sinusoidal start 5 % above, 20 s) settles on the
+predicted cycle to 1e-4 (x1, x1 − x2, force) and 1e-5 Hz, and at 490 m/min the threshold
+orbit separates decay from growth within ±0.5 % of its amplitude. The orbits are never
+checked against the continuation that computed them (that comparison is labelled plumbing).
 """
 from __future__ import annotations
 
@@ -34,6 +38,21 @@ from nip_twin.params import NipParameters
 BASE = NipParameters.default()
 P480 = BASE.with_values(speed_mpm=480.0, thickness_mm=1.0)
 P490 = BASE.with_values(speed_mpm=490.0, thickness_mm=1.0)
+#: Regression values of ``nip-twin predict --speed-mpm 480 --json`` and ``--speed-mpm 490
+#: --json`` (docs/monitor.md's prediction table, docs/parameters.md's Re λ table): Re λ of the
+#: rightmost root [1/s] (itself checked against Lambert W, tests/analysis/test_roots.py); the
+#: crossings [m] the cycles' branches start from (docs/analysis.md's Hopf table: 1.05134 mm at
+#: 480 m/min); the normal form's extrapolated x1 at 490 m/min [m] (docs/monitor.md "normal
+#: form (before)": 144.2 µm) and at 480 m/min (89.7 µm); likewise the 82.18 Hz, the relative
+#: distance 0.0488 and the 0.9636 mm crossing below (at 490 m/min). The orbits themselves are checked
+#: against the integrator (_settled_cycle, _end_ratio), not against these numbers.
+RE_480_PER_S = 0.5931
+RE_490_PER_S = -1.3216
+CROSSING_480_M = 1.0513e-3         # supercritical, x1 81.03 µm at 1 mm
+CROSSING_490_M = 1.1171e-3         # subcritical: the threshold orbit's branch
+STABLE_CROSSING_490_M = 1.2378e-3  # supercritical: the coexisting 132.86 µm cycle's branch
+NORMAL_FORM_490_X1_M = 1.442e-4
+NORMAL_FORM_480_X1_M = 8.97e-5
 
 
 @pytest.fixture(scope="module")
@@ -67,13 +86,39 @@ def estimate(amp=1e-5, sigma=0.0, amp_ok=True, sig_ok=True, f=82.0, f_ok=True, *
 
 # ---------------------------------------------------------------------- prediction
 def _exact_orbit(params, crossing_m):
-    """The orbit at params' thickness on the branch of the Hopf point near ``crossing_m``,
-    computed independently of the monitor (K = 32, the analysis' default branch settings)."""
+    """The orbit at params' thickness on the branch of the Hopf point near ``crossing_m``, by
+    the analysis' continuation (K = 32, its default branch settings): the same code the
+    monitor's prediction calls, so comparing the two is plumbing; the accuracy checks are
+    :func:`_settled_cycle` and :func:`_end_ratio` (the integrator)."""
     hp = normal_form(params, crossing_m)
     s, sc = params.thickness_m, hp.critical_thickness_m
     br = continue_branch(params, hp, "thickness", (min(s, sc) * 0.9, max(s, sc) * 1.1), max_points=80)
     i = int(np.argmin(np.abs(br.thickness_m - s)))
     return periodic_orbit(params, br.orbits[i])
+
+
+def _settled_cycle(params, start_x1_m, frequency_Hz, duration_s=20.0, dt_s=1e-4, tail_s=1.0):
+    """The settled cycle by the integrator alone (no orbit code): started on the antisymmetric
+    mode x1 = −x2 at ``start_x1_m`` and ``frequency_Hz`` (the past that sinusoid), run
+    ``duration_s``; over the last ``tail_s``: half ranges of x1, x1 − x2 and the force, the
+    frequency from the upward zero crossings of x1 − x2, the fraction with contact lost."""
+    w = 2 * math.pi * frequency_Hz
+    a = start_x1_m
+
+    def past(theta):
+        return 2 * a * np.cos(w * theta), -2 * a * w * np.sin(w * theta)
+
+    s = NipIntegrator(params, dt_s, initial=(a, 0.0, -a, 0.0), past=past).advance(duration_s)
+    k = s.t > duration_s - tail_s
+    t, y = s.t[k], s.x1[k] - s.x2[k]
+    yc = y - y.mean()
+    up = np.flatnonzero((yc[:-1] < 0) & (yc[1:] >= 0))
+    tz = t[up] - yc[up] * (t[up + 1] - t[up]) / (yc[up + 1] - yc[up])
+
+    def half(x):
+        return 0.5 * float(x.max() - x.min())
+
+    return half(s.x1[k]), half(y), half(s.force[k]), (tz.size - 1) / (tz[-1] - tz[0]), float(np.mean(s.contact_lost))
 
 
 def _end_ratio(orbit, scale, duration_s=30.0):
@@ -87,27 +132,33 @@ def _end_ratio(orbit, scale, duration_s=30.0):
 def test_prediction_at_the_unstable_point(pred480):
     p = pred480
     assert not p.stable
-    assert p.growth_rate_per_s == pytest.approx(0.5931, abs=2e-4)   # docs/parameters.md table
+    assert p.growth_rate_per_s == pytest.approx(RE_480_PER_S, abs=2e-4)
     assert p.frequency_Hz == pytest.approx(82.18, abs=0.01)
     # s = 1.0 mm lies between the 0.9500 mm (subcritical) and 1.0513 mm (supercritical)
     # crossings; the subcritical branch lives on the thinner side, so the cycle is the
     # supercritical branch's stable orbit: the expected settled amplitude.
     assert p.cycle_kind == "supercritical" and p.cycle_source == "orbit" and p.cycle_orbit_stable
-    assert p.cycle_crossing_m == pytest.approx(1.0513e-3, rel=1e-4)
+    assert p.cycle_crossing_m == pytest.approx(CROSSING_480_M, rel=1e-4)
     assert "settled" in p.cycle_meaning
     assert p.cycle_relative_distance == pytest.approx(0.0488, abs=2e-4)
     assert not p.cycle_extrapolated and "EXTRAPOLATED" not in p.cycle_meaning and p.cycle_extrapolation == ""
-    orb = _exact_orbit(P480, 1.0513e-3)
+    # the independent check: the integrator alone, started 5 % above the cycle on a sinusoidal
+    # past (not on the orbit), settles on it after 20 s (dt 1e-4 s): measured relative errors
+    # −3.3e-5 (x1, x1 − x2), −2.1e-5 (force), frequency +1.4e-7 Hz; asserted 1e-4 and 1e-5 Hz
+    x1, y, force, f, lost = _settled_cycle(P480, 1.05 * p.cycle_amplitude_x1_m, p.cycle_frequency_Hz)
+    assert p.cycle_amplitude_x1_m == pytest.approx(x1, rel=1e-4)
+    assert p.cycle_amplitude("x1_minus_x2") == pytest.approx(y, rel=1e-4)
+    assert p.cycle_amplitude("force") == pytest.approx(force, rel=1e-4)
+    assert p.cycle_frequency_Hz == pytest.approx(f, abs=1e-5)
+    assert p.cycle_contact_loss_fraction == lost == 0.0
+    # plumbing: the prediction carries the analysis' orbit (the same continuation code)
+    orb = _exact_orbit(P480, CROSSING_480_M)
     assert p.cycle_amplitude_x1_m == pytest.approx(orb.amplitude_x1_m, rel=1e-5)
-    assert p.cycle_amplitude("x1_minus_x2") == pytest.approx(orb.amplitude_y_m, rel=1e-5)
-    assert p.cycle_amplitude("force") == pytest.approx(orb.amplitude_force_N, rel=1e-5)
-    assert p.cycle_frequency_Hz == pytest.approx(orb.frequency_Hz, rel=1e-7)
     assert p.cycle_max_multiplier == pytest.approx(orb.max_multiplier, abs=1e-4) and p.cycle_max_multiplier < 1
-    assert p.cycle_contact_loss_fraction == orb.contact_loss_fraction == 0.0
     # the stable cycle it grows to is the cycle itself; the old normal form said 8.97e-5 m
     assert p.stable_cycle_amplitude_x1_m == p.cycle_amplitude_x1_m
     assert p.stable_cycle_amplitude("force") == p.cycle_amplitude("force")
-    assert abs(p.cycle_amplitude_x1_m / 8.97e-5 - 1) > 0.05
+    assert abs(p.cycle_amplitude_x1_m / NORMAL_FORM_480_X1_M - 1) > 0.05
     assert p.nearest_stable_speed_mps != p.speed_mps
 
 
@@ -141,20 +192,23 @@ def test_prediction_at_the_stable_point(pred490):
     branch coexist with the stable equilibrium; both are the model's orbits (not extrapolated)."""
     p = pred490
     assert p.stable
-    assert p.growth_rate_per_s == pytest.approx(-1.3216, abs=2e-4)
+    assert p.growth_rate_per_s == pytest.approx(RE_490_PER_S, abs=2e-4)
     assert p.cycle_kind == "subcritical" and p.cycle_source == "orbit"
-    assert p.cycle_crossing_m == pytest.approx(1.1171e-3, rel=1e-4)
+    assert p.cycle_crossing_m == pytest.approx(CROSSING_490_M, rel=1e-4)
     assert p.cycle_orbit_stable is False and p.cycle_is_threshold and p.cycle_max_multiplier > 1
     assert "absorbs" in p.cycle_meaning and "bistable" in p.cycle_meaning
     assert not p.cycle_extrapolated and "EXTRAPOLATED" not in p.cycle_meaning
-    thr = _exact_orbit(P490, 1.1171e-3)
+    thr = _exact_orbit(P490, CROSSING_490_M)
     assert thr.stable is False
+    # plumbing: the prediction carries the analysis' orbit (the same continuation code)
     assert p.cycle_amplitude_x1_m == pytest.approx(thr.amplitude_x1_m, rel=1e-5)
     assert p.cycle_amplitude("force") == pytest.approx(thr.amplitude_force_N, rel=1e-5)
-    # the threshold: started 3 % inside it the nip decays, 3 % outside it grows
-    assert _end_ratio(thr, 0.97) < 0.97 and _end_ratio(thr, 1.03) > 1.03
+    # the independent check, by the integrator: started 0.5 % inside the threshold the nip
+    # decays (measured to 3e-17 of it in 30 s), 0.5 % outside it grows (to the large cycle,
+    # 1.167x): the threshold amplitude is right to 0.5 %
+    assert _end_ratio(thr, 0.995) < 0.995 and _end_ratio(thr, 1.005) > 1.005
     # the coexisting large cycle: the simulation started 5 % above it settles on it
-    assert p.stable_cycle_crossing_m == pytest.approx(1.2378e-3, rel=1e-4)
+    assert p.stable_cycle_crossing_m == pytest.approx(STABLE_CROSSING_490_M, rel=1e-4)
     sim, lost = settled_amplitude(P490, 1.05 * p.stable_cycle_amplitude_x1_m, 40.0, tail_s=2.0, dt_s=1e-4,
                                   omega=2 * math.pi * p.stable_cycle_frequency_Hz)
     assert p.stable_cycle_amplitude_x1_m == pytest.approx(sim, rel=2e-3)
@@ -170,8 +224,8 @@ def test_beyond_the_computed_branch_is_extrapolated(monkeypatch):
     monkeypatch.setattr(prediction, "BRANCH_MAX_POINTS", 3)
     p = predict(P490)
     assert p.cycle_extrapolated and p.cycle_source == "normal form" and not p.orbits
-    assert p.cycle_kind == "subcritical" and p.cycle_crossing_m == pytest.approx(1.1171e-3, rel=1e-4)
-    assert p.cycle_amplitude_x1_m == pytest.approx(1.442e-4, rel=2e-3)         # the normal form's
+    assert p.cycle_kind == "subcritical" and p.cycle_crossing_m == pytest.approx(CROSSING_490_M, rel=1e-4)
+    assert p.cycle_amplitude_x1_m == pytest.approx(NORMAL_FORM_490_X1_M, rel=2e-3)         # the normal form's
     assert "no computed branch reaches this thickness" in p.cycle_extrapolation
     assert "before reaching 1.0000 mm (3 points)" in p.cycle_extrapolation
     assert "10.5 % from the crossing" in p.cycle_extrapolation and "EXTRAPOLATED" in p.cycle_meaning
@@ -333,7 +387,7 @@ def test_worker_process_runs_predict(pred490):
         assert w.wait(120)
         pred, state, err = w.lookup()
         assert state == "ready", err
-        assert pred.stable and pred.growth_rate_per_s == pytest.approx(-1.3216, abs=2e-4)
+        assert pred.stable and pred.growth_rate_per_s == pytest.approx(RE_490_PER_S, abs=2e-4)
         # the same Prediction as in this process, orbits and all (only the compute time differs)
         assert replace(pred, compute_time_s=0.0) == replace(pred490, compute_time_s=0.0)
         assert pred.cycle_source == "orbit" and math.isfinite(pred.stable_cycle_amplitude_x1_m)
@@ -367,7 +421,7 @@ def test_worker_process_killed_is_replaced_and_the_prediction_still_comes():
         assert w.wait(120)
         pred, state, err = w.lookup()
         assert state == "ready", err
-        assert pred.growth_rate_per_s == pytest.approx(0.5931, abs=2e-4)
+        assert pred.growth_rate_per_s == pytest.approx(RE_480_PER_S, abs=2e-4)
         p500 = P490.with_values(speed_mpm=500.0)
         w.request(p500)
         time.sleep(0.2)
