@@ -45,6 +45,14 @@ from ros_helpers import REPO_ROOT, set_parameters, unique_namespace  # noqa: E40
 CONFIG = os.path.join(REPO_ROOT, "config", "nip.yaml")
 AMPLITUDE_REL_TOL = 0.02
 GROWTH_ABS_TOL = 0.01     # 1/s
+# The two tolerances: docs/monitor.md "Asserted tolerances" (the estimator's tested accuracy on
+# the twin's output; measured 1.4e-3 1/s and 0.41 % in the table above them).
+#: Re λ of the rightmost root at the default parameters, 1 mm [1/s]: regression values of
+#: ``nip-twin predict --speed-mpm 490 --json`` / ``--speed-mpm 480 --json`` (growth_rate_per_s
+#: −1.32163, +0.59315; docs/parameters.md's calibration table; the roots themselves are
+#: checked against Lambert W in tests/analysis/test_roots.py), asserted to ±2e-4.
+RE_LAMBDA_490_PER_S = -1.3216
+RE_LAMBDA_480_PER_S = 0.5931
 
 
 def start_pair(launch, chk, ns, speed_mpm, *monitor_args, x1_0="1e-8"):
@@ -187,8 +195,8 @@ def ready(s):
 
 
 @pytest.mark.parametrize("speed_mpm,stable,regime,level,re_lambda", [
-    (490.0, True, VibrationStatus.REGIME_STABLE, OK, -1.3216),
-    (480.0, False, VibrationStatus.REGIME_GROWING, ERROR, +0.5931),
+    (490.0, True, VibrationStatus.REGIME_STABLE, OK, RE_LAMBDA_490_PER_S),
+    (480.0, False, VibrationStatus.REGIME_GROWING, ERROR, RE_LAMBDA_480_PER_S),
 ])
 def test_regime_amplitude_and_growth_end_to_end(launch, probe, speed_mpm, stable, regime, level, re_lambda):
     ns = unique_namespace("mon")
@@ -264,7 +272,7 @@ def test_runtime_speed_change_moves_the_prediction(launch, probe):
     states = [s.prediction_state for s in chk.statuses[n0:]]
     assert "pending" in states, states
     assert not after.predicted_stable
-    assert after.rightmost_root_real == pytest.approx(0.5931, abs=2e-4)
+    assert after.rightmost_root_real == pytest.approx(RE_LAMBDA_480_PER_S, abs=2e-4)
     assert after.chatter_frequency > 0 and after.critical_thickness != before.critical_thickness
     assert after.limit_cycle_kind == VibrationStatus.CYCLE_SUPERCRITICAL
     # the measurement follows: the nip now grows at the new Re λ
@@ -331,7 +339,7 @@ def test_stale_nan_samples_and_bad_parameters(launch, probe):
     after = chk.wait_for(lambda s: s.prediction_state == "ready" and not s.predicted_stable, 60.0,
                          "the prediction at 480 m/min")
     assert after.operating_speed == pytest.approx(8.0)
-    assert after.rightmost_root_real == pytest.approx(0.5931, abs=2e-4)
+    assert after.rightmost_root_real == pytest.approx(RE_LAMBDA_480_PER_S, abs=2e-4)
     assert mon.alive()
 
 
