@@ -1,5 +1,6 @@
 """Documented values against the code: the default-parameter table of docs/parameters.md
-against config/nip.yaml (what NipParameters.default() reads), and its recorder/replay table
+against config/nip.yaml (what NipParameters.default() reads; a value written with a unit,
+5 MPa, converted to the parameter's SI unit and compared), and its recorder/replay table
 against the nodes' own parameter tables (nip_twin/nodes/_parameters.py, no ROS needed)."""
 
 from __future__ import annotations
@@ -56,11 +57,43 @@ def test_default_parameter_table_matches_the_packaged_file(row):
         values = values * len(names)
     for name, text in zip(names, values):
         want = _number(text)
-        if want is None:              # a word (`load`) or a value with its unit (5 MPa): as text
-            word = text.strip("`").split()[0]
-            assert str(defaults[name]).startswith(word) or _number(word) is not None, (name, text)
+        if want is None and text.startswith("`"):      # a word (`load`): the value itself
+            assert str(defaults[name]) == text.strip("`"), f"{name}: docs {text}, config {defaults[name]}"
             continue
+        if want is None:                               # a value with its unit (5 MPa, 1 ms)
+            want = _with_unit(name, text)
         assert defaults[name] == pytest.approx(want, rel=1e-12), f"{name}: docs {text}, config {defaults[name]}"
+
+
+#: A unit written in the docs -> (the SI unit a parameter name ends with, factor to it).
+UNITS = {"Pa": ("Pa", 1.0), "kPa": ("Pa", 1e3), "MPa": ("Pa", 1e6), "GPa": ("Pa", 1e9),
+         "s": ("s", 1.0), "ms": ("s", 1e-3), "µs": ("s", 1e-6), "us": ("s", 1e-6),
+         "m": ("m", 1.0), "mm": ("m", 1e-3), "µm": ("m", 1e-6), "um": ("m", 1e-6),
+         "N": ("N", 1.0), "kN": ("N", 1e3), "kg": ("kg", 1.0), "Hz": ("Hz", 1.0)}
+
+
+def _with_unit(name: str, text: str) -> float:
+    """``text`` = "<number> <unit>" in SI units of the parameter ``name`` (its suffix says which,
+    REP-103): a unit that is not the name's is an error, not a pass."""
+    number, _, unit = text.partition(" ")
+    value = _number(number)
+    assert value is not None and unit in UNITS, f"{name}: docs {text!r} is not '<number> <unit>' of {sorted(UNITS)}"
+    si, factor = UNITS[unit]
+    assert name.endswith("_" + si), f"{name}: docs {text!r} is in {unit}, the parameter in {name.rsplit('_', 1)[-1]}"
+    return value * factor
+
+
+@pytest.mark.parametrize("name,text,want", [("elastic_modulus_Pa", "5 MPa", 5e6), ("relaxation_time_s", "1 ms", 1e-3),
+                                            ("thickness_m", "0.95 mm", 0.95e-3)])
+def test_a_value_with_a_unit_is_converted(name, text, want):
+    assert _with_unit(name, text) == pytest.approx(want, rel=1e-15)
+
+
+@pytest.mark.parametrize("name,text", [("relaxation_time_s", "1 MPa"), ("elastic_modulus_Pa", "5 furlongs"),
+                                       ("elastic_modulus_Pa", "five MPa")])
+def test_a_value_in_the_wrong_unit_fails(name, text):
+    with pytest.raises(AssertionError):
+        _with_unit(name, text)
 
 
 NODE_TABLES = {"recorder": tables.recorder_parameters(), "replay": tables.replay_parameters()}
