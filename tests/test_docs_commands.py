@@ -12,6 +12,10 @@
   lists each flag the line uses.
 * Every ``python`` block runs as written (a block right after a line ``<!-- illustration -->``
   is only compiled: an API listing with placeholders).
+* Where a doc shows what a command prints (a ``text`` block, :data:`SHOWN`), the command runs
+  and prints it: each shown line is a printed line, in order, the same text with every number
+  within one unit of its last shown digit (``...`` stands for what the doc leaves out; the
+  measurement's own time is the machine's).
 """
 
 from __future__ import annotations
@@ -190,3 +194,116 @@ def test_the_docs_have_commands_to_check():
     """The collection itself works: the README's lines are found."""
     lines = list(_commands(REPO / "README.md"))
     assert any(x.startswith("nip-twin replay bags/") for x in lines) and len(lines) > 10
+
+
+# ---------------------------------------------------------------- shown outputs
+#: (doc, first line of the text block that shows the output, the doc's command line it shows
+#: (its first words), what the doc's placeholder stands for, the python block that makes the
+#: input (a string it contains)).
+SHOWN = [
+    ("bags.md", "runs/rig: 6 topic(s)", "nip-twin inspect RIG", {"RIG": "runs/rig"}, 'write_plant_recording("runs/rig"'),
+    ("bags.md", "recording runs/rig:", "nip-twin replay RIG --x1 /plant/nip/displacement:vector.x", {"RIG": "runs/rig"},
+     'write_plant_recording("runs/rig"'),
+]
+NUMBER = r"[-+−]?\d+(?:\.\d+)?(?:e[-+]?\d+)?"
+#: Shown lines of a time the machine sets (not compared).
+MACHINE_TIME = ("measurement: ",)
+
+
+def _shown_block(doc: Path, first_line: str) -> list[str]:
+    for m in re.finditer(r"^```text\n(.*?)^```", doc.read_text(), re.S | re.M):
+        if m.group(1).startswith(first_line):
+            return m.group(1).rstrip("\n").splitlines()
+    raise AssertionError(f"{doc.name}: no text block starting {first_line!r}")
+
+
+def _line_pattern(shown: str):
+    """(regex of the shown line with its numbers as groups and ``...`` as anything, the numbers)."""
+    parts, numbers = [], []
+    for k, piece in enumerate(shown.split("...")):
+        if k:
+            parts.append(".*?")
+        pos = 0
+        for m in re.finditer(NUMBER, piece):
+            parts += [re.escape(piece[pos:m.start()]), f"({NUMBER})"]
+            numbers.append(m.group(0))
+            pos = m.end()
+        parts.append(re.escape(piece[pos:]))
+    return re.compile("".join(parts)), numbers
+
+
+def _float(text: str) -> float:
+    return float(text.replace("−", "-"))
+
+
+def _within_rounding(shown: str, printed: str) -> bool:
+    """``printed`` within one unit of the last digit of ``shown`` (both are rounded)."""
+    mantissa, _, exponent = shown.lower().partition("e")
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    unit = 10.0 ** (-decimals + (int(exponent) if exponent else 0))
+    return abs(_float(shown) - _float(printed)) <= unit * (1 + 1e-9)
+
+
+def shown_output_problems(shown_lines, printed: str) -> list[str]:
+    """What of the shown lines the printed output does not hold (empty: it holds them all)."""
+    lines = printed.splitlines()
+    problems, at = [], 0
+    for shown in shown_lines:
+        if shown.startswith(MACHINE_TIME) or shown.strip() == "...":     # "..." alone: lines left out
+            continue
+        pattern, numbers = _line_pattern(shown.rstrip())
+        same_text = [i for i in range(at, len(lines)) if pattern.fullmatch(lines[i].rstrip())]
+        ok = [i for i in same_text
+              if all(_within_rounding(a, b) for a, b in zip(numbers, pattern.fullmatch(lines[i].rstrip()).groups()))]
+        if ok:
+            at = ok[0] + 1
+        else:
+            near = lines[same_text[0]] if same_text else "no printed line of that text (after the previous match)"
+            problems.append(f"shown:   {shown}\nprinted: {near}")
+    return problems
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory):
+    """A scratch folder per input-making python block, the block run there once."""
+    folders = {}
+
+    def make(doc, maker):
+        if maker not in folders:
+            folder = tmp_path_factory.mktemp("shown")
+            body = next(b for _, lang, b, _ in _blocks() if lang == "python" and maker in b)
+            cwd = os.getcwd()
+            os.chdir(folder)
+            try:
+                exec(compile(body, f"<{doc} block>", "exec"), {"__name__": "__doc_block__"})
+            finally:
+                os.chdir(cwd)
+            folders[maker] = folder
+        return folders[maker]
+
+    return make
+
+
+@pytest.mark.parametrize("doc,first,command,placeholders,maker", SHOWN, ids=[f"{d}:{c[:24]}" for d, _, c, *_ in SHOWN])
+def test_shown_output_is_what_the_command_prints(doc, first, command, placeholders, maker, made, monkeypatch):
+    path = REPO / "docs" / doc
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.chdir(made(doc, maker))
+    line = next(x for x in _commands(path) if x.startswith(command))
+    words, optional = [], False
+    for w in shlex.split(line)[1:]:          # the placeholders filled in, the [optional] groups left out
+        optional = optional or w.startswith("[")
+        if not optional:
+            words.append(placeholders.get(w, w))
+        optional = optional and not w.endswith("]")
+    rc, out, err = _run_in_process(words)
+    assert rc == 0, err
+    problems = shown_output_problems(_shown_block(path, first), out)
+    assert not problems, f"{doc}: {' '.join(words)}\n" + "\n".join(problems)
+
+
+@pytest.mark.parametrize("printed,ok", [
+    ("a 1.23 µm, 5 s\nb 7", True), ("a 1.24 µm, 5 s\nb 7", True), ("a 1.25 µm, 5 s\nb 7", False),
+    ("a 1.23 mm, 5 s\nb 7", False), ("b 7\na 1.23 µm, 5 s", False), ("a 1.23 µm, 7 s\nb 7", False)])
+def test_the_shown_output_check_can_fail(printed, ok):
+    assert (not shown_output_problems(["a 1.23 µm, 5 s", "    ...", "b 7"], printed)) is ok
