@@ -62,6 +62,8 @@ def recordings(tmp_path_factory):
 
 
 def test_fit_from_plant_bags(recordings):
+    """Accuracy bounds with a factor 2 on the measured errors; the count inside the 95 %
+    intervals is a regression floor (the 5 measured), not a coverage claim."""
     truth = far_parameters()
     base = NipParameters.default().with_values(nominal_force_N=truth.nominal_force_N)
     r = fit(recordings, base)
