@@ -15,7 +15,8 @@
 * Where a doc shows what a command prints (a ``text`` block, :data:`SHOWN`), the command runs
   and prints it: each shown line is a printed line, in order, the same text with every number
   within one unit of its last shown digit (``...`` stands for what the doc leaves out; the
-  measurement's own time is the machine's).
+  measurement's own time is the machine's); docs/monitor.md's prediction table against
+  ``nip-twin predict --json`` likewise.
 """
 
 from __future__ import annotations
@@ -300,6 +301,67 @@ def test_shown_output_is_what_the_command_prints(doc, first, command, placeholde
     assert rc == 0, err
     problems = shown_output_problems(_shown_block(path, first), out)
     assert not problems, f"{doc}: {' '.join(words)}\n" + "\n".join(problems)
+
+
+#: docs/monitor.md's prediction table ("(`nip-twin predict --speed-mpm 480|490`)"): a cell's
+#: quantities as written -> what the command's --json gives, in the cell's units.
+PREDICT_TABLE = "| default parameters, 1.0 mm | equilibrium |"
+CELL_QUANTITIES = {
+    r"of the ({n}) mm branch": lambda o: o["crossing_m"] * 1e3,
+    r"x1 ({n}) µm": lambda o: o["amplitude_x1_m"] * 1e6,
+    r"x1 − x2 ({n}) µm": lambda o: o["amplitude_y_m"] * 1e6,
+    r"force ±({n}) kN": lambda o: o["amplitude_force_N"] * 1e-3,
+    r"({n}) Hz": lambda o: o["frequency_Hz"],
+    r"\\\|μ\\\|max ({n})": lambda o: o["max_multiplier"],
+    r"contact lost ({n}) %": lambda o: o["contact_loss_fraction"] * 100,
+}
+
+
+def _predict_table_rows():
+    lines = (REPO / "docs" / "monitor.md").read_text().splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.strip().startswith(PREDICT_TABLE))
+    assert "nip-twin predict --speed-mpm 480|490" in " ".join(lines[start:start + 6])
+    rows = []
+    for ln in lines[start + 2:]:
+        if not ln.strip().startswith("|"):
+            return rows
+        rows.append([c.strip() for c in re.split(r"(?<!\\)\|", ln.strip().strip("|"))])
+    return rows
+
+
+def _cell_problems(cell: str, orbit: dict) -> list[str]:
+    found, problems = 0, []
+    for pattern, value in CELL_QUANTITIES.items():
+        for m in re.finditer(pattern.format(n=NUMBER), cell):
+            found += 1
+            if not _within_rounding(m.group(1), f"{value(orbit)!r}"):
+                problems.append(f"{m.group(0)!r}: the command gives {value(orbit):.6g}")
+    if "in contact" in cell and orbit["contact_loss_fraction"] != 0:
+        problems.append(f"'in contact': the command gives contact lost {orbit['contact_loss_fraction']:.3g}")
+    return problems if found >= 4 else problems + [f"{cell!r}: too few quantities read ({found})"]
+
+
+@pytest.mark.parametrize("row", _predict_table_rows(), ids=lambda r: r[0].split()[0])
+def test_the_prediction_table_is_what_predict_prints(row, scratch):
+    """docs/monitor.md's table of the two default points against ``nip-twin predict
+    --speed-mpm V --json``: Re λ, and per orbit its crossing, amplitudes, frequency, largest
+    multiplier and contact loss, each within one unit of its last written digit."""
+    import json
+
+    speed = float(row[0].split()[0])
+    rc, out, err = _run_in_process(["predict", "--speed-mpm", f"{speed:g}", "--json"])
+    assert rc == 0, err
+    d = json.loads(out)
+    re_lambda = re.search(f"Re λ ({NUMBER})", row[1]).group(1)
+    problems = [] if _within_rounding(re_lambda, f"{d['growth_rate_per_s']!r}") else [f"Re λ {re_lambda}: {d['growth_rate_per_s']}"]
+    by_crossing = {round(o["crossing_m"] * 1e3, 4): o for o in d["orbits"]}
+    cycle = by_crossing[round(d["cycle_crossing_m"] * 1e3, 4)]
+    problems += _cell_problems(row[2], cycle)
+    if row[3] == "the same":
+        assert d["stable_cycle_amplitude_x1_m"] == d["cycle_amplitude_x1_m"]
+    else:
+        problems += _cell_problems(row[3], by_crossing[round(d["stable_cycle_crossing_m"] * 1e3, 4)])
+    assert not problems, f"docs/monitor.md, {speed:g} m/min: " + "; ".join(problems)
 
 
 @pytest.mark.parametrize("printed,ok", [
