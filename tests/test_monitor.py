@@ -364,11 +364,11 @@ def test_worker_thread_latest_request_wins():
     w = PredictionWorker("thread", predict_fn=fn)
     try:
         speeds = [BASE.with_values(speed_mpm=v) for v in (480.0, 490.0, 500.0, 510.0)]
-        t0 = time.monotonic()
         for p in speeds:
             w.request(p)     # returns at once: the first is running, the rest replace each other
-        assert time.monotonic() - t0 < 0.5
-        assert w.lookup()[1] == "pending"
+        # no wall clock: a request that waited for its computation would find the gate shut
+        # until its 5 s timeout and leave the state "ready"; here nothing has finished
+        assert w.lookup()[1] == "pending" and len(calls) <= 1
         gate.set()
         assert w.wait(10)
         pred, state, _ = w.lookup()
