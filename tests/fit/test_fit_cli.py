@@ -8,7 +8,8 @@ within a relative 6e-5 of the generator's (measured 2.4e-7, 2.7e-5), chatter fre
 2e-5 Hz (measured 3.8e-6, 7.7e-6 Hz); the replay against the fitted twin leaves 0.085 of the
 default twin's x1 residual and 0.055 of its force residual (asserted < 0.17 and < 0.11) and
 predicts the generator's growth rate within 5e-4 1/s (measured 2.1e-4; the default twin is
-0.50 1/s off); each of the eight truths inside its 95 % interval (the largest at 0.49 of the
+0.50 1/s off); under hold: penetration the fitted nip's N0 within a relative 6e-6 (measured
+2.7e-6); each of the eight truths inside its 95 % interval (the largest at 0.49 of the
 half-width).
 """
 
@@ -98,6 +99,13 @@ def test_operating_point_after_at_replaces_the_recordings(rig):
     assert any("speed_mpm = 300 (given after '@') replaces the recorded 480" in n for n in notes), notes
 
 
+def _penetration_fit(bag, cfg, out):
+    truth = far_parameters()
+    return run("fit", str(bag), *SELECTION, "--config", str(cfg), "--hold", "penetration",
+               "--set", f"nominal_penetration_m={truth.penetration_m!r}", "--set", "contact_coefficient_N_per_m3=2.5e7",
+               "--free", "contact_coefficient_N_per_m3", "relaxation_fraction", "--out", str(out))
+
+
 def test_penetration_held_with_the_contact_coefficient_free(rig, tmp_path):
     """The rig's convention (hold: penetration, no load topic): the recorded mean force is N0,
     the contact coefficient is fitted (issue 21 item 3: the former refusal is a fit)."""
@@ -106,15 +114,14 @@ def test_penetration_held_with_the_contact_coefficient_free(rig, tmp_path):
     cfg = tmp_path / "rig.yaml"
     truth.to_yaml(cfg)
     out = tmp_path / "pen.yaml"
-    r = run("fit", str(bags[1]), *SELECTION, "--config", str(cfg), "--hold", "penetration",
-            "--set", f"nominal_penetration_m={truth.penetration_m!r}", "--set", "contact_coefficient_N_per_m3=2.5e7",
-            "--free", "contact_coefficient_N_per_m3", "relaxation_fraction", "--out", str(out))
+    r = _penetration_fit(bags[1], cfg, out)
     saved = json.loads(out.with_suffix(".fit.json").read_text())
     lo, hi = saved["intervals_95"]["contact_coefficient_N_per_m3"]
     assert lo <= truth.contact_coefficient_N_per_m3 <= hi, (lo, hi)
     fitted = NipParameters.from_yaml(out)
     assert fitted.hold == "penetration"
-    assert fitted.nominal_force_N == pytest.approx(truth.nominal_force_N, rel=2e-3)   # N0 of the fitted nip
+    # N0 of the fitted nip: measured −2.7e-6 relative (python -m tests.fit.test_fit_cli), asserted 6e-6
+    assert fitted.nominal_force_N == pytest.approx(truth.nominal_force_N, rel=6e-6)
     assert r.stderr == ""
 
 
@@ -221,6 +228,11 @@ def _print_measured(folder) -> None:
     print(f"replay at {SPEEDS[1]:g} m/min: fitted / default x1 residual {rep['rms_x1_residual_m'] / other['rms_x1_residual_m']:.3f}, "
           f"force residual {rep['rms_force_residual_N'] / other['rms_force_residual_N']:.3f}; growth rate error "
           f"fitted {rep['predicted_growth_rate_per_s'] - growth:+.2e}, default {other['predicted_growth_rate_per_s'] - growth:+.2e} 1/s")
+    cfg, pen = Path(folder) / "rig.yaml", Path(folder) / "pen.yaml"
+    far_parameters().to_yaml(cfg)
+    _penetration_fit(bags[1], cfg, pen)
+    print(f"hold penetration: N0 of the fitted nip, relative error "
+          f"{NipParameters.from_yaml(pen).nominal_force_N / far_parameters().nominal_force_N - 1:+.2e}")
 
 
 if __name__ == "__main__":      # python -m tests.fit.test_fit_cli (from the repository root)
