@@ -185,9 +185,12 @@ PY_BLOCKS = [pytest.param(body, illustration, id=f"{doc.name}:{i}")
 
 
 @pytest.mark.parametrize("body,illustration", PY_BLOCKS)
-def test_documented_python_block(body, illustration, scratch):
+def test_documented_python_block(body, illustration, scratch, made):
     code = compile(body, "<doc block>", "exec")
-    if not illustration:
+    maker = next((m for *_, m in SHOWN if m in body), None)
+    if maker:                     # the input of a shown output: run once, in the folder it is used in
+        made("doc", maker)
+    elif not illustration:
         exec(code, {"__name__": "__doc_block__"})
 
 
