@@ -12,6 +12,11 @@
   lists each flag the line uses.
 * Every ``python`` block runs as written (a block right after a line ``<!-- illustration -->``
   is only compiled: an API listing with placeholders).
+* Where a doc shows what a command prints (a ``text`` block, :data:`SHOWN`), the command runs
+  and prints it: each shown line is a printed line, in order, the same text with every number
+  within one unit of its last shown digit (``...`` stands for what the doc leaves out; the
+  measurement's own time is the machine's); docs/monitor.md's prediction table against
+  ``nip-twin predict --json`` likewise.
 """
 
 from __future__ import annotations
@@ -180,9 +185,12 @@ PY_BLOCKS = [pytest.param(body, illustration, id=f"{doc.name}:{i}")
 
 
 @pytest.mark.parametrize("body,illustration", PY_BLOCKS)
-def test_documented_python_block(body, illustration, scratch):
+def test_documented_python_block(body, illustration, scratch, made):
     code = compile(body, "<doc block>", "exec")
-    if not illustration:
+    maker = next((m for *_, m in SHOWN if m in body), None)
+    if maker:                     # the input of a shown output: run once, in the folder it is used in
+        made("doc", maker)
+    elif not illustration:
         exec(code, {"__name__": "__doc_block__"})
 
 
@@ -190,3 +198,177 @@ def test_the_docs_have_commands_to_check():
     """The collection itself works: the README's lines are found."""
     lines = list(_commands(REPO / "README.md"))
     assert any(x.startswith("nip-twin replay bags/") for x in lines) and len(lines) > 10
+
+
+# ---------------------------------------------------------------- shown outputs
+#: (doc, first line of the text block that shows the output, the doc's command line it shows
+#: (its first words), what the doc's placeholder stands for, the python block that makes the
+#: input (a string it contains)).
+SHOWN = [
+    ("bags.md", "runs/rig: 6 topic(s)", "nip-twin inspect RIG", {"RIG": "runs/rig"}, 'write_plant_recording("runs/rig"'),
+    ("bags.md", "recording runs/rig:", "nip-twin replay RIG --x1 /plant/nip/displacement:vector.x", {"RIG": "runs/rig"},
+     'write_plant_recording("runs/rig"'),
+]
+NUMBER = r"[-+−]?\d+(?:\.\d+)?(?:e[-+]?\d+)?"
+#: Shown lines of a time the machine sets (not compared).
+MACHINE_TIME = ("measurement: ",)
+
+
+def _shown_block(doc: Path, first_line: str) -> list[str]:
+    for m in re.finditer(r"^```text\n(.*?)^```", doc.read_text(), re.S | re.M):
+        if m.group(1).startswith(first_line):
+            return m.group(1).rstrip("\n").splitlines()
+    raise AssertionError(f"{doc.name}: no text block starting {first_line!r}")
+
+
+def _line_pattern(shown: str):
+    """(regex of the shown line with its numbers as groups and ``...`` as anything, the numbers)."""
+    parts, numbers = [], []
+    for k, piece in enumerate(shown.split("...")):
+        if k:
+            parts.append(".*?")
+        pos = 0
+        for m in re.finditer(NUMBER, piece):
+            parts += [re.escape(piece[pos:m.start()]), f"({NUMBER})"]
+            numbers.append(m.group(0))
+            pos = m.end()
+        parts.append(re.escape(piece[pos:]))
+    return re.compile("".join(parts)), numbers
+
+
+def _float(text: str) -> float:
+    return float(text.replace("−", "-"))
+
+
+def _within_rounding(shown: str, printed: str) -> bool:
+    """``printed`` within one unit of the last digit of ``shown`` (both are rounded)."""
+    mantissa, _, exponent = shown.lower().partition("e")
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    unit = 10.0 ** (-decimals + (int(exponent) if exponent else 0))
+    return abs(_float(shown) - _float(printed)) <= unit * (1 + 1e-9)
+
+
+def shown_output_problems(shown_lines, printed: str) -> list[str]:
+    """What of the shown lines the printed output does not hold (empty: it holds them all)."""
+    lines = printed.splitlines()
+    problems, at = [], 0
+    for shown in shown_lines:
+        if shown.startswith(MACHINE_TIME) or shown.strip() == "...":     # "..." alone: lines left out
+            continue
+        pattern, numbers = _line_pattern(shown.rstrip())
+        same_text = [i for i in range(at, len(lines)) if pattern.fullmatch(lines[i].rstrip())]
+        ok = [i for i in same_text
+              if all(_within_rounding(a, b) for a, b in zip(numbers, pattern.fullmatch(lines[i].rstrip()).groups()))]
+        if ok:
+            at = ok[0] + 1
+        else:
+            near = lines[same_text[0]] if same_text else "no printed line of that text (after the previous match)"
+            problems.append(f"shown:   {shown}\nprinted: {near}")
+    return problems
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory):
+    """A scratch folder per input-making python block, the block run there once."""
+    folders = {}
+
+    def make(doc, maker):
+        if maker not in folders:
+            folder = tmp_path_factory.mktemp("shown")
+            body = next(b for _, lang, b, _ in _blocks() if lang == "python" and maker in b)
+            cwd = os.getcwd()
+            os.chdir(folder)
+            try:
+                exec(compile(body, f"<{doc} block>", "exec"), {"__name__": "__doc_block__"})
+            finally:
+                os.chdir(cwd)
+            folders[maker] = folder
+        return folders[maker]
+
+    return make
+
+
+@pytest.mark.parametrize("doc,first,command,placeholders,maker", SHOWN, ids=[f"{d}:{c[:24]}" for d, _, c, *_ in SHOWN])
+def test_shown_output_is_what_the_command_prints(doc, first, command, placeholders, maker, made, monkeypatch):
+    path = REPO / "docs" / doc
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.chdir(made(doc, maker))
+    line = next(x for x in _commands(path) if x.startswith(command))
+    words, optional = [], False
+    for w in shlex.split(line)[1:]:          # the placeholders filled in, the [optional] groups left out
+        optional = optional or w.startswith("[")
+        if not optional:
+            words.append(placeholders.get(w, w))
+        optional = optional and not w.endswith("]")
+    rc, out, err = _run_in_process(words)
+    assert rc == 0, err
+    problems = shown_output_problems(_shown_block(path, first), out)
+    assert not problems, f"{doc}: {' '.join(words)}\n" + "\n".join(problems)
+
+
+#: docs/monitor.md's prediction table ("(`nip-twin predict --speed-mpm 480|490`)"): a cell's
+#: quantities as written -> what the command's --json gives, in the cell's units.
+PREDICT_TABLE = "| default parameters, 1.0 mm | equilibrium |"
+CELL_QUANTITIES = {
+    r"of the ({n}) mm branch": lambda o: o["crossing_m"] * 1e3,
+    r"x1 ({n}) µm": lambda o: o["amplitude_x1_m"] * 1e6,
+    r"x1 − x2 ({n}) µm": lambda o: o["amplitude_y_m"] * 1e6,
+    r"force ±({n}) kN": lambda o: o["amplitude_force_N"] * 1e-3,
+    r"({n}) Hz": lambda o: o["frequency_Hz"],
+    r"\\\|μ\\\|max ({n})": lambda o: o["max_multiplier"],
+    r"contact lost ({n}) %": lambda o: o["contact_loss_fraction"] * 100,
+}
+
+
+def _predict_table_rows():
+    lines = (REPO / "docs" / "monitor.md").read_text().splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.strip().startswith(PREDICT_TABLE))
+    assert "nip-twin predict --speed-mpm 480|490" in " ".join(lines[start:start + 6])
+    rows = []
+    for ln in lines[start + 2:]:
+        if not ln.strip().startswith("|"):
+            return rows
+        rows.append([c.strip() for c in re.split(r"(?<!\\)\|", ln.strip().strip("|"))])
+    return rows
+
+
+def _cell_problems(cell: str, orbit: dict) -> list[str]:
+    found, problems = 0, []
+    for pattern, value in CELL_QUANTITIES.items():
+        for m in re.finditer(pattern.format(n=NUMBER), cell):
+            found += 1
+            if not _within_rounding(m.group(1), f"{value(orbit)!r}"):
+                problems.append(f"{m.group(0)!r}: the command gives {value(orbit):.6g}")
+    if "in contact" in cell and orbit["contact_loss_fraction"] != 0:
+        problems.append(f"'in contact': the command gives contact lost {orbit['contact_loss_fraction']:.3g}")
+    return problems if found >= 4 else problems + [f"{cell!r}: too few quantities read ({found})"]
+
+
+@pytest.mark.parametrize("row", _predict_table_rows(), ids=lambda r: r[0].split()[0])
+def test_the_prediction_table_is_what_predict_prints(row, scratch):
+    """docs/monitor.md's table of the two default points against ``nip-twin predict
+    --speed-mpm V --json``: Re λ, and per orbit its crossing, amplitudes, frequency, largest
+    multiplier and contact loss, each within one unit of its last written digit."""
+    import json
+
+    speed = float(row[0].split()[0])
+    rc, out, err = _run_in_process(["predict", "--speed-mpm", f"{speed:g}", "--json"])
+    assert rc == 0, err
+    d = json.loads(out)
+    re_lambda = re.search(f"Re λ ({NUMBER})", row[1]).group(1)
+    problems = [] if _within_rounding(re_lambda, f"{d['growth_rate_per_s']!r}") else [f"Re λ {re_lambda}: {d['growth_rate_per_s']}"]
+    by_crossing = {round(o["crossing_m"] * 1e3, 4): o for o in d["orbits"]}
+    cycle = by_crossing[round(d["cycle_crossing_m"] * 1e3, 4)]
+    problems += _cell_problems(row[2], cycle)
+    if row[3] == "the same":
+        assert d["stable_cycle_amplitude_x1_m"] == d["cycle_amplitude_x1_m"]
+    else:
+        problems += _cell_problems(row[3], by_crossing[round(d["stable_cycle_crossing_m"] * 1e3, 4)])
+    assert not problems, f"docs/monitor.md, {speed:g} m/min: " + "; ".join(problems)
+
+
+@pytest.mark.parametrize("printed,ok", [
+    ("a 1.23 µm, 5 s\nb 7", True), ("a 1.24 µm, 5 s\nb 7", True), ("a 1.25 µm, 5 s\nb 7", False),
+    ("a 1.23 mm, 5 s\nb 7", False), ("b 7\na 1.23 µm, 5 s", False), ("a 1.23 µm, 7 s\nb 7", False)])
+def test_the_shown_output_check_can_fail(printed, ok):
+    assert (not shown_output_problems(["a 1.23 µm, 5 s", "    ...", "b 7"], printed)) is ok
