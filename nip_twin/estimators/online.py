@@ -108,7 +108,7 @@ class OnlineVibrationEstimator(InputAccounting):
         self._noise_step = self.noise.step
         self._env_step = self.envelope.step
         self._freq_step = self.frequency.step
-        self._reg_step = self.regression.step
+        self._reg_step = self.regression.add
         self._win_step = self.window.step if self.window is not None else None
         self.t_bp = self.bandpass.settle_s
         # elapsed-time thresholds after a (re)start
@@ -398,14 +398,16 @@ class OnlineVibrationEstimator(InputAccounting):
         f = fr.frequency_Hz
         f_ok = fr.valid_at(self.t_last) and above
         amp_ok = warm and above and sig_ok
-        amp = self._correct_scalar(ay2, sigma, use_sig, f, f_ok) if started else nan
-        f_ok = bool(f_ok and ay2 >= self.snr_min_f * f2)    # valid from frequency_snr_dB
-        pvar, qd = fr.spread()
-        se = [float(v) for v in self._errors(amp, ay2, f2, el, f, pvar, qd, sigma, dreg,
-                                              use_sig)]
         res = self.window.result if self.window is not None and started else None
-        if res is not None:   # the window fit replaces the recursive values
-            amp, sigma, f, se[0], se[2], se[1] = (float(v) for v in at_time(res, self.t_last))
+        if res is not None:   # the window fit replaces the recursive values (not computed)
+            amp, sigma, f, se_a, se_g, se_f = (float(v) for v in at_time(res, self.t_last))
+            se = [se_a, se_f, se_g]
+        else:
+            amp = self._correct_scalar(ay2, sigma, use_sig, f, f_ok) if started else nan
+            pvar, qd = fr.spread()
+            se = [float(v) for v in self._errors(amp, ay2, f2, el, f, pvar, qd, sigma, dreg,
+                                                  use_sig)]
+        f_ok = bool(f_ok and ay2 >= self.snr_min_f * f2)    # valid from frequency_snr_dB
         return VibrationEstimate(
             amplitude=amp,
             amplitude_valid=amp_ok,

@@ -9,6 +9,13 @@ An exponentially weighted least-squares line through ``L[n] = log A_raw[n]`` aga
     sigma = (S_1 S_uL - S_u S_L) / (S_1 S_uu - S_u^2)
 
 For an exact exponential ``L = L0 + sigma t`` the line is exact, whatever the weights.
+
+The sample path :meth:`LogEnvelopeRegression.add` only stores the point: the sums are brought
+up to date when something reads them (:meth:`~LogEnvelopeRegression.sigma`, the next
+:meth:`~LogEnvelopeRegression.block`) or every :data:`DEFER_MAX` points, through the block
+path (``sosfilt`` of the first-order sections performs the operations of :meth:`step` in its
+order: the same sums to the last bit, tested) or, for fewer than :data:`DEFER_SMALL` points,
+through :meth:`step`. The estimator reads ``sigma`` at its status rate, not per sample.
 """
 
 from __future__ import annotations
@@ -19,6 +26,11 @@ import numpy as np
 from scipy import signal
 
 from .envelope import ema_sos
+
+#: points stored by add() before the sums are brought up to date regardless
+DEFER_MAX = 2048
+#: fewer stored points than this are brought up to date by step() (less call overhead)
+DEFER_SMALL = 64
 
 
 class LogEnvelopeRegression:
@@ -39,6 +51,8 @@ class LogEnvelopeRegression:
         self.t_ref = 0.0
         self.L_ref = 0.0
         self.S = [0.0, 0.0, 0.0, 0.0, 0.0]  # S_1, S_u, S_uu, S_L, S_uL (outputs)
+        self._t = []   # points stored by add(), not yet in the sums
+        self._L = []
 
     def _begin(self, t: float, L: float) -> None:
         self.started = True
@@ -55,14 +69,43 @@ class LogEnvelopeRegression:
         self.t_ref = t
         self.L_ref = L
 
+    def add(self, t: float, L: float) -> None:
+        """One point, stored (the sums updated later, the same as by :meth:`step`)."""
+        if not self.started:
+            self._begin(t, L)
+        self._t.append(t)
+        self._L.append(L)
+        if len(self._t) >= DEFER_MAX:
+            self.flush()
+
+    def flush(self) -> None:
+        """Bring the sums up to date with the points stored by :meth:`add`."""
+        ts, Ls = self._t, self._L
+        if not ts:
+            return
+        self._t, self._L = [], []
+        if len(ts) < DEFER_SMALL:
+            step = self._step
+            for t, L in zip(ts, Ls):
+                step(t, L)
+        else:
+            self._block(np.array(ts), np.array(Ls), False)
+
     def sigma(self) -> float:
         """Current slope (1/s); NaN while the sums do not determine it."""
+        if self._t:
+            self.flush()
         s1, su, suu, sl, sul = self.S
         den = s1 * suu - su * su
         return (s1 * sul - su * sl) / den if den > 0 else math.nan
 
     def step(self, t: float, L: float) -> None:
         """One point (t in s, L = log A_raw)."""
+        if self._t:
+            self.flush()
+        self._step(t, L)
+
+    def _step(self, t: float, L: float) -> None:
         if not self.started:
             self._begin(t, L)
         u = t - self.t_ref
@@ -81,6 +124,11 @@ class LogEnvelopeRegression:
     def block(self, t: np.ndarray, L: np.ndarray, trace: bool):
         """Many points, split at the re-centring points; returns sigma per point if trace
         else None."""
+        if self._t:
+            self.flush()
+        return self._block(t, L, trace)
+
+    def _block(self, t: np.ndarray, L: np.ndarray, trace: bool):
         n = t.size
         out = np.full(n, np.nan) if trace else None
         if not self.started:

@@ -46,6 +46,8 @@ import numpy as np
 #: Gauss–Newton steps from the previous fit and from the periodogram's peak
 WARM_STEPS = 3
 COLD_STEPS = 8
+#: length of the blocks the window is projected on (s)
+BLOCK_S = 0.02
 #: the fit counts when its last step moved sigma and w by at most this many of their
 #: standard errors (plus 1e-10 w: a noiseless record)
 STEP_TOL = 0.05
@@ -64,7 +66,13 @@ class WindowFit:
         self.h = 1.0 / fs_d
         self.n = int(round(window_s * fs_d))
         self.hop = max(1, int(round(hop_s * fs_d)))
-        self._jac = np.empty((self.n, 4))
+        # blocks of M kept samples (BLOCK_S, at least 16 blocks a window): the newest nb M of
+        # the window are fitted
+        self.m = max(1, min(int(round(BLOCK_S * fs_d)), self.n // 16))
+        self.nb = self.n // self.m
+        self._i = np.arange(self.m, dtype=float)
+        self._d = np.arange(self.nb, dtype=float) * self.m - (self.nb * self.m - 1)
+        self._jac = np.empty((2 * self.nb, 4))
         self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
         self.f_band = (freq_min_Hz, freq_max_Hz)
         self.bandpass = bandpass
@@ -83,7 +91,7 @@ class WindowFit:
     def span(self, t_fit: float) -> tuple:
         """(t0, t1): the raw samples the window ending at ``t_fit`` spans, ``N D`` of them at
         the nominal step (its effective window: the Cramér–Rao bound it is compared with)."""
-        return t_fit - (self.n * self.decimation - 1) * self.h / self.decimation, t_fit
+        return t_fit - (self.nb * self.m * self.decimation - 1) * self.h / self.decimation, t_fit
 
     def clear_fit(self) -> None:
         self.t_fit = math.nan
@@ -192,9 +200,20 @@ class WindowFit:
         a, b = np.linalg.lstsq(np.column_stack([c, s]), w, rcond=None)[0]
         return float(a), float(b), 0.0, om
 
+    def _basis(self, q: complex) -> np.ndarray:
+        """(M, 2) orthonormal basis of span{Re e^(q i), Im e^(q i)}, i = 0..M-1 (Gram–Schmidt)."""
+        e = np.exp(q * self._i)
+        out = np.empty((self.m, 2))
+        c, s = out[:, 0], out[:, 1]
+        np.multiply(e.real, 1.0 / math.sqrt(float(e.real @ e.real)), out=c)
+        np.subtract(e.imag, float(e.imag @ c) * c, out=s)
+        ns = float(s @ s)
+        s *= 1.0 / math.sqrt(ns) if ns > 1e-24 else 0.0
+        return out
+
     def fit(self, tw: np.ndarray, w: np.ndarray, floor2: float) -> None:
         """Fit the window ``w`` (oldest first) at its timestamps ``tw`` (s), the newest at
-        ``t_fit = tw[-1]``: a fixed
+        ``t_fit = tw[-1]``, on its block projections (module docstring): a fixed
         number of Gauss–Newton steps (:data:`WARM_STEPS` from the previous fit,
         :data:`COLD_STEPS` from the periodogram), so that the sample and the block path, whose
         ``y`` agree to rounding, take the same steps; the fit counts when the last step moved
@@ -202,51 +221,76 @@ class WindowFit:
         is at most :data:`RESIDUAL_TOL` times the noise power ``P_n = floor2/2`` the floor says
         ``y`` carries (otherwise the window holds more than one damped sinusoid: a step of
         frequency or amplitude inside it, and the recursive values stand)."""
+        m, nb = self.m, self.nb
+        n = m * nb
+        if tw.size != n:
+            tw, w = tw[-n:], w[-n:]
         t_fit = float(tw[-1])
-        u, jac = tw - t_fit, self._jac
-        steps = WARM_STEPS if self.params is not None else COLD_STEPS
-        a, b, sg, om = self._start(u, w, t_fit)
-        span = self.n * self.h
+        hh = (t_fit - float(tw[0])) / (n - 1)     # the window's mean step (s)
+        cold = self.params is None
+        a, b, sg, om = self._start(tw - t_fit if cold else None, w, t_fit)
+        steps = COLD_STEPS if cold else WARM_STEPS
+        blocks = w.reshape(nb, m)
+        basis = self._basis(complex(0.0, om * hh))
+        v = (blocks @ basis).ravel()              # the data's projections, 2 per block
+        d, ii = self._d, self._i
+        d2 = d[:, None]
+        jac = self._jac
+        q = complex(sg, om) * hh
         moved = math.inf
         for _ in range(steps):
-            z = np.exp(complex(sg, om) * u)
-            jac[:, 0] = z.real
-            jac[:, 1] = z.imag
-            c, s = jac[:, 0], jac[:, 1]
-            mod = a * c + b * s
-            r = w - mod
-            np.multiply(u, mod, out=jac[:, 2])
-            np.multiply(u, b * c - a * s, out=jac[:, 3])
-            jtj = jac.T @ jac
+            g = np.exp(q * ii)
+            gb = g @ basis                        # P^T e^(q i), 2 complex
+            gd = (ii * g) @ basis                 # P^T (i e^(q i))
+            e = np.exp(q * d)[:, None]
+            bm = e * gb                           # the model's projections per unit c
+            c = complex(a, -b)
+            cbd = (c * e) * (d2 * gb + gd)        # d/dq of c bm
+            jac[:, 0] = bm.real.ravel()
+            jac[:, 1] = bm.imag.ravel()
+            jac[:, 2] = cbd.real.ravel()
+            jac[:, 3] = -cbd.imag.ravel()
+            r = v - (c * bm).real.ravel()
             try:
-                step = np.linalg.solve(jtj, jac.T @ r)
+                inv = np.linalg.inv(jac.T @ jac)
             except np.linalg.LinAlgError:
                 break
-            a, b, sg, om = a + step[0], b + step[1], sg + step[2], om + step[3]
-            if not (math.isfinite(om) and abs(sg) * span < 20):
+            step = inv @ (jac.T @ r)
+            a, b = a + step[0], b + step[1]
+            q = complex(q.real + step[2], q.imag + step[3])
+            if not (math.isfinite(q.imag) and abs(q.real) * n < 20):
+                moved = math.inf
                 break
-            moved = -1.0
-        if moved < 0:
-            # the last step in units of the fit's own standard errors (white-noise form)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                sd = np.sqrt(float(r @ r) / (self.n - 4) * np.diag(np.linalg.inv(jtj)))
-                moved = float(np.max(np.abs(step[2:]) / (sd[2:] + 1e-10 * abs(om))))
+            # the step in units of the fit's own standard errors (white-noise form: the
+            # projections of white noise are white, of the same variance)
+            s2 = float(r @ r) / (2 * nb - 4)
+            moved = max(abs(step[2]) / (math.sqrt(s2 * inv[2, 2]) + 1e-10 * abs(q.imag)),
+                        abs(step[3]) / (math.sqrt(s2 * inv[3, 3]) + 1e-10 * abs(q.imag)))
+            if moved <= STEP_TOL:
+                break
+        sg, om = q.real / hh, q.imag / hh
         f = om / (2 * math.pi)
-        rss = float(r @ r)
         if not (moved <= STEP_TOL and 0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]):
             self.clear_fit()        # not converged: the next fit starts from the periodogram
             return
         self.params = (a, b, sg, om)
         self.t_fit = t_fit
-        if rss / (self.n - 4) > RESIDUAL_TOL * 0.5 * floor2:
+        # the residual power of the window's samples: the part outside the projections at
+        # the final q (where the model lies) and the fit's residual inside them
+        basis = self._basis(q)
+        vf = blocks @ basis
+        mf = (np.exp(q * d2) * (complex(a, -b) * (np.exp(q * ii) @ basis))).real
+        rss = max(float(w @ w) - float(np.sum(vf * vf)), 0.0) + float(np.sum((vf - mf) ** 2))
+        if rss / (n - 4) > RESIDUAL_TOL * 0.5 * floor2:
             self.result = None      # converged, but more than one damped sinusoid in the window
             return
         g = self.bandpass.gain(sg, f)
-        se2 = rss / (self.n - 4) * g * g * self.noise_scale
-        cov = se2 * np.linalg.inv(jtj)
+        se2 = rss / (n - 4) * g * g * self.noise_scale
+        cov = se2 * inv
         ay = math.hypot(a, b)
-        # (A, sigma, f) = (hypot(a, b)/g, sigma, omega/2pi): the gradient's rows
-        grad = np.array([[a / ay / g, b / ay / g, 0, 0], [0, 0, 1, 0], [0, 0, 0, 0.5 / math.pi]])
+        # (A, sigma, f) = (hypot(a, b)/g, sigma~/hh, omega~/(2 pi hh)): the gradient's rows
+        grad = np.array([[a / ay / g, b / ay / g, 0, 0], [0, 0, 1 / hh, 0],
+                         [0, 0, 0, 0.5 / math.pi / hh]])
         c3 = grad @ cov @ grad.T
         self.result = (t_fit, ay / g, float(sg), float(f), float(c3[0, 0]), float(c3[0, 1]),
                        float(c3[1, 1]), float(c3[2, 2]))
