@@ -1,28 +1,42 @@
 """Throughput of nip_twin.estimators.OnlineVibrationEstimator (samples per second).
 
-    /work/devvenv/bin/python bench/bench_estimators.py [--seconds 10] [--fs 10000]
+    python bench/bench_estimators.py [--fs 1000 2500 10000] [--seconds S] [--repeat 5]
 
-Measures, on a synthetic 80 Hz growing sinusoid with noise and a DC offset:
+Measures, on a synthetic 80 Hz growing sinusoid with noise and a DC offset (30 dB), at each
+sample rate (30 000 samples unless ``--seconds`` is given):
   * sample path: ``update(t, x)`` per sample (estimate() not called);
   * sample path + ``estimate()`` after every sample (what a naive per-message node does);
   * block path: ``update_block`` on blocks of 100, 1000 and all samples;
   * block path with ``trace=True`` on the whole record;
   * block path on blocks of 1000 with 1 % of the values NaN (the input accounting's slow path).
-Each row is measured twice in the same run: with the default configuration (the sliding-window
-fit of :mod:`nip_twin.estimators.window` on) and with ``window_s=0`` (the recursive stages
-only, the estimator as it was before the window fit: the baseline); the ratio is the CPU
-time with the window fit over the baseline's. Prints a markdown table. Numbers depend on the
-machine; the record length is the signal duration in seconds at the given rate.
+
+Each row is measured for three estimators in the same run, in turn within every repeat:
+  * **this code** with its default configuration (the window fit of
+    :mod:`nip_twin.estimators.window` on);
+  * **the baseline: the estimator before the window fit**, ``nip_twin/estimators`` at commit
+    ``PRE_WINDOW`` (42451a2, the parent of be8cd74 that added the window fit), read from git
+    history into a temporary package (no checkout);
+  * this code with ``window_s=0`` (the recursive stages only: the conservative baseline, this
+    code's shared stages without the fit).
+CPU time of this process, best of ``--repeat``; the estimator is constructed outside the timed
+part (a stream's one-off cost). The ratio is the CPU time of this code over the baseline's.
+The run-to-run noise of a ratio is measured in the same run: the baseline timed a second time
+(as its own best of ``--repeat``), its two times' ratio in the last column. Prints a markdown
+table per rate. Numbers depend on the machine.
 """
 
 import argparse
+import importlib.util
 import os
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
 
 from nip_twin.estimators import (  # noqa: E402
     EstimatorConfig,
@@ -30,82 +44,125 @@ from nip_twin.estimators import (  # noqa: E402
     synthetic_signal,
 )
 
-
-def _best(fn, repeat):
-    """Least CPU time (s) of this process over ``repeat`` calls (not wall time: the machine
-    is shared)."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best
+#: the last commit before the window fit (be8cd74's parent)
+PRE_WINDOW = "42451a22edf89e9622e1859e9455fa1a1b4f1332"
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=10.0, help="record length (s)")
-    ap.add_argument("--fs", type=float, default=10000.0, help="sample rate (Hz)")
-    ap.add_argument("--repeat", type=int, default=3, help="best of N")
-    args = ap.parse_args(argv)
-    fs = args.fs
-    t, x, _ = synthetic_signal(fs, 80.0, 0.5, 1e-6, duration_s=args.seconds, dc=1e-5,
-                               snr_dB=30.0)
-    tl, xl = t.tolist(), x.tolist()
+def load_pre_window(commit: str = PRE_WINDOW):
+    """``nip_twin.estimators`` at ``commit`` as a package of its own (read with ``git show``
+    into a temporary directory); raises RuntimeError naming the commit if git cannot."""
+    prefix = "nip_twin/estimators/"
+    try:
+        names = subprocess.run(["git", "-C", ROOT, "ls-tree", "--name-only", commit, prefix],
+                               check=True, capture_output=True, text=True).stdout.split()
+        tmp = tempfile.mkdtemp(prefix="pre_window_")
+        pkg = os.path.join(tmp, "pre_window_estimators")
+        os.makedirs(pkg)
+        for name in names:
+            if name.endswith(".py"):
+                src = subprocess.run(["git", "-C", ROOT, "show", f"{commit}:{name}"], check=True,
+                                     capture_output=True).stdout
+                with open(os.path.join(pkg, os.path.basename(name)), "wb") as fh:
+                    fh.write(src)
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise RuntimeError(f"cannot read nip_twin/estimators at commit {commit[:7]} from git "
+                           f"history ({exc}); a full clone is needed for the baseline") from exc
+    spec = importlib.util.spec_from_file_location(
+        "pre_window_estimators", os.path.join(pkg, "__init__.py"), submodule_search_locations=[pkg])
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _cpu(make, run):
+    """CPU time (s) of this process for run(make()) (make not timed)."""
+    obj = make()
+    t0 = time.process_time()
+    run(obj)
+    return time.process_time() - t0
+
+
+def rows_for(fs, seconds, repeat, pre):
+    n = int(round(seconds * fs)) if seconds else 30000
+    t, x, _ = synthetic_signal(fs, 80.0, 0.5, 1e-6, duration_s=n / fs, dc=1e-5, snr_dB=30.0)
     n = t.size
-    cfgs = {"window": EstimatorConfig(sample_rate_Hz=fs),
-            "baseline": EstimatorConfig(sample_rate_Hz=fs, window_s=0.0)}
-    cfg = None
+    tl, xl = t.tolist(), x.tolist()
+    makers = {
+        "this": lambda: OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs)),
+        "pre": lambda: pre.OnlineVibrationEstimator(pre.EstimatorConfig(sample_rate_Hz=fs)),
+        "pre2": lambda: pre.OnlineVibrationEstimator(pre.EstimatorConfig(sample_rate_Hz=fs)),
+        "off": lambda: OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs, window_s=0.0)),
+    }
 
-    def per_sample():
-        e = OnlineVibrationEstimator(cfg)
+    def per_sample(e):
         up = e.update
         for ti, xi in zip(tl, xl):
             up(ti, xi)
 
-    def per_sample_estimate():
-        e = OnlineVibrationEstimator(cfg)
+    def per_sample_estimate(e):
         up, est = e.update, e.estimate
         for ti, xi in zip(tl, xl):
             up(ti, xi)
             est()
 
-    def blocks(size):
-        def run():
-            e = OnlineVibrationEstimator(cfg)
+    def blocks(size, values=x):
+        def run(e):
             for i in range(0, n, size):
-                e.update_block(t[i:i + size], x[i:i + size])
+                e.update_block(t[i:i + size], values[i:i + size])
         return run
 
-    def whole_trace():
-        OnlineVibrationEstimator(cfg).update_block(t, x, trace=True)
+    def whole_trace(e):
+        e.update_block(t, x, trace=True)
 
     x_bad = x.copy()
     x_bad[np.random.default_rng(0).choice(n, n // 100, replace=False)] = np.nan
+    paths = [("update() per sample", per_sample),
+             ("update() + estimate() per sample", per_sample_estimate),
+             ("update_block, blocks of 100", blocks(100)),
+             ("update_block, blocks of 1000", blocks(1000)),
+             (f"update_block, one block of {n}", blocks(n)),
+             (f"update_block(trace=True), one block of {n}", whole_trace),
+             ("update_block, blocks of 1000, 1 % NaN values", blocks(1000, x_bad))]
+    out = []
+    for name, run in paths:
+        best = {k: float("inf") for k in makers}
+        for _ in range(repeat):           # the estimators in turn: the same machine state
+            for key, make in makers.items():
+                best[key] = min(best[key], _cpu(make, run))
+        out.append((name, n, best))
+    return out
 
-    def dirty_blocks():
-        e = OnlineVibrationEstimator(cfg)
-        for i in range(0, n, 1000):
-            e.update_block(t[i:i + 1000], x_bad[i:i + 1000])
 
-    rows = [("update() per sample", per_sample),
-            ("update() + estimate() per sample", per_sample_estimate),
-            ("update_block, blocks of 100", blocks(100)),
-            ("update_block, blocks of 1000", blocks(1000)),
-            (f"update_block, one block of {n}", blocks(n)),
-            (f"update_block(trace=True), one block of {n}", whole_trace),
-            ("update_block, blocks of 1000, 1 % NaN values", dirty_blocks)]
-    print(f"fs = {fs:g} Hz, {n} samples, best of {args.repeat} (CPU time of this process); "
-          f"load average at the start {os.getloadavg()[0]:.1f}:\n")
-    print("| path | samples/s | x real time | baseline samples/s (window_s=0) | CPU ratio |")
-    print("|---|---:|---:|---:|---:|")
-    for name, fn in rows:
-        dt = {}
-        for key in ("baseline", "window"):
-            cfg = cfgs[key]
-            dt[key] = _best(fn, args.repeat)
-        print(f"| {name} | {n / dt['window']:.3g} | {n / dt['window'] / fs:.3g} | "
-              f"{n / dt['baseline']:.3g} | {dt['window'] / dt['baseline']:.2f} |", flush=True)
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fs", type=float, nargs="+", default=[1000.0, 2500.0, 10000.0],
+                    help="sample rate(s) (Hz)")
+    ap.add_argument("--seconds", type=float, default=None,
+                    help="record length (s; default 30000 samples at each rate)")
+    ap.add_argument("--repeat", type=int, default=5, help="best of N")
+    args = ap.parse_args(argv)
+    pre = load_pre_window()
+    worst = []
+    for fs in args.fs:
+        load = os.getloadavg()[0]
+        rows = rows_for(fs, args.seconds, args.repeat, pre)
+        print(f"fs = {fs:g} Hz, {rows[0][1]} samples, best of {args.repeat} (CPU time of this "
+              f"process); load average at the start {load:.1f}:\n")
+        print("| path | samples/s | x real time | baseline samples/s (before the window fit, "
+              f"{PRE_WINDOW[:7]}) | CPU ratio | window_s=0 samples/s | CPU ratio vs window_s=0 "
+              "| noise: baseline timed twice |")
+        print("|---|---:|---:|---:|---:|---:|---:|---:|")
+        for name, n, b in rows:
+            r = b["this"] / b["pre"]
+            worst.append((r, fs, name))
+            print(f"| {name} | {n / b['this']:.3g} | {n / b['this'] / fs:.3g} | "
+                  f"{n / b['pre']:.3g} | {r:.2f} | {n / b['off']:.3g} | "
+                  f"{b['this'] / b['off']:.2f} | {b['pre2'] / b['pre']:.2f} |", flush=True)
+        print()
+    r, fs, name = max(worst)
+    print(f"largest CPU ratio against the estimator before the window fit: {r:.2f} "
+          f"({name}, {fs:g} Hz)")
 
 
 if __name__ == "__main__":
