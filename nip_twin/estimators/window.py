@@ -11,29 +11,49 @@ floor, empties the window). Every ``D``-th sample is kept
 density at any frequency of the band to alias onto it). The last ``N = round(T_w fs_d)``
 kept samples (``T_w`` = ``EstimatorConfig.window_s``) form the window; every
 ``hop = round(T_hop fs_d)`` kept samples, once the window holds ``N`` samples all taken above
-the noise floor (a sample below empties it), the window is fitted by Gauss–Newton (a fit counts when it has converged and its residual
-power is at most twice the noise power the floor gives, :meth:`WindowFit.fit`; otherwise the
-recursive values stand)::
+the noise floor (a sample below empties it), the window is fitted by Gauss–Newton (a fit
+counts when it has converged and its residual power is at most twice the noise power the
+floor gives, :meth:`WindowFit.fit`; otherwise the recursive values stand)::
 
-    y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)),   u_k = t_k - t_fit <= 0
+    y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)) = Re(c e^(q k')),   u_k = k' h_w <= 0
 
-(``t_k`` the kept samples' timestamps, so a skipped or missing sample shifts no phase;
-``u = 0`` at the newest sample, the fit's time ``t_fit``), started from the previous fit carried one hop forward (or, without one, from the largest periodogram
-bin in ``[freq_min, freq_max]``, zero-padded four times and interpolated by a parabola, and
-``sigma = 0``). Least squares of a sinusoid in stationary noise reaches the Cramér–Rao bound
-of the window asymptotically (Whittle); the band-pass changes neither the signal's nor the
-noise's density near ``f`` relative to each other, so the fit is efficient for the raw
-samples of the same window (measured: docs/monitor.md).
+(``c = a - j b``, ``q = (sigma + j w) h_w``; ``k' = k - (n - 1)`` counts kept samples back
+from the newest, ``u = 0`` at the fit's time ``t_fit``, the newest sample's stamp; ``h_w`` the
+window's mean step, its stamps' span over ``n - 1``: a rate off the nominal one scales
+``sigma`` and ``w`` right), started from the previous fit carried one hop forward (or,
+without one, from the largest periodogram bin in ``[freq_min, freq_max]``, zero-padded four
+times and interpolated by a parabola, and ``sigma = 0``).
+
+The fit runs on block projections, not on the ``n`` samples: the newest ``n = nb M`` kept
+samples of the window (``M = round(BLOCK_S fs_d)`` a block, 20 ms; at least 16 blocks) in
+``nb`` blocks ``w_k`` of ``M`` samples, each projected on ``P`` (M x 2), the orthonormal basis
+of ``span{cos(nu0 i), sin(nu0 i)}`` (``i = 0 .. M-1``, ``nu0`` the start's ``w h_w``):
+``v_k = P^T w_k``, two numbers a block (150 for the default window, instead of 1500 at 1 kHz
+and 3750 at 2.5 and 10 kHz). The model projects exactly:
+``P^T y_block k = Re(c e^(q d_k) P^T e^(q i))``, ``d_k = k M - (n - 1)``. White noise of
+variance ``s^2`` per sample projects to white noise of the same variance (``P`` orthonormal),
+so the projected least squares has the covariance form of the full one; a block's signal
+``Re(c e^(q d_k) e^(q i))`` lies in ``span P`` up to ``e^((q - j nu0) i)`` over 20 ms (the
+start within a fraction of a Hz of the fit, the growth rate a few 1/s): what the projections
+discard of it is of relative size ``(|q - j nu0| M)^2``, 1e-3 or less. Least squares of a
+sinusoid in stationary noise reaches the Cramér–Rao bound of the window asymptotically
+(Whittle); the band-pass changes neither the signal's nor the noise's density near ``f``
+relative to each other, so the fit is efficient for the raw samples of the same window
+(measured: docs/monitor.md).
 
 Outputs at ``t_fit``: growth rate ``sigma`` (1/s), frequency ``f = w/(2 pi)`` (Hz) and the
 amplitude ``A = sqrt(a^2 + b^2) / |H_BP(e^((sigma + j w) h))|`` (band-pass gain divided out,
 :meth:`.bandpass.BandPass.gain`); reported at a later time ``t`` as ``A e^(sigma (t - t_fit))``.
-Standard errors: ``C = s_e^2 (J^T J)^-1`` (``J`` the model's Jacobian at the fit) with
-``s_e^2 = RSS/(N - 4) |H_BP(f)|^2 (fs_d/2) / B_bp`` -- the residual power of ``y`` is
+Standard errors: ``C = s_e^2 (J^T J)^-1`` (``J`` the projected model's Jacobian at the fit)
+with ``s_e^2 = RSS/(n - 4) |H_BP(f)|^2 (fs_d/2) / B_bp`` -- the residual power of ``y`` is
 ``N0 B_bp`` (``B_bp`` the band-pass's noise bandwidth, :mod:`.noise`), and ``s_e^2`` is the
 white-noise variance per kept sample with the density ``N0 |H_BP(f)|^2`` that ``y`` has at
-``f``. Cost: one fit per hop, ``O(N)`` numpy per Gauss–Newton iteration (3 from the previous
-fit); the sample path only stores every ``D``-th sample.
+``f``. ``RSS`` is the residual of all ``n`` samples, without the model evaluated on them:
+``sum_k (|w_k|^2 - |P_q^T w_k|^2 + |P_q^T w_k - P_q^T y_block k|^2)``, ``P_q`` the orthonormal
+basis of ``span{Re e^(q i), Im e^(q i)}`` at the fit's ``q``, where each block's model lies.
+Cost: one fit per hop, ``O(n)`` numpy twice (the projections), then Gauss–Newton on the
+``2 nb`` projections (2 steps from the previous fit: it stops at a step of at most
+:data:`STEP_TOL` se); the sample path only stores every ``D``-th sample.
 """
 
 from __future__ import annotations
@@ -43,13 +63,13 @@ import math
 
 import numpy as np
 
-#: Gauss–Newton steps from the previous fit and from the periodogram's peak
+#: at most this many Gauss–Newton steps from the previous fit and from the periodogram's peak
 WARM_STEPS = 3
 COLD_STEPS = 8
 #: length of the blocks the window is projected on (s)
 BLOCK_S = 0.02
 #: the fit counts when its last step moved sigma and w by at most this many of their
-#: standard errors (plus 1e-10 w: a noiseless record)
+#: standard errors (plus 1e-10 w: a noiseless record); the steps stop there
 STEP_TOL = 0.05
 #: ... and its residual power is at most this multiple of the floor's noise power
 RESIDUAL_TOL = 2.0
@@ -72,7 +92,8 @@ class WindowFit:
         self.nb = self.n // self.m
         self._i = np.arange(self.m, dtype=float)
         self._d = np.arange(self.nb, dtype=float) * self.m - (self.nb * self.m - 1)
-        self._jac = np.empty((2 * self.nb, 4))
+        self._zb = np.empty((self.nb, 2, 2), dtype=complex)
+        self._jac = self._zb.reshape(2 * self.nb, 2).view(float)
         self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
         self.f_band = (freq_min_Hz, freq_max_Hz)
         self.bandpass = bandpass
@@ -213,11 +234,12 @@ class WindowFit:
 
     def fit(self, tw: np.ndarray, w: np.ndarray, floor2: float) -> None:
         """Fit the window ``w`` (oldest first) at its timestamps ``tw`` (s), the newest at
-        ``t_fit = tw[-1]``, on its block projections (module docstring): a fixed
-        number of Gauss–Newton steps (:data:`WARM_STEPS` from the previous fit,
-        :data:`COLD_STEPS` from the periodogram), so that the sample and the block path, whose
-        ``y`` agree to rounding, take the same steps; the fit counts when the last step moved
-        sigma and w by at most :data:`STEP_TOL` of their standard errors and its residual power
+        ``t_fit = tw[-1]``, on its block projections (module docstring): Gauss–Newton steps
+        (at most :data:`WARM_STEPS` from the previous fit, :data:`COLD_STEPS` from the
+        periodogram) until a step moves sigma and w by at most :data:`STEP_TOL` of their
+        standard errors (the sample and the block path, whose ``y`` agree to rounding, take the
+        same steps but where a step lies within rounding of that tolerance); the fit counts
+        when its last step did so and its residual power
         is at most :data:`RESIDUAL_TOL` times the noise power ``P_n = floor2/2`` the floor says
         ``y`` carries (otherwise the window holds more than one damped sinusoid: a step of
         frequency or amplitude inside it, and the recursive values stand)."""
@@ -235,6 +257,9 @@ class WindowFit:
         v = (blocks @ basis).ravel()              # the data's projections, 2 per block
         d, ii = self._d, self._i
         d2 = d[:, None]
+        # the real Jacobian (2 nb, 4) = [Re bm, Im bm, Re d(c bm)/dq, -Im d(c bm)/dq]: the real
+        # view of a complex (2 nb, 2) array holding bm and conj(d(c bm)/dq)
+        zb = self._zb
         jac = self._jac
         q = complex(sg, om) * hh
         moved = math.inf
@@ -242,14 +267,10 @@ class WindowFit:
             g = np.exp(q * ii)
             gb = g @ basis                        # P^T e^(q i), 2 complex
             gd = (ii * g) @ basis                 # P^T (i e^(q i))
-            e = np.exp(q * d)[:, None]
-            bm = e * gb                           # the model's projections per unit c
+            e = np.exp(q * d2)
+            bm = np.multiply(e, gb, out=zb[:, :, 0])   # the model's projections per unit c
             c = complex(a, -b)
-            cbd = (c * e) * (d2 * gb + gd)        # d/dq of c bm
-            jac[:, 0] = bm.real.ravel()
-            jac[:, 1] = bm.imag.ravel()
-            jac[:, 2] = cbd.real.ravel()
-            jac[:, 3] = -cbd.imag.ravel()
+            np.conjugate((c * e) * (d2 * gb + gd), out=zb[:, :, 1])   # conj of d/dq of c bm
             r = v - (c * bm).real.ravel()
             try:
                 inv = np.linalg.inv(jac.T @ jac)
