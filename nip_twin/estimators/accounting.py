@@ -63,6 +63,13 @@ class InputAccounting:
     def admit(self, t: float, x: float) -> int:
         """The accounting of one sample (floats): :data:`SKIP`, :data:`CONTINUE` or
         :data:`START`; counters and ``t_last`` updated (see the module docstring)."""
+        dt = t - self.t_last
+        if (0.0 < dt * self._fs < 1.5 and dt <= self._max_gap and abs(x) <= self.MAX_ABS_VALUE
+                and not self._skipped_inside):
+            # ordinary (the module docstring; NaN fails every comparison): only seen counts
+            self.t_last = t
+            self.samples_seen += 1
+            return CONTINUE
         if not (math.isfinite(t) and abs(x) <= self.MAX_ABS_VALUE):
             self.samples_nonfinite += 1
             if t > self.t_last:          # received inside the coming step: not missing

@@ -104,6 +104,7 @@ class WindowFit:
         self.buf = np.zeros(self.n)    # ring buffer of the kept samples
         self.tbuf = np.zeros(self.n)   # ... and their timestamps (s)
         self.pos = 0          # next slot of the ring buffer
+        self._ty, self._yy = [], []   # kept samples of the sample path not yet in the ring
         self.fill = 0         # kept samples since the last sample below the floor
         self.phase = 0        # samples since the envelope started, modulo D
         self.kept = 0         # kept samples since the envelope started, modulo hop
@@ -131,24 +132,48 @@ class WindowFit:
         if self.phase < self.decimation:
             return
         self.phase = 0
-        pos = self.pos
-        self.buf[pos] = y
-        self.tbuf[pos] = t
-        self.pos = pos + 1 if pos + 1 < self.n else 0
+        self._ty.append(t)
+        self._yy.append(y)
         if above:
             self.fill += 1
         self.kept += 1
         if self.kept == self.hop:
             self.kept = 0
+            self._drain()
             if self.fill >= self.n:
                 p = self.pos
                 self.fit(np.concatenate((self.tbuf[p:], self.tbuf[:p])),
                          np.concatenate((self.buf[p:], self.buf[:p])), floor2)
 
+    def _drain(self) -> None:
+        """Write the kept samples the sample path holds in lists into the ring buffers (at
+        every hop and before the block path: a list append costs a third of a numpy item
+        write)."""
+        if self._yy:
+            self._write(np.array(self._ty), np.array(self._yy))
+            self._ty, self._yy = [], []
+
+    def _write(self, t: np.ndarray, y: np.ndarray) -> None:
+        """Append kept samples to the ring buffers (the oldest overwritten)."""
+        k, n = y.size, self.n
+        if k >= n:
+            self.buf[:] = y[-n:]
+            self.tbuf[:] = t[-n:]
+            self.pos = 0
+            return
+        p = self.pos
+        first = min(k, n - p)
+        self.buf[p:p + first] = y[:first]
+        self.tbuf[p:p + first] = t[:first]
+        self.buf[:k - first] = y[first:]
+        self.tbuf[:k - first] = t[first:]
+        self.pos = (p + k) % n
+
     # ------------------------------------------------------------------ block path
     def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray, floor2: np.ndarray):
         """The same as :meth:`step` on each sample in order. Returns the fits made, a list of
         (index into the block, result)."""
+        self._drain()
         m = t.size
         d = self.decimation
         keep = (self.phase + 1 + np.arange(m)) % d == 0
@@ -187,16 +212,8 @@ class WindowFit:
         self.kept = (self.kept + idx.size) % self.hop
         self.fill = int(fill[-1]) if idx.size and (not below.size or below[-1] <= idx[-1]) \
             else (0 if below.size else self.fill)
-        k = idx.size
-        if k >= self.n:
-            self.buf[:] = y[idx[-self.n:]]
-            self.tbuf[:] = t[idx[-self.n:]]
-            self.pos = 0
-        elif k:
-            slots = (self.pos + np.arange(k)) % self.n
-            self.buf[slots] = y[idx]
-            self.tbuf[slots] = t[idx]
-            self.pos = (self.pos + k) % self.n
+        if idx.size:
+            self._write(t[idx], y[idx])
         return fits
 
     # ------------------------------------------------------------------ the fit

@@ -73,3 +73,21 @@ def test_step_equals_block():
     assert np.max(np.abs(one[1:] - blk[1:])) <= 1e-12 * max(1.0, np.max(np.abs(one[1:])))
     np.testing.assert_allclose(a.S, b.S, rtol=1e-12, atol=1e-15)
     assert (a.n, a.t_ref, a.L_ref) == (b.n, b.t_ref, pytest.approx(b.L_ref, rel=1e-15))
+
+
+@pytest.mark.parametrize("read_every", [1, 7, 300, 5000])
+def test_stored_points_give_the_sums_of_step_to_the_last_bit(read_every):
+    """add() stores points and brings the sums up to date when sigma is read (by step() for a
+    few points, by the block path for many, every DEFER_MAX points regardless): the sums and
+    sigma equal step()'s exactly, whatever the reads' spacing (re-centring every 500 points)."""
+    rng = np.random.default_rng(3)
+    t = 1.7e9 + np.arange(12000) / 1000.0
+    L = -12.0 + 0.4 * (t - t[0]) + 0.05 * rng.standard_normal(t.size)
+    ref, got = LogEnvelopeRegression(1000.0, 0.5), LogEnvelopeRegression(1000.0, 0.5)
+    for i, (ti, Li) in enumerate(zip(t.tolist(), L.tolist())):
+        ref.step(ti, Li)
+        got.add(ti, Li)
+        if i % read_every == read_every - 1:
+            assert repr(got.sigma()) == repr(ref.sigma())     # NaN at the first point
+    assert got.sigma() == ref.sigma() and got.S == ref.S and got.n == ref.n
+    assert got.t_start == ref.t_start and (got.t_ref, got.L_ref) == (ref.t_ref, ref.L_ref)
