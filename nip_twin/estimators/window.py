@@ -324,15 +324,15 @@ class WindowFit:
             return
         g = self.bandpass.gain(sg, f)
         se2 = rss / (n - 4) * g * g * self.noise_scale
-        cov = se2 * inv
         ay = math.hypot(a, b)
-        # (A, sigma, f) = (hypot(a, b)/g, sigma~/hh, omega~/(2 pi hh)): the gradient's rows
-        grad = np.array([[a / ay / g, b / ay / g, 0, 0], [0, 0, 1 / hh, 0],
-                         [0, 0, 0, 0.5 / math.pi / hh]])
-        c3 = grad @ cov @ grad.T
-        self.result = (t_fit, ay / g, float(sg), float(f), float(c3[0, 0]), float(c3[0, 1]),
-                       float(c3[1, 1]), float(c3[2, 2]))
-
+        # (A, sigma, f) = (hypot(a, b)/g, sigma~/hh, omega~/(2 pi hh)): with the gradient's
+        # rows (ga, gb, 0, 0), (0, 0, 1/hh, 0), (0, 0, 0, 1/(2 pi hh)), grad C grad^T's entries
+        (c00, c01, c02, _), (_, c11, c12, _), (_, _, c22, _), (_, _, _, c33) = inv.tolist()
+        ga, gb = a / ay / g, b / ay / g
+        self.result = (t_fit, ay / g, float(sg), float(f),
+                       se2 * (ga * ga * c00 + 2 * ga * gb * c01 + gb * gb * c11),
+                       se2 * (ga * c02 + gb * c12) / hh, se2 * c22 / (hh * hh),
+                       se2 * c33 / (2 * math.pi * hh) ** 2)
 
 def at_time(result, t):
     """(amplitude, sigma, f, se_A, se_sigma, se_f) of a fit ``result`` reported at time(s) ``t``
