@@ -175,32 +175,34 @@ class WindowFit:
         (index into the block, result)."""
         self._drain()
         m = t.size
-        d = self.decimation
-        keep = (self.phase + 1 + np.arange(m)) % d == 0
-        idx = np.flatnonzero(keep)
-        ck = np.cumsum(keep)                      # kept samples up to and including i
+        d, hop = self.decimation, self.hop
+        first = (d - 1 - self.phase) % d          # the block's first kept sample
+        idx = np.arange(first, m, d)              # the kept samples
+        k = idx.size
         below = np.flatnonzero(~above)
-        # kept samples since the last sample below the floor, at each kept index
-        lb = None
+        # the hops: kept samples q (0 .. k-1) with (kept + 1 + q) % hop == 0
+        hq = np.arange((hop - 1 - self.kept) % hop, k, hop)
         if below.size:
-            lb = np.full(m, -1)
-            lb[below] = below
-            lb = np.maximum.accumulate(lb)[idx]
-            fill = np.where(lb >= 0, ck[idx] - ck[np.maximum(lb, 0)], self.fill + ck[idx])
+            # the last sample below the floor up to each hop (-1: none in the block), and the
+            # kept samples after it up to the hop
+            nb_ = np.searchsorted(below, idx[hq], side="right")
+            lb = np.where(nb_ > 0, below[np.maximum(nb_ - 1, 0)], -1)
+            fill = np.where(lb >= 0, hq + 1 - np.where(lb >= first, (lb - first) // d + 1, 0),
+                            self.fill + hq + 1)
         else:
-            fill = self.fill + ck[idx]
-        hops = np.flatnonzero((self.kept + 1 + np.arange(idx.size)) % self.hop == 0)
+            fill = self.fill + hq + 1
+        due = fill >= self.n
+        hops, lb = hq[due], (lb[due] if below.size else None)
         fits = []
         last = -1          # block index of the last fit, -1: the block's start
-        hops = hops[fill[hops] >= self.n]
         if hops.size:      # the windows these fits see: the ring, then the block's kept samples
             p = self.pos
             old = np.concatenate((self.buf[p:], self.buf[:p]))
             full = np.concatenate((old, y[idx]))
             tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], t[idx]))
-        for q in hops:
+        for h, q in enumerate(hops.tolist()):
             i = int(idx[q])
-            if below.size and lb[q] > last:
+            if below.size and lb[h] > last:
                 self.clear_fit()       # a sample below the floor since the last fit
             end = old.size + q + 1
             self.fit(tfull[end - self.n:end], full[end - self.n:end], float(floor2[i]))
@@ -209,10 +211,14 @@ class WindowFit:
         if below.size and below[-1] > last:
             self.clear_fit()
         self.phase = (self.phase + m) % d
-        self.kept = (self.kept + idx.size) % self.hop
-        self.fill = int(fill[-1]) if idx.size and (not below.size or below[-1] <= idx[-1]) \
-            else (0 if below.size else self.fill)
-        if idx.size:
+        self.kept = (self.kept + k) % hop
+        if below.size:
+            lastb = int(below[-1])
+            self.fill = (k - ((lastb - first) // d + 1 if lastb >= first else 0)
+                         if k and lastb <= idx[-1] else 0)
+        else:
+            self.fill += k
+        if k:
             self._write(t[idx], y[idx])
         return fits
 
