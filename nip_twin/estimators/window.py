@@ -280,6 +280,7 @@ class WindowFit:
         v = (blocks @ basis).ravel()              # the data's projections, 2 per block
         d, ii = self._d, self._i
         d2 = d[:, None]
+        basis2 = np.hstack((basis, ii[:, None] * basis))   # P and diag(i) P: P^T e^(qi), its d/dq
         # the real Jacobian (2 nb, 4) = [Re bm, Im bm, Re d(c bm)/dq, -Im d(c bm)/dq]: the real
         # view of a complex (2 nb, 2) array holding bm and conj(d(c bm)/dq)
         zb = self._zb
@@ -287,9 +288,8 @@ class WindowFit:
         q = complex(sg, om) * hh
         moved = math.inf
         for _ in range(steps):
-            g = np.exp(q * ii)
-            gb = g @ basis                        # P^T e^(q i), 2 complex
-            gd = (ii * g) @ basis                 # P^T (i e^(q i))
+            gg = np.exp(q * ii) @ basis2
+            gb, gd = gg[:2], gg[2:]               # P^T e^(q i) and P^T (i e^(q i)), 2 complex
             e = np.exp(q * d2)
             bm = np.multiply(e, gb, out=zb[:, :, 0])   # the model's projections per unit c
             c = complex(a, -b)
@@ -299,17 +299,18 @@ class WindowFit:
                 inv = np.linalg.inv(jac.T @ jac)
             except np.linalg.LinAlgError:
                 break
-            step = inv @ (jac.T @ r)
-            a, b = a + step[0], b + step[1]
-            q = complex(q.real + step[2], q.imag + step[3])
+            da, db, ds, dw = (inv @ (jac.T @ r)).tolist()
+            a, b = a + da, b + db
+            q = complex(q.real + ds, q.imag + dw)
             if not (math.isfinite(q.imag) and abs(q.real) * n < 20):
                 moved = math.inf
                 break
             # the step in units of the fit's own standard errors (white-noise form: the
             # projections of white noise are white, of the same variance)
             s2 = float(r @ r) / (2 * nb - 4)
-            moved = max(abs(step[2]) / (math.sqrt(s2 * inv[2, 2]) + 1e-10 * abs(q.imag)),
-                        abs(step[3]) / (math.sqrt(s2 * inv[3, 3]) + 1e-10 * abs(q.imag)))
+            _, _, i22, i33 = inv.diagonal().tolist()
+            moved = max(abs(ds) / (math.sqrt(s2 * i22) + 1e-10 * abs(q.imag)),
+                        abs(dw) / (math.sqrt(s2 * i33) + 1e-10 * abs(q.imag)))
             if moved <= STEP_TOL:
                 break
         sg, om = q.real / hh, q.imag / hh
@@ -339,6 +340,7 @@ class WindowFit:
                        se2 * (ga * ga * c00 + 2 * ga * gb * c01 + gb * gb * c11),
                        se2 * (ga * c02 + gb * c12) / hh, se2 * c22 / (hh * hh),
                        se2 * c33 / (2 * math.pi * hh) ** 2)
+
 
 def at_time(result, t):
     """(amplitude, sigma, f, se_A, se_sigma, se_f) of a fit ``result`` reported at time(s) ``t``
