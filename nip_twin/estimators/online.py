@@ -380,7 +380,9 @@ class OnlineVibrationEstimator(InputAccounting):
                              amplitude_se=se_a, frequency_se_Hz=se_f, growth_rate_se_per_s=se_g)
 
     def estimate(self) -> VibrationEstimate:
-        """Current estimates (see :class:`VibrationEstimate`); O(1), does not change state."""
+        """Current estimates (see :class:`VibrationEstimate`); does not change the estimates.
+        O(1) but for the growth regression's stored points, which reading sigma brings into its
+        sums (at most ``regression.DEFER_MAX``; the values of a step per point)."""
         el = self.t_last - self.t0 if self._started else math.nan
         started = self._started and self.env_started
         env, fr, reg = self.envelope, self.frequency, self.regression

@@ -118,7 +118,8 @@ class WindowFit:
     def clear_fit(self) -> None:
         self.t_fit = math.nan
         self.params = None    # (a, b, sigma, w) of the last fit
-        self.result = None    # (t_fit, A, sigma, f, C_AA, C_As, C_ss, C_ff): C the covariance of (A, sigma, f)
+        # (t_fit, A, sigma, f, C_AA, C_As, C_ss, C_ff): C the covariance of (A, sigma, f)
+        self.result = None
 
     # ------------------------------------------------------------------ sample path
     def step(self, t: float, y: float, above: bool, floor2: float) -> None:
