@@ -199,8 +199,8 @@ class WindowFit:
         if hops.size:      # the windows these fits see: the ring, then the block's kept samples
             p = self.pos
             old = np.concatenate((self.buf[p:], self.buf[:p]))
-            full = np.concatenate((old, y[idx]))
-            tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], t[idx]))
+            full = np.concatenate((old, y[first::d]))
+            tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], t[first::d]))
         for h, q in enumerate(hops.tolist()):
             i = int(idx[q])
             if below.size and lb[h] > last:
@@ -220,7 +220,7 @@ class WindowFit:
         else:
             self.fill += k
         if k:
-            self._write(t[idx], y[idx])
+            self._write(t[first::d], y[first::d])
         return fits
 
     # ------------------------------------------------------------------ the fit
