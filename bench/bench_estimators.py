@@ -23,6 +23,10 @@ part (a stream's one-off cost). The ratio is the CPU time of this code over the 
 The run-to-run noise of a ratio is measured in the same run: the baseline timed a second time
 (as its own best of ``--repeat``), its two times' ratio in the last column. Prints a markdown
 table per rate. Numbers depend on the machine.
+
+First (alone with ``--fits-only``): the CPU time of one warm window fit against the window fit
+of commit ``ALL_SAMPLES_FIT`` (0eb5c27, the fit on all the window's samples, before it ran on
+block projections), on the same window and warm start.
 """
 
 import argparse
@@ -46,17 +50,20 @@ from nip_twin.estimators import (  # noqa: E402
 
 #: the last commit before the window fit (be8cd74's parent)
 PRE_WINDOW = "42451a22edf89e9622e1859e9455fa1a1b4f1332"
+#: the last commit whose window fit ran on all the window's samples (before block projections)
+ALL_SAMPLES_FIT = "0eb5c27162affb2c821d3bd66695a6d63d49563e"
 
 
-def load_pre_window(commit: str = PRE_WINDOW):
-    """``nip_twin.estimators`` at ``commit`` as a package of its own (read with ``git show``
-    into a temporary directory); raises RuntimeError naming the commit if git cannot."""
+def load_pre_window(commit: str = PRE_WINDOW, name: str = "pre_window_estimators"):
+    """``nip_twin.estimators`` at ``commit`` as a package ``name`` of its own (read with
+    ``git show`` into a temporary directory); raises RuntimeError naming the commit if git
+    cannot."""
     prefix = "nip_twin/estimators/"
     try:
         names = subprocess.run(["git", "-C", ROOT, "ls-tree", "--name-only", commit, prefix],
                                check=True, capture_output=True, text=True).stdout.split()
         tmp = tempfile.mkdtemp(prefix="pre_window_")
-        pkg = os.path.join(tmp, "pre_window_estimators")
+        pkg = os.path.join(tmp, name)
         os.makedirs(pkg)
         for name in names:
             if name.endswith(".py"):
@@ -68,7 +75,7 @@ def load_pre_window(commit: str = PRE_WINDOW):
         raise RuntimeError(f"cannot read nip_twin/estimators at commit {commit[:7]} from git "
                            f"history ({exc}); a full clone is needed for the baseline") from exc
     spec = importlib.util.spec_from_file_location(
-        "pre_window_estimators", os.path.join(pkg, "__init__.py"), submodule_search_locations=[pkg])
+        name, os.path.join(pkg, "__init__.py"), submodule_search_locations=[pkg])
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
@@ -134,6 +141,34 @@ def rows_for(fs, seconds, repeat, pre):
     return out
 
 
+def fit_rows(fs, repeat, before, calls=200):
+    """CPU time (s) of one warm window fit, this code and ``before`` (the package at
+    ALL_SAMPLES_FIT), on the same window and warm start: the last fit of the bench's record."""
+    t, x, _ = synthetic_signal(fs, 80.0, 0.5, 1e-6, duration_s=6.0, dc=1e-5, snr_dB=30.0)
+    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
+    win, seen = est.window, []
+    fit = win.fit
+
+    def record(tw, w, floor2):
+        seen.append((tw.copy(), w.copy(), floor2, win.params, win.t_fit))
+        fit(tw, w, floor2)
+    win.fit = record
+    est.update_block(t, x)
+    tw, w, floor2, params, t_fit = seen[-1]
+    fits = {"this": OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs)).window,
+            "before": before.OnlineVibrationEstimator(
+                before.EstimatorConfig(sample_rate_Hz=fs)).window}
+    best = {k: float("inf") for k in fits}
+    for _ in range(repeat):
+        for key, wf in fits.items():
+            t0 = time.process_time()
+            for _ in range(calls):
+                wf.params, wf.t_fit = params, t_fit
+                wf.fit(tw, w, floor2)
+            best[key] = min(best[key], (time.process_time() - t0) / calls)
+    return w.size, best
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fs", type=float, nargs="+", default=[1000.0, 2500.0, 10000.0],
@@ -141,7 +176,23 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=None,
                     help="record length (s; default 30000 samples at each rate)")
     ap.add_argument("--repeat", type=int, default=5, help="best of N")
+    ap.add_argument("--fits-only", action="store_true",
+                    help="only the cost of one warm window fit against the fit on all samples")
     args = ap.parse_args(argv)
+    before = load_pre_window(ALL_SAMPLES_FIT, "all_samples_fit_estimators")
+    print(f"one warm window fit, CPU time, best of {args.repeat} x 200 calls on the record's last "
+          f"window (this code: 2 projections a 20 ms block; {ALL_SAMPLES_FIT[:7]}: all the "
+          "window's samples); load average at the start "
+          f"{os.getloadavg()[0]:.1f}:\n")
+    print("| fs (Hz) | window samples | this code (us) | on all samples (us) | CPU ratio |")
+    print("|---:|---:|---:|---:|---:|")
+    for fs in args.fs:
+        n, b = fit_rows(fs, args.repeat, before)
+        print(f"| {fs:g} | {n} | {b['this'] * 1e6:.0f} | {b['before'] * 1e6:.0f} | "
+              f"{b['this'] / b['before']:.2f} |", flush=True)
+    print()
+    if args.fits_only:
+        return
     pre = load_pre_window()
     worst = []
     for fs in args.fs:
