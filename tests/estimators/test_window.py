@@ -124,3 +124,55 @@ def test_a_window_too_short_for_the_band_turns_the_stage_off():
         assert not cfg.window_active
         assert OnlineVibrationEstimator(cfg).window is None
     assert EstimatorConfig(sample_rate_Hz=1000.0).window_active
+
+
+@pytest.mark.parametrize("fs", [1000.0, 10000.0])
+def test_block_path_fits_what_the_sample_path_fits(fs):
+    """WindowFit.block on blocks of random sizes (1 to 1200 samples) and on the whole record
+    in one block does what step() does
+    sample by sample: the same fits at the same samples with the same results (to the last
+    bit: the same arithmetic on the same windows), the same ring (in order) and counters, through
+    stretches below the floor (which empty the window) at the kept rate D = 1 and 4."""
+    from nip_twin.estimators.window import WindowFit
+
+    rng = np.random.default_rng(7)
+    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
+    c = est.config
+    args = (fs, 0.3, 0.05, c.lowpass_hz_eff, c.freq_min_Hz, c.freq_max_Hz, est.bandpass,
+            est.noise.bandwidth_bp_Hz)
+    n = int(4.0 * fs)
+    t = 1.7e9 + np.arange(n) / fs
+    y = np.exp(0.3 * (t - t[0])) * np.sin(2 * np.pi * 83.0 * (t - t[0])) + 0.05 * rng.standard_normal(n)
+    ref = WindowFit(*args)
+    d, hop, size = ref.decimation, ref.hop, ref.n
+    above = np.ones(n, dtype=bool)
+    above[int(1.2 * fs):int(1.25 * fs)] = False             # a stretch below the floor
+    above[int(2.5 * fs) + rng.choice(n - int(2.5 * fs), 6, replace=False)] = False   # singles
+    # one below the floor at kept sample k so that the fill at the hop 40 hops in is one short
+    # of the window's size (no fit there; an off-by-one would fit)
+    k = 40 * hop - 1 - (size - 1)
+    above[k * d + d - 1] = False
+    floor2 = np.full(n, 0.01)
+    ref_fits = []
+    for i in range(n):
+        ref.step(float(t[i]), float(y[i]), bool(above[i]), float(floor2[i]))
+        if ref.kept == 0 and ref.t_fit == float(t[i]):
+            ref_fits.append((i, ref.result))
+    assert d == (1 if fs == 1000.0 else 4)
+    assert (40 * hop - 1) * d + d - 1 not in [i for i, _ in ref_fits]
+    assert len(ref_fits) >= 20 and sum(r is not None for _, r in ref_fits) >= 10
+    ref._drain()
+    for sizes in ("random", "one block"):
+        got, got_fits, i0 = WindowFit(*args), [], 0
+        while i0 < n:
+            i1 = min(n, i0 + int(rng.integers(1, 1200))) if sizes == "random" else n
+            got_fits += [(i0 + i, r) for i, r in got.block(t[i0:i1], y[i0:i1], above[i0:i1],
+                                                            floor2[i0:i1])]
+            i0 = i1
+        assert [i for i, _ in got_fits] == [i for i, _ in ref_fits], sizes
+        assert [r for _, r in got_fits] == [r for _, r in ref_fits], sizes
+        assert (got.phase, got.kept, got.fill) == (ref.phase, ref.kept, ref.fill)
+        for w in ("buf", "tbuf"):                 # the rings in order, oldest first
+            a, b = getattr(got, w), getattr(ref, w)
+            assert np.roll(a, -got.pos).tolist() == np.roll(b, -ref.pos).tolist()
+        assert got.result == ref.result
