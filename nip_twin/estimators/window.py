@@ -11,29 +11,49 @@ floor, empties the window). Every ``D``-th sample is kept
 density at any frequency of the band to alias onto it). The last ``N = round(T_w fs_d)``
 kept samples (``T_w`` = ``EstimatorConfig.window_s``) form the window; every
 ``hop = round(T_hop fs_d)`` kept samples, once the window holds ``N`` samples all taken above
-the noise floor (a sample below empties it), the window is fitted by Gauss–Newton (a fit counts when it has converged and its residual
-power is at most twice the noise power the floor gives, :meth:`WindowFit.fit`; otherwise the
-recursive values stand)::
+the noise floor (a sample below empties it), the window is fitted by Gauss–Newton (a fit
+counts when it has converged and its residual power is at most twice the noise power the
+floor gives, :meth:`WindowFit.fit`; otherwise the recursive values stand)::
 
-    y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)),   u_k = t_k - t_fit <= 0
+    y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)) = Re(c e^(q k')),   u_k = k' h_w <= 0
 
-(``t_k`` the kept samples' timestamps, so a skipped or missing sample shifts no phase;
-``u = 0`` at the newest sample, the fit's time ``t_fit``), started from the previous fit carried one hop forward (or, without one, from the largest periodogram
-bin in ``[freq_min, freq_max]``, zero-padded four times and interpolated by a parabola, and
-``sigma = 0``). Least squares of a sinusoid in stationary noise reaches the Cramér–Rao bound
-of the window asymptotically (Whittle); the band-pass changes neither the signal's nor the
-noise's density near ``f`` relative to each other, so the fit is efficient for the raw
-samples of the same window (measured: docs/monitor.md).
+(``c = a - j b``, ``q = (sigma + j w) h_w``; ``k' = k - (n - 1)`` counts kept samples back
+from the newest, ``u = 0`` at the fit's time ``t_fit``, the newest sample's stamp; ``h_w`` the
+window's mean step, its stamps' span over ``n - 1``: a rate off the nominal one scales
+``sigma`` and ``w`` right), started from the previous fit carried one hop forward (or,
+without one, from the largest periodogram bin in ``[freq_min, freq_max]``, zero-padded four
+times and interpolated by a parabola, and ``sigma = 0``).
+
+The fit runs on block projections, not on the ``n`` samples: the newest ``n = nb M`` kept
+samples of the window (``M = round(BLOCK_S fs_d)`` a block, 20 ms; at least 16 blocks) in
+``nb`` blocks ``w_k`` of ``M`` samples, each projected on ``P`` (M x 2), the orthonormal basis
+of ``span{cos(nu0 i), sin(nu0 i)}`` (``i = 0 .. M-1``, ``nu0`` the start's ``w h_w``):
+``v_k = P^T w_k``, two numbers a block (150 for the default window, instead of 1500 at 1 kHz
+and 3750 at 2.5 and 10 kHz). The model projects exactly:
+``P^T y_block k = Re(c e^(q d_k) P^T e^(q i))``, ``d_k = k M - (n - 1)``. White noise of
+variance ``s^2`` per sample projects to white noise of the same variance (``P`` orthonormal),
+so the projected least squares has the covariance form of the full one; a block's signal
+``Re(c e^(q d_k) e^(q i))`` lies in ``span P`` up to ``e^((q - j nu0) i)`` over 20 ms (the
+start within a fraction of a Hz of the fit, the growth rate a few 1/s): what the projections
+discard of it is of relative size ``(|q - j nu0| M)^2``, 1e-3 or less. Least squares of a
+sinusoid in stationary noise reaches the Cramér–Rao bound of the window asymptotically
+(Whittle); the band-pass changes neither the signal's nor the noise's density near ``f``
+relative to each other, so the fit is efficient for the raw samples of the same window
+(measured: docs/monitor.md).
 
 Outputs at ``t_fit``: growth rate ``sigma`` (1/s), frequency ``f = w/(2 pi)`` (Hz) and the
 amplitude ``A = sqrt(a^2 + b^2) / |H_BP(e^((sigma + j w) h))|`` (band-pass gain divided out,
 :meth:`.bandpass.BandPass.gain`); reported at a later time ``t`` as ``A e^(sigma (t - t_fit))``.
-Standard errors: ``C = s_e^2 (J^T J)^-1`` (``J`` the model's Jacobian at the fit) with
-``s_e^2 = RSS/(N - 4) |H_BP(f)|^2 (fs_d/2) / B_bp`` -- the residual power of ``y`` is
+Standard errors: ``C = s_e^2 (J^T J)^-1`` (``J`` the projected model's Jacobian at the fit)
+with ``s_e^2 = RSS/(n - 4) |H_BP(f)|^2 (fs_d/2) / B_bp`` -- the residual power of ``y`` is
 ``N0 B_bp`` (``B_bp`` the band-pass's noise bandwidth, :mod:`.noise`), and ``s_e^2`` is the
 white-noise variance per kept sample with the density ``N0 |H_BP(f)|^2`` that ``y`` has at
-``f``. Cost: one fit per hop, ``O(N)`` numpy per Gauss–Newton iteration (3 from the previous
-fit); the sample path only stores every ``D``-th sample.
+``f``. ``RSS`` is the residual of all ``n`` samples, without the model evaluated on them:
+``sum_k (|w_k|^2 - |P_q^T w_k|^2 + |P_q^T w_k - P_q^T y_block k|^2)``, ``P_q`` the orthonormal
+basis of ``span{Re e^(q i), Im e^(q i)}`` at the fit's ``q``, where each block's model lies.
+Cost: one fit per hop, ``O(n)`` numpy twice (the projections), then Gauss–Newton on the
+``2 nb`` projections (2 steps from the previous fit: it stops at a step of at most
+:data:`STEP_TOL` se); the sample path only stores every ``D``-th sample.
 """
 
 from __future__ import annotations
@@ -43,11 +63,13 @@ import math
 
 import numpy as np
 
-#: Gauss–Newton steps from the previous fit and from the periodogram's peak
+#: at most this many Gauss–Newton steps from the previous fit and from the periodogram's peak
 WARM_STEPS = 3
 COLD_STEPS = 8
+#: length of the blocks the window is projected on (s)
+BLOCK_S = 0.02
 #: the fit counts when its last step moved sigma and w by at most this many of their
-#: standard errors (plus 1e-10 w: a noiseless record)
+#: standard errors (plus 1e-10 w: a noiseless record); the steps stop there
 STEP_TOL = 0.05
 #: ... and its residual power is at most this multiple of the floor's noise power
 RESIDUAL_TOL = 2.0
@@ -64,7 +86,14 @@ class WindowFit:
         self.h = 1.0 / fs_d
         self.n = int(round(window_s * fs_d))
         self.hop = max(1, int(round(hop_s * fs_d)))
-        self._jac = np.empty((self.n, 4))
+        # blocks of M kept samples (BLOCK_S, at least 16 blocks a window): the newest nb M of
+        # the window are fitted
+        self.m = max(1, min(int(round(BLOCK_S * fs_d)), self.n // 16))
+        self.nb = self.n // self.m
+        self._i = np.arange(self.m, dtype=float)
+        self._d = np.arange(self.nb, dtype=float) * self.m - (self.nb * self.m - 1)
+        self._zb = np.empty((self.nb, 2, 2), dtype=complex)
+        self._jac = self._zb.reshape(2 * self.nb, 2).view(float)
         self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
         self.f_band = (freq_min_Hz, freq_max_Hz)
         self.bandpass = bandpass
@@ -75,6 +104,7 @@ class WindowFit:
         self.buf = np.zeros(self.n)    # ring buffer of the kept samples
         self.tbuf = np.zeros(self.n)   # ... and their timestamps (s)
         self.pos = 0          # next slot of the ring buffer
+        self._ty, self._yy = [], []   # kept samples of the sample path not yet in the ring
         self.fill = 0         # kept samples since the last sample below the floor
         self.phase = 0        # samples since the envelope started, modulo D
         self.kept = 0         # kept samples since the envelope started, modulo hop
@@ -83,12 +113,13 @@ class WindowFit:
     def span(self, t_fit: float) -> tuple:
         """(t0, t1): the raw samples the window ending at ``t_fit`` spans, ``N D`` of them at
         the nominal step (its effective window: the Cramér–Rao bound it is compared with)."""
-        return t_fit - (self.n * self.decimation - 1) * self.h / self.decimation, t_fit
+        return t_fit - (self.nb * self.m * self.decimation - 1) * self.h / self.decimation, t_fit
 
     def clear_fit(self) -> None:
         self.t_fit = math.nan
         self.params = None    # (a, b, sigma, w) of the last fit
-        self.result = None    # (t_fit, A, sigma, f, C_AA, C_As, C_ss, C_ff): C the covariance of (A, sigma, f)
+        # (t_fit, A, sigma, f, C_AA, C_As, C_ss, C_ff): C the covariance of (A, sigma, f)
+        self.result = None
 
     # ------------------------------------------------------------------ sample path
     def step(self, t: float, y: float, above: bool, floor2: float) -> None:
@@ -102,51 +133,77 @@ class WindowFit:
         if self.phase < self.decimation:
             return
         self.phase = 0
-        pos = self.pos
-        self.buf[pos] = y
-        self.tbuf[pos] = t
-        self.pos = pos + 1 if pos + 1 < self.n else 0
+        self._ty.append(t)
+        self._yy.append(y)
         if above:
             self.fill += 1
         self.kept += 1
         if self.kept == self.hop:
             self.kept = 0
+            self._drain()
             if self.fill >= self.n:
                 p = self.pos
                 self.fit(np.concatenate((self.tbuf[p:], self.tbuf[:p])),
                          np.concatenate((self.buf[p:], self.buf[:p])), floor2)
 
+    def _drain(self) -> None:
+        """Write the kept samples the sample path holds in lists into the ring buffers (at
+        every hop and before the block path: a list append costs a third of a numpy item
+        write)."""
+        if self._yy:
+            self._write(np.array(self._ty), np.array(self._yy))
+            self._ty, self._yy = [], []
+
+    def _write(self, t: np.ndarray, y: np.ndarray) -> None:
+        """Append kept samples to the ring buffers (the oldest overwritten)."""
+        k, n = y.size, self.n
+        if k >= n:
+            self.buf[:] = y[-n:]
+            self.tbuf[:] = t[-n:]
+            self.pos = 0
+            return
+        p = self.pos
+        first = min(k, n - p)
+        self.buf[p:p + first] = y[:first]
+        self.tbuf[p:p + first] = t[:first]
+        self.buf[:k - first] = y[first:]
+        self.tbuf[:k - first] = t[first:]
+        self.pos = (p + k) % n
+
     # ------------------------------------------------------------------ block path
     def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray, floor2: np.ndarray):
         """The same as :meth:`step` on each sample in order. Returns the fits made, a list of
         (index into the block, result)."""
+        self._drain()
         m = t.size
-        d = self.decimation
-        keep = (self.phase + 1 + np.arange(m)) % d == 0
-        idx = np.flatnonzero(keep)
-        ck = np.cumsum(keep)                      # kept samples up to and including i
+        d, hop = self.decimation, self.hop
+        first = (d - 1 - self.phase) % d          # the block's first kept sample
+        idx = np.arange(first, m, d)              # the kept samples
+        k = idx.size
         below = np.flatnonzero(~above)
-        # kept samples since the last sample below the floor, at each kept index
-        lb = None
+        # the hops: kept samples q (0 .. k-1) with (kept + 1 + q) % hop == 0
+        hq = np.arange((hop - 1 - self.kept) % hop, k, hop)
         if below.size:
-            lb = np.full(m, -1)
-            lb[below] = below
-            lb = np.maximum.accumulate(lb)[idx]
-            fill = np.where(lb >= 0, ck[idx] - ck[np.maximum(lb, 0)], self.fill + ck[idx])
+            # the last sample below the floor up to each hop (-1: none in the block), and the
+            # kept samples after it up to the hop
+            nb_ = np.searchsorted(below, idx[hq], side="right")
+            lb = np.where(nb_ > 0, below[np.maximum(nb_ - 1, 0)], -1)
+            fill = np.where(lb >= 0, hq + 1 - np.where(lb >= first, (lb - first) // d + 1, 0),
+                            self.fill + hq + 1)
         else:
-            fill = self.fill + ck[idx]
-        hops = np.flatnonzero((self.kept + 1 + np.arange(idx.size)) % self.hop == 0)
+            fill = self.fill + hq + 1
+        due = fill >= self.n
+        hops, lb = hq[due], (lb[due] if below.size else None)
         fits = []
         last = -1          # block index of the last fit, -1: the block's start
-        hops = hops[fill[hops] >= self.n]
         if hops.size:      # the windows these fits see: the ring, then the block's kept samples
             p = self.pos
             old = np.concatenate((self.buf[p:], self.buf[:p]))
-            full = np.concatenate((old, y[idx]))
-            tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], t[idx]))
-        for q in hops:
+            full = np.concatenate((old, y[first::d]))
+            tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], t[first::d]))
+        for h, q in enumerate(hops.tolist()):
             i = int(idx[q])
-            if below.size and lb[q] > last:
+            if below.size and lb[h] > last:
                 self.clear_fit()       # a sample below the floor since the last fit
             end = old.size + q + 1
             self.fit(tfull[end - self.n:end], full[end - self.n:end], float(floor2[i]))
@@ -155,19 +212,15 @@ class WindowFit:
         if below.size and below[-1] > last:
             self.clear_fit()
         self.phase = (self.phase + m) % d
-        self.kept = (self.kept + idx.size) % self.hop
-        self.fill = int(fill[-1]) if idx.size and (not below.size or below[-1] <= idx[-1]) \
-            else (0 if below.size else self.fill)
-        k = idx.size
-        if k >= self.n:
-            self.buf[:] = y[idx[-self.n:]]
-            self.tbuf[:] = t[idx[-self.n:]]
-            self.pos = 0
-        elif k:
-            slots = (self.pos + np.arange(k)) % self.n
-            self.buf[slots] = y[idx]
-            self.tbuf[slots] = t[idx]
-            self.pos = (self.pos + k) % self.n
+        self.kept = (self.kept + k) % hop
+        if below.size:
+            lastb = int(below[-1])
+            self.fill = (k - ((lastb - first) // d + 1 if lastb >= first else 0)
+                         if k and lastb <= idx[-1] else 0)
+        else:
+            self.fill += k
+        if k:
+            self._write(t[first::d], y[first::d])
         return fits
 
     # ------------------------------------------------------------------ the fit
@@ -192,64 +245,102 @@ class WindowFit:
         a, b = np.linalg.lstsq(np.column_stack([c, s]), w, rcond=None)[0]
         return float(a), float(b), 0.0, om
 
+    def _basis(self, q: complex) -> np.ndarray:
+        """(M, 2) orthonormal basis of span{Re e^(q i), Im e^(q i)}, i = 0..M-1 (Gram–Schmidt)."""
+        e = np.exp(q * self._i)
+        out = np.empty((self.m, 2))
+        c, s = out[:, 0], out[:, 1]
+        np.multiply(e.real, 1.0 / math.sqrt(float(e.real @ e.real)), out=c)
+        np.subtract(e.imag, float(e.imag @ c) * c, out=s)
+        ns = float(s @ s)
+        s *= 1.0 / math.sqrt(ns) if ns > 1e-24 else 0.0
+        return out
+
     def fit(self, tw: np.ndarray, w: np.ndarray, floor2: float) -> None:
         """Fit the window ``w`` (oldest first) at its timestamps ``tw`` (s), the newest at
-        ``t_fit = tw[-1]``: a fixed
-        number of Gauss–Newton steps (:data:`WARM_STEPS` from the previous fit,
-        :data:`COLD_STEPS` from the periodogram), so that the sample and the block path, whose
-        ``y`` agree to rounding, take the same steps; the fit counts when the last step moved
-        sigma and w by at most :data:`STEP_TOL` of their standard errors and its residual power
+        ``t_fit = tw[-1]``, on its block projections (module docstring): Gauss–Newton steps
+        (at most :data:`WARM_STEPS` from the previous fit, :data:`COLD_STEPS` from the
+        periodogram) until a step moves sigma and w by at most :data:`STEP_TOL` of their
+        standard errors (the sample and the block path, whose ``y`` agree to rounding, take the
+        same steps but where a step lies within rounding of that tolerance); the fit counts
+        when its last step did so and its residual power
         is at most :data:`RESIDUAL_TOL` times the noise power ``P_n = floor2/2`` the floor says
         ``y`` carries (otherwise the window holds more than one damped sinusoid: a step of
         frequency or amplitude inside it, and the recursive values stand)."""
+        m, nb = self.m, self.nb
+        n = m * nb
+        if tw.size != n:
+            tw, w = tw[-n:], w[-n:]
         t_fit = float(tw[-1])
-        u, jac = tw - t_fit, self._jac
-        steps = WARM_STEPS if self.params is not None else COLD_STEPS
-        a, b, sg, om = self._start(u, w, t_fit)
-        span = self.n * self.h
+        hh = (t_fit - float(tw[0])) / (n - 1)     # the window's mean step (s)
+        cold = self.params is None
+        a, b, sg, om = self._start(tw - t_fit if cold else None, w, t_fit)
+        steps = COLD_STEPS if cold else WARM_STEPS
+        blocks = w.reshape(nb, m)
+        basis = self._basis(complex(0.0, om * hh))
+        v = (blocks @ basis).ravel()              # the data's projections, 2 per block
+        d, ii = self._d, self._i
+        d2 = d[:, None]
+        basis2 = np.hstack((basis, ii[:, None] * basis))   # P and diag(i) P: P^T e^(qi), its d/dq
+        # the real Jacobian (2 nb, 4) = [Re bm, Im bm, Re d(c bm)/dq, -Im d(c bm)/dq]: the real
+        # view of a complex (2 nb, 2) array holding bm and conj(d(c bm)/dq)
+        zb = self._zb
+        jac = self._jac
+        q = complex(sg, om) * hh
         moved = math.inf
         for _ in range(steps):
-            z = np.exp(complex(sg, om) * u)
-            jac[:, 0] = z.real
-            jac[:, 1] = z.imag
-            c, s = jac[:, 0], jac[:, 1]
-            mod = a * c + b * s
-            r = w - mod
-            np.multiply(u, mod, out=jac[:, 2])
-            np.multiply(u, b * c - a * s, out=jac[:, 3])
-            jtj = jac.T @ jac
+            gg = np.exp(q * ii) @ basis2
+            gb, gd = gg[:2], gg[2:]               # P^T e^(q i) and P^T (i e^(q i)), 2 complex
+            e = np.exp(q * d2)
+            bm = np.multiply(e, gb, out=zb[:, :, 0])   # the model's projections per unit c
+            c = complex(a, -b)
+            np.conjugate((c * e) * (d2 * gb + gd), out=zb[:, :, 1])   # conj of d/dq of c bm
+            r = v - (c * bm).real.ravel()
             try:
-                step = np.linalg.solve(jtj, jac.T @ r)
+                inv = np.linalg.inv(jac.T @ jac)
             except np.linalg.LinAlgError:
                 break
-            a, b, sg, om = a + step[0], b + step[1], sg + step[2], om + step[3]
-            if not (math.isfinite(om) and abs(sg) * span < 20):
+            da, db, ds, dw = (inv @ (jac.T @ r)).tolist()
+            a, b = a + da, b + db
+            q = complex(q.real + ds, q.imag + dw)
+            if not (math.isfinite(q.imag) and abs(q.real) * n < 20):
+                moved = math.inf
                 break
-            moved = -1.0
-        if moved < 0:
-            # the last step in units of the fit's own standard errors (white-noise form)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                sd = np.sqrt(float(r @ r) / (self.n - 4) * np.diag(np.linalg.inv(jtj)))
-                moved = float(np.max(np.abs(step[2:]) / (sd[2:] + 1e-10 * abs(om))))
+            # the step in units of the fit's own standard errors (white-noise form: the
+            # projections of white noise are white, of the same variance)
+            s2 = float(r @ r) / (2 * nb - 4)
+            _, _, i22, i33 = inv.diagonal().tolist()
+            moved = max(abs(ds) / (math.sqrt(s2 * i22) + 1e-10 * abs(q.imag)),
+                        abs(dw) / (math.sqrt(s2 * i33) + 1e-10 * abs(q.imag)))
+            if moved <= STEP_TOL:
+                break
+        sg, om = q.real / hh, q.imag / hh
         f = om / (2 * math.pi)
-        rss = float(r @ r)
         if not (moved <= STEP_TOL and 0.5 * self.f_band[0] <= f <= 2.0 * self.f_band[1]):
             self.clear_fit()        # not converged: the next fit starts from the periodogram
             return
         self.params = (a, b, sg, om)
         self.t_fit = t_fit
-        if rss / (self.n - 4) > RESIDUAL_TOL * 0.5 * floor2:
+        # the residual power of the window's samples: the part outside the projections at
+        # the final q (where the model lies) and the fit's residual inside them
+        basis = self._basis(q)
+        vf = blocks @ basis
+        mf = (np.exp(q * d2) * (complex(a, -b) * (np.exp(q * ii) @ basis))).real
+        rss = max(float(w @ w) - float(np.sum(vf * vf)), 0.0) + float(np.sum((vf - mf) ** 2))
+        if rss / (n - 4) > RESIDUAL_TOL * 0.5 * floor2:
             self.result = None      # converged, but more than one damped sinusoid in the window
             return
         g = self.bandpass.gain(sg, f)
-        se2 = rss / (self.n - 4) * g * g * self.noise_scale
-        cov = se2 * np.linalg.inv(jtj)
+        se2 = rss / (n - 4) * g * g * self.noise_scale
         ay = math.hypot(a, b)
-        # (A, sigma, f) = (hypot(a, b)/g, sigma, omega/2pi): the gradient's rows
-        grad = np.array([[a / ay / g, b / ay / g, 0, 0], [0, 0, 1, 0], [0, 0, 0, 0.5 / math.pi]])
-        c3 = grad @ cov @ grad.T
-        self.result = (t_fit, ay / g, float(sg), float(f), float(c3[0, 0]), float(c3[0, 1]),
-                       float(c3[1, 1]), float(c3[2, 2]))
+        # (A, sigma, f) = (hypot(a, b)/g, sigma~/hh, omega~/(2 pi hh)): with the gradient's
+        # rows (ga, gb, 0, 0), (0, 0, 1/hh, 0), (0, 0, 0, 1/(2 pi hh)), grad C grad^T's entries
+        (c00, c01, c02, _), (_, c11, c12, _), (_, _, c22, _), (_, _, _, c33) = inv.tolist()
+        ga, gb = a / ay / g, b / ay / g
+        self.result = (t_fit, ay / g, float(sg), float(f),
+                       se2 * (ga * ga * c00 + 2 * ga * gb * c01 + gb * gb * c11),
+                       se2 * (ga * c02 + gb * c12) / hh, se2 * c22 / (hh * hh),
+                       se2 * c33 / (2 * math.pi * hh) ** 2)
 
 
 def at_time(result, t):
