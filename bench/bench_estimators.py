@@ -8,7 +8,10 @@ sample rate (30 000 samples unless ``--seconds`` is given):
   * sample path + ``estimate()`` after every sample (what a naive per-message node does);
   * block path: ``update_block`` on blocks of 100, 1000 and all samples;
   * block path with ``trace=True`` on the whole record;
-  * block path on blocks of 1000 with 1 % of the values NaN (the input accounting's slow path).
+  * block path on blocks of 1000 with 1 % of the values NaN (the input accounting's slow path);
+  * the monitor node's pattern: one block per status period (0.1 s of samples: its feed
+    hands the core what arrived since the last status, nip_twin/nodes/_feed.py) and
+    ``estimate()`` after each (the status reads it).
 
 Each row is measured for three estimators in the same run, in turn within every repeat:
   * **this code** with its default configuration (the window fit of
@@ -119,6 +122,14 @@ def rows_for(fs, seconds, repeat, pre):
                 e.update_block(t[i:i + size], values[i:i + size])
         return run
 
+    per_status = max(1, int(round(0.1 * fs)))
+
+    def node_pattern(e):
+        up, est = e.update_block, e.estimate
+        for i in range(0, n, per_status):
+            up(t[i:i + per_status], x[i:i + per_status])
+            est()
+
     def whole_trace(e):
         e.update_block(t, x, trace=True)
 
@@ -130,7 +141,9 @@ def rows_for(fs, seconds, repeat, pre):
              ("update_block, blocks of 1000", blocks(1000)),
              (f"update_block, one block of {n}", blocks(n)),
              (f"update_block(trace=True), one block of {n}", whole_trace),
-             ("update_block, blocks of 1000, 1 % NaN values", blocks(1000, x_bad))]
+             ("update_block, blocks of 1000, 1 % NaN values", blocks(1000, x_bad)),
+             (f"the monitor node's pattern: blocks of 0.1 s ({per_status}) + estimate() after each",
+              node_pattern)]
     out = []
     for name, run in paths:
         best = {k: float("inf") for k in makers}
