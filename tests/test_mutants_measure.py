@@ -1,0 +1,345 @@
+"""The replay's measurement (nip_twin/replay/measure.py) against signals whose answers are known
+in closed form: the tests behind its mutation score (docs/RELIABILITY.md "Mutation testing").
+
+Every expected value here comes from the signal's own definition, never from the module:
+a tone's frequency and amplitude, an exponential's rate, a Landau (Stuart) saturation
+``A(t) = A0 e^{σt} / sqrt(1 + A0² (e^{2σt} − 1))`` (unit saturated amplitude), white noise
+of a given standard deviation, the half peak-to-peak of a harmonic waveform evaluated on a
+fine grid. Tolerances are stated per test: a standard error of the estimate (closed form,
+``s sqrt(2/n)`` for an amplitude from ``n`` samples with noise ``s``) times a factor, or a
+small factor above the error measured when the test was written.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from nip_twin.monitor import Regime
+from nip_twin.replay import measure as M
+
+FS = 2000.0      # sample rate [Hz]
+F = 97.3         # the tone's frequency [Hz], inside the default band (20, 300) Hz
+SIGMA = 3.0      # growth/decay rate [1/s]
+
+
+def _t(seconds):
+    return np.arange(int(round(seconds * FS))) / FS
+
+
+def _window_n(periods=M.ENVELOPE_PERIODS):
+    """Samples in one envelope window of ``periods`` periods at F."""
+    return periods / F * FS
+
+
+@pytest.fixture(scope="module")
+def settled():
+    """A steady tone of unit amplitude plus white noise s = 2e-3 (3 s)."""
+    t = _t(3.0)
+    s = 2e-3
+    x = np.cos(2 * np.pi * F * t + 0.7) + s * np.random.default_rng(1).standard_normal(t.size)
+    return t, x, s, M.measure_record(t, x, FS)
+
+
+@pytest.fixture(scope="module")
+def growing():
+    """1e-2 e^{σt} cos(2πFt + 0.3) with noise 1e-5 (3 s)."""
+    t = _t(3.0)
+    x = 1e-2 * np.exp(SIGMA * t) * np.cos(2 * np.pi * F * t + 0.3)
+    x = x + 1e-5 * np.random.default_rng(2).standard_normal(t.size)
+    return t, x, M.measure_record(t, x, FS)
+
+
+@pytest.fixture(scope="module")
+def saturating():
+    """The Landau saturation (module docstring), σ = 3 1/s, A0 = 1e-3, 4 s: exponential growth
+    until about ln(1/A0)/σ = 2.3 s, settled at amplitude 1 after."""
+    t = _t(4.0)
+    g = np.exp(SIGMA * t)
+    a = 1e-3 * g / np.sqrt(1 + 1e-6 * (g * g - 1))
+    x = a * np.cos(2 * np.pi * F * t) + 1e-6 * np.random.default_rng(3).standard_normal(t.size)
+    return t, x, a, M.measure_record(t, x, FS)
+
+
+# --- step 1: noise floor, dominant frequency
+
+
+def test_noise_std_of_white_noise_beside_a_tone():
+    """White noise s under an in-band tone 500x larger: the out-of-band estimate is s. The
+    high-passed part (above 600 Hz up to 1000 Hz, 3 s) has ~2400 independent samples: the
+    estimate's relative standard error is ~1.5 %; 5 % is >3 of them (measured 0.3 %)."""
+    t = _t(3.0)
+    s = 2e-3
+    rng = np.random.default_rng(11)
+    x = s * rng.standard_normal(t.size) + np.cos(2 * np.pi * F * t)
+    assert M.noise_std(x, FS) == pytest.approx(s, rel=0.05)
+    # the band moves the high-pass edge (2 x 400 Hz = 800 Hz): still the same white noise
+    assert M.noise_std(x, FS, band_Hz=(20.0, 400.0)) == pytest.approx(s, rel=0.05)
+    # a tone at the band's end is an octave below the edge (order 6, twice: -144 dB): not noise
+    y = s * rng.standard_normal(t.size) + 0.1 * np.cos(2 * np.pi * 300.0 * t)
+    assert M.noise_std(y, FS) == pytest.approx(s, rel=0.05)
+
+
+def test_highpass_edge_rule():
+    """f_n = max(2 f_max, f_max + 50 Hz), capped at 0.45 fs (module docstring, step 1)."""
+    assert M._highpass_edge(2000.0, (20.0, 300.0)) == 600.0
+    assert M._highpass_edge(10000.0, (20.0, 30.0)) == 80.0
+    assert M._highpass_edge(1000.0, (20.0, 300.0)) == 450.0
+
+
+def test_highpass_bandwidth_closed_form():
+    """B_eff = ∫|H|⁴ df of an order-6 Butterworth high-pass, |H|² = 1/(1 + (f_c/f)^12):
+    integrated here independently on a fine grid (0 .. fs/2)."""
+    fs, edge = 2000.0, 600.0
+    f = np.linspace(1e-9, fs / 2, 400001)
+    # the digital filter is bilinear-warped: |H(f)|² = 1/(1 + (tan(πf_c/fs)/tan(πf/fs))^12)
+    r = np.tan(np.pi * edge / fs) / np.tan(np.pi * f / fs)
+    ref = np.trapezoid(1.0 / (1.0 + r ** 12) ** 2, f)
+    assert M._highpass_bandwidth(fs, edge) == pytest.approx(ref, rel=1e-4)
+
+
+def test_noise_std_too_short_is_nan():
+    assert math.isnan(M.noise_std(np.ones(63), FS))
+    assert math.isfinite(M.noise_std(np.random.default_rng(0).standard_normal(64), FS))
+
+
+def test_dominant_frequency_of_tones():
+    """A tone's frequency (parabolic interpolation on a 4x zero-padded Hann spectrum: error
+    measured 4e-5 Hz at 3 s; asserted 2e-3 Hz, 1/60 of a padded bin of 0.125 Hz), the larger of
+    two tones, and nothing where the band holds under 3 bins."""
+    t = _t(3.0)
+    for f in (F, 41.25, 233.7):
+        assert M.dominant_frequency(np.cos(2 * np.pi * f * t + 1.0), FS) == pytest.approx(f, abs=2e-3)
+    two = 0.5 * np.cos(2 * np.pi * 60.0 * t) + np.cos(2 * np.pi * 150.0 * t)
+    assert M.dominant_frequency(two, FS) == pytest.approx(150.0, abs=2e-3)
+    # the band excludes the larger tone: the smaller one is found
+    assert M.dominant_frequency(two, FS, band_Hz=(20.0, 100.0)) == pytest.approx(60.0, abs=2e-3)
+    assert math.isnan(M.dominant_frequency(np.cos(2 * np.pi * F * t), FS, band_Hz=(100.0, 100.1)))
+
+
+# --- step 2: the envelope
+
+
+def test_envelope_of_a_harmonic_waveform_is_its_half_peak_to_peak():
+    """cos θ + 0.3 cos(2θ + 0.5) + 0.1 sin 3θ: the envelope is half its peak-to-peak (the
+    orbits' convention), here from the waveform on a 10^6-point grid (no noise: the fit is
+    exact to ~1e-4, measured 5e-5)."""
+    t = _t(2.0)
+    th = 2 * np.pi * F * t
+    x = 0.2 + np.cos(th) + 0.3 * np.cos(2 * th + 0.5) + 0.1 * np.sin(3 * th)
+    g = np.linspace(0.0, 2 * np.pi, 10 ** 6)
+    ref = 0.5 * np.ptp(np.cos(g) + 0.3 * np.cos(2 * g + 0.5) + 0.1 * np.sin(3 * g))
+    a, se, win = M.envelope_at(t, x, 1.0, F)
+    assert a == pytest.approx(ref, rel=2e-4)
+    # centred window of ENVELOPE_PERIODS periods
+    assert win[0] == pytest.approx(1.0 - 2.0 / F, abs=1.5 / FS)
+    assert win[1] == pytest.approx(1.0 + 2.0 / F, abs=1.5 / FS)
+    # the fit is exact: the standard error is tiny
+    assert se < 1e-6
+
+
+def test_envelope_windows_at_the_record_edges():
+    """At either end the window of 4 periods is shifted inside the record. (The half
+    peak-to-peak is taken on 256 phases: up to 1 − cos(π/256) = 7.5e-5 low, hence 1e-4.)"""
+    t = _t(1.0)
+    x = 0.5 * np.cos(2 * np.pi * F * t)
+    w = 4.0 / F
+    a0, _, win0 = M.envelope_at(t, x, t[0], F)
+    a1, _, win1 = M.envelope_at(t, x, t[-1], F)
+    assert a0 == pytest.approx(0.5, rel=1e-4) and a1 == pytest.approx(0.5, rel=1e-4)
+    assert win0[0] == t[0] and win0[1] == pytest.approx(t[0] + w, abs=1.5 / FS)
+    assert win1[1] == t[-1] and win1[0] == pytest.approx(t[-1] - w, abs=1.5 / FS)
+    # a record shorter than the window: the whole record, no more
+    short = t[: int(2.0 / F * FS)]
+    a, _, win = M.envelope_at(short, x[: short.size], short[-1], F)
+    assert win == (short[0], short[-1]) and a == pytest.approx(0.5, rel=1e-4)
+
+
+def test_envelope_standard_error_closed_form():
+    """The standard error of the fundamental's amplitude is s sqrt(2/n) (s the residual, or
+    the given noise where larger; n samples in the window)."""
+    t = _t(1.0)
+    s = 1e-2
+    x = np.cos(2 * np.pi * F * t) + s * np.random.default_rng(5).standard_normal(t.size)
+    a, se, win = M.envelope_at(t, x, 0.5, F)
+    n = int(round((win[1] - win[0]) * FS)) + 1
+    # the fit's residual estimates s (n − 16 dof, ~80 samples: ±10 %)
+    assert se == pytest.approx(s * math.sqrt(2.0 / n), rel=0.25)
+    assert abs(a - 1.0) < 4 * s * math.sqrt(2.0 / n)
+    # a larger declared noise floor replaces the residual
+    _, se_big, _ = M.envelope_at(t, x, 0.5, F, noise=10 * s)
+    assert se_big == pytest.approx(10 * s * math.sqrt(2.0 / n), rel=1e-9)
+    # a smaller one does not
+    _, se_small, _ = M.envelope_at(t, x, 0.5, F, noise=s / 10)
+    assert se_small == pytest.approx(se, rel=1e-12)
+
+
+def test_envelope_needs_enough_samples():
+    """Under 4 x HARMONICS + 4 = 16 samples in the window: no envelope."""
+    t = np.arange(15) / FS
+    a, se, _ = M.envelope_at(t, np.cos(2 * np.pi * F * t), t[7], F)
+    assert math.isnan(a) and math.isnan(se)
+
+
+def test_envelope_track_points_on_disjoint_windows(settled):
+    """Points every ENVELOPE_STEP_PERIODS periods, centred half a step in; each point the
+    tone's unit amplitude within 5 of its closed-form standard errors."""
+    t, x, s, m = settled
+    step = M.ENVELOPE_STEP_PERIODS / m.frequency_Hz
+    assert m.t_env[0] == pytest.approx(t[0] + 0.5 * step, rel=1e-9)
+    assert np.allclose(np.diff(m.t_env), step, rtol=1e-9)
+    assert m.t_env[-1] <= t[-1] - 0.5 * step + 1e-9 and m.t_env[-1] + step > t[-1] - 0.5 * step
+    se_cf = s * math.sqrt(2.0 / _window_n())
+    assert np.max(np.abs(m.env - 1.0)) < 5 * se_cf
+    assert np.allclose(m.env_se, se_cf, rtol=0.25)
+
+
+# --- the whole measurement: settled, growing, decaying, saturating, noise only
+
+
+def test_settled_tone(settled):
+    """Amplitude 1, frequency F, noise s, no linear phase, LIMIT_CYCLE at the end."""
+    t, x, s, m = settled
+    assert m.noise_std == pytest.approx(s, rel=0.05)
+    assert m.frequency_Hz == pytest.approx(F, abs=2e-3)
+    se_cf = s * math.sqrt(2.0 / _window_n())
+    assert m.amplitude_end == pytest.approx(1.0, abs=4 * se_cf)
+    assert m.amplitude_end_se == pytest.approx(se_cf, rel=0.25)
+    assert m.amplitude_end_window_s[1] == t[-1]
+    assert m.amplitude_end_window_s[0] == pytest.approx(t[-1] - 4.0 / F, abs=1.5 / FS)
+    assert m.amplitude_above_noise is True
+    assert m.linear_window_s is None and "linear phase" in m.absent
+    assert math.isnan(m.growth_rate_per_s) and math.isnan(m.envelope_slope_per_s)
+    assert m.regime == Regime.LIMIT_CYCLE and m.regime_reason == "settled vibration"
+    # the end's slope of a steady tone is 0 within its error; its window is the last second
+    assert abs(m.end_slope_per_s) < max(M.SETTLED_PER_S, 3 * m.end_slope_se_per_s)
+    assert m.end_window_s[1] == t[-1]
+    assert m.end_window_s[0] == pytest.approx(t[-1] - M.END_SPAN_S, abs=4.0 / F)
+
+
+def test_growing_exponential(growing):
+    """Rate σ, frequency F, envelope 1e-2 e^{σ t} at every point, GROWING at the end. The
+    batch fit's errors are ~1e-6 (measured growth −4e-7 1/s, frequency −3e-8 Hz): asserted at
+    1e-4; the envelope's relative error (measured 5e-4 mid-record, 7e-4 at the end: the
+    linear amplitude term against a curved exponential over a window, (σ·2/F)²/2 ~ 2e-3) at 2e-3."""
+    t, x, m = growing
+    assert m.linear_window_s is not None
+    lo, hi = m.linear_window_s
+    assert lo == pytest.approx(t[0], abs=1e-12) and hi > t[-1] - 0.1
+    assert m.growth_rate_per_s == pytest.approx(SIGMA, abs=1e-4)
+    assert 0 < m.growth_rate_se_per_s < 1e-4
+    assert m.linear_frequency_Hz == pytest.approx(F, abs=1e-4)
+    assert 0 < m.linear_frequency_se_Hz < 1e-4
+    assert m.envelope_slope_per_s == pytest.approx(SIGMA, rel=1e-3)
+    assert np.allclose(m.env / (1e-2 * np.exp(SIGMA * m.t_env)), 1.0, rtol=2e-3, atol=0)
+    assert m.amplitude_end == pytest.approx(1e-2 * math.exp(SIGMA * t[-1]), rel=2e-3)
+    assert m.regime == Regime.GROWING and m.regime_reason == "growing"
+    assert m.end_slope_per_s == pytest.approx(SIGMA, rel=1e-3)
+    assert "growth rate" not in m.absent and "linear phase" not in m.absent
+
+
+def test_decaying_exponential():
+    """Rate −σ, STABLE ("decaying") at the end."""
+    t = _t(2.0)
+    x = np.exp(-SIGMA * t) * np.cos(2 * np.pi * F * t) + 1e-7 * np.random.default_rng(4).standard_normal(t.size)
+    m = M.measure_record(t, x, FS)
+    assert m.growth_rate_per_s == pytest.approx(-SIGMA, abs=1e-4)
+    assert m.envelope_slope_per_s == pytest.approx(-SIGMA, rel=1e-3)
+    assert m.regime == Regime.STABLE and m.regime_reason == "decaying"
+    assert m.end_slope_per_s == pytest.approx(-SIGMA, rel=1e-3)
+
+
+def test_slow_growth_counts_as_settled():
+    """A rate of 0.01 1/s (below SETTLED_PER_S = 0.02 1/s) is a settled vibration."""
+    t = _t(3.0)
+    x = np.exp(0.01 * t) * np.cos(2 * np.pi * F * t) + 1e-6 * np.random.default_rng(6).standard_normal(t.size)
+    m = M.measure_record(t, x, FS)
+    assert m.linear_window_s is None
+    assert m.regime == Regime.LIMIT_CYCLE
+    # ... and 0.1 1/s is growth, measured as such
+    x = np.exp(0.1 * t) * np.cos(2 * np.pi * F * t) + 1e-6 * np.random.default_rng(6).standard_normal(t.size)
+    m = M.measure_record(t, x, FS)
+    assert m.regime == Regime.GROWING
+    assert m.growth_rate_per_s == pytest.approx(0.1, abs=1e-3)
+
+
+def test_saturation_ends_the_linear_phase(saturating):
+    """The linear phase is the exponential part: it starts at the record's start and ends where
+    the saturation has slowed the growth, d ln A/dt = σ (1 − A²), by a few per cent (the module
+    ends it at a 1 % change of slope across the window, plus 2 standard errors: A² ≤ 0.05 at its
+    end, measured A² = 0.015 at 1.6 s); the growth over it is σ within 1 % (measured −0.37 %);
+    the end is the settled cycle of amplitude 1."""
+    t, x, a, m = saturating
+    assert m.linear_window_s is not None
+    lo, hi = m.linear_window_s
+    assert lo == pytest.approx(t[0], abs=1e-12)
+    assert 1.0 < hi and np.interp(hi, t, a) ** 2 <= 0.05
+    assert m.growth_rate_per_s == pytest.approx(SIGMA, rel=0.01)
+    assert m.regime == Regime.LIMIT_CYCLE and m.regime_reason == "settled vibration"
+    assert m.amplitude_end == pytest.approx(a[-1], rel=1e-4)
+
+
+def test_linear_phase_is_the_longest_straight_run():
+    """Two straight growing runs above the noise with a gap at the floor between them: the
+    longer one is the linear phase (its span and slope from the constructed envelope)."""
+    step = 4.0 / F
+    tc = np.arange(60) * step
+    env = np.full(tc.size, 1e-3)
+    se = np.full(tc.size, 1e-6)
+    env[2:14] = 1e-2 * np.exp(SIGMA * tc[2:14])             # 12 points
+    env[14:20] = 1e-9                                       # at the floor (below 10 se)
+    env[20:55] = 1e-2 * np.exp(-2.0 * tc[20:55])            # 35 points, decaying
+    lp = M.linear_phase(tc, env, se)
+    assert lp is not None
+    i, j, slope = lp
+    assert (i, j) == (20, 54)
+    assert slope == pytest.approx(-2.0, rel=1e-6)
+    # fewer than MIN_POINTS above the noise: none
+    few = np.full(tc.size, 1e-9)
+    few[:M.MIN_POINTS - 1] = 1.0
+    assert M.linear_phase(tc, few, se) is None
+
+
+def test_straight_rejects_a_bend():
+    """A log-envelope with a kink is not straight; a straight one is, with its slope."""
+    tc = np.linspace(0.0, 1.0, 20)
+    w = np.full(tc.size, 1e3)                              # se of log A: 1e-3
+    ok, slope, se = M._straight(tc, 2.0 * tc, w)
+    assert ok and slope == pytest.approx(2.0, rel=1e-9) and se > 0
+    bent = np.where(tc < 0.5, 2.0 * tc, 1.0 + 1.0 * (tc - 0.5))
+    assert not M._straight(tc, bent, w)[0]
+
+
+def test_line_slope_and_error():
+    """The weighted line's slope, and its standard error for known weights (χ²/dof floored at
+    1: the weights are the inverse errors): se = 1/sqrt(Σ w² (t − t̄)²)."""
+    tc = np.linspace(0.0, 2.0, 11)
+    w = np.full(tc.size, 100.0)
+    slope, se, icpt = M._line(tc, 3.0 * tc + 1.0, w)
+    assert slope == pytest.approx(3.0, rel=1e-12)
+    assert icpt == pytest.approx(3.0 * tc.mean() + 1.0, rel=1e-12)
+    assert se == pytest.approx(1.0 / math.sqrt(np.sum(w ** 2 * (tc - tc.mean()) ** 2)), rel=1e-9)
+    # unweighted, with scatter: se from the residual (ordinary least squares)
+    y = 3.0 * tc + np.array([0.1, -0.1] * 5 + [0.1]) * 10
+    slope, se, _ = M._line(tc, y)
+    r = y - np.polyval(np.polyfit(tc, y, 1), tc)
+    s2 = max(float(r @ r) / (tc.size - 2), 1.0)
+    assert se == pytest.approx(math.sqrt(s2 / np.sum((tc - tc.mean()) ** 2)), rel=1e-9)
+
+
+def test_noise_only_is_at_the_floor():
+    """White noise only: not above the noise, STABLE at the floor, no linear phase."""
+    t = _t(2.0)
+    x = 1e-6 * np.random.default_rng(7).standard_normal(t.size)
+    m = M.measure_record(t, x, FS)
+    assert m.amplitude_above_noise is False
+    assert m.regime == Regime.STABLE and m.regime_reason.startswith("at the noise floor")
+    assert m.linear_window_s is None
+    assert math.isnan(m.end_slope_per_s)
+
+
+def test_no_frequency_in_the_band():
+    """A band holding under 3 spectral bins: nothing is measured, the reason is given."""
+    t = _t(1.0)
+    m = M.measure_record(t, np.cos(2 * np.pi * F * t), FS, band_Hz=(100.0, 100.1))
+    assert math.isnan(m.frequency_Hz) and m.absent == {"all": "no frequency in the band"}
+    assert m.env.size == 0 and math.isnan(m.amplitude_end) and m.regime == Regime.UNKNOWN
