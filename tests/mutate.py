@@ -26,6 +26,7 @@ import configparser
 import fnmatch
 import json
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -53,7 +54,7 @@ def read_groups() -> tuple[dict, dict]:
     groups = {}
     for sec in cp.sections():
         if sec.startswith("mutate:"):
-            groups[sec.split(":", 1)[1]] = {k: cp[sec][k].split() for k in ("mutate", "tests")}
+            groups[sec.split(":", 1)[1]] = {k: shlex.split(cp[sec][k]) for k in ("mutate", "tests")}
     return shared, groups
 
 
@@ -71,6 +72,7 @@ def prepare(group: str, spec: dict, shared: dict, fresh: bool) -> Path:
     cfg["mutmut"] = dict(shared)
     cfg["mutmut"]["source_paths"] = "\nnip_twin"
     cfg["mutmut"]["only_mutate"] = "\n" + "\n".join(spec["mutate"])
+    # one argument a line (mutmut's setup.cfg lists); "-m", "not slow" stay two arguments
     cfg["mutmut"]["pytest_add_cli_args_test_selection"] = "\n" + "\n".join(spec["tests"])
     with open(run / "setup.cfg", "w", encoding="utf-8") as f:
         f.write(f"# written by tests/mutate.py from {REPO_ROOT / 'setup.cfg'} [mutate:{group}]\n")

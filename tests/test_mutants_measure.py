@@ -8,6 +8,9 @@ of a given standard deviation, the half peak-to-peak of a harmonic waveform eval
 fine grid. Tolerances are stated per test: a standard error of the estimate (closed form,
 ``s sqrt(2/n)`` for an amplitude from ``n`` samples with noise ``s``) times a factor, or a
 small factor above the error measured when the test was written.
+
+The fixtures are function-scoped on purpose: mutmut maps each test to the functions called
+while it runs, so a module-scoped fixture's work would count for its first test only.
 """
 import math
 
@@ -31,7 +34,7 @@ def _window_n(periods=M.ENVELOPE_PERIODS):
     return periods / F * FS
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def settled():
     """A steady tone of unit amplitude plus white noise s = 2e-3 (3 s)."""
     t = _t(3.0)
@@ -40,7 +43,7 @@ def settled():
     return t, x, s, M.measure_record(t, x, FS)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def growing():
     """1e-2 e^{σt} cos(2πFt + 0.3) with noise 1e-5 (3 s)."""
     t = _t(3.0)
@@ -49,7 +52,7 @@ def growing():
     return t, x, M.measure_record(t, x, FS)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def saturating():
     """The Landau saturation (module docstring), σ = 3 1/s, A0 = 1e-3, 4 s: exponential growth
     until about ln(1/A0)/σ = 2.3 s, settled at amplitude 1 after."""
@@ -343,3 +346,317 @@ def test_no_frequency_in_the_band():
     m = M.measure_record(t, np.cos(2 * np.pi * F * t), FS, band_Hz=(100.0, 100.1))
     assert math.isnan(m.frequency_Hz) and m.absent == {"all": "no frequency in the band"}
     assert m.env.size == 0 and math.isnan(m.amplitude_end) and m.regime == Regime.UNKNOWN
+
+
+# --- edges and thresholds the cases above do not reach (each names the rule it holds)
+
+
+def test_half_peak_to_peak_on_the_phase_grid():
+    """The amplitude of cos θ and of sin θ is exactly 1: their extremes (0, π/2, π, 3π/2) lie on
+    the 256-phase grid over one period [0, 2π), so no grid error (docstring step 2)."""
+    for k in (1, 2, 3):
+        for col in (0, 1):
+            coef = np.zeros(2 + 4 * M.HARMONICS)
+            coef[2 + 4 * (k - 1) + col] = 1.0
+            assert M._half_p2p(coef) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_envelope_fit_has_three_harmonics():
+    """A 4th harmonic is outside the basis (k = 1..3): it stays in the residual and so in the
+    standard error, s sqrt(2/n) with s = 0.2/√2 the 4th harmonic's rms (times sqrt(n/dof))."""
+    t = _t(1.0)
+    th = 2 * np.pi * F * t
+    x = np.cos(th) + 0.2 * np.cos(4 * th)
+    a, se, win = M.envelope_at(t, x, 0.5, F)
+    n = int(round((win[1] - win[0]) * FS)) + 1
+    s = 0.2 / math.sqrt(2) * math.sqrt(n / (n - 2 - 4 * M.HARMONICS))
+    assert se == pytest.approx(s * math.sqrt(2.0 / n), rel=0.1)
+    assert a == pytest.approx(1.0, rel=0.02)      # the fundamental (4 periods: orthogonal to the 4th)
+
+
+def test_local_fit_covariance():
+    """The coefficients' covariance s² (AᵀA)⁻¹: on whole periods of equispaced samples the cos
+    and sin columns are orthogonal with norm n/2, so var(a₁) = 2 s²/n; a singular design
+    (frequency 0: the sin columns vanish) gives a NaN matrix of the basis's size."""
+    t = _t(4.0 / F)
+    rng = np.random.default_rng(9)
+    s = 0.05
+    x = np.cos(2 * np.pi * F * t) + s * rng.standard_normal(t.size)
+    coef, cov, s_fit = M.local_fit(t, x, float(np.mean(t)), F)
+    k = 2 + 4 * M.HARMONICS
+    assert coef.shape == (k,) and cov.shape == (k, k)
+    assert s_fit == pytest.approx(s, rel=0.25)
+    assert cov[2, 2] == pytest.approx(2 * s_fit ** 2 / t.size, rel=0.1)
+    assert cov[3, 3] == pytest.approx(2 * s_fit ** 2 / t.size, rel=0.1)
+    assert np.allclose(cov, cov.T)
+    _, cov0, _ = M.local_fit(t, x, float(np.mean(t)), 0.0)
+    assert cov0.shape == (k, k) and np.all(np.isnan(cov0))
+
+
+def test_envelope_window_inside_the_record():
+    """A centred window inside the record is not shifted: it runs from the first sample at or
+    after t_c − half to the first at or after t_c + half (half = 2 periods)."""
+    t = _t(1.0)
+    x = np.cos(2 * np.pi * F * t)
+    half = 2.0 / F
+    for t_c in (t[0] + half + 0.5 / FS, t[-1] - half - 0.5 / FS, 0.5):
+        _, _, win = M.envelope_at(t, x, t_c, F)
+        assert win[0] == t[np.searchsorted(t, t_c - half)]
+        assert win[1] == t[np.searchsorted(t, t_c + half)]
+    # at the end: the window ends at the last sample and starts 4 periods before it
+    _, _, win = M.envelope_at(t, x, t[-1], F)
+    assert win == (t[np.searchsorted(t, t[-1] - 2 * half)], t[-1])
+
+
+def test_envelope_with_exactly_the_minimum_samples():
+    """16 samples (4 x HARMONICS + 4) are enough for an envelope, 15 are not."""
+    t = np.arange(16) / FS
+    a, se, _ = M.envelope_at(t, np.cos(2 * np.pi * F * t), t[-1], F)
+    assert math.isfinite(a) and math.isfinite(se)
+
+
+def test_envelope_points_tile_a_record_of_whole_steps():
+    """A record of exactly k steps (k x 4 periods) holds k disjoint envelope windows."""
+    f = 100.0                                   # a step of 4 periods = 80 samples at 2 kHz
+    k = 10
+    t = np.arange(80 * k + 1) / FS
+    tc, env, se = M.envelope_track(t, np.cos(2 * np.pi * f * t), f, noise=1e-6)
+    assert tc.size == k
+    assert tc[-1] == pytest.approx(t[-1] - 0.02, abs=1e-9)
+
+
+def test_envelope_errors_are_at_least_the_noise_floor(settled):
+    """Every envelope point's error, and the end amplitude's, is at least the out-of-band noise
+    s sqrt(2/n) (the residual is used only where larger; docstring step 2)."""
+    t, x, s, m = settled
+    n = _window_n()
+    floor = m.noise_std * math.sqrt(2.0 / (n + 2))       # n + 2: the window's samples at most
+    assert np.all(m.env_se >= floor * (1 - 1e-12))
+    assert m.amplitude_end_se >= floor * (1 - 1e-12)
+
+
+def test_noise_std_trims_the_filters_start_up():
+    """A tone 100x the noise: the zero-phase filter's start-up at both ends (not trimmed it
+    makes the estimate 13x too large) is left out, the estimate is the noise within 5 %."""
+    t = _t(3.0)
+    s = 1e-3
+    x = s * np.random.default_rng(11).standard_normal(t.size) + 0.1 * np.cos(2 * np.pi * F * t + 0.4)
+    assert M.noise_std(x, FS) == pytest.approx(s, rel=0.05)
+
+
+def test_dominant_frequency_edges():
+    """The Nyquist tone (the spectrum's last bin: no interpolation, exactly fs/2), a tone of
+    amplitude 1e-6 (interpolated like any other: the log spectrum's parabola does not depend on
+    the scale), a band of exactly 3 padded bins (enough), and a large offset (removed first)."""
+    t = _t(3.0)
+    assert M.dominant_frequency(np.cos(np.pi * FS * t), FS, band_Hz=(20.0, FS / 2)) == FS / 2
+    assert M.dominant_frequency(1e-6 * np.cos(2 * np.pi * F * t), FS) == pytest.approx(F, abs=2e-3)
+    n = 1 << int(math.ceil(math.log2(t.size * 4)))          # the 4x zero-padded FFT length
+    df = FS / n
+    k = int(F / df)
+    f3 = M.dominant_frequency(np.cos(2 * np.pi * F * t), FS, band_Hz=((k - 1.5) * df, (k + 1.5) * df))
+    assert f3 == pytest.approx(F, abs=2e-3)
+    short = _t(0.2)
+    assert M.dominant_frequency(1e3 + np.cos(2 * np.pi * 60.0 * short), FS) == pytest.approx(60.0, abs=0.05)
+
+
+def test_straight_line_criterion_at_its_threshold():
+    """χ²/dof of the line against 1 + 3 sqrt(2/dof) (docstring step 3): a perturbation
+    orthogonal to 1, u, u² (no curvature) scaled to 0.97 and 1.03 of the threshold."""
+    n = 20
+    tc = np.linspace(1.0, 2.5, n)
+    u = tc - tc.mean()
+    w = np.full(n, 50.0)
+    basis = np.column_stack([np.ones(n), u, u * u])
+    p = np.cos(7 * np.arange(n))
+    p = p - basis @ np.linalg.lstsq(basis, p, rcond=None)[0]
+    dof = n - 2
+    thr = 1 + 3 * math.sqrt(2 / dof)
+    for f, want in ((0.97, True), (1.03, False)):
+        y = 2.0 * tc + math.sqrt(f * thr * dof / np.sum((w * p) ** 2)) * p
+        ok, slope, _ = M._straight(tc, y, w)
+        assert ok is want, f
+        assert slope == pytest.approx(2.0, rel=1e-9)
+
+
+def test_straight_curvature_criterion_at_its_threshold():
+    """The quadratic's slope change across the window, |2 c₂ span|, against 1 % of the slope plus
+    2 of its standard errors (docstring step 3), at 0.99 and 1.01 of that bound; the standard
+    error from numpy's own weighted polyfit (its unscaled covariance: the weights are 1/se)."""
+    n = 20
+    tc = np.linspace(1.0, 2.5, n)
+    u = tc - tc.mean()
+    span = tc[-1] - tc[0]
+    w = np.full(n, 500.0)
+    b = 2.0
+    _, cov = np.polyfit(u, b * u, 2, w=w, cov="unscaled")
+    bound = M.STRAIGHT_FRACTION * b + 2 * 2 * span * math.sqrt(cov[0, 0])
+    # both terms matter here: 0.02 and 0.0327
+    for f, want in ((0.99, True), (1.01, False)):
+        c2 = f * bound / (2 * span)
+        ok, slope, _ = M._straight(tc, b * tc + c2 * u * u, w)
+        assert ok is want, f
+
+
+def test_line_with_weights_and_scatter():
+    """Weighted scatter (χ²/dof > 1): se = sqrt(χ²/dof / Σ w²(t − t̄)²); with 3 points dof = 1."""
+    for n in (3, 11):
+        tc = np.linspace(0.0, 2.0, n)
+        w = np.full(n, 20.0)
+        y = 3.0 * tc + 0.2 * np.cos(np.arange(n) * 2.1)
+        slope, se, _ = M._line(tc, y, w)
+        coef = np.polyfit(tc, y, 1)
+        r = (y - np.polyval(coef, tc)) * w
+        chi2 = float(r @ r) / (n - 2)
+        assert chi2 > 1
+        assert slope == pytest.approx(coef[0], rel=1e-9)
+        assert se == pytest.approx(math.sqrt(chi2 / np.sum(w ** 2 * (tc - tc.mean()) ** 2)), rel=1e-9)
+
+
+def _env_line(n, slope, rel_se=1e-2, floor=(), seed=None):
+    """A log-envelope line exp(slope t) on points every 4 periods, relative errors rel_se
+    (scattered by them if seed is given), points in ``floor`` at the noise floor."""
+    tc = np.arange(n) * 4.0 / F
+    env = np.exp(slope * tc)
+    if seed is not None:
+        env = env * (1 + rel_se * np.random.default_rng(seed).standard_normal(n))
+    se = rel_se * env
+    env[list(floor)] = 1e-3 * se[list(floor)]
+    return tc, env, se
+
+
+def test_linear_phase_runs_split_at_the_floor():
+    """One line interrupted by points at the noise floor: the runs either side are separate (a
+    single missing point splits them); the longest run is reported, from its own first point."""
+    tc, env, se = _env_line(60, SIGMA, floor=[14])
+    assert M.linear_phase(tc, env, se)[:2] == (15, 59)
+    tc, env, se = _env_line(60, SIGMA, floor=range(14, 20))
+    assert M.linear_phase(tc, env, se)[:2] == (20, 59)
+
+
+def test_linear_phase_with_exactly_min_points():
+    """MIN_POINTS = 6 points above the noise are enough; a shorter run before them does not
+    stop the search."""
+    tc, env, se = _env_line(12, SIGMA, floor=[0, 1, 2, 3, 5])
+    assert M.linear_phase(tc, env, se)[:2] == (6, 11)
+    tc, env, se = _env_line(6, SIGMA)
+    assert M.linear_phase(tc, env, se)[:2] == (0, 5)
+
+
+def test_linear_phase_after_a_settled_stretch():
+    """Settled for 11 points, then growing: the growth is the linear phase, from its first
+    point (the search goes past starts that are settled or not straight)."""
+    tc = np.arange(40) * 4.0 / F
+    y = np.where(tc < tc[10], 0.0, SIGMA * (tc - tc[10]))
+    env = np.exp(y)
+    se = 1e-3 * env
+    i, j, slope = M.linear_phase(tc, env, se)
+    assert (i, j) == (10, 39)
+    assert slope == pytest.approx(SIGMA, rel=1e-9)
+    # only the last MIN_POINTS points grow: still found
+    y = np.where(tc < tc[34], 0.0, SIGMA * (tc - tc[34]))
+    env = np.exp(y)
+    assert M.linear_phase(tc, env, 1e-3 * env)[:2] == (34, 39)
+
+
+def test_linear_phase_of_a_scattered_line():
+    """A line scattered by exactly its stated errors (1 %) is straight over all its 30 points,
+    its slope within 3 of its standard errors."""
+    tc, env, se = _env_line(30, SIGMA, seed=12)
+    i, j, slope = M.linear_phase(tc, env, se)
+    assert (i, j) == (0, 29)
+    se_slope = 1e-2 / math.sqrt(np.sum((tc - tc.mean()) ** 2))
+    assert abs(slope - SIGMA) < 3 * se_slope
+
+
+def test_linear_phase_none_for_a_curved_envelope():
+    """A Gaussian envelope (log quadratic, 0.1 % errors) is straight nowhere over 6 points."""
+    tc = np.arange(40) * 4.0 / F
+    env = np.exp(-((tc - 0.8) ** 2) / (2 * 0.2 ** 2))
+    assert M.linear_phase(tc, env, 1e-3 * env) is None
+
+
+def test_linear_phase_slope_against_its_standard_error():
+    """A slope of 0.05 1/s is above SETTLED_PER_S; it counts only if also above 3 of its
+    standard errors (se = 1/sqrt(Σ w²(t − t̄)²) for an exact line, w = 1/(relative error))."""
+    tc = np.arange(8) * 4.0 / F
+    denom = math.sqrt(np.sum((tc - tc.mean()) ** 2))
+    for k, want in ((3.5, True), (2.5, False)):
+        rel = 0.05 * denom / k                          # se_slope = 0.05 / k
+        env = np.exp(0.05 * tc)
+        lp = M.linear_phase(tc, env, rel * env)
+        assert (lp is not None) is want, k
+
+
+def test_windows_are_whole_envelope_windows(saturating):
+    """The linear window and the end window are made of whole envelope windows: each starts half
+    a step (2 periods) before an envelope point's time and the linear one ends half a step after
+    one (or at the record's edges); the end window's first point is the first in the end span."""
+    t, x, a, m = saturating
+    half = 2.0 / m.frequency_Hz
+    lo, hi = m.linear_window_s
+    assert lo == t[0]
+    assert np.min(np.abs(m.t_env + half - hi)) < 1e-9
+    first = m.t_env[m.t_env >= t[-1] - M.END_SPAN_S][0]
+    assert m.end_window_s[0] == pytest.approx(first - half, abs=1e-12)
+    assert m.end_window_s[1] == t[-1]
+
+
+def test_end_span_of_a_short_record():
+    """A record shorter than 3 s: the end's regime is read from its last third."""
+    t = 10.0 + _t(1.5)
+    x = np.cos(2 * np.pi * F * t) + 1e-6 * np.random.default_rng(13).standard_normal(t.size)
+    m = M.measure_record(t, x, FS)
+    half = 2.0 / m.frequency_Hz
+    first = m.t_env[m.t_env >= t[-1] - 0.5][0]
+    assert m.end_window_s[0] == pytest.approx(first - half, abs=1e-12)
+    assert m.regime == Regime.LIMIT_CYCLE
+
+
+def test_vibration_that_stops_at_the_end():
+    """A tone that stops in the last window: the end is at the noise floor (STABLE), though
+    earlier points of the end span are above it."""
+    t = _t(2.0)
+    x = np.where(t < t[-1] - 0.02, np.cos(2 * np.pi * F * t), 0.0)
+    x = x + 1e-6 * np.random.default_rng(14).standard_normal(t.size)
+    m = M.measure_record(t, x, FS)
+    assert m.amplitude_above_noise is False
+    assert m.regime == Regime.STABLE and m.regime_reason.startswith("at the noise floor")
+
+
+def test_end_with_exactly_three_points_above_the_noise():
+    """Three envelope points above the noise at the end are enough to read its slope."""
+    t = _t(1.5)
+    step = 4.0 / F
+    tc, _, _ = M.envelope_track(t, np.cos(2 * np.pi * F * t), F, noise=0.0)
+    onset = tc[-3] - 0.5 * step                    # the start of the 3rd-last window
+    x = np.where(t >= onset, np.cos(2 * np.pi * F * t), 0.0)
+    x = x + 1e-7 * np.random.default_rng(15).standard_normal(t.size)
+    m = M.measure_record(t, x, FS)
+    assert m.regime == Regime.LIMIT_CYCLE, m.regime_reason
+
+
+def test_band_moves_the_noise_edge():
+    """With the band (20, 400) Hz the noise is above 800 Hz: a 450 Hz tone is not noise."""
+    t = _t(3.0)
+    s = 2e-3
+    x = (np.cos(2 * np.pi * F * t) + 0.1 * np.cos(2 * np.pi * 450.0 * t)
+         + s * np.random.default_rng(16).standard_normal(t.size))
+    m = M.measure_record(t, x, FS, band_Hz=(20.0, 400.0))
+    assert m.noise_std == pytest.approx(s, rel=0.05)
+
+
+def test_reasons_for_what_is_absent(settled):
+    t, x, s, m = settled
+    assert m.absent["linear phase"].startswith("no straight") and "0.02 1/s" in m.absent["linear phase"]
+
+
+def test_no_frequency_keeps_what_it_can():
+    """No frequency in the band: the noise is still measured; everything else is empty/NaN."""
+    t = _t(1.0)
+    x = np.cos(2 * np.pi * F * t) + 1e-3 * np.random.default_rng(17).standard_normal(t.size)
+    m = M.measure_record(t, x, FS, band_Hz=(100.0, 100.1))
+    assert m.noise_std == pytest.approx(1e-3, rel=0.1)
+    assert m.t_env.size == 0 and m.env_se.size == 0
+    assert math.isnan(m.amplitude_end_se) and all(math.isnan(v) for v in m.amplitude_end_window_s)
+    assert m.amplitude_above_noise is False and m.linear_window_s is None
