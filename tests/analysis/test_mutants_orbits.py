@@ -1,0 +1,140 @@
+"""nip_twin/analysis/orbits.py checked from outside the harmonic balance: the tests behind its
+mutation score (docs/RELIABILITY.md "Mutation testing").
+
+The independent reference is the project's delay integrator (nip_twin.integrator, itself
+checked against jitcdde to 1e-15 in tests/test_integrator.py): started on a harmonic-balance
+orbit (:func:`orbit_start`), it must come back to the same state after one period and swing
+over the orbit's amplitude. Measured when written (480 m/min, hold penetration, 0.3 δ0 at
+the supercritical edge 1.03377 mm of docs/analysis.md): the state after one period differs
+by 5e-11 of the amplitude (dt = T/400), the swing by 5e-11; asserted at 1e-8. The other
+checks are the docstrings' own conventions (phase condition b₁ = 0, a₁ the requested
+amplitude, 2K + 1 coefficients, the trivial Floquet multiplier 1 of an autonomous orbit).
+
+Function-scoped fixtures on purpose: mutmut maps each test to the functions called while it
+runs (a module-scoped fixture's work would count for its first test only).
+"""
+import numpy as np
+import pytest
+
+from nip_twin.analysis.normal_form import normal_form
+from nip_twin.analysis.orbits import DEFAULT_HARMONICS, orbit_at_amplitude, orbit_start, periodic_orbit
+from nip_twin.integrator import NipIntegrator
+from nip_twin.params import NipParameters
+
+P = NipParameters.default().with_values(speed_mpm=480.0, hold="penetration")
+EDGE_M = 1.0338e-3          # the supercritical edge at 480 m/min (docs/analysis.md)
+A = 0.3                     # the orbit's fundamental of y, in δ0(h_c)
+REL = 1e-8                  # periodicity under the integrator, of the amplitude (measured 5e-11)
+
+
+@pytest.fixture
+def hopf():
+    return normal_form(P, EDGE_M)
+
+
+@pytest.fixture
+def orbit(hopf):
+    return orbit_at_amplitude(P, hopf, A, floquet=False)[0]
+
+
+def _one_period(orb, steps=400):
+    """(initial state, the integrator's run over one period from orbit_start(orb))."""
+    initial, past = orbit_start(orb, 1.0)
+    run = NipIntegrator(orb.params, orb.period_s / steps, initial=initial, past=past).advance(orb.period_s)
+    return initial, run
+
+
+def _assert_periodic(orb):
+    initial, run = _one_period(orb)
+    assert run.t[-1] == pytest.approx(orb.period_s, rel=1e-12)
+    end = (run.x1[-1], run.v1[-1], run.x2[-1], run.v2[-1])
+    scale = (orb.amplitude_x1_m, orb.amplitude_x1_m * orb.omega, orb.amplitude_x2_m, orb.amplitude_x2_m * orb.omega)
+    for e, s0, a in zip(end, initial, scale):
+        assert abs(e - s0) < REL * a
+    assert 0.5 * (run.x1.max() - run.x1.min()) == pytest.approx(orb.amplitude_x1_m, rel=REL)
+
+
+def test_orbit_at_amplitude_is_a_periodic_orbit_of_the_integrator(orbit):
+    """The integrator started on the orbit returns to it after one period (module docstring)."""
+    _assert_periodic(orbit)
+    # the phase condition and the requested fundamental (orbits.py: y's fundamental a cosine)
+    assert orbit.coefficients[1] == A and orbit.coefficients[2] == 0.0
+    assert orbit.amplitude_y_m == pytest.approx(A * P.replace(thickness_m=EDGE_M).penetration_m, rel=0.05)
+    assert orbit.residual < 1e-10
+    assert orbit.parameter == "thickness" and len(orbit.multipliers) == 0
+
+
+def test_orbit_at_amplitude_near_the_normal_form(hopf):
+    """A small orbit sits where the normal form puts it: thickness from r² = −g1 (h − h_c)/g2
+    (the start of the Newton solve, exact to O(r⁴)): within 1 % of the distance to the edge at
+    0.05 δ0. (Its frequency is held by the periodicity checks: the integrator's period.)"""
+    a = 0.05
+    orb = orbit_at_amplitude(P, hopf, a, floquet=False)[0]
+    r = a * P.replace(thickness_m=EDGE_M).penetration_m / hopf.ratio_y_to_x1
+    h = hopf.critical_inverse_thickness_per_m - hopf.g2 * r ** 2 / hopf.g1
+    assert 1.0 / orb.thickness_m - hopf.critical_inverse_thickness_per_m == pytest.approx(
+        h - hopf.critical_inverse_thickness_per_m, rel=0.01)
+    assert orb.frequency_Hz == pytest.approx(hopf.chatter_frequency_Hz, rel=1e-3)
+
+
+def test_orbit_in_speed_holds_the_thickness(hopf):
+    """The branch in speed: the thickness stays the Hopf point's, the speed moves; periodic."""
+    orb = orbit_at_amplitude(P, hopf, A, parameter="speed", floquet=False)[0]
+    assert orb.parameter == "speed"
+    assert orb.thickness_m == hopf.critical_thickness_m
+    assert orb.speed_mps != hopf.speed_mps
+    _assert_periodic(orb)
+
+
+def test_orbit_multipliers(hopf):
+    """With floquet: the trivial multiplier is 1 (an autonomous orbit; 1e-10), the others inside
+    the unit circle (the supercritical edge's cycle is stable)."""
+    assert hopf.kind == "supercritical"
+    orb = orbit_at_amplitude(P, hopf, A)[0]
+    assert abs(orb.trivial_multiplier - 1) < 1e-10
+    assert len(orb.multipliers) > 0 and orb.max_multiplier < 1 and orb.stable
+
+
+def test_periodic_orbit_from_a_nearby_orbit(orbit):
+    """Newton from the orbit at a thickness 0.1 % away: a periodic orbit there (the integrator
+    again), of a different amplitude; with the guess's exponents its multipliers too."""
+    h2 = orbit.thickness_m * 1.001
+    o2 = periodic_orbit(orbit.params.replace(thickness_m=h2), orbit, floquet=False)
+    assert o2.thickness_m == h2 and o2.coefficients[2] == 0.0
+    assert abs(o2.amplitude_x1_m / orbit.amplitude_x1_m - 1) > 1e-3
+    _assert_periodic(o2)
+    assert len(o2.multipliers) == 0
+    o3 = periodic_orbit(orbit.params, orbit)
+    assert abs(o3.trivial_multiplier - 1) < 1e-10 and o3.max_multiplier < 1
+
+
+def test_periodic_orbit_changes_the_harmonics(orbit):
+    """Resolved with more or fewer harmonics than the guess's K = DEFAULT_HARMONICS: 2K + 1
+    coefficients, the same amplitude (geometric convergence in contact: 1e-7 at K = 8,
+    tests/analysis/test_orbits.py::test_harmonic_convergence_in_contact)."""
+    assert orbit.harmonics == DEFAULT_HARMONICS
+    for k in (DEFAULT_HARMONICS + 4, 8):
+        o = periodic_orbit(orbit.params, orbit, harmonics=k, floquet=False)
+        assert o.harmonics == k and len(o.coefficients) == 2 * k + 1
+        assert o.amplitude_x1_m == pytest.approx(orbit.amplitude_x1_m, rel=1e-6)
+        assert o.coefficients[2] == 0.0
+
+
+def test_orbit_start_scales_the_deviation(orbit):
+    """scale × the orbit's state at θ = 0 and scale × its past (y, y')."""
+    i1, p1 = orbit_start(orbit, 1.0)
+    i9, p9 = orbit_start(orbit, 0.9)
+    s0 = orbit.evaluate(np.array([0.0]))
+    assert i1 == tuple(float(s0[k][0]) for k in ("x1", "v1", "x2", "v2"))
+    assert np.allclose(i9, 0.9 * np.asarray(i1), rtol=1e-15, atol=0)
+    th = np.linspace(-1.0, 0.0, 7)
+    y1, r1 = p1(th)
+    y9, r9 = p9(th)
+    v = orbit.evaluate(th)
+    assert np.array_equal(y1, v["y"]) and np.array_equal(r1, v["y_rate"])
+    assert np.allclose(y9, 0.9 * y1, rtol=1e-15) and np.allclose(r9, 0.9 * r1, rtol=1e-15)
+
+
+def test_orbit_at_amplitude_bad_parameter(hopf):
+    with pytest.raises(ValueError, match=r"parameter = 'load' must be one of thickness, speed"):
+        orbit_at_amplitude(P, hopf, A, parameter="load")
