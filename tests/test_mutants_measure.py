@@ -399,7 +399,7 @@ def test_envelope_window_inside_the_record():
     t = _t(1.0)
     x = np.cos(2 * np.pi * F * t)
     half = 2.0 / F
-    for t_c in (t[0] + half + 0.5 / FS, t[-1] - half - 0.5 / FS, 0.5):
+    for t_c in (t[0] + half + 0.5 / FS, t[-1] - half - 0.9 / FS, 0.5):
         _, _, win = M.envelope_at(t, x, t_c, F)
         assert win[0] == t[np.searchsorted(t, t_c - half)]
         assert win[1] == t[np.searchsorted(t, t_c + half)]
@@ -436,11 +436,12 @@ def test_envelope_errors_are_at_least_the_noise_floor(settled):
 
 
 def test_noise_std_trims_the_filters_start_up():
-    """A tone 100x the noise: the zero-phase filter's start-up at both ends (not trimmed it
-    makes the estimate 13x too large) is left out, the estimate is the noise within 5 %."""
+    """A tone 1e4 x the noise: the zero-phase filter's start-up at both ends (untrimmed it makes
+    the estimate 1.66x too large, 1.36x with only the start trimmed) is left out: the estimate
+    is the noise within 5 % (measured 0.25 % off)."""
     t = _t(3.0)
     s = 1e-3
-    x = s * np.random.default_rng(11).standard_normal(t.size) + 0.1 * np.cos(2 * np.pi * F * t + 0.4)
+    x = s * np.random.default_rng(11).standard_normal(t.size) + 10.0 * np.cos(2 * np.pi * F * t + 0.4)
     assert M.noise_std(x, FS) == pytest.approx(s, rel=0.05)
 
 
@@ -544,19 +545,33 @@ def test_linear_phase_with_exactly_min_points():
 
 
 def test_linear_phase_after_a_settled_stretch():
-    """Settled for 11 points, then growing: the growth is the linear phase, from its first
-    point (the search goes past starts that are settled or not straight)."""
+    """Settled for 12 points, then growing: the growth is the linear phase, from its first
+    point (the search goes past starts that are settled or not straight, one by one)."""
     tc = np.arange(40) * 4.0 / F
-    y = np.where(tc < tc[10], 0.0, SIGMA * (tc - tc[10]))
+    y = np.where(tc < tc[11], 0.0, SIGMA * (tc - tc[11]))
     env = np.exp(y)
     se = 1e-3 * env
     i, j, slope = M.linear_phase(tc, env, se)
-    assert (i, j) == (10, 39)
+    assert (i, j) == (11, 39)
     assert slope == pytest.approx(SIGMA, rel=1e-9)
     # only the last MIN_POINTS points grow: still found
     y = np.where(tc < tc[34], 0.0, SIGMA * (tc - tc[34]))
     env = np.exp(y)
     assert M.linear_phase(tc, env, 1e-3 * env)[:2] == (34, 39)
+    # only the last 5: too few
+    y = np.where(tc < tc[35], 0.0, SIGMA * (tc - tc[35]))
+    env = np.exp(y)
+    assert M.linear_phase(tc, env, 1e-3 * env) is None
+
+
+def test_linear_phase_the_longer_of_two_rates():
+    """Growth at σ for 9 points, then at 2σ for 31: the longer straight stretch is reported
+    (the search does not stop at a first stretch that ends before the run does)."""
+    tc = np.arange(40) * 4.0 / F
+    y = np.where(tc < tc[8], SIGMA * tc, SIGMA * tc[8] + 2 * SIGMA * (tc - tc[8]))
+    env = np.exp(y)
+    i, j, slope = M.linear_phase(tc, env, 1e-3 * env)
+    assert (i, j) == (8, 39) and slope == pytest.approx(2 * SIGMA, rel=1e-9)
 
 
 def test_linear_phase_of_a_scattered_line():
@@ -602,6 +617,24 @@ def test_windows_are_whole_envelope_windows(saturating):
     assert m.end_window_s[1] == t[-1]
 
 
+def test_linear_window_of_a_growing_record(growing):
+    """The growth is straight to the end: the linear window ends half a step (2 periods)
+    after the last envelope point."""
+    t, x, m = growing
+    assert m.linear_window_s[1] == pytest.approx(m.t_env[-1] + 2.0 / m.frequency_Hz, abs=1e-12)
+
+
+def test_growth_above_the_default_band():
+    """A growing 350 Hz vibration measured with the band (20, 400) Hz: its rate and frequency
+    (the batch fit gets the band; with the default 300 Hz top it would find no mode)."""
+    t = _t(3.0)
+    x = 1e-2 * np.exp(SIGMA * t) * np.cos(2 * np.pi * 350.0 * t)
+    x = x + 1e-5 * np.random.default_rng(18).standard_normal(t.size)
+    m = M.measure_record(t, x, FS, band_Hz=(20.0, 400.0))
+    assert m.growth_rate_per_s == pytest.approx(SIGMA, abs=1e-4)
+    assert m.linear_frequency_Hz == pytest.approx(350.0, abs=1e-4)
+
+
 def test_end_span_of_a_short_record():
     """A record shorter than 3 s: the end's regime is read from its last third."""
     t = 10.0 + _t(1.5)
@@ -637,10 +670,11 @@ def test_end_with_exactly_three_points_above_the_noise():
 
 
 def test_band_moves_the_noise_edge():
-    """With the band (20, 400) Hz the noise is above 800 Hz: a 450 Hz tone is not noise."""
+    """With the band (20, 400) Hz the noise is above 800 Hz: a 520 Hz tone is not noise (above
+    the default band's 600 Hz edge it would count: 2.7x the noise)."""
     t = _t(3.0)
     s = 2e-3
-    x = (np.cos(2 * np.pi * F * t) + 0.1 * np.cos(2 * np.pi * 450.0 * t)
+    x = (np.cos(2 * np.pi * F * t) + 0.1 * np.cos(2 * np.pi * 520.0 * t)
          + s * np.random.default_rng(16).standard_normal(t.size))
     m = M.measure_record(t, x, FS, band_Hz=(20.0, 400.0))
     assert m.noise_std == pytest.approx(s, rel=0.05)
