@@ -138,3 +138,34 @@ def test_orbit_start_scales_the_deviation(orbit):
 def test_orbit_at_amplitude_bad_parameter(hopf):
     with pytest.raises(ValueError, match=r"parameter = 'load' must be one of thickness, speed"):
         orbit_at_amplitude(P, hopf, A, parameter="load")
+
+
+def test_orbit_grid_is_kept_or_chosen(hopf):
+    """A given AFT grid is the orbit's and stays with it through periodic_orbit; with new
+    harmonics the grid is chosen again (a power of two ≥ 16 K, at least 512: 1024 for K = 40)."""
+    orb, bal = orbit_at_amplitude(P, hopf, A, floquet=False, grid=2048)
+    assert orb.grid == 2048 and bal.nt == 2048
+    assert periodic_orbit(orb.params, orb, floquet=False).grid == 2048
+    assert periodic_orbit(orb.params, orb, harmonics=40, floquet=False).grid == 1024
+
+
+def test_orbit_residual_is_the_solved_balance(hopf):
+    """The orbit's residual is max |R| of its own coefficients (the Balance returned with it),
+    below 1e-10; the same for an orbit from periodic_orbit."""
+    orb, bal = orbit_at_amplitude(P, hopf, A, floquet=False)
+    r = bal.residual(orb.coefficients, orb.omega, orb.thickness_m)
+    assert orb.residual == pytest.approx(float(np.max(np.abs(r))), rel=1e-6)
+    assert 0 < orb.residual < 1e-10
+    o2 = periodic_orbit(orb.params.replace(thickness_m=orb.thickness_m * 1.001), orb, floquet=False)
+    assert 0 < o2.residual < 1e-10
+
+
+def test_orbit_at_amplitude_takes_the_hopf_points_speed(hopf):
+    """Parameters at another speed: the orbit is computed at the Hopf point's speed."""
+    orb = orbit_at_amplitude(P.with_values(speed_mpm=500.0), hopf, A, floquet=False)[0]
+    assert orb.speed_mps == hopf.speed_mps
+    _assert_periodic(orb)
+
+
+def test_orbit_start_default_starts_on_the_orbit(orbit):
+    assert orbit_start(orbit)[0] == orbit_start(orbit, 1.0)[0]
