@@ -25,7 +25,7 @@ def test_every_fittable_has_its_coordinate():
     # a tied name has its first member's coordinate; an unknown name is an error
     assert C.COORDINATE["mass1_kg=mass2_kg"] == "log"
     assert C.COORDINATE["relaxation_fraction=mass1_kg"] == "logit"
-    with pytest.raises(KeyError):
+    with pytest.raises(KeyError, match="radius1_m"):
         C.COORDINATE["radius1_m"]
     with pytest.raises(KeyError):
         C.COORDINATE[3]
@@ -67,13 +67,15 @@ def test_from_fit_of_arrays():
 
 @pytest.mark.parametrize("value", [0.0, -1.0, 1.0, 1.5])
 def test_logit_refuses_outside_the_open_interval(value):
-    with pytest.raises(FitError, match=r"cannot free 'relaxation_fraction' = .*\(0, 0\.999\).*logit"):
+    with pytest.raises(FitError, match=r"^cannot free 'relaxation_fraction' = .*: the fit needs a start in "
+                                       r"\(0, 0\.999\) \(it fits logit\(c_e\)\); give a positive start value$"):
         C.to_fit("relaxation_fraction", value)
 
 
 @pytest.mark.parametrize("value", [0.0, -2.0, math.nan])
 def test_log_refuses_non_positive(value):
-    with pytest.raises(FitError, match=r"cannot free 'damping1_Ns_per_m' = .*positive start value.*logarithm"):
+    with pytest.raises(FitError, match=r"^cannot free 'damping1_Ns_per_m' = .*: the fit needs a positive start "
+                                       r"value \(it fits the logarithm\)$"):
         C.to_fit("damping1_Ns_per_m", value)
 
 
