@@ -143,6 +143,8 @@ def _diff(run: Path, name: str) -> str:
     os.chdir(run)           # mutmut reads its setup.cfg and mutants/ from the cwd
     try:
         text = get_diff_for_mutant(name)
+    except (OSError, ValueError) as exc:      # e.g. a .meta file being written by a run
+        return f"(no diff: {exc})"
     finally:
         os.chdir(here)
     return "\n".join(ln for ln in text.splitlines() if ln.startswith(("-", "+")) and not ln.startswith(("---", "+++")))
