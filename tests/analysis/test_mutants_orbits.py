@@ -172,7 +172,8 @@ def test_orbit_start_default_starts_on_the_orbit(orbit):
 
 
 def test_orbit_at_amplitude_refuses_what_newton_cannot_reach(hopf):
-    """5 δ0 (far outside the normal form's reach, in contact loss): Newton does not converge
-    (max |R| 2.6 when written) and the error names the amplitude."""
+    """5 δ0 (far outside the normal form's reach, in contact loss): Newton from the normal
+    form's start does not converge (max |R| 2.6 when written; from some other starts it does)
+    and the error names the amplitude."""
     with pytest.raises(RuntimeError, match=r"no orbit of amplitude 5 δ0 near the Hopf point: "):
         orbit_at_amplitude(P, hopf, 5.0, floquet=False)
