@@ -151,13 +151,15 @@ def test_orbit_grid_is_kept_or_chosen(hopf):
 
 def test_orbit_residual_is_the_solved_balance(hopf):
     """The orbit's residual is max |R| of its own coefficients (the Balance returned with it),
-    below 1e-10; the same for an orbit from periodic_orbit."""
+    and the solve reaches the default tol = 1e-12: measured max |R| 5.9e-16 here and 2.4e-14
+    for periodic_orbit 0.1 % away (with scipy's own default xtol 1.5e-8 instead: 2e-12 and
+    1.4e-11); asserted below 1e-13."""
     orb, bal = orbit_at_amplitude(P, hopf, A, floquet=False)
     r = bal.residual(orb.coefficients, orb.omega, orb.thickness_m)
     assert orb.residual == pytest.approx(float(np.max(np.abs(r))), rel=1e-6)
-    assert 0 < orb.residual < 1e-10
+    assert 0 < orb.residual < 1e-13
     o2 = periodic_orbit(orb.params.replace(thickness_m=orb.thickness_m * 1.001), orb, floquet=False)
-    assert 0 < o2.residual < 1e-10
+    assert 0 < o2.residual < 1e-13
 
 
 def test_orbit_at_amplitude_takes_the_hopf_points_speed(hopf):
