@@ -57,13 +57,20 @@ def _resize(c, harmonics):
     return out
 
 
+#: A solution of :func:`periodic_orbit` whose fundamental is below this fraction of its
+#: guess's is the equilibrium, not an orbit.
+EQUILIBRIUM_FRACTION = 1e-6
+
+
 def periodic_orbit(params: NipParameters, guess: Orbit, *, harmonics: int | None = None, floquet: bool = True,
                    tol: float = 1e-12) -> Orbit:
     """The periodic orbit at fixed ``params`` nearest ``guess`` (an Orbit, e.g. of a nearby
     parameter), solving R(c, ω) = 0 (module docstring) with scipy.optimize.root. ``harmonics``:
     K (default: the guess's); ``floquet``: also the Floquet multipliers (Newton from the guess's
     exponents, :func:`.floquet.floquet_multipliers`).
-    Raises RuntimeError if Newton does not converge."""
+    Raises RuntimeError if Newton does not converge, or converges onto the equilibrium (the
+    balance holds at c = 0 for any ω: a fundamental below ``EQUILIBRIUM_FRACTION`` of the
+    guess's is no orbit)."""
     k = guess.harmonics if harmonics is None else harmonics
     bal = Balance(params, guess.parameter, k, guess.y_ref_m, params.static_force_N,
                   getattr(params, PARAMETERS[guess.parameter]), grid=None if harmonics else guess.grid)
@@ -80,6 +87,10 @@ def periodic_orbit(params: NipParameters, guess: Orbit, *, harmonics: int | None
     res = float(np.max(np.abs(fun(sol.x)[0])))
     if not (sol.success or res < 1e-10):
         raise RuntimeError(f"periodic orbit did not converge at {bal.attr} = {value:g}: {sol.message}")
+    a1, a1_guess = abs(sol.x[1]), abs(x0[1])
+    if a1 < EQUILIBRIUM_FRACTION * a1_guess:
+        raise RuntimeError(f"no periodic orbit near the guess at {bal.attr} = {value:g}: Newton converged onto "
+                           f"the equilibrium (fundamental {a1:.3g} of the guess's {a1_guess:.3g}, in δ0)")
     guesses = guess.exponents if len(guess.exponents) else None
     return _make_orbit(bal, np.insert(sol.x[:-1], 2, 0.0), sol.x[-1] * omega_ref, value, res, floquet, guesses)
 

@@ -108,6 +108,15 @@ def test_periodic_orbit_from_a_nearby_orbit(orbit):
     assert abs(o3.trivial_multiplier - 1) < 1e-10 and o3.max_multiplier < 1
 
 
+@pytest.mark.parametrize("thickness_mm", [2.0, 0.6])
+def test_periodic_orbit_onto_the_equilibrium_is_refused(orbit, thickness_mm):
+    """Asked for a thickness far from the guess's, Newton lands on the equilibrium (c = 0
+    solves the balance for any ω; it did, amplitude ~1e-20, with no error): refused, the
+    thickness named."""
+    with pytest.raises(RuntimeError, match=r"thickness_m = .*equilibrium"):
+        periodic_orbit(orbit.params.replace(thickness_m=thickness_mm * 1e-3), orbit, floquet=False)
+
+
 def test_periodic_orbit_changes_the_harmonics(orbit):
     """Resolved with more or fewer harmonics than the guess's K = DEFAULT_HARMONICS: 2K + 1
     coefficients, the same amplitude (geometric convergence in contact: 1e-7 at K = 8,
