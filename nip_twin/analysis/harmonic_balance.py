@@ -26,8 +26,8 @@ DEFAULT_HARMONICS = 32
 
 
 def _grid_size(harmonics: int) -> int:
-    """AFT grid M_t: a power of two ≥ 16 K and ≥ 512 (the force has harmonics above K; their
-    aliases; a few harmonics still get a fine grid for the contact-loss kinks)."""
+    """AFT grid M_t: a power of two ≥ 16 K (the force has harmonics above K; their aliases),
+    and at least 512."""
     return max(512, 1 << int(math.ceil(math.log2(16 * harmonics))))
 
 
