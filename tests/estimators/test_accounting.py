@@ -121,3 +121,26 @@ def test_ordinary_means_nothing_to_count():
     # a tight max_gap_s (1.2 periods) is part of the test
     c = InputAccounting(FS, 1.2 / FS)
     assert c.ordinary(1.1e-3, 0.0) and not c.ordinary(1.3e-3, 0.0)
+
+
+def test_per_run_counters_by_hand():
+    """``missing_in_run`` / ``skipped_in_run`` (the monitor's rate from the stamps divides by
+    them, nip_twin/monitor.py): counted by hand on one stream. Samples 0..4, 2 lost, 7, a NaN
+    at 8's stamp, 9, then a gap longer than max_gap (10 samples): a new run, its counts 0;
+    in it one more lost."""
+    a = InputAccounting(FS, 10.0 / FS)
+    h = 1.0 / FS
+    for k in range(5):
+        a.admit(k * h, 1.0)
+    assert (a.missing_in_run, a.skipped_in_run) == (0, 0)
+    a.admit(7 * h, 1.0)                    # 5 and 6 lost
+    assert (a.missing_in_run, a.skipped_in_run) == (2, 0)
+    assert a.admit(8 * h, math.nan) == SKIP
+    a.admit(9 * h, 1.0)                    # 8 arrived (non-finite): skipped, not missing
+    assert (a.missing_in_run, a.skipped_in_run, a.samples_missing) == (2, 1, 2)
+    assert a.admit(30 * h, 1.0) == START   # 20 samples late: a new run
+    assert (a.missing_in_run, a.skipped_in_run) == (0, 0) and a.samples_missing == 2 + 20
+    a.admit(32 * h, 1.0)                   # 31 lost
+    assert (a.missing_in_run, a.skipped_in_run, a.samples_missing) == (1, 0, 23)
+    a.forget_stream()
+    assert (a.missing_in_run, a.skipped_in_run) == (0, 0) and a.samples_missing == 23
