@@ -438,7 +438,12 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
     msg = PointStamped()
 
     def new_publisher():
-        pub = probe.node.create_publisher(PointStamped, f"{ns}/displacement", 1000)
+        # a history deeper than any stream sent: a reliable writer keeps every sample until the
+        # monitor has it, also when the monitor is slow on a loaded machine (with 1000, once in
+        # a clean-clone CI run under load, the paced first stream never counted 3000 +
+        # duplicates within 20 s; overwritten samples are the likely cause, the counts were not
+        # printed then: they are now); the burst's drops are the reader's history
+        pub = probe.node.create_publisher(PointStamped, f"{ns}/displacement", 10000)
         probe.spin_until(lambda: pub.get_subscription_count() > 0, 30.0, "the monitor's subscription")
         return pub
 
@@ -460,8 +465,16 @@ def test_input_faults_no_operating_point_duplicates_burst_and_restart(launch, pr
 
     pub = new_publisher()
     dups, infs = send(pub, 100.0, 3000, 1e-5, dup_every=50, inf_every=100)  # disjoint sets
-    st = chk.wait_for(lambda s: s.samples_accepted + s.samples_nonfinite + s.samples_out_of_order >= 3000 + dups,
-                      20.0, "the first stream counted")
+    try:
+        st = chk.wait_for(lambda s: s.samples_accepted + s.samples_nonfinite + s.samples_out_of_order >= 3000 + dups,
+                          20.0, "the first stream counted")
+    except AssertionError as exc:
+        last = chk.statuses[-1] if chk.statuses else None
+        raise AssertionError(f"{exc}: {3000 + dups} sent; last status " + (
+            "none" if last is None else
+            f"accepted {last.samples_accepted}, non-finite {last.samples_nonfinite}, out of order "
+            f"{last.samples_out_of_order}, missing {last.samples_missing}, input resets {last.input_resets}, "
+            f"last stamp {last.last_sample_time}")) from None
     assert st.prediction_state == "none" and "no operating point yet" in st.message and st.level == WARN
     assert st.samples_out_of_order == dups and st.samples_nonfinite == infs, (dups, infs, st)
     assert st.samples_missing == 0           # the inf samples arrived: bad values, not lost
