@@ -96,3 +96,30 @@ def test_a_fit_of_a_wrong_sign_x2_gives_no_verdict(fits):
     r = fit([flipped_x2(d) for d in f["datasets"]], NipParameters.default(), undetermined="warn")
     assert any("x2" in w and "wrong sign" in w for w in r.warnings)
     assert {v.status for v in r.verdicts.values()} == {"no verdict"}
+
+
+def test_a_disturbance_the_model_lacks_gives_no_verdict(fits):
+    """A model mismatch (issue 26 Found 2): rig 1's records with a 50 Hz hum of 1 µm on x1
+    (mains pick-up on a probe: nothing in the twin makes it; 5× the probe noise). The fit must
+    say the data are not explained and determine nothing. On the decaying record the residual
+    of x1 is the hum and the noise in quadrature, √(σ² + A²/2) = 0.735 µm (measured 0.731);
+    on the growing one the fit does not reach a minimum that explains the data at all
+    (residual ≈ the whole signal, decrement ~3e8: the hum's valleys mislead it), which is
+    also said, not hidden."""
+    from nip_twin.fit import Dataset
+
+    f = fits[0]
+    hum = 1e-6
+    bad = []
+    for d in f["datasets"]:
+        sig = dict(d.signals)
+        sig["x1"] = sig["x1"] + hum * np.sin(2 * np.pi * 50.0 * d.t_s)
+        bad.append(Dataset(d.t_s, sig, speed_mps=d.speed_mps, thickness_m=d.thickness_m, hold=d.hold,
+                           nominal_force_N=d.nominal_force_N, nominal_penetration_m=d.nominal_penetration_m,
+                           name=d.name))
+    r = fit(bad, NipParameters.default(), undetermined="warn")
+    named = {(rec, q) for rec, q, _, _ in r.unexplained}
+    assert {(bad[0].name, "x1"), (bad[1].name, "x1")} <= named, r.unexplained
+    assert not any(v.status == "determined" for v in r.verdicts.values()), {n: v.status for n, v in r.verdicts.items()}
+    sigma = 2e-7
+    assert r.residual_rms[1]["x1"] == pytest.approx(np.hypot(sigma, hum / np.sqrt(2)), rel=0.05)
