@@ -104,8 +104,8 @@ def test_a_disturbance_the_model_lacks_gives_no_verdict(fits):
     say the data are not explained and determine nothing. On the decaying record the residual
     of x1 is the hum and the noise in quadrature, √(σ² + A²/2) = 0.735 µm (measured 0.731);
     on the growing one the fit does not reach a minimum that explains the data at all
-    (residual ≈ the whole signal, decrement ~3e8: the hum's valleys mislead it), which is
-    also said, not hidden."""
+    (residual ≈ the whole signal, decrement ~3e8; why is not investigated: issue 21's
+    robustness), which is also said, not hidden."""
     from nip_twin.fit import Dataset
 
     f = fits[0]
