@@ -465,8 +465,11 @@ class VibrationMonitor:
             missed = self.estimator.missing_in_run
             # non-finite values arrived with their stamps: skipped (warned above), not lost
             fs_stamps = (n_run - 1.0 + missed + self.estimator.skipped_in_run) / est.time_since_start_s
-            # more than a third lost: regular holes, most likely stamps at another rate
-            if abs(fs_stamps / fs_cfg - 1.0) <= th.rate_tolerance and 2 * missed <= n_run:
+            # more than a third lost, in holes at a third of the steps or more: regular holes,
+            # most likely stamps at another rate; in fewer holes, a transport loss (over DDS a
+            # burst overflowing the queue lost 1036 of 5000 in such holes: that is a loss)
+            holes = self.estimator.holes_in_run
+            if abs(fs_stamps / fs_cfg - 1.0) <= th.rate_tolerance and (2 * missed <= n_run or 3 * holes < n_run):
                 rate_note = "" if not missed else (
                     f"received {fs_meas:.1f} Hz of the configured {fs_cfg:g} Hz: {missed} samples "
                     "lost in transport since the estimator started (the stamps' rate is right)")

@@ -852,3 +852,16 @@ def test_a_transport_loss_is_counted_and_named_not_a_wrong_rate():
     st = half.status()
     assert "input rate 1250.0 Hz from the stamps, configured 2500 Hz" in st.message and "missing" not in st.message
     assert st.contact_lost is False                                      # not the count (a bug once)
+    # more than a third lost, but in a few long holes within one run (a burst overflowing the
+    # queue: over DDS 1036 of 5000 lost with 5 restarts, and a run read as "input rate ... from
+    # the stamps"): a transport loss, not the rate (holes at a third of the steps or more are)
+    few = VibrationMonitor("x1", fs, worker=PredictionWorker("inline", predict_fn=lambda p: fake_prediction()),
+                           clock=clock)
+    keep = np.arange(t.size) % 18 < 10              # 8 of every 18 stamps lost: holes under max_gap_s
+    clock.t += 0.1
+    few.add_block(t[keep], x[keep])
+    st = few.status()
+    e = st.estimate
+    assert few.estimator.resets == 0 and 2 * few.estimator.missing_in_run > e.samples_seen   # > 1/3 in one run
+    assert "samples missing (gaps in the stamps: transport loss" in st.message, st.message
+    assert "from the stamps, configured" not in st.message, st.message

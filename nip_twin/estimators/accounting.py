@@ -59,6 +59,7 @@ class InputAccounting:
         self._skipped_inside = 0  # non-finite samples with a finite stamp since the last accepted
         self.missing_in_run = 0   # samples_missing since the stream last (re)started
         self.skipped_in_run = 0   # non-finite samples with a finite stamp inside that run
+        self.holes_in_run = 0     # gaps of the stamps (≥ 1 sample missing each) inside that run
 
     def admit(self, t: float, x: float) -> int:
         """The accounting of one sample (floats): :data:`SKIP`, :data:`CONTINUE` or
@@ -82,7 +83,7 @@ class InputAccounting:
         if not self._started:
             self._started = True
             verdict = START
-            self.missing_in_run = self.skipped_in_run = 0
+            self.missing_in_run = self.skipped_in_run = self.holes_in_run = 0
         else:
             k = round((t - self.t_last) * self._fs)
             lost = max(k - 1 - self._skipped_inside, 0) if k > 1 else 0
@@ -90,10 +91,11 @@ class InputAccounting:
             if t - self.t_last > self._max_gap:
                 self.resets += 1
                 verdict = START
-                self.missing_in_run = self.skipped_in_run = 0
+                self.missing_in_run = self.skipped_in_run = self.holes_in_run = 0
             else:
                 self.missing_in_run += lost
                 self.skipped_in_run += self._skipped_inside
+                self.holes_in_run += lost > 0
         self._skipped_inside = 0
         self.t_last = t
         self.samples_seen += 1

@@ -124,8 +124,8 @@ def test_ordinary_means_nothing_to_count():
 
 
 def test_per_run_counters_by_hand():
-    """``missing_in_run`` / ``skipped_in_run`` (the monitor's rate from the stamps divides by
-    them, nip_twin/monitor.py): counted by hand on one stream. Samples 0..4, 2 lost, 7, a NaN
+    """``missing_in_run`` / ``skipped_in_run`` / ``holes_in_run`` (the monitor's rate from the
+    stamps and its loss-or-rate rule read them, nip_twin/monitor.py): counted by hand on one stream. Samples 0..4, 2 lost, 7, a NaN
     at 8's stamp, 9, then a gap longer than max_gap (10 samples): a new run, its counts 0;
     in it one more lost."""
     a = InputAccounting(FS, 10.0 / FS)
@@ -138,9 +138,10 @@ def test_per_run_counters_by_hand():
     assert a.admit(8 * h, math.nan) == SKIP
     a.admit(9 * h, 1.0)                    # 8 arrived (non-finite): skipped, not missing
     assert (a.missing_in_run, a.skipped_in_run, a.samples_missing) == (2, 1, 2)
+    assert a.holes_in_run == 1                 # the step 4 -> 7; 7 -> 9 held the NaN, no hole
     assert a.admit(30 * h, 1.0) == START   # 20 samples late: a new run
     assert (a.missing_in_run, a.skipped_in_run) == (0, 0) and a.samples_missing == 2 + 20
     a.admit(32 * h, 1.0)                   # 31 lost
-    assert (a.missing_in_run, a.skipped_in_run, a.samples_missing) == (1, 0, 23)
+    assert (a.missing_in_run, a.skipped_in_run, a.samples_missing) == (1, 0, 23) and a.holes_in_run == 1
     a.forget_stream()
-    assert (a.missing_in_run, a.skipped_in_run) == (0, 0) and a.samples_missing == 23
+    assert (a.missing_in_run, a.skipped_in_run, a.holes_in_run) == (0, 0, 0) and a.samples_missing == 23
