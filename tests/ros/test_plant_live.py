@@ -19,7 +19,11 @@ What is compared, and the tolerances:
 * against the offline estimator over the same decoded samples (rosbags' reader, the same
   stamps and SI arithmetic; ``OnlineVibrationEstimator.update_block``, trace): each status whose
   accepted-sample count equals the samples up to its last stamp agrees within 1e-9 relative
-  in amplitude, frequency and growth rate (the block and sample paths agree to ~1e-12);
+  in amplitude, frequency and growth rate (the block and sample paths agree to ~1e-12); a
+  monitor that lost samples in transport (counted in samples_missing and said in its status)
+  is not compared, since which samples it lacks is unknown; at least one monitor must be
+  (once in a clean-clone run no status of the displacement monitor had every sample: the
+  counts were not printed then, they are now);
 * the synchronised twin (nip_twin/replay/live.py) in the x1 − x2 and the accelerometer
   monitors' statuses (the latter from a1 and a2 apart, in displacement terms): at the
   record's parameters an innovation within 1.5× the sensor noise of x1 − x2 and no model
@@ -240,7 +244,7 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
 
     clean = np.load(Path(bag) / "truth.npz")
     t_rel = clean["t"]
-    report = []
+    report, lossy = [], []
     for sel, (proc, col) in mons.items():
         assert proc.alive(), proc.output()
         _, quantity, noise = SELECTIONS[sel]
@@ -306,12 +310,22 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
             rel = max(abs(a - b) / abs(b) for a, b in zip(live, off))
             dev = max(dev, rel)
             same += 1
-        assert same >= 5, (sel, same, "statuses with every sample delivered", [
+        end = col.statuses[-1]
+        if same < 5 and end.samples_missing > 0:
+            # a transport loss (counted, and said): which samples are missing the test cannot
+            # know, so the sample-exact comparison is not possible for this monitor in this run
+            assert "samples missing" in " ".join(s.message for s in col.statuses), [s.message for s in col.statuses][-3:]
+            report.append(f"{sel}: {end.samples_missing} samples lost in transport, offline comparison not possible")
+            lossy.append(sel)
+            continue
+        assert same >= 5, (sel, same, "statuses with every sample delivered",
+                           (end.samples_accepted, t.size, end.samples_out_of_order, end.samples_missing), [
             (s.samples_accepted, int(np.searchsorted(t, s.last_sample_time)) + 1, s.samples_out_of_order,
-             s.samples_missing) for s in col.statuses][::10])
+             s.samples_missing) for s in col.statuses if s.samples_accepted][::10])
         assert dev < OFFLINE_REL_TOL, (sel, dev)
         report.append(f"{sel}: {len(checked)} statuses vs truth, max |amp err| {worst[0] * 100:.2f} %, "
                       f"|f err| {worst[1]:.3f} Hz, |σ err| {worst[2]:.3f} 1/s; {same} vs offline, max rel {dev:.1e}")
+    assert len(lossy) < len(mons), ("every monitor lost samples: no offline comparison", report)
     if mismatch is not None:
         mproc, mcol = mismatch
         assert mproc.alive(), mproc.output()
