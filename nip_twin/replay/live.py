@@ -126,13 +126,8 @@ class LiveInnovation:
         if self.params is None:
             return
         t, v1, v2 = float(t), float(v1), float(v2)
-        if not (math.isfinite(t) and math.isfinite(v1) and math.isfinite(v2)):
-            return
-        self._restart_after_gap(t)
-        self._append(np.array([[v1, v2]]))
-        self._count += 1
-        self._last = t
-        self._advance()
+        if math.isfinite(t) and math.isfinite(v1) and math.isfinite(v2):
+            self._put(t, (v1, v2))
 
     def add_sample(self, t: float, y: float) -> None:
         """One sample: the same as ``add_block`` of one, without its arrays (the per-sample
@@ -142,13 +137,17 @@ class LiveInnovation:
         if self.accelerations:
             raise ValueError("an accelerometer innovation needs a1 and a2 apart: add_pair(t, a1, a2)")
         t, y = float(t), float(y)
-        if not (math.isfinite(t) and math.isfinite(y)):
-            return
+        if math.isfinite(t) and math.isfinite(y):
+            self._put(t, y)
+
+    def _put(self, t: float, row) -> None:
+        """One finite sample (x1 − x2, or the pair a1, a2) after the last: written into the
+        buffer in place (grown only when full), then the revolutions it completes."""
         self._restart_after_gap(t)
-        if self._n == self._y.size:
-            self._append(np.array([y]))
+        if self._n == self._y.shape[0]:
+            self._append(np.asarray(row, dtype=float).reshape((1,) + self._y.shape[1:]))
         else:
-            self._y[self._n] = y
+            self._y[self._n] = row
             self._n += 1
         self._count += 1
         self._last = t
