@@ -61,6 +61,8 @@ class LogEnvelopeRegression:
 
     def recentre(self, t: float, L: float) -> None:
         """Move the origin to (t, L) exactly (algebraic shift of the sums)."""
+        if self._t:              # the stored points first: they belong to the old origin
+            self.flush()
         c = t - self.t_ref
         d = L - self.L_ref
         s1, su, suu, sl, sul = self.S
