@@ -30,10 +30,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import signal as sps
+from scipy import stats
 
 from ..params import NipParameters, ParameterError
 
-__all__ = ["QUANTITIES", "DISPLACEMENTS", "Dataset", "FitError"]
+__all__ = ["QUANTITIES", "DISPLACEMENTS", "Dataset", "FitError", "out_of_band_std"]
 
 #: Quantities a dataset can carry (SI).
 QUANTITIES = ("x1", "x2", "y", "v1", "v2", "a1", "a2", "force")
@@ -41,6 +42,10 @@ DISPLACEMENTS = ("x1", "x2", "y")
 _UNIT = {"x1": "m", "x2": "m", "y": "m", "v1": "m/s", "v2": "m/s", "a1": "m/s^2", "a2": "m/s^2", "force": "N"}
 #: The out-of-band noise floor's edge, as a fraction of the Nyquist frequency.
 NOISE_EDGE = 0.6
+#: Its top, below the band where a recorder's anti-alias filter may roll off.
+NOISE_TOP = 0.95
+#: Length of the Welch segments of the noise floor [s] (rounded to a power of two samples).
+NOISE_SEGMENT_S = 0.4
 #: Largest relative spread of the sample steps accepted as uniform sampling.
 _UNIFORM_RTOL = 1e-3
 
@@ -140,32 +145,37 @@ class Dataset:
     def noise_estimate(self, quantity: str) -> float:
         """White-noise std of a signal: the given one, else its measured out-of-band floor.
 
-        The oscillations of a nip lie well below a few hundred Hz; above the edge
-        ``NOISE_EDGE`` of the Nyquist frequency a signal is noise alone. The monitor's noise
-        floor (:class:`nip_twin.estimators.noise.NoiseFloor`: a Butterworth high-pass of order
-        6 at that edge, with its noise bandwidth B_hp) gives the white noise's std from the
-        high-passed signal v: σ² = mean(v²) fs / (2 B_hp). The fit whitens its residuals by
-        this level and never by its own residuals, so a fit that leaves a signal unexplained
-        says so (:data:`nip_twin.fit.solver.EXPLAINED_RATIO`)."""
+        The oscillations of a nip lie well below a few hundred Hz; between ``NOISE_EDGE`` and
+        ``NOISE_TOP`` of the Nyquist frequency a signal is noise, except for the lines of the
+        vibration's high harmonics where the contact opens (a force clipped at zero). The
+        floor is the **median** over that band of the Welch periodogram (Hann segments of
+        ~0.4 s, half overlapping: bins of ~2.4 Hz at 2.5 kHz): a harmonic line covers a few
+        bins and does not move a median, where it dominated a mean square (foreign rig 20:
+        a growing record with 7 % of contact lost read a force floor of 162 N against the
+        sensor's 50 N, and the fit weighted its force ten times too little). For white
+        noise of variance σ² each bin is (σ² 2/fs) χ²_ν/ν with ν the Welch average's degrees
+        of freedom, so σ² = median · fs / 2 / (median(χ²_ν)/ν). The fit whitens its residuals
+        by this level and never by its own residuals, so a fit that leaves a signal
+        unexplained says so (:data:`nip_twin.fit.solver.EXPLAINED_RATIO`)."""
         if quantity in self.noise:
             return float(self.noise[quantity])
-        from ..estimators.noise import NoiseFloor
-
-        x = self.signals[quantity]
-        fs = 1.0 / self.sample_period_s
-        nf = NoiseFloor(fs, NOISE_EDGE * fs / 2, 1.0, np.array([[1.0, 0, 0, 1.0, 0, 0]]))
-        v = sps.sosfiltfilt(nf.highpass.sos, x - x.mean()) if x.size > 64 else np.diff(x)
-        # sosfiltfilt applies |H|² : its output's mean square is N0 ∫|H|⁴, not N0 ∫|H|²
-        h4 = _hp_fourth(fs, tuple(np.ravel(nf.highpass.sos)))
-        level = float(np.mean(v[16:-16] ** 2)) if x.size > 64 else float(np.var(v)) / 2
-        sd = math.sqrt(max(level, 0.0) * fs / (2 * h4)) if x.size > 64 else math.sqrt(level)
-        floor = 1e-12 * max(float(np.abs(x).max()), 1e-300)
-        return max(sd, floor)
+        return out_of_band_std(self.signals[quantity], 1.0 / self.sample_period_s)
 
 
-def _hp_fourth(fs: float, sos: tuple) -> float:
-    """∫_0^{fs/2} |H|⁴ df [Hz] of the high-pass (zero-phase: filtered forward and back)."""
-    n = 2 ** 14
-    f = (np.arange(n) + 0.5) * 0.5 * fs / n
-    h = np.abs(sps.sosfreqz(np.reshape(sos, (-1, 6)), worN=f, fs=fs)[1]) ** 2
-    return float(np.sum(h * h) * 0.5 * fs / n)
+def out_of_band_std(x, fs: float) -> float:
+    """White-noise std of samples ``x`` at ``fs`` [Hz] from the median of their Welch
+    periodogram between ``NOISE_EDGE`` and ``NOISE_TOP`` of the Nyquist frequency
+    (:meth:`Dataset.noise_estimate`)."""
+    x = np.asarray(x, dtype=float)
+    floor = 1e-12 * max(float(np.abs(x).max()), 1e-300)
+    if x.size < 64:
+        return max(math.sqrt(float(np.var(np.diff(x))) / 2), floor)
+    nper = int(min(x.size, 2 ** max(6, round(math.log2(NOISE_SEGMENT_S * fs)))))
+    f, pxx = sps.welch(x, fs=fs, window="hann", nperseg=nper, noverlap=nper // 2, detrend="constant")
+    band = (f >= NOISE_EDGE * fs / 2) & (f <= NOISE_TOP * fs / 2)
+    n_seg = 1 + (x.size - nper) // (nper - nper // 2)
+    # Hann at half overlap: neighbouring segments correlate by 0.167 (Welch 1967); the
+    # average's equivalent degrees of freedom 2K / (1 + 2 · 0.167²) for K >= 2 segments
+    dof = 2.0 * n_seg / (1.0 + (2 * 0.167 ** 2 if n_seg > 1 else 0.0))
+    bias = float(stats.chi2.median(dof) / dof)
+    return max(math.sqrt(float(np.median(pxx[band])) * fs / 2 / bias), floor)

@@ -22,12 +22,20 @@ Why it reaches the global minimum (docs/calibration.md section 2): the start is 
 (least first-stage cost) of the equation-error start (equation_error.py), the base, and
 each refined by the measured modes (start.py); the first stage is multiple shooting over
 1 s segments of each record's first ``shooting_horizon_s`` (a smooth cost: valleys 1 Hz
-apart); then the whole records on the coarse step, and last on the fine step with the
-coarse Jacobian (a chord method; the fine step changes the model by the coarse step's
-truncation error only). A run whose simulated response has decayed below 2 % of the noise
-for good is simulated only up to there plus 0.5 s; after it the model is the rest value.
+apart); then the whole records on the coarse step — one run each where a record is at most
+twice that horizon long, consecutive runs of ``final_segment_s`` from the record's own past
+where it is longer (a single run of a long growing record amplifies any error along the
+growing mode and has side minima in its state) — and last on the fine step with the coarse
+Jacobian (a chord method; the fine step changes the model by the coarse step's truncation
+error only; a quarter of ``max_step_s`` where a record shows the contact open). A run whose
+simulated response has decayed below 2 % of the noise for good is simulated only up to
+there plus 0.5 s; after it the model is the rest value. Each signal is whitened by its
+measured out-of-band floor (dataset.py), lowered to the residual's floor in the same band
+where that is lower (the harmonics of a contact that opens are in the model, not noise).
 The residual check afterwards (``EXPLAINED_RATIO``) says whether the minimum explains the
-data, the Gauss–Newton decrement (``STOPPED_SHORT``) whether the fit reached it.
+data, the Gauss–Newton decrement (``STOPPED_SHORT``) whether the fit reached it; where the
+contact opens before a run starts from the record's past, no parameter is called
+determined (docs/calibration.md section 3).
 """
 
 from __future__ import annotations
@@ -42,7 +50,7 @@ from ..history import history_from_record
 from ..integrator import DEFAULT_DT_S
 from ..params import NipParameters, ParameterError
 from . import coordinates
-from .dataset import Dataset, FitError
+from .dataset import Dataset, FitError, out_of_band_std
 from .equation_error import EquationErrorStart, equation_error_start, start_vector
 from .identifiability import (_SCALE, _Z95, WEAK_HALF_WIDTH, Verdict, analyse, default_free, determined_combinations, project_out,
                              structural_problems)
@@ -60,6 +68,11 @@ EXPLAINED_RATIO = 1.05
 #: errors, in the directions the records fix) exceeds this has not reached its minimum: no
 #: parameter is then called determined (docs/calibration.md section 3).
 STOPPED_SHORT = 0.5
+#: The residual's out-of-band floor replaces a record's where it is lower by this fraction
+#: (the floor's own spread is ~1-2 % on seconds of record at 2.5 kHz).
+REFLOOR = 0.05
+#: Where a record shows the contact open, the last stage's step is max_step_s over this.
+CONTACT_LOSS_STEP_FACTOR = 4
 _FD_STEP = 1e-6
 _Z_STEP = 1e-6
 _STATE_MAX_ITER = 12
@@ -88,6 +101,7 @@ class _Segment:
         self.n_sim = n
         self.jz = None          # whitened residual columns of the state (4), last computed
         self.res = None
+        self.out = None         # the model's run at the solved state
 
 
 class _Problem:
@@ -112,8 +126,7 @@ class _Problem:
     # -------------------------------------------------------------- one segment
     def _model(self, seg, p, z):
         d = self.ds[seg.r]
-        out = segment_response(p, z, seg.past, seg.n_sim, d.sample_period_s, d.quantities, self.max_step)
-        return out
+        return segment_response(p, z, seg.past, seg.n_sim, d.sample_period_s, d.quantities, self.max_step)
 
     def _res(self, seg, out):
         d = self.ds[seg.r]
@@ -137,7 +150,9 @@ class _Problem:
         """The segment's state at p by Gauss–Newton on its four columns, to convergence: until
         the step's predicted decrease of the cost is below ``_STATE_TOL`` (a chord method: the
         columns of the last Jacobian are reused, and computed afresh at p where a step fails)."""
-        r = self._res(seg, self._model(seg, p, seg.z))
+        out = self._model(seg, p, seg.z)
+        r = self._res(seg, out)
+        seg.out = out
         if self.fixed_state[seg.r] or not np.all(np.isfinite(r)):
             return r
         fresh = seg.jz is None
@@ -149,15 +164,21 @@ class _Problem:
             if 0.5 * float(lin @ lin) <= _STATE_TOL:
                 break
             z_new = seg.z + step
-            r_new = self._res(seg, self._model(seg, p, z_new))
+            out_new = self._model(seg, p, z_new)
+            r_new = self._res(seg, out_new)
             if not r_new @ r_new < r @ r:
                 cols = None if fresh else self._state_columns(seg, p, r)
                 if cols is None or not np.all(np.isfinite(cols)):   # overflowing parameters: no refresh
                     break
                 seg.jz, fresh = cols, True
                 continue
-            seg.z, r = z_new, r_new
+            seg.z, r, seg.out = z_new, r_new, out_new
         return r
+
+    def _sweep(self, ps):
+        """Every segment's state solved at ps."""
+        for seg in self.segments:
+            seg.res = self._solve_state(seg, ps[seg.r])
 
     # -------------------------------------------------------------- u only
     def fun(self, u):
@@ -167,11 +188,8 @@ class _Problem:
         except ParameterError:
             self._cache = None
             return np.full(self.size, _PENALTY)
-        parts = []
-        for seg in self.segments:
-            seg.res = self._solve_state(seg, ps[seg.r])
-            parts.append(seg.res)
-        res = np.concatenate(parts)
+        self._sweep(ps)
+        res = np.concatenate([seg.res for seg in self.segments])
         if not np.all(np.isfinite(res)):          # the model overflows at u: a step too far
             self._cache = None
             return np.full(self.size, _PENALTY)
@@ -226,8 +244,16 @@ class _Problem:
         segs = []
         for r, d in enumerate(self.ds):
             a0, size = self.starts[r], d.t_s.size
-            if layout == "whole":
+            if layout == "whole" or (layout[0] == "cover" and (size - a0) * d.sample_period_s <= self.cover_from_s):
                 bounds = [(a0, size - a0)]
+            elif layout[0] == "cover":
+                # segments of layout[1] s over the whole record; a remainder shorter than half
+                # a segment joins the last one (no sample is left out)
+                length = max(16, int(round(layout[1] / d.sample_period_s)))
+                cuts = list(range(a0, size, length))
+                if len(cuts) > 1 and size - cuts[-1] < length // 2:
+                    cuts.pop()
+                bounds = [(a, (cuts[i + 1] if i + 1 < len(cuts) else size) - a) for i, a in enumerate(cuts)]
             else:
                 length = max(16, int(round(layout[0] / d.sample_period_s)))
                 end = min(size, a0 + int(round(layout[1] / d.sample_period_s)))
@@ -242,9 +268,9 @@ class _Problem:
             ps = [self.params(r, u) for r in range(len(self.ds))]
         except ParameterError:
             return
+        self._sweep(ps)
         for seg in self.segments:
-            self._solve_state(seg, ps[seg.r])
-            out = self._model(seg, ps[seg.r], seg.z)
+            out = seg.out
             d = self.ds[seg.r]
             live = np.zeros(seg.n, dtype=bool)
             for q in d.quantities:
@@ -253,6 +279,44 @@ class _Problem:
             last = idx[-1] if idx.size else 0
             seg.n_sim = int(min(seg.n, last + 1 + round(_TAIL_S / d.sample_period_s)))
             seg.jz = None
+
+
+def _contact_lost(d, op, noise) -> np.ndarray:
+    """Samples where the record shows the contact open: the force within 3 σ of zero, or
+    x1 − x2 below −δ0 by 3 σ of the displacements (bool, per sample)."""
+    lost = np.zeros(d.t_s.size, dtype=bool)
+    if "force" in d.signals:
+        lost |= d.signals["force"] <= 3.0 * noise["force"]
+    y = d.signals.get("y")
+    if y is None and "x1" in d.signals and "x2" in d.signals:
+        y, sy = d.signals["x1"] - d.signals["x2"], math.hypot(noise["x1"], noise["x2"])
+    elif y is not None:
+        sy = noise["y"]
+    if y is not None:
+        lost |= y <= -op.penetration_m + 3.0 * sy
+    return lost
+
+
+def _residual_floors(prob, noise, u) -> dict:
+    """(record, quantity) -> the out-of-band noise floor of the residual (data − model) at u,
+    where it is below (1 − REFLOOR) times the floor the fit whitened by."""
+    res = prob.fun(u)
+    if not np.all(res != _PENALTY):
+        return {}
+    parts, row = {}, 0
+    for seg in prob.segments:
+        d = prob.ds[seg.r]
+        for q in d.quantities:
+            parts.setdefault((seg.r, q), []).append(res[row:row + seg.n] * noise[seg.r][q])
+            row += seg.n
+    out = {}
+    for (r, q), chunks in parts.items():
+        if prob.ds[r].noise.get(q) is not None:          # a level given is kept
+            continue
+        v = out_of_band_std(np.concatenate(chunks), 1.0 / prob.ds[r].sample_period_s)
+        if v < (1.0 - REFLOOR) * noise[r][q]:
+            out[(r, q)] = v
+    return out
 
 
 def _max_y_over_delta0(datasets, ops) -> float:
@@ -339,7 +403,8 @@ class _RecordPast:
 
 def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, shooting_horizon_s: float = 2.0,
         max_step_s: float = DEFAULT_DT_S, coarse_step_s: float = 4e-4, undetermined: str = "raise",
-        modal_window_s: float = 1.0, max_nfev: int = 40, method: str = "lm", start=None) -> FitResult:
+        modal_window_s: float = 1.0, max_nfev: int = 40, method: str = "lm", start=None,
+        final_segment_s: float = 1.0) -> FitResult:
     """Estimate the ``free`` parameters (parameter-file names) from records.
 
     datasets: :class:`Dataset` s (each at its own operating point); base: the parameters
@@ -353,7 +418,9 @@ def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, sho
     "warn". Weakly determined parameters are noted in ``result.warnings`` either way (no
     Python warning is issued). method: "lm" (default; Levenberg–Marquardt) or "trf" (with the
     parameters' ranges as bounds); max_nfev: residual evaluations per stage; start: name ->
-    start value [SI] of every free parameter (None: the equation-error and modal starts).
+    start value [SI] of every free parameter (None: the equation-error and modal starts);
+    final_segment_s: the length of the runs [s] a record longer than twice
+    ``shooting_horizon_s`` is cut into in the last stages (None: one run per record).
     """
     t_start = time.perf_counter()
     datasets = list(datasets)
@@ -361,6 +428,8 @@ def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, sho
         raise FitError("datasets must be a non-empty list of nip_twin.fit.Dataset")
     if method not in ("lm", "trf"):
         raise FitError(f"method = {method!r} must be 'lm' or 'trf'")
+    if final_segment_s is not None and not (math.isfinite(final_segment_s) and final_segment_s > 0):
+        raise FitError(f"final_segment_s = {final_segment_s!r} must be > 0 s (or None: one run per record)")
     if undetermined not in ("raise", "warn"):
         raise FitError(f"undetermined = {undetermined!r} must be 'raise' or 'warn'")
     signals = sorted({q for d in datasets for q in d.quantities})
@@ -373,11 +442,11 @@ def fit(datasets, base: NipParameters, free=None, *, segment_s: float = 1.0, sho
     noise = [{q: d.noise_estimate(q) for q in d.quantities} for d in datasets]
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting_horizon_s,
-                    max_step_s, coarse_step_s, undetermined, modal_window_s, max_nfev, method, start)
+                    max_step_s, coarse_step_s, undetermined, modal_window_s, max_nfev, method, start, final_segment_s)
 
 
 def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting_horizon_s, max_step_s,
-         coarse_step_s, undetermined, modal_window_s, max_nfev, method, start):
+         coarse_step_s, undetermined, modal_window_s, max_nfev, method, start, final_segment_s):
     if start is None:
         ee = equation_error_start(datasets, base, free)
         u_base = np.array([coordinates.to_fit(n, getattr(base, n)) for n in free])
@@ -394,6 +463,16 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
     prob = _Problem(datasets, base, free, noise, [not d.fit_initial for d in datasets])
     prob.pasts = [_RecordPast(d, op) for d, op in zip(datasets, ops)]
     prob.starts = [p.first for p in prob.pasts]
+    # the last stages cut a record into runs of final_segment_s only where it is longer than
+    # twice the first stage's horizon (foreign rigs: single runs of 6-10 s growing records
+    # stalled or diverged, rigs 21 and 27, or stopped 36 Mahalanobis units from the truth,
+    # rig 17); shorter records stay one run, which the first stage has led into its valley
+    prob.cover_from_s = 2.0 * shooting_horizon_s
+    prob.lost = [_contact_lost(d, op, nz) for d, op, nz in zip(datasets, ops, noise)]
+    if any(m.any() for m in prob.lost):
+        # RK4 with the force's kinks is of order ≈ 1.4 there (rig 20, the model from the true
+        # state and past: 5.2 N rms of force error at 1e-4 s, 0.77 N at 2.5e-5 s)
+        max_step_s = max_step_s / CONTACT_LOSS_STEP_FACTOR
     prob.zscale = []
     for r, d in enumerate(datasets):
         disp = [d.signals[q] for q in ("x1", "x2", "y") if q in d.signals]
@@ -412,50 +491,72 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
     modal = dict(modal, starts={name: c for (name, _), c in zip(candidates, costs)}, chosen=candidates[best][0])
     lo = [coordinates.bounds(n, u)[0] for n, u in zip(free, u0)]
     hi = [coordinates.bounds(n, u)[1] for n, u in zip(free, u0)]
-    stages = [((segment_s, shooting_horizon_s), coarse_step_s, max_nfev), ("whole", coarse_step_s, max_nfev),
+    final = "whole" if final_segment_s is None else ("cover", float(final_segment_s))
+    stages = [((segment_s, shooting_horizon_s), coarse_step_s, max_nfev), (final, coarse_step_s, max_nfev),
               ("refine", max_step_s, _FINE_NFEV)]
     u = u0.copy()
     nfev = njev = 0
     log = []
-    jac_coarse = None
     log.append({"segments": "starts", "time_s": time.perf_counter() - t_start})
-    for layout, step, budget in stages:
-        t_stage = time.perf_counter()
-        if layout == "refine":
-            # The fine step changes the model by the coarse step's truncation error only: the
-            # coarse Jacobian (sensitivities) serves the last steps (a chord method) and the
-            # covariance (to a relative 1e-3).
-            jac_coarse = prob.jac(u)
-            njev += 1
-        prob.set_stage(layout, step, u)
-        jac = prob.jac if jac_coarse is None else (lambda x, j=jac_coarse: j)
-        # The earlier stages only lead into the last one's valley: a looser tolerance there.
-        tol = 1e-8 if layout == "refine" else _STAGE_TOL
-        if method == "lm":
-            sol = optimize.least_squares(prob.fun, u, jac=jac, method="lm", x_scale="jac", max_nfev=budget,
-                                         ftol=tol, xtol=min(tol, 1e-10))
-        else:
-            sol = optimize.least_squares(prob.fun, u, jac=jac, bounds=(lo, hi), method="trf",
-                                         x_scale="jac", max_nfev=budget, ftol=tol, xtol=min(tol, 1e-10))
-        u = sol.x
-        nfev += sol.nfev
-        njev += (sol.njev or 0) if jac_coarse is None else 0
-        log.append({"segments": f"{layout[0]:g} s over {layout[1]:g} s" if isinstance(layout, tuple) else layout,
-                    "step_s": step, "cost": float(sol.cost), "nfev": int(sol.nfev), "status": int(sol.status),
-                    "time_s": time.perf_counter() - t_stage,
-                    "simulated_samples": [seg.n_sim for seg in prob.segments]})
+
+    def run(stage_list, u):
+        nonlocal nfev, njev
+        jac_coarse = None
+        for layout, step, budget in stage_list:
+            t_stage = time.perf_counter()
+            if layout == "refine":
+                # The fine step changes the model by the coarse step's truncation error only:
+                # the coarse Jacobian (sensitivities) serves the last steps (a chord method)
+                # and the covariance (to a relative 1e-3).
+                jac_coarse = prob.jac(u)
+                njev += 1
+            prob.set_stage(layout, step, u)
+            jac = prob.jac if jac_coarse is None else (lambda x, j=jac_coarse: j)
+            # The earlier stages only lead into the last one's valley: a looser tolerance there.
+            tol = 1e-8 if layout == "refine" else _STAGE_TOL
+            if method == "lm":
+                sol = optimize.least_squares(prob.fun, u, jac=jac, method="lm", x_scale="jac", max_nfev=budget,
+                                             ftol=tol, xtol=min(tol, 1e-10))
+            else:
+                sol = optimize.least_squares(prob.fun, u, jac=jac, bounds=(lo, hi), method="trf",
+                                             x_scale="jac", max_nfev=budget, ftol=tol, xtol=min(tol, 1e-10))
+            u = sol.x
+            nfev += sol.nfev
+            njev += (sol.njev or 0) if jac_coarse is None else 0
+            log.append({"segments": (f"{layout[1]:g} s over the whole record" if layout[0] == "cover" else
+                                     f"{layout[0]:g} s over {layout[1]:g} s") if isinstance(layout, tuple) else layout,
+                        "step_s": step, "cost": float(sol.cost), "nfev": int(sol.nfev), "status": int(sol.status),
+                        "time_s": time.perf_counter() - t_stage,
+                        "simulated_samples": [seg.n_sim for seg in prob.segments]})
+        return u, jac_coarse
+
+    u, jac_coarse = run(stages, u)
+    # A record's out-of-band band holds, besides the noise, the high harmonics of a contact
+    # that opens; the model makes them too, so the residual's floor is the noise where the
+    # record's was not. Where it is lower by more than REFLOOR the records are whitened by it
+    # and the whole-record stages run again from here (once).
+    lowered = _residual_floors(prob, noise, u)
+    if lowered:
+        for (r, q), v in lowered.items():
+            noise[r][q] = v
+        log.append({"segments": "noise floors from the residual: " + ", ".join(
+            f"{datasets[r].name or f'record {r}'} {q}" for r, q in lowered), "time_s": 0.0})
+        u, jac_coarse = run(stages[1:], u)
 
     res = prob.fun(u)
     jac = jac_coarse
     row = 0
     rms = []
-    for r, d in enumerate(datasets):
-        seg = next(s for s in prob.segments if s.r == r)
-        per = {}
+    sums = [{q: 0.0 for q in d.quantities} for d in datasets]
+    counts = [0] * len(datasets)
+    for seg in prob.segments:
+        d = datasets[seg.r]
         for q in d.quantities:
-            per[q] = float(np.sqrt(np.mean(res[row:row + seg.n] ** 2))) * noise[r][q]
+            sums[seg.r][q] += float(res[row:row + seg.n] @ res[row:row + seg.n])
             row += seg.n
-        rms.append(per)
+        counts[seg.r] += seg.n
+    for r, d in enumerate(datasets):
+        rms.append({q: math.sqrt(sums[r][q] / counts[r]) * noise[r][q] for q in d.quantities})
     cov, sv, vecs, verdicts = analyse(jac, np.zeros((jac.shape[0], 0)), free, signals,
                                       _max_y_over_delta0(datasets, ops))
     fitted = coordinates.apply(base, free, u)
@@ -498,6 +599,21 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
         verdicts = {n: Verdict("no verdict", v.half_width, "the fit did not converge") if v.status == "determined"
                     else v for n, v in verdicts.items()}
         result.verdicts = verdicts
+    opened = sorted({datasets[seg.r].name or f"record {seg.r}" for seg in prob.segments
+                     if prob.lost[seg.r][max(0, seg.a - int(math.ceil(ops[seg.r].delay_s / datasets[seg.r].sample_period_s))):
+                                         seg.a + 1].any()})
+    if opened:
+        # A run that starts from the record's own past where the contact opened within the
+        # delay before it is set off by that past's noise through the contact's edge (foreign
+        # rig 20 at the true parameters and true state: up to 9 N rms of force error over the
+        # next second, against 2 N where the contact holds): a misfit the residual check
+        # cannot tell from noise (the force left at 1.008x), that biased the "determined"
+        # intervals by up to 7 standard errors (docs/calibration.md section 8).
+        result.warnings.append(
+            "the contact opens in " + ", ".join(opened) + " within a delay before a run of the fit starts from the "
+            "record's own past: the intervals are not trusted there, so no parameter is called determined")
+        result.verdicts = {n: Verdict("no verdict", v.half_width, "the contact opens before a run starts")
+                           if v.status == "determined" else v for n, v in result.verdicts.items()}
     if unexplained:
         result.warnings.append(
             "the fit does not explain the data, so no parameter verdict is given: " + "; ".join(

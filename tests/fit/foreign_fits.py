@@ -13,6 +13,9 @@ from nip_twin.fit.records import dataset_from_recording
 from nip_twin.params import NipParameters
 
 KINDS = ("growing", "decaying")
+#: The first ten rig seeds with a growing and a decaying point (``rig_seeds(10)``, which scans
+#: every seed's speeds and covers: ≈ 1 min of CPU; test_foreign_rigs checks it in the slow tier).
+TEN_RIGS = (1, 3, 4, 8, 11, 14, 17, 20, 21, 27)
 
 
 def rig_seeds(n: int, first: int = 0) -> list[int]:
@@ -52,10 +55,28 @@ def rig_datasets(foreign_record, seed: int):
     return truths, datasets
 
 
-def fit_rig(foreign_record, seed: int) -> dict:
+def rig_datasets_direct(module, seed: int):
+    """(truth per record, datasets) of rig ``seed`` from jitcdde's arrays with their noise,
+    as the plant selection would read them (SI; speed, load and cover from the rig), without
+    the rosbags round trip (tests/foreign/rigs.foreign_arrays)."""
+    from nip_twin.fit import Dataset
+    from tests.foreign import rigs
+
+    truths, datasets = [], []
+    for kind in KINDS:
+        p, t, sig = rigs.foreign_arrays(module, kind, seed)
+        truths.append(p)
+        datasets.append(Dataset(t, sig, speed_mps=p.speed_mps, thickness_m=p.thickness_m,
+                                nominal_force_N=p.nominal_force_N, name=f"rig {seed} {kind}"))
+    return truths, datasets
+
+
+def fit_rig(foreign_record, seed: int, direct=None) -> dict:
     """The fit of rig ``seed`` and what the tests check: residual / noise per signal, each
-    determined parameter's interval against the truth, the stability at each record's point."""
-    truths, datasets = rig_datasets(foreign_record, seed)
+    determined parameter's interval against the truth, the stability at each record's point.
+    ``direct``: the compiled jitcdde module, to fit the arrays without the rosbags round trip
+    (``foreign_record`` is then not used)."""
+    truths, datasets = rig_datasets(foreign_record, seed) if direct is None else rig_datasets_direct(direct, seed)
     r = fit(datasets, NipParameters.default(), undetermined="warn")
     noise = {"x1": 2e-7, "x2": 2e-7, "force": 50.0}
     ratios = [rms[q] / noise[q] for rms in r.residual_rms for q in rms]
@@ -68,6 +89,45 @@ def fit_rig(foreign_record, seed: int) -> dict:
         stab.append((a.critical_thickness_m, b.critical_thickness_m, a.chatter_frequency_Hz, b.chatter_frequency_Hz))
     return {"seed": seed, "result": r, "ratios": ratios, "pairs": pairs, "stability": stab,
             "datasets": datasets, "truths": truths}
+
+
+def fit_rig_in_process(seed: int, module: str, records) -> dict:
+    """:func:`fit_rig` in a worker process: the rig's records made by jitcdde with the
+    compiled ``module`` in the directory ``records`` (or read back from there); ``records``
+    None: the arrays without the rosbags round trip."""
+    from pathlib import Path
+
+    from tests.foreign import rigs
+
+    if records is None:
+        return fit_rig(None, seed, direct=Path(module))
+
+    def record(kind="growing", seed=0, duration_s=None):
+        return rigs.make_record(Path(module), Path(records), kind, seed, duration_s)
+
+    return fit_rig(record, seed)
+
+
+def fit_rigs(seeds, module, records, workers: int = 2, bagged=None) -> list:
+    """:func:`fit_rig` of each seed, ``workers`` rigs at a time in spawned processes (the fits
+    are independent and CPU-bound; a machine of two cores fits two at once). ``bagged``: the
+    seeds read as rosbags recordings from ``records`` (None: all); the others are fitted from
+    the arrays (:func:`rig_datasets_direct`)."""
+    import multiprocessing
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+    from itertools import repeat
+
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_set_path, initargs=(list(sys.path),)) as ex:
+        where = [str(records) if bagged is None or s in bagged else None for s in seeds]
+        return list(ex.map(fit_rig_in_process, seeds, repeat(str(module)), where))
+
+
+def _set_path(path):
+    import sys
+
+    sys.path[:] = path
 
 
 def flipped_x2(d):

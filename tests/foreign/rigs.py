@@ -195,6 +195,32 @@ def _warmup(kind, growth):
     return (grow if kind == "growing" else grow + 6.0 / growth), (1e-6, 0.0, 0.0, 0.0)
 
 
+def _record_plan(kind, seed, duration_s=None):
+    """(params, growth rate, warm-up [s], kick, duration [s]) of rig ``seed``'s record of ``kind``."""
+    p, growth = operating_point(seed, kind)
+    warm, kick = _warmup(kind, growth)
+    if duration_s is not None:
+        dur = float(duration_s)
+    elif kind == "growing":                  # 5 µm to saturation (≈ 150 µm: e^{3.4}) and 2 s more
+        dur = min(20.0, round(4.0 / growth + 2.0, 1))
+    else:
+        dur = _RECORD_S[kind]
+    return p, growth, warm, kick, dur
+
+
+def foreign_arrays(module, kind: str = "growing", seed: int = 0, duration_s=None) -> tuple:
+    """(truth parameters, t [s], {x1, x2 [m], force [N]}) of the same jitcdde run as
+    :func:`make_record`'s, with white noise at :data:`NOISE` (its own draw), in SI and without
+    the rosbags round trip (about half a growing record's cost: the writer and the reader of
+    75 000 messages). For fits of many rigs; :func:`make_record` is the recording."""
+    p, growth, warm, kick, dur = _record_plan(kind, seed, duration_s)
+    cols = jitc.integrate(module, p, FS_HZ, dur, warmup_s=warm, kick=kick)
+    rng = np.random.default_rng([21, KINDS.index(kind), int(seed)])
+    sig = {q: cols[q] + rng.normal(0.0, NOISE["displacement_m"], cols[q].size) for q in ("x1", "x2")}
+    sig["force"] = cols["force"] + rng.normal(0.0, NOISE["force_N"], cols["force"].size)
+    return p, cols["t"], sig
+
+
 @dataclass(frozen=True)
 class ForeignRecord:
     """A foreign record: ``path`` (rosbag2/MCAP directory), ``params`` (the truth), ``kind``,
@@ -215,14 +241,7 @@ def make_record(module, directory, kind: str = "growing", seed: int = 0, duratio
     """Integrate the rig ``seed`` at the point for ``kind`` with jitcdde and write its record
     to ``directory/<kind>_<seed>_<duration>s`` (module docstring); one already written there
     is read back instead."""
-    p, growth = operating_point(seed, kind)
-    warm, kick = _warmup(kind, growth)
-    if duration_s is not None:
-        dur = float(duration_s)
-    elif kind == "growing":                  # 5 µm to saturation (≈ 150 µm: e^{3.4}) and 2 s more
-        dur = min(20.0, round(4.0 / growth + 2.0, 1))
-    else:
-        dur = _RECORD_S[kind]
+    p, growth, warm, kick, dur = _record_plan(kind, seed, duration_s)
     path = Path(directory) / f"{kind}_{seed}_{dur:g}s"
     if (path / "truth.npz").exists() and (path / "truth.json").exists():     # written earlier this session
         truth = json.loads((path / "truth.json").read_text())
