@@ -57,6 +57,8 @@ def segment_response(params: NipParameters, initial, past, n_samples: int, sampl
     integ = NipIntegrator(params, dt, initial=initial, past=past, record_every=every)
     first = integ.current_sample()
     run = integ.advance_steps((n_samples - 1) * every)
-    s = Samples(*(np.concatenate([getattr(first, f), getattr(run, f)])[None, :]
-                  for f in Samples.__dataclass_fields__))
+    # only the fields the quantities read (x1, v1, x2, v2, force), the rest left empty
+    used = ("x1", "v1", "x2", "v2", "force")
+    s = Samples(**{f: (np.concatenate([getattr(first, f), getattr(run, f)])[None, :] if f in used else None)
+                   for f in Samples.__dataclass_fields__})
     return {q: v[0] for q, v in _quantities(s, [params], quantities, n_samples).items()}

@@ -73,6 +73,9 @@ STOPPED_SHORT = 0.5
 REFLOOR = 0.05
 #: Where a record shows the contact open, the last stage's step is max_step_s over this.
 CONTACT_LOSS_STEP_FACTOR = 4
+#: A record's tail counts as its noise alone where each signal's RMS is within this multiple
+#: of its floor (the last stages then take the rest value there, as a single run does).
+QUIET_RATIO = 1.2
 _FD_STEP = 1e-6
 _Z_STEP = 1e-6
 _STATE_MAX_ITER = 12
@@ -100,8 +103,28 @@ class _Segment:
         self.zscale = zscale
         self.n_sim = n
         self.jz = None          # whitened residual columns of the state (4), last computed
+        self.jz_pinv = None     # their pseudo-inverse (the chord steps reuse it)
         self.res = None
         self.out = None         # the model's run at the solved state
+        #: the rest of a record whose response has decayed for good: the model is the rest
+        #: value there, with no state and nothing simulated
+        self.rest = False
+
+
+class _MemoPast:
+    """A record's past that keeps its values on the last grid asked for: every run of a
+    segment (each residual, each state and parameter column) builds its integrator on the
+    same grid, and evaluating the history there was a fifth of a long record's fit."""
+
+    def __init__(self, past):
+        self.past, self.theta, self.value = past, None, None
+
+    def __call__(self, theta):
+        theta = np.asarray(theta, dtype=float)
+        if self.theta is None or self.theta.shape != theta.shape or not np.array_equal(self.theta, theta):
+            self.value = tuple(np.array(a, dtype=float) for a in self.past(theta))
+            self.theta = theta.copy()
+        return self.value
 
 
 class _Problem:
@@ -119,6 +142,7 @@ class _Problem:
         self.max_step = DEFAULT_DT_S
         self.segments = []
         self._cache = None
+        self._quiet_end = {}
 
     def params(self, r, u):
         return coordinates.apply(self.ops[r], self.free, u)
@@ -126,6 +150,8 @@ class _Problem:
     # -------------------------------------------------------------- one segment
     def _model(self, seg, p, z):
         d = self.ds[seg.r]
+        if seg.n_sim == 0:
+            return {q: np.empty(0) for q in d.quantities}
         return segment_response(p, z, seg.past, seg.n_sim, d.sample_period_s, d.quantities, self.max_step)
 
     def _res(self, seg, out):
@@ -153,13 +179,13 @@ class _Problem:
         out = self._model(seg, p, seg.z)
         r = self._res(seg, out)
         seg.out = out
-        if self.fixed_state[seg.r] or not np.all(np.isfinite(r)):
+        if self.fixed_state[seg.r] or seg.rest or not np.all(np.isfinite(r)):
             return r
         fresh = seg.jz is None
         if fresh:
-            seg.jz = self._state_columns(seg, p, r)
+            _set_columns(seg, self._state_columns(seg, p, r))
         for _ in range(_STATE_MAX_ITER):
-            step, *_ = linalg.lstsq(seg.jz, -r)
+            step = -(seg.jz_pinv @ r)
             lin = seg.jz @ step
             if 0.5 * float(lin @ lin) <= _STATE_TOL:
                 break
@@ -170,7 +196,8 @@ class _Problem:
                 cols = None if fresh else self._state_columns(seg, p, r)
                 if cols is None or not np.all(np.isfinite(cols)):   # overflowing parameters: no refresh
                     break
-                seg.jz, fresh = cols, True
+                _set_columns(seg, cols)
+                fresh = True
                 continue
             seg.z, r, seg.out = z_new, r_new, out_new
         return r
@@ -223,16 +250,24 @@ class _Problem:
             blk = np.empty((r0.size, self.p))
             for j, (h, pj) in enumerate(steps):
                 blk[:, j] = (self._res(seg, self._model(seg, pj[seg.r], seg.z)) - r0) / h
-            if not self.fixed_state[seg.r]:
+            if not (self.fixed_state[seg.r] or seg.rest):
                 # fresh at every Jacobian: the chord solve of the states converges to r ⊥ these
                 # columns, so stale ones would bias the states (and through them u)
-                seg.jz = self._state_columns(seg, p0, r0)
+                _set_columns(seg, self._state_columns(seg, p0, r0))
                 blk = project_out(blk, seg.jz)
             cols[row:row + r0.size] = blk
             row += r0.size
         return cols
 
     # -------------------------------------------------------------- stages
+    def _quiet_from(self, r, u, a0, z):
+        """The sample from which record r is noise alone and the single run of it from a0 (at
+        u, from z) stays below 2 % of the noise for good, plus 0.5 s (the record's size if
+        there is none): the last stages cut runs only before it and take the rest value after."""
+        end = _quiet_from_impl(self, r, u, a0, z)
+        self._quiet_end[r] = end
+        return end
+
     def set_stage(self, layout, max_step_s, u):
         """layout: "whole" (one segment per record) or (segment_s, horizon_s); "refine": the
         segments kept (states, state columns, simulated lengths), only the step changed."""
@@ -241,6 +276,7 @@ class _Problem:
         if layout == "refine":
             return
         old = {seg.r: seg for seg in self.segments if seg.a == self.starts[seg.r]}
+        self._quiet_end = {}
         segs = []
         for r, d in enumerate(self.ds):
             a0, size = self.starts[r], d.t_s.size
@@ -250,19 +286,26 @@ class _Problem:
                 # segments of layout[1] s over the whole record; a remainder shorter than half
                 # a segment joins the last one (no sample is left out)
                 length = max(16, int(round(layout[1] / d.sample_period_s)))
-                cuts = list(range(a0, size, length))
-                if len(cuts) > 1 and size - cuts[-1] < length // 2:
+                end = self._quiet_from(r, u, a0, old[r].z if r in old else self.pasts[r].at(a0)[1])
+                cuts = list(range(a0, end, length))
+                if len(cuts) > 1 and end - cuts[-1] < length // 2:
                     cuts.pop()
-                bounds = [(a, (cuts[i + 1] if i + 1 < len(cuts) else size) - a) for i, a in enumerate(cuts)]
+                bounds = [(a, (cuts[i + 1] if i + 1 < len(cuts) else end) - a) for i, a in enumerate(cuts)]
+                if end < size:
+                    bounds.append((end, size - end))
             else:
                 length = max(16, int(round(layout[0] / d.sample_period_s)))
                 end = min(size, a0 + int(round(layout[1] / d.sample_period_s)))
                 bounds = [(a, min(length, end - a)) for a in range(a0, end, length) if end - a >= length // 2]
             for a, n in bounds:
-                past, z = self.pasts[r].at(a)
+                quiet = isinstance(layout, tuple) and layout[0] == "cover" and a != a0 and a == self._quiet_end.get(r)
+                past, z = ("constant", np.zeros(4)) if quiet else self.pasts[r].at(a)
+                past = _MemoPast(past) if callable(past) else past
                 if r in old and a == a0:
                     z = old[r].z
                 segs.append(_Segment(r, a, n, past, z, self.zscale[r]))
+                if quiet:
+                    segs[-1].rest, segs[-1].n_sim = True, 0
         self.segments = segs
         try:
             ps = [self.params(r, u) for r in range(len(self.ds))]
@@ -270,6 +313,8 @@ class _Problem:
             return
         self._sweep(ps)
         for seg in self.segments:
+            if seg.rest:
+                continue
             out = seg.out
             d = self.ds[seg.r]
             live = np.zeros(seg.n, dtype=bool)
@@ -279,6 +324,36 @@ class _Problem:
             last = idx[-1] if idx.size else 0
             seg.n_sim = int(min(seg.n, last + 1 + round(_TAIL_S / d.sample_period_s)))
             seg.jz = None
+
+
+def _set_columns(seg, cols):
+    seg.jz = cols
+    seg.jz_pinv = linalg.pinv(cols)
+
+
+def _quiet_from_impl(prob, r, u, a0, z):
+    d = prob.ds[r]
+    size = d.t_s.size
+    try:
+        p = prob.params(r, u)
+    except ParameterError:
+        return size
+    past, _ = prob.pasts[r].at(a0)
+    out = segment_response(p, z, past, size - a0, d.sample_period_s, d.quantities, prob.max_step)
+    live = np.zeros(size - a0, dtype=bool)
+    for q in d.quantities:
+        if not np.all(np.isfinite(out[q])):
+            return size
+        live |= np.abs(out[q] - rest_value(q, prob.ops[r])) > _DECAYED * prob.noise[r][q]
+    idx = np.flatnonzero(live)
+    end = a0 + (int(idx[-1]) if idx.size else 0) + 1 + int(round(_TAIL_S / d.sample_period_s))
+    if end >= size:
+        return size
+    for q in d.quantities:             # and the record itself is its noise there
+        tail = d.signals[q][end:] - rest_value(q, prob.ops[r])
+        if math.sqrt(float(np.mean(tail ** 2))) > QUIET_RATIO * prob.noise[r][q]:
+            return size
+    return end
 
 
 def _contact_lost(d, op, noise) -> np.ndarray:
@@ -600,7 +675,7 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
                     else v for n, v in verdicts.items()}
         result.verdicts = verdicts
     opened = sorted({datasets[seg.r].name or f"record {seg.r}" for seg in prob.segments
-                     if prob.lost[seg.r][max(0, seg.a - int(math.ceil(ops[seg.r].delay_s / datasets[seg.r].sample_period_s))):
+                     if not seg.rest and prob.lost[seg.r][max(0, seg.a - int(math.ceil(ops[seg.r].delay_s / datasets[seg.r].sample_period_s))):
                                          seg.a + 1].any()})
     if opened:
         # A run that starts from the record's own past where the contact opened within the

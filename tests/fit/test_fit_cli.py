@@ -123,7 +123,7 @@ def test_penetration_held_with_the_contact_coefficient_free(rig, tmp_path):
     assert fitted.hold == "penetration"
     # N0 of the fitted nip, N0 = S a0³ (1 − c_e) (eq. (13)), within 3 of its standard errors
     # (delta method from the fit's covariance: d ln N0 = d k_c / k_c − d c_e / (1 − c_e));
-    # measured −6.2e-6 relative (python -m tests.fit.test_fit_cli)
+    # measured −2.7e-6 relative (python -m tests.fit.test_fit_cli), 0.22 of its standard error
     v, se, corr = saved["values"], saved["standard_errors"], np.array(saved["correlation"])
     names = saved["free"]
     g = {"contact_coefficient_N_per_m3": 1.0 / v["contact_coefficient_N_per_m3"],
@@ -131,7 +131,7 @@ def test_penetration_held_with_the_contact_coefficient_free(rig, tmp_path):
     gs = np.array([g[n] * se[n] for n in names])
     se_ln_n0 = float(np.sqrt(gs @ corr @ gs))
     assert abs(math.log(fitted.nominal_force_N / truth.nominal_force_N)) <= 3.0 * se_ln_n0, se_ln_n0
-    assert se_ln_n0 < 1e-4                      # and the record fixes it (measured 3.5e-6)
+    assert se_ln_n0 < 1e-4                      # and the record fixes it (measured 1.26e-5)
     assert r.stderr == ""
 
 
