@@ -29,7 +29,7 @@ sys.path[:0] = [str(_HERE.parents[1]), str(_HERE)]
 import numpy as np  # noqa: E402
 
 from nip_twin.fit import coordinates  # noqa: E402
-from foreign_fits import TEN_RIGS, fit_rigs, rig_seeds  # noqa: E402
+from foreign_fits import TEN_RIGS, fit_rigs, rig_seeds_parallel  # noqa: E402
 
 
 def main(argv=None):
@@ -49,7 +49,8 @@ def main(argv=None):
     work = Path(tempfile.mkdtemp(prefix="foreign_cov_"))
     records = args.records or work / "records"
     module = jitc.compiled_module(Path(os.environ.get("NIP_TWIN_JITCDDE_CACHE") or work / "jitcdde"))
-    seeds = TEN_RIGS if (args.rigs, args.first) == (10, 0) else rig_seeds(args.rigs, args.first)
+    seeds = TEN_RIGS if (args.rigs, args.first) == (10, 0) else rig_seeds_parallel(args.rigs, args.first,
+                                                                                   args.workers)
     bagged = None if args.bagged == "all" else (() if args.bagged == "none" else
                                                 tuple(int(x) for x in args.bagged.split(",")))
     fits = fit_rigs(seeds, module, records, workers=args.workers, bagged=bagged)

@@ -18,6 +18,34 @@ KINDS = ("growing", "decaying")
 TEN_RIGS = (1, 3, 4, 8, 11, 14, 17, 20, 21, 27)
 
 
+def has_both_points(seed: int) -> bool:
+    """Whether rig ``seed`` has a growing and a decaying point (tests/foreign/rigs.py)."""
+    from tests.foreign.rigs import operating_point
+
+    try:
+        for kind in KINDS:
+            operating_point(seed, kind)
+    except LookupError:
+        return False
+    return True
+
+
+def rig_seeds_parallel(n: int, first: int = 0, workers: int = 2) -> list[int]:
+    """:func:`rig_seeds` with the seeds' scans (≈ 1-8 s of CPU each) in worker processes."""
+    import multiprocessing
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+
+    out, start = [], first
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_set_path, initargs=(list(sys.path),)) as ex:
+        while len(out) < n:
+            chunk = list(range(start, start + 2 * (n - len(out)) + 4))
+            out += [s for s, ok in zip(chunk, ex.map(has_both_points, chunk)) if ok]
+            start = chunk[-1] + 1
+    return out[:n]
+
+
 def rig_seeds(n: int, first: int = 0) -> list[int]:
     """The first n rig seeds from ``first`` that have both a growing and a decaying point
     (about half of the rigs have no growing point in 440–560 m/min at any cover)."""
