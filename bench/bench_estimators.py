@@ -68,11 +68,11 @@ def load_pre_window(commit: str = PRE_WINDOW, name: str = "pre_window_estimators
         tmp = tempfile.mkdtemp(prefix="pre_window_")
         pkg = os.path.join(tmp, name)
         os.makedirs(pkg)
-        for name in names:
-            if name.endswith(".py"):
-                src = subprocess.run(["git", "-C", ROOT, "show", f"{commit}:{name}"], check=True,
+        for path in names:
+            if path.endswith(".py"):
+                src = subprocess.run(["git", "-C", ROOT, "show", f"{commit}:{path}"], check=True,
                                      capture_output=True).stdout
-                with open(os.path.join(pkg, os.path.basename(name)), "wb") as fh:
+                with open(os.path.join(pkg, os.path.basename(path)), "wb") as fh:
                     fh.write(src)
     except (OSError, subprocess.CalledProcessError) as exc:
         raise RuntimeError(f"cannot read nip_twin/estimators at commit {commit[:7]} from git "
@@ -93,7 +93,7 @@ def _cpu(make, run):
     return time.process_time() - t0
 
 
-def rows_for(fs, seconds, repeat, pre):
+def rows_for(fs, seconds, repeat, pre, only=None):
     n = int(round(seconds * fs)) if seconds else 30000
     t, x, _ = synthetic_signal(fs, 80.0, 0.5, 1e-6, duration_s=n / fs, dc=1e-5, snr_dB=30.0)
     n = t.size
@@ -144,6 +144,8 @@ def rows_for(fs, seconds, repeat, pre):
              ("update_block, blocks of 1000, 1 % NaN values", blocks(1000, x_bad)),
              (f"the monitor node's pattern: blocks of 0.1 s ({per_status}) + estimate() after each",
               node_pattern)]
+    if only:
+        paths = [(name, run) for name, run in paths if any(o in name for o in only)]
     out = []
     for name, run in paths:
         best = {k: float("inf") for k in makers}
@@ -166,7 +168,10 @@ def fit_rows(fs, repeat, before, calls=200):
         seen.append((tw.copy(), w.copy(), floor2, win.params, win.t_fit))
         fit(tw, w, floor2)
     win.fit = record
-    est.update_block(t, x)
+    per_status = int(round(0.1 * fs))
+    for i in range(0, t.size, per_status):      # the node's pattern: the fit read at each status
+        est.update_block(t[i:i + per_status], x[i:i + per_status])
+        est.estimate()
     tw, w, floor2, params, t_fit = seen[-1]
     fits = {"this": OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs)).window,
             "before": before.OnlineVibrationEstimator(
@@ -191,10 +196,12 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5, help="best of N")
     ap.add_argument("--fits-only", action="store_true",
                     help="only the cost of one warm window fit against the fit on all samples")
+    ap.add_argument("--paths", nargs="+", default=None, metavar="TEXT",
+                    help="only the paths whose name contains one of these (e.g. 'node', 'per sample')")
     args = ap.parse_args(argv)
     before = load_pre_window(ALL_SAMPLES_FIT, "all_samples_fit_estimators")
     print(f"one warm window fit, CPU time, best of {args.repeat} x 200 calls on the record's last "
-          f"window (this code: 2 projections a 20 ms block; {ALL_SAMPLES_FIT[:7]}: all the "
+          f"window (this code: the least squares of all its samples through sums over 20 ms blocks; {ALL_SAMPLES_FIT[:7]}: Gauss–Newton on all the "
           "window's samples); load average at the start "
           f"{os.getloadavg()[0]:.1f}:\n")
     print("| fs (Hz) | window samples | this code (us) | on all samples (us) | CPU ratio |")
@@ -210,7 +217,7 @@ def main(argv=None):
     worst = []
     for fs in args.fs:
         load = os.getloadavg()[0]
-        rows = rows_for(fs, args.seconds, args.repeat, pre)
+        rows = rows_for(fs, args.seconds, args.repeat, pre, args.paths)
         print(f"fs = {fs:g} Hz, {rows[0][1]} samples, best of {args.repeat} (CPU time of this "
               f"process); load average at the start {load:.1f}:\n")
         print("| path | samples/s | x real time | baseline samples/s (before the window fit, "

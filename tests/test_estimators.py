@@ -416,7 +416,7 @@ def test_reset_forgets_signal_keeps_counters():
     assert not (e.amplitude_valid or e.frequency_valid or e.growth_rate_valid)
     assert math.isnan(e.amplitude) and math.isnan(e.last_time)
     assert (e.samples_seen, e.samples_nonfinite) == (before.samples_seen, 1)
-    est.update_block(t, x)
+    est.update_block(t, x, trace=True)     # read alike: the window is fitted when read
     fresh, _ = run(1000.0, t, x)
     assert est.estimate().amplitude == fresh.estimate().amplitude
     assert est.estimate().samples_seen == 2 * t.size and est.estimate().samples_out_of_order == 0

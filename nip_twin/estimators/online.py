@@ -263,12 +263,12 @@ class OnlineVibrationEstimator(InputAccounting):
             above = ay2 >= self.snr_min * f2
             amp_raw2[i_env:], floor2[i_env:], above_tr[i_env:] = a2x, f2, above
             if self.window is not None:
-                carried = self.window.result
+                carried = self.window.result if trace else None   # read: fitted if due
                 with np.errstate(invalid="ignore"):
                     step = np.diff(te, prepend=self.t_win) * self.fs_nominal
                 ok = above & ~(step > 1.5)     # as in update(): a gap breaks the window
                 self.t_win = float(te[-1])
-                fits = self.window.block(te, ye, ok, f2)
+                fits = self.window.block(te, ye, ok, f2, read=trace)
                 if trace:
                     win_tr = (i_env, self._window_trace(te, ok, carried, fits))
             fr = self.frequency.block(te, ye, np.sqrt(a2x), trace, above)

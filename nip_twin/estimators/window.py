@@ -90,10 +90,16 @@ class WindowFit:
         # the window are fitted
         self.m = max(1, min(int(round(BLOCK_S * fs_d)), self.n // 16))
         self.nb = self.n // self.m
+        # i = 0..M-1 within a block, d_k = k M - (n - 1) of the blocks; their powers 0..2
         self._i = np.arange(self.m, dtype=float)
         self._d = np.arange(self.nb, dtype=float) * self.m - (self.nb * self.m - 1)
-        self._zb = np.empty((self.nb, 2, 2), dtype=complex)
-        self._jac = self._zb.reshape(2 * self.nb, 2).view(float)
+        self._ipow = np.vstack([self._i ** j for j in range(3)]).astype(complex)
+        self._dpow = np.vstack([self._d ** j for j in range(3)]).astype(complex)
+        self._eb = np.empty((self.m, 2), dtype=complex)     # e^(q i), i e^(q i)
+        self._ebf = self._eb.view(float)                     # ... as 4 real columns
+        self._fk = np.empty((2, self.nb), dtype=complex)    # E_k = e^(q d_k), d_k E_k
+        self._wk = np.empty((self.nb, 2), dtype=complex)    # E_k^2, |E_k|^2
+        self._wi = np.empty((self.m, 2), dtype=complex)     # e^(2 q i), |e^(q i)|^2
         self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
         self.f_band = (freq_min_Hz, freq_max_Hz)
         self.bandpass = bandpass
@@ -119,7 +125,20 @@ class WindowFit:
         self.t_fit = math.nan
         self.params = None    # (a, b, sigma, w) of the last fit
         # (t_fit, A, sigma, f, C_AA, C_As, C_ss, C_ff): C the covariance of (A, sigma, f)
-        self.result = None
+        self._result = None
+        self._due = None      # floor^2 at the last hop while its window awaits its fit
+
+    @property
+    def result(self):
+        """The fit in effect (see ``_result`` in :meth:`clear_fit`; None: none): the window of
+        the last hop is fitted here, when the fit is first read after that hop (the ring
+        holds that window), not at the hop itself -- a hop nobody reads costs no fit."""
+        if self._due is not None:
+            floor2, self._due = self._due, None
+            p = self.pos
+            self.fit(np.concatenate((self.tbuf[p:], self.tbuf[:p])),
+                     np.concatenate((self.buf[p:], self.buf[:p])), floor2)
+        return self._result
 
     # ------------------------------------------------------------------ sample path
     def step(self, t: float, y: float, above: bool, floor2: float) -> None:
@@ -127,7 +146,7 @@ class WindowFit:
         :mod:`.noise`); fits when a hop is complete."""
         if not above:
             self.fill = 0
-            if self.params is not None or self.result is not None:
+            if self.params is not None or self._result is not None or self._due is not None:
                 self.clear_fit()
         self.phase += 1
         if self.phase < self.decimation:
@@ -141,15 +160,11 @@ class WindowFit:
         if self.kept == self.hop:
             self.kept = 0
             self._drain()
-            if self.fill >= self.n:
-                p = self.pos
-                self.fit(np.concatenate((self.tbuf[p:], self.tbuf[:p])),
-                         np.concatenate((self.buf[p:], self.buf[:p])), floor2)
+            self._due = floor2 if self.fill >= self.n else None
 
     def _drain(self) -> None:
-        """Write the kept samples the sample path holds in lists into the ring buffers (at
-        every hop and before the block path: a list append costs a third of a numpy item
-        write)."""
+        """Write the kept samples held in lists (those since the last hop) into the ring
+        buffers, at a hop (a list append costs a third of a numpy item write)."""
         if self._yy:
             self._write(np.array(self._ty), np.array(self._yy))
             self._ty, self._yy = [], []
@@ -171,10 +186,11 @@ class WindowFit:
         self.pos = (p + k) % n
 
     # ------------------------------------------------------------------ block path
-    def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray, floor2: np.ndarray):
-        """The same as :meth:`step` on each sample in order. Returns the fits made, a list of
-        (index into the block, result)."""
-        self._drain()
+    def block(self, t: np.ndarray, y: np.ndarray, above: np.ndarray, floor2: np.ndarray,
+              read: bool = False):
+        """The same as :meth:`step` on each sample in order; with ``read`` also the fit read
+        after each sample (:attr:`result`: every due hop fitted, as a trace needs). Returns
+        the fits made, a list of (index into the block, result)."""
         m = t.size
         d, hop = self.decimation, self.hop
         first = (d - 1 - self.phase) % d          # the block's first kept sample
@@ -193,24 +209,35 @@ class WindowFit:
         else:
             fill = self.fill + hq + 1
         due = fill >= self.n
-        hops, lb = hq[due], (lb[due] if below.size else None)
         fits = []
-        last = -1          # block index of the last fit, -1: the block's start
-        if hops.size:      # the windows these fits see: the ring, then the block's kept samples
+        yk, tk = y[first::d], t[first::d]
+        if hq.size:        # the windows of the block's hops: the ring, the lists, the block's
             p = self.pos
-            old = np.concatenate((self.buf[p:], self.buf[:p]))
-            full = np.concatenate((old, y[first::d]))
-            tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], t[first::d]))
-        for h, q in enumerate(hops.tolist()):
-            i = int(idx[q])
-            if below.size and lb[h] > last:
-                self.clear_fit()       # a sample below the floor since the last fit
-            end = old.size + q + 1
-            self.fit(tfull[end - self.n:end], full[end - self.n:end], float(floor2[i]))
-            fits.append((i, self.result))
-            last = i
-        if below.size and below[-1] > last:
-            self.clear_fit()
+            full = np.concatenate((self.buf[p:], self.buf[:p], self._yy, yk))
+            tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], self._ty, tk))
+            base = self.n + len(self._yy)         # full's index of the block's kept sample 0
+        if read:
+            if self._due is not None:             # a hop before the block, not yet read
+                self.result
+            hops, lbd = hq[due], (lb[due] if below.size else None)
+            last = -1      # block index of the last fit, -1: the block's start
+            for h, q in enumerate(hops.tolist()):
+                i = int(idx[q])
+                if below.size and lbd[h] > last:
+                    self.clear_fit()       # a sample below the floor since the last fit
+                end = base + q + 1
+                self.fit(tfull[end - self.n:end], full[end - self.n:end], float(floor2[i]))
+                fits.append((i, self._result))
+                last = i
+            if below.size and below[-1] > last:
+                self.clear_fit()
+        else:
+            if below.size:
+                self.clear_fit()
+            if hq.size:
+                iq = int(idx[hq[-1]])
+                self._due = (float(floor2[iq]) if due[-1] and not (below.size and below[-1] > iq)
+                             else None)
         self.phase = (self.phase + m) % d
         self.kept = (self.kept + k) % hop
         if below.size:
@@ -219,19 +246,23 @@ class WindowFit:
                          if k and lastb <= idx[-1] else 0)
         else:
             self.fill += k
-        if k:
-            self._write(t[first::d], y[first::d])
+        if hq.size:        # the ring: the window of the last hop; the lists: the samples after
+            end = base + int(hq[-1]) + 1
+            self.buf[:] = full[end - self.n:end]
+            self.tbuf[:] = tfull[end - self.n:end]
+            self.pos = 0
+            self._yy, self._ty = yk[hq[-1] + 1:].tolist(), tk[hq[-1] + 1:].tolist()
+        else:
+            self._yy += yk.tolist()
+            self._ty += tk.tolist()
         return fits
 
     # ------------------------------------------------------------------ the fit
-    def _start(self, u: np.ndarray, w: np.ndarray, t_fit: float):
-        """(a, b, sigma, omega) to start from: the previous fit, or the periodogram's peak."""
+    def _start(self, w: np.ndarray):
+        """(sigma~, omega~) per kept sample to start from (times the window's step): the
+        previous fit's, or the periodogram's peak in the band with sigma = 0."""
         if self.params is not None:
-            # the previous fit, its phase and amplitude carried one hop forward:
-            # a - j b -> (a - j b) e^((sigma + j w) hop h)
-            a, b, sg, om = self.params
-            c = complex(a, -b) * cmath.exp(complex(sg, om) * (t_fit - self.t_fit))
-            return c.real, -c.imag, sg, om
+            return self.params[2], self.params[3]
         nfft = 4 << int(math.ceil(math.log2(self.n)))
         p = np.abs(np.fft.rfft(w, nfft))
         df = 1.0 / (nfft * self.h)
@@ -240,33 +271,43 @@ class WindowFit:
         k = k0 + int(np.argmax(p[k0:k1 + 1]))
         den = p[k - 1] - 2 * p[k] + p[k + 1]
         dk = 0.5 * (p[k - 1] - p[k + 1]) / den if den < 0 else 0.0
-        om = 2 * math.pi * (k + dk) * df
-        c, s = np.cos(om * u), np.sin(om * u)
-        a, b = np.linalg.lstsq(np.column_stack([c, s]), w, rcond=None)[0]
-        return float(a), float(b), 0.0, om
+        return 0.0, 2 * math.pi * (k + dk) * df
 
-    def _basis(self, q: complex) -> np.ndarray:
-        """(M, 2) orthonormal basis of span{Re e^(q i), Im e^(q i)}, i = 0..M-1 (Gram–Schmidt)."""
-        e = np.exp(q * self._i)
-        out = np.empty((self.m, 2))
-        c, s = out[:, 0], out[:, 1]
-        np.multiply(e.real, 1.0 / math.sqrt(float(e.real @ e.real)), out=c)
-        np.subtract(e.imag, float(e.imag @ c) * c, out=s)
-        ns = float(s @ s)
-        s *= 1.0 / math.sqrt(ns) if ns > 1e-24 else 0.0
-        return out
+    def _sums(self, q: complex, blocks: np.ndarray):
+        """The window's sums at ``q`` (module docstring): ``(T0, T1, T0')`` of the data and
+        ``(A_j I_l)``, ``(B_j R_l)`` of the model, j, l = 0..2."""
+        ii, d, eb, fk = self._i, self._d, self._eb, self._fk
+        e = eb[:, 0]
+        np.exp(q * ii, out=e)
+        np.multiply(e, ii, out=eb[:, 1])
+        uu = (blocks @ self._ebf).view(complex)          # (nb, 2): U_k and U'_k
+        ek = fk[0]
+        np.exp(q * d, out=ek)
+        np.multiply(ek, d, out=fk[1])
+        (t0, t0p), (t1, _) = (fk @ uu).tolist()
+        wk, wi = self._wk, self._wi
+        np.multiply(ek, ek, out=wk[:, 0])
+        wk[:, 1] = np.exp((2.0 * q.real) * d)
+        np.multiply(e, e, out=wi[:, 0])
+        wi[:, 1] = np.exp((2.0 * q.real) * ii)
+        (a0, b0), (a1, b1), (a2, b2) = (self._dpow @ wk).tolist()
+        (i0, r0), (i1, r1), (i2, r2) = (self._ipow @ wi).tolist()
+        b0, b1, b2, r0, r1, r2 = b0.real, b1.real, b2.real, r0.real, r1.real, r2.real
+        return (t0, t1, t0p, a0 * i0, a1 * i0 + a0 * i1, a2 * i0 + 2.0 * a1 * i1 + a0 * i2,
+                b0 * r0, b1 * r0 + b0 * r1, b2 * r0 + 2.0 * b1 * r1 + b0 * r2)
 
     def fit(self, tw: np.ndarray, w: np.ndarray, floor2: float) -> None:
         """Fit the window ``w`` (oldest first) at its timestamps ``tw`` (s), the newest at
-        ``t_fit = tw[-1]``, on its block projections (module docstring): Gauss–Newton steps
-        (at most :data:`WARM_STEPS` from the previous fit, :data:`COLD_STEPS` from the
-        periodogram) until a step moves sigma and w by at most :data:`STEP_TOL` of their
-        standard errors (the sample and the block path, whose ``y`` agree to rounding, take the
-        same steps but where a step lies within rounding of that tolerance); the fit counts
-        when its last step did so and its residual power
-        is at most :data:`RESIDUAL_TOL` times the noise power ``P_n = floor2/2`` the floor says
-        ``y`` carries (otherwise the window holds more than one damped sinusoid: a step of
-        frequency or amplitude inside it, and the recursive values stand)."""
+        ``t_fit = tw[-1]``: the least squares of all its kept samples through the block sums
+        (module docstring); at each step the amplitude ``c`` solved for the current ``q``,
+        then a Gauss–Newton step of all four parameters (at most :data:`WARM_STEPS` from the
+        previous fit, :data:`COLD_STEPS` from the periodogram) until a step moves sigma and w
+        by at most :data:`STEP_TOL` of their standard errors (the sample and the block path,
+        whose ``y`` agree to rounding, take the same steps but where a step lies within
+        rounding of that tolerance); the fit counts when its last step did so and its residual
+        power is at most :data:`RESIDUAL_TOL` times the noise power ``P_n = floor2/2`` the
+        floor says ``y`` carries (otherwise the window holds more than one damped sinusoid: a
+        step of frequency or amplitude inside it, and the recursive values stand)."""
         m, nb = self.m, self.nb
         n = m * nb
         if tw.size != n:
@@ -274,42 +315,56 @@ class WindowFit:
         t_fit = float(tw[-1])
         hh = (t_fit - float(tw[0])) / (n - 1)     # the window's mean step (s)
         cold = self.params is None
-        a, b, sg, om = self._start(tw - t_fit if cold else None, w, t_fit)
         steps = COLD_STEPS if cold else WARM_STEPS
+        q = complex(*self._start(w)) * hh         # sigma~ + j omega~ per kept sample
         blocks = w.reshape(nb, m)
-        basis = self._basis(complex(0.0, om * hh))
-        v = (blocks @ basis).ravel()              # the data's projections, 2 per block
-        d, ii = self._d, self._i
-        d2 = d[:, None]
-        basis2 = np.hstack((basis, ii[:, None] * basis))   # P and diag(i) P: P^T e^(qi), its d/dq
-        # the real Jacobian (2 nb, 4) = [Re bm, Im bm, Re d(c bm)/dq, -Im d(c bm)/dq]: the real
-        # view of a complex (2 nb, 2) array holding bm and conj(d(c bm)/dq)
-        zb = self._zb
-        jac = self._jac
-        q = complex(sg, om) * hh
-        moved = math.inf
+        ww = float(w @ w)
+        moved, a, b, rss, inv = math.inf, 0.0, 0.0, math.nan, None
         for _ in range(steps):
-            gg = np.exp(q * ii) @ basis2
-            gb, gd = gg[:2], gg[2:]               # P^T e^(q i) and P^T (i e^(q i)), 2 complex
-            e = np.exp(q * d2)
-            bm = np.multiply(e, gb, out=zb[:, :, 0])   # the model's projections per unit c
-            c = complex(a, -b)
-            np.conjugate((c * e) * (d2 * gb + gd), out=zb[:, :, 1])   # conj of d/dq of c bm
-            r = v - (c * bm).real.ravel()
-            try:
-                inv = np.linalg.inv(jac.T @ jac)
-            except np.linalg.LinAlgError:
+            t0, t1, t0p, sxx, sxy, syy, hxx, hxy, hyy = self._sums(q, blocks)
+            # c = a - j b for this q: the 2 x 2 normal equations of (a, b)
+            naa, nab, nbb = 0.5 * (sxx.real + hxx), 0.5 * sxx.imag, 0.5 * (hxx - sxx.real)
+            det = naa * nbb - nab * nab
+            if not det > 0.0:
+                moved = math.inf
                 break
-            da, db, ds, dw = (inv @ (jac.T @ r)).tolist()
-            a, b = a + da, b + db
+            da, db = t0.real, t0.imag
+            a, b = (da * nbb - db * nab) / det, (naa * db - nab * da) / det
+            c = complex(a, -b)
+            cc = c.conjugate()
+            # S and H of the pairs (X, X), (X, Y), (Y, Y) at c; the normal matrix
+            # N_pq = Re(al_p al_q S + al_p conj(al_q) H) / 2, al = (1, -j, 1, j)
+            s01, h01, h10 = c * sxy, cc * hxy, c * hxy
+            s11, h11 = c * c * syy, (c * cc).real * hyy
+            n22 = 0.5 * (s11.real + h11)
+            n23 = 0.5 * (-s11.imag)
+            n33 = 0.5 * (h11 - s11.real)
+            n02 = 0.5 * (s01.real + h01.real)
+            n03 = 0.5 * (-s01.imag + h01.imag)
+            n12 = 0.5 * (s01.imag + h01.imag)
+            n13 = 0.5 * (s01.real - h01.real)
+            dy = c * (t1 + t0p)
+            # the gradient at the optimal c: zero for (a, b); (q_r, q_i): data minus model
+            cs, ch = c * s01, cc * h10
+            gr = dy.real - 0.5 * (cs.real + ch.real)
+            gi = -dy.imag + 0.5 * (cs.imag + ch.imag)
+            rss = ww - 2.0 * (c * t0).real + 0.5 * ((c * c * sxx).real + (c * cc).real * hxx)
+            try:
+                inv = np.linalg.inv(np.array(((naa, nab, n02, n03), (nab, nbb, n12, n13),
+                                              (n02, n12, n22, n23), (n03, n13, n23, n33))))
+            except np.linalg.LinAlgError:
+                moved = math.inf
+                break
+            (_, _, i02, i03), (_, _, i12, i13), (_, _, i22, i23), (_, _, _, i33) = inv.tolist()
+            a, b = a + i02 * gr + i03 * gi, b + i12 * gr + i13 * gi
+            ds, dw = i22 * gr + i23 * gi, i23 * gr + i33 * gi
+            rss -= ds * gr + dw * gi          # the Gauss–Newton decrease of the residual
             q = complex(q.real + ds, q.imag + dw)
             if not (math.isfinite(q.imag) and abs(q.real) * n < 20):
                 moved = math.inf
                 break
-            # the step in units of the fit's own standard errors (white-noise form: the
-            # projections of white noise are white, of the same variance)
-            s2 = float(r @ r) / (2 * nb - 4)
-            _, _, i22, i33 = inv.diagonal().tolist()
+            # the step in units of the fit's own standard errors (white-noise form)
+            s2 = max(rss, 0.0) / (n - 4)
             moved = max(abs(ds) / (math.sqrt(s2 * i22) + 1e-10 * abs(q.imag)),
                         abs(dw) / (math.sqrt(s2 * i33) + 1e-10 * abs(q.imag)))
             if moved <= STEP_TOL:
@@ -321,14 +376,9 @@ class WindowFit:
             return
         self.params = (a, b, sg, om)
         self.t_fit = t_fit
-        # the residual power of the window's samples: the part outside the projections at
-        # the final q (where the model lies) and the fit's residual inside them
-        basis = self._basis(q)
-        vf = blocks @ basis
-        mf = (np.exp(q * d2) * (complex(a, -b) * (np.exp(q * ii) @ basis))).real
-        rss = max(float(w @ w) - float(np.sum(vf * vf)), 0.0) + float(np.sum((vf - mf) ** 2))
+        rss = max(rss, 0.0)
         if rss / (n - 4) > RESIDUAL_TOL * 0.5 * floor2:
-            self.result = None      # converged, but more than one damped sinusoid in the window
+            self._result = None     # converged, but more than one damped sinusoid in the window
             return
         g = self.bandpass.gain(sg, f)
         se2 = rss / (n - 4) * g * g * self.noise_scale
@@ -337,10 +387,10 @@ class WindowFit:
         # rows (ga, gb, 0, 0), (0, 0, 1/hh, 0), (0, 0, 0, 1/(2 pi hh)), grad C grad^T's entries
         (c00, c01, c02, _), (_, c11, c12, _), (_, _, c22, _), (_, _, _, c33) = inv.tolist()
         ga, gb = a / ay / g, b / ay / g
-        self.result = (t_fit, ay / g, float(sg), float(f),
-                       se2 * (ga * ga * c00 + 2 * ga * gb * c01 + gb * gb * c11),
-                       se2 * (ga * c02 + gb * c12) / hh, se2 * c22 / (hh * hh),
-                       se2 * c33 / (2 * math.pi * hh) ** 2)
+        self._result = (t_fit, ay / g, float(sg), float(f),
+                        se2 * (ga * ga * c00 + 2 * ga * gb * c01 + gb * gb * c11),
+                        se2 * (ga * c02 + gb * c12) / hh, se2 * c22 / (hh * hh),
+                        se2 * c33 / (2 * math.pi * hh) ** 2)
 
 
 def at_time(result, t):

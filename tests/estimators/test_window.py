@@ -129,9 +129,11 @@ def test_a_window_too_short_for_the_band_turns_the_stage_off():
 @pytest.mark.parametrize("fs", [1000.0, 10000.0])
 def test_block_path_fits_what_the_sample_path_fits(fs):
     """WindowFit.block on blocks of random sizes (1 to 1200 samples) and on the whole record
-    in one block does what step() does
-    sample by sample: the same fits at the same samples with the same results (to the last
-    bit: the same arithmetic on the same windows), the same ring (in order) and counters, through
+    in one block does what step() does sample by sample, read the same way: with ``read``
+    (a trace) the same fits at the same samples as step() with the fit read after every
+    sample; without, the fit read at the block's end equals step()'s read there (the window
+    of the last hop, fitted when read). To the last bit (the same arithmetic on the same
+    windows from the same start), with the same ring (in order) and counters, through
     stretches below the floor (which empty the window) at the kept rate D = 1 and 4."""
     from nip_twin.estimators.window import WindowFit
 
@@ -156,23 +158,37 @@ def test_block_path_fits_what_the_sample_path_fits(fs):
     ref_fits = []
     for i in range(n):
         ref.step(float(t[i]), float(y[i]), bool(above[i]), float(floor2[i]))
-        if ref.kept == 0 and ref.t_fit == float(t[i]):
-            ref_fits.append((i, ref.result))
+        due = ref._due is not None
+        res = ref.result                       # read: the due hop's window fitted now
+        if due:
+            ref_fits.append((i, res))
     assert d == (1 if fs == 1000.0 else 4)
     assert (40 * hop - 1) * d + d - 1 not in [i for i, _ in ref_fits]
     assert len(ref_fits) >= 20 and sum(r is not None for _, r in ref_fits) >= 10
-    ref._drain()
-    for sizes in ("random", "one block"):
-        got, got_fits, i0 = WindowFit(*args), [], 0
-        while i0 < n:
-            i1 = min(n, i0 + int(rng.integers(1, 1200))) if sizes == "random" else n
+    splits = {"one block": [0, n]}
+    cuts = np.cumsum(rng.integers(1, 1200, size=n))
+    splits["random"] = [0] + cuts[cuts < n].tolist() + [n]
+    for name, bounds in splits.items():
+        got, got_fits = WindowFit(*args), []
+        for i0, i1 in zip(bounds[:-1], bounds[1:]):
             got_fits += [(i0 + i, r) for i, r in got.block(t[i0:i1], y[i0:i1], above[i0:i1],
-                                                            floor2[i0:i1])]
-            i0 = i1
-        assert [i for i, _ in got_fits] == [i for i, _ in ref_fits], sizes
-        assert [r for _, r in got_fits] == [r for _, r in ref_fits], sizes
+                                                            floor2[i0:i1], read=True)]
+        assert [i for i, _ in got_fits] == [i for i, _ in ref_fits], name
+        assert [r for _, r in got_fits] == [r for _, r in ref_fits], name
         assert (got.phase, got.kept, got.fill) == (ref.phase, ref.kept, ref.fill)
         for w in ("buf", "tbuf"):                 # the rings in order, oldest first
             a, b = getattr(got, w), getattr(ref, w)
             assert np.roll(a, -got.pos).tolist() == np.roll(b, -ref.pos).tolist()
+        assert (got._yy, got._ty) == (ref._yy, ref._ty)   # the kept samples since the hop
         assert got.result == ref.result
+        # without read: the fit read at each block's end, against step() read there alike
+        lazy, one, reads = WindowFit(*args), WindowFit(*args), 0
+        for i0, i1 in zip(bounds[:-1], bounds[1:]):
+            lazy.block(t[i0:i1], y[i0:i1], above[i0:i1], floor2[i0:i1])
+            for i in range(i0, i1):
+                one.step(float(t[i]), float(y[i]), bool(above[i]), float(floor2[i]))
+            due = one._due is not None
+            assert lazy._due == one._due and lazy.result == one.result, (name, i1)
+            reads += due and one.result is not None
+            assert (lazy.phase, lazy.kept, lazy.fill) == (one.phase, one.kept, one.fill)
+        assert reads >= (0 if name == "one block" else 2), reads   # fits compared (measured: 2)
