@@ -169,13 +169,17 @@ class CrossingFrequency:
         ``above`` per sample (the signal above the noise floor; None: everywhere). Returns (frequency_Hz, valid
         before the floor test, period variance, Q/den^2) per sample if trace, else None."""
         ci, ct = self.crossings_block(t, y, a_raw)
-        nc = len(ct)
-        after = np.empty((nc + 1, 5))  # f, settled, last_tc, period variance, Q/den^2
-        after[0] = (self.frequency_Hz, self.settled, self.last_tc) + self.spread()
-        for k, (i, tc) in enumerate(zip(ci.tolist(), ct.tolist())):
-            self.commit(tc, True if above is None else bool(above[i]))
-            after[k + 1] = (self.frequency_Hz, self.settled, self.last_tc) + self.spread()
+        commit = self.commit
+        ab = [True] * len(ct) if above is None else above[ci].tolist()
         if not trace:
+            for tc, ok in zip(ct.tolist(), ab):
+                commit(tc, ok)
             return None
+        nc = len(ct)
+        rows = [(self.frequency_Hz, self.settled, self.last_tc) + self.spread()]
+        for tc, ok in zip(ct.tolist(), ab):    # f, settled, last_tc, period variance, Q/den^2
+            commit(tc, ok)
+            rows.append((self.frequency_Hz, self.settled, self.last_tc) + self.spread())
+        after = np.array(rows, dtype=float).reshape(nc + 1, 5)
         a = after[np.searchsorted(ci, np.arange(y.size), side="right")]
         return a[:, 0], (a[:, 1] > 0) & ((t - a[:, 2]) <= self.stale_s), a[:, 3], a[:, 4]

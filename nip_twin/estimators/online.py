@@ -311,15 +311,12 @@ class OnlineVibrationEstimator(InputAccounting):
         for k, (i, _) in enumerate(fits):
             src[i] = k
         pos = np.maximum.accumulate(np.where(src != -1, np.arange(m), -1))
-        eff = np.where(pos >= 0, src[np.maximum(pos, 0)], -1)
-        out = [np.full(m, np.nan) for _ in range(6)]
-        for k, res in [(-1, carried)] + [(k, r) for k, (_, r) in enumerate(fits)]:
-            sel = np.flatnonzero(eff == k)
-            if res is None or not sel.size:
-                continue
-            for arr, v in zip(out, at_time(res, t[sel])):
-                arr[sel] = v
-        return out
+        eff = np.where(pos >= 0, src[np.maximum(pos, 0)], -1)   # -1 carried, -2 cleared
+        # one row per result (NaN: none), gathered per sample: row 0 cleared, 1 carried,
+        # k + 2 the block's fit k
+        nan = (math.nan,) * 8
+        rows = np.array([nan, carried or nan] + [r or nan for _, r in fits])
+        return list(at_time(tuple(rows[eff + 2].T), t))
 
     # ------------------------------------------------------------------ outputs
     def _correct_scalar(self, ay2, sigma, use_sigma, f, f_ok):
@@ -363,16 +360,32 @@ class OnlineVibrationEstimator(InputAccounting):
         f_ok = f_ok & above            # f corrects the amplitude from here
         amp_ok = warm & above & sig_ok
         ay2 = amp_raw2 - f2
-        amp = self._correct(ay2, sig, use_sig, f, f_ok)
-        with np.errstate(invalid="ignore"):
-            f_ok = f_ok & (ay2 >= self.snr_min_f * f2)   # valid from frequency_snr_dB
-        se_a, se_f, se_g = self._errors(amp, ay2, f2, el, f, pvar, qd, sig, dreg, use_sig)
-        if win is not None:   # the window fit replaces the recursive values where it is in effect
+        # the recursive amplitude and standard errors where no window fit replaces them all
+        # (as estimate(): not computed where a fit is in effect)
+        n = t.size
+        sel = None
+        if win is not None:
             i0, arrays = win
+            need = np.ones(n, dtype=bool)
+            need[i0:] = ~np.all(np.isfinite(arrays), axis=0)
+            sel = np.flatnonzero(need)
+        rec = [v if sel is None else v[sel] for v in (ay2, sig, use_sig, f, f_ok)]
+        amp_r = self._correct(*rec)
+        se_r = self._errors(amp_r, rec[0], *(v if sel is None else v[sel]
+                                             for v in (f2, el, f, pvar, qd, sig, dreg)), rec[2])
+        if sel is None:
+            amp, (se_a, se_f, se_g) = amp_r, se_r
+        else:
+            amp, se_a, se_f, se_g = (np.full(n, np.nan) for _ in range(4))
+            for full, part in zip((amp, se_a, se_f, se_g), (amp_r,) + tuple(se_r)):
+                full[sel] = part
+            # the window fit replaces the recursive values where it is in effect
             for full, part in zip((amp, sig, f, se_a, se_g, se_f), arrays):
                 seg = full[i0:]
                 have = np.isfinite(part)
                 seg[have] = part[have]
+        with np.errstate(invalid="ignore"):
+            f_ok = f_ok & (ay2 >= self.snr_min_f * f2)   # valid from frequency_snr_dB
         return EstimateTrace(t=t.copy(), amplitude=amp, amplitude_valid=amp_ok,
                              frequency_Hz=f, frequency_valid=f_ok, growth_rate_per_s=sig,
                              growth_rate_valid=sig_ok, below_floor=warm & ~above,

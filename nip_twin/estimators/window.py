@@ -103,6 +103,10 @@ class WindowFit:
         self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
         self.f_band = (freq_min_Hz, freq_max_Hz)
         self.bandpass = bandpass
+        self._ty, self._yy = [], []   # kept samples since the last hop (not yet in the ring)
+        self._t_add, self._y_add = self._ty.append, self._yy.append
+        if self.decimation == 1:      # every sample kept: no phase to count
+            self.step = self._step_all
         self.reset()
 
     def reset(self) -> None:
@@ -110,7 +114,8 @@ class WindowFit:
         self.buf = np.zeros(self.n)    # ring buffer of the kept samples
         self.tbuf = np.zeros(self.n)   # ... and their timestamps (s)
         self.pos = 0          # next slot of the ring buffer
-        self._ty, self._yy = [], []   # kept samples of the sample path not yet in the ring
+        self._ty.clear()
+        self._yy.clear()
         self.fill = 0         # kept samples since the last sample below the floor
         self.phase = 0        # samples since the envelope started, modulo D
         self.kept = 0         # kept samples since the envelope started, modulo hop
@@ -145,29 +150,51 @@ class WindowFit:
         """One sample (after the envelope started; ``floor2`` the noise floor squared, F^2 of
         :mod:`.noise`); fits when a hop is complete."""
         if not above:
-            self.fill = 0
-            if self.params is not None or self._result is not None or self._due is not None:
-                self.clear_fit()
+            self._below()
         self.phase += 1
         if self.phase < self.decimation:
             return
         self.phase = 0
-        self._ty.append(t)
-        self._yy.append(y)
+        self._t_add(t)
+        self._y_add(y)
         if above:
             self.fill += 1
         self.kept += 1
         if self.kept == self.hop:
-            self.kept = 0
-            self._drain()
-            self._due = floor2 if self.fill >= self.n else None
+            self._hop(floor2)
+
+    def _step_all(self, t: float, y: float, above: bool, floor2: float) -> None:
+        """:meth:`step` where every sample is kept (D = 1)."""
+        if above:
+            self.fill += 1
+        else:
+            self._below()
+        self._t_add(t)
+        self._y_add(y)
+        self.kept += 1
+        if self.kept == self.hop:
+            self._hop(floor2)
+
+    def _below(self) -> None:
+        """A sample below the floor: the window empties, the fit is forgotten."""
+        self.fill = 0
+        if self.params is not None or self._result is not None or self._due is not None:
+            self.clear_fit()
+
+    def _hop(self, floor2: float) -> None:
+        """A hop complete: the ring takes the kept samples since the last; its window is due
+        for a fit when full (fitted when read, :attr:`result`)."""
+        self.kept = 0
+        self._drain()
+        self._due = floor2 if self.fill >= self.n else None
 
     def _drain(self) -> None:
         """Write the kept samples held in lists (those since the last hop) into the ring
         buffers, at a hop (a list append costs a third of a numpy item write)."""
         if self._yy:
             self._write(np.array(self._ty), np.array(self._yy))
-            self._ty, self._yy = [], []
+            self._ty.clear()
+            self._yy.clear()
 
     def _write(self, t: np.ndarray, y: np.ndarray) -> None:
         """Append kept samples to the ring buffers (the oldest overwritten)."""
@@ -251,10 +278,11 @@ class WindowFit:
             self.buf[:] = full[end - self.n:end]
             self.tbuf[:] = tfull[end - self.n:end]
             self.pos = 0
-            self._yy, self._ty = yk[hq[-1] + 1:].tolist(), tk[hq[-1] + 1:].tolist()
+            self._yy[:] = yk[hq[-1] + 1:].tolist()
+            self._ty[:] = tk[hq[-1] + 1:].tolist()
         else:
-            self._yy += yk.tolist()
-            self._ty += tk.tolist()
+            self._yy.extend(yk.tolist())
+            self._ty.extend(tk.tolist())
         return fits
 
     # ------------------------------------------------------------------ the fit
@@ -319,7 +347,7 @@ class WindowFit:
         q = complex(*self._start(w)) * hh         # sigma~ + j omega~ per kept sample
         blocks = w.reshape(nb, m)
         ww = float(w @ w)
-        moved, a, b, rss, inv = math.inf, 0.0, 0.0, math.nan, None
+        moved, a, b, rss = math.inf, 0.0, 0.0, math.nan
         for _ in range(steps):
             t0, t1, t0p, sxx, sxy, syy, hxx, hxy, hyy = self._sums(q, blocks)
             # c = a - j b for this q: the 2 x 2 normal equations of (a, b)
@@ -349,15 +377,21 @@ class WindowFit:
             gr = dy.real - 0.5 * (cs.real + ch.real)
             gi = -dy.imag + 0.5 * (cs.imag + ch.imag)
             rss = ww - 2.0 * (c * t0).real + 0.5 * ((c * c * sxx).real + (c * cc).real * hxx)
-            try:
-                inv = np.linalg.inv(np.array(((naa, nab, n02, n03), (nab, nbb, n12, n13),
-                                              (n02, n12, n22, n23), (n03, n13, n23, n33))))
-            except np.linalg.LinAlgError:
+            # the step (0, 0, gr, gi) through N's blocks: P = N_aa^-1 N_aq, the Schur
+            # complement U = N_qq - N_qa P (its inverse is N^-1's (q, q) block), dq = U^-1 g,
+            # d(a, b) = -P dq
+            p00, p01 = (nbb * n02 - nab * n12) / det, (nbb * n03 - nab * n13) / det
+            p10, p11 = (naa * n12 - nab * n02) / det, (naa * n13 - nab * n03) / det
+            u00 = n22 - (n02 * p00 + n12 * p10)
+            u01 = n23 - (n02 * p01 + n12 * p11)
+            u11 = n33 - (n03 * p01 + n13 * p11)
+            dets = u00 * u11 - u01 * u01
+            if not dets > 0.0:
                 moved = math.inf
                 break
-            (_, _, i02, i03), (_, _, i12, i13), (_, _, i22, i23), (_, _, _, i33) = inv.tolist()
-            a, b = a + i02 * gr + i03 * gi, b + i12 * gr + i13 * gi
+            i22, i23, i33 = u11 / dets, -u01 / dets, u00 / dets
             ds, dw = i22 * gr + i23 * gi, i23 * gr + i33 * gi
+            a, b = a - (p00 * ds + p01 * dw), b - (p10 * ds + p11 * dw)
             rss -= ds * gr + dw * gi          # the Gauss–Newton decrease of the residual
             q = complex(q.real + ds, q.imag + dw)
             if not (math.isfinite(q.imag) and abs(q.real) * n < 20):
@@ -385,7 +419,14 @@ class WindowFit:
         ay = math.hypot(a, b)
         # (A, sigma, f) = (hypot(a, b)/g, sigma~/hh, omega~/(2 pi hh)): with the gradient's
         # rows (ga, gb, 0, 0), (0, 0, 1/hh, 0), (0, 0, 0, 1/(2 pi hh)), grad C grad^T's entries
-        (c00, c01, c02, _), (_, c11, c12, _), (_, _, c22, _), (_, _, _, c33) = inv.tolist()
+        # N^-1 from its blocks (at the last step's point): C_qq = U^-1, C_aq = -P U^-1,
+        # C_aa = N_aa^-1 + P U^-1 P^T
+        c22, c33 = i22, i33
+        c02, c03 = -(p00 * i22 + p01 * i23), -(p00 * i23 + p01 * i33)
+        c12, c13 = -(p10 * i22 + p11 * i23), -(p10 * i23 + p11 * i33)
+        c00 = nbb / det - (p00 * c02 + p01 * c03)
+        c01 = -nab / det - (p00 * c12 + p01 * c13)
+        c11 = naa / det - (p10 * c12 + p11 * c13)
         ga, gb = a / ay / g, b / ay / g
         self._result = (t_fit, ay / g, float(sg), float(f),
                         se2 * (ga * ga * c00 + 2 * ga * gb * c01 + gb * gb * c11),
@@ -396,7 +437,8 @@ class WindowFit:
 def at_time(result, t):
     """(amplitude, sigma, f, se_A, se_sigma, se_f) of a fit ``result`` reported at time(s) ``t``
     (s; a float or an array): the amplitude carried by ``e^(sigma (t - t_fit))``, its variance
-    with the growth rate's share (``dA/dsigma = A (t - t_fit)``)."""
+    with the growth rate's share (``dA/dsigma = A (t - t_fit)``). With an array ``t`` the
+    result's fields may be arrays of its length too (a fit per sample)."""
     t_fit, amp, sg, f, caa, cas, css, cff = result
     if isinstance(t, float):
         dt = t - t_fit
@@ -407,4 +449,4 @@ def at_time(result, t):
         grow = np.exp(sg * dt)
         sqrt = np.sqrt
     var_a = grow * grow * (caa + 2 * amp * dt * cas + (amp * dt) ** 2 * css)
-    return amp * grow, sg, f, sqrt(var_a), math.sqrt(css), math.sqrt(cff)
+    return amp * grow, sg, f, sqrt(var_a), sqrt(css), sqrt(cff)
