@@ -80,10 +80,18 @@ class CrossingFrequency:
 
     def spread(self):
         """(weighted variance of the averaged periods [s^2], Q / den^2) -- NaN without a period."""
-        if not self.nper:
-            return math.nan, math.nan
-        mean = self.num / self.den
-        return max(self.num2 / self.den - mean * mean, 0.0), self.q / (self.den * self.den)
+        return self.state()[3:]
+
+    def state(self):
+        """(frequency_Hz, settled, last_tc, period variance [s^2], Q / den^2) now: the
+        outputs in one call (the block path's trace takes them after every crossing)."""
+        nper = self.nper
+        if not nper:
+            return math.nan, False, self.last_tc, math.nan, math.nan
+        num, den = self.num, self.den
+        mean = num / den
+        return (den / num, nper >= 3 and self.acc >= self.acc_min, self.last_tc,
+                max(self.num2 / den - mean * mean, 0.0), self.q / (den * den))
 
     def valid_at(self, t: float) -> bool:
         """Frequency valid at time t (s): settled and the last crossing not stale."""
@@ -176,10 +184,11 @@ class CrossingFrequency:
                 commit(tc, ok)
             return None
         nc = len(ct)
-        rows = [(self.frequency_Hz, self.settled, self.last_tc) + self.spread()]
+        state = self.state
+        rows = [state()]
         for tc, ok in zip(ct.tolist(), ab):    # f, settled, last_tc, period variance, Q/den^2
             commit(tc, ok)
-            rows.append((self.frequency_Hz, self.settled, self.last_tc) + self.spread())
+            rows.append(state())
         after = np.array(rows, dtype=float).reshape(nc + 1, 5)
         a = after[np.searchsorted(ci, np.arange(y.size), side="right")]
         return a[:, 0], (a[:, 1] > 0) & ((t - a[:, 2]) <= self.stale_s), a[:, 3], a[:, 4]
