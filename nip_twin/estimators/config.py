@@ -54,7 +54,8 @@ class EstimatorConfig:
         regression's effective length (an exponential weight of tau_s = 0.5 s has the slope
         variance of a 1.8 s rectangle), so the growth rate keeps its accuracy while the
         frequency gains the window's.
-    window_hop_s: time between two fits of the window (default 0.2 s).
+    window_hop_s: time between two windows fitted (default 0.2 s; each fitted when the
+        estimate is first read after its hop).
     """
 
     sample_rate_Hz: float

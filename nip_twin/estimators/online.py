@@ -9,8 +9,9 @@ sample is admitted by :mod:`.accounting`, then goes through :mod:`.bandpass` (``
 reported amplitude is ``A_y`` with the envelope's and the band-pass's gains divided out
 (formula in :mod:`.envelope`); standard errors from :mod:`.uncertainty`. Where the window
 fit of :mod:`.window` is in effect (its window full and above the floor, its last fit
-accepted) its amplitude, frequency, growth rate and standard errors replace these; the
-validity flags are those below either way.
+accepted; the window of the last hop is fitted when ``estimate()`` or a trace reads it) its
+amplitude, frequency, growth rate and standard errors replace these, and those it replaces
+are not computed; the validity flags are those below either way.
 
 Above the noise floor: ``SNR = A_y^2 / F^2 >= 10^(snr_margin_dB/10)`` (default 6 dB). Every
 estimate is valid only there: the amplitude (besides its warm-up), the frequency (and only

@@ -11,49 +11,69 @@ floor, empties the window). Every ``D``-th sample is kept
 density at any frequency of the band to alias onto it). The last ``N = round(T_w fs_d)``
 kept samples (``T_w`` = ``EstimatorConfig.window_s``) form the window; every
 ``hop = round(T_hop fs_d)`` kept samples, once the window holds ``N`` samples all taken above
-the noise floor (a sample below empties it), the window is fitted by Gauss–Newton (a fit
-counts when it has converged and its residual power is at most twice the noise power the
-floor gives, :meth:`WindowFit.fit`; otherwise the recursive values stand)::
+the noise floor (a sample below empties it), the window of that hop is due for a fit. It is
+fitted when the fit is first read after the hop (:attr:`WindowFit.result`: the estimator's
+``estimate()`` or a trace, which reads it after every sample), not at the hop: a hop nobody
+reads costs no fit, and the monitor, which reads at its status rate (10 Hz), fits every hop
+(0.2 s). The ring buffer holds the window of the last hop, the kept samples since then wait
+in lists. The fit is Gauss–Newton (a fit counts when it has converged and its residual power
+is at most twice the noise power the floor gives, :meth:`WindowFit.fit`; otherwise the
+recursive values stand)::
 
     y_k = e^(sigma u_k) (a cos(w u_k) + b sin(w u_k)) = Re(c e^(q k')),   u_k = k' h_w <= 0
 
 (``c = a - j b``, ``q = (sigma + j w) h_w``; ``k' = k - (n - 1)`` counts kept samples back
 from the newest, ``u = 0`` at the fit's time ``t_fit``, the newest sample's stamp; ``h_w`` the
 window's mean step, its stamps' span over ``n - 1``: a rate off the nominal one scales
-``sigma`` and ``w`` right), started from the previous fit carried one hop forward (or,
-without one, from the largest periodogram bin in ``[freq_min, freq_max]``, zero-padded four
-times and interpolated by a parabola, and ``sigma = 0``).
+``sigma`` and ``w`` right), started from the last fit's ``q`` (or, without one, from the
+largest periodogram bin in ``[freq_min, freq_max]``, zero-padded four times and interpolated
+by a parabola, and ``sigma = 0``).
 
-The fit runs on block projections, not on the ``n`` samples: the newest ``n = nb M`` kept
-samples of the window (``M = round(BLOCK_S fs_d)`` a block, 20 ms; at least 16 blocks) in
-``nb`` blocks ``w_k`` of ``M`` samples, each projected on ``P`` (M x 2), the orthonormal basis
-of ``span{cos(nu0 i), sin(nu0 i)}`` (``i = 0 .. M-1``, ``nu0`` the start's ``w h_w``):
-``v_k = P^T w_k``, two numbers a block (150 for the default window, instead of 1500 at 1 kHz
-and 3750 at 2.5 and 10 kHz). The model projects exactly:
-``P^T y_block k = Re(c e^(q d_k) P^T e^(q i))``, ``d_k = k M - (n - 1)``. White noise of
-variance ``s^2`` per sample projects to white noise of the same variance (``P`` orthonormal),
-so the projected least squares has the covariance form of the full one; a block's signal
-``Re(c e^(q d_k) e^(q i))`` lies in ``span P`` up to ``e^((q - j nu0) i)`` over 20 ms (the
-start within a fraction of a Hz of the fit, the growth rate a few 1/s): what the projections
-discard of it is of relative size ``(|q - j nu0| M)^2``, 1e-3 or less. Least squares of a
-sinusoid in stationary noise reaches the Cramér–Rao bound of the window asymptotically
-(Whittle); the band-pass changes neither the signal's nor the noise's density near ``f``
-relative to each other, so the fit is efficient for the raw samples of the same window
-(measured: docs/monitor.md).
+The least squares of all ``n`` kept samples, through sums over blocks: the newest
+``n = nb M`` kept samples of the window (``M = round(BLOCK_S fs_d)`` a block, 20 ms; at least
+16 blocks) in ``nb`` blocks ``w_(k,i)`` (``i = 0 .. M-1``). The model factorises,
+``c e^(q k') = c E_k e_i`` with ``E_k = e^(q d_k)``, ``e_i = e^(q i)``,
+``d_k = k M - (n - 1)``, so every sum the Gauss–Newton step needs is a sum over the blocks of
+sums within a block:
+
+* the data, ``U_k = sum_i w_(k,i) e_i`` and ``U'_k = sum_i i w_(k,i) e_i`` (one product of
+  the ``nb x M`` blocks with ``M x 4`` real columns), then ``T0 = sum_k E_k U_k``,
+  ``T1 = sum_k d_k E_k U_k``, ``T0' = sum_k E_k U'_k``;
+* the model, ``A_j = sum_k d_k^j E_k^2``, ``B_j = sum_k d_k^j |E_k|^2``,
+  ``I_l = sum_i i^l e_i^2``, ``R_l = sum_i i^l |e_i|^2`` (j, l = 0..2).
+
+With the complex derivatives ``X = E_k e_i`` (of ``c``) and ``Y = c (d_k + i) E_k e_i`` (of
+``q``) and ``S(Z, W) = sum Z W``, ``H(Z, W) = sum Z conj(W)``: ``S(X, X) = A0 I0``,
+``S(X, Y) = c (A1 I0 + A0 I1)``, ``S(Y, Y) = c^2 (A2 I0 + 2 A1 I1 + A0 I2)``,
+``H(X, X) = B0 R0``, ``H(X, Y) = conj(c) (B1 R0 + B0 R1)``,
+``H(Y, Y) = |c|^2 (B2 R0 + 2 B1 R1 + B0 R2)``; the real parameters ``(a, b, q_r, q_i)`` have
+the Jacobian columns ``Re(al_p Z_p)``, ``al = (1, -j, 1, j)``, ``Z = (X, X, Y, Y)``, so the
+normal matrix is ``N_pq = Re(al_p al_q S(Z_p, Z_q) + al_p conj(al_q) H(Z_p, Z_q)) / 2``, the
+data's projections ``Re(al_p (T0, T0, c (T1 + T0'), c (T1 + T0'))_p)``, and
+``RSS = |w|^2 - 2 Re(c T0) + Re(c^2 S(X, X) + |c|^2 H(X, X)) / 2``. Each step first solves
+``c`` for the current ``q`` (the 2 x 2 normal equations of ``(a, b)``: a start's phase and
+amplitude do not matter), then takes the Gauss–Newton step of all four through N's 2 x 2
+blocks (``P = N_aa^-1 N_aq``, the Schur complement ``U = N_qq - N_qa P``: ``dq = U^-1 g``,
+``d(a, b) = -P dq``; ``U^-1`` is N^-1's ``(q, q)`` block); the residual after the step is
+the linearised one, ``RSS - g . dq`` (the step is at most :data:`STEP_TOL` se when the fit
+counts). This is the fit on all the window's samples exactly (the same optimum as
+Gauss–Newton on the samples, commit 0eb5c27, to 2e-5 se; the earlier fit on two projections
+a block was off by up to 0.035 se) at the cost of ~20 numpy operations on arrays of ``nb``
+and ``M`` a step. Least squares of a sinusoid in stationary noise reaches the Cramér–Rao
+bound of the window asymptotically (Whittle); the band-pass changes neither the signal's nor
+the noise's density near ``f`` relative to each other, so the fit is efficient for the raw
+samples of the same window (measured: docs/monitor.md).
 
 Outputs at ``t_fit``: growth rate ``sigma`` (1/s), frequency ``f = w/(2 pi)`` (Hz) and the
 amplitude ``A = sqrt(a^2 + b^2) / |H_BP(e^((sigma + j w) h))|`` (band-pass gain divided out,
 :meth:`.bandpass.BandPass.gain`); reported at a later time ``t`` as ``A e^(sigma (t - t_fit))``.
-Standard errors: ``C = s_e^2 (J^T J)^-1`` (``J`` the projected model's Jacobian at the fit)
-with ``s_e^2 = RSS/(n - 4) |H_BP(f)|^2 (fs_d/2) / B_bp`` -- the residual power of ``y`` is
+Standard errors: ``C = s_e^2 N^-1`` (at the last step's point) with
+``s_e^2 = RSS/(n - 4) |H_BP(f)|^2 (fs_d/2) / B_bp`` -- the residual power of ``y`` is
 ``N0 B_bp`` (``B_bp`` the band-pass's noise bandwidth, :mod:`.noise`), and ``s_e^2`` is the
 white-noise variance per kept sample with the density ``N0 |H_BP(f)|^2`` that ``y`` has at
-``f``. ``RSS`` is the residual of all ``n`` samples, without the model evaluated on them:
-``sum_k (|w_k|^2 - |P_q^T w_k|^2 + |P_q^T w_k - P_q^T y_block k|^2)``, ``P_q`` the orthonormal
-basis of ``span{Re e^(q i), Im e^(q i)}`` at the fit's ``q``, where each block's model lies.
-Cost: one fit per hop, ``O(n)`` numpy twice (the projections), then Gauss–Newton on the
-``2 nb`` projections (2 steps from the previous fit: it stops at a step of at most
-:data:`STEP_TOL` se); the sample path only stores every ``D``-th sample.
+``f``. Cost: one fit per hop read, 2 Gauss–Newton steps from the previous fit (it stops at a
+step of at most :data:`STEP_TOL` se; the 2nd moves 0.0002-0.03 se, median, measured), about
+55-90 us at 1-10 kHz; the sample path only stores every ``D``-th sample.
 """
 
 from __future__ import annotations
@@ -95,11 +115,15 @@ class WindowFit:
         self._d = np.arange(self.nb, dtype=float) * self.m - (self.nb * self.m - 1)
         self._ipow = np.vstack([self._i ** j for j in range(3)]).astype(complex)
         self._dpow = np.vstack([self._d ** j for j in range(3)]).astype(complex)
-        self._eb = np.empty((self.m, 2), dtype=complex)     # e^(q i), i e^(q i)
+        nb, m = self.nb, self.m
+        self._di = np.concatenate((self._d, self._i))      # E_k = e^(q d_k), then e_i = e^(q i)
+        self._eb = np.empty((m, 2), dtype=complex)          # e_i, i e_i
         self._ebf = self._eb.view(float)                     # ... as 4 real columns
-        self._fk = np.empty((2, self.nb), dtype=complex)    # E_k = e^(q d_k), d_k E_k
-        self._wk = np.empty((self.nb, 2), dtype=complex)    # E_k^2, |E_k|^2
-        self._wi = np.empty((self.m, 2), dtype=complex)     # e^(2 q i), |e^(q i)|^2
+        self._fk = np.empty((2, nb), dtype=complex)         # E_k, d_k E_k
+        self._w = np.empty((nb + m, 2), dtype=complex)      # E_k^2, |E_k|^2, then of e_i
+        # the powers d_k^j (rows 0-2) and i^l (rows 3-5), one product for all six sums
+        self._pw = np.zeros((6, nb + m), dtype=complex)
+        self._pw[:3, :nb], self._pw[3:, nb:] = self._dpow, self._ipow
         self.noise_scale = 0.5 * fs_d / bandwidth_bp_Hz
         self.f_band = (freq_min_Hz, freq_max_Hz)
         self.bandpass = bandpass
@@ -238,7 +262,7 @@ class WindowFit:
         due = fill >= self.n
         fits = []
         yk, tk = y[first::d], t[first::d]
-        if hq.size:        # the windows of the block's hops: the ring, the lists, the block's
+        if read and hq.size:    # the windows of the block's hops: the ring, the lists, the block's
             p = self.pos
             full = np.concatenate((self.buf[p:], self.buf[:p], self._yy, yk))
             tfull = np.concatenate((self.tbuf[p:], self.tbuf[:p], self._ty, tk))
@@ -274,12 +298,11 @@ class WindowFit:
         else:
             self.fill += k
         if hq.size:        # the ring: the window of the last hop; the lists: the samples after
-            end = base + int(hq[-1]) + 1
-            self.buf[:] = full[end - self.n:end]
-            self.tbuf[:] = tfull[end - self.n:end]
-            self.pos = 0
-            self._yy[:] = yk[hq[-1] + 1:].tolist()
-            self._ty[:] = tk[hq[-1] + 1:].tolist()
+            upto = int(hq[-1]) + 1
+            self._drain()
+            self._write(tk[:upto], yk[:upto])
+            self._yy[:] = yk[upto:].tolist()
+            self._ty[:] = tk[upto:].tolist()
         else:
             self._yy.extend(yk.tolist())
             self._ty.extend(tk.tolist())
@@ -287,8 +310,8 @@ class WindowFit:
 
     # ------------------------------------------------------------------ the fit
     def _start(self, w: np.ndarray):
-        """(sigma~, omega~) per kept sample to start from (times the window's step): the
-        previous fit's, or the periodogram's peak in the band with sigma = 0."""
+        """(sigma, omega) to start from (1/s, rad/s): the previous fit's, or the
+        periodogram's peak in the band with sigma = 0."""
         if self.params is not None:
             return self.params[2], self.params[3]
         nfft = 4 << int(math.ceil(math.log2(self.n)))
@@ -304,22 +327,18 @@ class WindowFit:
     def _sums(self, q: complex, blocks: np.ndarray):
         """The window's sums at ``q`` (module docstring): ``(T0, T1, T0')`` of the data and
         ``(A_j I_l)``, ``(B_j R_l)`` of the model, j, l = 0..2."""
-        ii, d, eb, fk = self._i, self._d, self._eb, self._fk
+        nb, eb, fk, w = self.nb, self._eb, self._fk, self._w
+        z = np.exp(q * self._di)
         e = eb[:, 0]
-        np.exp(q * ii, out=e)
-        np.multiply(e, ii, out=eb[:, 1])
+        e[:] = z[nb:]
+        np.multiply(e, self._i, out=eb[:, 1])
         uu = (blocks @ self._ebf).view(complex)          # (nb, 2): U_k and U'_k
-        ek = fk[0]
-        np.exp(q * d, out=ek)
-        np.multiply(ek, d, out=fk[1])
+        fk[0] = z[:nb]
+        np.multiply(fk[0], self._d, out=fk[1])
         (t0, t0p), (t1, _) = (fk @ uu).tolist()
-        wk, wi = self._wk, self._wi
-        np.multiply(ek, ek, out=wk[:, 0])
-        wk[:, 1] = np.exp((2.0 * q.real) * d)
-        np.multiply(e, e, out=wi[:, 0])
-        wi[:, 1] = np.exp((2.0 * q.real) * ii)
-        (a0, b0), (a1, b1), (a2, b2) = (self._dpow @ wk).tolist()
-        (i0, r0), (i1, r1), (i2, r2) = (self._ipow @ wi).tolist()
+        np.multiply(z, z, out=w[:, 0])
+        np.multiply(z, z.conjugate(), out=w[:, 1])
+        (a0, b0), (a1, b1), (a2, b2), (i0, r0), (i1, r1), (i2, r2) = (self._pw @ w).tolist()
         b0, b1, b2, r0, r1, r2 = b0.real, b1.real, b2.real, r0.real, r1.real, r2.real
         return (t0, t1, t0p, a0 * i0, a1 * i0 + a0 * i1, a2 * i0 + 2.0 * a1 * i1 + a0 * i2,
                 b0 * r0, b1 * r0 + b0 * r1, b2 * r0 + 2.0 * b1 * r1 + b0 * r2)
