@@ -192,3 +192,48 @@ def test_block_path_fits_what_the_sample_path_fits(fs):
             reads += due and one.result is not None
             assert (lazy.phase, lazy.kept, lazy.fill) == (one.phase, one.kept, one.fill)
         assert reads >= (0 if name == "one block" else 2), reads   # fits compared (measured: 2)
+
+
+@pytest.mark.parametrize("fs, snr_dB", [(1000.0, 10.0), (10000.0, 40.0)])
+def test_the_fit_is_the_least_squares_of_all_the_windows_samples(fs, snr_dB):
+    """WindowFit.fit (sums over 20 ms blocks) reaches the optimum that scipy's least_squares
+    finds on the window's samples themselves, y_k = e^(σ u_k)(a cos ω u_k + b sin ω u_k):
+    σ and f within 1e-3 of their standard errors (measured: 2e-5 se or less), and the same
+    standard errors as C = s_e² (JᵀJ)⁻¹ of the samples' Jacobian at that optimum to 1e-4
+    (measured 3e-5: the fit takes N⁻¹ at its last step's start, within STEP_TOL se of it)."""
+    from scipy.optimize import least_squares
+
+    from nip_twin.estimators.window import WindowFit
+
+    est = OnlineVibrationEstimator(EstimatorConfig(sample_rate_Hz=fs))
+    c = est.config
+    wf = WindowFit(fs, 1.5, 0.2, c.lowpass_hz_eff, c.freq_min_Hz, c.freq_max_Hz, est.bandpass,
+                   est.noise.bandwidth_bp_Hz)
+    n = wf.nb * wf.m
+    h = wf.h
+    u = (np.arange(n) - (n - 1)) * h
+    rng = np.random.default_rng(3)
+    sig, f = 0.4, 83.0
+    y = np.exp(sig * u) * np.cos(2 * np.pi * f * u + 0.7)
+    y += math.sqrt(0.5 / 10 ** (snr_dB / 10)) * rng.standard_normal(n)
+    tw = 10.0 + u           # stamps exact to 1e-15 (at 1.7e9 s their rounding scales f by 4e-8)
+    wf.fit(tw, y, 1.0)
+    assert wf.result is not None
+    _, _, sg, fq, _, _, c_ss, c_ff = wf.result
+    a, b = wf.params[:2]
+
+    def resid(p):
+        return np.exp(p[2] * u) * (p[0] * np.cos(p[3] * u) + p[1] * np.sin(p[3] * u)) - y
+
+    ref = least_squares(resid, [a, b, sg, 2 * np.pi * fq], x_scale="jac", xtol=1e-15,
+                        ftol=1e-15, gtol=1e-15)
+    jac = ref.jac
+    s2 = float(ref.fun @ ref.fun) / (n - 4)
+    cov = s2 * np.linalg.inv(jac.T @ jac)
+    g = est.bandpass.gain(ref.x[2], ref.x[3] / (2 * np.pi))
+    scale = g * g * wf.noise_scale              # the band-pass correction of s_e² (module doc)
+    se_s, se_f = math.sqrt(cov[2, 2] * scale), math.sqrt(cov[3, 3] * scale) / (2 * np.pi)
+    assert abs(sg - ref.x[2]) <= 1e-3 * se_s
+    assert abs(fq - ref.x[3] / (2 * np.pi)) <= 1e-3 * se_f
+    assert math.sqrt(c_ss) == pytest.approx(se_s, rel=1e-4)
+    assert math.sqrt(c_ff) == pytest.approx(se_f, rel=1e-4)
