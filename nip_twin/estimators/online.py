@@ -441,6 +441,7 @@ class OnlineVibrationEstimator(InputAccounting):
             mean_sample_rate_Hz=(self.n_run - 1) / el if self.n_run >= 2 else nan,
             below_floor=warm and not above,
             noise_floor=math.sqrt(f2) if started else nan,
-            snr_dB=float(self._snr_dB(ay2, f2)),
+            snr_dB=(10.0 * math.log10(ay2 / f2) if ay2 > 0 else      # _snr_dB for scalars
+                    math.nan if ay2 != ay2 else -math.inf),
             amplitude_se=se[0], frequency_se_Hz=se[1], growth_rate_se_per_s=se[2],
         )

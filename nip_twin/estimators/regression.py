@@ -29,8 +29,10 @@ from .envelope import ema_sos
 
 #: points stored by add() before the sums are brought up to date regardless
 DEFER_MAX = 2048
-#: fewer stored points than this are brought up to date by step() (less call overhead)
-DEFER_SMALL = 64
+#: fewer stored points than this are brought up to date by step(): below ~400 points the
+#: scalar loop costs less than the block path's sosfilt call (measured; the monitor node's
+#: status at 1 kHz reads sigma every 100 points)
+DEFER_SMALL = 400
 
 
 class LogEnvelopeRegression:
