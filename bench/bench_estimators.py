@@ -1,6 +1,7 @@
 """Throughput of nip_twin.estimators.OnlineVibrationEstimator (samples per second).
 
     python bench/bench_estimators.py [--fs 1000 2500 10000] [--seconds S] [--repeat 5]
+                                     [--paths TEXT ...] [--fits-only]
 
 Measures, on a synthetic 80 Hz growing sinusoid with noise and a DC offset (30 dB), at each
 sample rate (30 000 samples unless ``--seconds`` is given):
@@ -28,8 +29,10 @@ The run-to-run noise of a ratio is measured in the same run: the baseline timed 
 table per rate. Numbers depend on the machine.
 
 First (alone with ``--fits-only``): the CPU time of one warm window fit against the window fit
-of commit ``ALL_SAMPLES_FIT`` (0eb5c27, the fit on all the window's samples, before it ran on
-block projections), on the same window and warm start.
+of commit ``ALL_SAMPLES_FIT`` (0eb5c27, Gauss–Newton on all the window's samples), on the same
+window and warm start: the last fit of a 6 s record read as the monitor node reads it (the
+window is fitted when read). ``--paths`` keeps only the paths whose name contains one of the
+given texts.
 """
 
 import argparse

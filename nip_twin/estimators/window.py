@@ -72,8 +72,9 @@ Standard errors: ``C = s_e^2 N^-1`` (at the last step's point) with
 ``N0 B_bp`` (``B_bp`` the band-pass's noise bandwidth, :mod:`.noise`), and ``s_e^2`` is the
 white-noise variance per kept sample with the density ``N0 |H_BP(f)|^2`` that ``y`` has at
 ``f``. Cost: one fit per hop read, 2 Gauss–Newton steps from the previous fit (it stops at a
-step of at most :data:`STEP_TOL` se; the 2nd moves 0.0002-0.03 se, median, measured), about
-55-90 us at 1-10 kHz; the sample path only stores every ``D``-th sample.
+step of at most :data:`STEP_TOL` se; the 2nd moves 0.0002-0.03 se, median, measured),
+0.05-0.10 ms at 1-10 kHz (bench/bench_estimators.py); the sample path only stores every
+``D``-th sample.
 """
 
 from __future__ import annotations
