@@ -80,10 +80,18 @@ class CrossingFrequency:
 
     def spread(self):
         """(weighted variance of the averaged periods [s^2], Q / den^2) -- NaN without a period."""
-        if not self.nper:
-            return math.nan, math.nan
-        mean = self.num / self.den
-        return max(self.num2 / self.den - mean * mean, 0.0), self.q / (self.den * self.den)
+        return self.state()[3:]
+
+    def state(self):
+        """(frequency_Hz, settled, last_tc, period variance [s^2], Q / den^2) now: the
+        outputs in one call (the block path's trace takes them after every crossing)."""
+        nper = self.nper
+        if not nper:
+            return math.nan, False, self.last_tc, math.nan, math.nan
+        num, den = self.num, self.den
+        mean = num / den
+        return (den / num, nper >= 3 and self.acc >= self.acc_min, self.last_tc,
+                max(self.num2 / den - mean * mean, 0.0), self.q / (den * den))
 
     def valid_at(self, t: float) -> bool:
         """Frequency valid at time t (s): settled and the last crossing not stale."""
@@ -169,13 +177,18 @@ class CrossingFrequency:
         ``above`` per sample (the signal above the noise floor; None: everywhere). Returns (frequency_Hz, valid
         before the floor test, period variance, Q/den^2) per sample if trace, else None."""
         ci, ct = self.crossings_block(t, y, a_raw)
-        nc = len(ct)
-        after = np.empty((nc + 1, 5))  # f, settled, last_tc, period variance, Q/den^2
-        after[0] = (self.frequency_Hz, self.settled, self.last_tc) + self.spread()
-        for k, (i, tc) in enumerate(zip(ci.tolist(), ct.tolist())):
-            self.commit(tc, True if above is None else bool(above[i]))
-            after[k + 1] = (self.frequency_Hz, self.settled, self.last_tc) + self.spread()
+        commit = self.commit
+        ab = [True] * len(ct) if above is None else above[ci].tolist()
         if not trace:
+            for tc, ok in zip(ct.tolist(), ab):
+                commit(tc, ok)
             return None
+        nc = len(ct)
+        state = self.state
+        rows = [state()]
+        for tc, ok in zip(ct.tolist(), ab):    # f, settled, last_tc, period variance, Q/den^2
+            commit(tc, ok)
+            rows.append(state())
+        after = np.array(rows, dtype=float).reshape(nc + 1, 5)
         a = after[np.searchsorted(ci, np.arange(y.size), side="right")]
         return a[:, 0], (a[:, 1] > 0) & ((t - a[:, 2]) <= self.stale_s), a[:, 3], a[:, 4]

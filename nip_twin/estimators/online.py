@@ -9,8 +9,9 @@ sample is admitted by :mod:`.accounting`, then goes through :mod:`.bandpass` (``
 reported amplitude is ``A_y`` with the envelope's and the band-pass's gains divided out
 (formula in :mod:`.envelope`); standard errors from :mod:`.uncertainty`. Where the window
 fit of :mod:`.window` is in effect (its window full and above the floor, its last fit
-accepted) its amplitude, frequency, growth rate and standard errors replace these; the
-validity flags are those below either way.
+accepted; the window of the last hop is fitted when ``estimate()`` or a trace reads it) its
+amplitude, frequency, growth rate and standard errors replace these, and those it replaces
+are not computed; the validity flags are those below either way.
 
 Above the noise floor: ``SNR = A_y^2 / F^2 >= 10^(snr_margin_dB/10)`` (default 6 dB). Every
 estimate is valid only there: the amplitude (besides its warm-up), the frequency (and only
@@ -263,12 +264,12 @@ class OnlineVibrationEstimator(InputAccounting):
             above = ay2 >= self.snr_min * f2
             amp_raw2[i_env:], floor2[i_env:], above_tr[i_env:] = a2x, f2, above
             if self.window is not None:
-                carried = self.window.result
+                carried = self.window.result if trace else None   # read: fitted if due
                 with np.errstate(invalid="ignore"):
                     step = np.diff(te, prepend=self.t_win) * self.fs_nominal
                 ok = above & ~(step > 1.5)     # as in update(): a gap breaks the window
                 self.t_win = float(te[-1])
-                fits = self.window.block(te, ye, ok, f2)
+                fits = self.window.block(te, ye, ok, f2, read=trace)
                 if trace:
                     win_tr = (i_env, self._window_trace(te, ok, carried, fits))
             fr = self.frequency.block(te, ye, np.sqrt(a2x), trace, above)
@@ -311,15 +312,12 @@ class OnlineVibrationEstimator(InputAccounting):
         for k, (i, _) in enumerate(fits):
             src[i] = k
         pos = np.maximum.accumulate(np.where(src != -1, np.arange(m), -1))
-        eff = np.where(pos >= 0, src[np.maximum(pos, 0)], -1)
-        out = [np.full(m, np.nan) for _ in range(6)]
-        for k, res in [(-1, carried)] + [(k, r) for k, (_, r) in enumerate(fits)]:
-            sel = np.flatnonzero(eff == k)
-            if res is None or not sel.size:
-                continue
-            for arr, v in zip(out, at_time(res, t[sel])):
-                arr[sel] = v
-        return out
+        eff = np.where(pos >= 0, src[np.maximum(pos, 0)], -1)   # -1 carried, -2 cleared
+        # one row per result (NaN: none), gathered per sample: row 0 cleared, 1 carried,
+        # k + 2 the block's fit k
+        nan = (math.nan,) * 8
+        rows = np.array([nan, carried or nan] + [r or nan for _, r in fits])
+        return list(at_time(tuple(rows[eff + 2].T), t))
 
     # ------------------------------------------------------------------ outputs
     def _correct_scalar(self, ay2, sigma, use_sigma, f, f_ok):
@@ -363,16 +361,32 @@ class OnlineVibrationEstimator(InputAccounting):
         f_ok = f_ok & above            # f corrects the amplitude from here
         amp_ok = warm & above & sig_ok
         ay2 = amp_raw2 - f2
-        amp = self._correct(ay2, sig, use_sig, f, f_ok)
-        with np.errstate(invalid="ignore"):
-            f_ok = f_ok & (ay2 >= self.snr_min_f * f2)   # valid from frequency_snr_dB
-        se_a, se_f, se_g = self._errors(amp, ay2, f2, el, f, pvar, qd, sig, dreg, use_sig)
-        if win is not None:   # the window fit replaces the recursive values where it is in effect
+        # the recursive amplitude and standard errors where no window fit replaces them all
+        # (as estimate(): not computed where a fit is in effect)
+        n = t.size
+        sel = None
+        if win is not None:
             i0, arrays = win
+            need = np.ones(n, dtype=bool)
+            need[i0:] = ~np.all(np.isfinite(arrays), axis=0)
+            sel = np.flatnonzero(need)
+        rec = [v if sel is None else v[sel] for v in (ay2, sig, use_sig, f, f_ok)]
+        amp_r = self._correct(*rec)
+        se_r = self._errors(amp_r, rec[0], *(v if sel is None else v[sel]
+                                             for v in (f2, el, f, pvar, qd, sig, dreg)), rec[2])
+        if sel is None:
+            amp, (se_a, se_f, se_g) = amp_r, se_r
+        else:
+            amp, se_a, se_f, se_g = (np.full(n, np.nan) for _ in range(4))
+            for full, part in zip((amp, se_a, se_f, se_g), (amp_r,) + tuple(se_r)):
+                full[sel] = part
+            # the window fit replaces the recursive values where it is in effect
             for full, part in zip((amp, sig, f, se_a, se_g, se_f), arrays):
                 seg = full[i0:]
                 have = np.isfinite(part)
                 seg[have] = part[have]
+        with np.errstate(invalid="ignore"):
+            f_ok = f_ok & (ay2 >= self.snr_min_f * f2)   # valid from frequency_snr_dB
         return EstimateTrace(t=t.copy(), amplitude=amp, amplitude_valid=amp_ok,
                              frequency_Hz=f, frequency_valid=f_ok, growth_rate_per_s=sig,
                              growth_rate_valid=sig_ok, below_floor=warm & ~above,
@@ -427,6 +441,7 @@ class OnlineVibrationEstimator(InputAccounting):
             mean_sample_rate_Hz=(self.n_run - 1) / el if self.n_run >= 2 else nan,
             below_floor=warm and not above,
             noise_floor=math.sqrt(f2) if started else nan,
-            snr_dB=float(self._snr_dB(ay2, f2)),
+            snr_dB=(10.0 * math.log10(ay2 / f2) if ay2 > 0 else      # _snr_dB for scalars
+                    math.nan if ay2 != ay2 else -math.inf),
             amplitude_se=se[0], frequency_se_Hz=se[1], growth_rate_se_per_s=se[2],
         )
