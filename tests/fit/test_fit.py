@@ -148,6 +148,9 @@ def test_bad_free_names_are_refused():
         fit(ds, TRUTH, free=["mass1_kg", "mass1_kg"])
     with pytest.raises(FitError, match="undetermined"):
         fit(ds, TRUTH, free=["mass1_kg"], undetermined="ignore")
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(FitError, match=r"final_segment_s = .* must be > 0 s"):
+            fit(ds, TRUTH, free=["mass1_kg"], final_segment_s=bad)
 
 
 def test_the_fit_stops_at_its_minimum(fitted):
@@ -176,3 +179,25 @@ if __name__ == "__main__":    # PYTHONPATH=. python tests/fit/test_fit.py: the m
     print(f"chatter frequency error {pr_.chatter_frequency_Hz['value'] - true_.chatter_frequency_Hz:+.3e} Hz")
     print("stable speed windows, largest relative edge error "
           f"{max(max(abs(w['low']['value'] / a - 1), abs(w['high']['value'] / b - 1)) for w, (a, b) in zip(pr_.stable_speed_windows_mps, true_.stable_speed_windows_mps)):.2e}")
+
+
+def test_a_long_decay_is_cut_into_runs_and_its_tail_is_the_rest():
+    """A record longer than twice the first stage's horizon (6 s, the far rig's decay at
+    490 m/min, −1.66 1/s, into the noise after ≈ 3 s) is fitted as runs of 1 s up to where it
+    is noise alone, and as the rest value after (docs/calibration.md section 2, step 3): the
+    last stage simulates whole runs, then none; the truth inside the 95 % intervals of the two
+    free parameters; with ``final_segment_s=None`` one run."""
+    from fit_records import dataset
+
+    ds = [dataset(STABLE_MPM, 6.0, ("x1", "x2", "force"), 11)]
+    free = ["relaxation_fraction", "contact_coefficient_N_per_m3"]
+    start = {n: 1.02 * getattr(TRUTH, n) for n in free}
+    r = fit(ds, TRUTH, free=free, start=start, undetermined="warn")
+    sims = r.stages[-1]["simulated_samples"]
+    assert len(sims) >= 3 and sims[0] == 2500 and sims[-1] == 0, sims
+    assert not r.unexplained and r.decrement < 0.5
+    iv = r.intervals()
+    for n in free:
+        assert iv[n][0] <= getattr(TRUTH, n) <= iv[n][1], (n, iv[n])
+    one = fit(ds, TRUTH, free=free, start=start, undetermined="warn", final_segment_s=None)
+    assert len(one.stages[-1]["simulated_samples"]) == 1
