@@ -694,3 +694,70 @@ def test_no_frequency_keeps_what_it_can():
     assert m.t_env.size == 0 and m.env_se.size == 0
     assert math.isnan(m.amplitude_end_se) and all(math.isnan(v) for v in m.amplitude_end_window_s)
     assert m.amplitude_above_noise is False and m.linear_window_s is None
+
+
+def test_growth_below_the_default_band():
+    """A growing 15 Hz vibration measured with the band (10, 300) Hz: its rate and frequency
+    (the batch fit gets the band's lower edge; with its own default 20 Hz the mode is out of
+    band, no growth rate). Errors as in test_growing_exponential (measured 1e-7 1/s, 1e-8 Hz)."""
+    t = _t(3.0)
+    x = 1e-2 * np.exp(SIGMA * t) * np.cos(2 * np.pi * 15.0 * t + 0.3)
+    x = x + 1e-5 * np.random.default_rng(19).standard_normal(t.size)
+    m = M.measure_record(t, x, FS, band_Hz=(10.0, 300.0))
+    assert "growth rate" not in m.absent
+    assert m.growth_rate_per_s == pytest.approx(SIGMA, abs=1e-4)
+    assert m.linear_frequency_Hz == pytest.approx(15.0, abs=1e-4)
+
+
+def test_batch_fit_failure_is_said_absent():
+    """At fs = 600 Hz the default band's top, 300 Hz, is above what the batch fit accepts
+    (fs/2.4 = 250 Hz: estimate_modes raises ValueError): the record is still measured
+    (envelope, linear phase, regime) and the growth rate is absent with the fit's own error."""
+    fs = 600.0
+    t = np.arange(int(3 * fs)) / fs
+    x = 1e-2 * np.exp(SIGMA * t) * np.cos(2 * np.pi * F * t + 0.3)
+    x = x + 1e-5 * np.random.default_rng(20).standard_normal(t.size)
+    m = M.measure_record(t, x, fs)
+    assert m.linear_window_s is not None and m.regime == Regime.GROWING
+    assert set(m.absent) == {"growth rate"}
+    assert m.absent["growth rate"].startswith("batch fit failed: freq_max_Hz = 300.0 must be < 250 Hz")
+    assert math.isnan(m.growth_rate_per_s) and math.isnan(m.linear_frequency_Hz)
+
+
+def test_no_mode_in_the_linear_phase_is_said_absent(monkeypatch):
+    """The batch fit returns no dominant mode ("no mode above the noise", batch.py): the
+    growth rate is absent with that reason. (Not reached by a record: a stretch above the
+    envelope's noise criterion passes the fit's detection test by far; the fit's result is
+    therefore given here, the real one with its dominant mode removed.)"""
+    import dataclasses
+
+    from nip_twin.estimators import batch
+
+    real = batch.estimate_modes
+    monkeypatch.setattr(batch, "estimate_modes", lambda *a, **k: dataclasses.replace(real(*a, **k), dominant=None))
+    t = _t(2.0)
+    x = 1e-2 * np.exp(SIGMA * t) * np.cos(2 * np.pi * F * t) + 1e-5 * np.random.default_rng(21).standard_normal(t.size)
+    m = M.measure_record(t, x, FS)
+    assert m.linear_window_s is not None
+    assert m.absent == {"growth rate": "no mode above the noise in the linear phase"}
+    assert math.isnan(m.growth_rate_per_s)
+
+
+@pytest.mark.parametrize("rate, growing", [(0.04, True), (0.02, False)])
+def test_end_slope_against_three_standard_errors(rate, growing):
+    """The end is GROWING where its slope exceeds SETTLED_PER_S *and* 3 of its standard errors
+    (module docstring, step 5). Noisy slow growth (s = 0.1 of the amplitude, seed 7) puts the
+    measured end slope above 0.02 1/s at 3.9 of its standard errors (rate 0.04 1/s: GROWING) and
+    at 2.5 (0.02 1/s: settled) when written; the test holds each ratio on its side of 3 with
+    the regime the rule gives."""
+    t = _t(3.0)
+    x = np.exp(rate * t) * np.cos(2 * np.pi * F * t + 0.3) + 0.1 * np.random.default_rng(7).standard_normal(t.size)
+    m = M.measure_record(t, x, FS)
+    ratio = m.end_slope_per_s / m.end_slope_se_per_s
+    assert m.end_slope_per_s > M.SETTLED_PER_S
+    if growing:
+        assert 3.0 < ratio < 4.0
+        assert m.regime == Regime.GROWING and m.regime_reason == "growing"
+    else:
+        assert 2.0 < ratio < 3.0
+        assert m.regime == Regime.LIMIT_CYCLE and m.regime_reason == "settled vibration"

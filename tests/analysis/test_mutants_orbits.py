@@ -188,3 +188,33 @@ def test_orbit_at_amplitude_refuses_what_newton_cannot_reach(hopf):
     and the error names the amplitude."""
     with pytest.raises(RuntimeError, match=r"no orbit of amplitude 5 δ0 near the Hopf point: "):
         orbit_at_amplitude(P, hopf, 5.0, floquet=False)
+
+
+def test_a_tolerance_hybr_cannot_meet_is_not_a_failure(orbit, hopf):
+    """tol = 0: scipy's hybr stops with success False ("xtol=0.000000 is too small, no
+    further improvement ... is possible") although the balance holds to rounding (max |R|
+    2e-16 when written). Converged is success *or* a residual under 1e-10 (orbits.py): both
+    functions return the orbit, the same as at the default tolerance."""
+    o = periodic_orbit(orbit.params, orbit, floquet=False, tol=0.0)
+    assert o.residual < 1e-13
+    assert o.amplitude_x1_m == pytest.approx(orbit.amplitude_x1_m, rel=1e-10)
+    o2 = orbit_at_amplitude(P, hopf, A, floquet=False, tol=0.0)[0]
+    assert o2.residual < 1e-13
+    assert o2.thickness_m == pytest.approx(orbit.thickness_m, rel=1e-10)
+
+
+def test_orbit_at_amplitude_a_near_miss_is_a_failure(hopf):
+    """2 δ0: Newton from the normal form stalls ("not making good progress") with max |R| ~1e-3
+    (1.1e-3 when written): under 1, far above 1e-10, refused."""
+    with pytest.raises(RuntimeError, match=r"no orbit of amplitude 2 δ0 near the Hopf point: .*progress"):
+        orbit_at_amplitude(P, hopf, 2.0, floquet=False)
+
+
+def test_periodic_orbit_that_does_not_converge_is_refused(hopf):
+    """From the 1.5 δ0 orbit (0.888 mm) to a thickness 10 % thinner, Newton stalls ("not making
+    good progress", max |R| 4e-4 when written): a RuntimeError naming the parameter and its
+    value, with scipy's message."""
+    big = orbit_at_amplitude(P, hopf, 1.5, floquet=False)[0]
+    h = 0.9 * big.thickness_m
+    with pytest.raises(RuntimeError, match=rf"^periodic orbit did not converge at thickness_m = {h:g}: .*progress"):
+        periodic_orbit(P.replace(thickness_m=h), big, floquet=False)

@@ -46,3 +46,14 @@ def test_block_without_trace_returns_nothing():
     reg = LogEnvelopeRegression(FS, TAU)
     assert reg.block(t, L, trace=False) is None
     assert reg.sigma() == pytest.approx(_weighted_slope(t, L, t.size), rel=1e-7, abs=1e-9)
+
+
+def test_a_first_block_of_one_sample():
+    """The sums may start with a block of a single point (a monitor's first message can hold
+    one sample): no error, and the slope after the rest is the weighted least-squares line's."""
+    t, L = _broken_line()
+    reg = LogEnvelopeRegression(FS, TAU)
+    first = reg.block(t[:1], L[:1], trace=True)
+    assert first.shape == (1,) and math.isnan(first[0])
+    reg.block(t[1:1200], L[1:1200], trace=False)
+    assert reg.sigma() == pytest.approx(_weighted_slope(t, L, 1200), rel=1e-7, abs=1e-9)
