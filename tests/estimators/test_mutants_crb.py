@@ -19,7 +19,7 @@ import pytest
 C = importlib.import_module("nip_twin.estimators.crb")
 
 FS = 1000.0
-MODES = np.array([[1.0, -2.0, 70.0, 0.3], [0.4, 1.5, 143.0, -1.1]])
+MODES = np.array([[1.3, -2.0, 70.0, 0.3], [0.4, 1.5, 143.0, -1.1]])
 
 
 def _x(u, theta, dc):
@@ -114,15 +114,49 @@ def test_crb_reference_time_by_the_delta_method():
 
 def test_singular_information_is_refused():
     u = np.arange(200) / FS
-    with pytest.raises(ValueError, match="a parameter does not affect the samples"):
+    zero = r"^the Fisher information is singular \(a parameter does not affect the samples\)$"
+    with pytest.raises(ValueError, match=zero):
         C.covariance(u, [(0.0, 0.0, 80.0, 0.0)], 1.0)         # A = 0: every other column is 0
-    with pytest.raises(ValueError, match="a parameter does not affect the samples"), np.errstate(over="ignore"):
+    with pytest.raises(ValueError, match=zero), np.errstate(over="ignore"):
         C.covariance(u, [(1.0, 1e6, 80.0, 0.0)], 1.0)         # e^{σu} overflows: not finite
-    with pytest.raises(ValueError, match="modes not separable"):
+    with pytest.raises(ValueError, match=r"^the Fisher information is singular \(modes not separable on these samples\)$"):
         C.covariance(u, [(1.0, 0.0, 80.0, 0.0), (1.0, 0.0, 80.0, 0.0)], 1.0)   # the same mode twice
     # two modes 1/T apart are separable: a bound, finite and positive
     ok = C.covariance(u, [(1.0, 0.0, 80.0, 0.0), (1.0, 0.0, 85.0, 0.0)], 1.0)
     assert np.all(np.isfinite(ok)) and np.all(np.diag(ok) > 0)
+
+
+def test_singular_means_condition_above_1e13():
+    """Columns e1, e1 + 1e-6 e2, e1 + d e3 (unit norm to 1e-12): the equilibrated condition
+    number (numpy's SVD here) is ~1e15 at d = 1e-15 (refused) and ~1e12 at d = 1e-12 (inverted:
+    finite)."""
+    for d, singular in ((1e-15, True), (1e-12, False)):
+        j = np.zeros((5, 3))
+        j[0] = 1.0
+        j[1, 1], j[2, 2] = 1e-6, d
+        sv = np.linalg.svd(j / np.linalg.norm(j, axis=0), compute_uv=False)
+        assert (sv[-1] / sv[0] < 1e-13) == singular
+        if singular:
+            with pytest.raises(ValueError, match="modes not separable"):
+                C._inverse_normal(j)
+        else:
+            assert np.all(np.isfinite(C._inverse_normal(j)))
+
+
+def test_defaults_and_integer_input():
+    """model's offset and synthetic_record's default to 0, jacobian's offset column is on by
+    default; integer times and modes are taken as floats (the offset 0.5 is kept, the amplitude
+    at a time is A e^{στ}, not truncated)."""
+    u = np.arange(6) / FS
+    assert C.model(u, MODES) == pytest.approx(_x(u, MODES.ravel(), 0.0), rel=1e-14)
+    assert C.jacobian(u, MODES).shape == (6, 9)
+    ints = C.model(np.arange(3), [(2, 0, 1, 0)], dc=0.5)
+    assert ints.dtype == np.float64 and ints == pytest.approx([2.5, 2.5, 2.5], rel=1e-14)
+    t, x, s = C.synthetic_record(FS, 0.05, MODES, 20.0, seed=3)
+    assert x - _x(t, MODES.ravel(), 0.0) == pytest.approx(s * np.random.default_rng(3).standard_normal(50), abs=1e-12)
+    got = C.rms_over_crb(lambda t, x: (math.exp(-0.2) * 2 + 0.01, -2.0, 70.0), FS, 0.2, [(2, -2, 70, 0)], 20.0,
+                         seeds=range(1), amplitude_at_s=0.1)
+    assert got["n"] == 1 and math.isfinite(got["amplitude"]) and got["amplitude"] > 0
 
 
 def test_modes_array_shapes():
@@ -146,10 +180,10 @@ def test_undamped_closed_form_by_hand():
 
 
 def test_synthetic_record_noise_and_grid():
-    """s = A₀ / sqrt(2 · 10^(SNR/10)); t = n / fs for round(duration fs) samples; x − model is the
+    """s = A₀ / sqrt(2 · 10^(SNR/10)) (A₀ = 1.3); t = n / fs for round(duration fs) samples; x − model is the
     seed's standard normal draw times s (numpy's default_rng, drawn here again)."""
     t, x, s = C.synthetic_record(FS, 0.2505, MODES, 20.0, seed=5, dc=0.3)
-    assert s == pytest.approx(1.0 / math.sqrt(2 * 100.0), rel=1e-14)
+    assert s == pytest.approx(MODES[0, 0] / math.sqrt(2 * 100.0), rel=1e-14)
     assert t.size == 250 and t[0] == 0.0 and t[-1] == pytest.approx(249 / FS, rel=1e-15)
     w = np.random.default_rng(5).standard_normal(250)
     assert np.allclose(x - _x(t, MODES.ravel(), 0.3), s * w, rtol=0, atol=1e-12)
@@ -167,6 +201,18 @@ def _truth_plus(offset, calls=None):
     return fit
 
 
+def test_rms_over_crb_records_carry_the_offset():
+    """The records rms_over_crb makes are synthetic_record's with its dc and seeds."""
+    seen = []
+    C.rms_over_crb(lambda t, x: seen.append(x) or None, FS, 0.1, MODES, 20.0, seeds=[2, 5], dc=0.3)
+    for seed, x in zip((2, 5), seen):
+        assert x == pytest.approx(C.synthetic_record(FS, 0.1, MODES, 20.0, seed, dc=0.3)[1], rel=1e-15)
+    assert abs(np.mean(seen[0]) - 0.3) < 0.05
+    seen.clear()
+    C.rms_over_crb(lambda t, x: seen.append(x) or None, FS, 0.1, MODES, 20.0, seeds=[2])
+    assert seen[0] == pytest.approx(C.synthetic_record(FS, 0.1, MODES, 20.0, 2)[1], rel=1e-15)
+
+
 def test_rms_over_crb_of_a_known_error():
     """A fit off by a fixed (dA, dσ, df) has RMS error |d|: the ratios are |d| / the bound
     (the reference covariance above, all modes and the offset estimated, the whole record);
@@ -176,7 +222,7 @@ def test_rms_over_crb_of_a_known_error():
     r = C.rms_over_crb(_truth_plus(off, calls={2}), FS, dur, MODES, snr, seeds=range(4))
     assert r["missed"] == 1 and r["n"] == 3
     t = np.arange(300) / FS
-    s = 1.0 / math.sqrt(2 * 100.0)
+    s = MODES[0, 0] / math.sqrt(2 * 100.0)
     sd = np.sqrt(np.diag(_ref_cov(t, MODES, s)))
     assert r["amplitude"] == pytest.approx(abs(off[0]) / sd[0], rel=1e-6)
     assert r["growth_rate_per_s"] == pytest.approx(abs(off[1]) / sd[1], rel=1e-6)
@@ -186,23 +232,23 @@ def test_rms_over_crb_of_a_known_error():
 
 def test_rms_over_crb_amplitude_now_and_a_window():
     """amplitude_at_s = the last sample: the truth is A e^{σT} and the bound the delta-method
-    one of A(T); window_s: the bound of the samples inside it alone (amplitude at T, the
+    one of A(T); window_s = (0.1, 0.25) s: the bound of the samples inside it alone (amplitude at T, the
     window's own covariance)."""
     dur, snr = 0.3, 20.0
     T = 0.299
     off = (1e-3, 0.02, -0.003)
     a0, sig = MODES[0, 0], MODES[0, 1]
     fit = _truth_plus((a0 * math.exp(sig * T) - a0 + off[0], off[1], off[2]))
-    r = C.rms_over_crb(fit, FS, dur, MODES, snr, seeds=range(2), amplitude_at_s=T, window_s=(0.1, T))
-    s = 1.0 / math.sqrt(2 * 100.0)
+    r = C.rms_over_crb(fit, FS, dur, MODES, snr, seeds=range(2), amplitude_at_s=T, window_s=(0.1, 0.25))
+    s = MODES[0, 0] / math.sqrt(2 * 100.0)
     ga = np.zeros(9)
     ga[0], ga[1] = math.exp(sig * T), a0 * T * math.exp(sig * T)
     t = np.arange(300) / FS
     cov = _ref_cov(t, MODES, s)
     assert r["amplitude"] == pytest.approx(abs(off[0]) / math.sqrt(ga @ cov @ ga), rel=1e-6)
     assert r["frequency_Hz"] == pytest.approx(abs(off[2]) / math.sqrt(cov[2, 2]), rel=1e-6)
-    sel = t[(t >= 0.1 - 1e-9) & (t <= T + 1e-9)]
-    assert sel.size == 200
+    sel = t[(t >= 0.1 - 1e-9) & (t <= 0.25 + 1e-9)]
+    assert sel.size == 151
     cw = _ref_cov(sel, MODES, s)                     # referred to t = 0, as MODES are
     assert r["window_amplitude"] == pytest.approx(abs(off[0]) / math.sqrt(ga @ cw @ ga), rel=1e-6)
     assert r["window_growth_rate_per_s"] == pytest.approx(abs(off[1]) / math.sqrt(cw[1, 1]), rel=1e-6)
