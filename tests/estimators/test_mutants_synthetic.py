@@ -114,3 +114,16 @@ def test_measure_accuracy_noise_and_seed(monkeypatch):
     S.measure_accuracy(1000.0, 83.0, 0.0, amplitude=1.0, snr_dB=15.0, seed=9, duration_s=0.2)
     ref = S.synthetic_signal(1000.0, 83.0, 0.0, 1.0, 0.2, dc=50.0, snr_dB=15.0, seed=9)[1]
     assert seen["x"] == pytest.approx(ref, rel=1e-15)
+
+
+def test_defaults(monkeypatch):
+    """The docstrings' defaults: 3 s, seed 0, t_start 100 s, phase 0.3; measure_accuracy's unit
+    amplitude and DC 50 × A."""
+    t, x, env = S.synthetic_signal(1000.0, 83.0, 0.0, 1.0, snr_dB=10.0)
+    assert t.size == 3000 and t[0] == 100.0
+    clean = np.sin(2 * np.pi * 83.0 * (np.arange(3000) / 1000.0) + 0.3)
+    assert x - clean == pytest.approx(math.sqrt(0.05) * np.random.default_rng(0).standard_normal(3000), abs=1e-12)
+    seen = _stand_in(monkeypatch, lambda t, x: _Trace(t.size, np.ones(t.size), np.zeros(t.size),
+                                                      np.zeros(t.size), [np.ones(t.size, bool)] * 3))
+    S.measure_accuracy(1000.0, 83.0, 0.0, snr_dB=10.0)
+    assert seen["x"] == pytest.approx(x + 50.0, rel=0, abs=1e-12)
