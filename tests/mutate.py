@@ -10,6 +10,7 @@ stopped resumes where it was; ``--fresh`` starts over.
     ./dev mutate --list                    the groups, their files and tests
     ./dev mutate GROUP [GLOB ...]          run GROUP (only the mutants matching GLOB, e.g.
                                            'nip_twin.signals.x_band*'), then its report
+    ./dev mutate GROUP --memory-limit-gb N  a mutant allocating more than N GiB fails (default 4)
     ./dev mutate --report GROUP [--survivors]
                                            kill rate per file; with --survivors the diff and
                                            file:line of every surviving mutant
@@ -34,6 +35,8 @@ from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 RUNS = REPO_ROOT / "mutants"
+#: Default address-space limit of a run [GiB] (--memory-limit-gb).
+MEMORY_LIMIT_GB = 4.0
 #: Linked into a run directory (mutmut copies what it mutates and the tests) ...
 RUN_LINKS = ("nip_twin", "tests")
 #: ... and into its mutants/ copy: data the tests read beside the package.
@@ -167,6 +170,20 @@ def _line_of(run: Path, name: str) -> str:
     return "?"
 
 
+def _limit_memory(gb: float):
+    """A preexec_fn setting RLIMIT_AS to ``gb`` GiB (inherited by mutmut's forked mutants), or
+    None for no limit. Some mutants allocate without bound: ``svd(full_matrices=True)`` of a
+    long record's Jacobian (crb.py) asked for > 10 GB on the shared machine."""
+    if not gb:
+        return None
+    import resource
+
+    def apply():
+        lim = int(gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (lim, lim))
+    return apply
+
+
 def mutmut_version() -> str:
     try:
         from importlib.metadata import version
@@ -186,6 +203,9 @@ def main(argv=None) -> int:
     ap.add_argument("--fresh", action="store_true", help="forget the group's earlier results")
     ap.add_argument("--max-children", type=int, default=1,
                     help="mutants run in parallel (default 1: the machine is shared)")
+    ap.add_argument("--memory-limit-gb", type=float, default=MEMORY_LIMIT_GB,
+                    help=f"address-space limit of mutmut and every mutant it runs (default {MEMORY_LIMIT_GB:g}; "
+                         "0: none): a mutant that allocates more fails with MemoryError, a kill")
     a = ap.parse_args(argv)
     if a.list:
         for g, spec in groups.items():
@@ -195,12 +215,14 @@ def main(argv=None) -> int:
         ap.error(f"group {a.group!r} is not one of: {', '.join(groups)} (setup.cfg [mutate:GROUP])")
     if a.max_children < 1:
         ap.error(f"--max-children {a.max_children}: must be >= 1")
+    if not a.memory_limit_gb >= 0:
+        ap.error(f"--memory-limit-gb {a.memory_limit_gb}: must be >= 0 (0: no limit)")
     spec = groups[a.group]
     run = prepare(a.group, spec, shared, a.fresh)
     rc = 0
     if not a.report:
         cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children), *a.mutants]
-        rc = subprocess.run(cmd, cwd=run).returncode
+        rc = subprocess.run(cmd, cwd=run, preexec_fn=_limit_memory(a.memory_limit_gb)).returncode
     report(a.group, run, spec, a.survivors)
     return rc
 

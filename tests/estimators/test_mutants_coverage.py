@@ -36,7 +36,7 @@ def test_noise_std_for_an_inband_snr():
     """White noise of that std through the estimator's band-pass: A² / (2 mean y²) is the SNR
     asked. 2^17 samples at 2.5 kHz through a ~600 Hz band: mean y² to ~0.6 % (one standard
     deviation); asserted at 3 %."""
-    fs, amp, snr = 2500.0, 2.0, 10.0
+    fs, amp, snr = 2500.0, 2.0, 15.0
     cfg = EstimatorConfig(sample_rate_Hz=fs)
     s = CV.noise_std_for_inband_snr(fs, amp, snr)
     assert s == CV.noise_std_for_inband_snr(fs, amp, snr, cfg)
@@ -53,7 +53,7 @@ FS, SIGMA, F0, DUR = 1000.0, -0.7, 83.0, 2.0
 
 def _stand_in(monkeypatch, errors):
     """An estimator per seed (the k-th made gets errors[k] × se on every quantity); amplitude
-    always valid, frequency from the second checkpoint, growth never. Records the blocks."""
+    always valid, frequency from the second checkpoint, growth at the last. Records the blocks."""
     made, blocks = [], []
 
     class Fake:
@@ -75,7 +75,7 @@ def _stand_in(monkeypatch, errors):
             return SimpleNamespace(amplitude=truth + e * 0.01, amplitude_se=0.01, amplitude_valid=True,
                                    frequency_Hz=F0 - e * 0.1, frequency_se_Hz=0.1, frequency_valid=late,
                                    growth_rate_per_s=SIGMA + e * 0.2, growth_rate_se_per_s=0.2,
-                                   growth_rate_valid=False)
+                                   growth_rate_valid=self.t_last > 1.9)
 
     monkeypatch.setattr(CV, "OnlineVibrationEstimator", Fake)
     return made, blocks
@@ -88,15 +88,16 @@ def test_interval_coverage_counts(monkeypatch):
     c = CV.interval_coverage(FS, 20.0, sigma_per_s=SIGMA, f_Hz=F0, seeds=range(4), duration_s=DUR,
                              checks_s=(0.5, 1.5, 9.0))
     assert c.checks_s == (0.5, 1.5, 9.0) and c.seeds == 4 and len(made) == 4
-    assert c.valid.tolist() == [[4, 0, 0], [4, 4, 0], [4, 4, 0]]
-    assert c.covered.tolist() == [[2, 0, 0], [2, 2, 0], [2, 2, 0]]
+    assert c.valid.tolist() == [[4, 0, 0], [4, 4, 0], [4, 4, 4]]
+    assert c.covered.tolist() == [[2, 0, 0], [2, 2, 0], [2, 2, 2]]
+    assert c.valid.dtype.kind == "i" and c.covered.dtype.kind == "i"          # counts
     assert blocks[:3] == [(0, 0.0, 0.499, 500), (0, 0.5, 1.499, 1000), (0, 1.5, 1.999, 500)]
     assert made[0] == EstimatorConfig(sample_rate_Hz=FS)
     # z widens the interval: at z = 3 every seed is covered
     made, blocks = _stand_in(monkeypatch, [1.0, 2.5, 1.9, 1.97])
     c3 = CV.interval_coverage(FS, 20.0, sigma_per_s=SIGMA, f_Hz=F0, seeds=range(4), duration_s=DUR,
                               checks_s=(0.5, 1.5, 9.0), z=3.0)
-    assert c3.covered.tolist() == [[4, 0, 0], [4, 4, 0], [4, 4, 0]]
+    assert c3.covered.tolist() == [[4, 0, 0], [4, 4, 0], [4, 4, 4]]
 
 
 def test_interval_coverage_signal(monkeypatch):
@@ -126,3 +127,31 @@ def test_interval_coverage_signal(monkeypatch):
     assert t == pytest.approx(np.arange(n) / FS, rel=1e-15)
     clean = np.exp(SIGMA * (t - t[-1])) * np.sin(2 * np.pi * F0 * t + 0.3) + 3.0
     assert x == pytest.approx(clean + std * np.random.default_rng(7).standard_normal(n), rel=1e-14)
+
+
+def test_interval_coverage_defaults(monkeypatch):
+    """The signature's defaults: σ = 0, f = 83 Hz, 3 s, checks at 1, 2, 3 s, 200 seeds (here
+    2, the defaults otherwise): the record is a steady 83 Hz tone of amplitude 1 plus 3."""
+    got = []
+
+    class Fake:
+        def __init__(self, cfg):
+            self.noise = OnlineVibrationEstimator(cfg).noise
+
+        def update_block(self, t, x):
+            got.append((t.copy(), x.copy()))
+
+        def estimate(self):
+            return SimpleNamespace(amplitude=1.0, amplitude_se=1.0, amplitude_valid=True, frequency_Hz=83.0,
+                                   frequency_se_Hz=1.0, frequency_valid=True, growth_rate_per_s=0.0,
+                                   growth_rate_se_per_s=1.0, growth_rate_valid=True)
+
+    std = CV.noise_std_for_inband_snr(FS, 1.0, 20.0)
+    monkeypatch.setattr(CV, "OnlineVibrationEstimator", Fake)
+    c = CV.interval_coverage(FS, 20.0, seeds=range(2))
+    assert c.checks_s == (1.0, 2.0, 3.0) and c.covered.tolist() == [[2, 2, 2]] * 3
+    t = np.concatenate([g[0] for g in got[:3]])
+    x = np.concatenate([g[1] for g in got[:3]])
+    assert t.size == 3000 and [g[0].size for g in got[:3]] == [1000, 1000, 1000]
+    clean = np.sin(2 * np.pi * 83.0 * t + 0.3) + 3.0
+    assert x == pytest.approx(clean + std * np.random.default_rng(0).standard_normal(3000), rel=1e-14)
