@@ -24,23 +24,28 @@ def _cfg(**kw):
 # (keyword arguments just inside the range, just outside, the message's name and range)
 EDGES = [
     (dict(sample_rate_Hz=700.0), dict(sample_rate_Hz=0.0), "sample_rate_Hz", "> 0"),
+    # a rate under 1 Hz is a rate (its band, filters and times scaled to it)
+    (dict(sample_rate_Hz=0.5, freq_min_Hz=0.01, freq_max_Hz=0.1, envelope_tau_s=5.0, frequency_tau_s=5.0,
+          growth_tau_s=5.0, noise_tau_s=5.0), None, "sample_rate_Hz", "> 0"),
     (None, dict(sample_rate_Hz=math.inf), "sample_rate_Hz", "> 0"),
     (dict(freq_min_Hz=EPS, highpass_Hz=EPS / 2), dict(freq_min_Hz=0.0), "freq_min_Hz/freq_max_Hz",
      "0 < freq_min_Hz < freq_max_Hz < fs/2 = 500.0"),
-    (dict(freq_min_Hz=299.0), dict(freq_min_Hz=300.0), "freq_min_Hz/freq_max_Hz", "0 < freq_min_Hz < freq_max_Hz"),
+    (dict(freq_min_Hz=299.0), dict(freq_min_Hz=300.0), "freq_min_Hz/freq_max_Hz",
+     "0 < freq_min_Hz < freq_max_Hz < fs/2 = 500.0"),
     (dict(freq_max_Hz=499.0, lowpass_Hz=499.5), dict(freq_max_Hz=500.0), "freq_min_Hz/freq_max_Hz",
-     "freq_max_Hz < fs/2 = 500.0"),
+     "0 < freq_min_Hz < freq_max_Hz < fs/2 = 500.0"),
     (dict(highpass_Hz=19.9), dict(highpass_Hz=20.0), "highpass_Hz", "0 < highpass_Hz < freq_min_Hz = 20.0"),
-    (dict(highpass_Hz=EPS), dict(highpass_Hz=0.0), "highpass_Hz", "0 < highpass_Hz"),
+    (dict(highpass_Hz=EPS), dict(highpass_Hz=0.0), "highpass_Hz", "0 < highpass_Hz < freq_min_Hz = 20.0"),
     (dict(lowpass_Hz=300.1), dict(lowpass_Hz=300.0), "lowpass_Hz", "freq_max_Hz = 300.0 < lowpass_Hz < fs/2"),
-    (dict(lowpass_Hz=499.9), dict(lowpass_Hz=500.0), "lowpass_Hz", "< fs/2"),
+    (dict(lowpass_Hz=499.9), dict(lowpass_Hz=500.0), "lowpass_Hz", "freq_max_Hz = 300.0 < lowpass_Hz < fs/2"),
     (dict(filter_order=1), dict(filter_order=0), "filter_order", "1..4"),
+    (dict(filter_order=3), None, "filter_order", "1..4"),
     (dict(filter_order=4), dict(filter_order=5), "filter_order", "1..4"),
     (dict(envelope_tau_s=2.0 / FS + EPS), dict(envelope_tau_s=2.0 / FS), "envelope_tau_s", "> 2 sample periods (0.002 s)"),
-    (dict(frequency_tau_s=2.0 / FS + EPS), dict(frequency_tau_s=2.0 / FS), "frequency_tau_s", "> 2 sample periods"),
-    (dict(growth_tau_s=2.0 / FS + EPS), dict(growth_tau_s=2.0 / FS), "growth_tau_s", "> 2 sample periods"),
-    (dict(noise_tau_s=2.0 / FS + EPS), dict(noise_tau_s=2.0 / FS), "noise_tau_s", "> 2 sample periods"),
-    (None, dict(noise_tau_s=math.inf), "noise_tau_s", "> 2 sample periods"),
+    (dict(frequency_tau_s=2.0 / FS + EPS), dict(frequency_tau_s=2.0 / FS), "frequency_tau_s", "> 2 sample periods (0.002 s)"),
+    (dict(growth_tau_s=2.0 / FS + EPS), dict(growth_tau_s=2.0 / FS), "growth_tau_s", "> 2 sample periods (0.002 s)"),
+    (dict(noise_tau_s=2.0 / FS + EPS), dict(noise_tau_s=2.0 / FS), "noise_tau_s", "> 2 sample periods (0.002 s)"),
+    (None, dict(noise_tau_s=math.inf), "noise_tau_s", "> 2 sample periods (0.002 s)"),
     (dict(hysteresis=0.0), dict(hysteresis=-EPS), "hysteresis", "in [0, 1)"),
     (dict(hysteresis=1 - EPS), dict(hysteresis=1.0), "hysteresis", "in [0, 1)"),
     (dict(max_gap_s=1.0 / FS + EPS), dict(max_gap_s=1.0 / FS), "max_gap_s", "> one sample period (0.001 s)"),
@@ -65,13 +70,14 @@ EDGES = [
 def test_range_edges(inside, outside, name, rng):
     if inside is not None:
         _cfg(**inside)
+    if outside is None:
+        return
     (key, value), = [(k, v) for k, v in outside.items()]
     shown = (outside.get("freq_min_Hz", 20.0), outside.get("freq_max_Hz", 300.0)) if "/" in name else value
     with pytest.raises(ValueError) as err:
         _cfg(**outside)
     msg = str(err.value)
-    assert msg.startswith(f"EstimatorConfig.{name} = {shown!r} out of range: must be "), msg
-    assert rng in msg
+    assert msg == f"EstimatorConfig.{name} = {shown!r} out of range: must be {rng}", msg
 
 
 def test_the_lowpass_default_checked_against_the_band():
