@@ -202,12 +202,14 @@ def _truth_plus(offset, calls=None):
 
 
 def test_rms_over_crb_records_carry_the_offset():
-    """The records rms_over_crb makes are synthetic_record's with its dc and seeds."""
+    """The records rms_over_crb gives the fit are synthetic_record's (times and values) with its
+    dc and seeds."""
     seen = []
-    C.rms_over_crb(lambda t, x: seen.append(x) or None, FS, 0.1, MODES, 20.0, seeds=[2, 5], dc=0.3)
-    for seed, x in zip((2, 5), seen):
-        assert x == pytest.approx(C.synthetic_record(FS, 0.1, MODES, 20.0, seed, dc=0.3)[1], rel=1e-15)
-    assert abs(np.mean(seen[0]) - 0.3) < 0.05
+    C.rms_over_crb(lambda t, x: seen.append((t, x)) or None, FS, 0.1, MODES, 20.0, seeds=[2, 5], dc=0.3)
+    for seed, (t, x) in zip((2, 5), seen):
+        ref = C.synthetic_record(FS, 0.1, MODES, 20.0, seed, dc=0.3)
+        assert t == pytest.approx(ref[0], rel=1e-15) and x == pytest.approx(ref[1], rel=1e-15)
+    assert abs(np.mean(seen[0][1]) - 0.3) < 0.05
     seen.clear()
     C.rms_over_crb(lambda t, x: seen.append(x) or None, FS, 0.1, MODES, 20.0, seeds=[2])
     assert seen[0] == pytest.approx(C.synthetic_record(FS, 0.1, MODES, 20.0, 2)[1], rel=1e-15)
