@@ -155,3 +155,27 @@ def test_interval_coverage_defaults(monkeypatch):
     assert t.size == 3000 and [g[0].size for g in got[:3]] == [1000, 1000, 1000]
     clean = np.sin(2 * np.pi * 83.0 * t + 0.3) + 3.0
     assert x == pytest.approx(clean + std * np.random.default_rng(0).standard_normal(3000), rel=1e-14)
+
+
+def test_interval_coverage_default_duration_with_growth(monkeypatch):
+    """With σ given and the default 3 s, the amplitude is 1 at t = 2.999 s (the record's end)."""
+    got = []
+
+    class Fake:
+        def __init__(self, cfg):
+            self.noise = OnlineVibrationEstimator(cfg).noise
+
+        def update_block(self, t, x):
+            got.append((t.copy(), x.copy()))
+
+        def estimate(self):
+            return SimpleNamespace(amplitude=1.0, amplitude_se=1.0, amplitude_valid=False, frequency_Hz=83.0,
+                                   frequency_se_Hz=1.0, frequency_valid=False, growth_rate_per_s=0.0,
+                                   growth_rate_se_per_s=1.0, growth_rate_valid=False)
+
+    std = CV.noise_std_for_inband_snr(FS, 1.0, 20.0)
+    monkeypatch.setattr(CV, "OnlineVibrationEstimator", Fake)
+    CV.interval_coverage(FS, 20.0, sigma_per_s=-0.5, seeds=[1], checks_s=(1.0,))
+    (t, x), = got
+    clean = np.exp(-0.5 * (t - 2.999)) * np.sin(2 * np.pi * 83.0 * t + 0.3) + 3.0
+    assert x == pytest.approx(clean + std * np.random.default_rng(1).standard_normal(3000)[:1000], rel=1e-13)
