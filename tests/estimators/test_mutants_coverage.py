@@ -100,26 +100,33 @@ def test_interval_coverage_counts(monkeypatch):
     assert c3.covered.tolist() == [[4, 0, 0], [4, 4, 0], [4, 4, 4]]
 
 
-def test_interval_coverage_signal(monkeypatch):
-    """The record: e^{σ(t − t_end)} sin(2πft + 0.3) + 3 + noise of the in-band SNR's std, the
-    seed's default_rng draw."""
+def _recorder(monkeypatch, valid):
+    """Replace the estimator by one that records the blocks it is given (a list of (t, x)) and
+    reports the truth of a steady 83 Hz tone, every estimate ``valid`` or none."""
     got = []
 
     class Fake:
         def __init__(self, cfg):
-            self.noise = OnlineVibrationEstimator(cfg).noise
+            self.noise = OnlineVibrationEstimator(cfg).noise      # the real one: the noise level
 
         def update_block(self, t, x):
             got.append((t.copy(), x.copy()))
 
         def estimate(self):
-            return SimpleNamespace(amplitude=1.0, amplitude_se=1.0, amplitude_valid=False, frequency_Hz=F0,
-                                   frequency_se_Hz=1.0, frequency_valid=False, growth_rate_per_s=0.0,
-                                   growth_rate_se_per_s=1.0, growth_rate_valid=False)
+            return SimpleNamespace(amplitude=1.0, amplitude_se=1.0, amplitude_valid=valid, frequency_Hz=83.0,
+                                   frequency_se_Hz=1.0, frequency_valid=valid, growth_rate_per_s=0.0,
+                                   growth_rate_se_per_s=1.0, growth_rate_valid=valid)
 
+    monkeypatch.setattr(CV, "OnlineVibrationEstimator", Fake)
+    return got
+
+
+def test_interval_coverage_signal(monkeypatch):
+    """The record: e^{σ(t − t_end)} sin(2πft + 0.3) + 3 + noise of the in-band SNR's std, the
+    seed's default_rng draw."""
     cfg = EstimatorConfig(sample_rate_Hz=FS, freq_max_Hz=150.0)
     std = CV.noise_std_for_inband_snr(FS, 1.0, 15.0, cfg)
-    monkeypatch.setattr(CV, "OnlineVibrationEstimator", Fake)
+    got = _recorder(monkeypatch, valid=False)
     CV.interval_coverage(FS, 15.0, sigma_per_s=SIGMA, f_Hz=F0, seeds=[7], duration_s=DUR, checks_s=(2.0,),
                          config=cfg)
     (t, x), = got
@@ -132,22 +139,8 @@ def test_interval_coverage_signal(monkeypatch):
 def test_interval_coverage_defaults(monkeypatch):
     """The signature's defaults: σ = 0, f = 83 Hz, 3 s, checks at 1, 2, 3 s, 200 seeds (here
     2, the defaults otherwise): the record is a steady 83 Hz tone of amplitude 1 plus 3."""
-    got = []
-
-    class Fake:
-        def __init__(self, cfg):
-            self.noise = OnlineVibrationEstimator(cfg).noise
-
-        def update_block(self, t, x):
-            got.append((t.copy(), x.copy()))
-
-        def estimate(self):
-            return SimpleNamespace(amplitude=1.0, amplitude_se=1.0, amplitude_valid=True, frequency_Hz=83.0,
-                                   frequency_se_Hz=1.0, frequency_valid=True, growth_rate_per_s=0.0,
-                                   growth_rate_se_per_s=1.0, growth_rate_valid=True)
-
     std = CV.noise_std_for_inband_snr(FS, 1.0, 20.0)
-    monkeypatch.setattr(CV, "OnlineVibrationEstimator", Fake)
+    got = _recorder(monkeypatch, valid=True)
     c = CV.interval_coverage(FS, 20.0, seeds=range(2))
     assert c.checks_s == (1.0, 2.0, 3.0) and c.covered.tolist() == [[2, 2, 2]] * 3
     t = np.concatenate([g[0] for g in got[:3]])
@@ -159,22 +152,8 @@ def test_interval_coverage_defaults(monkeypatch):
 
 def test_interval_coverage_default_duration_with_growth(monkeypatch):
     """With σ given and the default 3 s, the amplitude is 1 at t = 2.999 s (the record's end)."""
-    got = []
-
-    class Fake:
-        def __init__(self, cfg):
-            self.noise = OnlineVibrationEstimator(cfg).noise
-
-        def update_block(self, t, x):
-            got.append((t.copy(), x.copy()))
-
-        def estimate(self):
-            return SimpleNamespace(amplitude=1.0, amplitude_se=1.0, amplitude_valid=False, frequency_Hz=83.0,
-                                   frequency_se_Hz=1.0, frequency_valid=False, growth_rate_per_s=0.0,
-                                   growth_rate_se_per_s=1.0, growth_rate_valid=False)
-
     std = CV.noise_std_for_inband_snr(FS, 1.0, 20.0)
-    monkeypatch.setattr(CV, "OnlineVibrationEstimator", Fake)
+    got = _recorder(monkeypatch, valid=False)
     CV.interval_coverage(FS, 20.0, sigma_per_s=-0.5, seeds=[1], checks_s=(1.0,))
     (t, x), = got
     clean = np.exp(-0.5 * (t - 2.999)) * np.sin(2 * np.pi * 83.0 * t + 0.3) + 3.0
