@@ -94,3 +94,18 @@ def test_normal_form_signs_name_the_kind_and_side():
     assert hp.critical_thickness_m == pytest.approx(1 / h_c, rel=1e-15)
     assert hp.chatter_frequency_Hz == pytest.approx(_re_rightmost(h_c).imag / (2 * math.pi), rel=1e-9)
     assert hp.speed_mps == pytest.approx(8.0, rel=1e-12) and hp.hold == P480.hold
+
+
+def test_amplitude_with_rolls_that_differ():
+    """Roll 2 half again as heavy (6000 kg: x2/x1 = 0.56 in the critical mode): the normal
+    form's x1 amplitude at an orbit's thickness against the harmonic-balance orbit itself
+    (nip_twin.analysis.orbits, an independent solve of the full equations), 0.02 δ0 from the
+    Hopf point: they differ by O(a²), 5.1e-5 when written; asserted at 5e-4. (With identical
+    rolls, the default, a mode normalised by its x2 component gives the same coefficients.)"""
+    from nip_twin.analysis.orbits import orbit_at_amplitude
+
+    p = NipParameters.default().with_values(speed_mpm=480.0, hold="penetration").replace(mass2_kg=6000.0)
+    hp = normal_form(p, 1.05e-3)
+    assert 0.5 < hp.ratio_x2_to_x1 < 0.6
+    orb = orbit_at_amplitude(p, hp, 0.02, floquet=False)[0]
+    assert float(hp.amplitude_x1_m(orb.thickness_m)) == pytest.approx(orb.amplitude_x1_m, rel=5e-4)
