@@ -49,8 +49,8 @@ def test_as_dict_is_every_field():
     assert d == {f.name: getattr(hp, f.name) for f in dataclasses.fields(HopfPoint)}
 
 
-def _re_rightmost(h):
-    q = P480.replace(thickness_m=1 / h)
+def _re_rightmost(h, params=P480):
+    q = params.replace(thickness_m=1 / h)
     a0, a1 = first_order_system(q)
     return rightmost_roots(a0, a1, q.delay_s, count=2)[0].value
 
@@ -82,10 +82,12 @@ def test_no_crossing_near_the_guess(mm, why):
         normal_form(P480, mm * 1e-3)
 
 
-def test_normal_form_signs_name_the_kind_and_side():
+@pytest.mark.parametrize("guess_m", [1.05e-3, 0.2e-3])
+def test_normal_form_signs_name_the_kind_and_side(guess_m):
     """kind from g2 (> 0 subcritical), unstable side from g1 (> 0: thinner, h > h_c, unstable):
-    checked by the rightmost root 1e-4 either side (its sign of Re λ)."""
-    hp = normal_form(P480, 1.05e-3)
+    checked by the rightmost root 1e-4 either side (its sign of Re λ); at 480 m/min the crossing
+    near 1.05 mm is unstable on the thinner side, the one near 0.2 mm on the thicker."""
+    hp = normal_form(P480, guess_m)
     h_c = hp.critical_inverse_thickness_per_m
     thinner = _re_rightmost(h_c * (1 + 1e-4)).real
     assert (hp.unstable_side == "thinner") == (thinner > 0)
@@ -100,8 +102,10 @@ def test_amplitude_with_rolls_that_differ():
     """Roll 2 half again as heavy (6000 kg: x2/x1 = 0.56 in the critical mode): the normal
     form's x1 amplitude at an orbit's thickness against the harmonic-balance orbit itself
     (nip_twin.analysis.orbits, an independent solve of the full equations), 0.02 δ0 from the
-    Hopf point: they differ by O(a²), 5.1e-5 when written; asserted at 5e-4. (With identical
-    rolls, the default, a mode normalised by its x2 component gives the same coefficients.)"""
+    Hopf point: they differ by O(a²), 5.1e-5 when written; asserted at 5e-4; the amplitude
+    ratios (1e-3) and the force per x1 amplitude (1.5e-6 measured, 1e-5 asserted) against the
+    orbit's. (With identical rolls, the default, |q_y| = |2 q_1| = 1 in the critical mode: a mode
+    normalised by its x2 component, or a power of q_y, gives the same coefficients.)"""
     from nip_twin.analysis.orbits import orbit_at_amplitude
 
     p = NipParameters.default().with_values(speed_mpm=480.0, hold="penetration").replace(mass2_kg=6000.0)
@@ -109,3 +113,21 @@ def test_amplitude_with_rolls_that_differ():
     assert 0.5 < hp.ratio_x2_to_x1 < 0.6
     orb = orbit_at_amplitude(p, hp, 0.02, floquet=False)[0]
     assert float(hp.amplitude_x1_m(orb.thickness_m)) == pytest.approx(orb.amplitude_x1_m, rel=5e-4)
+    assert hp.ratio_x2_to_x1 == pytest.approx(orb.amplitude_x2_m / orb.amplitude_x1_m, rel=1e-3)
+    assert hp.ratio_y_to_x1 == pytest.approx(orb.amplitude_y_m / orb.amplitude_x1_m, rel=1e-3)
+    assert hp.force_per_x1_N_per_m == pytest.approx(orb.amplitude_force_N / orb.amplitude_x1_m, rel=1e-5)
+    # subcritical: the cycle coexists with a stable equilibrium (Re λ < 0 at its thickness)
+    assert hp.kind == "subcritical" and _re_rightmost(1 / orb.thickness_m, p).real < 0
+
+
+def test_force_per_x1_against_a_small_orbit():
+    """The first-harmonic force per x1 amplitude |k_c (1 − c_e e^{−iωτ}) + iω c| |y/x1| against a
+    0.01 δ0 orbit's half peak-to-peak force over its x1 amplitude (1.2e-6 apart when written:
+    the harmonics; asserted at 1e-5)."""
+    from nip_twin.analysis.orbits import orbit_at_amplitude
+
+    p = P480.with_values(hold="penetration")
+    hp = normal_form(p, 1.0338e-3)
+    orb = orbit_at_amplitude(p, hp, 0.01, floquet=False)[0]
+    assert hp.force_per_x1_N_per_m == pytest.approx(orb.amplitude_force_N / orb.amplitude_x1_m, rel=1e-5)
+    assert hp.residual < 1e-12
