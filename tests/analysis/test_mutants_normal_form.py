@@ -90,7 +90,7 @@ def test_normal_form_signs_name_the_kind_and_side(guess_m):
     hp = normal_form(P480, guess_m)
     h_c = hp.critical_inverse_thickness_per_m
     thinner = _re_rightmost(h_c * (1 + 1e-4)).real
-    assert (hp.unstable_side == "thinner") == (thinner > 0)
+    assert hp.unstable_side == ("thinner" if thinner > 0 else "thicker")
     assert (hp.g1 > 0) == (thinner > 0)
     assert hp.kind == ("subcritical" if hp.g2 > 0 else "supercritical")
     assert hp.critical_thickness_m == pytest.approx(1 / h_c, rel=1e-15)
