@@ -99,7 +99,11 @@ def hopf_point(params: NipParameters, thickness_guess_m: float | None = None,
         lam0 = roots[0].value
         # d lam / d h by finite difference, to step to the axis
         dh = 1e-6 * h0
-        q2 = _at_h(params, h0 + dh)
+        try:
+            q2 = _at_h(params, h0 + dh)
+        except ParameterError:          # the guess at the thinnest cover allowed: step the other way
+            dh = -dh
+            q2 = _at_h(params, h0 + dh)
         a0b, a1b = first_order_system(q2)
         from .roots import newton_polish
 
@@ -116,8 +120,8 @@ def hopf_point(params: NipParameters, thickness_guess_m: float | None = None,
         d = np.linalg.det(_delta(_at_h(params, h), 1j * omega))
         return [d.real / scale, d.imag / scale]
 
-    scale = abs(np.linalg.det(_delta(_at_h(params, h0), 1j * omega_guess * 1.01))) or 1.0
     try:
+        scale = abs(np.linalg.det(_delta(_at_h(params, h0), 1j * omega_guess * 1.01))) or 1.0
         sol = root(f, [omega_guess, 1.0], method="hybr", options={"xtol": 1e-14})
         omega, h = float(sol.x[0]), float(sol.x[1] * h0)
         _, _, res = _null(_delta(_at_h(params, h), 1j * omega))

@@ -84,3 +84,17 @@ def test_growth_rate_near_hopf_point_matches_root_and_g1():
     peaks = np.flatnonzero((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:])) + 1
     slope = np.polyfit(t[peaks], np.log(y[peaks]), 1)[0]
     assert slope == pytest.approx(lam_re, abs=0.02)
+
+
+def test_a_guess_at_the_thinnest_cover_allowed_is_searched_not_refused():
+    """A guess of 0.05 mm (the range's lower end): the derivative step goes the other way
+    and the search says it found no crossing there (it was a ParameterError for 0.04999995 mm,
+    a thickness the caller never gave); a guess outside the range is refused with it."""
+    from nip_twin.analysis.normal_form import HopfPointNotFound, hopf_point
+    from nip_twin.params import NipParameters, ParameterError
+
+    p = NipParameters.default()
+    with pytest.raises(HopfPointNotFound, match="near s = 0.05 mm"):
+        hopf_point(p, thickness_guess_m=0.05e-3)
+    with pytest.raises(ParameterError, match=r"thickness_mm.*allowed \[0.05, 50\]"):
+        hopf_point(p, thickness_guess_m=0.04e-3)
