@@ -296,15 +296,25 @@ def test_live_estimates_match_the_truth_and_the_offline_estimator(point, plant, 
         assert ready and ready[-1].operating_speed == pytest.approx(op["speed_mpm"] / 60.0)
         assert ready[-1].rightmost_root_real == pytest.approx(op["growth_rate_per_s"], abs=1e-3)
 
-        # the offline estimator over the same samples
+        # the offline estimator over the same samples: from the first one the monitor got (where
+        # its subscription matched after the replay's first samples went out, every status is
+        # short by the same count and none is missing after it: the offline run starts there)
         t, v = offline_samples(bag, sel)
-        trace, conv = offline_trace(t, v, sel)
+        first = 0
+        if col.statuses[-1].samples_missing == 0:
+            short = {int(np.searchsorted(t, s.last_sample_time)) + 1 - s.samples_accepted
+                     for s in col.statuses if s.samples_accepted}
+            if len(short) == 1 and 0 < min(short) < t.size // 10:
+                first = short.pop()
+                report.append(f"{sel}: the first {first} samples were published before it received any")
+        trace, conv = offline_trace(t[first:], v[first:], sel)
         same, dev = 0, 0.0
         for s in col.statuses:
             k = int(np.searchsorted(t, s.last_sample_time))
             if not (s.amplitude_valid and s.growth_rate_valid and k < t.size and t[k] == s.last_sample_time
-                    and s.samples_accepted == k + 1):
+                    and s.samples_accepted == k + 1 - first):
                 continue
+            k -= first
             off = (trace.amplitude[k], trace.frequency_Hz[k], trace.growth_rate_per_s[k]) if conv is None else conv[k]
             live = (s.measured_amplitude, s.measured_frequency, s.measured_growth_rate)
             rel = max(abs(a - b) / abs(b) for a, b in zip(live, off))
