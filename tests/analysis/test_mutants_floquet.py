@@ -14,9 +14,11 @@ The methods themselves against references that are not floquet.py's:
 * a true periodic orbit has the trivial multiplier 1 (its time derivative solves the
   variational equation): in contact (0.8 δ0, K = 8) the monodromy's |μ_triv − 1| is 2.0e-6 at its
   96 RK4 steps (asserted 1e-5) and the Hill matrix's trivial exponent −5e-12 1/s; with 37 %
-  contact loss (1.5 δ0, K = 32) the monodromy's is 7.8e-3 (the RK4 steps across the force's
-  switch; 7.2e-4 at 384 steps) and the Hill matrix's 7.3e-3 (its AFT grid): asserted 2e-2;
-* the Hill matrix's derivative T′(λ) against a central difference of T(λ).
+  contact loss (1.5 δ0, K = 32) the monodromy's is 7.8e-3 at 96 steps (the RK4 steps across the
+  force's switch), 7.2e-4 at 384 (asserted 2e-3), and the Hill matrix's 7.3e-3 (its AFT grid:
+  asserted 2e-2); there the two methods' multipliers agree (the real one to 0.9 %);
+* the Hill matrix's derivative T′(λ) against a central difference of T(λ), and its blocks
+  against the Fourier coefficients of the force's partials by central differences.
 
 Function-scoped (no fixtures): mutmut maps a test to the functions called while it runs.
 """
@@ -133,12 +135,13 @@ def test_monodromy_of_the_equilibrium_is_exp_of_the_roots():
     the 13 largest found to 3.6e-7 (the RK4 and interpolation error), asserted 1e-6."""
     roots = _roots()
     orb = _equilibrium(1.1 * roots[0].imag)
-    _check_equilibrium_multipliers(orb, roots, 1e-6)
+    mult, _ = _check_equilibrium_multipliers(orb, roots, 1e-6)
     # the steps are the ones asked for: RK4's error grows when they are halved
     ref = _exp_roots(roots, orb.period_s)
-    err = [max(np.min(np.abs(ref - m)) for m in FQ.monodromy_multipliers(orb, steps=s)[0][:4]) for s in (48, 96)]
+    half = FQ.monodromy_multipliers(orb, steps=48, count=6)[0]
+    assert len(half) == 6
+    err = [max(np.min(np.abs(ref - m)) for m in mm[:4]) for mm in (half, mult)]
     assert err[0] > 4 * err[1]
-    assert len(FQ.monodromy_multipliers(orb, count=6)[0]) == 6
 
 
 def test_monodromy_at_the_shortest_delay_it_accepts():
@@ -228,13 +231,53 @@ def test_trivial_multiplier_in_contact():
 
 
 def test_trivial_multiplier_with_contact_loss():
+    """1.5 δ0, K = 32, 37 % of the period without contact. The monodromy at 384 steps: trivial
+    multiplier 7.2e-4 from 1 (first-order convergence across the force's switch: 7.8e-3 at 96
+    steps), asserted 2e-3; its real multiplier 1.0803 against the Hill matrix's 1.0708 (two
+    methods, 0.9 % apart; 1.0932 at 96 steps), asserted 2 %; the complex pair agrees to 1e-7
+    (asserted 1e-5). The Hill matrix's trivial multiplier is 7.3e-3 from 1 (its AFT grid of 512),
+    asserted 2e-2."""
     orb, _ = _orbit(1.5, 32)
     orb.measure()
     assert orb.contact_loss_fraction > 0.3
-    _, triv = FQ.monodromy_multipliers(orb)
-    assert abs(triv - 1) < 2e-2
-    lam = FQ.Hill(orb).newton(0.0)
-    assert abs(cmath.exp(lam * orb.period_s) - 1) < 2e-2
+    mono, triv = FQ.monodromy_multipliers(orb, steps=384)
+    assert abs(triv - 1) < 2e-3
+    hill = FQ.Hill(orb)
+    lam0 = hill.newton(0.0)
+    assert abs(cmath.exp(lam0 * orb.period_s) - 1) < 2e-2
+    for m, tol in ((mono[0], 2e-2), (mono[1], 1e-5)):
+        lam = hill.newton(cmath.log(m) / orb.period_s, deflate=[lam0])
+        assert abs(cmath.exp(lam * orb.period_s) - m) < tol * abs(m)
+    assert abs(mono[0].imag) < 1e-12 and abs(mono[0]) > 1.05          # real, unstable
+
+
+def test_hill_blocks_are_the_partials_fourier_coefficients_on_the_orbits_grid():
+    """Q's blocks â(k − j), b̂, ĉ are the Fourier coefficients of ∂N/∂δ, ∂N/∂δ_τ, ∂N/∂δ' on the
+    orbit's AFT grid: here the partials by central differences of the contact force along
+    Orbit.evaluate on 1024 points (3e-7 of the largest coefficient apart, asserted 1e-5; the
+    same orbit on 512 points differs by 3e-4–1.6e-3: the grid is the orbit's)."""
+    import dataclasses
+
+    from nip_twin.model import contact_force, pack
+
+    base, _ = _orbit(1.5, 32)
+    orb = dataclasses.replace(base, grid=1024)
+    hill = FQ.Hill(orb)
+    k = (hill.qa.shape[0] - 1) // 2
+    tn = np.arange(orb.grid) * orb.period_s / orb.grid
+    p = orb.params
+    d0, pv = p.penetration_m, pack(p)
+    now, past = orb.evaluate(tn), orb.evaluate(tn - p.delay_s)
+    args = [d0 + now["y"], d0 + past["y"], now["y_rate"]]
+    active = contact_force(*args, pv) > 0
+    for name, which, h in (("qa", 0, 1e-9 * d0), ("qb", 1, 1e-9 * d0), ("qc", 2, 1e-9)):
+        up, down = list(args), list(args)
+        up[which], down[which] = args[which] + h, args[which] - h
+        g = np.where(active, (contact_force(*up, pv) - contact_force(*down, pv)) / (2 * h), 0.0)
+        ref = np.fft.fft(g) / orb.grid
+        want = np.array([ref[m % orb.grid] for m in range(-k, k + 1)])
+        col = getattr(hill, name)[:, k]                          # Q[i, j] = ĝ(i − j)
+        assert np.max(np.abs(col - want)) < 1e-5 * np.max(np.abs(want))
 
 
 def test_hopf_guesses():
@@ -262,6 +305,10 @@ def test_floquet_multipliers_fall_back_to_the_monodromy():
     mono, mtriv = FQ.monodromy_multipliers(orb)
     assert mult == pytest.approx(mono, abs=1e-12) and triv == pytest.approx(mtriv, abs=1e-12)
     assert np.exp(lams * orb.period_s) == pytest.approx(mono, rel=1e-12)
+    # the default guesses: the 8 rightmost roots and 2 real ones, one exponent each but one (9;
+    # count 6: 6, count 9: 10; regression values of this orbit, measured)
+    assert len(FQ.floquet_multipliers(orb)[2]) == 9
+    assert len(FQ.floquet_multipliers(orb, count=6)[2]) == 6
     one, triv1, lams1 = FQ.floquet_multipliers(orb, guesses=[mono_exponent(mono[0], orb.period_s)])
     assert len(lams1) == 1 and len(one) == 2
     assert np.min(np.abs(one - mono[0])) < 1e-4 and abs(triv1 - 1) < 1e-8
