@@ -229,6 +229,21 @@ def test_orbit_evaluate_sampled_force_and_measure():
     assert 0.0 < orb.contact_loss_fraction < 1.0
 
 
+def test_orbit_sampled_on_an_odd_grid_and_by_default():
+    """t_n = n T / samples for an odd count too (the inverse FFT's length is the count asked
+    for, not 2 (len − 1)); 2048 points by default."""
+    orb = _orbit(size=1.5)
+    n = 255
+    v = orb.sampled(n)
+    e = orb.evaluate(np.arange(n) * orb.period_s / n)
+    for key in ("x1", "v1", "x2", "v2", "y", "y_rate"):
+        assert len(v[key]) == n
+        assert v[key] == pytest.approx(e[key], rel=1e-9, abs=1e-12 * np.abs(e[key]).max()), key
+    f = orb.force(np.arange(n) * orb.period_s / n)
+    assert v["force"] == pytest.approx(f, rel=1e-8, abs=1e-9 * np.abs(f).max())
+    assert {len(a) for a in orb.sampled().values()} == {2048}
+
+
 def test_orbit_properties_and_dict():
     orb = _orbit()
     assert orb.period_s == pytest.approx(1 / 80.0, rel=1e-15) and orb.frequency_Hz == pytest.approx(80.0, rel=1e-15)
