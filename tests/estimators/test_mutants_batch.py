@@ -70,7 +70,7 @@ def test_basis_columns():
     big = B._basis(np.array([0.0, 1.0]), np.array([700.0, 0.0]), False)
     assert big[1, 1] == pytest.approx(math.exp(600.0), rel=1e-12)
     big = B._basis(np.array([0.0, 1.0]), np.array([-700.0, 0.0]), False)
-    assert big[1, 1] == pytest.approx(math.exp(-600.0), rel=1e-12)
+    assert big[1, 1] == pytest.approx(math.exp(-600.0), rel=1e-12, abs=0.0)
 
 
 def test_varpro_recovers_exact_modes():
@@ -151,6 +151,11 @@ def test_candidate_takes_the_strongest_pole_in_the_band():
     sig, om = B._candidate(x, fs, 40.0, 250.0)
     assert sig == pytest.approx(-5.0, abs=1e-5) and om == pytest.approx(2 * np.pi * 200.0, rel=1e-9)
     assert B._candidate(x, fs, 90.0, 190.0) is None
+    # energy, not amplitude: 5 decaying at 200 1/s carries 5² · Σ e^{−0.4 n}/2 ≈ 38 against
+    # 1² · Σ e^{−0.002 n}/2 ≈ 65 of a slow mode
+    x = _record([(5.0, -200.0, 120.0, 0.0), (1.0, -1.0, 60.0, 0.4)], t)
+    sig, om = B._candidate(x, fs, 40.0, 150.0)
+    assert om == pytest.approx(2 * np.pi * 60.0, rel=1e-6)
     assert B._candidate(np.zeros(150), fs, 40.0, 150.0) is None
 
 
@@ -163,6 +168,8 @@ def test_duplicate_rule():
     assert not B._duplicate(np.array([-1.0, 500.0, -1.0, 500.0 + 1.01 * lim]), u)
     assert not B._duplicate(np.array([-1.0, 500.0, -1.0 - 1.01 * lim, 500.0]), u)
     assert B._duplicate(np.array([-1.0, 500.0, 0.0, 800.0, -1.0 + 0.6 * lim, 500.0 + 0.6 * lim]), u)
+    # the span is the window's length wherever it starts
+    assert B._duplicate(np.array([-1.0, 500.0, -1.0, 500.0 + 0.99 * lim]), u + 3.0)
 
 
 def test_above_noise_span():
@@ -179,11 +186,18 @@ def test_above_noise_span():
     assert lo == pytest.approx(math.log(100.0) / 2, rel=1e-14) and hi == 3.0
     assert B._above_noise(0.01, 1.0, 0.0, 0.0, 2.0) == pytest.approx((math.nan,) * 2, nan_ok=True)
     assert isinstance(B._above_noise(100.0, -2.0, 0.2, 0.0, 3.0)[1], float)
+    assert B._above_noise(1.5, 0.0, 0.0, 0.0, 1.0) == (0.0, 1.0)                 # exceeds 1 ...
+    assert B._above_noise(1.0, 0.0, 0.0, 0.0, 1.0) == pytest.approx((math.nan,) * 2, nan_ok=True)   # ... not 1
+    lo, hi = B._above_noise(0.01, 0.5, 0.0, 0.0, 6.0)                              # slow growth
+    assert lo == pytest.approx(math.log(100.0), rel=1e-14) and hi == 6.0
+    t_cross = 0.2 - math.log(100.0) / (2 * -2.0)
+    assert B._above_noise(100.0, -2.0, 0.2, t_cross, 3.0) == pytest.approx((math.nan,) * 2, nan_ok=True)
 
 
 def test_mode_amplitude_and_interval():
     m = B.Mode(83.0, -2.0, 1.5, 0.3, 0.01, 0.2, 0.05, 0.02, 20.0, (0.0, 1.0), 0.4)
     assert m.amplitude_at(1.4) == pytest.approx(1.5 * math.exp(-2.0), rel=1e-15)
+    assert m.amplitude_at(0.9) == pytest.approx(1.5 * math.exp(-1.0), rel=1e-15)
     for name, se in (("frequency_Hz", 0.01), ("growth_rate_per_s", 0.2), ("amplitude", 0.05), ("phase_rad", 0.02)):
         for level in (0.95, 0.5):
             z = stats.norm.ppf(0.5 + level / 2)
@@ -224,6 +238,9 @@ def test_refusals_at_their_edges():
         B.estimate_modes(tj, x)
     with pytest.raises(ValueError, match=r"^samples must be nearly uniform"):
         B.estimate_modes(t[::-1].copy(), x)
+    with pytest.raises(ValueError, match=r"^samples must be nearly uniform: steps 0 … 0 s around 0 s"):
+        B.estimate_modes(np.zeros(200), x)
+    B.estimate_modes(t, x, freq_min_Hz=0.5, max_modes=1)
     with pytest.raises(ValueError, match=r"^freq_min_Hz = 0.0, freq_max_Hz = 300.0: need 0 < min < max$"):
         B.estimate_modes(t, x, freq_min_Hz=0.0)
     with pytest.raises(ValueError, match=r"^freq_min_Hz = 300.0, freq_max_Hz = 300.0: need 0 < min < max$"):
@@ -264,6 +281,8 @@ def test_noise_free_two_modes():
     assert e.noise_std == pytest.approx(s, rel=0.15)
     assert e.decimation == 1 and e.n_fitted == 200 and e.sample_rate_Hz == pytest.approx(fs, rel=1e-12)
     assert (e.t_start_s, e.t_end_s, e.reference_time_s) == (t[0], t[-1], 0.3)
+    for m in e.modes:                                  # far above the noise over the whole window
+        assert m.above_noise_s == (t[0], t[-1])
     assert e.threshold == pytest.approx(2 * math.log(4 * 200 / 1e-3), rel=1e-15)
     assert len(e.statistics) == 3 and min(e.statistics[:2]) > e.threshold > e.statistics[2]
     osc = _record(MODES, t, 0.3)
@@ -293,6 +312,52 @@ def test_order_by_the_end_amplitude_and_the_band():
     assert len(e.modes) == 1 and len(e.statistics) == 1
 
 
+def test_covariance_is_gauss_newton_on_the_model():
+    """The standard errors are s (JᵀJ)^(-1/2) with J the Jacobian of the model in (A, σ, f, φ)
+    per mode, the offset (and the trend), here by central differences of the model written
+    out, s the estimate's noise_std (agreement 1e-6 measured, asserted 1e-4)."""
+    fs = 1000.0
+    t = _uniform(200, fs)
+    for trend in (False, True):
+        x = _record(MODES, t) + 5.0 + (3.0 * t if trend else 0.0) + _noise(t.size, 1e-3, seed=8)
+        e = B.estimate_modes(t, x, trend=trend, max_modes=2)
+        p0 = [v for m in e.modes for v in (m.amplitude, m.growth_rate_per_s, m.frequency_Hz, m.phase_rad)]
+
+        def model(p):
+            y = _record([tuple(p[4 * k:4 * k + 4]) for k in range(len(e.modes))], t)
+            return y + p[-2] + p[-1] * t if trend else y + p[-1]
+
+        p0 = np.r_[p0, e.offset, e.trend_per_s] if trend else np.r_[p0, e.offset]
+        cols = []
+        for i in range(len(p0)):
+            h = 1e-6 * max(abs(p0[i]), 1.0)
+            up, dn = p0.copy(), p0.copy()
+            up[i] += h
+            dn[i] -= h
+            cols.append((model(up) - model(dn)) / (2 * h))
+        j = np.column_stack(cols)
+        se = e.noise_std * np.sqrt(np.diag(np.linalg.inv(j.T @ j)))
+        for k, m in enumerate(e.modes):
+            got = (m.amplitude_se, m.growth_rate_se_per_s, m.frequency_se_Hz, m.phase_se_rad)
+            assert got == pytest.approx(se[4 * k:4 * k + 4], rel=1e-4)
+
+
+def test_search_band_and_stops():
+    """Modes are sought above 0.5 freq_min (a strong 4 Hz mode is left in the residual at the
+    default 20 Hz); a mode at 20.5 Hz is in the default band [20, 300] Hz; a constant record
+    has no pole to propose."""
+    fs = 1000.0
+    t = _uniform(500, fs)
+    x = _record([(1.0, -1.0, 83.0, 0.2), (3.0, 0.0, 4.0, 0.0)], t) + _noise(t.size, 1e-4, seed=9)
+    e = B.estimate_modes(t, x, max_modes=2)
+    assert e.modes and all(m.frequency_Hz > 10.0 for m in e.modes)
+    x = _record([(1.0, -1.0, 20.5, 0.2)], t) + _noise(t.size, 1e-4, seed=10)
+    e = B.estimate_modes(t, x, max_modes=1)
+    assert e.dominant == 0 and e.modes[0].frequency_Hz == pytest.approx(20.5, abs=1e-3)
+    e = B.estimate_modes(t, np.full(t.size, 2.5))
+    assert e.modes == () and e.statistics == () and e.offset == 2.5
+
+
 def test_trend_and_pure_noise():
     fs = 1000.0
     t = _uniform(300, fs)
@@ -317,9 +382,12 @@ def test_decimated_record():
     modes = [(1.0, -1.0, 31.0, 0.2)]
     s = 1e-3
     x = _record(modes, t) + _noise(t.size, s, seed=6) + 1.0
-    e = B.estimate_modes(t, x, freq_min_Hz=10.0, freq_max_Hz=50.0)
-    assert e.decimation == 2 and e.sample_rate_Hz == pytest.approx(fs, rel=1e-12)
-    trim = (len(B._kaiser_lowpass(fs, 60.0, 440.0)) // 2) // 2 + 1
+    e = B.estimate_modes(t + 100.0, x, freq_min_Hz=10.0, freq_max_Hz=50.0)   # the span, not the stamps
+    assert e.decimation == 2 and e.sample_rate_Hz == pytest.approx(fs, rel=1e-9)
+    t = t + 100.0
+    # the FIR: kaiserord's length for 100 dB over the transition 60 … 440 Hz (fs/q − f_pass), odd
+    numtaps = signal.kaiserord(100.0, (440.0 - 60.0) / 500.0)[0] | 1
+    trim = (numtaps // 2) // 2 + 1
     assert e.n_fitted == 1000 - 2 * trim
     assert e.t_start_s == pytest.approx(t[2 * trim]) and e.t_end_s == pytest.approx(t[2 * (1000 - trim - 1)])
     m = e.dominant_mode
