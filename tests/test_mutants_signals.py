@@ -39,7 +39,7 @@ class WrenchStamped:
 
     @classmethod
     def get_fields_and_field_types(cls):
-        return {"wrench": "geometry_msgs/Wrench", "scale": "double", "_hidden": "double"}
+        return {"wrench": "geometry_msgs/Wrench", "scale": "double", "_hidden": "double", "unset": "double"}
 
     def __init__(self):
         self.wrench = NS(force=NS(x=1.0))
@@ -53,6 +53,12 @@ class Point:
     x: float
     label: str = "p"
     __msgtype__ = "geometry_msgs/msg/Point"
+
+
+@dataclass(slots=True)
+class Slotted:
+    x: float
+    _y: float
 
 
 def test_whole_refusal_messages():
@@ -90,15 +96,20 @@ def test_whole_refusal_messages():
 def test_spec_parse_splits_at_the_first_colon():
     spec = SignalSpec.parse("/plant/nip/force:wrench.force.z", "force", unit="kN")
     assert (spec.topic, spec.field, spec.unit) == ("/plant/nip/force", "wrench.force.z", "kN")
+    # a ROS topic name has no ':': the field after the first one is refused
+    with pytest.raises(SignalError, match=r"^field path 'b:c' is not allowed"):
+        SignalSpec.parse("/a:b:c", "force")
 
 
 def test_type_names_and_fields_of_the_three_message_kinds():
     msg = WrenchStamped()
     assert S._type_name(msg) == "geometry_msgs/msg/WrenchStamped"
-    assert S._fields(msg) == ["wrench", "scale", "_hidden"]
+    assert S._fields(msg) == ["wrench", "scale", "_hidden", "unset"]       # "unset": declared, not set
     assert S.numeric_fields(msg) == ["wrench.force.x", "scale", "_hidden"]
     assert S._type_name(Point(1.0)) == "geometry_msgs/msg/Point"
     assert S._fields(Point(1.0)) == ["x", "label"]
+    assert S._fields(Slotted(1.0, 2.0)) == ["x", "_y"]                  # a dataclass's own fields
+    assert S.numeric_fields(Slotted(1.0, 2.0)) == ["x", "_y"]
     ns = NS(a=1.0, _b=2.0, c="s")
     assert S._type_name(ns) == "SimpleNamespace" and S._fields(ns) == ["a", "c"]
     assert S._fields(3.0) == []
@@ -120,11 +131,11 @@ def test_field_walk_depth_and_sequences():
     assert S.numeric_fields(_chain(12), depth=2) == ["v", "n.v", "n.n.v"]
     assert S.numeric_fields(_chain(12), depth=0) == ["v"]
     assert S.numeric_fields(_chain(12), prefix="m.", depth=1) == ["m.v", "m.n.v"]
-    msg = NS(points=[NS(x=1.0, q=NS(w=2.0)), NS(x=3.0, q=NS(w=4.0))], data=(5.0, 6.0, 7.0), empty=[],
-             words=["a"], flag=True, raw=b"xy", none=None, text="t", n=3)
-    assert S.numeric_fields(msg) == ["points[0].x", "points[0].q.w", "data[0..2]", "n"]
-    assert S.numeric_fields(msg, depth=1) == ["points[0].x", "data[0..2]", "n"]
-    assert S.numeric_fields(msg, depth=0) == ["data[0..2]", "n"]
+    msg = NS(first=0.5, points=[NS(x=1.0, q=NS(w=2.0)), NS(x=3.0, q=NS(w=4.0))], data=(5.0, 6.0, 7.0),
+             empty=[], words=["a"], flag=True, raw=b"xy", none=None, text="t", tags={1.0}, n=3)
+    assert S.numeric_fields(msg) == ["first", "points[0].x", "points[0].q.w", "data[0..2]", "n"]
+    assert S.numeric_fields(msg, depth=1) == ["first", "points[0].x", "data[0..2]", "n"]
+    assert S.numeric_fields(msg, depth=0) == ["first", "data[0..2]", "n"]
     deep = NS(seq=[_chain(3)])
     assert S.numeric_fields(deep, depth=2) == ["seq[0].v", "seq[0].n.v"]
 
@@ -157,6 +168,20 @@ def test_receive_and_auto_times_on_the_first_sample(method):
         t2, _, _ = getattr(sel, method)(msg, receive_ns=8_000_000_000)
         if time == "receive" or not S.has_stamp(msg):
             assert t2 == (pytest.approx(8.0) if method == "sample" else 8_000_000_000)
+
+
+def test_sample_ns_checks_the_first_message_and_applies_the_rules():
+    sel = SignalSelector(SignalSpec("force", "wrench.force.x"))
+    with pytest.raises(SignalError, match=r"^field path 'wrench.force.x' not found"):
+        sel.sample_ns(NS(header=NS(stamp=NS(sec=1, nanosec=0)), other=1.0))
+    sel = SignalSelector(SignalSpec("force", "wrench.force.x", lost_field="lost"))
+    msg = _wrench(5.0)
+    msg.lost = True
+    assert sel.sample_ns(msg) == (3_000_000_000, 5.0, True)
+    sel = SignalSelector(SignalSpec("x1_minus_x2", "a", "b"))
+    msg = NS(header=NS(stamp=NS(sec=1, nanosec=0)), a=1e-3, b=3e-3)
+    assert sel.sample_ns(msg, penetration_m=2e-3) == (1_000_000_000, pytest.approx(-2e-3), True)
+    assert sel.sample_ns(msg)[2] is False
 
 
 def test_selector_keeps_its_spec_and_the_delta_rule():
