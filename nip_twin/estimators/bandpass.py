@@ -38,12 +38,13 @@ class Sections:
         # (b0, b1, b2, a1, a2) and the state of each section, for step()
         self._step_sections = [((b0, b1, b2, a1, a2), z)
                                for (b0, b1, b2, _, a1, a2), z in zip(self._sections, self.zi)]
-        if len(self._step_sections) <= 2:     # the estimators' filters: unrolled, same operations
+        if len(self._step_sections) <= 3:     # the estimators' filters: unrolled, same operations
             self.step = self._unrolled_step()
 
     def _unrolled_step(self):
-        """:meth:`step` for one or two sections with the coefficients bound as locals (the
-        same operations in the same order; a third less time per sample than the loop)."""
+        """:meth:`step` for one to three sections (the band-pass has two, the noise floor's
+        high-pass three) with the coefficients bound as locals (the same operations in the
+        same order; a third less time per sample than the loop)."""
         (b0, b1, b2, a1, a2), z = self._step_sections[0]
         if len(self._step_sections) == 1:
             def step(x: float) -> float:
@@ -54,6 +55,24 @@ class Sections:
                 return y
             return step
         (c0, c1, c2, d1, d2), w = self._step_sections[1]
+        if len(self._step_sections) == 3:
+            (e0, e1, e2, f1, f2), r = self._step_sections[2]
+
+            def step3(x: float) -> float:
+                z0, z1 = z
+                y = b0 * x + z0
+                z[0] = b1 * x - a1 * y + z1
+                z[1] = b2 * x - a2 * y
+                w0, w1 = w
+                v = c0 * y + w0
+                w[0] = c1 * y - d1 * v + w1
+                w[1] = c2 * y - d2 * v
+                r0, r1 = r
+                u = e0 * v + r0
+                r[0] = e1 * v - f1 * u + r1
+                r[1] = e2 * v - f2 * u
+                return u
+            return step3
 
         def step2(x: float) -> float:
             z0, z1 = z

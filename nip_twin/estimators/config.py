@@ -232,4 +232,6 @@ class EstimateTrace:
         if not parts:
             return EstimateTrace(*[np.zeros(0, dtype=bool if n in EstimateTrace.FLAGS else float)
                                    for n in names])
+        if len(parts) == 1:
+            return parts[0]
         return EstimateTrace(*[np.concatenate([getattr(p, n) for p in parts]) for n in names])

@@ -84,7 +84,8 @@ class CrossingFrequency:
 
     def state(self):
         """(frequency_Hz, settled, last_tc, period variance [s^2], Q / den^2) now: the
-        outputs in one call (the block path's trace takes them after every crossing)."""
+        outputs in one call (the block path's trace computes the same from the sums after
+        every crossing, vectorised)."""
         nper = self.nper
         if not nper:
             return math.nan, False, self.last_tc, math.nan, math.nan
@@ -184,11 +185,19 @@ class CrossingFrequency:
                 commit(tc, ok)
             return None
         nc = len(ct)
-        state = self.state
-        rows = [state()]
-        for tc, ok in zip(ct.tolist(), ab):    # f, settled, last_tc, period variance, Q/den^2
+        # the average's sums after each commit; its outputs (those of state()) from them at once
+        rows = [(self.nper, self.num, self.den, self.num2, self.q, self.acc, self.last_tc)]
+        add = rows.append
+        for tc, ok in zip(ct.tolist(), ab):
             commit(tc, ok)
-            rows.append(state())
-        after = np.array(rows, dtype=float).reshape(nc + 1, 5)
-        a = after[np.searchsorted(ci, np.arange(y.size), side="right")]
-        return a[:, 0], (a[:, 1] > 0) & ((t - a[:, 2]) <= self.stale_s), a[:, 3], a[:, 4]
+            add((self.nper, self.num, self.den, self.num2, self.q, self.acc, self.last_tc))
+        nper, num, den, num2, q, acc, last_tc = np.array(rows, dtype=float).reshape(nc + 1, 7).T
+        have = nper > 0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = num / den
+            f = np.where(have, den / num, np.nan)
+            settled = have & (nper >= 3) & (acc >= self.acc_min)
+            pvar = np.where(have, np.maximum(num2 / den - mean * mean, 0.0), np.nan)
+            qd = np.where(have, q / (den * den), np.nan)
+        k = np.searchsorted(ci, np.arange(y.size), side="right")   # commits up to each sample
+        return f[k], settled[k] & ((t - last_tc[k]) <= self.stale_s), pvar[k], qd[k]

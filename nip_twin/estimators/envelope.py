@@ -39,6 +39,17 @@ def ema_sos(lam: float) -> np.ndarray:
     return np.array([[1.0 - lam, 0.0, 0.0, 1.0, -lam, 0.0]])
 
 
+def ema_filter(b: float, lam: float, x: np.ndarray, z):
+    """One first-order section ``y[n] = b x[n] + z``, ``z = lam y[n]`` along axis 0 of ``x``
+    (1-D, or one column per signal), from the carried state ``z`` (``lam y`` before the first
+    sample; a float, or one per column); returns ``(y, z after the last sample)``. Through
+    ``scipy.signal.lfilter``, whose transposed direct form II performs exactly these
+    operations (the same floats as sosfilt of :func:`ema_sos` and as the stages' scalar
+    ``step``, tested), at a third to a half of sosfilt's cost per call."""
+    y, zf = signal.lfilter((b,), (1.0, -lam), x, axis=0, zi=np.reshape(z, (1,) + x.shape[1:]))
+    return y, zf[0]
+
+
 class Envelope:
     """The cascade above; :meth:`step` and :meth:`block` return ``A_raw^2 = 2m/g``."""
 

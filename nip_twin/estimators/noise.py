@@ -45,7 +45,7 @@ import numpy as np
 from scipy import signal
 
 from .bandpass import Sections
-from .envelope import ema_sos
+from .envelope import ema_filter
 
 #: Butterworth order of the out-of-band high-pass
 ORDER = 6
@@ -85,7 +85,6 @@ class NoiseFloor:
         self.tau_s = tau_s
         self.lam = math.exp(-1.0 / (fs * tau_s))
         self.b = 1.0 - self.lam
-        self.sos = ema_sos(self.lam)
         #: steady-state relative variance of floor^2 (white noise)
         self.relative_variance = self.relative_variance_at(math.inf)
         self.reset()
@@ -122,10 +121,12 @@ class NoiseFloor:
         return self.scale * r / g
 
     def block(self, v: np.ndarray) -> np.ndarray:
-        """Many high-passed samples; returns floor^2 per sample (sosfilt on [v^2, 1])."""
-        inp = np.stack([v * v, np.ones(v.size)], axis=1)
-        zi = np.array([[[self.z[0], self.z[1]], [0.0, 0.0]]])
-        out, zi = signal.sosfilt(self.sos, inp, axis=0, zi=zi)
-        self.z = [float(zi[0, 0, 0]), float(zi[0, 0, 1])]
+        """Many high-passed samples; returns floor^2 per sample (:func:`.envelope.ema_filter` on
+        [v^2, 1])."""
+        inp = np.empty((v.size, 2))
+        np.multiply(v, v, out=inp[:, 0])
+        inp[:, 1] = 1.0
+        out, zf = ema_filter(self.b, self.lam, inp, self.z)
+        self.z = zf.tolist()
         self.r, self.g = float(out[-1, 0]), float(out[-1, 1])
         return self.scale * out[:, 0] / out[:, 1]

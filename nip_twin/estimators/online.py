@@ -77,13 +77,17 @@ class OnlineVibrationEstimator(InputAccounting):
         if e.amplitude_valid: ...
 
     The sample path calls each stage's scalar ``step``; the block path each stage's
-    vectorised ``block``. The two agree to rounding (tested to 1e-12 relative). Blocks of at
-    most ``SMALL_BLOCK`` samples without a trace are run through the sample path (less call
-    overhead).
+    vectorised ``block``. The two give the same floats (tested to the last bit on the
+    estimator's state; the trace's outputs to 1e-12 relative). ``update`` and blocks of at
+    most ``SMALL_BLOCK`` samples without a trace are admitted at once and their stages run
+    when read (:meth:`_flush`): fewer Python-level calls per sample.
     """
 
-    #: update_block without trace runs blocks up to this size through the sample path
+    #: fewer stored samples than this run through the sample path when flushed (below the
+    #: block path's call overhead); update_block without trace stores blocks up to this size
     SMALL_BLOCK = 200
+    #: update() stores at most this many admitted samples before their stages run
+    DEFER_MAX = 1024
 
     def __init__(self, config: EstimatorConfig):
         self.config = c = config
@@ -141,6 +145,7 @@ class OnlineVibrationEstimator(InputAccounting):
         if self.window is not None:
             self.window.reset()
         self.t_win = math.nan   # last sample the window stage saw (s)
+        self._pt, self._px = [], []   # admitted samples whose stages have not run (_flush)
 
     def _start(self, t: float, x: float) -> None:
         self._init_run_state()
@@ -154,10 +159,13 @@ class OnlineVibrationEstimator(InputAccounting):
     def update(self, t: float, value: float) -> None:
         """Process one sample: ``t`` timestamp (s), ``value`` in signal units. Constant cost,
         no allocation that grows. The sample is admitted by
-        :meth:`~.accounting.InputAccounting.admit` (skipped and counted if non-finite or out
-        of order, a restart after a step longer than ``max_gap_s``, the samples missing in a
-        shorter step counted; see :mod:`.accounting`), then goes through the stages (their
-        recursions are in their modules).
+        :meth:`~.accounting.InputAccounting.admit` at once (skipped and counted if non-finite
+        or out of order, a restart after a step longer than ``max_gap_s``, the samples missing
+        in a shorter step counted; see :mod:`.accounting`: the counters are up to date on
+        return); an admitted sample is stored and goes through the stages (their recursions
+        are in their modules) when something reads them (:meth:`estimate`, the next
+        :meth:`update_block`, a restart) or every :data:`DEFER_MAX` samples, as a block
+        (:meth:`_flush`: the same floats as one sample at a time).
         """
         t = float(t)
         x = float(value)
@@ -165,7 +173,32 @@ class OnlineVibrationEstimator(InputAccounting):
         if verdict != CONTINUE:
             if verdict == SKIP:
                 return
+            self._flush()
             self._start(t, x)
+        pt = self._pt
+        pt.append(t)
+        self._px.append(x)
+        if len(pt) >= self.DEFER_MAX:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Run the stages on the samples :meth:`update` stored: fewer than ``SMALL_BLOCK``
+        one at a time (:meth:`_process`), more through the block path (:meth:`_run`, less
+        call overhead per sample); the two give the same floats."""
+        pt, px = self._pt, self._px
+        if not pt:
+            return
+        if len(pt) < self.SMALL_BLOCK:
+            proc = self._process
+            for t, x in zip(pt, px):
+                proc(t, x)
+        else:
+            self._run(np.array(pt), np.array(px), False)
+        pt.clear()
+        px.clear()
+
+    def _process(self, t: float, x: float) -> None:
+        """One admitted sample through the stages (the estimator started)."""
         self.n_run += 1
         y = self._bp_step(x)
         v = self._hp_step(x)
@@ -201,9 +234,11 @@ class OnlineVibrationEstimator(InputAccounting):
     def update_block(self, t, values, trace: bool = False) -> Optional[EstimateTrace]:
         """Process arrays of timestamps (s) and values (1-D, equal length): the same result
         as ``update`` called on each pair in order (same skipping, counting and restarts;
-        agreement to rounding, tested to 1e-12 relative), for any split into blocks. Linear
-        parts run in ``scipy.signal.sosfilt`` with carried ``zi``; the crossing detector is
-        vectorised; the few period updates per block are a short Python loop.
+        the same floats), for any split into blocks. Linear parts run in
+        ``scipy.signal.sosfilt`` / ``lfilter`` with carried ``zi``; the crossing detector is
+        vectorised; the few period updates per block are a short Python loop. A block of at
+        most ``SMALL_BLOCK`` samples without a trace is admitted and stored as by
+        :meth:`update` (its stages run with the samples stored before and after it).
 
         With ``trace=True`` returns an :class:`EstimateTrace` over the accepted samples
         (element i equals ``estimate()`` right after accepted sample i); otherwise None.
@@ -212,25 +247,29 @@ class OnlineVibrationEstimator(InputAccounting):
         x = np.asarray(values, dtype=float).ravel()
         if t.shape != x.shape:
             raise ValueError(f"t and values differ in length: {t.size} vs {x.size}")
-        if not trace and t.size <= self.SMALL_BLOCK:
-            # per-call overhead of the vectorised path exceeds the scalar loop here
-            up = self.update
-            for ti, xi in zip(t.tolist(), x.tolist()):
-                up(ti, xi)
-            return None
+        defer = not trace and t.size <= self.SMALL_BLOCK
         accepted, starts = self.admit_block(t, x)
         if not accepted.all():
             pos = np.cumsum(accepted) - 1
             starts = [int(pos[i]) for i in starts]
             t, x = t[accepted], x[accepted]
+        if not defer:
+            self._flush()
         bounds = sorted(set([0, t.size] + starts))
         parts = []
         for i0, i1 in zip(bounds[:-1], bounds[1:]):
             if i0 in starts:
+                self._flush()
                 self._start(float(t[i0]), float(x[i0]))
+            if defer:
+                self._pt.extend(t[i0:i1].tolist())
+                self._px.extend(x[i0:i1].tolist())
+                continue
             tr = self._run(t[i0:i1], x[i0:i1], trace)
             if trace:
                 parts.append(tr)
+        if defer and len(self._pt) >= self.DEFER_MAX:
+            self._flush()
         return EstimateTrace.concatenate(parts) if trace else None
 
     def _run(self, t: np.ndarray, x: np.ndarray, trace: bool) -> Optional[EstimateTrace]:
@@ -240,15 +279,9 @@ class OnlineVibrationEstimator(InputAccounting):
         y = self.bandpass.block(x)
         v = self.noise.highpass.block(x)
         el = t - self.t0
-        amp_raw2 = np.full(n, np.nan)
-        floor2 = np.full(n, np.nan)
-        above_tr = np.zeros(n, dtype=bool)
-        f_tr = np.full(n, np.nan)
-        f_val = np.zeros(n, dtype=bool)
-        pvar_tr = np.full(n, np.nan)
-        qd_tr = np.full(n, np.nan)
-        sig_tr = np.full(n, np.nan)
-        treg_tr = np.full(n, np.nan)
+        if trace:     # the trace's arrays (NaN / False before the envelope started)
+            amp_raw2, floor2, f_tr, pvar_tr, qd_tr, sig_tr, treg_tr = np.full((7, n), np.nan)
+            above_tr, f_val = np.zeros((2, n), dtype=bool)
         win_tr = None
         i_env = int(np.argmax(el >= self.t_env)) if el[-1] >= self.t_env else n
         if i_env < n:
@@ -262,7 +295,8 @@ class OnlineVibrationEstimator(InputAccounting):
             self.floor2 = float(f2[-1])
             ay2 = a2x - f2
             above = ay2 >= self.snr_min * f2
-            amp_raw2[i_env:], floor2[i_env:], above_tr[i_env:] = a2x, f2, above
+            if trace:
+                amp_raw2[i_env:], floor2[i_env:], above_tr[i_env:] = a2x, f2, above
             if self.window is not None:
                 carried = self.window.result if trace else None   # read: fitted if due
                 with np.errstate(invalid="ignore"):
@@ -303,21 +337,25 @@ class OnlineVibrationEstimator(InputAccounting):
 
     @staticmethod
     def _window_trace(t, above, carried, fits):
-        """(amplitude, sigma, f, se_A, se_sigma, se_f) arrays over the block: the window fit in
-        effect at each sample (the last fit, until a sample below the floor clears it; NaN
-        where none), as :meth:`estimate` reports it."""
+        """Where a window fit is in effect over the block, as :meth:`estimate` reports it (the
+        last fit, until a sample below the floor clears it; none where it gave no result):
+        ``(idx, (amplitude, sigma, f, se_A, se_sigma, se_f))``, the block's sample indices and
+        the fit's outputs there (:func:`.window.at_time` at each sample's time)."""
         m = t.size
         src = np.full(m, -1)
         src[~above] = -2                       # cleared
         for k, (i, _) in enumerate(fits):
             src[i] = k
         pos = np.maximum.accumulate(np.where(src != -1, np.arange(m), -1))
-        eff = np.where(pos >= 0, src[np.maximum(pos, 0)], -1)   # -1 carried, -2 cleared
-        # one row per result (NaN: none), gathered per sample: row 0 cleared, 1 carried,
-        # k + 2 the block's fit k
-        nan = (math.nan,) * 8
-        rows = np.array([nan, carried or nan] + [r or nan for _, r in fits])
-        return list(at_time(tuple(rows[eff + 2].T), t))
+        eff = np.where(pos >= 0, src[np.maximum(pos, 0)], -1) + 2   # 0 cleared, 1 carried
+        # one row per result, row k + 2 the block's fit k; without a result no fit is in effect
+        results = [None, carried] + [r for _, r in fits]
+        have = np.array([r is not None for r in results])
+        idx = np.flatnonzero(have[eff])
+        if not idx.size:
+            return idx, None
+        cols = np.array([r if r is not None else (math.nan,) * 8 for r in results]).T
+        return idx, at_time(tuple(cols[:, eff[idx]]), t[idx])
 
     # ------------------------------------------------------------------ outputs
     def _correct_scalar(self, ay2, sigma, use_sigma, f, f_ok):
@@ -365,10 +403,11 @@ class OnlineVibrationEstimator(InputAccounting):
         # (as estimate(): not computed where a fit is in effect)
         n = t.size
         sel = None
-        if win is not None:
-            i0, arrays = win
+        if win is not None and win[1][1] is not None:
+            i0, (idx, arrays) = win
+            idx = idx + i0                 # the samples where a fit is in effect
             need = np.ones(n, dtype=bool)
-            need[i0:] = ~np.all(np.isfinite(arrays), axis=0)
+            need[idx] = False
             sel = np.flatnonzero(need)
         rec = [v if sel is None else v[sel] for v in (ay2, sig, use_sig, f, f_ok)]
         amp_r = self._correct(*rec)
@@ -382,9 +421,7 @@ class OnlineVibrationEstimator(InputAccounting):
                 full[sel] = part
             # the window fit replaces the recursive values where it is in effect
             for full, part in zip((amp, sig, f, se_a, se_g, se_f), arrays):
-                seg = full[i0:]
-                have = np.isfinite(part)
-                seg[have] = part[have]
+                full[idx] = part
         with np.errstate(invalid="ignore"):
             f_ok = f_ok & (ay2 >= self.snr_min_f * f2)   # valid from frequency_snr_dB
         return EstimateTrace(t=t.copy(), amplitude=amp, amplitude_valid=amp_ok,
@@ -395,8 +432,10 @@ class OnlineVibrationEstimator(InputAccounting):
 
     def estimate(self) -> VibrationEstimate:
         """Current estimates (see :class:`VibrationEstimate`); does not change the estimates.
-        O(1) but for the growth regression's stored points, which reading sigma brings into its
-        sums (at most ``regression.DEFER_MAX``; the values of a step per point)."""
+        O(1) but for the samples :meth:`update` stored, whose stages run first (at most
+        ``DEFER_MAX``), and the growth regression's stored points, which reading sigma brings
+        into its sums (at most ``regression.DEFER_MAX``; the values of a step per point)."""
+        self._flush()
         el = self.t_last - self.t0 if self._started else math.nan
         started = self._started and self.env_started
         env, fr, reg = self.envelope, self.frequency, self.regression

@@ -13,8 +13,8 @@ For an exact exponential ``L = L0 + sigma t`` the line is exact, whatever the we
 The sample path :meth:`LogEnvelopeRegression.add` only stores the point: the sums are brought
 up to date when something reads them (:meth:`~LogEnvelopeRegression.sigma`, the next
 :meth:`~LogEnvelopeRegression.block`) or every :data:`DEFER_MAX` points, through the block
-path (``sosfilt`` of the first-order sections performs the operations of :meth:`step` in its
-order: the same sums to the last bit, tested) or, for fewer than :data:`DEFER_SMALL` points,
+path (:func:`.envelope.ema_filter` performs the operations of :meth:`step` in its order: the
+same sums to the last bit, tested) or, for fewer than :data:`DEFER_SMALL` points,
 through :meth:`step`. The estimator reads ``sigma`` at its status rate, not per sample.
 """
 
@@ -23,14 +23,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
-
-from .envelope import ema_sos
+from .envelope import ema_filter
 
 #: points stored by add() before the sums are brought up to date regardless
 DEFER_MAX = 2048
 #: fewer stored points than this are brought up to date by step(): below ~400 points the
-#: scalar loop costs less than the block path's sosfilt call (measured; the monitor node's
+#: scalar loop costs less than the block path's filter call (measured; the monitor node's
 #: status at 1 kHz reads sigma every 100 points)
 DEFER_SMALL = 400
 
@@ -42,7 +40,6 @@ class LogEnvelopeRegression:
         h = 1.0 / sample_rate_Hz
         self.lam = math.exp(-h / tau_s)
         self.b = 1.0 - self.lam
-        self.sos = ema_sos(self.lam)
         self.recentre_every = max(1, int(round(tau_s * sample_rate_Hz)))
         self.clear()
 
@@ -134,28 +131,35 @@ class LogEnvelopeRegression:
 
     def _block(self, t: np.ndarray, L: np.ndarray, trace: bool):
         n = t.size
-        out = np.full(n, np.nan) if trace else None
         if not self.started:
             self._begin(float(t[0]), float(L[0]))
-        lam = self.lam
-        i = 0
-        while i < n:
-            room = self.recentre_every - (self.n % self.recentre_every)
-            j = min(n, i + room)
-            u = t[i:j] - self.t_ref
-            Lc = L[i:j] - self.L_ref
-            inp = np.stack([np.ones(j - i), u, u * u, Lc, u * Lc], axis=1)
-            zi = np.zeros((1, 2, 5))  # (section, state 0/1, column)
-            zi[0, 0, :] = lam * np.array(self.S)
-            S, _ = signal.sosfilt(self.sos, inp, axis=0, zi=zi)
-            self.S = [float(v) for v in S[-1]]
+        lam, every = self.lam, self.recentre_every
+        # the stretches between re-centring points; the origin of each is the last point of
+        # the one before (recentre() there, as step() does), so all the inputs at once
+        first = every - (self.n % every)
+        ends = np.r_[np.arange(first, n, every), n] if first < n else np.array([n])
+        starts = np.r_[0, ends[:-1]]
+        t_ref = np.r_[self.t_ref, t[ends[:-1] - 1]]
+        L_ref = np.r_[self.L_ref, L[ends[:-1] - 1]]
+        lens = ends - starts
+        inp = np.empty((n, 5))
+        inp[:, 0] = 1.0
+        u = np.subtract(t, np.repeat(t_ref, lens), out=inp[:, 1])
+        Lc = np.subtract(L, np.repeat(L_ref, lens), out=inp[:, 3])
+        np.multiply(u, u, out=inp[:, 2])
+        np.multiply(u, Lc, out=inp[:, 4])
+        parts = []
+        for i, j in zip(starts.tolist(), ends.tolist()):
+            S, _ = ema_filter(self.b, lam, inp[i:j], [lam * v for v in self.S])
+            self.S = S[-1].tolist()
             self.n += j - i
             if trace:
-                s1, su, suu, sl, sul = S.T
-                den = s1 * suu - su * su
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    out[i:j] = np.where(den > 0, (s1 * sul - su * sl) / den, np.nan)
-            if self.n % self.recentre_every == 0:
+                parts.append(S)
+            if self.n % every == 0:
                 self.recentre(float(t[j - 1]), float(L[j - 1]))
-            i = j
-        return out
+        if not trace:
+            return None
+        s1, su, suu, sl, sul = (parts[0] if len(parts) == 1 else np.concatenate(parts)).T
+        den = s1 * suu - su * su
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(den > 0, (s1 * sul - su * sl) / den, np.nan)

@@ -58,3 +58,23 @@ def test_step_equals_block():
     assert (a.m, a.g) == pytest.approx((b.m, b.g), rel=1e-12)
     a.reset()
     assert (a.m, a.g, a.z) == (0.0, 0.0, [0.0] * 4)
+
+
+def test_ema_filter_is_the_first_order_section_to_the_last_bit():
+    """ema_filter (lfilter) gives sosfilt's floats of ema_sos, 1-D and per column, from a
+    carried state, and its final state is the state sosfilt carries."""
+    from scipy import signal
+
+    from nip_twin.estimators.envelope import ema_filter, ema_sos
+
+    lam = math.exp(-1.0 / 37.0)
+    x = np.random.default_rng(3).standard_normal((500, 3)) ** 2
+    z = [0.3, -0.1, 2.0]
+    zi = np.zeros((1, 2, 3))
+    zi[0, 0] = z
+    ref, zref = signal.sosfilt(ema_sos(lam), x, axis=0, zi=zi)
+    got, zf = ema_filter(1.0 - lam, lam, x, z)
+    assert np.array_equal(got, ref) and np.array_equal(zf, zref[0, 0])
+    got1, zf1 = ema_filter(1.0 - lam, lam, x[:, 1], 0.7)
+    ref1, zr1 = signal.sosfilt(ema_sos(lam), x[:, 1], zi=[[0.7, 0.0]])
+    assert np.array_equal(got1, ref1) and zf1 == zr1[0, 0]

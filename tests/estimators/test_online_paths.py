@@ -208,3 +208,29 @@ def test_block_equals_samples_with_holes_at_block_edges(seed):
         for name in ("amplitude", "frequency_Hz", "growth_rate_per_s"):
             a_, b_ = getattr(e, name), getattr(r, name)
             assert (math.isnan(a_) and math.isnan(b_)) or abs(a_ - b_) <= 1e-12 * max(1, abs(b_))
+
+
+def test_stored_samples_give_the_floats_of_one_at_a_time():
+    """update() stores admitted samples and runs their stages when read (or every DEFER_MAX,
+    through the block path); small blocks are stored alike. Read after every sample (each
+    sample through the scalar stages) or only every 1500 samples (stored runs of up to
+    DEFER_MAX through the block path), through a restart, holes and bad values: every field
+    of estimate() identical to the last bit, and the counters up to date after each update()."""
+    t, x = _dirty_record()
+    cfg = EstimatorConfig(sample_rate_Hz=1000.0)
+    each, stored, small = (OnlineVibrationEstimator(cfg) for _ in range(3))
+    assert t.size > OnlineVibrationEstimator.DEFER_MAX + 1000
+    for i, (ti, xi) in enumerate(zip(t.tolist(), x.tolist())):
+        each.update(ti, xi)
+        ref = each.estimate()
+        stored.update(ti, xi)
+        assert (stored.samples_seen, stored.samples_nonfinite, stored.samples_out_of_order,
+                stored.samples_missing, stored.resets, stored.t_last) == (
+            ref.samples_seen, ref.samples_nonfinite, ref.samples_out_of_order,
+            ref.samples_missing, ref.resets, each.t_last)
+        if i % 1500 == 1499 or i == t.size - 1:
+            assert repr(stored.estimate()) == repr(ref), i
+    for i in range(0, t.size, 150):            # blocks of 150 <= SMALL_BLOCK: stored
+        small.update_block(t[i:i + 150], x[i:i + 150])
+    assert len(small._pt) > 0
+    assert repr(small.estimate()) == repr(each.estimate())
