@@ -78,16 +78,17 @@ class OnlineVibrationEstimator(InputAccounting):
 
     The sample path calls each stage's scalar ``step``; the block path each stage's
     vectorised ``block``. The two give the same floats (tested to the last bit on the
-    estimator's state; the trace's outputs to 1e-12 relative). ``update`` and blocks of at
-    most ``SMALL_BLOCK`` samples without a trace are admitted at once and their stages run
-    when read (:meth:`_flush`): fewer Python-level calls per sample.
+    estimator's state; the trace's outputs to 1e-12 relative). ``update`` and blocks shorter
+    than ``DEFER_MAX`` samples without a trace are admitted at once and their stages run when
+    read (:meth:`_flush`): fewer Python-level calls per sample.
     """
 
     #: fewer stored samples than this run through the sample path when flushed (below the
-    #: block path's call overhead); update_block without trace stores blocks up to this size
+    #: block path's call overhead)
     SMALL_BLOCK = 200
-    #: update() stores at most this many admitted samples before their stages run
-    DEFER_MAX = 1024
+    #: update() and update_block() without trace store at most this many admitted samples
+    #: before their stages run (a block this long or longer runs at once)
+    DEFER_MAX = 4096
 
     def __init__(self, config: EstimatorConfig):
         self.config = c = config
@@ -145,7 +146,9 @@ class OnlineVibrationEstimator(InputAccounting):
         if self.window is not None:
             self.window.reset()
         self.t_win = math.nan   # last sample the window stage saw (s)
-        self._pt, self._px = [], []   # admitted samples whose stages have not run (_flush)
+        # admitted samples whose stages have not run (_flush): blocks' arrays, then floats
+        self._chunks, self._n_chunks = [], 0
+        self._pt, self._px = [], []
 
     def _start(self, t: float, x: float) -> None:
         self._init_run_state()
@@ -178,24 +181,55 @@ class OnlineVibrationEstimator(InputAccounting):
         pt = self._pt
         pt.append(t)
         self._px.append(x)
-        if len(pt) >= self.DEFER_MAX:
+        if len(pt) + self._n_chunks >= self.DEFER_MAX:
             self._flush()
 
+    @property
+    def _pending(self) -> int:
+        """Admitted samples whose stages have not run."""
+        return len(self._pt) + self._n_chunks
+
+    def _store(self, t: np.ndarray, x: np.ndarray) -> None:
+        """Store admitted samples of a block (copies, after those stored before)."""
+        if self._pt:                   # update()'s samples first: the order kept
+            self._chunks.append((np.array(self._pt), np.array(self._px)))
+            self._n_chunks += len(self._pt)
+            self._pt.clear()
+            self._px.clear()
+        self._chunks.append((np.array(t), np.array(x)))
+        self._n_chunks += t.size
+
     def _flush(self) -> None:
-        """Run the stages on the samples :meth:`update` stored: fewer than ``SMALL_BLOCK``
-        one at a time (:meth:`_process`), more through the block path (:meth:`_run`, less
-        call overhead per sample); the two give the same floats."""
-        pt, px = self._pt, self._px
-        if not pt:
-            return
-        if len(pt) < self.SMALL_BLOCK:
-            proc = self._process
-            for t, x in zip(pt, px):
-                proc(t, x)
+        """Run the stages on the samples stored (:meth:`update`, :meth:`_store`): fewer than
+        ``SMALL_BLOCK`` one at a time (:meth:`_process`), more through the block path
+        (:meth:`_run`, less call overhead per sample); the two give the same floats."""
+        pt, px, ch = self._pt, self._px, self._chunks
+        if not ch:
+            if not pt:
+                return
+            if len(pt) < self.SMALL_BLOCK:
+                proc = self._process
+                for t, x in zip(pt, px):
+                    proc(t, x)
+                pt.clear()
+                px.clear()
+                return
+        if pt:
+            ch.append((np.array(pt), np.array(px)))
+            pt.clear()
+            px.clear()
+        if len(ch) == 1:
+            t, x = ch[0]
         else:
-            self._run(np.array(pt), np.array(px), False)
-        pt.clear()
-        px.clear()
+            t, x = np.concatenate([c[0] for c in ch]), np.concatenate([c[1] for c in ch])
+        ch.clear()
+        self._n_chunks = 0
+        if t.size < self.SMALL_BLOCK:
+            proc = self._process
+            for ti, xi in zip(t.tolist(), x.tolist()):
+                proc(ti, xi)
+        else:
+            self._run(t, x, False)
 
     def _process(self, t: float, x: float) -> None:
         """One admitted sample through the stages (the estimator started)."""
@@ -236,8 +270,8 @@ class OnlineVibrationEstimator(InputAccounting):
         as ``update`` called on each pair in order (same skipping, counting and restarts;
         the same floats), for any split into blocks. Linear parts run in
         ``scipy.signal.sosfilt`` / ``lfilter`` with carried ``zi``; the crossing detector is
-        vectorised; the few period updates per block are a short Python loop. A block of at
-        most ``SMALL_BLOCK`` samples without a trace is admitted and stored as by
+        vectorised; the few period updates per block are a short Python loop. A block shorter
+        than ``DEFER_MAX`` samples without a trace is admitted and stored as by
         :meth:`update` (its stages run with the samples stored before and after it).
 
         With ``trace=True`` returns an :class:`EstimateTrace` over the accepted samples
@@ -247,7 +281,7 @@ class OnlineVibrationEstimator(InputAccounting):
         x = np.asarray(values, dtype=float).ravel()
         if t.shape != x.shape:
             raise ValueError(f"t and values differ in length: {t.size} vs {x.size}")
-        defer = not trace and t.size <= self.SMALL_BLOCK
+        defer = not trace and t.size < self.DEFER_MAX
         accepted, starts = self.admit_block(t, x)
         if not accepted.all():
             pos = np.cumsum(accepted) - 1
@@ -262,13 +296,12 @@ class OnlineVibrationEstimator(InputAccounting):
                 self._flush()
                 self._start(float(t[i0]), float(x[i0]))
             if defer:
-                self._pt.extend(t[i0:i1].tolist())
-                self._px.extend(x[i0:i1].tolist())
+                self._store(t[i0:i1], x[i0:i1])
                 continue
             tr = self._run(t[i0:i1], x[i0:i1], trace)
             if trace:
                 parts.append(tr)
-        if defer and len(self._pt) >= self.DEFER_MAX:
+        if defer and self._n_chunks >= self.DEFER_MAX:
             self._flush()
         return EstimateTrace.concatenate(parts) if trace else None
 

@@ -212,14 +212,23 @@ def test_block_equals_samples_with_holes_at_block_edges(seed):
 
 def test_stored_samples_give_the_floats_of_one_at_a_time():
     """update() stores admitted samples and runs their stages when read (or every DEFER_MAX,
-    through the block path); small blocks are stored alike. Read after every sample (each
-    sample through the scalar stages) or only every 1500 samples (stored runs of up to
-    DEFER_MAX through the block path), through a restart, holes and bad values: every field
-    of estimate() identical to the last bit, and the counters up to date after each update()."""
-    t, x = _dirty_record()
-    cfg = EstimatorConfig(sample_rate_Hz=1000.0)
-    each, stored, small = (OnlineVibrationEstimator(cfg) for _ in range(3))
-    assert t.size > OnlineVibrationEstimator.DEFER_MAX + 1000
+    through the block path); blocks shorter than DEFER_MAX are stored alike. Read after every
+    sample (each sample through the scalar stages) or only at samples 1500 and the last (the
+    stored samples through the block path: 1500 after a restart, then a run crossing
+    DEFER_MAX), through two restarts (a gap, 11 stamps lost), a bridged hole and bad values:
+    every field of estimate() identical to the last bit, and the counters up to date after
+    each update()."""
+    t, x, _ = synthetic_signal(2000.0, 80.0, 1.0, 1e4, duration_s=3.0, dc=6e4, snr_dB=25, seed=2)
+    t, x = t.copy(), x.copy()
+    x[[300, 2000, 4500]] = [np.nan, np.inf, np.nan]
+    t[[2600, 2601]] = t[2599]              # duplicates
+    t[1000:1010] = np.nan                  # 11 periods to the next stamp: a restart
+    t[800:] += 0.5                         # gap -> restart
+    t[5200:] += 0.004                      # a hole of 7 samples, bridged
+    n = t.size
+    cfg = EstimatorConfig(sample_rate_Hz=2000.0)
+    each, stored, blocks = (OnlineVibrationEstimator(cfg) for _ in range(3))
+    assert n - 1500 > OnlineVibrationEstimator.DEFER_MAX
     for i, (ti, xi) in enumerate(zip(t.tolist(), x.tolist())):
         each.update(ti, xi)
         ref = each.estimate()
@@ -228,9 +237,14 @@ def test_stored_samples_give_the_floats_of_one_at_a_time():
                 stored.samples_missing, stored.resets, stored.t_last) == (
             ref.samples_seen, ref.samples_nonfinite, ref.samples_out_of_order,
             ref.samples_missing, ref.resets, each.t_last)
-        if i % 1500 == 1499 or i == t.size - 1:
+        if i == n - 2:                     # DEFER_MAX of them ran without a read
+            assert stored._pending == (stored.samples_seen - seen_at_read
+                                       - OnlineVibrationEstimator.DEFER_MAX) > 0
+        if i in (1500, n - 1):
             assert repr(stored.estimate()) == repr(ref), i
-    for i in range(0, t.size, 150):            # blocks of 150 <= SMALL_BLOCK: stored
-        small.update_block(t[i:i + 150], x[i:i + 150])
-    assert len(small._pt) > 0
-    assert repr(small.estimate()) == repr(each.estimate())
+            seen_at_read = stored.samples_seen
+    assert ref.resets == 2 and ref.samples_missing >= 7 and ref.samples_nonfinite == 13
+    for i in range(0, n, 700):             # blocks shorter than DEFER_MAX: stored
+        blocks.update_block(t[i:i + 700], x[i:i + 700])
+    assert blocks._pending > 0
+    assert repr(blocks.estimate()) == repr(each.estimate())
