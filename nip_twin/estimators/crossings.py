@@ -102,32 +102,44 @@ class CrossingFrequency:
     def commit(self, tc: float, above: bool = True) -> None:
         """Period average update at a committed upward crossing time tc (s); ``above``: the
         signal stands above the noise floor (else the average is cleared)."""
-        last = self.last_tc
-        self.last_tc = tc
-        if not above:
-            if self.nper:
-                self.clear_average()
-            self.w_last = 0.0
-            return
-        if last != last:  # NaN: first crossing
-            return
-        p = tc - last
-        if not (self.p_min <= p <= self.p_max):
-            self.w_last = 0.0
-            return
-        # weight from the mean period so far, not from p: a weight growing with p would
-        # favour the periods lengthened by noise (bias +var(P)/P in the mean)
-        beta = 1.0 - math.exp(-(self.num / self.den if self.nper else p) / self.tau_s)
-        keep = 1.0 - beta
-        self.num = keep * self.num + beta * p
-        self.den = keep * self.den + beta
-        self.num2 = keep * self.num2 + beta * (p * p)
-        w = self.w_last
-        c = keep * w - beta
-        self.q = keep * keep * (self.q - w * w) + c * c + beta * beta
-        self.w_last = beta
-        self.acc += p
-        self.nper += 1
+        self.commits((tc,), (above,))
+
+    def commits(self, tcs, aboves, rows=None) -> None:
+        """:meth:`commit` of each crossing time in ``tcs`` (s) with its ``aboves`` flag, in
+        order (the recursion in local variables: the block path's loop); with a list
+        ``rows``, appends ``(nper, num, den, num2, Q, acc, last_tc)`` after each."""
+        last, num, den, num2 = self.last_tc, self.num, self.den, self.num2
+        q, w, acc, nper = self.q, self.w_last, self.acc, self.nper
+        p_min, p_max, tau, exp = self.p_min, self.p_max, self.tau_s, math.exp
+        add = rows.append if rows is not None else None
+        for tc, above in zip(tcs, aboves):
+            prev, last = last, tc
+            if not above:
+                if nper:           # the average cleared (clear_average)
+                    num = den = num2 = q = acc = 0.0
+                    nper = 0
+                w = 0.0
+            elif prev == prev:     # not the first crossing (NaN)
+                p = tc - prev
+                if not (p_min <= p <= p_max):
+                    w = 0.0
+                else:
+                    # weight from the mean period so far, not from p: a weight growing with
+                    # p would favour the periods lengthened by noise (bias +var(P)/P)
+                    beta = 1.0 - exp(-(num / den if nper else p) / tau)
+                    keep = 1.0 - beta
+                    num = keep * num + beta * p
+                    den = keep * den + beta
+                    num2 = keep * num2 + beta * (p * p)
+                    c = keep * w - beta
+                    q = keep * keep * (q - w * w) + c * c + beta * beta
+                    w = beta
+                    acc += p
+                    nper += 1
+            if add is not None:
+                add((nper, num, den, num2, q, acc, last))
+        self.last_tc, self.num, self.den, self.num2 = last, num, den, num2
+        self.q, self.w_last, self.acc, self.nper = q, w, acc, nper
 
     def step(self, t: float, y: float, a_raw: float, above: bool = True) -> None:
         """One band-passed sample y at time t (s) with the current envelope a_raw; ``above``:
@@ -178,19 +190,14 @@ class CrossingFrequency:
         ``above`` per sample (the signal above the noise floor; None: everywhere). Returns (frequency_Hz, valid
         before the floor test, period variance, Q/den^2) per sample if trace, else None."""
         ci, ct = self.crossings_block(t, y, a_raw)
-        commit = self.commit
         ab = [True] * len(ct) if above is None else above[ci].tolist()
         if not trace:
-            for tc, ok in zip(ct.tolist(), ab):
-                commit(tc, ok)
+            self.commits(ct.tolist(), ab)
             return None
         nc = len(ct)
         # the average's sums after each commit; its outputs (those of state()) from them at once
         rows = [(self.nper, self.num, self.den, self.num2, self.q, self.acc, self.last_tc)]
-        add = rows.append
-        for tc, ok in zip(ct.tolist(), ab):
-            commit(tc, ok)
-            add((self.nper, self.num, self.den, self.num2, self.q, self.acc, self.last_tc))
+        self.commits(ct.tolist(), ab, rows)
         nper, num, den, num2, q, acc, last_tc = np.array(rows, dtype=float).reshape(nc + 1, 7).T
         have = nper > 0
         with np.errstate(invalid="ignore", divide="ignore"):

@@ -372,23 +372,32 @@ class OnlineVibrationEstimator(InputAccounting):
     def _window_trace(t, above, carried, fits):
         """Where a window fit is in effect over the block, as :meth:`estimate` reports it (the
         last fit, until a sample below the floor clears it; none where it gave no result):
-        ``(idx, (amplitude, sigma, f, se_A, se_sigma, se_f))``, the block's sample indices and
-        the fit's outputs there (:func:`.window.at_time` at each sample's time)."""
+        ``(idx, (amplitude, sigma, f, se_A, se_sigma, se_f))``, the block's samples (a slice
+        where they are one stretch, else indices) and the fit's outputs there
+        (:func:`.window.at_time` at each sample's time; None: no fit in effect)."""
         m = t.size
-        src = np.full(m, -1)
-        src[~above] = -2                       # cleared
-        for k, (i, _) in enumerate(fits):
-            src[i] = k
-        pos = np.maximum.accumulate(np.where(src != -1, np.arange(m), -1))
-        eff = np.where(pos >= 0, src[np.maximum(pos, 0)], -1) + 2   # 0 cleared, 1 carried
-        # one row per result, row k + 2 the block's fit k; without a result no fit is in effect
+        # the stretches: from the block's start the fit carried in (row 1), from each sample
+        # below the floor none (row 0), from each fit of the block that fit (row k + 2); at
+        # one sample the later kind wins
+        below = np.flatnonzero(~above)
+        pts = np.concatenate(([0], below, [i for i, _ in fits])).astype(int)
+        row = np.concatenate(([1], np.zeros(below.size, dtype=int), np.arange(len(fits)) + 2))
+        order = np.argsort(pts, kind="stable")
+        pts, row = pts[order], row[order]
+        last = np.r_[pts[1:] != pts[:-1], True]
+        pts, row = pts[last], row[last]
+        lens = np.diff(np.r_[pts, m])
         results = [None, carried] + [r for _, r in fits]
-        have = np.array([r is not None for r in results])
-        idx = np.flatnonzero(have[eff])
-        if not idx.size:
-            return idx, None
-        cols = np.array([r if r is not None else (math.nan,) * 8 for r in results]).T
-        return idx, at_time(tuple(cols[:, eff[idx]]), t[idx])
+        have = np.array([r is not None for r in results])[row] & (lens > 0)
+        if not have.any():
+            return slice(0, 0), None
+        pts, row, lens = pts[have], row[have], lens[have]
+        cols = np.repeat(np.array([results[r] for r in row.tolist()]).T, lens, axis=1)
+        if np.array_equal(pts[1:], (pts + lens)[:-1]):     # one stretch
+            idx = slice(int(pts[0]), int(pts[-1] + lens[-1]))
+        else:
+            idx = np.concatenate([np.arange(p, p + k) for p, k in zip(pts.tolist(), lens.tolist())])
+        return idx, at_time(tuple(cols), t[idx])
 
     # ------------------------------------------------------------------ outputs
     def _correct_scalar(self, ay2, sigma, use_sigma, f, f_ok):
@@ -437,8 +446,8 @@ class OnlineVibrationEstimator(InputAccounting):
         n = t.size
         sel = None
         if win is not None and win[1][1] is not None:
-            i0, (idx, arrays) = win
-            idx = idx + i0                 # the samples where a fit is in effect
+            i0, (idx, arrays) = win        # the samples where a fit is in effect
+            idx = slice(idx.start + i0, idx.stop + i0) if isinstance(idx, slice) else idx + i0
             need = np.ones(n, dtype=bool)
             need[idx] = False
             sel = np.flatnonzero(need)
