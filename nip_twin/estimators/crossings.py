@@ -206,5 +206,6 @@ class CrossingFrequency:
             settled = have & (nper >= 3) & (acc >= self.acc_min)
             pvar = np.where(have, np.maximum(num2 / den - mean * mean, 0.0), np.nan)
             qd = np.where(have, q / (den * den), np.nan)
-        k = np.searchsorted(ci, np.arange(y.size), side="right")   # commits up to each sample
-        return f[k], settled[k] & ((t - last_tc[k]) <= self.stale_s), pvar[k], qd[k]
+        lens = np.diff(np.r_[0, ci, y.size])     # the samples after 0, 1, ... nc commits
+        f, settled, last_tc, pvar, qd = (np.repeat(v, lens) for v in (f, settled, last_tc, pvar, qd))
+        return f, settled & ((t - last_tc) <= self.stale_s), pvar, qd
