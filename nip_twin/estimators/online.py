@@ -41,8 +41,11 @@ band-pass pole to decay by 1e-3; each threshold is reached at the next sample):
   floor its interval does not hold the truth often enough).
 
 ``update_block`` gives the same result as calling ``update`` sample by sample (same
-recursions; ``scipy.signal.sosfilt`` with carried ``zi`` for the linear parts, the same scalar
-operations in the same order in the sample path), for any split of the data into blocks.
+recursions; ``scipy.signal.sosfilt`` and ``lfilter`` with carried ``zi`` for the linear parts,
+the same scalar operations in the same order in the sample path), for any split of the data
+into blocks. ``update`` (and a block shorter than ``DEFER_MAX`` without a trace) admits each
+sample at once and stores it; the stages run on the stored samples when read
+(``estimate()``, a trace, a long block) or every ``DEFER_MAX`` samples (``_flush``).
 """
 
 from __future__ import annotations
@@ -65,8 +68,8 @@ from .window import WindowFit, at_time
 
 class OnlineVibrationEstimator(InputAccounting):
     """Online amplitude / frequency / growth-rate estimator (see the package and stage
-    docstrings for the recursions, time constants and warm-up). Constant memory, constant
-    cost per sample.
+    docstrings for the recursions, time constants and warm-up). Bounded memory (at most
+    ``DEFER_MAX`` stored samples), constant cost per sample amortised.
 
     Usage::
 
@@ -160,8 +163,8 @@ class OnlineVibrationEstimator(InputAccounting):
 
     # ------------------------------------------------------------------ sample path
     def update(self, t: float, value: float) -> None:
-        """Process one sample: ``t`` timestamp (s), ``value`` in signal units. Constant cost,
-        no allocation that grows. The sample is admitted by
+        """Process one sample: ``t`` timestamp (s), ``value`` in signal units. Constant cost
+        amortised, no allocation that grows. The sample is admitted by
         :meth:`~.accounting.InputAccounting.admit` at once (skipped and counted if non-finite
         or out of order, a restart after a step longer than ``max_gap_s``, the samples missing
         in a shorter step counted; see :mod:`.accounting`: the counters are up to date on
