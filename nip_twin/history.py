@@ -65,6 +65,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Callable, Optional
 
 import numpy as np
@@ -148,11 +149,19 @@ def _dominant_Hz(sig, fs, params):
     return float(f[int(np.argmax(spec))]) or float(params.nip_mode_frequency_Hz)
 
 
-def _lowpass(sig, fs, fc):
-    from scipy.signal import butter, sosfiltfilt
+@lru_cache(maxsize=64)
+def _butter_low(fs, fc):
+    # designed once per (rate, cut-off): a fit rebuilds the history of every run many times
+    from scipy.signal import butter
 
-    sos = butter(4, fc, btype="low", fs=fs, output="sos")
-    return sosfiltfilt(sos, sig, padtype="odd", padlen=min(sig.size - 1, int(3 * fs / fc) + 1))
+    return butter(4, fc, btype="low", fs=fs, output="sos")
+
+
+def _lowpass(sig, fs, fc):
+    from scipy.signal import sosfiltfilt
+
+    return sosfiltfilt(_butter_low(float(fs), float(fc)), sig, padtype="odd",
+                       padlen=min(sig.size - 1, int(3 * fs / fc) + 1))
 
 
 def _band_integrate(acc, fs, f_lo, f_hi):

@@ -22,12 +22,27 @@ from .params import NipParameters
 __all__ = ["PredictionWorker"]
 
 
-def _worker_init() -> None:
+#: How often a worker process checks that the process that started it is alive [s].
+PARENT_CHECK_S = 1.0
+
+
+def _worker_init(parent_pid: int) -> None:
     """Worker processes ignore SIGINT: Ctrl-C reaches the whole process group, and the
-    parent shuts its pool down itself."""
+    parent shuts its pool down itself. A worker whose parent died without shutting it down
+    (SIGKILL, a crash) exits within PARENT_CHECK_S: the pool's queues stay open in the worker
+    itself, so it would otherwise wait for work forever (orphans seen after test runs that
+    killed a monitor)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch():
+        while True:
+            time.sleep(PARENT_CHECK_S)
+            if os.getppid() != parent_pid:
+                os._exit(0)
+
+    threading.Thread(target=watch, name="nip_predict_parent_watch", daemon=True).start()
 
 
 def _warm_up() -> bool:
@@ -106,7 +121,8 @@ class PredictionWorker:
         # in the worker's place; a user's setting wins). The CLI sets the same default.
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         ctx = multiprocessing.get_context("spawn")   # never fork a process with DDS threads
-        pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_init)
+        pool = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_init,
+                                                    initargs=(os.getpid(),))
         pool.submit(_warm_up)
         return pool
 

@@ -7,7 +7,9 @@ Model (docs/monitor.md, "Estimation at the noise limit"), u = t − t_ref::
 Steps:
 
 1. **Band limit.** Above ~3 f_max the record is low-passed and decimated by an integer q
-   (Kaiser-window FIR, passband 1.2 f_max flat to 1e-5, ≥ 100 dB stopband, applied by
+   (Kaiser-window FIR designed for 100 dB, i.e. a ripple of 1e-5; as built by kaiserord the
+   passband 1.2 f_max is flat to a few 1e-5 and the stopband about 96 dB down
+   (tests/estimators/test_mutants_batch.py measures 3.0e-5 and −96 dB), applied by
    ``scipy.signal.resample_poly``, zero phase). White noise stays white inside the passband
    with the same density, so no information about an in-band mode is lost (the CRB of the
    decimated record equals that of the original, less the trimmed filter edges).
@@ -56,7 +58,7 @@ __all__ = ["Mode", "BatchEstimate", "estimate_modes", "matrix_pencil", "detectio
 
 _PASS_FACTOR = 1.2        # FIR passband edge / freq_max
 _DECIMATE_ABOVE = 2.5     # decimation q ≤ fs / (this × passband edge)
-_RIPPLE_DB = 100.0        # Kaiser design: stopband attenuation = passband ripple 1e-5
+_RIPPLE_DB = 100.0        # Kaiser design target (kaiserord's filter: ≈ 3e-5 ripple, ≈ 96 dB)
 _PENCIL_LAGS = 100        # pencil parameter L (columns of the Hankel matrix), at most N/3
 _PENCIL_RANK = 8          # singular vectors kept for the candidate poles
 _MAX_EXP = 600.0          # |σ u| bound inside the fit (e^600 is finite)

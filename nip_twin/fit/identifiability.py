@@ -112,9 +112,11 @@ def _reason(names, d, ratio, signals, max_y_over_delta0) -> str:
     return "; ".join(known + [combo])
 
 
-def analyse(jp: np.ndarray, jz: np.ndarray, names, signals, max_y_over_delta0: float = 0.0):
+def analyse(jp: np.ndarray, jz: np.ndarray, names, signals, max_y_over_delta0: float = 0.0, extra=None):
     """(covariance in fit coordinates, singular values, right singular vectors (columns),
-    {name: Verdict}) of the whitened Jacobian columns jp (parameters) and jz (nuisance)."""
+    {name: Verdict}) of the whitened Jacobian columns jp (parameters) and jz (nuisance);
+    ``extra``: a covariance (p, p) added to the Gauss–Newton one where it is finite (the
+    records' pasts, :mod:`.history_noise`), in the variances the verdicts read too."""
     names = list(names)
     p = len(names)
     if p == 0:
@@ -130,6 +132,11 @@ def analyse(jp: np.ndarray, jz: np.ndarray, names, signals, max_y_over_delta0: f
         contrib = np.where(v**2 == 0, 0.0, contrib)
     var = contrib.sum(axis=1)
     cov = (v[:, ok] * inv2[ok]) @ v[:, ok].T
+    if extra is not None:
+        extra = np.asarray(extra, dtype=float)
+        if ok.all():
+            cov = cov + extra
+            var = np.diag(cov).copy()
     verdicts = {}
     for j, name in enumerate(names):
         half = _Z95 * math.sqrt(var[j]) if math.isfinite(var[j]) else math.inf

@@ -54,6 +54,7 @@ from .dataset import Dataset, FitError
 from .equation_error import EquationErrorStart, equation_error_start, start_vector
 from .identifiability import (_SCALE, _Z95, WEAK_HALF_WIDTH, Verdict, analyse, default_free, determined_combinations,
                              structural_problems)
+from .history_noise import past_noise_covariance
 from .problem import Problem, residual_floors
 from .result import FitResult, consistent
 from .start import modal_start
@@ -335,8 +336,9 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
         counts[seg.r] += seg.n
     for r, d in enumerate(datasets):
         rms.append({q: math.sqrt(sums[r][q] / counts[r]) * noise[r][q] for q in d.quantities})
+    c_past = past_noise_covariance(prob, u, jac, noise, _RecordPast)
     cov, sv, vecs, verdicts = analyse(jac, np.zeros((jac.shape[0], 0)), free, signals,
-                                      _max_y_over_delta0(datasets, ops))
+                                      _max_y_over_delta0(datasets, ops), extra=c_past)
     fitted = coordinates.apply(base, free, u)
     unexplained = [(d.name or f"record {r}", q, rms[r][q], noise[r][q]) for r, d in enumerate(datasets)
                    for q in d.quantities if rms[r][q] > EXPLAINED_RATIO * noise[r][q]]

@@ -1,9 +1,9 @@
 """The monitor node's samples gathered into blocks for its estimator (issue 22 item 3). No ROS import.
 
-The online estimator's block path (:meth:`nip_twin.estimators.online.OnlineVibrationEstimator.update_block`)
-is vectorised only for blocks longer than its ``SMALL_BLOCK`` (200 samples); shorter ones run its
-per-sample Python loop (about 5.5 µs a sample: 5.5 % of a core at 10 kHz, whatever the message
-size). A DAQ message holds 10 ms (25 samples at 2.5 kHz, 100 at 10 kHz), one message per sample
+The online estimator admits each sample of a short block at once and runs its stages on the
+stored samples when read (:meth:`nip_twin.estimators.online.OnlineVibrationEstimator.update_block`,
+``DEFER_MAX``), but every call into the core still costs its per-message bookkeeping (the
+accounting, the listeners, the regime): fewer, larger calls are cheaper. A DAQ message holds 10 ms (25 samples at 2.5 kHz, 100 at 10 kHz), one message per sample
 holds one: :class:`CoalescedFeed` gathers the samples of consecutive messages and hands them to
 :meth:`nip_twin.monitor.VibrationMonitor.add_block` as one block when ``block_samples`` are held or
 when :meth:`CoalescedFeed.flush` is called — the node flushes before every status, summary and

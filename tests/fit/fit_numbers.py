@@ -2,8 +2,8 @@
 
     python tests/fit/fit_numbers.py [--coverage 100]
 
-The fit of tests/fit/test_fit.py (two 3 s records of far_parameters() at 490 and 480 m/min,
-x1, x2 and the force, from the packaged defaults): largest relative error and largest
+The fit of tests/fit/test_fit.py (two 3 s records of far_parameters() at 490 and 480 m/min
+from jitcdde, x1, x2 and the force, from the packaged defaults): largest relative error and largest
 |error| / standard error over the eight parameters, the residual / noise range, and the
 fitted twin's critical thickness and chatter frequency errors at both speeds; with
 ``--coverage N`` the coverage of tests/fit/test_coverage.py over N seeds.
@@ -48,15 +48,20 @@ def coverage(n_seeds):
 def main():
     import argparse
 
-    from fit_records import NOISE, STABLE_MPM, TRUTH, UNSTABLE_MPM, pair
+    import tempfile
+
+    from fit_records import NOISE, STABLE_MPM, TRUTH, UNSTABLE_MPM
     from nip_twin.fit import fit
     from nip_twin.params import NipParameters
+    from test_fit import records
+    from tests.foreign import jitc
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--coverage", type=int, default=0, help="also the coverage over this many seeds")
     args = ap.parse_args()
     base = NipParameters.default().with_values(nominal_force_N=TRUTH.nominal_force_N)
-    report("test_fit", fit(pair(3.0, ("x1", "x2", "force"), seed=0), base), TRUTH, (STABLE_MPM, UNSTABLE_MPM), NOISE)
+    module = jitc.compiled_module(Path(os.environ.get("NIP_TWIN_JITCDDE_CACHE") or tempfile.mkdtemp()))
+    report("test_fit", fit(records(module), base), TRUTH, (STABLE_MPM, UNSTABLE_MPM), NOISE)
     if args.coverage:
         coverage(args.coverage)
 

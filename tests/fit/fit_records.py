@@ -1,8 +1,13 @@
 """Records of the twin far from the defaults for the fit's tests (no ROS).
 
-Made the way nip_twin.synthetic_plant makes its recordings (NipIntegrator at dt = 1e-4 s,
-every 4th step kept: 2.5 kHz, from a state held over the past revolution; accelerations from
-the equations of motion), with white noise of the standard layout's levels on every signal.
+Two generators: with ``module`` (the compiled jitcdde module of tests/foreign/jitc.py, not
+the project's integrator) the run starts from ``initial`` held over the past revolution and
+its first ``warmup_s`` are discarded, so that the record begins mid-vibration with its own
+past (issue 26 item 1: the accuracy tests of tests/fit/test_fit.py); without it, the way
+nip_twin.synthetic_plant makes its recordings (NipIntegrator at dt = 1e-4 s, every 4th step
+kept: 2.5 kHz, from ``initial`` held over the past revolution: the identifiability and
+hypothesis tests, which check structure, not accuracy). Accelerations from the equations of
+motion; white noise of the standard layout's levels on every signal.
 """
 
 import numpy as np
@@ -19,12 +24,20 @@ SCALE8 = ("mass1_kg", "mass2_kg", "stiffness1_N_per_m", "stiffness2_N_per_m", "d
           "damping2_Ns_per_m", "relaxation_fraction", "contact_coefficient_N_per_m3")
 
 
-def clean(params, duration_s, fs_Hz=2500.0, initial=(2e-5, 0.0, 0.0, 0.0)):
-    every = 4
-    integ = NipIntegrator(params, dt_s=1.0 / (fs_Hz * every), initial=initial, record_every=every)
-    first = integ.current_sample()
-    run = integ.advance_steps(int(round(duration_s * fs_Hz)) * every)
-    s = {f: np.concatenate([getattr(first, f), getattr(run, f)]) for f in ("t", "x1", "x2", "v1", "v2", "force")}
+def clean(params, duration_s, fs_Hz=2500.0, initial=(2e-5, 0.0, 0.0, 0.0), module=None, warmup_s=0.0):
+    if module is not None:
+        from tests.foreign import jitc
+
+        cols = jitc.integrate(module, params, fs_Hz, duration_s, warmup_s=warmup_s, kick=initial)
+        s = {f: cols[f] for f in ("t", "x1", "x2", "v1", "v2", "force")}
+    else:
+        if warmup_s:
+            raise ValueError("a warm-up needs the jitcdde module")
+        every = 4
+        integ = NipIntegrator(params, dt_s=1.0 / (fs_Hz * every), initial=initial, record_every=every)
+        first = integ.current_sample()
+        run = integ.advance_steps(int(round(duration_s * fs_Hz)) * every)
+        s = {f: np.concatenate([getattr(first, f), getattr(run, f)]) for f in ("t", "x1", "x2", "v1", "v2", "force")}
     p = params
     dn = s["force"] - p.static_force_N
     s["a1"] = (-p.damping1_Ns_per_m * s["v1"] - p.stiffness1_N_per_m * s["x1"] - dn) / p.mass1_kg

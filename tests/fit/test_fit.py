@@ -1,7 +1,9 @@
 """The calibration core recovers a nip far from the defaults from noisy records.
 
 Two records (490 m/min: stable, decays; 480 m/min: unstable, grows into a limit cycle) of
-x1, x2 and the force with white noise; the fit starts from the packaged defaults (only the
+x1, x2 and the force with white noise, integrated by jitcdde (tests/foreign/jitc.py, not
+the project's integrator) and begun 0.3 s after a kick held over the past (the fit's
+history, the record's first revolution, is its own vibration; fit_records.py); the fit starts from the packaged defaults (only the
 load, 45 kN, is the plant's) and frees the default list for these signals (eight
 parameters). Checked: every parameter inside its reported 95 % interval, every verdict
 "determined", residuals at the noise level, the fitted twin's critical thickness at the
@@ -20,26 +22,36 @@ from nip_twin.fit import FitError, fit, predict_with_uncertainty, unstable_proba
 from nip_twin.params import DEFAULT_CONFIG, NipParameters
 
 from fit_records import NOISE, SCALE8, STABLE_MPM, TRUTH, UNSTABLE_MPM, pair
+from tests.foreign.fixtures import foreign_jitcdde_module  # noqa: F401  (fixture)
 
 BASE = NipParameters.default().with_values(nominal_force_N=TRUTH.nominal_force_N)
 #: docs/calibration.md section 5 (python tests/fit/fit_numbers.py), each asserted with a factor 2:
-#: largest relative error 0.6 %, residual / noise within 1.2 %, critical thickness 7.7e-5
-#: (relative), chatter frequency 1.2e-4 Hz.
-MAX_RELATIVE_ERROR = 0.006
+#: largest relative error 0.86 %, residual / noise within 1.2 %, critical thickness 1.4e-5
+#: (relative), chatter frequency 3.1e-5 Hz.
+MAX_RELATIVE_ERROR = 0.0086
 RESIDUAL_SPREAD = 0.012
-THICKNESS_ERROR = 7.7e-5
-FREQUENCY_ERROR_HZ = 1.2e-4
+THICKNESS_ERROR = 1.4e-5
+FREQUENCY_ERROR_HZ = 3.1e-5
 #: test_prediction_with_uncertainty, measured on this fit (the regression values of
 #: ``PYTHONPATH=. python tests/fit/test_fit.py``): the predicted critical thickness's interval from 10 draws
-#: 1.24e-4 wide (relative), the stable speed windows' edges within a relative 1.3e-5; each
+#: 1.73e-4 wide (relative), the stable speed windows' edges within a relative 4.1e-6; each
 #: asserted with a factor 2.
-PREDICTED_WIDTH = 1.24e-4
-WINDOW_ERROR = 1.3e-5
+PREDICTED_WIDTH = 1.73e-4
+WINDOW_ERROR = 4.1e-6
+
+
+#: the records' warm-up [s], discarded (fit_records.clean)
+WARMUP_S = 0.3
+
+
+def records(module, duration_s=3.0, seed=0):
+    """The two records of this module's fit (module docstring)."""
+    return pair(duration_s, ("x1", "x2", "force"), seed=seed, module=module, warmup_s=WARMUP_S)
 
 
 @pytest.fixture(scope="module")
-def fitted():
-    return fit(pair(3.0, ("x1", "x2", "force"), seed=0), BASE)
+def fitted(foreign_jitcdde_module):
+    return fit(records(foreign_jitcdde_module), BASE)
 
 
 def test_operating_points_are_one_stable_one_unstable():
@@ -86,9 +98,11 @@ def test_prediction_with_uncertainty(fitted):
     sc = pr.critical_thickness_m
     assert sc["low"] <= sc["value"] <= sc["high"]
     # the nominal prediction is the fitted twin's (section 5's errors); the draws' interval of
-    # the critical thickness (10 draws) is narrow and here misses the truth (error 7.7e-5,
-    # half-width 6.2e-5: docs/calibration.md on intervals too narrow), so it is not asserted
+    # the critical thickness (10 draws) holds the truth (measured: error 1.4e-5, half-width
+    # 8.7e-5; the same records from the project's integrator, whose covariance lacked the
+    # records' pasts, missed it: error 7.7e-5, half-width 6.2e-5)
     assert sc["value"] == pytest.approx(true.critical_thickness_m, rel=2 * THICKNESS_ERROR)
+    assert sc["low"] <= true.critical_thickness_m <= sc["high"]
     assert 0 < sc["high"] - sc["low"] < 2 * PREDICTED_WIDTH * sc["value"]
     assert abs(pr.chatter_frequency_Hz["value"] - true.chatter_frequency_Hz) < 2 * FREQUENCY_ERROR_HZ
     assert len(pr.critical_thicknesses) == len(true.thickness_crossings)
@@ -153,7 +167,7 @@ def test_bad_free_names_are_refused():
             fit(ds, TRUTH, free=["mass1_kg"], final_segment_s=bad)
 
 
-def test_the_fit_stops_at_its_minimum(fitted):
+def test_the_fit_stops_at_its_minimum(fitted, foreign_jitcdde_module):
     """The Gauss–Newton decrement at the end (half the squared length, in standard errors, of
     the step still to go) is near 0; a fit cut short (two evaluations a stage) is named and
     calls no parameter determined (issue 21: foreign rig 21 stalled with residuals at 1.03× the noise and
@@ -161,7 +175,7 @@ def test_the_fit_stops_at_its_minimum(fitted):
     from nip_twin.fit.solver import STOPPED_SHORT
 
     assert fitted.decrement < 0.1 * STOPPED_SHORT
-    short = fit(pair(1.5, ("x1", "x2", "force"), seed=0), BASE, max_nfev=2, undetermined="warn")
+    short = fit(records(foreign_jitcdde_module, 1.5), BASE, max_nfev=2, undetermined="warn")
     assert short.decrement > STOPPED_SHORT
     statuses = {v.status for v in short.verdicts.values()}
     assert "no verdict" in statuses and "determined" not in statuses
@@ -169,7 +183,14 @@ def test_the_fit_stops_at_its_minimum(fitted):
 
 
 if __name__ == "__main__":    # PYTHONPATH=. python tests/fit/test_fit.py: the measured values of the prediction test
-    fitted_ = fit(pair(3.0, ("x1", "x2", "force"), seed=0), BASE)
+    import os
+    import tempfile
+    from pathlib import Path
+
+    from tests.foreign import jitc
+
+    module_ = jitc.compiled_module(Path(os.environ.get("NIP_TWIN_JITCDDE_CACHE") or tempfile.mkdtemp()))
+    fitted_ = fit(records(module_), BASE)
     pr_ = predict_with_uncertainty(fitted_, n_samples=10, at=fitted_.operating_points[0])
     true_ = assess(TRUTH.with_values(speed_mpm=STABLE_MPM))
     sc_ = pr_.critical_thickness_m
@@ -181,7 +202,7 @@ if __name__ == "__main__":    # PYTHONPATH=. python tests/fit/test_fit.py: the m
           f"{max(max(abs(w['low']['value'] / a - 1), abs(w['high']['value'] / b - 1)) for w, (a, b) in zip(pr_.stable_speed_windows_mps, true_.stable_speed_windows_mps)):.2e}")
 
 
-def test_a_long_decay_is_cut_into_runs_and_its_tail_is_the_rest():
+def test_a_long_decay_is_cut_into_runs_and_its_tail_is_the_rest(foreign_jitcdde_module):
     """A record longer than twice the first stage's horizon (6 s, the far rig's decay at
     490 m/min, −1.66 1/s, into the noise after ≈ 3 s) is fitted as runs of 1 s up to where it
     is noise alone, and as the rest value after (docs/calibration.md section 2, step 3): the
@@ -189,7 +210,7 @@ def test_a_long_decay_is_cut_into_runs_and_its_tail_is_the_rest():
     free parameters; with ``final_segment_s=None`` one run."""
     from fit_records import dataset
 
-    ds = [dataset(STABLE_MPM, 6.0, ("x1", "x2", "force"), 11)]
+    ds = [dataset(STABLE_MPM, 6.0, ("x1", "x2", "force"), 11, module=foreign_jitcdde_module, warmup_s=WARMUP_S)]
     free = ["relaxation_fraction", "contact_coefficient_N_per_m3"]
     start = {n: 1.02 * getattr(TRUTH, n) for n in free}
     r = fit(ds, TRUTH, free=free, start=start, undetermined="warn")

@@ -2,21 +2,26 @@
 types, a mill's names and units, noise on every signal, the twin far from the defaults), and
 ``nip-twin chart --fit``: the fitted plant's uncertain boundary.
 
+The trajectories are jitcdde's (tests/foreign/jitc.py, not the project's integrator), each
+begun 0.3 s after a kick held over the past: the record's first revolution, the fit's
+history, is the vibration before it, not a constant (issue 26 item 1).
+
 Bounds (issue 26 item 2): a factor of about 2 above the errors measured on these records by
 ``python -m tests.fit.test_fit_cli`` (which prints them): critical thickness at 480 / 486 m/min
-within a relative 6e-5 of the generator's (measured 2.4e-7, 2.7e-5), chatter frequency within
-2e-5 Hz (measured 3.8e-6, 7.7e-6 Hz); the replay against the fitted twin leaves 0.085 of the
-default twin's x1 residual and 0.055 of its force residual (asserted < 0.17 and < 0.11) and
-predicts the generator's growth rate within 5e-4 1/s (measured 2.1e-4; the default twin is
-0.50 1/s off); under hold: penetration the fitted nip's N0 within a relative 6e-6 (measured
-2.7e-6); each of the eight truths inside its 95 % interval (the largest at 0.49 of the
-half-width).
+within a relative 6e-5 of the generator's (measured 1.0e-6, 2.9e-5), chatter frequency within
+7e-5 Hz (measured 1.5e-5, 3.4e-5 Hz); the replay against the fitted twin leaves 0.106 of the
+default twin's x1 residual and 0.066 of its force residual (asserted < 0.21 and < 0.13) and
+predicts the generator's growth rate within 5e-4 1/s (measured 2.3e-4; the default twin is
+0.50 1/s off); under hold: penetration the fitted nip's N0 within 3 of its standard errors
+(measured −1.37e-5, 1.05 of its standard error 1.30e-5); each of the eight truths inside its 95 % interval (the largest at
+0.83 of the half-width).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -26,7 +31,9 @@ import yaml
 
 from nip_twin.analysis.normal_form import normal_form
 from nip_twin.params import NipParameters
-from nip_twin.synthetic_plant import far_parameters, standard_layout, write_plant_recording
+from nip_twin.synthetic_plant import far_parameters, standard_layout
+from tests.foreign.fixtures import foreign_jitcdde_module  # noqa: F401  (fixture)
+from tests.foreign.rigs import write_jitcdde_plant
 
 SPEEDS = (480.0, 486.0)          # unstable and stable for far_parameters() (rightmost root +0.89 / -0.63 1/s)
 SELECTION = ["--x1", "/plant/nip/displacement:vector.x", "--x2", "/plant/nip/displacement:vector.y",
@@ -35,9 +42,9 @@ SELECTION = ["--x1", "/plant/nip/displacement:vector.x", "--x2", "/plant/nip/dis
 LOAD = ["--load", "/plant/nip/load:data", "--load-unit", "kN"]
 #: The module docstring's bounds (about 2x the errors ``python -m tests.fit.test_fit_cli`` prints).
 THICKNESS_ERROR = 6e-5
-FREQUENCY_ERROR_HZ = 2e-5
-X1_RESIDUAL_RATIO = 0.17
-FORCE_RESIDUAL_RATIO = 0.11
+FREQUENCY_ERROR_HZ = 7e-5
+X1_RESIDUAL_RATIO = 0.21
+FORCE_RESIDUAL_RATIO = 0.13
 GROWTH_ERROR_PER_S = 5e-4
 
 
@@ -48,18 +55,18 @@ def run(*args, check=True):
     return r
 
 
-def _make_rig(root):
+def _make_rig(root, module):
     bags = [root / f"rig_{v:g}" for v in SPEEDS]
     for v, b in zip(SPEEDS, bags):
-        write_plant_recording(b, far_parameters(speed_mpm=v), standard_layout(), 3.0, 2500.0, seed=int(v))
+        write_jitcdde_plant(module, b, far_parameters(speed_mpm=v), standard_layout(), 3.0, seed=int(v))
     out = root / "fitted.yaml"
     r = run("fit", *map(str, bags), *SELECTION, *LOAD, "--out", str(out))
     return root, bags, out, r.stdout, r.stderr
 
 
 @pytest.fixture(scope="module")
-def rig(tmp_path_factory):
-    return _make_rig(tmp_path_factory.mktemp("rig"))
+def rig(tmp_path_factory, foreign_jitcdde_module):
+    return _make_rig(tmp_path_factory.mktemp("rig"), foreign_jitcdde_module)
 
 
 def test_fit_is_quiet_and_says_each_thing_once(rig):
@@ -107,6 +114,19 @@ def _penetration_fit(bag, cfg, out):
                "--free", "contact_coefficient_N_per_m3", "relaxation_fraction", "--out", str(out))
 
 
+def _n0_error(out):
+    """(ln of the fitted N0 over the truth's, its standard error) of the saved fit ``out``:
+    N0 = S a0³ (1 − c_e) (docs/model.md eq. (13)), the delta method from the fit's covariance
+    (d ln N0 = d k_c / k_c − d c_e / (1 − c_e))."""
+    saved = json.loads(out.with_suffix(".fit.json").read_text())
+    v, se, corr = saved["values"], saved["standard_errors"], np.array(saved["correlation"])
+    g = {"contact_coefficient_N_per_m3": 1.0 / v["contact_coefficient_N_per_m3"],
+         "relaxation_fraction": -1.0 / (1.0 - v["relaxation_fraction"])}
+    gs = np.array([g[n] * se[n] for n in saved["free"]])
+    return (math.log(NipParameters.from_yaml(out).nominal_force_N / far_parameters().nominal_force_N),
+            float(np.sqrt(gs @ corr @ gs)))
+
+
 def test_penetration_held_with_the_contact_coefficient_free(rig, tmp_path):
     """The rig's convention (hold: penetration, no load topic): the recorded mean force is N0,
     the contact coefficient is fitted (issue 21 item 3: the former refusal is a fit)."""
@@ -121,17 +141,9 @@ def test_penetration_held_with_the_contact_coefficient_free(rig, tmp_path):
     assert lo <= truth.contact_coefficient_N_per_m3 <= hi, (lo, hi)
     fitted = NipParameters.from_yaml(out)
     assert fitted.hold == "penetration"
-    # N0 of the fitted nip, N0 = S a0³ (1 − c_e) (eq. (13)), within 3 of its standard errors
-    # (delta method from the fit's covariance: d ln N0 = d k_c / k_c − d c_e / (1 − c_e));
-    # measured −2.7e-6 relative (python -m tests.fit.test_fit_cli), 0.22 of its standard error
-    v, se, corr = saved["values"], saved["standard_errors"], np.array(saved["correlation"])
-    names = saved["free"]
-    g = {"contact_coefficient_N_per_m3": 1.0 / v["contact_coefficient_N_per_m3"],
-         "relaxation_fraction": -1.0 / (1.0 - v["relaxation_fraction"])}
-    gs = np.array([g[n] * se[n] for n in names])
-    se_ln_n0 = float(np.sqrt(gs @ corr @ gs))
-    assert abs(math.log(fitted.nominal_force_N / truth.nominal_force_N)) <= 3.0 * se_ln_n0, se_ln_n0
-    assert se_ln_n0 < 1e-4                      # and the record fixes it (measured 1.26e-5)
+    error, se_ln_n0 = _n0_error(out)
+    assert abs(error) <= 3.0 * se_ln_n0, (error, se_ln_n0)
+    assert se_ln_n0 < 1e-4                      # and the record fixes it (measured 1.30e-5)
     assert r.stderr == ""
 
 
@@ -157,7 +169,7 @@ def test_fit_recovers_the_plant_within_its_intervals(rig):
 
 def test_fitted_twin_predicts_the_generators_stability(rig):
     """The fitted twin's critical thickness at the recordings' speeds within a relative 6e-5 of
-    the generator's, its chatter frequency within 2e-5 Hz (issue 15, item 7; the module
+    the generator's, its chatter frequency within 7e-5 Hz (issue 15, item 7; the module
     docstring's measured errors)."""
     _, _, out, *_ = rig
     fitted = NipParameters.from_yaml(out)
@@ -175,7 +187,9 @@ def test_a_load_the_recording_does_not_carry_is_refused(rig):
     and bias every parameter: refused, naming the recorded mean and the fix."""
     _, bags, out, *_ = rig
     r = run("fit", str(bags[0]), *SELECTION, "--out", str(out.with_name("x.yaml")), check=False)
-    assert r.returncode == 2 and "averages 45.1" in r.stderr and "--load" in r.stderr, r.stderr
+    # the record's mean force (45 kN static, more where the growing vibration is nonlinear)
+    assert r.returncode == 2 and re.search(r"averages 45\.\d+ kN but .* N0 is 60 kN", r.stderr), r.stderr
+    assert "--load" in r.stderr, r.stderr
     assert not out.with_name("x.yaml").exists()
 
 
@@ -198,7 +212,7 @@ def test_chart_draws_the_fitted_uncertain_boundary(rig):
 
 def test_replay_reports_the_fitted_twin_beside_the_default_twin(rig):
     """The twin follows the plant: replayed against the fitted file, the residuals are a
-    fraction of the default twin's (issue 15, item 6; measured 0.085 for x1, 0.055 for the
+    fraction of the default twin's (issue 15, item 6; measured 0.106 for x1, 0.066 for the
     force, asserted with a factor 2) and the growth rate is the generator's root's."""
     _, bags, out, *_ = rig
     r = run("replay", str(bags[1]), *SELECTION, *LOAD, "--config", str(out), "--compare", "default", "--json")
@@ -216,9 +230,13 @@ def test_replay_reports_the_fitted_twin_beside_the_default_twin(rig):
 
 def _print_measured(folder) -> None:
     """The errors the bounds above come from, on the same records and fit."""
+    import os
     from pathlib import Path
 
-    root, bags, out, *_ = _make_rig(Path(folder))
+    from tests.foreign import jitc
+
+    module = jitc.compiled_module(Path(os.environ.get("NIP_TWIN_JITCDDE_CACHE") or Path(folder) / "jitcdde"))
+    root, bags, out, *_ = _make_rig(Path(folder), module)
     saved = json.loads(out.with_suffix(".fit.json").read_text())
     truth = far_parameters().to_mapping()
     for name in saved["free"]:
@@ -241,8 +259,8 @@ def _print_measured(folder) -> None:
     cfg, pen = Path(folder) / "rig.yaml", Path(folder) / "pen.yaml"
     far_parameters().to_yaml(cfg)
     _penetration_fit(bags[1], cfg, pen)
-    print(f"hold penetration: N0 of the fitted nip, relative error "
-          f"{NipParameters.from_yaml(pen).nominal_force_N / far_parameters().nominal_force_N - 1:+.2e}")
+    error, se = _n0_error(pen)
+    print(f"hold penetration: N0 of the fitted nip, ln error {error:+.2e}, its standard error {se:.2e}")
 
 
 if __name__ == "__main__":      # python -m tests.fit.test_fit_cli (from the repository root)

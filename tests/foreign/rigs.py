@@ -251,18 +251,39 @@ def make_record(module, directory, kind: str = "growing", seed: int = 0, duratio
     cols = jitc.integrate(module, p, FS_HZ, dur, warmup_s=warm, kick=kick)
     env = {q: true_envelope(cols["t"], s) for q, s in
            (("y", cols["x1"] - cols["x2"]), ("x1", cols["x1"]), ("force", cols["force"]))}
-    extra = {"generator": "jitcdde", "jitcdde": {"atol": jitc.ATOL, "rtol": jitc.RTOL,
-                                                "contact_width_m": jitc.CONTACT_WIDTH_M, "cpu_s": cols["cpu_s"]},
-             "kind": kind, "rig_seed": int(seed), "warmup_s": warm, "warmup_kick": list(kick),
-             "noise": NOISE, "contact_lost_fraction": float(np.mean(cols["force"] == 0.0)),
+    extra = {"kind": kind, "rig_seed": int(seed), "noise": NOISE,
              "envelope_end": {q: {"t_s": float(e["t"][-1]), "first_harmonic": float(e["first_harmonic"][-1]),
                                   "half_peak_to_peak": float(e["half_peak_to_peak"][-1])} for q, e in env.items()}}
-    truth = write_plant_recording(path, p, mill_layout(seed), dur, FS_HZ, seed=seed,
-                                  trajectory={k: cols[k] for k in ("t", "x1", "v1", "x2", "v2", "force")},
-                                  truth_extra=extra)
+    truth = write_jitcdde_recording(path, p, mill_layout(seed), FS_HZ, cols, warm, kick, seed=seed, extra=extra)
     arrays = dict(np.load(path / "truth.npz"))
     for q, e in env.items():
         for k, v in e.items():
             arrays[f"envelope_{q}_{k}"] = v
     np.savez(path / "truth.npz", **arrays)
     return ForeignRecord(path, p, kind, int(seed), truth, arrays, dict(NOISE), float(cols["cpu_s"]))
+
+
+def write_jitcdde_recording(path, params, layout, fs_Hz, cols, warmup_s, kick, seed=0, extra=None) -> dict:
+    """Write the jitcdde run ``cols`` (:func:`tests.foreign.jitc.integrate` at ``params``,
+    ``fs_Hz``, after a warm-up of ``warmup_s`` from ``kick`` held over the past) as a plant
+    recording under ``layout`` (nip_twin.synthetic_plant.write_plant_recording, its noise
+    drawn from ``seed``); ``truth.json`` says the generator, its tolerances, the warm-up and
+    the share of samples with the contact open, and holds ``extra``. Returns the truth dict."""
+    info = {"generator": "jitcdde", "jitcdde": {"atol": jitc.ATOL, "rtol": jitc.RTOL,
+                                               "contact_width_m": jitc.CONTACT_WIDTH_M, "cpu_s": cols["cpu_s"]},
+            "warmup_s": warmup_s, "warmup_kick": list(kick),
+            "contact_lost_fraction": float(np.mean(cols["force"] == 0.0)), **(extra or {})}
+    return write_plant_recording(path, params, layout, float(cols["t"][-1]), fs_Hz, seed=seed,
+                                 trajectory={k: cols[k] for k in ("t", "x1", "v1", "x2", "v2", "force")},
+                                 truth_extra=info)
+
+
+def write_jitcdde_plant(module, path, params, layout, duration_s, fs_Hz=FS_HZ, warmup_s=0.3,
+                        kick=(2e-5, 0.0, 0.0, 0.0), seed=0) -> dict:
+    """A plant recording of ``params`` from jitcdde (not the project's integrator): ``kick``
+    held over the past, a warm-up of ``warmup_s`` [s] discarded, so that the record begins
+    mid-vibration with a past that is its own vibration, not a constant; then ``duration_s``
+    [s] at ``fs_Hz`` written under ``layout`` (:func:`write_jitcdde_recording`). Returns the
+    truth dict."""
+    cols = jitc.integrate(module, params, fs_Hz, duration_s, warmup_s=warmup_s, kick=kick)
+    return write_jitcdde_recording(path, params, layout, fs_Hz, cols, warmup_s, kick, seed=seed)
