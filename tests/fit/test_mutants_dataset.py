@@ -46,17 +46,31 @@ def test_constants_as_documented():
     assert D.DISPLACEMENTS == ("x1", "x2", "y")
 
 
-@pytest.mark.parametrize("fs, n", [(2500.0, 25000), (1000.0, 3000), (200.0, 200)])
+@pytest.mark.parametrize("fs, n", [(2500.0, 25000), (1000.0, 3000), (1000.0, 768), (200.0, 200)])
 def test_floor_is_the_welch_median_written_out(fs, n):
-    """The estimate equals the estimator the docstring describes, to rounding."""
+    """The estimate equals the estimator the docstring describes, to rounding (768 samples at
+    1 kHz: exactly two segments of 512, the first K > 1)."""
     x = np.random.default_rng(3).normal(0.0, 2e-6, n) + 1e-4       # an offset: removed per segment
     assert out_of_band_std(x, fs) == pytest.approx(welch_floor(x, fs), rel=1e-9)
 
 
 def test_floor_of_one_segment():
-    """A record shorter than the segment: one segment of the whole record, ν = 2 (K = 1)."""
+    """A record shorter than the segment: one segment of the whole record, ν = 2 (K = 1).
+    400 samples at 1024 Hz put a bin exactly on each edge of the band (bins of 2.56 Hz: 120 at
+    0.6·512 Hz, 190 at 0.95·512 Hz; both edges are in the band, 71 bins)."""
     x = np.random.default_rng(5).normal(0.0, 1.0, 300)
     assert out_of_band_std(x, 2500.0) == pytest.approx(welch_floor(x, 2500.0), rel=1e-9)
+    for seed in range(3):
+        x = np.random.default_rng(seed).normal(0.0, 1.0, 400)
+        assert out_of_band_std(x, 1024.0) == pytest.approx(welch_floor(x, 1024.0), rel=1e-9)
+
+
+def test_a_large_offset_is_removed_per_segment():
+    """An offset 1e9 σ (the mean of each segment removed before its window): the floor is still
+    the noise's, within the 5 % of the white-noise test (without the detrend the offset's
+    Hann leakage would be tens of σ in the band)."""
+    x = np.random.default_rng(11).normal(0.0, 1.0, 25000)
+    assert out_of_band_std(x + 1e9, 2500.0) == pytest.approx(out_of_band_std(x, 2500.0), rel=0.05)
 
 
 def test_white_noise_of_known_sigma():
@@ -91,9 +105,10 @@ def test_short_record_uses_the_sample_differences():
 
 def test_a_constant_record_has_the_floor():
     """No noise at all: 1e-12 of the largest |x| (not zero: the residuals are divided by it)."""
-    assert out_of_band_std(np.full(30, -5.0), 1000.0) == pytest.approx(5e-12, rel=1e-12)
-    assert out_of_band_std(np.full(500, 2.0), 1000.0) == pytest.approx(2e-12, rel=1e-12)
-    assert out_of_band_std(np.zeros(30), 1000.0) == pytest.approx(1e-312, rel=1e-9)
+    assert out_of_band_std(np.full(30, -5.0), 1000.0) == pytest.approx(5e-12, rel=1e-12, abs=0)
+    assert out_of_band_std(np.full(500, 2.0), 1000.0) == pytest.approx(2e-12, rel=1e-12, abs=0)
+    assert out_of_band_std(np.zeros(30), 1000.0) == pytest.approx(1e-312, rel=1e-9, abs=0)
+    assert out_of_band_std(np.zeros(500), 1000.0) == pytest.approx(1e-312, rel=1e-9, abs=0)
 
 
 def data(n=100, ts=1e-3, **kw):
@@ -110,6 +125,14 @@ def test_properties():
     assert d.quantities == ("x1", "force")
     assert isinstance(d.t_s, np.ndarray) and d.t_s.dtype == float
     assert d.signals["force"].dtype == float and d.fit_initial is True and d.initial is None
+
+
+def test_inputs_become_float_arrays():
+    """Lists and integers in, float arrays stored (the dataset is read as SI floats)."""
+    d = Dataset(list(range(20)), {"x1": list(range(20)), "force": np.arange(20)}, 8.0)
+    assert isinstance(d.t_s, np.ndarray) and d.t_s.dtype == np.float64
+    assert all(isinstance(v, np.ndarray) and v.dtype == np.float64 for v in d.signals.values())
+    assert d.sample_period_s == 1.0 and isinstance(d.sample_period_s, float)
 
 
 def test_noise_given_or_estimated():

@@ -298,3 +298,110 @@ def test_default_free():
     assert I.default_free(["x1", "force"]) == ["mass1_kg"] + seven
     assert I.default_free(("x1",), large_amplitude=True) == ["mass1_kg"] + seven
     assert I.default_free(("y",), contact_law="viscoelastic") == seven[:-1] + ["elastic_modulus_Pa"]
+
+
+def test_a_single_free_parameter():
+    """One free parameter: its verdict from its one column (se = 1/|column|)."""
+    col = np.zeros((10, 1))
+    col[3, 0] = 4.0
+    cov, sv, v, ver = I.analyse(col, np.zeros((10, 0)), ["mass1_kg"], ("x1",))
+    assert cov[0, 0] == pytest.approx(1 / 16, rel=1e-14) and sv.tolist() == [4.0]
+    assert ver["mass1_kg"].status == "weakly determined"                 # 1.96/4 = 0.49
+    assert ver["mass1_kg"].half_width == pytest.approx(Z95 / 4, rel=1e-14)
+
+
+def test_all_singular_values_below_one():
+    """Scale matters only relative to the largest: s = (0.5, 0.05) gives finite half-widths
+    1.96/s and the ratio 0.1 in the reason."""
+    j = np.zeros((6, 2))
+    j[0, 0], j[1, 1] = 0.5, 0.05
+    cov, sv, v, ver = I.analyse(j, np.zeros((6, 0)), ["a", "b"], ("x1",))
+    assert [ver[n].half_width for n in "ab"] == pytest.approx([Z95 / 0.5, Z95 / 0.05], rel=1e-14)
+    assert ver["b"].reason.endswith("(singular value 0.1 of the largest)")
+    assert np.allclose(cov, np.diag([4.0, 400.0]), rtol=1e-14)
+
+
+@pytest.mark.xfail(strict=True, reason="identifiability.analyse assumes at least as many residuals as parameters: "
+                                       "with fewer, the thin SVD drops the null direction and a parameter no residual "
+                                       "sees is 'determined' with half-width 0 (unreachable from the fit, whose "
+                                       "records have thousands of residuals); reported, not mended here")
+def test_fewer_residuals_than_parameters():
+    """2 residuals, 3 parameters: one direction is null (not among the 2 singular values)."""
+    j = np.array([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0]]) * 100
+    cov, sv, v, ver = I.analyse(j, np.zeros((2, 0)), ["a", "b", "c"], ("x1",))
+    assert sv.tolist() == pytest.approx([200.0, 100.0], rel=1e-14) and v.shape == (3, 2)
+    assert ver["c"].status == "not determined" and ver["c"].half_width == math.inf
+    assert ver["a"].half_width == pytest.approx(Z95 / 100, rel=1e-14)
+
+
+def test_a_zero_column_leaves_the_others_determined():
+    """A column of zeros (a parameter the data do not see): exactly orthogonal columns give
+    a null direction with exact zeros for the others, whose contributions are then 0."""
+    j = np.zeros((5, 3))
+    j[0, 0], j[2, 2] = 100.0, 300.0
+    cov, sv, v, ver = I.analyse(j, np.zeros((5, 0)), ["a", "b", "c"], ("x1",))
+    assert ver["b"].status == "not determined" and ver["b"].half_width == math.inf
+    assert ver["a"].status == ver["c"].status == "determined"
+    assert ver["a"].half_width == pytest.approx(Z95 / 100, rel=1e-14)
+
+
+def test_determined_at_exactly_the_threshold():
+    """h = 1.96/s = 0.1 exactly (s = 1.96/0.1 in floating point): determined (h ≤ 0.1)."""
+    j = np.zeros((4, 2))
+    j[0, 0], j[1, 1] = Z95 / 0.1, 1.0
+    ver = I.analyse(j, np.zeros((4, 0)), ["a", "b"], ("x1",))[3]
+    assert ver["a"].half_width == 0.1 and ver["a"].status == "determined"
+    out = I.determined_combinations(np.array([Z95 / 0.1]), np.array([[0.8], [0.6]]), ["a", "b"], [0.0, 0.0])
+    assert len(out) == 1 and out[0]["half_width"] == 0.1
+
+
+def test_the_default_amplitude_in_the_text():
+    d = np.array([1.0, 1.0, 1.0, 1.0, 1.5])
+    ver = I.analyse(weak_along(d, SCALE_NAMES), np.zeros((40, 0)), SCALE_NAMES, ("x1", "x2"))[3]
+    assert "(a limit cycle; the records reach |y|/δ0 = 0);" in ver["mass1_kg"].reason
+
+
+def test_the_scale_on_one_parameter_and_exact_edges():
+    """One core parameter (|s| = 1) along d is the mass scale; the weights at exactly their
+    bounds (cos = 0.9 is not > 0.9; the damping weight 0.8 and the roll-2 weight 0.5 are ≥)."""
+    d = np.array([0.8, 0.6])
+    assert I._reason(["mass1_kg", "relaxation_fraction"], d, 0.01, ("force",), 0.1).startswith(MASS_SCALE_FORCE)
+    d = np.array([0.28839159240666984, 0.8301034802432418])   # cos to (1, 1) is 0.9 in floating point
+    s = np.ones(2)
+    assert abs(d @ s) / (np.linalg.norm(s) * np.linalg.norm(d)) == 0.9
+    assert I._reason(["mass1_kg", "mass2_kg"], d, 0.01, ("x2",), 0.1).startswith("the data do not fix")
+    d = np.array([0.6184808436607272, 0.6461280415093553, math.sqrt(0.2)])      # d1² + d2² == 0.8
+    assert d[0] ** 2 + d[1] ** 2 == 0.8
+    assert I._reason(["damping1_Ns_per_m", "nip_damping_Ns_per_m", "relaxation_fraction"], d, 0.01, ("x2",),
+                     0.1).startswith(SPLIT)
+    d = np.array([0.5, 0.5, 0.5, 0.5])                                             # roll 2: 0.25 + 0.25
+    assert ROLL2 in I._reason(["mass2_kg", "stiffness2_N_per_m", "relaxation_fraction", "viscoelastic_beta"], d,
+                              0.01, ("x1",), 0.1)
+
+
+def test_combination_signs_and_a_single_parameter_first():
+    """Singular values in SVD order (descending): a single-parameter direction before a
+    combination is skipped, the combination after it still reported; a column whose largest
+    component is negative (and whose first is positive) is flipped."""
+    v = np.column_stack([[0.0, 0.0, 1.0], [0.3, -0.9, 0.0] / np.linalg.norm([0.3, -0.9]), [1.0, 0.0, 0.0]])
+    out = I.determined_combinations(np.array([200.0, 100.0, 50.0]), v, ["a", "b", "c"], [1.0, 2.0, 0.0])
+    assert len(out) == 1
+    c = out[0]
+    assert c["text"] == "0.95·ln b − 0.32·ln a"
+    assert c["coefficients"]["b"] == pytest.approx(0.9 / math.sqrt(0.9), rel=1e-12)
+    assert c["coefficients"]["a"] == pytest.approx(-0.3 / math.sqrt(0.9), rel=1e-12)
+    assert c["value"] == pytest.approx((-0.3 + 1.8) / math.sqrt(0.9), rel=1e-12)
+
+
+def test_project_out_cut_is_relative():
+    """The cut 1e-10 · max |R_ii|: a column 1e-11 of the largest (norm 1e4) is dropped, and a
+    basis of tiny (norm ~1e-12) but independent columns is kept whole."""
+    rng = np.random.default_rng(9)
+    a, b = rng.normal(size=20), rng.normal(size=20)
+    b -= a * (a @ b) / (a @ a)
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    jz = np.column_stack([1e4 * a, 1e-7 * b])
+    assert np.allclose(I.project_out(b[:, None], jz), b[:, None], atol=1e-9)     # b not removed
+    tiny = np.column_stack([1e-12 * a, 1e-12 * b])
+    out = I.project_out(np.column_stack([a + b, a - b]), tiny)
+    assert np.max(np.abs(out)) < 1e-9
