@@ -105,6 +105,7 @@ def test_sample_u_has_the_moments():
     assert np.array_equal(R.sample_u(U, COV, 5, seed=1), R.sample_u(U, COV, 5, seed=1))
     assert not np.allclose(R.sample_u(U, COV, 5, seed=1), R.sample_u(U, COV, 5, seed=2))
     assert np.array_equal(R.sample_u(U, COV, 5), R.sample_u(U, COV, 5, seed=0))
+    assert np.array_equal(make().sample_u(5), R.sample_u(U, COV, 5, seed=0))
 
 
 def test_sample_u_of_a_degenerate_covariance():
@@ -145,6 +146,12 @@ def test_sample_params_redraws_outside_the_range():
     b = r.sample_params(3, seed=1, at=at.replace(speed_mps=7.0))
     assert all(p.speed_mps == 7.0 for p in b)
     assert [p.mass1_kg for p in a] == [p.mass1_kg for p in b]
+    # the seed reaches the draws; the default seed is 0
+    c = r.sample_params(3, seed=5)
+    assert [p.mass1_kg for p in c] == [p.mass1_kg for p in R.sample_params(FREE, U, COV, r.params, 3, seed=5)]
+    assert [p.mass1_kg for p in r.sample_params(3)] == [p.mass1_kg for p in r.sample_params(3, seed=0)]
+    assert [p.mass1_kg for p in R.sample_params(FREE, U, COV, at, 3)] == [
+        p.mass1_kg for p in R.sample_params(FREE, U, COV, at, 3, seed=0)]
 
 
 def test_sample_params_gives_up_after_twenty_batches():
@@ -202,6 +209,14 @@ def test_parameter_file(tmp_path):
     lo, hi = iv["relaxation_fraction"]
     assert lines[2] == f"#   relaxation_fraction = 0.03  95 % interval [{lo:.6g}, {hi:.6g}]"
     assert lines[4] == "/**:"
+    # the names in config/nip.yaml's order
+    import yaml
+
+    from nip_twin.params import DEFAULT_CONFIG
+
+    packaged = list(next(iter(yaml.safe_load(DEFAULT_CONFIG.read_text()).values()))["ros__parameters"])
+    written = list(yaml.safe_load(text)["/**"]["ros__parameters"])
+    assert written == packaged
     back = NipParameters.from_yaml(path)
     assert back.mass1_kg == pytest.approx(4200.0, rel=1e-12)
     assert back.relaxation_fraction == pytest.approx(0.03, rel=1e-12)
