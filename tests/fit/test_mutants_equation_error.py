@@ -1,0 +1,265 @@
+"""The equation-error start (nip_twin/fit/equation_error.py) against closed forms: the tests
+behind its mutation score (docs/RELIABILITY.md "Mutation testing").
+
+* the band mask against its raised-cosine formula (0 at DC, 1 from 2·BAND_HZ[0] to the upper
+  edge, 0 beyond 1.25 of it), and the filtered derivatives of a Gaussian-windowed tone (its
+  spectrum inside the flat band) against the tone's analytic derivatives;
+* the noise Gram matrix against the covariance per sample of the filter's middle outputs,
+  from the filter's matrix built column by column (white noise of unit variance);
+* ``_solve_log`` on a power law, ``_regularised`` against the normal equations of its
+  docstring's objective solved here;
+* ``equation_error_start`` on steady-state records of three tones built from the equations
+  of motion (11)-(12) of docs/model.md with chosen m, c, k per roll (roll 2 through its
+  transfer function 1/(k − mω² + icω)): with the force every m, c, k is recovered, without it
+  every one but the mass scale (mass1 held at its true value); a roll recorded with the
+  wrong sign is reported; records too short or without x2 give notes;
+* ``start_vector``: the estimates where valid, the base where not.
+No fixture (records of 1.5 s; the file runs in about a second).
+"""
+import math
+
+import numpy as np
+import pytest
+
+from nip_twin.fit import equation_error as E
+from nip_twin.fit.dataset import Dataset
+from nip_twin.params import NipParameters
+
+FS = 2500.0
+TS = 1 / FS
+BASE = NipParameters.default()
+
+
+def test_constants():
+    assert E.BAND_HZ == (10.0, 250.0) and E.WINDOW_S == 4.0 and E._EDGE_S == 0.1
+
+
+@pytest.mark.parametrize("ts", [TS, 1 / 500.0])
+def test_mask_is_the_raised_cosine(ts):
+    f = np.linspace(0.0, 0.5 / ts, 2001)
+    hi = min(250.0, 0.4 / ts)
+    want = np.where(f < 20.0, 0.5 - 0.5 * np.cos(np.pi * f / 20.0), 1.0)
+    fall = (f > hi) & (f <= 1.25 * hi)
+    want[fall] = 0.5 + 0.5 * np.cos(np.pi * (f[fall] - hi) / (0.25 * hi))
+    want[f > 1.25 * hi] = 0.0
+    assert np.allclose(E._mask(f, ts), want, rtol=0, atol=1e-15)
+    assert E._mask(np.array([0.0, 10.0, 20.0, hi, 1.125 * hi, 1.25 * hi, 1.3 * hi]), ts).tolist() == pytest.approx(
+        [0.0, 0.5, 1.0, 1.0, 0.5, 0.0, 0.0], abs=1e-15)
+
+
+def test_filtered_derivatives_of_a_windowed_tone():
+    """x = e^{−((t − t0)/w)²} cos(ω t), 100 Hz, w = 0.1 s: its spectrum lies in 100 ± 10 Hz,
+    inside the flat band, so B x = x and the derivatives are the analytic ones (to 1e-9 of
+    each one's peak; the Gaussian's tails at the ends are e^{−56})."""
+    t = np.arange(3000) * TS
+    t0, w, om = t[-1] / 2, 0.08, 2 * np.pi * 100.0
+    g = np.exp(-((t - t0) / w) ** 2)
+    gp = -2 * (t - t0) / w ** 2 * g
+    gpp = (4 * (t - t0) ** 2 / w ** 4 - 2 / w ** 2) * g
+    x = g * np.cos(om * t)
+    xp = gp * np.cos(om * t) - om * g * np.sin(om * t)
+    xpp = gpp * np.cos(om * t) - 2 * om * gp * np.sin(om * t) - om ** 2 * g * np.cos(om * t)
+    b0, b1, b2 = E.filtered_derivatives(x + 3.0, TS)       # a constant: removed (the mask is 0 at DC)
+    for got, want in ((b0, x), (b1, xp), (b2, xpp)):
+        assert got.shape == x.shape
+        assert np.max(np.abs(got - want)) < 1e-9 * np.max(np.abs(want))
+
+
+def test_filtered_derivatives_cut_outside_the_band():
+    """A 400 Hz windowed tone (above 1.25 × 250 Hz: mask 0) is removed; a 5 Hz one (mask
+    0.15 at 5 Hz, 0.35 at 8 Hz) is reduced to a third."""
+    t = np.arange(3000) * TS
+    g = np.exp(-((t - t[-1] / 2) / 0.15) ** 2)              # e^-16 at the ends
+    b0 = E.filtered_derivatives(g * np.cos(2 * np.pi * 400.0 * t), TS)[0]
+    assert np.max(np.abs(b0)) < 1e-6
+    b0 = E.filtered_derivatives(g * np.cos(2 * np.pi * 5.0 * t), TS)[0]
+    assert np.max(np.abs(b0)) < 0.35
+
+
+def test_noise_gram_against_the_filter_matrix():
+    """g[j, k] against (1/m) Σ_i Σ_l A_j[i, l] A_k[i, l] over the middle m outputs i (the
+    filter's matrix A_j built from unit inputs): the covariance per sample for unit white
+    noise. The middle outputs see the whole impulse response (it decays within ~0.1 s), so
+    the two agree to 1e-3 of g's diagonal."""
+    size = 800
+    a = np.zeros((3, size, size))
+    for l in range(size):
+        e = np.zeros(size)
+        e[l] = 1.0
+        for j, col in enumerate(E.filtered_derivatives(e + 0.0, TS)):
+            a[j][:, l] = col
+    # mean removal makes each column's input e_l − 1/size: a tiny common part, as for noise
+    mid = slice(300, 500)
+    want = np.einsum("jil,kil->jk", a[:, mid, :], a[:, mid, :]) / 200
+    g = E.noise_gram(size, TS)
+    assert g.shape == (3, 3) and np.allclose(g, g.T, rtol=1e-12)
+    for j in range(3):
+        for k in range(3):
+            assert abs(g[j, k] - want[j, k]) < 2e-3 * math.sqrt(g[j, j] * g[k, k]), (j, k)
+    # the derivative's cross term with the value is zero (an odd factor iω): Re(H0 conj H1) = 0
+    assert abs(g[0, 1]) < 1e-12 * math.sqrt(g[0, 0] * g[1, 1])
+    # and (x, x'') is −(x', x'): Re(H0 conj(−ω² H0)) = −|ω H0|²
+    assert g[0, 2] == pytest.approx(-g[1, 1], rel=1e-12)
+
+
+def test_solve_log_on_a_power_law():
+    """value_of(p) = 3 m1² (a power law in mass1): the m1 with 3 m1² = 1.2e8 is √4e7."""
+    v = E._solve_log(BASE, "mass1_kg", 1.2e8, lambda q: 3.0 * q.mass1_kg ** 2)
+    assert v == pytest.approx(math.sqrt(4e7), rel=1e-9)
+    # a target e^10 times away (a step of 5 in ln m1): clipped at a factor e³, there in two more
+    v = E._solve_log(BASE, "mass1_kg", 3.0 * (BASE.mass1_kg * math.exp(5)) ** 2, lambda q: 3.0 * q.mass1_kg ** 2)
+    assert v == pytest.approx(BASE.mass1_kg * math.exp(5), rel=1e-9)
+    # a law of power −0.5: a decreasing value
+    v = E._solve_log(BASE, "stiffness1_N_per_m", 1e-4, lambda q: q.stiffness1_N_per_m ** -0.5)
+    assert v == pytest.approx(1e8, rel=1e-9)
+
+
+def test_regularised_is_its_objective_s_minimum():
+    rng = np.random.default_rng(2)
+    a = rng.normal(size=(50, 3)) * np.array([1.0, 1.0, 1e-2])
+    g = a.T @ a
+    theta_true = np.array([2.0, -3.0, 500.0])
+    h = g @ theta_true
+    theta_b = np.array([1.0, -1.0, 100.0])
+    got = E._regularised(g, h, theta_b)
+    sc = np.abs(theta_b)
+    lam = 1e-4 * np.max(np.linalg.eigvalsh(g * np.outer(sc, sc)))
+    # gradient of θᵀGθ − 2hᵀθ + λ Σ((θ − θ_b)/θ_b)² is zero
+    want = np.linalg.solve(g + lam * np.diag(1 / theta_b ** 2), h + lam / theta_b)
+    assert np.allclose(got, want, rtol=1e-9)
+    # where G fixes every direction alike (scaled by θ_b), λ = 1e-4 of it: θ_true to ~1e-4
+    a = rng.normal(size=(50, 3)) / np.abs(theta_b)
+    g = a.T @ a
+    assert np.allclose(E._regularised(g, g @ theta_true, theta_b), theta_true, rtol=1e-3)
+    # and a direction G does not fix stays at the base: G = diag(1, 0) (scaled)
+    got = E._regularised(np.diag([1.0, 0.0]), np.array([5.0, 0.0]), np.array([1.0, 7.0]))
+    assert got == pytest.approx([5.0 / (1 + 1e-4) + 1e-4 / (1 + 1e-4), 7.0], rel=1e-12)
+
+
+M1, C1, K1 = 4500.0, 2.5e4, 3.0e8
+M2, C2, K2 = 5000.0, 1.0e4, 4.0e8
+TONES = ((40.0, 2e-6, 0.3), (90.0, 1e-6, 1.1), (160.0, 0.5e-6, -0.4))
+
+
+def analytic(n=3750):
+    """{x1, x2, f: (x, x', x'')}: x1 = Σ A cos(ωt + φ); f = N − N0 = −(m1 x1'' + c1 x1' + k1 x1);
+    x2 the steady state of m2 x2'' + c2 x2' + k2 x2 = f (per tone, 1/(k2 − m2ω² + i c2 ω))."""
+    t = np.arange(n) * TS
+    out = {q: np.zeros((3, n)) for q in ("x1", "x2", "f")}
+    for hz, a, ph in TONES:
+        w = 2 * np.pi * hz
+        z1 = a * np.exp(1j * ph)
+        zf = -(K1 - M1 * w ** 2 + 1j * C1 * w) * z1
+        z2 = zf / (K2 - M2 * w ** 2 + 1j * C2 * w)
+        e = np.exp(1j * w * t)
+        for q, z in (("x1", z1), ("x2", z2), ("f", zf)):
+            for k in range(3):
+                out[q][k] += np.real(z * (1j * w) ** k * e)
+    return t, out
+
+
+def records(n=3750, sign1=1.0, with_force=True, noise=1e-13):
+    t, a = analytic(n)
+    sig = {"x1": sign1 * a["x1"][0], "x2": a["x2"][0]}
+    if with_force:
+        sig["force"] = BASE.static_force_N + a["f"][0]
+    return Dataset(t, sig, BASE.speed_mps, noise={q: noise * (1e9 if q == "force" else 1.0) for q in sig})
+
+
+def regularised_minimum(cols, rhs, theta_b):
+    """argmin |A θ − r|² + λ Σ((θ − θ_b)/θ_b)², λ = 1e-4 of the largest eigenvalue of AᵀA
+    scaled by θ_b (the module docstring's objective), from the analytic signals."""
+    a = np.column_stack(cols)
+    g = a.T @ a
+    sc = np.abs(theta_b)
+    lam = 1e-4 * np.max(np.linalg.eigvalsh(g * np.outer(sc, sc)))
+    return np.linalg.solve(g + lam * np.diag(1 / theta_b ** 2), a.T @ rhs + lam / theta_b)
+
+
+def window(n=3750):
+    """The samples the start uses: from one delay and the 0.1 s edge, to 0.1 s before the end."""
+    e = int(round(0.1 / TS))
+    return slice(e + int(math.ceil(BASE.delay_s / TS)) + 1, n - e)
+
+
+SIX = ["mass1_kg", "damping1_Ns_per_m", "stiffness1_N_per_m", "mass2_kg", "damping2_Ns_per_m", "stiffness2_N_per_m"]
+
+
+def test_the_equations_of_motion_with_the_force():
+    """Each roll's (m, c, k): the regularised least squares of its equation of motion on the
+    analytic signals (the band mask leaves these in-band tones unchanged in the window). The
+    damping's column, c ω x ≪ k x, is weak beside m's and k's, so the start's regularisation
+    pulls it towards the base's (a start, not the result); m and k are the truth's."""
+    out = E.equation_error_start([records()], BASE, SIX)
+    assert out.sign_problems == {} and out.notes == []
+    assert set(out.values) == set(SIX)
+    _, a = analytic()
+    sl = window()
+    for i, x, sign in (("1", a["x1"], -1.0), ("2", a["x2"], 1.0)):
+        base = np.array([getattr(BASE, f"mass{i}_kg"), getattr(BASE, f"damping{i}_Ns_per_m"),
+                         getattr(BASE, f"stiffness{i}_N_per_m")])
+        want = regularised_minimum([x[2][sl], x[1][sl], x[0][sl]], sign * a["f"][0][sl], base)
+        got = [out.values[f"mass{i}_kg"], out.values[f"damping{i}_Ns_per_m"], out.values[f"stiffness{i}_N_per_m"]]
+        assert got == pytest.approx(list(want), rel=1e-3), i
+    # and near the truth: the regularisation's bias on k2, 0.26 % measured, within 1 %
+    assert out.values["mass1_kg"] == pytest.approx(M1, rel=1e-2)
+    assert out.values["stiffness2_N_per_m"] == pytest.approx(K2, rel=1e-2)
+    # names not free are dropped
+    out = E.equation_error_start([records()], BASE, ["stiffness2_N_per_m"])
+    assert list(out.values) == ["stiffness2_N_per_m"]
+
+
+def test_the_equations_without_the_force():
+    """The sum of the two equations, homogeneous, with mass1 at the base (here the truth's):
+    the others recovered, mass1 not among the values."""
+    base = BASE.replace(mass1_kg=M1)
+    out = E.equation_error_start([records(with_force=False)], base, SIX)
+    assert "mass1_kg" not in out.values
+    _, a = analytic()
+    sl = window()
+    x1, x2 = a["x1"], a["x2"]
+    theta_b = np.array([base.damping1_Ns_per_m, base.stiffness1_N_per_m, base.mass2_kg, base.damping2_Ns_per_m,
+                        base.stiffness2_N_per_m])
+    want = regularised_minimum([x1[1][sl], x1[0][sl], x2[2][sl], x2[1][sl], x2[0][sl]], -M1 * x1[2][sl], theta_b)
+    assert [out.values[n] for n in SIX[1:]] == pytest.approx(list(want), rel=1e-3)
+    assert out.values["stiffness1_N_per_m"] == pytest.approx(K1, rel=1e-2)         # 0.33 % measured
+
+
+def test_a_roll_recorded_with_the_wrong_sign():
+    out = E.equation_error_start([records(sign1=-1.0)], BASE, SIX)
+    assert list(out.sign_problems) == ["x1"]
+    text = out.sign_problems["x1"]
+    assert text.startswith("the equation of motion of roll 1 needs a negative mass, damping or stiffness (m = ")
+    assert text.endswith("to fit: x1 appears recorded with the wrong sign (a sensor mounted the other way; select "
+                         "it as TOPIC:-FIELD)")
+    assert "relaxation_fraction" not in out.values
+
+
+def test_notes():
+    d = records()
+    one = Dataset(d.t_s, {"x1": d.signals["x1"]}, d.speed_mps)
+    assert E.equation_error_start([one], BASE, SIX).notes == ["no record has both x1 and x2: no equation-error start"]
+    # shorter than one delay + the edges + 64 samples
+    lag = BASE.delay_s / TS
+    n = int(round(0.1 / TS)) * 2 + int(math.ceil(lag)) + 1 + 63
+    assert E.equation_error_start([records(n=n)], BASE, SIX).notes == ["records too short for the equation-error start"]
+    assert E.equation_error_start([records(n=n + 1)], BASE, SIX).notes != ["records too short for the "
+                                                                          "equation-error start"]
+
+
+def test_start_vector():
+    free = ["mass1_kg", "relaxation_fraction", "stiffness1_N_per_m"]
+    light = BASE.replace(nominal_force_N=60.0)          # a load at which c_e = 0.998 is a valid nip
+    ee = E.EquationErrorStart(values={"mass1_kg": 5000.0, "relaxation_fraction": 0.9995})
+    u = E.start_vector(light, free, ee)
+    assert u == pytest.approx([math.log(5000.0), math.log(0.998 / 0.002), math.log(BASE.stiffness1_N_per_m)],
+                              rel=1e-12)
+    ee = E.EquationErrorStart(values={"relaxation_fraction": 0.3})
+    assert E.start_vector(BASE, free, ee)[1] == pytest.approx(math.log(0.3 / 0.7), rel=1e-12)
+    # a value the parameters refuse (mass above its range): the base's start for all
+    from nip_twin.params import SPECS
+
+    high = next(s.high for s in SPECS if s.name == "mass1_kg")
+    ee = E.EquationErrorStart(values={"mass1_kg": 10 * high, "stiffness1_N_per_m": 1e9})
+    assert E.start_vector(BASE, free, ee) == pytest.approx(
+        [math.log(BASE.mass1_kg), math.log(0.02 / 0.98), math.log(BASE.stiffness1_N_per_m)], rel=1e-12)
