@@ -44,7 +44,10 @@ def own(t, ops, force_mean=N0, with_state=True, problems=(), chosen=None):
 
 
 def patch_own(monkeypatch, rec):
-    monkeypatch.setattr(nip_twin.bags, "load_recording", lambda path: rec)
+    """The reader replaced: it returns ``rec`` for any path and records the paths asked for."""
+    asked = []
+    monkeypatch.setattr(nip_twin.bags, "load_recording", lambda path: asked.append(path) or rec)
+    return asked
 
 
 T = 10.0 + np.arange(200) * 1e-3                        # a recording's clock, not starting at 0
@@ -52,8 +55,9 @@ T = 10.0 + np.arange(200) * 1e-3                        # a recording's clock, n
 
 def test_own_recording_without_changes(monkeypatch):
     rec = own(T, [op(10.0, 480.0, force=N0)], problems=["p"], chosen=["c"])
-    patch_own(monkeypatch, rec)
+    asked = patch_own(monkeypatch, rec)
     data, notes = R.dataset_from_recording("a.mcap", BASE)
+    assert asked == ["a.mcap"]
     assert notes == ["p", "c"]
     assert data.t_s[0] == 0.0 and data.t_s[-1] == pytest.approx(0.199, rel=1e-12)
     assert data.quantities == ("x1", "x2", "force") and np.array_equal(data.signals["x1"], rec.x1)
@@ -83,6 +87,9 @@ def test_the_cut_at_the_first_change(monkeypatch):
 
 def test_cut_directly():
     t = np.arange(10) * 0.1
+    # changes at one time keep their order (the later one wins); exactly 1e-9 s is the start
+    keep, start = R._cut(t, [(0.0, {"a": 1}), (0.0, {"a": 2}), (t[0] + 1e-9, {"b": 3})], [], "p")
+    assert start == {"a": 2, "b": 3} and keep.all()
     notes = []
     keep, start = R._cut(t, [(0.5, {"a": 2}), (0.0, {"a": 1}), (0.3, {"a": 1}), (0.7, {"a": 3})], notes, "p")
     assert start == {"a": 1} and np.array_equal(keep, t < 0.5) and len(notes) == 1
@@ -182,7 +189,10 @@ def plant(t, channels, derivative=0, force=None, force_t=None, signal="x1", valu
 
 
 def patch_plant(monkeypatch, ps):
-    monkeypatch.setattr(nip_twin.bags.selection, "load_selection", lambda path, sel: ps)
+    """The reader replaced: it returns ``ps`` for any path and selection and records them."""
+    asked = []
+    monkeypatch.setattr(nip_twin.bags.selection, "load_selection", lambda path, sel: asked.append((path, sel)) or ps)
+    return asked
 
 
 def test_plant_channels(monkeypatch):
@@ -191,8 +201,9 @@ def test_plant_channels(monkeypatch):
     origin = 5_000_000_000
     ps = plant(t, [channel("x1", t, x, origin), channel("x2", t + 0.2e-3, 2 * x, origin)], derivative=2,
                force=N0 + x, changes=[(0.0, {"speed_mpm": 480.0})], origin_ns=origin)
-    patch_plant(monkeypatch, ps)
+    asked = patch_plant(monkeypatch, ps)
     data, notes = R.dataset_from_recording("k.mcap", BASE, selection="sel")
+    assert asked == [("k.mcap", "sel")]
     # accelerations a1, a2 (within a quarter sample of the stamps), and the force
     assert data.quantities == ("a1", "a2", "force") and np.array_equal(data.signals["a2"], 2 * x)
     assert notes == ["n", "c"] and data.speed_mps == pytest.approx(8.0, rel=1e-15)
@@ -203,6 +214,21 @@ def test_plant_channels(monkeypatch):
     assert data.quantities == ("v1", "force") and notes[-1] == "/x2:data: not on the analysed signal's stamps: not fitted"
     ps.channels[1] = channel("x2", t[:-1], 2 * x[:-1], origin)
     assert R.dataset_from_recording("k.mcap", BASE, selection="sel")[0].quantities == ("v1", "force")
+
+
+def test_plant_roll_2_only_and_the_force_within_a_quarter_sample(monkeypatch):
+    t = np.arange(200) * 1e-3
+    x = np.sin(t)
+    patch_plant(monkeypatch, plant(t, [channel("x2", t, x)], force=N0 + x, force_t=t + 0.2e-3))
+    data, notes = R.dataset_from_recording("o.mcap", BASE, selection="sel")
+    assert data.quantities == ("x2", "force")
+
+
+def test_static_force_at_exactly_five_percent():
+    """|mean − N0| ≤ 0.05 N0: a constant 63 kN (3 kN = 0.05 · 60 kN) is accepted."""
+    R._check_force_level("p", np.full(50, 63e3), BASE, [])
+    with pytest.raises(FitError):
+        R._check_force_level("p", np.full(50, 63.001e3), BASE, [])
 
 
 def test_plant_force_off_the_stamps(monkeypatch):
