@@ -1,0 +1,244 @@
+"""The fit's driver (nip_twin/fit/solver.py) on the smallest problem that runs every stage:
+the tests behind its mutation score (docs/RELIABILITY.md "Mutation testing").
+
+A record of 0.3 s (750 samples at 2.5 kHz, x1 and x2, the initial state given) is the twin's
+own response at k1 = 3.5e8 N/m from a chosen state, noise-free with a declared noise of
+1 nm; one free parameter (k1) from a start 5 % off. The fit runs its three stages (first
+stage runs of 0.1 s over 0.2 s, the whole record on the coarse step, the fine step) and must
+land on the truth (the model is exact at the fine step: to 1e-6 in ln k1), its state on the
+chosen one, with a determined verdict, a cost ~0 and a decrement ~0. The refusals, the
+free list's checks, the contact-loss mask and |y|/δ0 are checked against the docstrings'
+rules, the "unexplained" path on the same record with noise twice the declared level.
+No fixture (each fit ~1 s; the file a few seconds).
+"""
+import math
+
+import numpy as np
+import pytest
+
+from nip_twin.fit import solver as S
+from nip_twin.fit.dataset import Dataset, FitError
+from nip_twin.fit.outputs import segment_response
+from nip_twin.params import NipParameters
+
+TS = 4e-4
+BASE = NipParameters.default()
+K1 = 3.5e8
+TRUTH = BASE.replace(stiffness1_N_per_m=K1)
+Z0 = (2e-6, 0.0, -1e-6, 1e-4)
+SIGMA = 1e-9
+FAST = dict(segment_s=0.1, shooting_horizon_s=0.2, max_nfev=8, start={"stiffness1_N_per_m": 1.05 * K1})
+
+
+def record(n=750, noise=0.0, seed=0, params=TRUTH, **kw):
+    out = segment_response(params, Z0, "constant", n, TS, ("x1", "x2"))
+    rng = np.random.default_rng(seed)
+    sig = {q: out[q] + noise * rng.normal(size=n) for q in ("x1", "x2")}
+    kw.setdefault("initial", Z0)
+    return Dataset(np.arange(n) * TS, sig, BASE.speed_mps, noise={q: SIGMA for q in sig}, name="rec", **kw)
+
+
+def test_constants():
+    assert (S.EXPLAINED_RATIO, S.STOPPED_SHORT, S.REFLOOR, S.CONTACT_LOSS_STEP_FACTOR) == (1.05, 0.5, 0.05, 4)
+    assert (S.LARGE_AMPLITUDE, S.NO_SCALE) == (0.3, 0.02)
+
+
+def test_a_fit_lands_on_the_truth():
+    r = S.fit([record()], BASE, ["stiffness1_N_per_m"], **FAST)
+    assert r.free == ("stiffness1_N_per_m",)
+    assert r.u[0] == pytest.approx(math.log(K1), abs=1e-6)
+    assert r.values["stiffness1_N_per_m"] == pytest.approx(K1, rel=1e-6)
+    assert r.params.stiffness1_N_per_m == pytest.approx(K1, rel=1e-6)
+    assert r.params.nominal_penetration_m == pytest.approx(TRUTH.penetration_m, rel=1e-6)   # consistent()
+    assert np.allclose(r.initial_states[0], Z0, rtol=0, atol=1e-4 * np.array([2e-6, 1e-3, 2e-6, 1e-3]))
+    assert r.start_u[0] == pytest.approx(math.log(1.05 * K1), rel=1e-14)
+    assert r.start_samples == [0]
+    assert r.verdicts["stiffness1_N_per_m"].status == "determined"
+    assert r.cost < 1e-3 and r.decrement < 1e-3
+    assert r.n_residuals == 1500
+    assert r.residual_rms[0]["x1"] < 0.05 * SIGMA and r.noise == [{"x1": SIGMA, "x2": SIGMA}]
+    assert r.unexplained == [] and r.warnings == [] and r.combinations == []
+    # the stages: the starts, the first stage's runs, the whole record, the fine step
+    assert [s["segments"] for s in r.stages] == ["starts", "0.1 s over 0.2 s", "1 s over the whole record", "refine"]
+    assert [s.get("step_s") for s in r.stages[1:]] == [4e-4, 4e-4, 1e-4]
+    assert r.nfev >= 3 and r.njev >= 2
+    assert r.equation_error.notes == ["start given"]
+    assert r.modal_start["chosen"] == "given" and list(r.modal_start["starts"]) == ["given"]
+    # the covariance: the parameter's variance 1/|J|² of the whitened Jacobian (> 0, tiny)
+    assert 0 < r.covariance[0, 0] < 1e-8
+    assert r.singular_values[0] == pytest.approx(1 / math.sqrt(r.covariance[0, 0]), rel=1e-9)
+
+
+def test_trf_and_one_run():
+    """method "trf" (bounded) and final_segment_s None (one run per record): the same answer."""
+    r = S.fit([record()], BASE, ["stiffness1_N_per_m"], method="trf", final_segment_s=None, **FAST)
+    assert r.u[0] == pytest.approx(math.log(K1), abs=1e-6)
+    assert r.stages[2]["segments"] == "whole"
+
+
+def test_noise_above_the_declared_level_is_unexplained():
+    """White noise of 2σ against a declared σ: the residual RMS ≈ 2σ > 1.05σ — no verdict."""
+    r = S.fit([record(noise=2 * SIGMA)], BASE, ["stiffness1_N_per_m"], **FAST)
+    assert {(n, q) for n, q, _, _ in r.unexplained} == {("rec", "x1"), ("rec", "x2")}
+    for name, q, rms, s in r.unexplained:
+        assert rms == pytest.approx(2 * SIGMA, rel=0.1) and s == SIGMA
+    assert r.verdicts["stiffness1_N_per_m"].status == "no verdict"
+    assert r.verdicts["stiffness1_N_per_m"].reason == "the fit does not explain the data"
+    assert r.warnings[-1].startswith("the fit does not explain the data, so no parameter verdict is given: rec: x1 "
+                                     "residual RMS ")
+    # noise at the declared level: explained (RMS ≈ σ, within 1.05σ for 750 samples: ±2.6 %)
+    r = S.fit([record(noise=SIGMA, seed=3)], BASE, ["stiffness1_N_per_m"], **FAST)
+    assert r.unexplained == [] and r.verdicts["stiffness1_N_per_m"].status == "determined"
+    assert r.residual_rms[0]["x1"] == pytest.approx(SIGMA, rel=0.08)
+
+
+def test_refusals():
+    d = record()
+    with pytest.raises(FitError, match=r"^datasets must be a non-empty list of nip_twin\.fit\.Dataset$"):
+        S.fit([], BASE, ["stiffness1_N_per_m"])
+    with pytest.raises(FitError, match=r"^datasets must be a non-empty list"):
+        S.fit([d, "x"], BASE, ["stiffness1_N_per_m"])
+    with pytest.raises(FitError, match=r"^method = 'bfgs' must be 'lm' or 'trf'$"):
+        S.fit([d], BASE, ["stiffness1_N_per_m"], method="bfgs")
+    for bad in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(FitError, match=r"^final_segment_s = .* must be > 0 s \(or None: one run per record\)$"):
+            S.fit([d], BASE, ["stiffness1_N_per_m"], final_segment_s=bad)
+    with pytest.raises(FitError, match=r"^undetermined = 'ignore' must be 'raise' or 'warn'$"):
+        S.fit([d], BASE, ["stiffness1_N_per_m"], undetermined="ignore")
+
+
+def test_check_free():
+    d = record()
+    with pytest.raises(FitError, match=r"^cannot free 'radius1_m', 'speed_mpm': fittable parameters are mass1_kg, "):
+        S._check_free([d], BASE, ["radius1_m", "speed_mpm", "mass1_kg"], ["x1"])
+    with pytest.raises(FitError, match=r"^cannot free 'mass1_kg=radius1_m'"):
+        S._check_free([d], BASE, ["mass1_kg=radius1_m"], ["x1"])
+    with pytest.raises(FitError, match=r"^free = \['mass1_kg', 'mass1_kg=mass2_kg'\] names a parameter twice$"):
+        S._check_free([d], BASE, ["mass1_kg", "mass1_kg=mass2_kg"], ["x1"])
+    with pytest.raises(FitError, match=r"^not determined by any record: 'elastic_modulus_Pa' has no effect with "
+                                       r"contact_law='coefficient'"):
+        S._check_free([d], BASE, ["elastic_modulus_Pa"], ["x1"])
+    S._check_free([d], BASE, ["mass1_kg", "stiffness1_N_per_m"], ["x1", "x2"])       # not every scale member
+
+
+SCALE_FREE = ["mass1_kg", "mass2_kg", "stiffness1_N_per_m", "stiffness2_N_per_m", "damping1_Ns_per_m",
+              "damping2_Ns_per_m", "contact_coefficient_N_per_m3"]
+
+
+def test_the_mass_scale_needs_the_force_or_a_limit_cycle():
+    """Every scale member free, no force: refused below |y|/δ0 = 0.02, accepted at it."""
+    delta0 = BASE.penetration_m
+    t = np.arange(100) * TS
+    for ratio, refused in ((0.0199, True), (0.0201, False)):
+        y = ratio * delta0 * np.sin(2 * np.pi * 50 * t) / np.abs(np.sin(2 * np.pi * 50 * t)).max()
+        d = Dataset(t, {"y": y}, BASE.speed_mps)
+        if refused:
+            with pytest.raises(FitError, match=r"^not determined: the mass scale — without a force signal .* \(the "
+                                               r"records reach \|y\|/δ0 = 0\.02, no limit cycle\); hold one of "
+                                               r"mass1_kg, mass2_kg, stiffness1_N_per_m, stiffness2_N_per_m, "
+                                               r"damping1_Ns_per_m, damping2_Ns_per_m, contact_coefficient_N_per_m3 "
+                                               r"fixed \(leave it out of free\) or add the force signal$"):
+                S._check_free([d], BASE, SCALE_FREE, ["y"])
+        else:
+            S._check_free([d], BASE, SCALE_FREE, ["y"])
+    # with the force: no such refusal; one member held: none either
+    d = Dataset(t, {"y": np.zeros(100), "force": np.full(100, BASE.static_force_N)}, BASE.speed_mps)
+    S._check_free([d], BASE, SCALE_FREE, ["force", "y"])
+    S._check_free([Dataset(t, {"y": np.zeros(100)}, BASE.speed_mps)], BASE, SCALE_FREE[1:], ["y"])
+
+
+def test_max_y_over_delta0():
+    t = np.arange(50) * TS
+    d0 = BASE.penetration_m
+    ops = [BASE]
+    x = np.linspace(-1.0, 2.0, 50) * 1e-6
+    for sig, want in (({"y": x}, 2e-6), ({"x1": x, "x2": -x}, 4e-6), ({"x1": x}, 1.5 * 2e-6), ({"x2": x}, 3 * 2e-6),
+                      ({"force": x}, 0.0)):
+        d = Dataset(t, sig, BASE.speed_mps)
+        assert S._max_y_over_delta0([d], ops) == pytest.approx(want / d0, rel=1e-12)
+    # the largest over the records, each at its own operating point
+    a, b = Dataset(t, {"y": x}, BASE.speed_mps), Dataset(t, {"y": 3 * x}, BASE.speed_mps)
+    other = BASE.replace(nominal_force_N=30e3)
+    assert S._max_y_over_delta0([a, b], [BASE, other]) == pytest.approx(6e-6 / other.penetration_m, rel=1e-12)
+
+
+def test_contact_lost():
+    t = np.arange(20) * TS
+    d0 = BASE.penetration_m
+    force = np.full(20, 5e4)
+    force[3] = 30.0                         # ≤ 3σ = 30 N: lost
+    force[4] = 30.1
+    y = np.zeros(20)
+    y[7] = -d0 + 3e-9                       # ≤ −δ0 + 3σ_y: lost
+    y[8] = -d0 + 3.1e-9
+    d = Dataset(t, {"force": force, "y": y}, BASE.speed_mps)
+    lost = S._contact_lost(d, BASE, {"force": 10.0, "y": 1e-9})
+    assert np.flatnonzero(lost).tolist() == [3, 7]
+    # from x1 and x2: σ_y = hypot(σ1, σ2)
+    x1 = np.zeros(20)
+    x2 = np.zeros(20)
+    x2[5] = d0 - 3 * 5e-9 + 1e-15           # y = −δ0 + 3·5e-9 − 1e-15
+    x2[6] = d0 - 3 * 5e-9 - 1e-13
+    d = Dataset(t, {"x1": x1, "x2": x2}, BASE.speed_mps)
+    assert np.flatnonzero(S._contact_lost(d, BASE, {"x1": 3e-9, "x2": 4e-9})).tolist() == [5]
+    d = Dataset(t, {"x1": x1}, BASE.speed_mps)
+    assert not S._contact_lost(d, BASE, {"x1": 1e-9}).any()
+
+
+def test_record_past_of_a_given_initial_state():
+    d = record()
+    past = S._RecordPast(d, BASE)
+    assert past.reason == "its initial state is given (held over the past revolution)"
+    assert past.first == 0 and past.assumed == []
+    kind, z = past.at(100)
+    assert kind == "constant" and np.array_equal(z, np.array(Z0))
+    assert set(past.signals) == {"x1", "x2"}
+
+
+def test_the_default_starts():
+    """start None: the equation-error start (x1 and x2 recorded), the base, each then moved by
+    the measured modes; the least first-stage cost wins (its cost the least of the listed)."""
+    r = S.fit([record()], BASE, ["stiffness1_N_per_m"], segment_s=0.1, shooting_horizon_s=0.2, max_nfev=8)
+    starts = r.modal_start["starts"]
+    assert set(starts) <= {"equation error", "base", "equation error, then modes", "base, then modes"}
+    assert {"equation error", "base", "equation error, then modes"} <= set(starts)
+    assert starts[r.modal_start["chosen"]] == min(starts.values())
+    assert r.u[0] == pytest.approx(math.log(K1), abs=1e-6)
+    assert r.equation_error.notes != ["start given"]
+
+
+def test_a_record_s_own_past():
+    """No initial state: the runs start one delay in, from the record's own past (no warning)."""
+    r = S.fit([record(initial=None)], BASE, ["stiffness1_N_per_m"], **FAST)
+    assert r.start_samples[0] >= BASE.delay_s / TS
+    assert r.warnings == []
+    assert r.u[0] == pytest.approx(math.log(K1), abs=1e-5)
+
+
+LOUD = 1e-6        # a declared noise of 1 µm: the 0.3 s record fixes c_e only weakly, the nip damping not
+
+
+def loud_record():
+    d = record()
+    return Dataset(d.t_s, d.signals, d.speed_mps, noise={"x1": LOUD, "x2": LOUD}, initial=Z0, name="rec")
+
+
+def test_undetermined_raise_and_warn():
+    free = ["relaxation_fraction", "nip_damping_Ns_per_m"]
+    start = {"relaxation_fraction": BASE.relaxation_fraction, "nip_damping_Ns_per_m": BASE.nip_damping_Ns_per_m}
+    kw = dict(segment_s=0.1, shooting_horizon_s=0.2, max_nfev=4, start=start)
+    with pytest.raises(FitError) as exc:
+        S.fit([loud_record()], TRUTH, free, **kw)
+    msg = str(exc.value)
+    assert msg.startswith("not determined by the records: 'nip_damping_Ns_per_m' (95 % half-width ")
+    assert msg.endswith(" — leave these out of free, or add signals / records")
+    r = exc.value.result
+    assert r.verdicts["nip_damping_Ns_per_m"].status == "not determined"
+    assert r.verdicts["relaxation_fraction"].status == "weakly determined"
+    w = S.fit([loud_record()], TRUTH, free, undetermined="warn", **kw)
+    assert w.warnings[0].startswith("'relaxation_fraction' is only weakly determined (95 % half-width ")
+    assert w.warnings[1] == msg[: -len(" — leave these out of free, or add signals / records")]
+    assert len(w.warnings) == 2
+    h = w.verdicts["relaxation_fraction"].half_width
+    assert 0.1 < h <= 1.0 and w.warnings[0].startswith(f"'relaxation_fraction' is only weakly determined (95 % "
+                                                        f"half-width {h:.2g} in ln): ")
