@@ -94,3 +94,21 @@ def test_quantities_per_candidate():
         assert out[q].shape == (2, N)
         for k in range(2):
             assert np.allclose(out[q][k], singles[k][q], rtol=1e-13, atol=0), q
+
+
+def test_a_past_that_is_not_the_held_state():
+    """A past at rest (y = y' = 0 before the start) against NipIntegrator given the same past:
+    the same response, and not the held state's (the delayed term differs for one delay)."""
+    p = NipParameters.default()
+
+    def rest(theta):
+        return 0.0 * theta, 0.0 * theta
+
+    out = O.segment_response(p, Z0, rest, 20, TS, ("x1", "force"))
+    integ = NipIntegrator(p, 1e-4, initial=Z0, past=rest, record_every=4)
+    first = integ.current_sample()
+    run = integ.advance_steps(19 * 4)
+    assert np.allclose(out["x1"], np.concatenate([first.x1, run.x1]), rtol=1e-12, atol=1e-20)
+    assert np.allclose(out["force"], np.concatenate([first.force, run.force]), rtol=1e-12)
+    held = O.segment_response(p, Z0, "constant", 20, TS, ("force",))
+    assert np.max(np.abs(held["force"] - out["force"])) > 1e-3 * np.max(np.abs(out["force"] - p.static_force_N))
