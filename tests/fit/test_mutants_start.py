@@ -150,3 +150,73 @@ def test_modal_start_without_modes():
     assert info["modes"] == [] and math.isnan(info["cost"])
     u, info = S.modal_start([record([(complex(-2, 300), 1e-6, 0.0)])], BASE, [])
     assert u.size == 0 and info["modes"] == []
+
+
+def objective(u, datasets, base, free, w_u=0.5, f=3.0):
+    """The start's cost as least_squares minimises it: every residual (each mode's Re δ/w_σ
+    and Im δ/w_ω, each prior term (u − u0)/w_u) through the Cauchy loss f² ln(1 + (r/f)²),
+    f = 3 — written out here from root_distance (checked above) and the measured modes.
+    (The module docstring writes ρ over a mode's two terms together and the prior outside
+    the loss; the code applies the loss to each residual, the prior's included.)"""
+    from nip_twin.fit import coordinates as C
+
+    modes = [(r, m) for r, d in enumerate(datasets) for m in S.measured_modes(d)]
+    u0 = np.array([C.to_fit(n, getattr(base, n)) for n in free])
+    res = []
+    for r, (lam, wr, wi, _) in modes:
+        d = S.root_distance(lam, C.apply(datasets[r].operating_point(base), free, u))
+        res += [d.real / wr, d.imag / wi]
+    res = np.concatenate([res, (np.asarray(u) - u0) / w_u])
+    return float(np.sum(f * f * np.log1p((res / f) ** 2)))
+
+
+def test_modal_start_is_the_objective_s_minimum():
+    """c_e fitted to the nip mode (and a delay root) of c_e = 0.06 from the base's 0.02: the
+    prior and the modes pull apart, and the start is where the written-out objective is
+    stationary: its slope there below 1e-4 of the slope 0.01 away (measured 4e-10; a prior
+    width of 1.5 instead of 0.5 leaves 2.6e-2)."""
+    truth = BASE.replace(relaxation_fraction=0.06)
+    roots = [complex(r.value) for r in rightmost(truth, 2)]
+    ds = record([(roots[0], 1e-6, 0.0), (roots[1], 1e-6, 0.5)])
+    u, info = S.modal_start([ds], BASE, ["relaxation_fraction"])
+    args = ([ds], BASE, ["relaxation_fraction"])
+
+    def slope(x, h=1e-5):
+        return (objective(x + h, *args) - objective(x - h, *args)) / (2 * h)
+
+    assert abs(slope(u)) < 1e-4 * min(abs(slope(u + 0.01)), abs(slope(u - 0.01)))
+    assert info["cost"] == pytest.approx(0.5 * objective(u, *args), rel=1e-9)
+
+
+def test_measured_modes_edges():
+    """A 20.5 Hz mode is in the band (from 20 Hz); a decay rate of 99.5 1/s is kept, 100.5 not."""
+    t = np.arange(1000) / 1000.0
+    ds = Dataset(t, {"x1": 1e-6 * np.exp(-0.5 * t) * np.cos(2 * math.pi * 20.5 * t)}, 8.0, noise={"x1": 1e-12})
+    (lam, *_), = S.measured_modes(ds)
+    assert abs(lam.imag / (2 * math.pi) - 20.5) < 0.01
+    for rate, kept in ((99.5, True), (100.5, False)):
+        x = 1e-6 * np.exp(-rate * t) * np.cos(2 * math.pi * 60.0 * t)
+        got = S.measured_modes(Dataset(t, {"x1": x}, 8.0, noise={"x1": 1e-13}))
+        assert (len(got) == 1 and abs(got[0][0].real + rate) < 0.5) is kept
+
+
+def test_the_noise_test_after_decimation():
+    """At 2.5 kHz the window is decimated by 2 (to 1250 Hz ≥ 5 × 200 Hz); the noise level is
+    taken √2 larger (the decimated noise is no larger per sample): a pure 100 Hz tone of
+    1 µm over 500 decimated samples is kept below σ = 1 µm·√250/(5√2), not above (±2 %)."""
+    t = np.arange(1000) / FS
+    x = 1e-6 * np.cos(2 * math.pi * 100.0 * t + 0.3)
+    edge = 1e-6 * math.sqrt(250) / (5 * math.sqrt(2))
+    assert len(S.measured_modes(Dataset(t, {"x1": x}, 8.0, noise={"x1": 0.98 * edge}))) == 1
+    assert S.measured_modes(Dataset(t, {"x1": x}, 8.0, noise={"x1": 1.02 * edge})) == []
+
+
+def test_modal_start_s_window():
+    """A mode that starts after 1.05 s: the default window (1 s) does not see it, a window of
+    1.29 s does (with spurious poles of the onset beside it) — modal_start passes its window on."""
+    t = np.arange(1300) / 1000.0
+    lam = complex(-1.0, 2 * math.pi * 60.0)
+    x = np.where(t > 1.05, 1e-6 * np.cos(lam.imag * t), 0.0) + 1e-6 * np.exp(-2 * t) * np.cos(2 * math.pi * 45 * t)
+    ds = Dataset(t, {"x1": x}, BASE.speed_mps, noise={"x1": 1e-12})
+    assert len(S.modal_start([ds], BASE, ["stiffness1_N_per_m"])[1]["modes"]) == 1
+    assert len(S.modal_start([ds], BASE, ["stiffness1_N_per_m"], window_s=1.29)[1]["modes"]) > 1
