@@ -263,3 +263,71 @@ def test_start_vector():
     ee = E.EquationErrorStart(values={"mass1_kg": 10 * high, "stiffness1_N_per_m": 1e9})
     assert E.start_vector(BASE, free, ee) == pytest.approx(
         [math.log(BASE.mass1_kg), math.log(0.02 / 0.98), math.log(BASE.stiffness1_N_per_m)], rel=1e-12)
+
+
+def free_vibration(truth, n=3750, amps=(1e-6, 0.7e-6)):
+    """A free vibration of the linearised twin (docs/model.md eq. (20)): the sum over its two
+    rightmost roots λ (nip_twin.analysis.stability.rightmost) of Re(q e^{λt}), q the null
+    vector of D(λ) = λ²M + λC + K − K_τ e^{−λτ}; the force from roll 1's equation of motion.
+    Every equation the start uses holds exactly (the contact's eq. (17) included)."""
+    from nip_twin.analysis.stability import rightmost
+    from nip_twin.model import linear_system
+
+    m, c, k, kt = linear_system(truth)
+    t = np.arange(n) * TS
+    x = np.zeros((3, 2, n))
+    for r, amp in zip(rightmost(truth, 2), amps):
+        lam = complex(r.value)
+        d = lam * lam * m + lam * c + k - kt * np.exp(-lam * truth.delay_s)
+        q = np.linalg.svd(d)[2][-1].conj()
+        assert np.abs(d @ q).max() < 1e-12 * np.abs(d).max()
+        q = q / q[0] * amp
+        for j in range(3):
+            x[j] += np.real(np.outer(q * lam ** j, np.exp(lam * t)))
+    f = -(truth.mass1_kg * x[2][0] + truth.damping1_Ns_per_m * x[1][0] + truth.stiffness1_N_per_m * x[0][0])
+    return t, x[0], f
+
+
+CONTACT = ["relaxation_fraction", "contact_coefficient_N_per_m3"]
+
+
+def test_the_contact_from_a_free_vibration():
+    """c_e and the contact coefficient of a twin at c_e = 0.05, 3e7 N/m³ from the base's 0.02,
+    2.5e7: the contact's regression f = k_c (y − c_e y_τ) + D y' gives them (measured 4.7e-4
+    and 1e-5 relative: the delayed y interpolated linearly between samples; asserted at 5e-3
+    and 1e-3)."""
+    truth = BASE.replace(relaxation_fraction=0.05, contact_coefficient_N_per_m3=3e7)
+    t, x, f = free_vibration(truth)
+    ds = Dataset(t, {"x1": x[0], "x2": x[1], "force": truth.static_force_N + f}, truth.speed_mps,
+                 noise={"x1": 1e-13, "x2": 1e-13, "force": 1e-4})
+    out = E.equation_error_start([ds], BASE, CONTACT)
+    assert out.values["relaxation_fraction"] == pytest.approx(0.05, rel=5e-3)
+    assert out.values["contact_coefficient_N_per_m3"] == pytest.approx(3e7, rel=1e-3)
+    # without the force: the nip force from roll 1's equation (m1 held at the truth's)
+    ds = Dataset(t, {"x1": x[0], "x2": x[1]}, truth.speed_mps, noise={"x1": 1e-13, "x2": 1e-13})
+    out = E.equation_error_start([ds], BASE.replace(mass1_kg=truth.mass1_kg), CONTACT)
+    assert out.values["relaxation_fraction"] == pytest.approx(0.05, rel=5e-2)
+    assert out.values["contact_coefficient_N_per_m3"] == pytest.approx(3e7, rel=1e-2)
+
+
+def test_the_contact_from_the_mean_force_under_hold_penetration():
+    """hold: penetration: the contact coefficient is the one whose static force N0 at the
+    given δ0 is the recorded mean force (eq. (13)); the viscoelastic law fits the modulus."""
+    truth = BASE.replace(relaxation_fraction=0.05, contact_coefficient_N_per_m3=3e7)
+    pen = dict(hold="penetration", nominal_penetration_m=truth.penetration_m)
+    truth_pen = truth.replace(**pen)
+    t, x, f = free_vibration(truth_pen)
+    ds = Dataset(t, {"x1": x[0], "x2": x[1], "force": truth_pen.static_force_N + f}, truth.speed_mps,
+                 noise={"x1": 1e-13, "x2": 1e-13, "force": 1e-4})
+    base = BASE.replace(**pen)
+    out = E.equation_error_start([ds], base, CONTACT)
+    # (the mean force is N0 plus the vibration's mean, and N0 is taken at the estimated c_e:
+    # 6.7e-5 off measured, 1e-3 asserted)
+    assert out.values["contact_coefficient_N_per_m3"] == pytest.approx(3e7, rel=1e-3)
+    visco = BASE.replace(contact_law="viscoelastic")
+    t, x, f = free_vibration(visco.replace(elastic_modulus_Pa=6e6))
+    ds = Dataset(t, {"x1": x[0], "x2": x[1], "force": visco.static_force_N + f}, visco.speed_mps,
+                 noise={"x1": 1e-13, "x2": 1e-13, "force": 1e-4})
+    out = E.equation_error_start([ds], visco, ["elastic_modulus_Pa"])
+    assert list(out.values) == ["elastic_modulus_Pa"]
+    assert out.values["elastic_modulus_Pa"] == pytest.approx(6e6, rel=1e-2)
