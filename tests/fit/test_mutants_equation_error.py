@@ -333,3 +333,32 @@ def test_the_contact_from_the_mean_force_under_hold_penetration():
     # (its value is not asserted: this record's two rightmost roots fix c_e poorly under the
     # viscoelastic law, 4.7e-4 for 0.02, and the modulus with it, 3.8 % off)
     assert list(out.values) == ["elastic_modulus_Pa"]
+
+
+def noisy_means(sigma, with_force, base, seeds=20):
+    """(mean, standard error of the mean) over seeds of the estimates from the steady-state
+    record with white noise σ added to x1 and x2 (declared), and the noise-free estimate."""
+    free = SIX if with_force else SIX[1:]
+    clean = E.equation_error_start([records(with_force=with_force)], base, free).values
+    vals = []
+    for seed in range(seeds):
+        rng = np.random.default_rng(seed)
+        d = records(with_force=with_force)
+        sig = {q: v + (sigma * rng.normal(size=v.size) if q != "force" else 0.0) for q, v in d.signals.items()}
+        noise = {q: (sigma if q != "force" else 1e-4) for q in sig}
+        out = E.equation_error_start([Dataset(d.t_s, sig, d.speed_mps, noise=noise)], base, free).values
+        vals.append([out[n] for n in free])
+    vals = np.array(vals)
+    return vals.mean(axis=0), vals.std(axis=0, ddof=1) / math.sqrt(seeds), np.array([clean[n] for n in free])
+
+
+@pytest.mark.parametrize("with_force", [True, False])
+def test_the_noise_in_the_regressors_is_compensated(with_force):
+    """Noise of 0.1 µm on displacements of ~1 µm biases plain least squares (errors in
+    variables: with the force, m and k 24–33 standard errors of the mean off over 20 seeds,
+    measured with the compensation off, 26–33 the other way with it 1.5× too strong; without
+    the force m2 and k2 13–15 off); compensated by the noise Gram (E[nᵀn] = n σ² g), every
+    mean is the noise-free estimate within 5 of its standard errors (measured at most 2.6)."""
+    base = BASE if with_force else BASE.replace(mass1_kg=M1)
+    mean, se, clean = noisy_means(1e-7, with_force, base)
+    assert np.all(np.abs(mean - clean) < 5 * se), (mean - clean) / se
