@@ -56,13 +56,16 @@ def test_floor_is_the_welch_median_written_out(fs, n):
 
 def test_floor_of_one_segment():
     """A record shorter than the segment: one segment of the whole record, ν = 2 (K = 1).
-    400 samples at 1024 Hz put a bin exactly on each edge of the band (bins of 2.56 Hz: 120 at
-    0.6·512 Hz, 190 at 0.95·512 Hz; both edges are in the band, 71 bins)."""
+    400 samples at 1 kHz put a bin exactly on each edge of the band, in floating point too
+    (bins of 2.5 Hz: 120 at 0.6·500 Hz, 190 at 0.95·500 Hz; both edges are in the band, 71
+    bins)."""
     x = np.random.default_rng(5).normal(0.0, 1.0, 300)
     assert out_of_band_std(x, 2500.0) == pytest.approx(welch_floor(x, 2500.0), rel=1e-9)
+    f = np.fft.rfftfreq(400, 1e-3)
+    assert f[120] == 0.6 * 1000.0 / 2 and f[190] == 0.95 * 1000.0 / 2
     for seed in range(3):
         x = np.random.default_rng(seed).normal(0.0, 1.0, 400)
-        assert out_of_band_std(x, 1024.0) == pytest.approx(welch_floor(x, 1024.0), rel=1e-9)
+        assert out_of_band_std(x, 1000.0) == pytest.approx(welch_floor(x, 1000.0), rel=1e-9)
 
 
 def test_a_large_offset_is_removed_per_segment():
