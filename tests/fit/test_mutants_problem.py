@@ -141,6 +141,12 @@ def test_jacobian_is_the_reduced_residual_s_derivative():
     # the columns are orthogonal to the state columns (projected out)
     jz = prob.segments[0].jz
     assert np.max(np.abs(jz.T @ j)) < 1e-8 * np.linalg.norm(jz) * np.linalg.norm(j)
+    # evaluated elsewhere last: the Jacobian at u solves the states at u first
+    # (from the other point's states, the solve stops within its tolerance: 1e-5 measured)
+    prob.fun(U_TRUE + np.array([0.02, -0.05]))
+    j2 = prob.jac(U_TRUE)
+    for k in range(2):
+        assert np.linalg.norm(j2[:, k] - j[:, k]) < 1e-3 * np.linalg.norm(j[:, k])
 
 
 def test_jacobian_with_the_state_held():
@@ -255,6 +261,13 @@ def test_residual_floors():
     out = P.residual_floors(prob, noise, U_TRUE, 0.05)
     assert set(out) == {(0, "x1"), (0, "x2")}
     assert all(v == pytest.approx(SIGMA, rel=0.05) for v in out.values())
+    # the residual is the noise added (the model is exact): its floor at the record's rate
+    from nip_twin.fit.dataset import out_of_band_std
+
+    clean = record(n=2500)
+    for q in ("x1", "x2"):
+        want = out_of_band_std(ds.signals[q] - clean.signals[q], 1 / TS)
+        assert out[(0, q)] == pytest.approx(want, rel=1e-6)
     assert P.residual_floors(problem(ds, fixed=True, noise=SIGMA), [{"x1": SIGMA, "x2": SIGMA}], U_TRUE, 0.05) == {}
     given = record(n=2500, noise=SIGMA, noise_given=True)
     assert P.residual_floors(problem(given, fixed=True, noise=2 * SIGMA), noise, U_TRUE, 0.05) == {}
@@ -275,6 +288,7 @@ def test_memo_past_evaluates_once_per_grid():
     a = m(th)
     b = m(th.copy())
     assert len(calls) == 1 and np.array_equal(a[0], th * 2) and np.array_equal(b[1], th * 3)
-    m(np.linspace(-1.0, 0.0, 6))
-    m(th + 1e-3)
+    c = m(th + 1e-3)                                     # the same shape, other values
+    assert len(calls) == 2 and np.array_equal(c[0], (th + 1e-3) * 2)
+    m(np.linspace(-1.0, 0.0, 6))                         # another shape
     assert len(calls) == 3
