@@ -39,12 +39,20 @@ SIGMA = 1e-9
 
 
 class HeldPast:
-    """A record's past as the solver's _RecordPast gives it where the initial state is known."""
+    """A record's past as the solver's _RecordPast gives it where the initial state is known
+    (asked at a sample index); ``callable_past``: the same held state as a function of θ."""
 
-    def __init__(self, z):
+    def __init__(self, z, callable_past=False):
         self.z = np.asarray(z, dtype=float)
+        self.callable_past = callable_past
+        self.asked = []
 
     def at(self, a):
+        assert isinstance(a, (int, np.integer)) and a >= 0, a
+        self.asked.append(int(a))
+        if self.callable_past:
+            y, yp = self.z[0] - self.z[2], self.z[1] - self.z[3]
+            return (lambda theta: (y + 0.0 * theta, yp + 0.0 * theta)), self.z.copy()
         return "constant", self.z.copy()
 
 
@@ -58,13 +66,14 @@ def record(n=500, params=TRUTH, z=Z0, noise=None, seed=0, noise_given=True):
     return Dataset(np.arange(n) * TS, sig, BASE.speed_mps, noise={q: SIGMA for q in sig} if noise_given else {})
 
 
-def problem(ds, guess=Z0, fixed=False, free=FREE, noise=SIGMA, layout="whole", u=U_TRUE, base=BASE):
+def problem(ds, guess=Z0, fixed=False, free=FREE, noise=SIGMA, layout="whole", u=U_TRUE, base=BASE, start=0,
+            callable_past=False, step=1e-4):
     prob = P.Problem([ds], base, free, [{q: noise for q in ds.quantities}], [fixed])
-    prob.pasts = [HeldPast(guess)]
-    prob.starts = [0]
+    prob.pasts = [HeldPast(guess, callable_past)]
+    prob.starts = [start]
     prob.zscale = [np.array([2e-6, 2e-6 * 500, 2e-6, 2e-6 * 500])]
     prob.cover_from_s = 0.3
-    prob.set_stage(layout, 1e-4, u)
+    prob.set_stage(layout, step, u)
     return prob
 
 
@@ -292,3 +301,134 @@ def test_memo_past_evaluates_once_per_grid():
     assert len(calls) == 2 and np.array_equal(c[0], (th + 1e-3) * 2)
     m(np.linspace(-1.0, 0.0, 6))                         # another shape
     assert len(calls) == 3
+
+
+def test_stale_state_columns_are_refreshed():
+    """The states' columns are reused between evaluations (a chord method); where a step
+    with them fails to lower the cost (the parameters moved far), they are computed afresh:
+    the states then reach the same minimum as a solve that starts with fresh columns."""
+    ds = record()
+    far = U_TRUE + np.array([0.3, 0.5])
+    prob = problem(ds)
+    prob.fun(U_TRUE)
+    r1 = prob.fun(far)
+    fresh = problem(ds, u=far)
+    r2 = fresh.fun(far)
+    c1, c2 = 0.5 * r1 @ r1, 0.5 * r2 @ r2
+    assert c1 == pytest.approx(c2, rel=1e-6)
+    # the states within the solve's tolerance of each other (8e-4 relative measured)
+    assert np.allclose(prob.segments[0].z, fresh.segments[0].z, rtol=5e-3, atol=1e-12)
+
+
+def test_the_force_rests_at_n0():
+    """A decayed run with the force among the signals: its rest value is N0 (the residual
+    after the simulated samples is the record's own deviation from N0, here 0)."""
+    heavy = BASE.replace(damping1_Ns_per_m=2e6, damping2_Ns_per_m=2e6)
+    u = np.array([math.log(heavy.stiffness1_N_per_m), math.log(2e6)])
+    z = np.array([1e-8, 0.0, 0.0, 0.0])
+    out = segment_response(heavy, z, "constant", 3000, TS, ("x1", "x2", "force"))
+    ds = Dataset(np.arange(3000) * TS, out, BASE.speed_mps, noise={"x1": SIGMA, "x2": SIGMA, "force": 1e-3})
+    prob = P.Problem([ds], heavy, FREE, [{"x1": SIGMA, "x2": SIGMA, "force": 1e-3}], [True])
+    prob.pasts, prob.starts, prob.cover_from_s = [HeldPast(z)], [0], 0.3
+    prob.zscale = [np.array([1e-8, 5e-6, 1e-8, 5e-6])]
+    prob.set_stage("whole", 1e-4, u)
+    live = np.zeros(3000, dtype=bool)
+    for q, s in (("x1", SIGMA), ("x2", SIGMA), ("force", 1e-3)):
+        rest = heavy.static_force_N if q == "force" else 0.0
+        live |= np.abs(out[q] - rest) > 0.02 * s
+    last = int(np.flatnonzero(live)[-1])
+    assert prob.segments[0].n_sim == last + 1 + 1250 < 3000
+    r = prob.fun(u)
+    assert np.max(np.abs(r)) < 1e-4
+
+
+def test_cover_remainders_at_their_edges():
+    """The last run joins the one before where it is shorter than half a run (length // 2):
+    exactly half is kept; with odd runs (401 samples) 200 is half; one cut longer than the
+    record is the whole record."""
+    cases = [
+        (1000, 400, [(0, 400), (400, 400), (800, 200)]),       # 200 = 400 // 2: kept
+        (1002, 401, [(0, 401), (401, 401), (802, 200)]),       # 200 = 401 // 2: kept
+        (1000, 700, [(0, 1000)]),                               # 300 < 350: joins (two cuts)
+        (1000, 2500, [(0, 1000)]),                              # one cut
+    ]
+    for n, length, want in cases:
+        prob = problem(record(n=n), fixed=True, layout=("cover", length * TS))
+        assert [(s.a, s.n) for s in prob.segments] == want, (n, length)
+
+
+def test_runs_over_a_horizon_at_their_edges():
+    """Runs of 401 over 1002 samples: the remainder 200 = 401 // 2 is kept; runs of at least
+    16 samples however short the run asked."""
+    prob = problem(record(n=1100), fixed=True, layout=(401 * TS, 1002 * TS))
+    assert [(s.a, s.n) for s in prob.segments] == [(0, 401), (401, 401), (802, 200)]
+    prob.set_stage((0.001, 0.02), 1e-4, U_TRUE)
+    assert [(s.a, s.n) for s in prob.segments][:2] == [(0, 16), (16, 16)]
+    prob.set_stage(("cover", 0.001), 1e-4, U_TRUE)
+    assert [(s.a, s.n) for s in prob.segments][:2] == [(0, 16), (16, 16)]
+
+
+def test_a_later_first_sample():
+    """Runs start at the record's first usable sample (one delay in, where its own past is the
+    history): "whole" is one run from there; "cover" cuts from there and finds the quiet tail."""
+    ds = record(n=1000)
+    prob = problem(ds, fixed=True, start=100)
+    assert [(s.a, s.n) for s in prob.segments] == [(100, 900)]
+    assert prob.pasts[0].asked == [100]
+    prob.set_stage(("cover", 0.15), 1e-4, U_TRUE)
+    assert [(s.a, s.n) for s in prob.segments] == [(100, 375), (475, 525)]
+    heavy = BASE.replace(damping1_Ns_per_m=2e6, damping2_Ns_per_m=2e6)
+    u = np.array([math.log(heavy.stiffness1_N_per_m), math.log(2e6)])
+    z = np.array([1e-8, 0.0, 0.0, 0.0])
+    d = record(n=3100, params=heavy, z=z, noise=SIGMA)
+    prob = problem(d, guess=z, fixed=True, u=u, layout=("cover", 0.2), base=heavy, start=100)
+    full = segment_response(heavy, z, "constant", 3000, TS, ("x1", "x2"))
+    live = (np.abs(full["x1"]) > 0.02 * SIGMA) | (np.abs(full["x2"]) > 0.02 * SIGMA)
+    end = 100 + int(np.flatnonzero(live)[-1]) + 1 + 1250
+    assert [(s.a, s.n, s.rest) for s in prob.segments][-1] == (end, 3100 - end, True)
+
+
+def test_a_record_at_rest():
+    """A run from rest: nothing is live, it is simulated for the 0.5 s tail only (1 + 1250)."""
+    z = np.zeros(4)
+    prob = problem(record(n=2000, z=z), guess=z, fixed=True)
+    assert prob.segments[0].n_sim == 1251
+    assert np.max(np.abs(prob.fun(U_TRUE))) == 0.0
+
+
+def test_a_callable_past_is_memoised():
+    ds = record()
+    prob = problem(ds, callable_past=True, fixed=True)
+    assert isinstance(prob.segments[0].past, P._MemoPast)
+    assert np.max(np.abs(prob.fun(U_TRUE))) < 1e-6
+
+
+def test_the_model_s_step_is_the_stage_s():
+    """A stage's step is the model's: at 2e-4 s the residual is the data against a run at that
+    step (segment_response written with it), not at the default 1e-4 s."""
+    ds = record()
+    prob = problem(ds, fixed=True, step=2e-4)
+    r = prob.fun(U_TRUE)
+    coarse = segment_response(TRUTH, Z0, "constant", 500, TS, ("x1", "x2"), max_step_s=2e-4)
+    want = np.concatenate([(ds.signals[q] - coarse[q]) / SIGMA for q in ("x1", "x2")])
+    assert np.max(np.abs(want)) > 1e-3
+    assert np.allclose(r, want, rtol=1e-6, atol=1e-6)
+
+
+def test_jacobian_over_several_runs_and_after_a_penalty():
+    """Runs of 0.1 s over 0.2 s: each run's block of the Jacobian in its rows (against the
+    central differences of the reduced residual); a penalised evaluation before it changes
+    nothing."""
+    ds = record()
+    prob = problem(ds, layout=(0.1, 0.2))
+    assert len(prob.segments) == 2
+    bad = np.array([100.0, U_TRUE[1]])
+    assert np.all(prob.fun(bad) == 1e3)
+    j = prob.jac(U_TRUE)
+    h = 1e-4
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = h
+        fd = (reduced(prob, U_TRUE + e) - reduced(prob, U_TRUE - e)) / (2 * h)
+        for rows in (slice(0, 500), slice(500, 1000)):
+            assert np.linalg.norm(j[rows, k] - fd[rows]) < 1e-3 * np.linalg.norm(fd[rows]), k
