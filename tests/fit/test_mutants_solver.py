@@ -64,6 +64,7 @@ def test_a_fit_lands_on_the_truth():
     assert r.nfev >= 3 and r.njev >= 2
     assert r.equation_error.notes == ["start given"]
     assert r.modal_start["chosen"] == "given" and list(r.modal_start["starts"]) == ["given"]
+    assert r.modal_start["modes"] == [] and math.isnan(r.modal_start["cost"])
     # the covariance: the parameter's variance 1/|J|² of the whitened Jacobian (> 0, tiny)
     assert 0 < r.covariance[0, 0] < 1e-8
     assert r.singular_values[0] == pytest.approx(1 / math.sqrt(r.covariance[0, 0]), rel=1e-9)
@@ -198,10 +199,11 @@ def test_record_past_of_a_given_initial_state():
 def test_the_default_starts():
     """start None: the equation-error start (x1 and x2 recorded), the base, each then moved by
     the measured modes; the least first-stage cost wins (its cost the least of the listed)."""
-    r = S.fit([record()], BASE, ["stiffness1_N_per_m"], segment_s=0.1, shooting_horizon_s=0.2, max_nfev=8)
+    # 0.48 s: long enough for the equation-error start (one delay, 0.1 s edges, 64 samples)
+    r = S.fit([record(n=1200)], BASE, ["stiffness1_N_per_m"], segment_s=0.1, shooting_horizon_s=0.2, max_nfev=8)
     starts = r.modal_start["starts"]
-    assert set(starts) <= {"equation error", "base", "equation error, then modes", "base, then modes"}
-    assert {"equation error", "base", "equation error, then modes"} <= set(starts)
+    assert list(starts) == ["equation error", "base", "equation error, then modes", "base, then modes"]
+    assert "stiffness1_N_per_m" in r.equation_error.values
     assert starts[r.modal_start["chosen"]] == min(starts.values())
     assert r.u[0] == pytest.approx(math.log(K1), abs=1e-6)
     assert r.equation_error.notes != ["start given"]
