@@ -158,9 +158,9 @@ def analytic(n=3750):
     return t, out
 
 
-def records(n=3750, sign1=1.0, with_force=True, noise=1e-13):
+def records(n=3750, sign1=1.0, with_force=True, noise=1e-13, sign2=1.0):
     t, a = analytic(n)
-    sig = {"x1": sign1 * a["x1"][0], "x2": a["x2"][0]}
+    sig = {"x1": sign1 * a["x1"][0], "x2": sign2 * a["x2"][0]}
     if with_force:
         sig["force"] = BASE.static_force_N + a["f"][0]
     return Dataset(t, sig, BASE.speed_mps, noise={q: noise * (1e9 if q == "force" else 1.0) for q in sig})
@@ -306,8 +306,8 @@ def test_the_contact_from_a_free_vibration():
     # without the force: the nip force from roll 1's equation (m1 held at the truth's)
     ds = Dataset(t, {"x1": x[0], "x2": x[1]}, truth.speed_mps, noise={"x1": 1e-13, "x2": 1e-13})
     out = E.equation_error_start([ds], BASE.replace(mass1_kg=truth.mass1_kg), CONTACT)
-    assert out.values["relaxation_fraction"] == pytest.approx(0.05, rel=5e-2)
-    assert out.values["contact_coefficient_N_per_m3"] == pytest.approx(3e7, rel=1e-2)
+    assert out.values["relaxation_fraction"] == pytest.approx(0.05, rel=5e-3)          # 4.7e-4 measured
+    assert out.values["contact_coefficient_N_per_m3"] == pytest.approx(3e7, rel=1e-3)  # 1.1e-5
 
 
 def test_the_contact_from_the_mean_force_under_hold_penetration():
@@ -362,3 +362,75 @@ def test_the_noise_in_the_regressors_is_compensated(with_force):
     base = BASE if with_force else BASE.replace(mass1_kg=M1)
     mean, se, clean = noisy_means(1e-7, with_force, base)
     assert np.all(np.abs(mean - clean) < 5 * se), (mean - clean) / se
+
+
+def test_roll_2_recorded_with_the_wrong_sign():
+    out = E.equation_error_start([records(sign2=-1.0)], BASE, SIX)
+    assert list(out.sign_problems) == ["x2"]
+    assert out.sign_problems["x2"].startswith("the equation of motion of roll 2 needs a negative mass")
+
+
+def test_a_roll_whose_stiffness_comes_out_negative():
+    """Records built with k2 < 0 (one negative of m, c, k: not a sign problem): roll 2's values
+    are not used and a note says so; roll 1's are. Without the force the same for roll 1
+    (mass1 held), and mass1 is never among the values."""
+    global K2
+    k2 = K2
+    try:
+        K2 = -4.0e8
+        out = E.equation_error_start([records()], BASE, SIX)
+        assert out.sign_problems == {}
+        assert not {"mass2_kg", "stiffness2_N_per_m", "damping2_Ns_per_m"} & set(out.values)
+        assert {"mass1_kg", "stiffness1_N_per_m", "damping1_Ns_per_m"} <= set(out.values)
+        (note,) = [n for n in out.notes if n.startswith("roll 2")]
+        assert note.startswith("roll 2: the equations gave m = ") and note.endswith(" N/m: not used")
+    finally:
+        K2 = k2
+
+
+def test_several_records_add_their_equations():
+    """Two records (the second with the tones' amplitudes doubled and the first 0.2 s
+    dropped): the regularised least squares of both records' equations stacked; a record too
+    short before them is skipped, not the end."""
+    a_rec, b_rec = records(), records()
+    _, a = analytic()
+    n = 3750
+    sl = window()
+    b = Dataset(b_rec.t_s[:3250], {q: 2 * v[500:] for q, v in b_rec.signals.items()}, b_rec.speed_mps,
+                noise=b_rec.noise)
+    b.signals["force"][:] = BASE.static_force_N + 2 * a["f"][0][500:]
+    short = records(n=600)
+    out = E.equation_error_start([short, a_rec, b], BASE, SIX)
+    sl_b = slice(sl.start, 3250 - (n - sl.stop))
+    for i, x, sign in (("1", a["x1"], -1.0), ("2", a["x2"], 1.0)):
+        base = np.array([getattr(BASE, f"mass{i}_kg"), getattr(BASE, f"damping{i}_Ns_per_m"),
+                         getattr(BASE, f"stiffness{i}_N_per_m")])
+        cols = [np.concatenate([x[k][sl], 2 * x[k][500:][sl_b]]) for k in (2, 1, 0)]
+        rhs = sign * np.concatenate([a["f"][0][sl], 2 * a["f"][0][500:][sl_b]])
+        want = regularised_minimum(cols, rhs, base)
+        got = [out.values[f"mass{i}_kg"], out.values[f"damping{i}_Ns_per_m"], out.values[f"stiffness{i}_N_per_m"]]
+        assert got == pytest.approx(list(want), rel=1e-3), i
+
+
+def test_only_the_first_window_of_a_long_record():
+    """A record longer than one delay + 0.1 s + WINDOW_S (4 s) + 0.1 s: only those samples
+    are used (the same estimates as from the record cut there)."""
+    n = 12000
+    k0 = int(round(0.1 / TS)) + int(math.ceil(BASE.delay_s / TS)) + 1
+    size = k0 + int(round(0.1 / TS)) + int(round(4.0 / TS))
+    long = records(n=n)
+    cut = Dataset(long.t_s[:size], {q: v[:size] for q, v in long.signals.items()}, long.speed_mps, noise=long.noise)
+    a = E.equation_error_start([long], BASE, SIX).values
+    b = E.equation_error_start([cut], BASE, SIX).values
+    assert a == pytest.approx(b, rel=1e-12)
+    c = Dataset(long.t_s[:size - 1], {q: v[:size - 1] for q, v in long.signals.items()}, long.speed_mps,
+                noise=long.noise)
+    assert E.equation_error_start([c], BASE, SIX).values != pytest.approx(a, rel=1e-12)
+
+
+def test_solve_log_on_a_law_that_is_not_a_power():
+    """value_of = m1² + 1e7 m1 (its log-slope varies): Newton in ln m1 needs several steps;
+    the solution of m1² + 1e7 m1 = 1e11 is (−1e7 + √(1e14 + 4e11))/2."""
+    want = (-1e7 + math.sqrt(1e14 + 4e11)) / 2
+    v = E._solve_log(BASE, "mass1_kg", 1e11, lambda q: q.mass1_kg ** 2 + 1e7 * q.mass1_kg)
+    assert v == pytest.approx(want, rel=1e-9)
