@@ -416,12 +416,11 @@ def test_the_model_s_step_is_the_stage_s():
 
 
 def test_jacobian_over_several_runs_and_after_a_penalty():
-    """Runs of 0.1 s over 0.2 s: each run's block of the Jacobian in its rows (against the
-    central differences of the reduced residual); a penalised evaluation before it changes
-    nothing."""
+    """Three runs of 0.06 s: each run's block of the Jacobian in its rows (against the central
+    differences of the reduced residual); a penalised evaluation before it changes nothing."""
     ds = record()
-    prob = problem(ds, layout=(0.1, 0.2))
-    assert len(prob.segments) == 2
+    prob = problem(ds, layout=(0.06, 0.2))
+    assert [(g.a, g.n) for g in prob.segments] == [(0, 150), (150, 150), (300, 150)]   # 50 < 75: dropped
     bad = np.array([100.0, U_TRUE[1]])
     assert np.all(prob.fun(bad) == 1e3)
     j = prob.jac(U_TRUE)
@@ -430,5 +429,29 @@ def test_jacobian_over_several_runs_and_after_a_penalty():
         e = np.zeros(2)
         e[k] = h
         fd = (reduced(prob, U_TRUE + e) - reduced(prob, U_TRUE - e)) / (2 * h)
-        for rows in (slice(0, 500), slice(500, 1000)):
+        for rows in (slice(0, 150), slice(150, 300), slice(300, 450), slice(450, 600), slice(600, 750),
+                     slice(750, 900)):
             assert np.linalg.norm(j[rows, k] - fd[rows]) < 1e-3 * np.linalg.norm(fd[rows]), k
+
+
+def test_quiet_tail_with_the_force():
+    """The quiet tail's test with the force among the signals: the force rests at N0, its
+    deviation from N0 decides (as the displacements' from 0)."""
+    heavy = BASE.replace(damping1_Ns_per_m=2e6, damping2_Ns_per_m=2e6)
+    u = np.array([math.log(heavy.stiffness1_N_per_m), math.log(2e6)])
+    z = np.array([1e-8, 0.0, 0.0, 0.0])
+    qs = ("x1", "x2", "force")
+    out = segment_response(heavy, z, "constant", 3000, TS, qs)
+    rng = np.random.default_rng(4)
+    noise = {"x1": SIGMA, "x2": SIGMA, "force": 1e-3}
+    sig = {q: out[q] + noise[q] * rng.normal(size=3000) for q in qs}
+    ds = Dataset(np.arange(3000) * TS, sig, BASE.speed_mps, noise=noise)
+    prob = P.Problem([ds], heavy, FREE, [dict(noise)], [True])
+    prob.pasts, prob.starts, prob.cover_from_s = [HeldPast(z)], [0], 0.3
+    prob.zscale = [np.array([1e-8, 5e-6, 1e-8, 5e-6])]
+    prob.set_stage(("cover", 0.2), 1e-4, u)
+    live = np.zeros(3000, dtype=bool)
+    for q in qs:
+        live |= np.abs(out[q] - (heavy.static_force_N if q == "force" else 0.0)) > 0.02 * noise[q]
+    end = int(np.flatnonzero(live)[-1]) + 1 + 1250
+    assert [(g.a, g.rest) for g in prob.segments][-1] == (end, True)
