@@ -225,7 +225,8 @@ def test_plant_roll_2_only_and_the_force_within_a_quarter_sample(monkeypatch):
 
 
 def test_static_force_at_exactly_five_percent():
-    """|mean − N0| ≤ 0.05 N0: a constant 63 kN (3 kN = 0.05 · 60 kN) is accepted."""
+    """|mean − N0| ≤ 0.05 N0: a constant 63 kN is accepted (5 % of N0 to rounding: the
+    default's N0 is 60000.00000000004 N, and no float force lies exactly 5 % from it)."""
     R._check_force_level("p", np.full(50, 63e3), BASE, [])
     with pytest.raises(FitError):
         R._check_force_level("p", np.full(50, 63.001e3), BASE, [])
