@@ -244,3 +244,34 @@ def test_undetermined_raise_and_warn():
     h = w.verdicts["relaxation_fraction"].half_width
     assert 0.1 < h <= 1.0 and w.warnings[0].startswith(f"'relaxation_fraction' is only weakly determined (95 % "
                                                         f"half-width {h:.2g} in ln): ")
+
+
+def test_the_stage_log_and_the_counts():
+    """Each stage's log: its evaluations add up to the result's nfev, its cost is ½|r|² of
+    its own runs, its runs' simulated lengths are listed; the result's residual RMS is the
+    whitened residual's RMS times σ, per signal."""
+    r = S.fit([record(noise=SIGMA, seed=5)], BASE, ["stiffness1_N_per_m"], **FAST)
+    stages = r.stages[1:]
+    assert sum(s["nfev"] for s in stages) == r.nfev
+    assert all(isinstance(s["status"], int) and s["time_s"] >= 0 for s in stages)
+    assert stages[-1]["cost"] == pytest.approx(r.cost, rel=1e-6)
+    assert stages[0]["simulated_samples"] == [250, 250] and stages[1]["simulated_samples"] == [750]
+    assert r.time_s >= sum(s["time_s"] for s in r.stages)
+    assert r.cost == pytest.approx(0.5 * r.n_residuals * np.mean([(v / SIGMA) ** 2 for v in r.residual_rms[0].values()]),
+                                   rel=1e-9)
+
+
+def test_contact_open_before_a_run():
+    """A record whose force reads 0 at its first sample (the contact open, within 3σ of 0):
+    the last stage's step is a quarter of max_step_s, and since a run starts there from the
+    record's past, no parameter is called determined (and the misfit leaves it unexplained)."""
+    out = segment_response(TRUTH, Z0, "constant", 750, TS, ("x1", "x2", "force"))
+    force = out["force"].copy()
+    force[0] = 0.0
+    d = Dataset(np.arange(750) * TS, {"x1": out["x1"], "x2": out["x2"], "force": force}, BASE.speed_mps,
+                noise={"x1": SIGMA, "x2": SIGMA, "force": 1.0}, initial=Z0, name="open")
+    r = S.fit([d], BASE, ["stiffness1_N_per_m"], **FAST)
+    assert r.stages[-1]["step_s"] == pytest.approx(1e-4 / 4, rel=1e-12)
+    assert ("the contact opens in open within a delay before a run of the fit starts from the record's own past: "
+            "the intervals are not trusted there, so no parameter is called determined") in r.warnings
+    assert r.verdicts["stiffness1_N_per_m"].status == "no verdict"
