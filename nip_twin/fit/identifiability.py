@@ -43,6 +43,9 @@ DETERMINED_HALF_WIDTH = 0.1
 WEAK_HALF_WIDTH = 1.0
 _Z95 = 1.959963984540054
 _RCOND = 1e-10
+#: A parameter's component in a right singular vector at or below this is rounding (the
+#: SVD's components are accurate to a few eps): it takes no variance from that direction.
+_ROUNDING = 1e-10
 ROLL2_SIGNALS = ("x2", "y", "a2", "v2")
 _ROLL2 = ("mass2_kg", "stiffness2_N_per_m", "damping2_Ns_per_m")
 _DAMPING = ("damping1_Ns_per_m", "damping2_Ns_per_m", "nip_damping_Ns_per_m")
@@ -129,8 +132,13 @@ def analyse(jp: np.ndarray, jz: np.ndarray, names, signals, max_y_over_delta0: f
     inv2 = np.where(ok, 1.0 / np.where(ok, sv, 1.0) ** 2, np.inf)
     with np.errstate(invalid="ignore"):
         contrib = v**2 * inv2[None, :]                       # (p, p): parameter j, direction i
-        contrib = np.where(v**2 == 0, 0.0, contrib)
+        contrib = np.where(np.abs(v) <= _ROUNDING, 0.0, contrib)
     var = contrib.sum(axis=1)
+    # fewer residuals than parameters: the thin SVD leaves out directions no residual sees
+    # (a share of the unseen space above 1e-6 of the parameter's square: far above the
+    # rounding of 1 − Σ v², about eps)
+    unseen = (1.0 - np.sum(v**2, axis=1) > 1e-6) if v.shape[1] < p else np.zeros(p, dtype=bool)
+    var = np.where(unseen, np.inf, var)
     cov = (v[:, ok] * inv2[ok]) @ v[:, ok].T
     if extra is not None:
         extra = np.asarray(extra, dtype=float)
@@ -144,9 +152,17 @@ def analyse(jp: np.ndarray, jz: np.ndarray, names, signals, max_y_over_delta0: f
             verdicts[name] = Verdict("determined", half)
             continue
         status = "weakly determined" if half <= WEAK_HALF_WIDTH else "not determined"
-        i = int(np.argmax(np.where(np.isfinite(contrib[j]), contrib[j], 1e300)))
-        d = v[:, i] * (1.0 if v[np.argmax(np.abs(v[:, i])), i] >= 0 else -1.0)
-        ratio = sv[i] / smax if smax > 0 else 0.0
+        if unseen[j]:
+            # the parameter's part that no residual sees: e_j less its projection on v
+            d = -(v @ v[j])
+            d[j] += 1.0
+            d /= np.linalg.norm(d)
+            ratio = 0.0
+        else:
+            i = int(np.argmax(np.where(np.isfinite(contrib[j]), contrib[j], 1e300)))
+            d = v[:, i]
+            ratio = sv[i] / smax if smax > 0 else 0.0
+        d = d * (1.0 if d[np.argmax(np.abs(d))] >= 0 else -1.0)
         verdicts[name] = Verdict(status, half, _reason(names, d, ratio, signals, max_y_over_delta0))
     return cov, sv, v, verdicts
 

@@ -126,10 +126,9 @@ def test_a_null_direction_is_not_determined():
     assert sv[-1] <= 1e-10 * sv[0]
 
 
-@pytest.mark.xfail(strict=True, reason="identifiability.analyse: a parameter orthogonal to a null direction gets the "
-                                       "null direction's infinite variance from a rounding-level component (v² ~ 1e-35 "
-                                       "is not == 0): a fault found by this file, reported, not mended here")
 def test_a_parameter_orthogonal_to_the_null_direction_is_determined():
+    """A rounding-level component (v² ~ 1e-35) in a null direction takes no variance from it
+    (found by this file; mended in identifiability._ROUNDING)."""
     rng = np.random.default_rng(3)
     a, c = rng.normal(size=30), rng.normal(size=30)
     c -= a * (a @ c) / (a @ a)
@@ -321,12 +320,9 @@ def test_all_singular_values_below_one():
     assert np.allclose(cov, np.diag([4.0, 400.0]), rtol=1e-14)
 
 
-@pytest.mark.xfail(strict=True, reason="identifiability.analyse assumes at least as many residuals as parameters: "
-                                       "with fewer, the thin SVD drops the null direction and a parameter no residual "
-                                       "sees is 'determined' with half-width 0 (unreachable from the fit, whose "
-                                       "records have thousands of residuals); reported, not mended here")
 def test_fewer_residuals_than_parameters():
-    """2 residuals, 3 parameters: one direction is null (not among the 2 singular values)."""
+    """2 residuals, 3 parameters: one direction is null (not among the 2 singular values):
+    the parameter no residual sees is not determined (found by this file; mended)."""
     j = np.array([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0]]) * 100
     cov, sv, v, ver = I.analyse(j, np.zeros((2, 0)), ["a", "b", "c"], ("x1",))
     assert sv.tolist() == pytest.approx([200.0, 100.0], rel=1e-14) and v.shape == (3, 2)
