@@ -3,12 +3,12 @@
 Two records (490 m/min: stable, decays; 480 m/min: unstable, grows into a limit cycle) of
 x1, x2 and the force with white noise, integrated by jitcdde (tests/foreign/jitc.py, not
 the project's integrator) and begun 0.3 s after a kick held over the past (the fit's
-history, the record's first revolution, is its own vibration; fit_records.py); the fit starts from the packaged defaults (only the
-load, 45 kN, is the plant's) and frees the default list for these signals (eight
-parameters). Checked: every parameter inside its reported 95 % interval, every verdict
-"determined", residuals at the noise level, the fitted twin's critical thickness at the
-records' speeds within 1 % of the generator's and its chatter frequency within 0.1 Hz,
-the predicted intervals, and the parameter file round trip.
+history, the record's first revolution, is its own vibration; fit_records.py); the fit
+starts from the packaged defaults (only the load, 45 kN, is the plant's) and frees the
+default list for these signals (eight parameters). Checked: every parameter inside its
+reported 95 % interval, every verdict "determined", residuals at the noise level, the fitted
+twin's critical thickness and chatter frequency at the records' speeds (bounds below, from
+the measured errors), the predicted intervals, and the parameter file round trip.
 """
 
 import math
