@@ -8,10 +8,11 @@ record's operating point (docs/model.md eq. (20)); the distance to the nearest r
 Newton step δ(λ_m; u) = 1 / tr(D⁻¹D') (:func:`root_distance`). The free parameters u (fit
 coordinates) then minimise, by ``scipy.optimize.least_squares`` (Cauchy loss),
 
-    Σ_modes ρ(|Re δ / w_σ|² + |Im δ / w_ω|²)  +  |(u − u_0) / w_u|²
+    Σ_modes [ρ(|Re δ / w_σ|²) + ρ(|Im δ / w_ω|²)]  +  Σ_i ρ(|(u_i − u_0,i) / w_u|²)
 
-(w_σ, w_ω weights of 0.05 1/s and 2π·0.01 rad/s for the strongest mode, w_u =
-``prior_width`` in fit coordinates): a few 2×2 solves per mode, no simulation, no root
+(ρ the Cauchy loss at scale 3, applied to every residual, the prior's included; w_σ, w_ω
+weights of 0.05 1/s and 2π·0.01 rad/s for the strongest mode, w_u = ``prior_width`` in fit
+coordinates): a few 2×2 solves per mode, no simulation, no root
 tracking or matching. The prior keeps
 the combinations the modes do not fix at their start values. This moves the modes to the
 measured ones, so the output-error fit starts with the phases right over its first horizon.
