@@ -25,6 +25,7 @@ each variance). The draws are reproducible (fixed seed). C_past = E[h hᵀ] + X 
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import numpy as np
 from scipy import linalg
@@ -40,8 +41,8 @@ DRAWS = 30
 def past_noise_covariance(prob, u, jac, noise, make_past, draws=None, seed: int = 0) -> np.ndarray:
     """C_past (module docstring) at u in fit coordinates (p, p).
 
-    prob: the fit's :class:`~nip_twin.fit.problem.Problem` at its last stage (its segments
-    are kept; solved at u on return); jac: its whitened parameter Jacobian at u, the state
+    prob: the fit's :class:`~nip_twin.fit.problem.Problem` at its last stage (left as it is:
+    each draw runs on a copy of its segments); jac: its whitened parameter Jacobian at u, the state
     columns projected out; noise: record -> quantity -> the std the residual is whitened by;
     make_past: (dataset, operating point) -> the record's past (the solver's ``_RecordPast``).
     draws: the number of draws (default :data:`DRAWS`). Zero where no run starts from a
@@ -70,9 +71,7 @@ def past_noise_covariance(prob, u, jac, noise, make_past, draws=None, seed: int 
         hv = h([{q: rng.standard_normal(d.t_s.size) for q in d.quantities} for d in prob.ds])
         acc += np.outer(hv, hv)
     c = acc / draws + cross + cross.T
-    c = 0.5 * (c + c.T)
-    prob.fun(u)                       # the segments' states back at the record's own
-    return c
+    return 0.5 * (c + c.T)
 
 
 def _stacked(prob, eps):
@@ -96,10 +95,9 @@ def _perturbed(prob, eps, noise, make_past):
     """A copy of prob on the records with noise[r][q]·eps[r][q] added to every signal: the
     same runs, each from the changed record's past, its state starting at the solved one."""
     clone = copy.copy(prob)
-    clone.ds = [copy.copy(d) for d in prob.ds]
-    for r, d in enumerate(clone.ds):
-        changed = {q: (x + noise[r][q] * eps[r][q] if q in eps[r] else x) for q, x in d.signals.items()}
-        object.__setattr__(d, "signals", changed)
+    clone.ds = [dataclasses.replace(d, signals={q: (x + noise[r][q] * eps[r][q] if q in eps[r] else x)
+                                                for q, x in d.signals.items()})
+                for r, d in enumerate(prob.ds)]
     clone.pasts = [make_past(d, op) for d, op in zip(clone.ds, prob.ops)]
     segs = []
     for seg in prob.segments:

@@ -118,8 +118,9 @@ def _reason(names, d, ratio, signals, max_y_over_delta0) -> str:
 def analyse(jp: np.ndarray, jz: np.ndarray, names, signals, max_y_over_delta0: float = 0.0, extra=None):
     """(covariance in fit coordinates, singular values, right singular vectors (columns),
     {name: Verdict}) of the whitened Jacobian columns jp (parameters) and jz (nuisance);
-    ``extra``: a covariance (p, p) added to the Gauss–Newton one where it is finite (the
-    records' pasts, :mod:`.history_noise`), in the variances the verdicts read too."""
+    ``extra``: a covariance (p, p) added to the Gauss–Newton one where every direction is
+    fixed (the records' pasts, :mod:`.history_noise`; elsewhere some variance is infinite
+    anyway), in the variances the verdicts read too."""
     names = list(names)
     p = len(names)
     if p == 0:
