@@ -285,8 +285,8 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
             t_stage = time.perf_counter()
             if layout == "refine":
                 # The fine step changes the model by the coarse step's truncation error only:
-                # the coarse Jacobian (sensitivities) serves the last steps (a chord method)
-                # and the covariance (to a relative 1e-3).
+                # the coarse Jacobian (sensitivities) serves the last steps (a chord method:
+                # its fixed point is the fine step's minimum, J_fine^T r = 0 there too).
                 jac_coarse = prob.jac(u)
                 njev += 1
             prob.set_stage(layout, step, u)
@@ -307,9 +307,9 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
                         "step_s": step, "cost": float(sol.cost), "nfev": int(sol.nfev), "status": int(sol.status),
                         "time_s": time.perf_counter() - t_stage,
                         "simulated_samples": [seg.n_sim for seg in prob.segments]})
-        return u, jac_coarse
+        return u
 
-    u, jac_coarse = run(stages, u)
+    u = run(stages, u)
     # A record's out-of-band band holds, besides the noise, the high harmonics of a contact
     # that opens; the model makes them too, so the residual's floor is the noise where the
     # record's was not. Where it is lower by more than REFLOOR the records are whitened by it
@@ -320,10 +320,16 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
             noise[r][q] = v
         log.append({"segments": "noise floors from the residual: " + ", ".join(
             f"{datasets[r].name or f'record {r}'} {q}" for r, q in lowered), "time_s": 0.0})
-        u, jac_coarse = run(stages[1:], u)
+        u = run(stages[1:], u)
 
     res = prob.fun(u)
-    jac = jac_coarse
+    # The covariance, the decrement and the pasts' part from a Jacobian on the fine step at
+    # the minimum, not the chord's: along the narrow direction of a strongly correlated pair
+    # the Jacobian changes over the chord's last steps (test_fit's dampings, correlation
+    # -0.9988: 40 refits' mean distance² 5.5 with the chord's, 3.2 with this one, 2 expected;
+    # the marginal variances move by 2-6 % only; docs/calibration.md section 2).
+    jac = prob.jac(u)
+    njev += 1
     row = 0
     rms = []
     sums = [{q: 0.0 for q in d.quantities} for d in datasets]

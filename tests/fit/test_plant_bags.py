@@ -70,10 +70,11 @@ def recordings(tmp_path_factory, foreign_jitcdde_module):
     return _make_recordings(tmp_path_factory.mktemp("bags"), foreign_jitcdde_module)
 
 
-#: the roll parameters' variance over the reported one on records that begin mid-vibration
-#: (docs/calibration.md section 8: 1.35-1.58 over 40 refits, 8 free; ≈ 1.0 for c_e and the
-#: contact coefficient)
-UNDERSTATED_VARIANCE = 1.5
+#: the dampings' variance over the reported one that their coverage over the 100 foreign rigs
+#: implies (docs/calibration.md sections 5 and 8: 88.1 and 89.6 % of the 95 % intervals hold the
+#: truth, a normal error's variance 1.58 and 1.45 times the reported); the other parameters'
+#: coverage is 91-97 % there and their intervals are not widened
+UNDERSTATED_VARIANCE = {"damping1_Ns_per_m": 1.5, "damping2_Ns_per_m": 1.5}
 
 
 def test_fit_from_plant_bags(recordings):
@@ -87,16 +88,14 @@ def test_fit_from_plant_bags(recordings):
     # measured: largest relative error 2.8 % (damping1; its standard error 0.83 %: the 2 s
     # records fix the damping's split between the supports least), 6 of the 8 truths inside
     # their 95 % intervals, the damping pair at −3.33 and +2.94 standard errors (correlated),
-    # the truth at Mahalanobis distance² 19.4 (χ²₈: p = 0.013). On records that begin
-    # mid-vibration the roll parameters' variances are about 1.3-1.5 times those the fit
-    # reports (docs/calibration.md section 8: 40 refits of new noise draws); so each truth is
-    # asserted inside its 99.9 % interval widened by √1.5 (the damping1 truth is outside the
-    # unwidened one), and inside the joint 99.9 % region
+    # the truth at Mahalanobis distance² 19.0 (χ²₈: p = 0.015). Each truth is asserted inside
+    # its 99.9 % interval, the dampings' widened by √1.5 (UNDERSTATED_VARIANCE; the damping1
+    # truth is outside its unwidened one), and inside the joint 99.9 % region, unwidened
     iv95 = r.intervals(0.95)
     dv = r.u - np.array([to_fit(n, getattr(truth, n)) for n in r.free])
     z999 = chi2.ppf(0.999, 1) ** 0.5
     for j, n in enumerate(r.free):
-        se = math.sqrt(r.covariance[j, j] * UNDERSTATED_VARIANCE)
+        se = math.sqrt(r.covariance[j, j] * UNDERSTATED_VARIANCE.get(n, 1.0))
         assert abs(dv[j]) <= z999 * se, (n, r.values[n], getattr(truth, n), dv[j] / se)
         assert abs(r.values[n] / getattr(truth, n) - 1) < 2 * 0.028, (n, r.values[n], getattr(truth, n))
         assert r.verdicts[n].status == "determined"
