@@ -11,7 +11,9 @@ free list's checks, the contact-loss mask and |y|/δ0 are checked against the do
 rules, the "unexplained" path on the same record with noise twice the declared level.
 No fixture (each fit ~1 s; the file a few seconds).
 """
+import inspect
 import math
+import time
 
 import numpy as np
 import pytest
@@ -275,3 +277,174 @@ def test_contact_open_before_a_run():
     assert ("the contact opens in open within a delay before a run of the fit starts from the record's own past: "
             "the intervals are not trusted there, so no parameter is called determined") in r.warnings
     assert r.verdicts["stiffness1_N_per_m"].status == "no verdict"
+
+
+# ---------------------------------------------------------------- session 7: the survivors of session 6's run
+def noisy_record(sigma, noise, seed, n=750, z=Z0, quantities=("x1", "x2"), declared=None, **kw):
+    """The twin's response at TRUTH from z (held past), white noise of ``noise[q]`` added,
+    the level ``declared`` (default: sigma for every signal) given to the fit."""
+    out = segment_response(TRUTH, z, "constant", n, TS, quantities)
+    rng = np.random.default_rng(seed)
+    sig = {q: out[q] + noise.get(q, 0.0) * rng.normal(size=n) for q in quantities}
+    kw.setdefault("initial", z)
+    return Dataset(np.arange(n) * TS, sig, BASE.speed_mps,
+                   noise={q: sigma for q in quantities} if declared is None else declared, name="rec", **kw)
+
+
+def test_the_result_s_fields():
+    """The fields the fit copies into its result: the base, each record's operating point at
+    the fitted values, the singular vector of one parameter (±1), the wall time (at most the
+    call's, measured around it)."""
+    t0 = time.perf_counter()
+    r = S.fit([record()], BASE, ["stiffness1_N_per_m"], **FAST)
+    wall = time.perf_counter() - t0
+    assert r.base is BASE
+    assert len(r.operating_points) == 1
+    assert r.operating_points[0].stiffness1_N_per_m == pytest.approx(K1, rel=1e-6)
+    assert r.operating_points[0].speed_mps == BASE.speed_mps
+    assert r.singular_vectors.shape == (1, 1) and abs(r.singular_vectors[0, 0]) == pytest.approx(1.0, rel=1e-12)
+    assert 0 < r.time_s <= wall
+
+
+def test_a_fit_stopped_short(monkeypatch):
+    """The last stage given one evaluation (trust-region reflective: it stays where the coarse
+    stage left it): the coarse minimum lies a few standard errors from the fine one, so the
+    Gauss–Newton decrement there is the cost still to go — the cost the converged fit of the
+    same record reaches below it (the cost is quadratic there) — above STOPPED_SHORT: no
+    parameter is called determined, the residuals still explain the data (3 nm of noise)."""
+    d = noisy_record(3 * SIGMA, {"x1": 3 * SIGMA, "x2": 3 * SIGMA}, 3)
+    done = S.fit([d], BASE, ["stiffness1_N_per_m"], method="trf", **FAST)
+    assert done.decrement < 1e-3 and done.verdicts["stiffness1_N_per_m"].status == "determined"
+    monkeypatch.setattr(S, "_FINE_NFEV", 1)
+    r = S.fit([d], BASE, ["stiffness1_N_per_m"], method="trf", **FAST)
+    assert r.stages[-1]["nfev"] == 1
+    dec = r.decrement
+    assert dec > 5 * S.STOPPED_SHORT
+    assert dec == pytest.approx(r.cost - done.cost, rel=0.05)
+    assert r.unexplained == []
+    assert r.warnings == [f"the fit did not converge (its Gauss–Newton step would still lower the cost by {dec:.3g}, "
+                          f"a step of {math.sqrt(2 * dec):.3g} standard errors), so no parameter is called determined"]
+    v = r.verdicts["stiffness1_N_per_m"]
+    assert (v.status, v.reason) == ("no verdict", "the fit did not converge")
+    assert v.half_width == pytest.approx(1.959963984540054 * math.sqrt(r.covariance[0, 0]), rel=1e-12)
+
+
+class _Calls:
+    """scipy's least_squares, recording each call's options (scipy's defaults filled in)."""
+
+    def __init__(self, real):
+        self.real, self.calls, self.inside = real, [], False
+        self.defaults = {k: p.default for k, p in inspect.signature(real).parameters.items()
+                         if p.default is not inspect.Parameter.empty}
+
+    def __call__(self, fun, x0, **kw):
+        opts = dict(self.defaults, **kw)
+        if opts["x_scale"] is None:          # scipy >= 1.16: 'jac' for lm, 1 for trf
+            opts["x_scale"] = "jac" if opts["method"] == "lm" else 1.0
+        self.calls.append(opts)
+        self.inside = True
+        try:
+            sol = self.real(fun, x0, **kw)
+        finally:
+            self.inside = False
+        opts["sol_njev"] = sol.njev
+        return sol
+
+
+def test_the_stages_solver_calls(monkeypatch):
+    """Each stage is one least_squares run (module docstring, docs/calibration.md section 2):
+    Levenberg–Marquardt, or trust-region reflective with the parameters' ranges as bounds,
+    x_scale "jac", max_nfev per stage and 10 on the fine step, a tolerance of 1e-5 before
+    the last stage and 1e-8 on it (xtol 1e-10 throughout); the first two stages with the
+    problem's Jacobian, the fine step with the coarse one held (a chord method: the same
+    matrix at any u). njev counts scipy's Jacobian evaluations of the first two stages and the
+    one the solver computes itself for the fine step."""
+    from scipy import optimize
+
+    from nip_twin.fit import coordinates
+    from nip_twin.fit.problem import Problem
+    real_jac, outside = Problem.jac, []
+
+    def counted(self, u):
+        outside.append(not spy.inside)
+        return real_jac(self, u)
+
+    monkeypatch.setattr(Problem, "jac", counted)
+    for method in ("lm", "trf"):
+        spy = _Calls(optimize.least_squares)
+        monkeypatch.setattr(optimize, "least_squares", spy)
+        outside.clear()
+        r = S.fit([record()], BASE, ["stiffness1_N_per_m"], method=method, **FAST)
+        monkeypatch.setattr(optimize, "least_squares", spy.real)
+        assert sum(outside) == 1
+        assert r.njev == spy.calls[0]["sol_njev"] + spy.calls[1]["sol_njev"] + 1
+        assert [c["method"] for c in spy.calls] == [method] * 3
+        assert all(c["x_scale"] == "jac" for c in spy.calls)
+        assert [c["max_nfev"] for c in spy.calls] == [8, 8, 10]
+        assert [c["ftol"] for c in spy.calls] == [1e-5, 1e-5, 1e-8]
+        assert [c["xtol"] for c in spy.calls] == [1e-10] * 3
+        assert all(s["nfev"] <= b for s, b in zip(r.stages[1:], (8, 8, 10)))
+        first, fine = spy.calls[0]["jac"], spy.calls[2]["jac"]
+        assert callable(first) and getattr(first, "__name__", "") == "counted"
+        assert fine(r.u) is fine(r.u + 1.0)
+        lo, hi = coordinates.bounds("stiffness1_N_per_m", math.log(1.05 * K1))
+        for c in spy.calls:
+            want = ([lo], [hi]) if method == "trf" else (-np.inf, np.inf)
+            assert np.array_equal(np.asarray(c["bounds"], dtype=float), np.asarray(want, dtype=float))
+
+
+def test_the_default_arguments(monkeypatch):
+    """fit()'s defaults (docs/calibration.md section 2: 1 s segments over the first 2 s, runs
+    of 1 s, the coarse step 0.4 ms, the fine 1e-4 s, 40 evaluations a stage, the modes of the
+    first second) and the default free list: default_free of the signals, with the mass
+    scale from |y|/δ0 = LARGE_AMPLITUDE on (at exactly 0.3 included)."""
+    from nip_twin.fit import identifiability
+    from nip_twin.integrator import DEFAULT_DT_S
+    seen = []
+    monkeypatch.setattr(S, "_fit", lambda *a: seen.append(a))
+    S.fit([record()], BASE)
+    (datasets, base, free, signals, ops, noise, _, *rest), = seen
+    assert rest == [1.0, 2.0, DEFAULT_DT_S, 4e-4, "raise", 1.0, 40, "lm", None, 1.0]
+    assert signals == ["x1", "x2"] and noise == [{"x1": SIGMA, "x2": SIGMA}]
+    assert free == identifiability.default_free(["x1", "x2"], "coefficient", False)
+    t = np.arange(100) * TS
+    d0 = BASE.penetration_m
+    for ratio, large in ((S.LARGE_AMPLITUDE, True), (np.nextafter(S.LARGE_AMPLITUDE, 0.0), False)):
+        y = np.zeros(100)
+        y[10] = ratio * d0
+        assert float(y[10]) / d0 == ratio             # exactly at (or just below) the edge
+        seen.clear()
+        S.fit([Dataset(t, {"y": y}, BASE.speed_mps)], BASE)
+        assert seen[0][2] == identifiability.default_free(["y"], "coefficient", large)
+    assert identifiability.default_free(["y"], "coefficient", True) != \
+        identifiability.default_free(["y"], "coefficient", False)
+    # the scale refusal through fit() itself (its records reach the check)
+    y = 0.01 * d0 * np.sin(2 * np.pi * 50 * t)
+    with pytest.raises(FitError, match=r"^not determined: the mass scale"):
+        S.fit([Dataset(t, {"y": y}, BASE.speed_mps)], BASE, SCALE_FREE)
+
+
+def test_the_noise_floor_from_the_residual():
+    """A force recorded without a noise level: its out-of-band floor holds the contact's
+    harmonics (a vibration of ~50 µm), which the model makes; the residual's floor is the
+    sensor's 0.5 N, lower by more than REFLOOR, so the force is whitened by it and the
+    whole-record stages run again (the log says so). The new level is the floor of the
+    residual data − model, the model run here from the result's state at its operating point."""
+    from nip_twin.fit.dataset import out_of_band_std
+    z = (0.0, 0.0, 0.0, 0.05)
+    d = noisy_record(SIGMA, {"x1": SIGMA, "x2": SIGMA, "force": 0.5}, 1, z=z, quantities=("x1", "x2", "force"),
+                     declared={"x1": SIGMA, "x2": SIGMA})
+    recorded = d.noise_estimate("force")
+    assert recorded > 3 * 0.5                           # the harmonics: 2.0 N against 0.5 N
+    r = S.fit([d], BASE, ["stiffness1_N_per_m"], **FAST)
+    assert [s["segments"] for s in r.stages] == ["starts", "0.1 s over 0.2 s", "1 s over the whole record", "refine",
+                                                 "noise floors from the residual: rec force",
+                                                 "1 s over the whole record", "refine"]
+    assert r.stages[4] == {"segments": "noise floors from the residual: rec force", "time_s": 0.0}
+    model = segment_response(r.operating_points[0], r.initial_states[0], "constant", 750, TS, ("force",))
+    floor = out_of_band_std(d.signals["force"] - model["force"], 1 / TS)
+    assert r.noise[0]["force"] == pytest.approx(floor, rel=1e-3)
+    assert r.noise[0]["force"] == pytest.approx(0.5, rel=0.2) and r.noise[0]["force"] < 0.95 * recorded
+    assert (r.noise[0]["x1"], r.noise[0]["x2"]) == (SIGMA, SIGMA)          # the levels given are kept
+    assert r.unexplained == [] and r.verdicts["stiffness1_N_per_m"].status == "determined"
+    assert r.residual_rms[0]["force"] == pytest.approx(0.5, rel=0.2)
