@@ -448,3 +448,145 @@ def test_the_noise_floor_from_the_residual():
     assert (r.noise[0]["x1"], r.noise[0]["x2"]) == (SIGMA, SIGMA)          # the levels given are kept
     assert r.unexplained == [] and r.verdicts["stiffness1_N_per_m"].status == "determined"
     assert r.residual_rms[0]["force"] == pytest.approx(0.5, rel=0.2)
+
+
+def own_past_records(lost_at):
+    """Noise-free records of x1, x2 and force without an initial state (the runs start from
+    their own past, at the history's start sample); the force reads 0 at the sample of each
+    record's lost_at (name -> sample), before any fitted sample (the history is built from
+    the displacements, the force there is only the contact-open mask)."""
+    n = 800
+    out = segment_response(TRUTH, Z0, "constant", n, TS, ("x1", "x2", "force"))
+    ds = []
+    for name, k in lost_at.items():
+        f = out["force"].copy()
+        f[k] = 0.0
+        ds.append(Dataset(np.arange(n) * TS, {"x1": out["x1"], "x2": out["x2"], "force": f}, BASE.speed_mps,
+                          noise={"x1": SIGMA, "x2": SIGMA, "force": 1.0}, name=name))
+    return ds, out
+
+
+def test_contact_open_within_a_delay_before_a_run():
+    """The contact-open check's window: a delay (ceil(τ/Ts) samples) before a run's first
+    sample up to it. Record "one" opens at the window's first sample, "two" one sample before
+    the run: both named, no parameter determined, the data explained (noise-free, exact
+    model) and the covariance the Gauss–Newton one plus the pasts' part (history_noise.py:
+    it widens it). One sample before the window: determined."""
+    from nip_twin.history import history_from_record
+    _, out = own_past_records({})
+    t = np.arange(800) * TS
+    a = history_from_record(t, BASE, refine_s=0.0, x1=out["x1"], x2=out["x2"]).start_index
+    lo = a - math.ceil(BASE.delay_s / TS)
+    assert lo > 1
+    ds, _ = own_past_records({"one": lo, "two": a - 1})
+    r = S.fit(ds, BASE, ["stiffness1_N_per_m"], **FAST)
+    assert r.start_samples == [a, a]
+    assert r.stages[-1]["step_s"] == pytest.approx(1e-4 / 4, rel=1e-12)
+    assert r.unexplained == []
+    assert r.warnings == ["the contact opens in one, two within a delay before a run of the fit starts from the "
+                          "record's own past: the intervals are not trusted there, so no parameter is called determined"]
+    v = r.verdicts["stiffness1_N_per_m"]
+    assert (v.status, v.reason) == ("no verdict", "the contact opens before a run starts")
+    assert v.half_width == pytest.approx(1.959963984540054 * math.sqrt(r.covariance[0, 0]), rel=1e-12)
+    assert r.covariance[0, 0] > 1.003 / r.singular_values[0] ** 2          # measured: 1.007
+    ds, _ = own_past_records({"one": lo - 1})
+    r = S.fit(ds, BASE, ["stiffness1_N_per_m"], **FAST)
+    assert r.warnings == [] and r.verdicts["stiffness1_N_per_m"].status == "determined"
+
+
+def test_runs_over_a_longer_record(monkeypatch):
+    """A record longer than twice the first stage's horizon after its first delay (375
+    samples, 0.15 s, against 2 × 0.06 s) is cut into runs of final_segment_s (0.05 s: three
+    runs of 125 samples), each from the record's own past; the first stage into 0.03 s runs
+    over 0.06 s. The residual RMS per signal adds up every run: white noise of σ on x1 and
+    2σ on x2 (declared σ) reads σ and 2σ (±15 %, 4 standard errors of an RMS of 375
+    samples), x2 unexplained. (Two draws for the pasts' covariance, not checked here: they
+    were three quarters of the time.)"""
+    from nip_twin.fit import history_noise
+    monkeypatch.setattr(history_noise, "DRAWS", 2)
+    d = noisy_record(SIGMA, {"x1": SIGMA, "x2": 2 * SIGMA}, 7, n=564 + 375, initial=None)
+    r = S.fit([d], BASE, ["stiffness1_N_per_m"], segment_s=0.03, shooting_horizon_s=0.06, final_segment_s=0.05,
+              max_nfev=8, start={"stiffness1_N_per_m": 1.05 * K1})
+    assert r.start_samples == [564]
+    assert [s["segments"] for s in r.stages] == ["starts", "0.03 s over 0.06 s", "0.05 s over the whole record",
+                                                 "refine"]
+    assert r.stages[1]["simulated_samples"] == [75, 75]
+    assert r.stages[2]["simulated_samples"] == r.stages[3]["simulated_samples"] == [125, 125, 125]
+    assert r.residual_rms[0]["x1"] == pytest.approx(SIGMA, rel=0.15)
+    assert r.residual_rms[0]["x2"] == pytest.approx(2 * SIGMA, rel=0.15)
+    assert [(n, q) for n, q, _, _ in r.unexplained] == [("rec", "x2")]
+    assert r.cost == pytest.approx(0.5 * 375 * sum((v / SIGMA) ** 2 for v in r.residual_rms[0].values()), rel=1e-9)
+    assert r.u[0] == pytest.approx(math.log(K1), abs=1e-3)
+
+
+def test_the_first_stage_cost_of_a_start():
+    """The first stage's cost of a start is ½ χ² over its runs: started at the truth on the
+    generator's step, from the generator's state, the residual is the noise (σ, declared σ),
+    so ½ χ² ≈ ½ (1000 − 4 states) = 498 ± 4 × √498 (one run of 500 samples, 2 signals)."""
+    d = noisy_record(SIGMA, {"x1": SIGMA, "x2": SIGMA}, 11)
+    r = S.fit([d], BASE, ["stiffness1_N_per_m"], segment_s=0.2, shooting_horizon_s=0.2, max_nfev=2,
+              coarse_step_s=1e-4, start={"stiffness1_N_per_m": K1})
+    cost = r.modal_start["starts"]["given"]
+    assert abs(cost - 498) < 4 * math.sqrt(498)
+
+
+def test_record_past_at_a_later_sample(monkeypatch):
+    """The record's own past at any sample is nip_twin.history's, unrefined (refine_s 0: the
+    fit solves the state itself), built once per start sample; its state guess is the
+    history's start state."""
+    from nip_twin import history
+    _, out = own_past_records({})
+    t = np.arange(800) * TS
+    sig = {"x1": out["x1"], "x2": out["x2"]}
+    d = Dataset(t, sig, BASE.speed_mps, noise={"x1": SIGMA, "x2": SIGMA})
+    calls = []
+    real = S.history_from_record
+    monkeypatch.setattr(S, "history_from_record", lambda *a, **k: calls.append(k) or real(*a, **k))
+    past = S._RecordPast(d, BASE)
+    h0 = history.history_from_record(t, BASE, refine_s=0.0, **sig)
+    assert past.reason is None and past.first == h0.start_index
+    assert past.assumed == list(h0.assumed)
+    theta = -np.linspace(0.0, BASE.delay_s, 7)
+    for a, h in ((past.first, h0),
+                 (past.first + 100, history.history_from_record(t, BASE, start_s=float(t[past.first + 100]),
+                                                                 refine_s=0.0, **sig))):
+        fn, z = past.at(a)
+        assert z.dtype == np.float64 and np.array_equal(z, np.asarray(h.initial, dtype=float))
+        for got, want in zip(fn(theta), h.past(theta)):
+            assert np.array_equal(np.asarray(got), np.asarray(want))
+        assert past.at(a)[0] is fn                                          # built once
+    assert len(calls) == 2 and all(k["refine_s"] == 0.0 for k in calls)
+    assert "start_s" not in calls[0] and calls[1]["start_s"] == float(t[past.first + 100])
+
+
+def test_record_past_that_the_record_cannot_give():
+    """A record shorter than its first delay and without an initial state: the reason is
+    nip_twin.history's refusal, the runs start at sample 0 from rest (a float state of 4
+    zeros); an integer initial state comes back as floats."""
+    from nip_twin.history import history_from_record
+    d = record(n=300, initial=None)
+    with pytest.raises(ValueError) as exc:
+        history_from_record(d.t_s, BASE, refine_s=0.0, x1=d.signals["x1"], x2=d.signals["x2"])
+    past = S._RecordPast(d, BASE)
+    assert past.reason == str(exc.value) and past.first == 0 and past.assumed == []
+    kind, z = past.at(0)
+    assert kind == "constant" and z.dtype == np.float64 and np.array_equal(z, np.zeros(4))
+    d = record(n=300, initial=(0, 0, 0, 0))
+    kind, z = S._RecordPast(d, BASE).at(5)
+    assert kind == "constant" and z.dtype == np.float64 and np.array_equal(z, np.zeros(4))
+
+
+def test_a_fit_on_a_record_too_short_for_its_past():
+    """The same short record fitted: started at sample 0 from a held state (the states
+    solved), with the warning naming history's reason; the equation-error start gives no
+    value on 0.12 s, so it is the base and the base's modal start is not listed twice."""
+    from nip_twin.history import history_from_record
+    d = record(n=300, initial=None)
+    with pytest.raises(ValueError) as exc:
+        history_from_record(d.t_s, BASE, refine_s=0.0, x1=d.signals["x1"], x2=d.signals["x2"])
+    r = S.fit([d], BASE, ["stiffness1_N_per_m"], segment_s=0.06, shooting_horizon_s=0.12, max_nfev=8)
+    assert r.start_samples == [0]
+    assert (f"rec: its own past cannot be the model's history ({exc.value}): the fit assumes it starts from a state "
+            "held over the past revolution") in r.warnings
+    assert "stiffness1_N_per_m" not in r.equation_error.values
+    assert list(r.modal_start["starts"]) == ["equation error", "base", "equation error, then modes"]
