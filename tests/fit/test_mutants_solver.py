@@ -87,8 +87,11 @@ def test_noise_above_the_declared_level_is_unexplained():
         assert rms == pytest.approx(2 * SIGMA, rel=0.1) and s == SIGMA
     assert r.verdicts["stiffness1_N_per_m"].status == "no verdict"
     assert r.verdicts["stiffness1_N_per_m"].reason == "the fit does not explain the data"
-    assert r.warnings[-1].startswith("the fit does not explain the data, so no parameter verdict is given: rec: x1 "
-                                     "residual RMS ")
+    assert r.warnings[-1] == "the fit does not explain the data, so no parameter verdict is given: " + "; ".join(
+        f"rec: {q} residual RMS {v:.3g} is {v / SIGMA:.3g}× its measured noise floor {SIGMA:.3g} (out-of-band)"
+        for _, q, v, _ in r.unexplained)
+    assert r.verdicts["stiffness1_N_per_m"].half_width == pytest.approx(
+        1.959963984540054 * math.sqrt(r.covariance[0, 0]), rel=1e-12)
     # noise at the declared level: explained (RMS ≈ σ, within 1.05σ for 750 samples: ±2.6 %)
     r = S.fit([record(noise=SIGMA, seed=3)], BASE, ["stiffness1_N_per_m"], **FAST)
     assert r.unexplained == [] and r.verdicts["stiffness1_N_per_m"].status == "determined"
@@ -200,13 +203,25 @@ def test_record_past_of_a_given_initial_state():
 
 def test_the_default_starts():
     """start None: the equation-error start (x1 and x2 recorded), the base, each then moved by
-    the measured modes; the least first-stage cost wins (its cost the least of the listed)."""
+    the measured modes (over modal_window_s); the least first-stage cost wins (its cost the
+    least of the listed)."""
     # 0.48 s: long enough for the equation-error start (one delay, 0.1 s edges, 64 samples)
-    r = S.fit([record(n=1200)], BASE, ["stiffness1_N_per_m"], segment_s=0.1, shooting_horizon_s=0.2, max_nfev=8)
+    from nip_twin.fit import coordinates
+    from nip_twin.fit.equation_error import start_vector
+    from nip_twin.fit.start import modal_start
+    d = record(n=1200)
+    r = S.fit([d], BASE, ["stiffness1_N_per_m"], segment_s=0.1, shooting_horizon_s=0.2, max_nfev=8, modal_window_s=0.3)
     starts = r.modal_start["starts"]
     assert list(starts) == ["equation error", "base", "equation error, then modes", "base, then modes"]
     assert "stiffness1_N_per_m" in r.equation_error.values
     assert starts[r.modal_start["chosen"]] == min(starts.values())
+    # the base (the defaults' k1, far from 3.5e8) costs far more than the chosen start
+    assert starts["base"] > 10 * starts[r.modal_start["chosen"]]
+    # the modal start with the window given (start.modal_start from the equation-error start)
+    u_ee = start_vector(BASE, ["stiffness1_N_per_m"], r.equation_error)
+    _, want = modal_start([d], coordinates.apply(BASE, ["stiffness1_N_per_m"], u_ee), ["stiffness1_N_per_m"],
+                          window_s=0.3)
+    assert r.modal_start["modes"] == want["modes"] and r.modal_start["cost"] == want["cost"]
     assert r.u[0] == pytest.approx(math.log(K1), abs=1e-6)
     assert r.equation_error.notes != ["start given"]
 
@@ -590,3 +605,59 @@ def test_a_fit_on_a_record_too_short_for_its_past():
             "held over the past revolution") in r.warnings
     assert "stiffness1_N_per_m" not in r.equation_error.values
     assert list(r.modal_start["starts"]) == ["equation error", "base", "equation error, then modes"]
+
+
+def test_check_free_edges():
+    """The scale check's edges: |y|/δ0 exactly NO_SCALE is accepted; a member held at 0 is
+    not part of the scale, one at 0.5 is; with contact_law 'viscoelastic' the modulus is a
+    scale member and the coefficient not; several structural problems are listed with '; '."""
+    t = np.arange(100) * TS
+    d0 = BASE.penetration_m
+    y = np.zeros(100)
+    y[5] = S.NO_SCALE * d0
+    assert float(y[5]) / d0 == S.NO_SCALE
+    S._check_free([Dataset(t, {"y": y}, BASE.speed_mps)], BASE, SCALE_FREE, ["y"])
+    small = [Dataset(t, {"y": 0.01 * d0 * np.sin(2 * np.pi * 50 * t)}, BASE.speed_mps)]
+    refused = r"^not determined: the mass scale"
+    no_c2 = BASE.replace(damping2_Ns_per_m=0.0)
+    with pytest.raises(FitError, match=refused):
+        S._check_free(small, no_c2, [n for n in SCALE_FREE if n != "damping2_Ns_per_m"], ["y"])
+    weak_c1 = BASE.replace(damping1_Ns_per_m=0.5)
+    S._check_free(small, weak_c1, [n for n in SCALE_FREE if n != "damping1_Ns_per_m"], ["y"])
+    visco = BASE.replace(contact_law="viscoelastic")
+    free_v = SCALE_FREE[:-1] + ["elastic_modulus_Pa"]
+    with pytest.raises(FitError, match=refused + r".*hold one of mass1_kg, mass2_kg, stiffness1_N_per_m, "
+                                       r"stiffness2_N_per_m, damping1_Ns_per_m, damping2_Ns_per_m, elastic_modulus_Pa "
+                                       r"fixed"):
+        S._check_free(small, visco, free_v, ["y"])
+    with pytest.raises(FitError) as exc:
+        S._check_free(small, BASE, ["elastic_modulus_Pa", "relaxation_time_s"], ["y"])
+    assert str(exc.value) == ("not determined by any record: 'elastic_modulus_Pa' has no effect with "
+                              "contact_law='coefficient' (the contact coefficient is given); "
+                              "'relaxation_time_s' has no effect with contact_law='coefficient' (the contact "
+                              "coefficient is given)")
+
+
+
+def test_determined_combinations_where_a_parameter_is_not():
+    """k1 and m1 from x1, x2: at a declared noise of 30 nm both are determined and the result
+    lists no combination (though the Jacobian's leading direction mixes them); at 10 µm each
+    is only weakly determined and the result lists the combinations identifiability finds
+    from its singular values and vectors (one: 0.94 ln m1 − 0.33 ln k1)."""
+    from nip_twin.fit.identifiability import determined_combinations
+    free = ["stiffness1_N_per_m", "mass1_kg"]
+    start = {"stiffness1_N_per_m": K1, "mass1_kg": BASE.mass1_kg}
+    for level, weak in ((3e-8, False), (1e-5, True)):
+        d = record()
+        d = Dataset(d.t_s, d.signals, d.speed_mps, noise={"x1": level, "x2": level}, initial=Z0, name="rec")
+        r = S.fit([d], BASE, free, undetermined="warn", segment_s=0.1, shooting_horizon_s=0.2, max_nfev=4,
+                  start=start)
+        combos = determined_combinations(r.singular_values, r.singular_vectors, free, r.u)
+        assert len(combos) == (1 if weak else 2)
+        if weak:
+            assert {v.status for v in r.verdicts.values()} == {"weakly determined"}
+            assert r.combinations == combos
+            assert combos[0]["coefficients"]["mass1_kg"] == pytest.approx(0.94, abs=0.01)
+        else:
+            assert {v.status for v in r.verdicts.values()} == {"determined"}
+            assert r.combinations == []
