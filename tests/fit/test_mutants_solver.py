@@ -661,3 +661,22 @@ def test_determined_combinations_where_a_parameter_is_not():
         else:
             assert {v.status for v in r.verdicts.values()} == {"determined"}
             assert r.combinations == []
+
+
+def test_the_mass_scale_left_open():
+    """Every scale member free, no force, |y|/δ0 = 0.06 (above NO_SCALE) and 1 µm of declared
+    noise: the scale is left open — the reason names the records' |y|/δ0 (max |x1 − x2|/δ0,
+    computed here) — and the message lists every undetermined parameter with its half-width
+    and reason, joined by '; '."""
+    z = tuple(5 * np.array(Z0))
+    out = segment_response(TRUTH, z, "constant", 750, TS, ("x1", "x2"))
+    d = Dataset(np.arange(750) * TS, out, BASE.speed_mps, noise={"x1": 1e-6, "x2": 1e-6}, initial=z, name="rec")
+    ratio = float(np.abs(out["x1"] - out["x2"]).max()) / BASE.penetration_m
+    assert S.NO_SCALE < ratio < S.LARGE_AMPLITUDE
+    w = S.fit([d], TRUTH, SCALE_FREE, undetermined="warn", segment_s=0.1, shooting_horizon_s=0.2, max_nfev=2,
+              start={n: getattr(TRUTH, n) for n in SCALE_FREE})
+    assert f"(a limit cycle; the records reach |y|/δ0 = {ratio:.2g});" in w.verdicts["mass1_kg"].reason
+    bad = {n: v for n, v in w.verdicts.items() if v.status == "not determined"}
+    assert len(bad) >= 2
+    assert ("not determined by the records: " + "; ".join(
+        f"'{n}' (95 % half-width {v.half_width:.2g} in ln): {v.reason}" for n, v in bad.items())) in w.warnings
