@@ -31,7 +31,7 @@ class _Past:
     """make_past's product: at(a) -> (past callable, state guess); the past gives x1[a − 1]."""
 
     def __init__(self, d, op):
-        self.d = d
+        self.d, self.op = d, op
 
     def at(self, a):
         v = float(self.d.signals["x1"][a - 1])
@@ -48,8 +48,8 @@ class _Toy:
     """Problem's interface for past_noise_covariance (module docstring)."""
 
     def __init__(self, ds, runs, g, held=()):
-        self.ds, self.ops, self.g = ds, [None] * len(ds), g
-        self.pasts = [_Past(d, None) for d in ds]
+        self.ds, self.ops, self.g = ds, [f"operating point {r}" for r in range(len(ds))], g
+        self.pasts = [_Past(d, op) for d, op in zip(ds, self.ops)]
         self.segments = []
         for r, a, n in runs:
             past = "constant" if (r, a) in held else self.pasts[r].at(a)[0]
@@ -88,10 +88,10 @@ class _Toy:
         return j
 
 
-def toy(p=2, runs=((0, 5, 12), (0, 17, 12), (0, 29, 11), (1, 3, 20)), held=(), seed=1):
+def toy(p=2, runs=((0, 5, 12), (0, 17, 12), (0, 29, 11), (1, 3, 20)), held=(), seed=1, sign=1.0):
     """Two records of N samples (x1, x2); the runs (record, first sample, length)."""
     rng = np.random.default_rng(seed)
-    g = [{q: 1e-7 * rng.normal(size=(p, N)) for q in SIGMA} for _ in range(2)]
+    g = [{q: sign * 1e-7 * rng.normal(size=(p, N)) for q in SIGMA} for _ in range(2)]
     ds = [Dataset(np.arange(N) * TS, {q: 1e-7 * rng.normal(size=N) for q in SIGMA}, 10.0, name=f"r{i}")
           for i in range(2)]
     return _Toy(ds, runs, g, held)
@@ -131,16 +131,18 @@ def run(prob, u, **kw):
 def test_the_closed_form():
     """Four runs over two records, each from its past (the first three of record 0 one after
     another: the last sample of one run is the past of the next), the module's 30 draws:
-    C_past equal to the closed form to rounding; the cross term alone (the part that does
-    not depend on the draws) is not zero."""
-    prob = toy()
+    C_past equal to the closed form to rounding, for the model and its negative (the rows of
+    J⁺ change sign); the cross term alone (the part that does not depend on the draws) is
+    not zero."""
     u = np.array([0.3, -1.2])
-    c = run(prob, u)
-    want, x = closed_form(prob, H.DRAWS, 0)
-    assert H.DRAWS == 30
-    assert np.abs(x).max() > 0.05 * np.abs(want).max()
-    assert np.allclose(c, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
-    assert np.array_equal(c, c.T)
+    for sign in (1.0, -1.0):                 # the model's sign: J⁺'s rows of either sign
+        prob = toy(sign=sign)
+        c = run(prob, u)
+        want, x = closed_form(prob, H.DRAWS, 0)
+        assert H.DRAWS == 30
+        assert np.abs(x).max() > 0.05 * np.abs(want).max()
+        assert np.allclose(c, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
+        assert np.array_equal(c, c.T)
 
 
 def test_draws_and_seed():
@@ -210,7 +212,7 @@ def test_stacking():
 
 def test_perturbed_copy():
     """_perturbed: the records with noise·ε added to each signal (a signal ε does not name
-    kept), the pasts rebuilt from the changed records, each run a copy with a copied state and
+    kept), the pasts rebuilt from the changed records at their operating points, each run a copy with a copied state and
     the changed record's past; the original untouched."""
     prob = toy()
     rng = np.random.default_rng(4)
@@ -229,6 +231,7 @@ def test_perturbed_copy():
         want = clone.ds[s.r].signals["x1"][s.a - 1]
         assert s.past(np.zeros(2))[0].tolist() == [want, want]
     assert clone._cache is None
+    assert [p.op for p in clone.pasts] == prob.ops and all(p.d is d for p, d in zip(clone.pasts, clone.ds))
     prob.segments[1].past = "constant"
     clone = H._perturbed(prob, eps, noise, _Past)
     assert clone.segments[1].past == "constant"
