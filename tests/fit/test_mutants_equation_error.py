@@ -80,7 +80,8 @@ def test_noise_gram_against_the_filter_matrix():
     """g[j, k] against (1/m) Σ_i Σ_l A_j[i, l] A_k[i, l] over the middle m outputs i (the
     filter's matrix A_j built from unit inputs): the covariance per sample for unit white
     noise. The middle outputs see the whole impulse response (it decays within ~0.1 s), so
-    the two agree to 1e-3 of g's diagonal."""
+    the two agree to 5.1e-8 of g's diagonal (measured; asserted at 5e-7: a filter or a Gram
+    on another grid, 3·size points, is 3.7e-6 off)."""
     size = 800
     a = np.zeros((3, size, size))
     for l in range(size):
@@ -95,7 +96,7 @@ def test_noise_gram_against_the_filter_matrix():
     assert g.shape == (3, 3) and np.allclose(g, g.T, rtol=1e-12)
     for j in range(3):
         for k in range(3):
-            assert abs(g[j, k] - want[j, k]) < 2e-3 * math.sqrt(g[j, j] * g[k, k]), (j, k)
+            assert abs(g[j, k] - want[j, k]) < 5e-7 * math.sqrt(g[j, j] * g[k, k]), (j, k)
     # the derivative's cross term with the value is zero (an odd factor iω): Re(H0 conj H1) = 0
     assert abs(g[0, 1]) < 1e-12 * math.sqrt(g[0, 0] * g[1, 1])
     # and (x, x'') is −(x', x'): Re(H0 conj(−ω² H0)) = −|ω H0|²
@@ -434,3 +435,136 @@ def test_solve_log_on_a_law_that_is_not_a_power():
     want = (-1e7 + math.sqrt(1e14 + 4e11)) / 2
     v = E._solve_log(BASE, "mass1_kg", 1e11, lambda q: q.mass1_kg ** 2 + 1e7 * q.mass1_kg)
     assert v == pytest.approx(want, rel=1e-9)
+
+
+def test_noise_gram_is_parseval_on_the_filter_s_grid():
+    """g[j, k] = (1/N) Σ over the N = 2·size bins of the two-sided DFT (np.fft.fftfreq, every
+    bin once, the mask at |f|) of Re(H_j conj H_k), H_k = B(|f|) (2πi f)^k: the per-sample
+    variance of the circular filter filtered_derivatives applies on its 2·size grid (Parseval).
+    At size 100 the first bin is 12.5 Hz, where the mask is 0.69: its weight counts."""
+    for size in (100, 801):
+        n = 2 * size
+        f = np.fft.fftfreq(n, TS)
+        h = np.array([E._mask(np.abs(f), TS) * (2j * np.pi * f) ** k for k in range(3)])
+        want = np.array([[np.sum(np.real(h[j] * np.conj(h[k]))) / n for k in range(3)] for j in range(3)])
+        g = E.noise_gram(size, TS)
+        scale = np.sqrt(np.outer(np.diag(want), np.diag(want)))
+        assert np.abs(g - want).max() < 1e-12 * scale.max()
+        assert np.all(np.abs(g - want) <= 1e-12 * scale), size
+
+
+def test_solve_log_s_budget():
+    """Six Newton steps in ln v, each clipped at a factor e^±3: a target that needs a step of
+    20 in ln m1 (value_of = 3 m1²) ends at e^18 of the start, not e^20 (the rule worked by
+    hand: 6 × 3); downwards the same."""
+    p = BASE.replace(mass1_kg=1e-3)
+    v = E._solve_log(p, "mass1_kg", 3.0 * (1e-3 * math.exp(20)) ** 2, lambda q: 3.0 * q.mass1_kg ** 2)
+    assert v == pytest.approx(1e-3 * math.exp(18), rel=1e-9)
+    p = BASE.replace(mass1_kg=1e5)
+    v = E._solve_log(p, "mass1_kg", 3.0 * (1e5 * math.exp(-20)) ** 2, lambda q: 3.0 * q.mass1_kg ** 2)
+    assert v == pytest.approx(1e5 * math.exp(-18), rel=1e-9)
+
+
+def test_several_records_without_the_force():
+    """Without the force, two records' homogeneous equations are stacked (both records as in
+    test_several_records_add_their_equations): the regularised least squares of the stack,
+    mass1 held at the truth's."""
+    base = BASE.replace(mass1_kg=M1)
+    a_rec, b_rec = records(with_force=False), records(with_force=False)
+    _, a = analytic()
+    n, sl = 3750, window()
+    b = Dataset(b_rec.t_s[:3250], {q: 2 * v[500:] for q, v in b_rec.signals.items()}, b_rec.speed_mps,
+                noise=b_rec.noise)
+    out = E.equation_error_start([a_rec, b], base, SIX)
+    sl_b = slice(sl.start, 3250 - (n - sl.stop))
+    x1, x2 = a["x1"], a["x2"]
+    cols = [np.concatenate([x[k][sl], 2 * x[k][500:][sl_b]]) for x, k in ((x1, 1), (x1, 0), (x2, 2), (x2, 1), (x2, 0))]
+    rhs = -M1 * np.concatenate([x1[2][sl], 2 * x1[2][500:][sl_b]])
+    theta_b = np.array([base.damping1_Ns_per_m, base.stiffness1_N_per_m, base.mass2_kg, base.damping2_Ns_per_m,
+                        base.stiffness2_N_per_m])
+    want = regularised_minimum(cols, rhs, theta_b)
+    assert [out.values[n] for n in SIX[1:]] == pytest.approx(list(want), rel=1e-3)
+
+
+def test_roll_1_not_used_without_the_force():
+    """Records built with k1 < 0 and no force: roll 1's (c, k) are not used (a note), mass1
+    (held, never estimated without the force) is not among the values, roll 2's are."""
+    global K1
+    k1 = K1
+    try:
+        K1 = -3.0e8
+        out = E.equation_error_start([records(with_force=False)], BASE.replace(mass1_kg=M1), SIX)
+        assert out.sign_problems == {}
+        assert not {"mass1_kg", "stiffness1_N_per_m", "damping1_Ns_per_m"} & set(out.values)
+        assert {"mass2_kg", "stiffness2_N_per_m"} <= set(out.values)
+        (note,) = [n for n in out.notes if n.startswith("roll 1")]
+        assert note.startswith("roll 1: the equations gave m = 4.5e+03 kg, c = ") and note.endswith(" N/m: not used")
+    finally:
+        K1 = k1
+
+
+def rigid_record(force, base, amp=1e-6):
+    """x1 = x2 (a 90 Hz tone): no indentation, y = 0, and a noise of 1e-200 m (its variance
+    0): the contact's regression is singular; the force constant (N − N0 = 0)."""
+    t = np.arange(3750) * TS
+    x = amp * np.cos(2 * np.pi * 90.0 * t)
+    return Dataset(t, {"x1": x, "x2": x.copy(), "force": np.full(t.size, force)}, base.speed_mps,
+                   noise={"x1": 1e-200, "x2": 1e-200, "force": 1e-4})
+
+
+PEN = BASE.replace(hold="penetration", nominal_penetration_m=BASE.penetration_m)
+
+
+def test_the_contact_where_its_regression_fails():
+    """A record whose contact regression is singular gives no c_e; under hold: penetration
+    the mean force still gives the contact coefficient (eq. (13)) at the base's c_e: the
+    base's own coefficient for the base's N0; a mean force of −1 N (no N0 > 0 reaches it) is a
+    note; and a failed record before a good one leaves the good one's c_e."""
+    out = E.equation_error_start([rigid_record(PEN.static_force_N, PEN)], PEN, CONTACT)
+    assert out.sign_problems == {} and out.notes == []
+    assert out.values == {"contact_coefficient_N_per_m3": pytest.approx(PEN.contact_coefficient_N_per_m3, rel=1e-9)}
+    out = E.equation_error_start([rigid_record(-1.0, PEN)], PEN, CONTACT)
+    assert out.values == {}
+    assert out.notes == ["contact: not estimated (math domain error)"]
+    truth = BASE.replace(relaxation_fraction=0.05, contact_coefficient_N_per_m3=3e7)
+    t, x, f = free_vibration(truth)
+    good = Dataset(t, {"x1": x[0], "x2": x[1], "force": truth.static_force_N + f}, truth.speed_mps,
+                   noise={"x1": 1e-13, "x2": 1e-13, "force": 1e-4})
+    out = E.equation_error_start([rigid_record(truth.static_force_N, BASE, amp=1e-12), good], BASE, CONTACT)
+    assert out.values["relaxation_fraction"] == pytest.approx(0.05, rel=5e-3)
+
+
+def contact_record(gain, ce):
+    """x1, x2: the free vibration of test_the_contact_from_a_free_vibration's twin; the force
+    N0 + gain (y − ce y(t − τ)), y and y(t − τ) from its two modes analytically: a contact of
+    stiffness ``gain`` [N/m] and fraction ``ce`` (no damping), whatever the rolls say."""
+    from nip_twin.analysis.stability import rightmost
+    from nip_twin.model import linear_system
+
+    truth = BASE.replace(relaxation_fraction=0.05, contact_coefficient_N_per_m3=3e7)
+    t, x, _ = free_vibration(truth)
+    m, c, k, kt = linear_system(truth)
+    y = np.zeros((2, t.size))
+    for r, amp in zip(rightmost(truth, 2), (1e-6, 0.7e-6)):
+        lam = complex(r.value)
+        q = np.linalg.svd(lam * lam * m + lam * c + k - kt * np.exp(-lam * truth.delay_s))[2][-1].conj()
+        q = q / q[0] * amp
+        for i, s in enumerate((t, t - truth.delay_s)):
+            y[i] += np.real((q[0] - q[1]) * np.exp(lam * s))
+    assert np.abs(y[0] - (x[0] - x[1])).max() < 1e-9 * np.abs(y[0]).max()
+    return Dataset(t, {"x1": x[0], "x2": x[1], "force": 1e4 + gain * (y[0] - ce * y[1])}, truth.speed_mps,
+                   noise={"x1": 1e-13, "x2": 1e-13, "force": 1e-4})
+
+
+@pytest.mark.parametrize("gain, ce, accepted", [(1e3, 0.95, True), (1e3, 1.05, False), (1e3, -0.05, False),
+                                                (0.5, 0.95, True)])
+def test_c_e_accepted_in_0_1_at_any_stiffness(gain, ce, accepted):
+    """c_e = −β/k_c is kept where 0 < c_e < 1 and k_c > 0, whatever k_c's size: 0.95 is (to
+    the linear interpolation of y(t − τ), 4.5e-4 measured, 1e-3 asserted), 1.05 and −0.05 are
+    not, at a contact of 1e3 N/m and of 0.5 N/m."""
+    out = E.equation_error_start([contact_record(gain, ce)], BASE, ["relaxation_fraction"])
+    assert out.sign_problems == {}
+    if accepted:
+        assert out.values["relaxation_fraction"] == pytest.approx(ce, rel=1e-3)
+    else:
+        assert out.values == {}
