@@ -267,8 +267,8 @@ def test_start_vector():
 
 
 def free_vibration(truth, n=3750, amps=(1e-6, 0.7e-6)):
-    """A free vibration of the linearised twin (docs/model.md eq. (20)): the sum over its two
-    rightmost roots λ (nip_twin.analysis.stability.rightmost) of Re(q e^{λt}), q the null
+    """A free vibration of the linearised twin (docs/model.md eq. (20)): the sum over its
+    len(amps) rightmost roots λ (nip_twin.analysis.stability.rightmost) of Re(q e^{λt}), q the null
     vector of D(λ) = λ²M + λC + K − K_τ e^{−λτ}; the force from roll 1's equation of motion.
     Every equation the start uses holds exactly (the contact's eq. (17) included)."""
     from nip_twin.analysis.stability import rightmost
@@ -277,7 +277,7 @@ def free_vibration(truth, n=3750, amps=(1e-6, 0.7e-6)):
     m, c, k, kt = linear_system(truth)
     t = np.arange(n) * TS
     x = np.zeros((3, 2, n))
-    for r, amp in zip(rightmost(truth, 2), amps):
+    for r, amp in zip(rightmost(truth, len(amps)), amps):
         lam = complex(r.value)
         d = lam * lam * m + lam * c + k - kt * np.exp(-lam * truth.delay_s)
         q = np.linalg.svd(d)[2][-1].conj()
@@ -568,3 +568,37 @@ def test_c_e_accepted_in_0_1_at_any_stiffness(gain, ce, accepted):
         assert out.values["relaxation_fraction"] == pytest.approx(ce, rel=1e-3)
     else:
         assert out.values == {}
+
+
+@pytest.mark.parametrize("with_force", [True, False])
+def test_the_noise_in_the_contact_s_regressors_is_compensated(with_force):
+    """The contact's regressors y, y(t − τ), y' carry the displacements' noise (y = x1 − x2:
+    variance (s1 + s2)·g), and without the force the nip force from roll 1's equation carries
+    x1's (cross terms −s1 (m1 g[0, 2] + c1 g[0, 1] + k1 g[0, 0]), ...): compensated, the mean
+    c_e and contact coefficient over 10 seeds are the truth's within 4 standard errors of the
+    mean (measured: with the force, records of 1.5 s with σ = 0.2 µm on x1 and x2, −0.12 and
+    0.002; without it, 4.4 s with 0.15 µm on x1 alone, −1.39 and 0.40). Uncompensated they are
+    biased (errors in variables; measured by hand with the compensation changed): with the
+    force the Gram's y term dropped puts c_e 6.3 standard errors low, the Gram's sign reversed
+    13.5; without the force the cross term's sign reversed 49 high, its k1 g[0, 0] term
+    reversed 5.7 low, c1 g[0, 2] for c1 g[0, 1] 115 low. The twin's third root (45 Hz, the
+    rolls in phase: y = 0, no contact force) makes the rolls' equations fix m and k apart, so
+    the noisy records keep their signs."""
+    truth = BASE.replace(relaxation_fraction=0.05, contact_coefficient_N_per_m3=3e7)
+    n, s1, s2 = (3750, 2e-7, 2e-7) if with_force else (11000, 1.5e-7, 0.0)
+    t, x, f = free_vibration(truth, n=n, amps=(1e-6, 0.7e-6, 1e-6))
+    base = BASE if with_force else BASE.replace(mass1_kg=truth.mass1_kg)
+    vals = []
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        sig = {"x1": x[0] + s1 * rng.normal(size=n), "x2": x[1] + s2 * rng.normal(size=n)}
+        noise = {"x1": s1, "x2": s2 or 1e-13}
+        if with_force:
+            sig["force"], noise["force"] = truth.static_force_N + f, 1e-4
+        out = E.equation_error_start([Dataset(t, sig, truth.speed_mps, noise=noise)], base, CONTACT)
+        assert set(out.values) == set(CONTACT), (seed, out.notes, out.sign_problems)
+        vals.append([out.values[q] for q in CONTACT])
+    vals = np.array(vals)
+    mean, se = vals.mean(axis=0), vals.std(axis=0, ddof=1) / math.sqrt(len(vals))
+    offset = (mean - [truth.relaxation_fraction, truth.contact_coefficient_N_per_m3]) / se
+    assert np.all(np.abs(offset) < 4), offset
