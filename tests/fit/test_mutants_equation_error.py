@@ -13,8 +13,12 @@ behind its mutation score (docs/RELIABILITY.md "Mutation testing").
   transfer function 1/(k − mω² + icω)): with the force every m, c, k is recovered, without it
   every one but the mass scale (mass1 held at its true value); a roll recorded with the
   wrong sign is reported; records too short or without x2 give notes;
-* ``start_vector``: the estimates where valid, the base where not.
-No fixture (records of 1.5 s; the file runs in about a second).
+* ``start_vector``: the estimates where valid, the base where not;
+* the noise compensation of the contact's regression over 10 seeds against the truth of a
+  free vibration (with and without the force), ``noise_gram`` by Parseval on the filter's
+  grid, ``_solve_log``'s step budget worked by hand, records that make the contact's solve
+  fail or its c_e fall just inside or outside (0, 1), two records without the force.
+No fixture (records of 1.5 s, two of 4.4 s).
 """
 import math
 
