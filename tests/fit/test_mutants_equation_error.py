@@ -270,23 +270,31 @@ def test_start_vector():
         [math.log(BASE.mass1_kg), math.log(0.02 / 0.98), math.log(BASE.stiffness1_N_per_m)], rel=1e-12)
 
 
-def free_vibration(truth, n=3750, amps=(1e-6, 0.7e-6)):
-    """A free vibration of the linearised twin (docs/model.md eq. (20)): the sum over its
-    len(amps) rightmost roots λ (nip_twin.analysis.stability.rightmost) of Re(q e^{λt}), q the null
-    vector of D(λ) = λ²M + λC + K − K_τ e^{−λτ}; the force from roll 1's equation of motion.
-    Every equation the start uses holds exactly (the contact's eq. (17) included)."""
+def modes(truth, amps):
+    """[(λ, q)] of the linearised twin's len(amps) rightmost roots λ
+    (nip_twin.analysis.stability.rightmost, docs/model.md eq. (20)), q the null vector of
+    D(λ) = λ²M + λC + K − K_τ e^{−λτ} scaled to x1's amplitude amp."""
     from nip_twin.analysis.stability import rightmost
     from nip_twin.model import linear_system
 
     m, c, k, kt = linear_system(truth)
-    t = np.arange(n) * TS
-    x = np.zeros((3, 2, n))
+    out = []
     for r, amp in zip(rightmost(truth, len(amps)), amps):
         lam = complex(r.value)
         d = lam * lam * m + lam * c + k - kt * np.exp(-lam * truth.delay_s)
         q = np.linalg.svd(d)[2][-1].conj()
         assert np.abs(d @ q).max() < 1e-12 * np.abs(d).max()
-        q = q / q[0] * amp
+        out.append((lam, q / q[0] * amp))
+    return out
+
+
+def free_vibration(truth, n=3750, amps=(1e-6, 0.7e-6)):
+    """A free vibration of the linearised twin: the sum over its modes (λ, q) of Re(q e^{λt});
+    the force from roll 1's equation of motion. Every equation the start uses holds exactly
+    (the contact's eq. (17) included)."""
+    t = np.arange(n) * TS
+    x = np.zeros((3, 2, n))
+    for lam, q in modes(truth, amps):
         for j in range(3):
             x[j] += np.real(np.outer(q * lam ** j, np.exp(lam * t)))
     f = -(truth.mass1_kg * x[2][0] + truth.damping1_Ns_per_m * x[1][0] + truth.stiffness1_N_per_m * x[0][0])
@@ -542,17 +550,10 @@ def contact_record(gain, ce):
     """x1, x2: the free vibration of test_the_contact_from_a_free_vibration's twin; the force
     N0 + gain (y − ce y(t − τ)), y and y(t − τ) from its two modes analytically: a contact of
     stiffness ``gain`` [N/m] and fraction ``ce`` (no damping), whatever the rolls say."""
-    from nip_twin.analysis.stability import rightmost
-    from nip_twin.model import linear_system
-
     truth = BASE.replace(relaxation_fraction=0.05, contact_coefficient_N_per_m3=3e7)
     t, x, _ = free_vibration(truth)
-    m, c, k, kt = linear_system(truth)
     y = np.zeros((2, t.size))
-    for r, amp in zip(rightmost(truth, 2), (1e-6, 0.7e-6)):
-        lam = complex(r.value)
-        q = np.linalg.svd(lam * lam * m + lam * c + k - kt * np.exp(-lam * truth.delay_s))[2][-1].conj()
-        q = q / q[0] * amp
+    for lam, q in modes(truth, (1e-6, 0.7e-6)):
         for i, s in enumerate((t, t - truth.delay_s)):
             y[i] += np.real((q[0] - q[1]) * np.exp(lam * s))
     assert np.abs(y[0] - (x[0] - x[1])).max() < 1e-9 * np.abs(y[0]).max()
