@@ -575,6 +575,28 @@ def test_c_e_accepted_in_0_1_at_any_stiffness(gain, ce, accepted):
         assert out.values == {}
 
 
+def contact_noise_offsets(with_force, seeds):
+    """(mean − truth) / standard error of the mean of the start's c_e and contact coefficient
+    over ``seeds`` noisy copies of a free vibration of three roots (the noise test below)."""
+    truth = BASE.replace(relaxation_fraction=0.05, contact_coefficient_N_per_m3=3e7)
+    n, s1, s2 = (3750, 2e-7, 2e-7) if with_force else (11000, 1.5e-7, 0.0)
+    t, x, f = free_vibration(truth, n=n, amps=(1e-6, 0.7e-6, 1e-6))
+    base = BASE if with_force else BASE.replace(mass1_kg=truth.mass1_kg)
+    vals = []
+    for seed in range(seeds):
+        rng = np.random.default_rng(seed)
+        sig = {"x1": x[0] + s1 * rng.normal(size=n), "x2": x[1] + s2 * rng.normal(size=n)}
+        noise = {"x1": s1, "x2": s2 or 1e-13}
+        if with_force:
+            sig["force"], noise["force"] = truth.static_force_N + f, 1e-4
+        out = E.equation_error_start([Dataset(t, sig, truth.speed_mps, noise=noise)], base, CONTACT)
+        assert set(out.values) == set(CONTACT), (seed, out.notes, out.sign_problems)
+        vals.append([out.values[q] for q in CONTACT])
+    vals = np.array(vals)
+    mean, se = vals.mean(axis=0), vals.std(axis=0, ddof=1) / math.sqrt(seeds)
+    return (mean - [truth.relaxation_fraction, truth.contact_coefficient_N_per_m3]) / se
+
+
 @pytest.mark.parametrize("with_force", [True, False])
 def test_the_noise_in_the_contact_s_regressors_is_compensated(with_force):
     """The contact's regressors y, y(t − τ), y' carry the displacements' noise (y = x1 − x2:
@@ -589,21 +611,14 @@ def test_the_noise_in_the_contact_s_regressors_is_compensated(with_force):
     reversed 5.7 low, c1 g[0, 2] for c1 g[0, 1] 115 low. The twin's third root (45 Hz, the
     rolls in phase: y = 0, no contact force) makes the rolls' equations fix m and k apart, so
     the noisy records keep their signs."""
-    truth = BASE.replace(relaxation_fraction=0.05, contact_coefficient_N_per_m3=3e7)
-    n, s1, s2 = (3750, 2e-7, 2e-7) if with_force else (11000, 1.5e-7, 0.0)
-    t, x, f = free_vibration(truth, n=n, amps=(1e-6, 0.7e-6, 1e-6))
-    base = BASE if with_force else BASE.replace(mass1_kg=truth.mass1_kg)
-    vals = []
-    for seed in range(10):
-        rng = np.random.default_rng(seed)
-        sig = {"x1": x[0] + s1 * rng.normal(size=n), "x2": x[1] + s2 * rng.normal(size=n)}
-        noise = {"x1": s1, "x2": s2 or 1e-13}
-        if with_force:
-            sig["force"], noise["force"] = truth.static_force_N + f, 1e-4
-        out = E.equation_error_start([Dataset(t, sig, truth.speed_mps, noise=noise)], base, CONTACT)
-        assert set(out.values) == set(CONTACT), (seed, out.notes, out.sign_problems)
-        vals.append([out.values[q] for q in CONTACT])
-    vals = np.array(vals)
-    mean, se = vals.mean(axis=0), vals.std(axis=0, ddof=1) / math.sqrt(len(vals))
-    offset = (mean - [truth.relaxation_fraction, truth.contact_coefficient_N_per_m3]) / se
+    offset = contact_noise_offsets(with_force, 10)
+    assert np.all(np.abs(offset) < 4), offset
+
+
+@pytest.mark.slow
+def test_the_contact_s_noise_compensation_over_120_seeds():
+    """The same without the force over 120 seeds (2 s): within 4 standard errors (measured
+    −0.94 and 0.57). It shows the cross term's smaller part, k1 g[0, 0] (~8 % of the y cross
+    term): with it dropped c_e is 5.6 standard errors low (measured by hand), 2 in 10 seeds."""
+    offset = contact_noise_offsets(False, 120)
     assert np.all(np.abs(offset) < 4), offset
