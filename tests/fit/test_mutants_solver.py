@@ -372,8 +372,9 @@ def test_the_stages_solver_calls(monkeypatch):
     x_scale "jac", max_nfev per stage and 10 on the fine step, a tolerance of 1e-5 before
     the last stage and 1e-8 on it (xtol 1e-10 throughout); the first two stages with the
     problem's Jacobian, the fine step with the coarse one held (a chord method: the same
-    matrix at any u). njev counts scipy's Jacobian evaluations of the first two stages and the
-    one the solver computes itself for the fine step."""
+    matrix at any u), and one more Jacobian at the minimum for the covariance (section 2).
+    njev counts scipy's Jacobian evaluations of the first two stages and the two the solver
+    computes itself."""
     from scipy import optimize
 
     from nip_twin.fit import coordinates
@@ -382,6 +383,8 @@ def test_the_stages_solver_calls(monkeypatch):
 
     def counted(self, u):
         outside.append(not spy.inside)
+        if not spy.inside:
+            at.append((np.array(u, dtype=float), self.max_step))
         return real_jac(self, u)
 
     monkeypatch.setattr(Problem, "jac", counted)
@@ -389,10 +392,15 @@ def test_the_stages_solver_calls(monkeypatch):
         spy = _Calls(optimize.least_squares)
         monkeypatch.setattr(optimize, "least_squares", spy)
         outside.clear()
+        at = []
         r = S.fit([record()], BASE, ["stiffness1_N_per_m"], method=method, **FAST)
         monkeypatch.setattr(optimize, "least_squares", spy.real)
-        assert sum(outside) == 1
-        assert r.njev == spy.calls[0]["sol_njev"] + spy.calls[1]["sol_njev"] + 1
+        assert sum(outside) == 2
+        assert r.njev == spy.calls[0]["sol_njev"] + spy.calls[1]["sol_njev"] + 2
+        # the chord's on the coarse step where the fine stage starts, the covariance's on the
+        # fine step at the minimum
+        assert at[0][1] == FAST.get("coarse_step_s", 4e-4) and at[1][1] == FAST.get("max_step_s", 1e-4)
+        assert np.array_equal(at[1][0], r.u) and not np.array_equal(at[0][0], r.u)
         assert [c["method"] for c in spy.calls] == [method] * 3
         assert all(c["x_scale"] == "jac" for c in spy.calls)
         assert [c["max_nfev"] for c in spy.calls] == [8, 8, 10]
