@@ -52,7 +52,7 @@ def test_every_signal_is_explained(fits):
 
 def test_the_determined_intervals_hold_the_truth(fits):
     """At least 90 % of the (rig, parameter) pairs called determined hold the truth in their
-    95 % interval (measured: 73 of 80 with rig 20 given no verdict, docs/calibration.md
+    95 % interval (measured: 71 of 72 with rig 20 given no verdict, docs/calibration.md
     section 5), and most pairs are determined at all (not a vacuous count: a fit that gave no
     verdict anywhere would pass the share)."""
     t = coverage_table(fits)
@@ -75,7 +75,7 @@ def test_a_verdict_only_from_a_converged_fit_that_explains_the_data(fits):
 def test_the_truth_is_inside_each_rigs_joint_confidence_region(fits):
     """Per rig that has verdicts, the truth's Mahalanobis distance in the fit's coordinates,
     du' C⁻¹ du, is χ² with len(free) degrees of freedom where the covariance is right: below
-    its 99.9 % quantile (26.1 on 8) on every such rig (measured: 2.6 to 14.2). A covariance
+    its 99.9 % quantile (26.1 on 8) on every such rig (measured: 3.2 to 11.9, session 7). A covariance
     too small by a factor of 3 puts rigs 1 and 8 above it."""
     from scipy.stats import chi2
 
