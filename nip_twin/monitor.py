@@ -33,7 +33,7 @@ from .params import NipParameters
 from .prediction import (CHECKED_RELATIVE_DISTANCE, Prediction, cycle_extrapolation,  # noqa: F401 - re-exported
                          limit_cycle_at, predict)
 from .prediction_worker import PredictionWorker
-from .signal_checks import RATE_TOLERANCE
+from .signal_checks import RATE_TOLERANCE, regular_holes
 from .signals import SIGNAL_TEXT, SIGNAL_UNITS, SIGNALS  # measured quantities, units, names in text
 
 __all__ = ["OPERATING_POINT_RTOL", "operating_point_mismatch", "SIGNALS", "SIGNAL_UNITS", "SIGNAL_TEXT", "Regime", "Level", "Prediction", "predict", "limit_cycle_at",
@@ -469,7 +469,7 @@ class VibrationMonitor:
             # most likely stamps at another rate; in fewer holes, a transport loss (over DDS a
             # burst overflowing the queue lost 1036 of 5000 in such holes: that is a loss)
             holes = self.estimator.holes_in_run
-            if abs(fs_stamps / fs_cfg - 1.0) <= th.rate_tolerance and (2 * missed <= n_run or 3 * holes < n_run):
+            if abs(fs_stamps / fs_cfg - 1.0) <= th.rate_tolerance and not regular_holes(n_run, missed, holes):
                 rate_note = "" if not missed else (
                     f"received {fs_meas:.1f} Hz of the configured {fs_cfg:g} Hz: {missed} samples "
                     "lost in transport since the estimator started (the stamps' rate is right)")

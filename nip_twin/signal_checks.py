@@ -51,7 +51,7 @@ import numpy as np
 
 from .params import SPECS
 
-__all__ = ["RATE_TOLERANCE", "MAX_NON_FINITE", "PLAUSIBLE_PEAK_TO_PEAK", "stamp_counts", "lost_samples",
+__all__ = ["RATE_TOLERANCE", "MAX_NON_FINITE", "PLAUSIBLE_PEAK_TO_PEAK", "stamp_counts", "lost_samples", "lost_and_holes", "regular_holes",
            "non_finite_problem", "stamp_problems", "rate_problem", "loss_problem", "constant_problem",
            "value_problems", "quantity_of_unit", "StreamChecks", "magnitude_problem",
            "speed_unit_problem", "load_unit_problem", "force_unit_problem", "mean_force_problem",
@@ -111,9 +111,23 @@ def stamp_counts(t_s, t_prev: float = -math.inf) -> tuple[int, int]:
 def lost_samples(steps_s, sample_rate_Hz: float) -> int:
     """Samples missing in the steps ``steps_s`` [s] of increasing stamps: a step of
     k = round(dt·fs) > 1 periods (longer than 1.5 periods) counts k − 1."""
+    return lost_and_holes(steps_s, sample_rate_Hz)[0]
+
+
+def lost_and_holes(steps_s, sample_rate_Hz: float) -> tuple[int, int]:
+    """(samples missing, steps that miss samples: the holes) in the steps ``steps_s`` [s]
+    (:func:`lost_samples`)."""
     steps = np.asarray(steps_s, dtype=float).ravel()
     gaps = steps[steps > 1.5 / sample_rate_Hz] if sample_rate_Hz > 0 else steps[:0]
-    return int(np.sum(np.rint(gaps * sample_rate_Hz))) - gaps.size if gaps.size else 0
+    return (int(np.sum(np.rint(gaps * sample_rate_Hz))) - gaps.size if gaps.size else 0), int(gaps.size)
+
+
+def regular_holes(received: int, lost: int, holes: int) -> bool:
+    """More than a third of the samples missing, in holes at a third of the ``received``
+    steps or more: stamps at another rate (they leave a hole at every step), not a transport
+    loss (a burst overflowing a queue loses many samples in few holes). The monitor's rule
+    too (:mod:`nip_twin.monitor`)."""
+    return 2 * lost > received and 3 * holes >= received
 
 
 def non_finite_problem(name: str, n_bad: int, n: int) -> str:
@@ -139,10 +153,11 @@ def _rate(received: int, lost: int, span_s: float) -> float:
 
 
 def rate_problem(name: str, received: int, lost: int, span_s: float, sample_rate_Hz: float,
-                 tolerance: float = RATE_TOLERANCE) -> str:
+                 tolerance: float = RATE_TOLERANCE, holes: int | None = None) -> str:
     """"" unless the stamps' rate (``received`` steps + ``lost`` samples) / ``span_s`` [s]
-    differs from ``sample_rate_Hz`` by more than ``tolerance`` (relative), or more than a
-    third of the samples are lost (regular holes: most likely stamps at another rate).
+    differs from ``sample_rate_Hz`` by more than ``tolerance`` (relative), or the samples
+    are lost in :func:`regular_holes` (``holes``: the steps that miss samples; None: as many
+    as the received steps, the most regular): most likely stamps at another rate.
 
     The same statistic on a 1 s window (live) and on the whole record (offline, the span
     from the first to the last stamp): counting the lost samples in the gaps makes it the
@@ -150,17 +165,18 @@ def rate_problem(name: str, received: int, lost: int, span_s: float, sample_rate
     both (:data:`RATE_TOLERANCE`)."""
     if not (sample_rate_Hz > 0 and received >= 1 and span_s > 0):
         return ""
-    if abs(_rate(received, lost, span_s) / sample_rate_Hz - 1.0) <= tolerance and 2 * lost <= received:
+    if abs(_rate(received, lost, span_s) / sample_rate_Hz - 1.0) <= tolerance and not regular_holes(
+            received, lost, received if holes is None else holes):
         return ""
     return (f"{name}: measured rate {received / span_s:.4g} Hz from the stamps, configured "
             f"sample_rate_Hz {sample_rate_Hz:g} Hz")
 
 
 def loss_problem(name: str, received: int, lost: int, span_s: float, sample_rate_Hz: float,
-                 tolerance: float = RATE_TOLERANCE) -> str:
+                 tolerance: float = RATE_TOLERANCE, holes: int | None = None) -> str:
     """"" unless samples were lost in transport while the stamps' rate is right
     (:func:`rate_problem` is then ""): named as a loss, never as a wrong rate."""
-    if not lost or rate_problem(name, received, lost, span_s, sample_rate_Hz, tolerance):
+    if not lost or rate_problem(name, received, lost, span_s, sample_rate_Hz, tolerance, holes):
         return ""
     return (f"{name}: {lost} of {received + lost} samples lost in transport "
             f"(gaps in the stamps, e.g. a queue overflow; the stamps' rate is right)")
@@ -222,6 +238,7 @@ class StreamChecks:
         self._t_first = math.nan
         self._n_rate = 0         # in-order stamps since _t_first
         self._lost = 0           # samples missing in the gaps of those stamps
+        self._holes = 0          # the steps that miss samples (regular_holes)
         self._vmin = math.inf
         self._vmax = -math.inf
         self._sum = 0.0
@@ -250,6 +267,7 @@ class StreamChecks:
                 self._n_rate += 1
                 if t - tp > self._gap_step:
                     self._lost += round((t - tp) * self.fs) - 1
+                    self._holes += 1
                 if t - self._t_first >= self.window_s:
                     self._close(t)
         elif t == tp:
@@ -280,7 +298,9 @@ class StreamChecks:
             self._vmin = min(self._vmin, float(vf.min()))
             self._vmax = max(self._vmax, float(vf.max()))
         self._n_rate += t.size
-        self._lost += lost_samples(steps, self.fs)
+        lost, holes = lost_and_holes(steps, self.fs)
+        self._lost += lost
+        self._holes += holes
         self._t_prev = float(t[-1])
 
     # ---------------------------------------------------------------- verdicts
@@ -291,8 +311,8 @@ class StreamChecks:
         got, span = self._n_rate - 1, t_last - self._t_first
         lost = max(self._lost - self._ooo, 0)    # a sample late out of order filled a hole
         if self.fs > 0:
-            out += [rate_problem(name, got, lost, span, self.fs, self.rate_tolerance),
-                    loss_problem(name, got, lost, span, self.fs, self.rate_tolerance)]
+            out += [rate_problem(name, got, lost, span, self.fs, self.rate_tolerance, self._holes),
+                    loss_problem(name, got, lost, span, self.fs, self.rate_tolerance, self._holes)]
         if self._n_fin:
             p2p = self._vmax - self._vmin
             mean = self._sum / self._n_fin

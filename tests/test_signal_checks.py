@@ -43,6 +43,10 @@ def test_a_good_stream_has_no_problem(block):
     ("rate", ("measured rate 2500 Hz", "configured sample_rate_Hz 5000 Hz")),
     # issue 22 item 5: a transport loss is named as such, not as a wrong rate of the stamps
     ("lost", ("535 of 2500 samples lost in transport", "the stamps' rate is right")),
+    # 45 % lost in ten bursts: still a loss (few holes), not "stamps at another rate"
+    ("lost45", ("1130 of 2500 samples lost in transport", "the stamps' rate is right")),
+    # every other stamp: a hole at every step, the stamps are at half the rate
+    ("half", ("measured rate 1250 Hz", "configured sample_rate_Hz 2500 Hz")),
     ("large", ("implausibly large", "is the unit mm or um?")),
 ])
 def test_each_problem_is_named_with_the_stream(block, case, words):
@@ -66,6 +70,13 @@ def test_each_problem_is_named_with_the_stream(block, case, words):
             keep[i:i + 53] = False
         keep[2450:2455] = False
         t, v = t[keep], v[keep]
+    elif case == "lost45":
+        keep = np.ones(t.size, bool)
+        for i in range(100, 2500, 250):
+            keep[i:i + 113] = False
+        t, v = t[keep], v[keep]
+    elif case == "half":
+        t, v = t[::2], v[::2]
     elif case == "large":
         v = v * 1e3                                  # µm values read as m: 4 cm peak to peak
     out = _verdict(t, v, unit="m" if case == "large" else "um", fs=fs, block=block)
@@ -137,6 +148,8 @@ def _offline(k, v, unit, fs):
     ("right", False, ()),
     ("rate", True, ("measured rate 2500 Hz", "sample_rate_Hz 2625 Hz")),   # 4.8 % off: over RATE_TOLERANCE
     ("lost", False, ("lost in transport",)),
+    ("lost45", False, ("1130 of 2500 samples lost in transport",)),
+    ("half", True, ("measured rate 1250 Hz", "sample_rate_Hz 2500 Hz")),
     ("nonfinite", True, ("60 non-finite values (NaN/inf) of 2501, more than 1%",)),
     ("duplicate", True, ("3 duplicated stamps",)),
     ("zero", True, ("zero over 2501 samples",)),
@@ -154,6 +167,13 @@ def test_the_same_samples_get_the_same_verdict_live_and_offline(case, refused, w
         keep = np.ones(k.size, bool)
         keep[500:520] = keep[1500:1510] = False
         k, v = k[keep], v[keep]
+    elif case == "lost45":
+        keep = np.ones(k.size, bool)
+        for i in range(100, 2500, 250):
+            keep[i:i + 113] = False
+        k, v = k[keep], v[keep]
+    elif case == "half":
+        k, v = k[::2], v[::2]
     elif case == "nonfinite":
         v[100:160] = np.nan
     elif case == "duplicate":

@@ -44,7 +44,7 @@ from typing import Optional
 import numpy as np
 
 from ..signal_checks import (MAX_NON_FINITE, RATE_TOLERANCE, constant_problem, load_unit_problem, loss_problem,
-                             lost_samples, non_finite_problem, phase_correlation, phase_problem, rate_problem,
+                             lost_and_holes, non_finite_problem, phase_correlation, phase_problem, rate_problem,
                              speed_unit_problem, stamp_counts, stamp_problems, value_problems)
 from ..signals import (DERIVATIVE_OF_UNIT, UNIT_SCALE, FieldPath, SignalError, has_stamp, stamp_ns)
 from .errors import BagError
@@ -288,11 +288,11 @@ def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, vary
     # the stamps' rate from all stamps (non-finite values included, as live)
     if sample_rate_Hz is not None and c.role not in OPERATING_ROLES and n >= 2:
         got, span = n - 1, float(t_s[-1])
-        lost = lost_samples(np.diff(t_s), sample_rate_Hz)
-        problem = rate_problem(name, got, lost, span, sample_rate_Hz)
+        lost, holes = lost_and_holes(np.diff(t_s), sample_rate_Hz)
+        problem = rate_problem(name, got, lost, span, sample_rate_Hz, holes=holes)
         if problem:
             raise BagError(path, f"{problem} ({c.time_source}s, tolerance {RATE_TOLERANCE:.0%})")
-        loss = loss_problem(name, got, lost, span, sample_rate_Hz)
+        loss = loss_problem(name, got, lost, span, sample_rate_Hz, holes=holes)
         if loss:
             notes.append(loss)
     if bad.any():
