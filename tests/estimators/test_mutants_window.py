@@ -185,6 +185,24 @@ def test_the_frequency_must_lie_within_half_and_twice_the_band(band, kept):
     assert math.isnan(wf.t_fit) != kept
 
 
+@pytest.mark.parametrize("off_Hz, warm_ok", [(0.5, True), (1.0, False), (1.5, False)])
+def test_a_warm_start_takes_at_most_warm_steps(off_Hz, warm_ok):
+    """From the last fit at most WARM_STEPS (3) Gauss-Newton steps: a start 1 or 1.5 Hz off a
+    61 Hz tone in a 0.4 s window (0.4-0.6 of its Fourier resolution) has not converged after
+    3 (the fit is cleared), 0.5 Hz off has; from the periodogram (COLD_STEPS, 8) the same
+    window converges to the tone (measured: 8 steps from 1.5 Hz off converge too, 2 Hz not)."""
+    wf, _ = make(1000.0, 0.4, 0.05)
+    rng = np.random.default_rng(4)
+    u = (np.arange(wf.n) - (wf.n - 1)) * wf.h
+    y = damped(u, 0.6, 0.8, 0.3, 2 * math.pi * 61.0) + 0.05 * rng.standard_normal(wf.n)
+    wf.params = (0.6, 0.8, 0.3, 2 * math.pi * (61.0 + off_Hz))
+    wf.fit(u, y, 1.0)
+    assert (wf.params is not None) == warm_ok
+    wf.clear_fit()
+    wf.fit(u, y, 1.0)
+    assert wf.params is not None and abs(wf.params[3] / (2 * math.pi) - 61.0) < 0.1
+
+
 def test_the_cold_start_is_the_periodogram_peak_in_the_band():
     """sigma = 0 and the peak of |FFT| (zero-padded to 4 x the next power of two, interpolated
     by a parabola) in [freq_min, freq_max]: a tone on or off the padded FFT's bins within 0.05
@@ -292,26 +310,33 @@ def _compare_paths(fs, lp, t, y, above, bounds, read):
     floor2 = np.full(t.size, 0.01)
     ref, got = make(fs, 0.1, 0.02, lp)[0], make(fs, 0.1, 0.02, lp)[0]
     ref_fits, got_fits = [], []
-    for i0, i1 in zip(bounds[:-1], bounds[1:]):
+    for b, (i0, i1) in enumerate(zip(bounds[:-1], bounds[1:])):
+        if read == "mixed":                   # blocks read and not read in turn
+            rd = b % 2 == 1
+        else:
+            rd = read
         for i in range(i0, i1):
             ref.step(float(t[i]), float(y[i]), bool(above[i]), float(floor2[i]))
-            if read:
+            if rd:
                 due = ref._due is not None
                 res = ref.result
                 if due:
                     ref_fits.append((i, res))
-        fits = got.block(t[i0:i1], y[i0:i1], above[i0:i1], floor2[i0:i1], read=read)
+        fits = got.block(t[i0:i1], y[i0:i1], above[i0:i1], floor2[i0:i1], read=rd)
         got_fits += [(i0 + i, r) for i, r in fits]
-        if not read:
+        if not rd:
             assert got.result == ref.result
         assert _state(got) == _state(ref), (read, i0)
+    if read == "mixed":     # (a due window carried into a read block: step()'s read fits it
+        return None         # at the block's first sample, block() before the block's own hops)
     assert got_fits == ref_fits
     return ref_fits
 
 
 @pytest.mark.parametrize("fs, lp", [(1000.0, 450.0), (10000.0, 600.0)])
 def test_blocks_of_one_to_seven_samples_equal_the_sample_path(fs, lp):
-    """block() on blocks of 1..7 samples, with and without ``read``, leaves the state step()
+    """block() on blocks of 1..7 samples, with and without ``read`` (and the two in turn),
+    leaves the state step()
     leaves (phase, hop count, fill, due, ring and lists) after every block, through samples
     below the floor at random and three in a row; read, the same fits at the same samples
     as step() read after each sample."""
@@ -325,9 +350,9 @@ def test_blocks_of_one_to_seven_samples_equal_the_sample_path(fs, lp):
     sizes = rng.integers(1, 8, size=n_raw)
     bounds = np.r_[0, np.cumsum(sizes)]
     bounds = np.r_[bounds[bounds < n_raw], n_raw]
-    for read in (False, True):
+    for read in (False, True, "mixed"):
         fits = _compare_paths(fs, lp, t, y, above, bounds, read)
-        if read:
+        if read is True:
             assert sum(r is not None for _, r in fits) >= 1     # fits compared (measured: 1, 2)
 
 
