@@ -148,9 +148,73 @@ def test_standard_errors_are_the_delta_method_of_the_samples_jacobian():
     assert cff == pytest.approx(cov[3, 3] / (2 * math.pi) ** 2, rel=1e-4)
 
 
+def test_the_parameters_are_the_least_squares_optimum():
+    """All four of (a, b, sigma, w) at scipy's least_squares optimum of the window's samples
+    to 1e-3 of their standard errors (s^2 (J^T J)^-1 there; measured 4e-4: the last step
+    moves them by up to STEP_TOL se, its update of (a, b) by -P dq brings them there)."""
+    from scipy.optimize import least_squares
+
+    wf, _ = make(1000.0, 0.4, 0.05)
+    rng = np.random.default_rng(12)
+    u = (np.arange(wf.n) - (wf.n - 1)) * wf.h
+    y = damped(u, 0.6, 0.8, 0.7, 2 * math.pi * 61.0) + 0.1 * rng.standard_normal(wf.n)
+    wf.fit(3.0 + u, y, 0.02)
+    ref = least_squares(lambda p: damped(u, *p) - y, list(wf.params), x_scale="jac",
+                        xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    jac = jacobian(u, *ref.x)
+    se = np.sqrt(np.diag(float(ref.fun @ ref.fun) / (wf.n - 4) * np.linalg.inv(jac.T @ jac)))
+    assert np.all(np.abs(np.array(wf.params) - ref.x) <= 1e-3 * se), (np.array(wf.params) - ref.x) / se
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e3])
+def test_the_fit_is_scale_free(scale):
+    """The same window times 1e-6 or 1e3 (noiseless, and with noise scaled alike): the same
+    sigma and f to 1e-9, (a, b) and the amplitude scaled, the standard errors of A scaled and
+    those of sigma, f the same to 1e-9 (the steps' tolerances are in units of the fit's own
+    standard errors)."""
+    rng = np.random.default_rng(8)
+    for noise in (0.0, 0.05):
+        wf, _ = make(1000.0, 0.4, 0.05)
+        tw, y = _exact_window(wf, 0.8, -0.6, -1.3, 83.3)
+        y = y + noise * rng.standard_normal(y.size)
+        wf.fit(tw, y, 0.01)
+        big, _ = make(1000.0, 0.4, 0.05)
+        big.fit(tw, scale * y, 0.01 * scale * scale)
+        assert big.result is not None and wf.result is not None
+        assert big.params[2:] == pytest.approx(wf.params[2:], rel=1e-9)
+        assert big.params[:2] == pytest.approx((scale * wf.params[0], scale * wf.params[1]), rel=1e-8)
+        r0, r1 = wf.result, big.result
+        assert r1[1] == pytest.approx(scale * r0[1], rel=1e-8)
+        assert r1[2:4] == pytest.approx(r0[2:4], rel=1e-9)
+        if noise:
+            assert r1[4] == pytest.approx(scale * scale * r0[4], rel=1e-6)
+            assert r1[6:] == pytest.approx(r0[6:], rel=1e-6)
+
+
+@pytest.mark.parametrize("growth, kept", [(19.5, True), (20.5, False)])
+def test_growth_over_e20_across_the_window_is_refused(growth, kept):
+    """|sigma~| n < 20 (sigma~ = sigma h per kept sample): a window whose amplitude changes by
+    more than e^20 across it is not fitted (the sums would lose their old end); from a warm
+    start at the truth of a noiseless window, sigma n h = 19.5 is fitted, 20.5 cleared."""
+    wf, _ = make(1000.0, 0.4, 0.05)
+    sigma = growth / (wf.n * wf.h)
+    tw, y = _exact_window(wf, 1.0, 0.0, sigma, 83.0)
+    wf.params = (1.0, 0.0, sigma, 2 * math.pi * 83.0)
+    wf.fit(tw, y, 1e-6)
+    assert (wf.params is not None) == kept
+    if kept:
+        assert wf.params[2] == pytest.approx(sigma, rel=1e-9)
+
+
+def test_a_window_of_zeros_is_not_fitted():
+    wf, _ = make(1000.0, 0.4, 0.05)
+    wf.fit(np.arange(wf.n) * wf.h, np.zeros(wf.n), 1.0)
+    assert wf.params is None and wf.result is None and math.isnan(wf.t_fit)
+
+
 def test_the_residual_test_at_its_edge():
     """A converged fit counts when RSS/(n - 4) <= RESIDUAL_TOL floor2/2: with the noise's
-    measured residual power 1 % below and above that, the result is kept or None (the
+    measured residual power 0.1 % below and above that (a divisor n - 5 moves it 0.25 %), the result is kept or None (the
     parameters kept either way: the next fit starts from them)."""
     rng = np.random.default_rng(2)
     wf, _ = make(1000.0, 0.4, 0.05)
@@ -161,7 +225,7 @@ def test_the_residual_test_at_its_edge():
     r = damped(u, a, b, sg, w) - y
     p = float(r @ r) / (wf.n - 4)           # the residual power per kept sample
     edge = 2.0 * p / RESIDUAL_TOL           # floor2 at which p = RESIDUAL_TOL floor2/2
-    for floor2, kept in ((1.01 * edge, True), (0.99 * edge, False)):
+    for floor2, kept in ((1.001 * edge, True), (0.999 * edge, False)):
         wf.clear_fit()
         wf.fit(u, y, floor2)
         assert wf.params is not None and wf.t_fit == u[-1]
