@@ -53,6 +53,8 @@ def jacobian(u, a, b, sigma, w):
     (10000.0, 0.4, 0.05, 626.0, 3, 1333, 167, 67),   # just above: 3
     (1000.0, 0.2, 0.05, 450.0, 1, 200, 50, 12),      # M = N // 16 = 12 < round(20 ms fs_d)
     (1000.0, 0.4, 1e-4, 450.0, 1, 400, 1, 20),       # a hop under half a kept sample: 1
+    (1000.0, 0.02, 0.01, 450.0, 1, 20, 10, 1),       # N // 16 = 1: blocks of one sample
+    (10000.0, 0.1, 0.02, 1000.0, 2, 500, 100, 31),   # D = 2
 ])
 def test_sizes_are_the_docstrings(fs, window_s, hop_s, lp, d, n, hop, m):
     """D = max(1, floor(fs / (4 f_lp))), N = round(T_w fs_d), hop = max(1, round(T_hop fs_d)),
@@ -279,6 +281,9 @@ def test_the_cold_start_is_the_periodogram_peak_in_the_band():
     for f0 in (50 * df, 100.0, 100.0 + df / 2, 123.4, 201.3, 287.0):
         s, w = wf._start(np.cos(2 * math.pi * f0 * u + 0.3))
         assert s == 0.0 and abs(w / (2 * math.pi) - f0) < 0.05 * df, f0
+    k1 = int(300.0 / df)                       # the band's top bin: a tone there is found
+    s, w = wf._start(np.cos(2 * math.pi * k1 * df * u + 0.3))
+    assert abs(w / (2 * math.pi) - k1 * df) < 0.05 * df
     for f0 in (100.0, 201.3):
         y = 0.1 * np.cos(2 * math.pi * f0 * u + 0.3) + np.cos(2 * math.pi * 420.0 * u)
         s, w = wf._start(y)
@@ -312,7 +317,7 @@ def _state(wf):
             np.roll(wf.tbuf, -wf.pos).tolist(), list(wf._yy), list(wf._ty))
 
 
-@pytest.mark.parametrize("fs, lp", [(1000.0, 450.0), (10000.0, 600.0)])
+@pytest.mark.parametrize("fs, lp", [(1000.0, 450.0), (10000.0, 1000.0), (10000.0, 600.0)])
 def test_step_keeps_every_dth_sample_and_hops(fs, lp):
     """The sample path: every D-th sample kept (the D-th of the run first), a hop every
     ``hop`` kept samples, the ring holding the window of the last hop (oldest first) and
