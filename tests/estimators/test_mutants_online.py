@@ -324,3 +324,48 @@ def test_snr_db_of_the_trace():
     out = OnlineVibrationEstimator._snr_dB(ay2, f2)
     assert out[0] == pytest.approx(10.0, rel=1e-14) and out[1] == out[2] == -math.inf
     assert math.isnan(out[3]) and out[4] == 0.0
+
+
+def test_the_trace_where_the_window_fit_is_in_effect():
+    """A trace through the window fit's stretches (fits every 0.2 s once 1.5 s of the signal
+    are above the floor; a fixed floor of 0.05 and a 0.4 s drop of the tone below it clear
+    the fit, which returns 1.5 s after the tone does), cut into blocks at random and at a hop:
+    every sample's row equals estimate() after that sample in the sample path to 1e-12
+    (flags identical), and where the fit is in effect the amplitude, growth rate and
+    frequency are the tone's within 5e-4, 0.01 1/s and 0.005 Hz (noise 1e-3 of the
+    amplitude)."""
+    fs = 1000.0
+    cfg = EstimatorConfig(sample_rate_Hz=fs, amplitude_floor=0.05)
+    n = int(4.4 * fs)
+    t, x, env = tone(n, fs=fs, f=83.0, noise=1e-3, dc=0.0)
+    drop = slice(int(2.1 * fs), int(2.5 * fs))
+    x = x.copy()
+    x[drop] = 1e-3 * np.random.default_rng(3).standard_normal(drop.stop - drop.start)
+    one = OnlineVibrationEstimator(cfg)
+    rows, win = [], []
+    for ti, xi in zip(t.tolist(), x.tolist()):
+        one.update(ti, xi)
+        rows.append(one.estimate())
+        win.append(one.window.result is not None)
+    win = np.array(win)
+    # the fit in effect before the drop, gone through it and for 1.5 s after, back at the end
+    assert win[int(1.8 * fs):drop.start].all() and not win[drop.start + 60:int(4.0 * fs)].any()
+    assert win[-1] and not win[:int(1.5 * fs)].any()
+    rng = np.random.default_rng(9)
+    cuts = np.unique(np.r_[rng.choice(np.arange(1, n), 12, replace=False), int(1.9 * fs) + 2])
+    est = OnlineVibrationEstimator(cfg)
+    parts = [est.update_block(a, b, trace=True) for a, b in zip(np.split(t, cuts), np.split(x, cuts))]
+    tr = parts[0].concatenate(parts)
+    for name in ("amplitude", "frequency_Hz", "growth_rate_per_s", "amplitude_se",
+                 "frequency_se_Hz", "growth_rate_se_per_s", "noise_floor", "snr_dB"):
+        got = np.array([getattr(r, name) for r in rows])
+        ref = getattr(tr, name)
+        assert np.array_equal(np.isnan(got), np.isnan(ref)), name
+        m = np.isfinite(ref)
+        assert np.all(np.abs(got[m] - ref[m]) <= 1e-12 * np.maximum(np.abs(ref[m]), 1.0)), name
+    for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid", "below_floor"):
+        assert np.array_equal([getattr(r, name) for r in rows], getattr(tr, name)), name
+    assert tr.below_floor[drop].any()
+    assert np.abs(tr.amplitude[win] - 1.0).max() < 5e-4
+    assert np.abs(tr.growth_rate_per_s[win]).max() < 0.01
+    assert np.abs(tr.frequency_Hz[win] - 83.0).max() < 0.005
