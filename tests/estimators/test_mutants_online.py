@@ -355,7 +355,17 @@ def test_the_trace_where_the_window_fit_is_in_effect():
     cuts = np.unique(np.r_[rng.choice(np.arange(1, n), 12, replace=False), int(1.9 * fs) + 2])
     est = OnlineVibrationEstimator(cfg)
     parts = [est.update_block(a, b, trace=True) for a, b in zip(np.split(t, cuts), np.split(x, cuts))]
-    tr = parts[0].concatenate(parts)
+    # and in one block: the fit's stretches before the drop and at the end in one trace
+    for tr in (parts[0].concatenate(parts), OnlineVibrationEstimator(cfg).update_block(t, x, trace=True)):
+        _assert_rows(tr, rows)
+    assert tr.below_floor[drop].any()
+    assert np.abs(tr.amplitude[win] - 1.0).max() < 5e-4
+    assert np.abs(tr.growth_rate_per_s[win]).max() < 0.01
+    assert np.abs(tr.frequency_Hz[win] - 83.0).max() < 0.005
+
+
+def _assert_rows(tr, rows):
+    """The trace against estimate() after each sample: values to 1e-12, flags identical."""
     for name in ("amplitude", "frequency_Hz", "growth_rate_per_s", "amplitude_se",
                  "frequency_se_Hz", "growth_rate_se_per_s", "noise_floor", "snr_dB"):
         got = np.array([getattr(r, name) for r in rows])
@@ -365,7 +375,3 @@ def test_the_trace_where_the_window_fit_is_in_effect():
         assert np.all(np.abs(got[m] - ref[m]) <= 1e-12 * np.maximum(np.abs(ref[m]), 1.0)), name
     for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid", "below_floor"):
         assert np.array_equal([getattr(r, name) for r in rows], getattr(tr, name)), name
-    assert tr.below_floor[drop].any()
-    assert np.abs(tr.amplitude[win] - 1.0).max() < 5e-4
-    assert np.abs(tr.growth_rate_per_s[win]).max() < 0.01
-    assert np.abs(tr.frequency_Hz[win] - 83.0).max() < 0.005
