@@ -129,11 +129,13 @@ def test_below_the_floor_after_the_envelope_warm_up():
     assert not (e.amplitude_valid or e.frequency_valid or e.growth_rate_valid)
 
 
+@pytest.mark.parametrize("path", ["block", "sample"])
 @pytest.mark.parametrize("window_s", [0.0, 1.5])
 @pytest.mark.parametrize("snr_dB, above, f_valid", [
     (5.0, False, False), (7.0, True, False), (11.0, True, False), (13.0, True, True)])
-def test_the_snr_margins_set_the_flags(window_s, snr_dB, above, f_valid):
+def test_the_snr_margins_set_the_flags(path, window_s, snr_dB, above, f_valid):
     """A steady 1.0 tone at 97 Hz under a fixed floor F (amplitude_floor) chosen so that
+    (through the block path, and through the sample path read every 150 samples)
     A_y^2/F^2 = (|H_BP|^2 - F^2)/F^2 is 1 dB on either side of snr_margin_dB (6) and
     frequency_snr_dB (12): below_floor and frequency_valid switch there; the reported SNR
     within 0.05 dB of that (the envelope's ripple); the floor F exactly; above the floor the
@@ -144,7 +146,13 @@ def test_the_snr_margins_set_the_flags(window_s, snr_dB, above, f_valid):
     cfg = dyadic(window_s=window_s, amplitude_floor=floor)
     t, x, _ = tone(int(2.5 * FS))
     est = OnlineVibrationEstimator(cfg)
-    est.update_block(t, x)
+    if path == "block":
+        est.update_block(t, x)
+    else:                  # read every 150 samples: the stages one sample at a time
+        for i, (ti, xi) in enumerate(zip(t.tolist(), x.tolist())):
+            est.update(ti, xi)
+            if i % 150 == 0:
+                est.estimate()
     e = est.estimate()
     assert e.noise_floor == floor
     assert e.snr_dB == pytest.approx(snr_dB, abs=0.05)
@@ -206,15 +214,16 @@ def test_stored_samples_run_at_defer_max():
 
 
 @pytest.mark.parametrize("path", ["update", "block", "trace"])
-@pytest.mark.parametrize("step_periods, kept", [(1.4, True), (1.6, False), (2.0, False)])
+@pytest.mark.parametrize("step_periods, kept", [(1.4, True), (1.5, True), (1.6, False), (2.0, False)])
 def test_a_step_over_one_and_a_half_periods_breaks_the_window(path, step_periods, kept):
     """A step of more than 1.5 sample periods (samples missing) empties the window and drops
-    its fit (as a sample below the floor); a jittered step of 1.4 periods does not."""
-    fs = 1000.0
+    its fit (as a sample below the floor); a jittered step of 1.4 periods does not, nor one of
+    exactly 1.5 (fs = 1024 Hz, dyadic stamps: the step is 1.5 periods exactly)."""
+    fs = 1024.0
     cfg = EstimatorConfig(sample_rate_Hz=fs)
     t, x, _ = tone(int(2.2 * fs), fs=fs, noise=1e-3)
     t = t.copy()
-    k = int(2.0 * fs)
+    k = 2048
     t[k:] += (step_periods - 1) / fs
     est = OnlineVibrationEstimator(cfg)
     est.update_block(t[:k], x[:k])
@@ -375,3 +384,56 @@ def _assert_rows(tr, rows):
         assert np.all(np.abs(got[m] - ref[m]) <= 1e-12 * np.maximum(np.abs(ref[m]), 1.0)), name
     for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid", "below_floor"):
         assert np.array_equal([getattr(r, name) for r in rows], getattr(tr, name)), name
+
+
+def test_samples_of_update_before_a_short_block_keep_their_order():
+    """update()'s stored samples, then a short (stored) block, then update() again: the
+    floats of one block of them all."""
+    cfg = dyadic()
+    t, x, _ = tone(1500, sigma=0.4)
+    a = OnlineVibrationEstimator(cfg)
+    for i in range(250):
+        a.update(t[i], x[i])
+    a.update_block(t[250:900], x[250:900])
+    for i in range(900, 1000):
+        a.update(t[i], x[i])
+    a.update_block(t[1000:], x[1000:])
+    assert a._pending == 1500
+    b = OnlineVibrationEstimator(cfg)
+    b.update_block(t, x)
+    assert repr(a.estimate()) == repr(b.estimate())
+
+
+def test_the_amplitude_se_is_uncertaintys_at_the_floors_age():
+    """The amplitude's standard error is :mod:`.uncertainty`'s for the reported amplitude,
+    A_y^2 and F^2 at the floor's age t - t0 - T_bp (its forgetting starts with the envelope),
+    with the growth correction's share added once sigma corrects the amplitude (clipped to
+    0.4/tau_A); in the trace and in estimate()."""
+    cfg = dyadic(window_s=0.0)
+    t, x, _ = tone(1200, sigma=2.0)
+    est = OnlineVibrationEstimator(cfg)
+    tr = est.update_block(t, x, trace=True)
+    f2 = tr.noise_floor ** 2
+    ay2 = f2 * 10 ** (tr.snr_dB / 10)
+    age = t - t[0] - settle_s(cfg)
+    se = est.errors.amplitude(tr.amplitude, ay2, f2, age)
+    i_env = math.ceil(settle_s(cfg) * FS)
+    i_corr = i_env + int(10 * TAU_A * FS)
+    m = slice(i_env, i_corr)
+    np.testing.assert_allclose(tr.amplitude_se[m], se[m], rtol=1e-9)
+    m = slice(i_corr, None)
+    with_g = est.errors.amplitude_with_growth(se[m], tr.amplitude[m], tr.growth_rate_per_s[m],
+                                              tr.growth_rate_se_per_s[m])
+    np.testing.assert_allclose(tr.amplitude_se[m], with_g, rtol=1e-9)
+    assert (tr.amplitude_se[m] > se[m]).all()
+    # the growth share with sigma beyond the clip: that of sigma at the clip
+    clip = 0.4 / TAU_A
+    args = (np.array([1.0]), np.array([1.0]), np.array([1e-4]), np.array([1.0]), np.array([97.0]),
+            np.array([0.0]), np.array([1.0]))
+    for sg in (25.0, -25.0):
+        got = est._errors(args[0], args[1], args[2], args[3], args[4], args[5], args[6],
+                          np.array([sg]), np.array([1.0]), np.array([True]))
+        se0 = est.errors.amplitude(args[0], args[1], args[2], args[3] - est.t_env)
+        se_g = est.errors.growth(args[1], args[2], np.array([sg]), np.array([1.0]))
+        ref = est.errors.amplitude_with_growth(se0, args[0], np.array([math.copysign(clip, sg)]), se_g)
+        assert got[0] == pytest.approx(ref, rel=1e-12)
