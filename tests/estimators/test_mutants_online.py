@@ -206,6 +206,10 @@ def test_stored_samples_run_at_defer_max():
     assert two._pending == dm - 1
     two.update_block(t[dm - 1:dm + 5], x[dm - 1:dm + 5])   # stored, then DEFER_MAX pending: run
     assert two._pending == 0 and two.n_run == dm + 5
+    three = OnlineVibrationEstimator(cfg)                # blocks adding up to DEFER_MAX exactly
+    assert three.update_block(t[:3000], x[:3000]) is None
+    three.update_block(t[3000:dm], x[3000:dm])
+    assert three._pending == 0 and three.n_run == dm
     for i in range(150):                               # a few stored: run one at a time
         two.update(t[dm + 5 + i], x[dm + 5 + i])
     ref.update_block(t[dm:dm + 155], x[dm:dm + 155])
@@ -437,3 +441,9 @@ def test_the_amplitude_se_is_uncertaintys_at_the_floors_age():
         se_g = est.errors.growth(args[1], args[2], np.array([sg]), np.array([1.0]))
         ref = est.errors.amplitude_with_growth(se0, args[0], np.array([math.copysign(clip, sg)]), se_g)
         assert got[0] == pytest.approx(ref, rel=1e-12)
+
+
+def test_blocks_of_different_lengths_are_refused():
+    est = OnlineVibrationEstimator(dyadic())
+    with pytest.raises(ValueError, match=r"^t and values differ in length: 3 vs 2$"):
+        est.update_block(np.arange(3.0), np.zeros(2))
