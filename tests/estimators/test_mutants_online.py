@@ -447,3 +447,32 @@ def test_blocks_of_different_lengths_are_refused():
     est = OnlineVibrationEstimator(dyadic())
     with pytest.raises(ValueError, match=r"^t and values differ in length: 3 vs 2$"):
         est.update_block(np.arange(3.0), np.zeros(2))
+
+
+@pytest.mark.parametrize("path", ["update", "block"])
+def test_the_estimate_reports_the_inputs_counters(path):
+    """Two non-finite values, one stamp backwards, a hole of three samples: estimate() gives
+    the counts (nonfinite 2, out of order 1, missing the hole's 3 and the backward sample's 1
+    step; seen 94: the 97 delivered but the 3 skipped), as accounting holds
+    them; two samples give the mean rate 1/step, one sample none."""
+    t = np.arange(100) / FS
+    x = np.sin(2 * math.pi * 97.0 * t)
+    x[10], x[20] = np.nan, np.inf
+    t[30] = t[29] - 1e-3
+    t, x = np.r_[t[:50], t[53:]], np.r_[x[:50], x[53:]]
+    est = OnlineVibrationEstimator(dyadic())
+    if path == "update":
+        for ti, xi in zip(t.tolist(), x.tolist()):
+            est.update(ti, xi)
+    else:
+        est.update_block(t, x)
+    e = est.estimate()
+    assert (e.samples_seen, e.samples_nonfinite, e.samples_out_of_order, e.samples_missing,
+            e.resets) == (94, 2, 1, 4, 0)
+    assert (e.samples_nonfinite, e.samples_out_of_order, e.samples_missing) == (
+        est.samples_nonfinite, est.samples_out_of_order, est.samples_missing)
+    two = OnlineVibrationEstimator(dyadic())
+    two.update(0.0, 1.0)
+    assert math.isnan(two.estimate().mean_sample_rate_Hz)
+    two.update(1.0 / FS, 2.0)
+    assert two.estimate().mean_sample_rate_Hz == FS
