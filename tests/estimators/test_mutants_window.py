@@ -209,9 +209,13 @@ def test_growth_over_e20_across_the_window_is_refused(growth, kept):
 
 
 def test_a_window_of_zeros_is_not_fitted():
-    wf, _ = make(1000.0, 0.4, 0.05)
-    wf.fit(np.arange(wf.n) * wf.h, np.zeros(wf.n), 1.0)
-    assert wf.params is None and wf.result is None and math.isnan(wf.t_fit)
+    """No amplitude, no step: the fit cleared, from the periodogram and from a last fit."""
+    for warm in (False, True):
+        wf, _ = make(1000.0, 0.4, 0.05)
+        if warm:
+            wf.params, wf.t_fit = (1.0, 0.0, 0.0, 2 * math.pi * 83.0), 1.0
+        wf.fit(np.arange(wf.n) * wf.h, np.zeros(wf.n), 1.0)
+        assert wf.params is None and wf.result is None and math.isnan(wf.t_fit)
 
 
 def test_the_residual_test_at_its_edge():
@@ -393,7 +397,7 @@ def _compare_paths(fs, lp, t, y, above, bounds, read):
                     ref_fits.append((i, res))
         fits = got.block(t[i0:i1], y[i0:i1], above[i0:i1], floor2[i0:i1], read=rd)
         got_fits += [(i0 + i, r) for i, r in fits]
-        if not rd:
+        if read is False:         # (reading a result fits a due window: not in "mixed")
             assert got.result == ref.result
         assert _state(got) == _state(ref), (read, i0)
     if read == "mixed":     # (a due window carried into a read block: step()'s read fits it
@@ -411,7 +415,7 @@ def test_blocks_of_one_to_seven_samples_equal_the_sample_path(fs, lp):
     as step() read after each sample."""
     rng = np.random.default_rng(5)
     wf0, _ = make(fs, 0.1, 0.02, lp)
-    n_raw = 6 * wf0.n * wf0.decimation
+    n_raw = 8 * wf0.n * wf0.decimation
     t, y = _record(fs, n_raw)
     above = np.ones(n_raw, bool)
     above[rng.choice(n_raw, 8, replace=False)] = False
@@ -422,18 +426,21 @@ def test_blocks_of_one_to_seven_samples_equal_the_sample_path(fs, lp):
     for read in (False, True, "mixed"):
         fits = _compare_paths(fs, lp, t, y, above, bounds, read)
         if read is True:
-            assert sum(r is not None for _, r in fits) >= 1     # fits compared (measured: 1, 2)
+            assert sum(r is not None for _, r in fits) >= 5     # fits compared
 
 
 @pytest.mark.parametrize("fs, lp", [(1000.0, 450.0), (10000.0, 600.0)])
 @pytest.mark.parametrize("case", ["n at block start", "n, non-kept at block start",
                                   "n, non-kept after the first kept", "n-1, first kept",
-                                  "n-1, an earlier block", "the hop's own sample"])
+                                  "n-1, an earlier block",
+                                  "n-1, an earlier block, one below after the hop",
+                                  "the hop's own sample"])
 def test_the_fill_at_a_hop_at_its_edges(fs, lp, case):
     """One sample below the floor placed so that at the hop of K kept samples the fill (kept
     samples after it) is exactly N (due) or N - 1 (not due), the sample kept or not (D = 4),
-    at a block's first sample, its first kept one, inside it, or in an earlier block, or the
-    hop's own kept sample below (fill 0): block() (one block over the hop, read or not)
+    at a block's first sample, its first kept one, inside it, or in an earlier block (with
+    or without one below after the hop in the hop's block), or the hop's own kept sample
+    below (fill 0): block() (one block over the hop, read or not)
     decides as step() does."""
     wf0, _ = make(fs, 0.1, 0.02, lp)
     d, n, hop = wf0.decimation, wf0.n, wf0.hop
@@ -447,12 +454,16 @@ def test_the_fill_at_a_hop_at_its_edges(fs, lp, case):
         "n, non-kept after the first kept": (kept_raw(big_k - n) + 1, kept_raw(big_k - n) - 1, n),
         "n-1, first kept": (kept_raw(big_k - n + 1), kept_raw(big_k - n + 1) - (d > 1), n - 1),
         "n-1, an earlier block": (kept_raw(big_k - n + 1), kept_raw(big_k - n + 1) + 1, n - 1),
+        "n-1, an earlier block, one below after the hop": (kept_raw(big_k - n + 1),
+                                                          kept_raw(big_k - n + 1) + 1, n - 1),
         "the hop's own sample": (kept_raw(big_k), 0, 0),
     }[case]
     n_raw = (big_k + hop) * d + 3
     t, y = _record(fs, n_raw)
     above = np.ones(n_raw, bool)
     above[lb] = False
+    if "after the hop" in case:
+        above[kept_raw(big_k) + 1] = False
     bounds = [0, start, kept_raw(big_k) + 2, n_raw] if start else [0, kept_raw(big_k) + 2, n_raw]
     for read in (False, True):
         fits = _compare_paths(fs, lp, t, y, above, bounds, read)
