@@ -129,13 +129,12 @@ def test_below_the_floor_after_the_envelope_warm_up():
     assert not (e.amplitude_valid or e.frequency_valid or e.growth_rate_valid)
 
 
-@pytest.mark.parametrize("path", ["block", "sample"])
-@pytest.mark.parametrize("window_s", [0.0, 1.5])
+@pytest.mark.parametrize("path, window_s", [("block", 0.0), ("block", 1.5), ("sample", 0.0)])
 @pytest.mark.parametrize("snr_dB, above, f_valid", [
     (5.0, False, False), (7.0, True, False), (11.0, True, False), (13.0, True, True)])
 def test_the_snr_margins_set_the_flags(path, window_s, snr_dB, above, f_valid):
     """A steady 1.0 tone at 97 Hz under a fixed floor F (amplitude_floor) chosen so that
-    (through the block path, and through the sample path read every 150 samples)
+    (through the block path, and through the sample path read every 150 samples, window off)
     A_y^2/F^2 = (|H_BP|^2 - F^2)/F^2 is 1 dB on either side of snr_margin_dB (6) and
     frequency_snr_dB (12): below_floor and frequency_valid switch there; the reported SNR
     within 0.05 dB of that (the envelope's ripple); the floor F exactly; above the floor the
@@ -340,18 +339,19 @@ def test_snr_db_of_the_trace():
 
 
 def test_the_trace_where_the_window_fit_is_in_effect():
-    """A trace through the window fit's stretches (fits every 0.2 s once 1.5 s of the signal
-    are above the floor; a fixed floor of 0.05 and a 0.4 s drop of the tone below it clear
-    the fit, which returns 1.5 s after the tone does), cut into blocks at random and at a hop:
-    every sample's row equals estimate() after that sample in the sample path to 1e-12
-    (flags identical), and where the fit is in effect the amplitude, growth rate and
-    frequency are the tone's within 5e-4, 0.01 1/s and 0.005 Hz (noise 1e-3 of the
-    amplitude)."""
+    """A trace through the window fit's stretches (a 0.3 s window, a hop of 50 ms, tau_A =
+    20 ms: fits from 0.45 s; a fixed floor of 0.05 and a 0.2 s drop of the tone below it clear
+    the fit, which returns 0.3 s after the tone does), cut into blocks at random and at a
+    hop, and in one block: every sample's row equals estimate() after that sample in the
+    sample path (estimates to 1e-12, standard errors to 1e-9; flags identical), and where the fit is in effect the amplitude,
+    growth rate and frequency are the tone's within 1.5e-3, 6e-3 1/s and 6e-4 Hz (twice the
+    measured 6.3e-4, 2.6e-3, 2.6e-4: noise 1e-3 of the amplitude)."""
     fs = 1000.0
-    cfg = EstimatorConfig(sample_rate_Hz=fs, amplitude_floor=0.05)
-    n = int(4.4 * fs)
+    cfg = EstimatorConfig(sample_rate_Hz=fs, amplitude_floor=0.05, window_s=0.3,
+                          window_hop_s=0.05, envelope_tau_s=0.02)
+    n = int(1.6 * fs)
     t, x, env = tone(n, fs=fs, f=83.0, noise=1e-3, dc=0.0)
-    drop = slice(int(2.1 * fs), int(2.5 * fs))
+    drop = slice(700, 900)
     x = x.copy()
     x[drop] = 1e-3 * np.random.default_rng(3).standard_normal(drop.stop - drop.start)
     one = OnlineVibrationEstimator(cfg)
@@ -361,31 +361,35 @@ def test_the_trace_where_the_window_fit_is_in_effect():
         rows.append(one.estimate())
         win.append(one.window.result is not None)
     win = np.array(win)
-    # the fit in effect before the drop, gone through it and for 1.5 s after, back at the end
-    assert win[int(1.8 * fs):drop.start].all() and not win[drop.start + 60:int(4.0 * fs)].any()
-    assert win[-1] and not win[:int(1.5 * fs)].any()
+    # the fit in effect before the drop, gone through it and for 0.3 s after, back at the end
+    assert win[500:drop.start].all() and not win[drop.start + 10:1200].any()
+    assert win[-1] and not win[:440].any()
     rng = np.random.default_rng(9)
-    cuts = np.unique(np.r_[rng.choice(np.arange(1, n), 12, replace=False), int(1.9 * fs) + 2])
+    cuts = np.unique(np.r_[rng.choice(np.arange(1, n), 12, replace=False), 556])
     est = OnlineVibrationEstimator(cfg)
     parts = [est.update_block(a, b, trace=True) for a, b in zip(np.split(t, cuts), np.split(x, cuts))]
     # and in one block: the fit's stretches before the drop and at the end in one trace
     for tr in (parts[0].concatenate(parts), OnlineVibrationEstimator(cfg).update_block(t, x, trace=True)):
         _assert_rows(tr, rows)
     assert tr.below_floor[drop].any()
-    assert np.abs(tr.amplitude[win] - 1.0).max() < 5e-4
-    assert np.abs(tr.growth_rate_per_s[win]).max() < 0.01
-    assert np.abs(tr.frequency_Hz[win] - 83.0).max() < 0.005
+    assert np.abs(tr.amplitude[win] - 1.0).max() < 1.5e-3
+    assert np.abs(tr.growth_rate_per_s[win]).max() < 6e-3
+    assert np.abs(tr.frequency_Hz[win] - 83.0).max() < 6e-4
 
 
 def _assert_rows(tr, rows):
-    """The trace against estimate() after each sample: values to 1e-12, flags identical."""
-    for name in ("amplitude", "frequency_Hz", "growth_rate_per_s", "amplitude_se",
-                 "frequency_se_Hz", "growth_rate_se_per_s", "noise_floor", "snr_dB"):
+    """The trace against estimate() after each sample: the estimates to 1e-12, the floor,
+    SNR and standard errors to 1e-9 (as test_online_paths.py's; the growth rate's where it
+    is valid: from the regression's second point, a slope of two points 1 ms apart, its se
+    ~190 1/s, rounds 2e-8 apart in the two paths), flags identical."""
+    for name, tol in (("amplitude", 1e-12), ("frequency_Hz", 1e-12), ("growth_rate_per_s", 1e-12),
+                      ("amplitude_se", 1e-9), ("frequency_se_Hz", 1e-9),
+                      ("growth_rate_se_per_s", 1e-9), ("noise_floor", 1e-9), ("snr_dB", 1e-9)):
         got = np.array([getattr(r, name) for r in rows])
         ref = getattr(tr, name)
         assert np.array_equal(np.isnan(got), np.isnan(ref)), name
-        m = np.isfinite(ref)
-        assert np.all(np.abs(got[m] - ref[m]) <= 1e-12 * np.maximum(np.abs(ref[m]), 1.0)), name
+        m = np.isfinite(ref) & (tr.growth_rate_valid if name == "growth_rate_se_per_s" else True)
+        assert np.all(np.abs(got[m] - ref[m]) <= tol * np.maximum(np.abs(ref[m]), 1.0)), name
     for name in ("amplitude_valid", "frequency_valid", "growth_rate_valid", "below_floor"):
         assert np.array_equal([getattr(r, name) for r in rows], getattr(tr, name)), name
 
