@@ -340,20 +340,26 @@ def test_snr_db_of_the_trace():
 
 def test_the_trace_where_the_window_fit_is_in_effect():
     """A trace through the window fit's stretches (a 0.3 s window, a hop of 50 ms, tau_A =
-    20 ms: fits from 0.45 s; a fixed floor of 0.05 and a 0.2 s drop of the tone below it clear
-    the fit, which returns 0.3 s after the tone does), cut into blocks at random and at a
-    hop, and in one block: every sample's row equals estimate() after that sample in the
-    sample path (estimates to 1e-12, standard errors to 1e-9; flags identical), and where the fit is in effect the amplitude,
-    growth rate and frequency are the tone's within 1.5e-3, 6e-3 1/s and 6e-4 Hz (twice the
-    measured 6.3e-4, 2.6e-3, 2.6e-4: noise 1e-3 of the amplitude)."""
+    20 ms: fits from 0.45 s): one sample missing at 0.56 s (a step of 2 periods) clears the
+    fit, which returns 0.35 s later; a fixed floor of 0.05 and a 0.2 s drop of the tone to
+    0.02 (crossings committed below the floor: they clear the period average) clear it again
+    until 0.3 s after the tone is back. Cut into blocks at random, at a hop and at the
+    missing sample, and in one block: every sample's row equals estimate() after that
+    sample in the sample path (estimates to 1e-12, standard errors to 1e-9; flags
+    identical), and where the fit is in effect the amplitude, growth rate and frequency are
+    the tone's within 4.4e-3, 0.03 1/s and 1e-3 Hz (twice the measured 2.2e-3, 0.015, 5e-4:
+    noise 1e-3 of the amplitude); the frequency valid again only 2 tau_f after the tone is
+    back above the floor."""
     fs = 1000.0
     cfg = EstimatorConfig(sample_rate_Hz=fs, amplitude_floor=0.05, window_s=0.3,
                           window_hop_s=0.05, envelope_tau_s=0.02)
-    n = int(1.6 * fs)
-    t, x, env = tone(n, fs=fs, f=83.0, noise=1e-3, dc=0.0)
-    drop = slice(700, 900)
+    t, x, env = tone(2000, fs=fs, f=83.0, noise=1e-3, dc=0.0)
     x = x.copy()
-    x[drop] = 1e-3 * np.random.default_rng(3).standard_normal(drop.stop - drop.start)
+    x[1100:1300] *= 0.02
+    keep = np.ones(t.size, bool)
+    keep[560] = False
+    t, x = t[keep], x[keep]
+    n = t.size
     one = OnlineVibrationEstimator(cfg)
     rows, win = [], []
     for ti, xi in zip(t.tolist(), x.tolist()):
@@ -361,20 +367,23 @@ def test_the_trace_where_the_window_fit_is_in_effect():
         rows.append(one.estimate())
         win.append(one.window.result is not None)
     win = np.array(win)
-    # the fit in effect before the drop, gone through it and for 0.3 s after, back at the end
-    assert win[500:drop.start].all() and not win[drop.start + 10:1200].any()
-    assert win[-1] and not win[:440].any()
+    # in effect before the missing sample, gone at it, back; gone through the drop; back
+    assert win[460:560].all() and not win[560:900].any() and win[910:1100].all()
+    assert not win[1110:1600].any() and win[1610:].all() and not win[:450].any()
+    below = np.array([r.below_floor for r in rows])
+    fv = np.array([r.frequency_valid for r in rows])
+    up = int(np.flatnonzero(below)[-1]) + 1            # back above the floor
+    assert below[1230:1300].all() and not fv[1230:up + int(2 * cfg.frequency_tau_s * fs) - 10].any()
     rng = np.random.default_rng(9)
-    cuts = np.unique(np.r_[rng.choice(np.arange(1, n), 12, replace=False), 556])
+    cuts = np.unique(np.r_[rng.choice(np.arange(1, n), 12, replace=False), 556, 559])
     est = OnlineVibrationEstimator(cfg)
     parts = [est.update_block(a, b, trace=True) for a, b in zip(np.split(t, cuts), np.split(x, cuts))]
     # and in one block: the fit's stretches before the drop and at the end in one trace
     for tr in (parts[0].concatenate(parts), OnlineVibrationEstimator(cfg).update_block(t, x, trace=True)):
         _assert_rows(tr, rows)
-    assert tr.below_floor[drop].any()
-    assert np.abs(tr.amplitude[win] - 1.0).max() < 1.5e-3
-    assert np.abs(tr.growth_rate_per_s[win]).max() < 6e-3
-    assert np.abs(tr.frequency_Hz[win] - 83.0).max() < 6e-4
+    assert np.abs(tr.amplitude[win] - 1.0).max() < 4.4e-3
+    assert np.abs(tr.growth_rate_per_s[win]).max() < 0.03
+    assert np.abs(tr.frequency_Hz[win] - 83.0).max() < 1e-3
 
 
 def _assert_rows(tr, rows):
