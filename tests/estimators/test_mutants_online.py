@@ -375,7 +375,7 @@ def test_the_trace_where_the_window_fit_is_in_effect():
     up = int(np.flatnonzero(below)[-1]) + 1            # back above the floor
     assert below[1230:1300].all() and not fv[1230:up + int(2 * cfg.frequency_tau_s * fs) - 10].any()
     rng = np.random.default_rng(9)
-    cuts = np.unique(np.r_[rng.choice(np.arange(1, n), 12, replace=False), 556, 559])
+    cuts = np.unique(np.r_[rng.choice(np.arange(1, n), 12, replace=False), 556, 560])
     est = OnlineVibrationEstimator(cfg)
     parts = [est.update_block(a, b, trace=True) for a, b in zip(np.split(t, cuts), np.split(x, cuts))]
     # and in one block: the fit's stretches before the drop and at the end in one trace
@@ -489,3 +489,32 @@ def test_the_estimate_reports_the_inputs_counters(path):
     assert math.isnan(two.estimate().mean_sample_rate_Hz)
     two.update(1.0 / FS, 2.0)
     assert two.estimate().mean_sample_rate_Hz == FS
+
+
+def test_a_short_rise_above_the_floor_inside_a_block():
+    """Above a fixed floor, below, a burst above shorter than the regression's delay (6
+    tau_A), below, above again, all in one block: the regression runs in the first and the
+    last stretch only, as in the sample path read every 150
+    samples; the growth rate of the steady tone valid at the end, the same floats."""
+    fs = 1024.0
+    cfg = EstimatorConfig(sample_rate_Hz=fs, amplitude_floor=0.05, envelope_tau_s=0.02,
+                          growth_tau_s=0.25, window_s=0.0)
+    n = 2048
+    t, x, _ = tone(n, fs=fs, noise=1e-3, dc=0.0)
+    g = np.full(n, 0.02)
+    g[:512], g[922:973], g[1331:] = 1.0, 0.2, 1.0      # the burst: 50 ms at 12 dB
+    x = x * g
+    one = OnlineVibrationEstimator(cfg)
+    started = []
+    for i, (ti, xi) in enumerate(zip(t.tolist(), x.tolist())):
+        one.update(ti, xi)
+        if i % 150 == 0 or 900 <= i < 1100:
+            e = one.estimate()
+            started.append((i, one.regression.started, e.below_floor))
+    assert any(s for i, s, _ in started if i < 642) and not any(s for i, s, _ in started if 650 <= i < 1400)
+    assert any(not b for i, _, b in started if 950 <= i < 1010)      # the burst is above
+    blk = OnlineVibrationEstimator(cfg)
+    blk.update_block(t, x)
+    a, b = blk.estimate(), one.estimate()
+    assert a.growth_rate_valid and b.growth_rate_valid and abs(b.growth_rate_per_s) < 0.05
+    assert repr(a) == repr(b)
