@@ -27,6 +27,14 @@ def _verdict(t, v, unit="um", fs=FS, block=False):
     return c.problems()
 
 
+def _ten_bursts(size, length):
+    """The samples kept where ten bursts of ``length`` samples, every 250 from sample 100, are lost."""
+    keep = np.ones(size, bool)
+    for i in range(100, 2500, 250):
+        keep[i:i + length] = False
+    return keep
+
+
 @pytest.mark.parametrize("block", [False, True])
 def test_a_good_stream_has_no_problem(block):
     assert _verdict(T, GOOD, block=block) == []
@@ -71,9 +79,7 @@ def test_each_problem_is_named_with_the_stream(block, case, words):
         keep[2450:2455] = False
         t, v = t[keep], v[keep]
     elif case == "lost45":
-        keep = np.ones(t.size, bool)
-        for i in range(100, 2500, 250):
-            keep[i:i + 113] = False
+        keep = _ten_bursts(t.size, 113)
         t, v = t[keep], v[keep]
     elif case == "half":
         t, v = t[::2], v[::2]
@@ -168,9 +174,7 @@ def test_the_same_samples_get_the_same_verdict_live_and_offline(case, refused, w
         keep[500:520] = keep[1500:1510] = False
         k, v = k[keep], v[keep]
     elif case == "lost45":
-        keep = np.ones(k.size, bool)
-        for i in range(100, 2500, 250):
-            keep[i:i + 113] = False
+        keep = _ten_bursts(k.size, 113)
         k, v = k[keep], v[keep]
     elif case == "half":
         k, v = k[::2], v[::2]
