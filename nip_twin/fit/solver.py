@@ -326,7 +326,7 @@ def _fit(datasets, base, free, signals, ops, noise, t_start, segment_s, shooting
     # The covariance, the decrement and the pasts' part from a Jacobian on the fine step at
     # the minimum, not the chord's: along the narrow direction of a strongly correlated pair
     # the Jacobian changes over the chord's last steps (test_fit's dampings, correlation
-    # -0.9988: 40 refits' mean distance² 4.92 with the chord's, 2.91 with this one, 2 expected;
+    # -0.9988: 40 refits' mean distance² 4.93 with the chord's, 2.91 with this one, 2 expected;
     # the marginal variances move by 2-6 % only; docs/calibration.md section 2).
     jac = prob.jac(u)
     njev += 1
