@@ -51,8 +51,8 @@ import numpy as np
 
 from .params import SPECS
 
-__all__ = ["RATE_TOLERANCE", "MAX_NON_FINITE", "PLAUSIBLE_PEAK_TO_PEAK", "stamp_counts", "lost_samples", "lost_and_holes", "regular_holes",
-           "non_finite_problem", "stamp_problems", "rate_problem", "loss_problem", "constant_problem",
+__all__ = ["RATE_TOLERANCE", "MAX_NON_FINITE", "PLAUSIBLE_PEAK_TO_PEAK", "stamp_counts", "lost_and_holes",
+           "regular_holes", "non_finite_problem", "stamp_problems", "rate_problem", "loss_problem", "constant_problem",
            "value_problems", "quantity_of_unit", "StreamChecks", "magnitude_problem",
            "speed_unit_problem", "load_unit_problem", "force_unit_problem", "mean_force_problem",
            "gravity_unit_problem", "PLAUSIBLE_LOAD_N", "IN_PHASE_CORRELATION",
@@ -108,15 +108,10 @@ def stamp_counts(t_s, t_prev: float = -math.inf) -> tuple[int, int]:
     return int(np.count_nonzero(ok & (t == before))), int(np.count_nonzero(ok & (t < before)))
 
 
-def lost_samples(steps_s, sample_rate_Hz: float) -> int:
-    """Samples missing in the steps ``steps_s`` [s] of increasing stamps: a step of
-    k = round(dt·fs) > 1 periods (longer than 1.5 periods) counts k − 1."""
-    return lost_and_holes(steps_s, sample_rate_Hz)[0]
-
-
 def lost_and_holes(steps_s, sample_rate_Hz: float) -> tuple[int, int]:
-    """(samples missing, steps that miss samples: the holes) in the steps ``steps_s`` [s]
-    (:func:`lost_samples`)."""
+    """(samples missing, steps that miss samples: the holes) in the steps ``steps_s`` [s] of
+    increasing stamps: a step of k = round(dt·fs) > 1 periods (longer than 1.5 periods) is a
+    hole and counts k − 1 missing."""
     steps = np.asarray(steps_s, dtype=float).ravel()
     gaps = steps[steps > 1.5 / sample_rate_Hz] if sample_rate_Hz > 0 else steps[:0]
     return (int(np.sum(np.rint(gaps * sample_rate_Hz))) - gaps.size if gaps.size else 0), int(gaps.size)
@@ -152,12 +147,12 @@ def _rate(received: int, lost: int, span_s: float) -> float:
     return (received + lost) / span_s
 
 
-def rate_problem(name: str, received: int, lost: int, span_s: float, sample_rate_Hz: float,
-                 tolerance: float = RATE_TOLERANCE, holes: int | None = None) -> str:
+def rate_problem(name: str, received: int, lost: int, holes: int, span_s: float, sample_rate_Hz: float,
+                 tolerance: float = RATE_TOLERANCE) -> str:
     """"" unless the stamps' rate (``received`` steps + ``lost`` samples) / ``span_s`` [s]
     differs from ``sample_rate_Hz`` by more than ``tolerance`` (relative), or the samples
-    are lost in :func:`regular_holes` (``holes``: the steps that miss samples; None: as many
-    as the received steps, the most regular): most likely stamps at another rate.
+    are lost in :func:`regular_holes` (``holes``: the steps that miss samples): most likely
+    stamps at another rate.
 
     The same statistic on a 1 s window (live) and on the whole record (offline, the span
     from the first to the last stamp): counting the lost samples in the gaps makes it the
@@ -166,17 +161,17 @@ def rate_problem(name: str, received: int, lost: int, span_s: float, sample_rate
     if not (sample_rate_Hz > 0 and received >= 1 and span_s > 0):
         return ""
     if abs(_rate(received, lost, span_s) / sample_rate_Hz - 1.0) <= tolerance and not regular_holes(
-            received, lost, received if holes is None else holes):
+            received, lost, holes):
         return ""
     return (f"{name}: measured rate {received / span_s:.4g} Hz from the stamps, configured "
             f"sample_rate_Hz {sample_rate_Hz:g} Hz")
 
 
-def loss_problem(name: str, received: int, lost: int, span_s: float, sample_rate_Hz: float,
-                 tolerance: float = RATE_TOLERANCE, holes: int | None = None) -> str:
+def loss_problem(name: str, received: int, lost: int, holes: int, span_s: float, sample_rate_Hz: float,
+                 tolerance: float = RATE_TOLERANCE) -> str:
     """"" unless samples were lost in transport while the stamps' rate is right
     (:func:`rate_problem` is then ""): named as a loss, never as a wrong rate."""
-    if not lost or rate_problem(name, received, lost, span_s, sample_rate_Hz, tolerance, holes):
+    if not lost or rate_problem(name, received, lost, holes, span_s, sample_rate_Hz, tolerance):
         return ""
     return (f"{name}: {lost} of {received + lost} samples lost in transport "
             f"(gaps in the stamps, e.g. a queue overflow; the stamps' rate is right)")
@@ -311,8 +306,8 @@ class StreamChecks:
         got, span = self._n_rate - 1, t_last - self._t_first
         lost = max(self._lost - self._ooo, 0)    # a sample late out of order filled a hole
         if self.fs > 0:
-            out += [rate_problem(name, got, lost, span, self.fs, self.rate_tolerance, self._holes),
-                    loss_problem(name, got, lost, span, self.fs, self.rate_tolerance, self._holes)]
+            out += [rate_problem(name, got, lost, self._holes, span, self.fs, self.rate_tolerance),
+                    loss_problem(name, got, lost, self._holes, span, self.fs, self.rate_tolerance)]
         if self._n_fin:
             p2p = self._vmax - self._vmin
             mean = self._sum / self._n_fin

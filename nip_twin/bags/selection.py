@@ -289,10 +289,10 @@ def check_channel(path, c: Channel, sample_rate_Hz: Optional[float] = None, vary
     if sample_rate_Hz is not None and c.role not in OPERATING_ROLES and n >= 2:
         got, span = n - 1, float(t_s[-1])
         lost, holes = lost_and_holes(np.diff(t_s), sample_rate_Hz)
-        problem = rate_problem(name, got, lost, span, sample_rate_Hz, holes=holes)
+        problem = rate_problem(name, got, lost, holes, span, sample_rate_Hz)
         if problem:
             raise BagError(path, f"{problem} ({c.time_source}s, tolerance {RATE_TOLERANCE:.0%})")
-        loss = loss_problem(name, got, lost, span, sample_rate_Hz, holes=holes)
+        loss = loss_problem(name, got, lost, holes, span, sample_rate_Hz)
         if loss:
             notes.append(loss)
     if bad.any():
