@@ -135,18 +135,25 @@ def reduced(prob, u):
     return prob.fun(u).copy()
 
 
+def central_columns(prob, u, h=1e-4):
+    """The reduced residual's central differences in each fit coordinate at u, columns."""
+    cols = []
+    for k in range(u.size):
+        e = np.zeros(u.size)
+        e[k] = h
+        cols.append((reduced(prob, u + e) - reduced(prob, u - e)) / (2 * h))
+    return np.column_stack(cols)
+
+
 def test_jacobian_is_the_reduced_residual_s_derivative():
     """Kaufman's form against central differences of the reduced residual (states re-solved)."""
     ds = record()
     prob = problem(ds)
     j = prob.jac(U_TRUE)
     assert j.shape == (1000, 2)
-    h = 1e-4
+    fd = central_columns(prob, U_TRUE)
     for k in range(2):
-        e = np.zeros(2)
-        e[k] = h
-        fd = (reduced(prob, U_TRUE + e) - reduced(prob, U_TRUE - e)) / (2 * h)
-        assert np.linalg.norm(j[:, k] - fd) < 1e-3 * np.linalg.norm(fd), k
+        assert np.linalg.norm(j[:, k] - fd[:, k]) < 1e-3 * np.linalg.norm(fd[:, k]), k
     # the columns are orthogonal to the state columns (projected out)
     jz = prob.segments[0].jz
     assert np.max(np.abs(jz.T @ j)) < 1e-8 * np.linalg.norm(jz) * np.linalg.norm(j)
@@ -163,12 +170,9 @@ def test_jacobian_with_the_state_held():
     ds = record()
     prob = problem(ds, fixed=True)
     j = prob.jac(U_TRUE)
-    h = 1e-4
+    fd = central_columns(prob, U_TRUE)
     for k in range(2):
-        e = np.zeros(2)
-        e[k] = h
-        fd = (reduced(prob, U_TRUE + e) - reduced(prob, U_TRUE - e)) / (2 * h)
-        assert np.linalg.norm(j[:, k] - fd) < 1e-3 * np.linalg.norm(fd), k
+        assert np.linalg.norm(j[:, k] - fd[:, k]) < 1e-3 * np.linalg.norm(fd[:, k]), k
 
 
 def test_jacobian_steps_back_at_the_range_edge():
@@ -424,14 +428,11 @@ def test_jacobian_over_several_runs_and_after_a_penalty():
     bad = np.array([100.0, U_TRUE[1]])
     assert np.all(prob.fun(bad) == 1e3)
     j = prob.jac(U_TRUE)
-    h = 1e-4
+    fd = central_columns(prob, U_TRUE)
     for k in range(2):
-        e = np.zeros(2)
-        e[k] = h
-        fd = (reduced(prob, U_TRUE + e) - reduced(prob, U_TRUE - e)) / (2 * h)
         for rows in (slice(0, 150), slice(150, 300), slice(300, 450), slice(450, 600), slice(600, 750),
                      slice(750, 900)):
-            assert np.linalg.norm(j[rows, k] - fd[rows]) < 1e-3 * np.linalg.norm(fd[rows]), k
+            assert np.linalg.norm(j[rows, k] - fd[rows, k]) < 1e-3 * np.linalg.norm(fd[rows, k]), k
 
 
 def test_quiet_tail_with_the_force():

@@ -399,7 +399,8 @@ def test_the_stages_solver_calls(monkeypatch):
         assert r.njev == spy.calls[0]["sol_njev"] + spy.calls[1]["sol_njev"] + 2
         # the chord's on the coarse step where the fine stage starts, the covariance's on the
         # fine step at the minimum
-        assert at[0][1] == FAST.get("coarse_step_s", 4e-4) and at[1][1] == FAST.get("max_step_s", 1e-4)
+        steps = inspect.signature(S.fit).parameters        # FAST leaves both steps at their defaults
+        assert at[0][1] == steps["coarse_step_s"].default and at[1][1] == steps["max_step_s"].default
         assert np.array_equal(at[1][0], r.u) and not np.array_equal(at[0][0], r.u)
         assert [c["method"] for c in spy.calls] == [method] * 3
         assert all(c["x_scale"] == "jac" for c in spy.calls)
